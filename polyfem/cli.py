@@ -39,11 +39,13 @@ def _cmd_run(args) -> int:
     print(result.table())
     last = result.levels[-1] if result.levels else None
     if last is not None and last.analytic is not None:
-        print(f"\n{last.label}: computed vs analytic eigenvalues (unit sphere, l(l+1))")
+        what = ("unit ball, Dirichlet: squared spherical Bessel zeros" if last.analytic_kind == "ball"
+                else "unit sphere, l(l+1)")
+        print(f"\n{last.label}: computed vs analytic eigenvalues ({what})")
         print(f"{'i':>4} {'computed':>12} {'analytic':>10} {'rel. error':>11}")
         for i, (c, a) in enumerate(zip(last.eigenvalues, last.analytic)):
             rel = f"{(c - a) / a:+.3e}" if a else ""
-            print(f"{i:>4} {c:>12.6f} {a:>10.1f} {rel:>11}")
+            print(f"{i:>4} {c:>12.6f} {a:>10.4f} {rel:>11}")
     print(f"\nwrote {len(result.files)} files to {out}")
     return 0
 

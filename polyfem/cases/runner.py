@@ -39,6 +39,7 @@ class LevelResult:
     vertex_dofs: np.ndarray | None = None
     eigenvalues: list | None = None
     analytic: list | None = None
+    analytic_kind: str | None = None
     modes: np.ndarray | None = None
 
     def to_dict(self) -> dict:
@@ -145,7 +146,8 @@ def _parts(spec, key, ncomp_hint):
 def build_problem(case: Case):
     """The problem object of a case (Poisson, Elasticity or Eigen)."""
     if case.problem == "eigen":
-        return Eigen(n_eigen=case.n_eigen or 10, mass_kind=case.mass or "lumped")
+        dirichlet = "boundary" in case.model_fields_set and case.boundary.dirichlet == "all"
+        return Eigen(n_eigen=case.n_eigen or 10, mass_kind=case.mass or "lumped", dirichlet=dirichlet)
     b = case.boundary
     dirichlet = b.dirichlet if isinstance(b.dirichlet, str) else _parts(b.dirichlet, "boundary.dirichlet", None)
     common = dict(dirichlet=dirichlet, neumann=_parts(b.neumann, "boundary.neumann", None),
@@ -229,6 +231,7 @@ def run(case, outdir=None, progress=None) -> Result:
             dof_positions=sol.dof_positions, errors=sol.errors, timings=timings, exact=sol.exact,
             solver=sol.solver, vertex_dofs=layout.vertex_dofs,
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
+            analytic_kind=sol.info.get("analytic_kind"),
             modes=sol.info.get("eigenvectors")))
     if progress:
         progress(total, total, "done")

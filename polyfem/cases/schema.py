@@ -130,7 +130,10 @@ class Case(_Model):
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:
-                raise ValueError("problem eigen solves on the whole mesh: boundary conditions are not supported yet")
+                b = self.boundary
+                if not isinstance(b.dirichlet, str) or b.neumann or b.constraint:
+                    raise ValueError("problem eigen takes boundary: {dirichlet: all} (u = 0 on the whole boundary) "
+                                     "or {dirichlet: none} (natural boundary); parts, neumann and constraint do not apply")
             return self
         if self.n_eigen is not None or self.mass is not None:
             raise ValueError("n_eigen and mass are for problem eigen")

@@ -1,8 +1,12 @@
 """Mesh generators for the benchmark families (deterministic by seed, any level).
 
 Unit square: structured and irregular triangles, quads, Lloyd-relaxed Voronoi polygons,
-concave (chevron) polygons. Unit cube: structured tetrahedra and hexahedra. Unit sphere:
-subdivided icosahedra (closed, or a cap with a boundary).
+concave (chevron) polygons. Unit cube: structured tetrahedra, hexahedra, pyramids, prisms,
+truncated octahedra (body-centred cubic Voronoi cells) and clipped Voronoi polyhedra.
+Unit sphere: subdivided icosahedra (closed, or a cap), cube-sphere quads, chevrons,
+Goldberg hexagons, spherical Voronoi cells. Unit ball: cube-sphere hexahedra, fTetWild
+tetrahedra. :func:`perturb` moves interior vertices (non-planar faces), and
+:func:`tetrahedralize` fills any closed triangle surface with tetrahedra (pytetwild).
 
 :func:`generate` maps a family name and a refinement level to a mesh; each level halves
 the mesh size (4x the cells in 2D, 8x in 3D).
@@ -11,11 +15,12 @@ the mesh size (4x the cells in 2D, 8x in 3D).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.mesh import Mesh, unique_rows
+from polyfem.mesh.mesh import CellLoops, Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged
 
 
@@ -303,7 +308,9 @@ def generate(family: str, level: int = 0, *, cells: int | None = None, n: int | 
     family : str
         One of ``FAMILIES``: triangles, irregular_triangles, quads, concave, voronoi (unit
         square); tets, hexes (unit cube); sphere_triangles (``cap`` in opts),
-        sphere_quads, sphere_concave, sphere_hexagons, sphere_voronoi (unit sphere).
+        sphere_quads, sphere_concave, sphere_hexagons, sphere_voronoi (unit sphere);
+        pyramids, prisms, truncated (cuboctahedra + corner tets), truncated_octahedra,
+        voronoi_cube (unit cube); ball_hexes, ball_tets (unit ball).
     level : int
         Refinement level; every level halves the mesh size.
     cells : int, optional
@@ -314,8 +321,16 @@ def generate(family: str, level: int = 0, *, cells: int | None = None, n: int | 
         Random seed (voronoi, irregular_triangles, jitter).
     opts
         Family options: ``jitter`` (triangles, quads, tets, hexes), ``depth`` (concave),
-        ``lloyd`` (voronoi), ``cap`` (sphere_triangles).
+        ``lloyd`` (voronoi), ``cap`` (sphere_triangles), ``core`` (ball_hexes), and for
+        every family ``perturb``: move interior vertices by up to that fraction of the mean
+        edge length (:func:`perturb`; non-planar faces).
     """
+    amount = opts.pop("perturb", 0.0)
+    mesh = _generate(family, level, cells=cells, n=n, seed=seed, **opts)
+    return perturb(mesh, amount, seed) if amount else mesh
+
+
+def _generate(family, level, *, cells, n, seed, **opts) -> Mesh:
     if family not in FAMILIES:
         from polyfem.suggest import hint
 
@@ -495,58 +510,231 @@ def _hex_rows(n):
     return np.stack([c(0, 0, 0), c(1, 0, 0), c(1, 1, 0), c(0, 1, 0), c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)], 1)
 
 
+def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
+    """Voronoi polyhedra of ``seeds`` (inside the unit cube) clipped to the cube: the seeds
+    are mirrored at the six sides, so the bisectors with the mirror images are the sides."""
+    from scipy.spatial import Voronoi
+
+    cells = len(seeds)
+    vor = Voronoi(_mirror6(seeds))
+    own = np.asarray(vor.ridge_points)
+    keep = np.flatnonzero((own < cells).any(axis=1))
+    verts = np.clip(vor.vertices, 0.0, 1.0)
+    # coincident Voronoi vertices (cospherical seeds, e.g. a lattice) are merged
+    first, inv, _ = unique_rows(np.round(verts / 1e-9).astype(np.int64))
+    verts = verts[first]
+    rv = [vor.ridge_vertices[r] for r in keep]
+    lens = np.fromiter((len(r) for r in rv), dtype=np.int64, count=len(rv))
+    ridges = Ragged(inv[np.fromiter((v for r in rv for v in r), dtype=np.int64, count=int(lens.sum()))],
+                    np.concatenate([[0], np.cumsum(lens)]))
+    # drop repeated vertices left by the merge (consecutive in the loop, cyclically)
+    vals = ridges.values
+    dup = vals == vals[ridges.next_index]
+    row = ridges.row_of
+    kept = ~dup
+    counts = np.bincount(row[kept], minlength=len(lens))
+    good = counts >= 3
+    kept &= good[row]
+    loops = Ragged(vals[kept], np.concatenate([[0], np.cumsum(counts[good])]))
+    pairs = own[keep][good]
+    # every ridge is a face of each of its (one or two) own cells
+    side = [np.flatnonzero(pairs[:, k] < cells) for k in (0, 1)]
+    face_rows = np.concatenate(side)
+    owner = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
+    order = np.argsort(owner, kind="stable")
+    face_rows, owner = face_rows[order], owner[order]
+    sub = Mesh._subset(loops, face_rows)
+    used = np.unique(sub.values)
+    remap = np.full(len(verts), -1)
+    remap[used] = np.arange(len(used))
+    import warnings as _w
+
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")  # ridge loops come in either orientation: Mesh orients them
+        return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
+
+
+def _mirror6(p):
+    """The seeds and their mirror images at the six sides of the unit cube (seeds on a side
+    are their own image: not repeated)."""
+    out = [p]
+    for ax in range(3):
+        for side in (0.0, 2.0):
+            q = p.copy()
+            q[:, ax] = side - q[:, ax]
+            out.append(q[np.abs(q[:, ax] - p[:, ax]) > 1e-12])
+    return np.concatenate(out)
+
+
 def voronoi_cube(cells: int, seed: int = 0, lloyd: int = 5) -> Mesh:
     """Voronoi polyhedra of ``cells`` random seeds in the unit cube, clipped to it (seeds
-    mirrored at the six sides), after ``lloyd`` relaxation steps (vertex means)."""
+    mirrored at the six sides), after ``lloyd`` relaxation steps (each seed moved to the
+    mean of its clipped cell's Voronoi vertices)."""
     from scipy.spatial import Voronoi
 
     if cells < 2:
         raise MeshError(f"voronoi_cube needs at least 2 cells, got {cells}")
     rng = np.random.default_rng(seed)
     p = rng.random((cells, 3)) * 0.96 + 0.02
-    for it in range(lloyd + 1):
-        mirrored = [p]
-        for ax in range(3):
-            for side in (0.0, 2.0):
-                q = p.copy()
-                q[:, ax] = side - q[:, ax]
-                mirrored.append(q)
-        vor = Voronoi(np.concatenate(mirrored))
-        own = np.asarray(vor.ridge_points)
-        keep = (own < cells).any(axis=1)
-        if it < lloyd:
-            verts = np.clip(vor.vertices, 0, 1)
-            regions = [vor.regions[r] for r in vor.point_region[:cells]]
-            p = np.array([verts[r].mean(axis=0) for r in regions])
-            continue
-    verts = np.clip(vor.vertices, 0.0, 1.0)
-    key = np.round(verts / 1e-9).astype(np.int64)
+    for _ in range(lloyd):
+        vor = Voronoi(_mirror6(p))
+        verts = np.clip(vor.vertices, 0, 1)
+        regs = [vor.regions[r] for r in vor.point_region[:cells]]
+        lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=cells)
+        flat = np.fromiter((v for r in regs for v in r), dtype=np.int64, count=int(lens.sum()))
+        owner = np.repeat(np.arange(cells), lens)
+        p = np.stack([np.bincount(owner, verts[flat, k], minlength=cells) for k in range(3)], 1) / lens[:, None]
+    return _clipped_voronoi(p)
+
+
+_HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+_HEX_FACES = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+
+
+def truncated_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
+    """Unit cube of n³ hexahedra, each with its 8 corners cut off at the edge midpoints: a
+    cuboctahedron (8 triangles, 6 squares) and 8 corner tetrahedra per hexahedron (the
+    course's ``cube_truncated`` family: 72 cells, 81 vertices at n = 2)."""
+    h = hex_cube(n, jitter=jitter, seed=seed)
+    hexes = _hex_rows(n)
+    ends = hexes[:, np.array(_HEX_EDGES)]  # (c, 12, 2)
+    key = np.sort(ends.reshape(-1, 2), axis=1)
     first, inv, _ = unique_rows(key)
-    verts = verts[first]
-    cell_faces = [[] for _ in range(cells)]
-    for (i, j), ridge in zip(own[keep], [vor.ridge_vertices[r] for r in np.flatnonzero(keep)]):
-        loop = []
-        for v in inv[np.asarray(ridge)]:
-            if not loop or (v != loop[-1] and v != loop[0]):
-                loop.append(int(v))
-        if len(loop) < 3:
-            continue
-        for c in (i, j):
-            if c < cells:
-                cell_faces[c].append(loop)
-    used = np.unique(np.concatenate([np.concatenate(f) for f in cell_faces]))
-    remap = np.full(len(verts), -1)
-    remap[used] = np.arange(len(used))
-    cells_ = [[remap[np.asarray(f)].tolist() for f in cf] for cf in cell_faces]
+    mid = len(h.points) + inv.reshape(-1, 12)  # midpoint vertex of every hex edge
+    pts = np.concatenate([h.points, h.points[key[first]].mean(axis=1)])
+    edge_of = {e: k for k, e in enumerate(_HEX_EDGES)}
+    edge_of |= {(b, a): k for (a, b), k in edge_of.items()}
+    # cuboctahedron: a square per hex face (midpoints of its edges), a triangle per corner
+    squares = [[edge_of[(f[i], f[(i + 1) % 4])] for i in range(4)] for f in _HEX_FACES]
+    corner_edges = [[k for k, e in enumerate(_HEX_EDGES) if c in e] for c in range(8)]
+    nc = len(hexes)
+    faces, owner = [], []
+    for sq in squares:
+        faces.append(mid[:, sq])
+        owner.append(np.arange(nc))
+    for ce in corner_edges:
+        faces.append(np.pad(mid[:, ce], ((0, 0), (0, 1)), constant_values=-1))
+        owner.append(np.arange(nc))
+    # corner tetrahedra
+    tets = np.concatenate([np.column_stack([hexes[:, c], mid[:, ce]]) for c, ce in enumerate(corner_edges)])
+    loops = Ragged.from_rows([r[r >= 0] for blk in faces for r in blk])
+    owner = np.concatenate(owner)
+    order = np.argsort(owner, kind="stable")
+    loops = Mesh._subset(loops, order)
+    tet_faces = tets[:, [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]]].reshape(-1, 3)
+    all_loops = Ragged(np.concatenate([loops.values, tet_faces.ravel()]),
+                       np.concatenate([loops.offsets, loops.offsets[-1] + 3 * np.arange(1, len(tet_faces) + 1)]))
+    all_owner = np.concatenate([owner[order], nc + np.repeat(np.arange(len(tets)), 4)])
     import warnings as _w
 
     with _w.catch_warnings():
-        _w.simplefilter("ignore")  # ridge loops come in either orientation: Mesh orients them
-        return Mesh(verts[used], cells=cells_)
+        _w.simplefilter("ignore")  # the faces are oriented by Mesh
+        return Mesh(pts, cells=CellLoops(all_loops, all_owner))
+
+
+def truncated_octahedra_cube(n: int) -> Mesh:
+    """Unit cube of truncated octahedra: the Voronoi cells of a body-centred cubic lattice
+    (the n³ cell centres and (n+1)³ corners of an n³ grid), clipped to the cube; the
+    cells of the corners on the sides are cut to halves, quarters and eighths."""
+    _check_n(n)
+    centres = (_grid_points(n - 1, 3) * (n - 1) + 0.5) / n if n > 1 else np.full((1, 3), 0.5)
+    corners = _grid_points(n, 3)
+    return _clipped_voronoi(np.concatenate([centres, corners]))
+
+
+def _ball_map(p01: np.ndarray, core: float) -> np.ndarray:
+    """Map [0, 1]³ onto the unit ball: the inner cube (half-width ``core`` of [−1, 1]³)
+    is scaled by 0.9 and the outer shell blended from the cube onto the sphere."""
+    if not 0 < core < 1:
+        raise MeshError(f"ball meshes: core must be in (0, 1), got {core}")
+    p = p01 * 2.0 - 1.0
+    s = np.abs(p).max(axis=1)
+    out = p * 0.9  # the inner cube shrinks to half-width 0.9·core: keeps the shell cells fat
+    sh = s > core + 1e-12
+    u = p[sh] / s[sh, None]
+    w = u / np.linalg.norm(u, axis=1, keepdims=True)
+    t = ((s[sh] - core) / (1 - core))[:, None]
+    out[sh] = (1 - t) * (0.9 * core) * u + t * w
+    return out
+
+
+def hex_ball(n: int, core: float = 0.5) -> Mesh:
+    """Unit ball of 8 n³ hexahedra: the hex grid of [−1, 1]³ mapped by a cube-sphere map
+    (inner cube scaled, outer shell blended onto the sphere; boundary vertices on the unit
+    sphere)."""
+    _check_n(n)
+    return Mesh(_ball_map(hex_cube(2 * n).points, core), cells=_hex_rows(2 * n))
+
+
+def tet_ball(n: int, core: float = 0.5) -> Mesh:
+    """Unit ball of 48 n³ tetrahedra: :func:`tet_cube` of [−1, 1]³ under the map of
+    :func:`hex_ball` (deterministic; for unstructured tets of any surface see
+    :func:`tetrahedralize`)."""
+    _check_n(n)
+    t = tet_cube(2 * n)
+    return Mesh(_ball_map(t.points, core), cells=t.tets)
+
+
+def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
+    """The same mesh with every interior vertex moved randomly by up to ``amount`` times
+    the mean edge length per coordinate (faces become non-planar; boundary fixed)."""
+    if not 0 <= amount < 0.5:
+        raise MeshError(f"perturb: amount must be in [0, 0.5), got {amount}")
+    rng = np.random.default_rng(seed)
+    p = mesh.points.copy()
+    inner = ~mesh.is_boundary_vertex
+    p[inner] += (rng.random((int(inner.sum()), p.shape[1])) - 0.5) * 2 * amount * mesh.mean_edge_length
+    if mesh.kind == "volume":
+        loops, owner = mesh.cell_face_loops
+        return Mesh(p, cells=CellLoops(loops, owner))
+    return Mesh(p, faces=mesh.faces)
+
+
+def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: float = 0.05, **opts) -> Mesh:
+    """Tetrahedral mesh of the volume bounded by a closed triangle surface, with fTetWild
+    (pytetwild). ``surface``: a surface Mesh, a mesh file, or (points, triangles).
+    ``edge_length`` is the target edge length (absolute), else ``edge_length_fac`` times the
+    bounding-box diagonal; ``opts`` go to ``pytetwild.tetrahedralize`` (give
+    ``num_threads=1`` for a reproducible mesh: fTetWild's threads race)."""
+    try:
+        import pytetwild
+    except ImportError as exc:  # pragma: no cover - it is a dependency
+        raise MeshError("tetrahedralize needs pytetwild (pip install pytetwild)") from exc
+    if isinstance(surface, (str, Path)):
+        from polyfem.mesh.io import read_mesh
+
+        surface = read_mesh(surface)
+    if isinstance(surface, Mesh):
+        if surface.kind != "surface":
+            raise MeshError(f"tetrahedralize needs a closed surface mesh, got a {surface.kind} mesh")
+        if len(surface.boundary_vertices):
+            raise MeshError(f"tetrahedralize: the surface is not closed ({len(surface.boundary_vertices)} boundary vertices)")
+        deg = surface.face_degrees
+        if np.any(deg != 3):
+            raise MeshError(f"tetrahedralize needs triangles; face {int(np.flatnonzero(deg != 3)[0])} has {int(deg[deg != 3][0])} corners")
+        pts, tri = surface.points, surface.faces.values.reshape(-1, 3)
+    else:
+        pts, tri = surface
+    pts = np.array(pts, dtype=np.float64, order="C")  # writable copies: nanobind refuses read-only arrays
+    tri = np.array(tri, dtype=np.uint32, order="C")  # the compiled wrapper takes uint32 (its annotation says int32)
+    kw = {"edge_length_fac": edge_length_fac, "quiet": True} | opts
+    if edge_length is not None:
+        kw["edge_length_abs"] = float(edge_length)
+    v, t = pytetwild.tetrahedralize(pts, tri, **kw)
+    if len(t) == 0:
+        raise MeshError("tetrahedralize: fTetWild produced no tetrahedra (is the surface closed and non-degenerate?)")
+    used = np.unique(t)
+    remap = np.full(len(v), -1)
+    remap[used] = np.arange(len(used))
+    return Mesh(v[used], cells=remap[t].astype(np.int64))
 
 
 FAMILIES.update({
     "pyramids": ("unit_cube", 3, lambda n, seed, **o: pyramid_cube(n, seed=seed, **o), lambda c: (c / 6) ** (1 / 3)),
     "prisms": ("unit_cube", 3, lambda n, seed, **o: prism_cube(n, seed=seed, **o), lambda c: (c / 2) ** (1 / 3)),
     "voronoi_cube": ("unit_cube", 3, None, None),
+    "truncated": ("unit_cube", 3, lambda n, seed, **o: truncated_cube(n, seed=seed, **o), lambda c: (c / 9) ** (1 / 3)),
+    "truncated_octahedra": ("unit_cube", 3, lambda n, seed, **o: truncated_octahedra_cube(n, **o), lambda c: max(1.0, (c / 2) ** (1 / 3))),
+    "ball_hexes": ("unit_ball", 3, lambda n, seed, **o: hex_ball(n, **o), lambda c: (c / 8) ** (1 / 3)),
+    "ball_tets": ("unit_ball", 3, lambda n, seed, **o: tet_ball(n, **o), lambda c: (c / 48) ** (1 / 3)),
 })

@@ -5,6 +5,11 @@ row-lumped Galerkin for vr/harmonic, the diagonal polygon mass for aw11/degoes20
 Pᵀ M◇ P for diamond), or its consistent mass. On the unit sphere the computed
 eigenvalues are compared with l(l+1) (multiplicity 2l+1): ``eig_rmse`` =
 sqrt(Σ_{i≥1} (λ_i − λ_i^exact)² / n), the protocol of the course's sphere tests.
+
+With ``dirichlet=True`` the boundary DoFs are removed (u = 0 there). On the unit ball the
+eigenvalues are then compared with the squared zeros of the spherical Bessel functions
+j_l (multiplicity 2l+1): ``eig_rmse`` = sqrt(Σ_i (λ_i − λ_i^exact)² / n), the protocol of
+the course's ball test (``eig3d.csv``, 34 eigenvalues).
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ import time
 
 import numpy as np
 import scipy.sparse.linalg as spla
+from scipy.optimize import brentq
+from scipy.special import spherical_jn
 
 from polyfem.assembly import mass, stiffness
 from polyfem.elements.base import get_element
@@ -28,6 +35,35 @@ def sphere_eigenvalues(n: int) -> np.ndarray:
         out += [band * (band + 1)] * (2 * band + 1)
         band += 1
     return np.array(out[:n], dtype=float)
+
+
+def ball_eigenvalues(n: int) -> np.ndarray:
+    """The n smallest Dirichlet eigenvalues of −Δ on the unit ball: z², z a zero of the
+    spherical Bessel function j_l, each 2l+1 times."""
+    vals: list[float] = []
+    xmax = 10.0
+    while True:
+        vals = []
+        x = np.linspace(1e-6, xmax, int(200 * xmax))
+        for band in range(int(xmax) + 1):
+            f = spherical_jn(band, x)
+            for i in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
+                z = brentq(lambda t: spherical_jn(band, t), x[i], x[i + 1], xtol=1e-14)
+                vals += [z * z] * (2 * band + 1)
+        vals.sort()
+        # every eigenvalue below xmax² is found; make sure the n-th one is among them
+        if len(vals) >= n and vals[n - 1] < (xmax - 1.0) ** 2:
+            return np.array(vals[:n])
+        xmax *= 1.5
+
+
+def is_unit_ball(mesh, tol=0.06) -> bool:
+    """A volume mesh whose boundary vertices lie within ``tol`` of the unit sphere (the
+    course's hexahedral ball is polyhedral: its boundary radii are 0.95–1.05)."""
+    if mesh.kind != "volume" or len(mesh.boundary_vertices) == 0:
+        return False
+    r = np.linalg.norm(mesh.points[mesh.boundary_vertices], axis=1)
+    return bool(np.all(np.abs(r - 1) < tol) and abs(r.mean() - 1) < tol / 3)
 
 
 def is_unit_sphere(mesh, tol=1e-3) -> bool:
@@ -59,17 +95,22 @@ class Eigen:
     ----------
     n_eigen : number of eigenvalues (including the zero one on closed surfaces)
     mass_kind : "lumped" (default) or "consistent"
-    analytic : "auto" (unit sphere detected), "sphere" or None
+    analytic : "auto" (unit sphere, or unit ball with Dirichlet, detected), "sphere", "ball" or None
+    dirichlet : remove the boundary DoFs (u = 0 on the boundary); False = natural boundary
     """
 
-    def __init__(self, n_eigen: int = 10, mass_kind: str = "lumped", analytic: str | None = "auto"):
+    def __init__(self, n_eigen: int = 10, mass_kind: str = "lumped", analytic: str | None = "auto",
+                 dirichlet: bool = False):
         if n_eigen < 1:
             raise CaseError(f"n_eigen must be positive, got {n_eigen}")
         if mass_kind not in ("lumped", "consistent"):
             raise CaseError(f"mass must be 'lumped' or 'consistent', got {mass_kind!r}")
         self.n_eigen = int(n_eigen)
         self.mass_kind = mass_kind
+        if analytic not in ("auto", "sphere", "ball", None):
+            raise CaseError(f"analytic must be 'auto', 'sphere', 'ball' or None, got {analytic!r}")
         self.analytic = analytic
+        self.dirichlet = bool(dirichlet)
 
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
         el = get_element(element)
@@ -77,6 +118,16 @@ class Eigen:
         K = stiffness(mesh, el)
         M = mass(mesh, el, lumped=self.mass_kind == "lumped")
         t1 = time.perf_counter()
+        layout = el.layout(mesh)
+        n_all = K.shape[0]
+        free = np.arange(n_all)
+        if self.dirichlet:
+            bd = layout.boundary_dofs(mesh)
+            if len(bd) == 0:
+                raise CaseError("boundary.dirichlet: the mesh has no boundary (closed surface); use dirichlet: none")
+            free = np.setdiff1d(free, bd)
+            K = K[free][:, free]
+            M = M[free][:, free]
         d = M.diagonal()
         if np.any(d <= 0):
             bad = int(np.flatnonzero(d <= 0)[0])
@@ -99,13 +150,28 @@ class Eigen:
             raise SolverError(f"the eigensolver failed ({exc}); is the mass matrix positive definite?") from None
         order = np.argsort(vals)[:k]
         vals, vecs = vals[order], vecs[:, order]
-        layout = el.layout(mesh)
-        sol = Solution(vecs[:, 0], n, layout.positions, timings={"assembly": t1 - t0, "solve": time.perf_counter() - t1},
+        if self.dirichlet:
+            full = np.zeros((n_all, vecs.shape[1]))
+            full[free] = vecs
+            vecs = full
+        sol = Solution(vecs[:, 0], n_all, layout.positions, timings={"assembly": t1 - t0, "solve": time.perf_counter() - t1},
                        solver="arpack shift-invert")
         sol.info["eigenvalues"] = vals.tolist()
         sol.info["eigenvectors"] = vecs
-        use = self.analytic == "sphere" or (self.analytic == "auto" and is_unit_sphere(mesh))
+        sol.n_dirichlet = n_all - len(free)
+        ball = self.analytic == "ball" or (self.analytic == "auto" and self.dirichlet and is_unit_ball(mesh))
+        if ball:
+            if not self.dirichlet:
+                raise CaseError("the unit-ball spectrum is the Dirichlet one: set boundary: {dirichlet: all}")
+            exact = ball_eigenvalues(len(vals))
+            sol.info["analytic"] = exact.tolist()
+            sol.info["analytic_kind"] = "ball"
+            sol.errors = {"eig_rmse": float(np.sqrt(np.mean((vals - exact) ** 2))),
+                          "eig_max_rel": float(np.max(np.abs(vals - exact) / exact))}
+            return sol
+        use = self.analytic == "sphere" or (self.analytic == "auto" and not self.dirichlet and is_unit_sphere(mesh))
         if use:
+            sol.info["analytic_kind"] = "sphere"
             exact = sphere_eigenvalues(len(vals))
             sol.info["analytic"] = exact.tolist()
             sol.errors = {"eig_rmse": float(np.sqrt(np.sum((vals[1:] - exact[1:]) ** 2) / len(vals))),

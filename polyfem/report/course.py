@@ -2,7 +2,8 @@
 
 Runs every method variant of a reference CSV on the same meshes with the same protocol
 (see ``shared/reference/README.md``) and compares: 2D Franke Poisson (nodal RMSE), unit
-sphere eigenvalues (eig_rmse) and the spherical-harmonic test. Also reports condition
+sphere eigenvalues (eig_rmse), the spherical-harmonic test, 3D Franke Poisson on the
+cube families and the Dirichlet eigenvalues of the unit ball. Also reports condition
 numbers of K on the interior vertices and of the pencil (K, M).
 """
 
@@ -32,6 +33,7 @@ TABLES = {
     "eigsphere2.csv": ("eigen", 0.02),
     "shsphere.csv": ("sh", 0.02),
     "franke3d.csv": ("franke3d", 0.01),
+    "eig3d.csv": ("eigen3d", 0.02),
 }
 _POINTS = {"SqAreaMin": "area", "TraceMin": "trace", "Centroid": "centroid"}
 
@@ -118,6 +120,8 @@ def _measure(kind, mesh, element):
         return Poisson(exact=FRANKE_3D).solve(mesh, element).errors["rmse"]
     if kind == "eigen":
         return Eigen(n_eigen=49, analytic="sphere").solve(mesh, element).errors["eig_rmse"]
+    if kind == "eigen3d":
+        return Eigen(n_eigen=34, analytic="ball", dirichlet=True).solve(mesh, element).errors["eig_rmse"]
     return spherical_harmonic_error(mesh, element)
 
 

@@ -36,3 +36,43 @@ def test_consistent_mass_option():
     a = Eigen(n_eigen=10, mass_kind="consistent").solve(m, "vr").info["eigenvalues"]
     b = Eigen(n_eigen=10).solve(m, "vr").info["eigenvalues"]
     assert np.allclose(a[1:4], 2, rtol=0.05) and np.allclose(b[1:4], 2, rtol=0.05) and not np.allclose(a, b)
+
+
+def test_ball_eigenvalues_are_squared_bessel_zeros():
+    from polyfem.problems.eigen import ball_eigenvalues
+
+    ev = ball_eigenvalues(34)
+    # l = 0: z = kπ; multiplicities 1, 3, 5, 1, 7, 3, 9, 5 in the order of the zeros
+    assert ev[0] == pytest.approx(np.pi**2, rel=1e-12) and ev[9] == pytest.approx(4 * np.pi**2, rel=1e-12)
+    groups = [(ev[0], 1), (ev[1], 3), (ev[4], 5), (ev[9], 1), (ev[10], 7), (ev[17], 3), (ev[20], 9), (ev[29], 5)]
+    assert [m for _, m in groups] == [1, 3, 5, 1, 7, 3, 9, 5]
+    assert np.allclose([g for g, _ in groups], [9.8696044, 20.1907286, 33.2174619, 39.4784176, 48.8311936,
+                                                59.6795159, 66.9543119, 82.7192311], rtol=1e-8)
+    assert len(ball_eigenvalues(200)) == 200
+
+
+@pytest.mark.parametrize("el,family", [("vr", "ball_hexes"), ("diamond", "ball_hexes"), ("p1", "ball_tets")])
+def test_dirichlet_eigenvalues_converge_on_the_ball(el, family):
+    e = [Eigen(n_eigen=10, dirichlet=True).solve(generate(family, lv), el) for lv in (1, 2)]
+    assert all(s.info.get("analytic_kind") == "ball" for s in e)
+    r = [s.errors["eig_rmse"] for s in e]
+    assert r[1] < r[0] / 2.5
+    assert e[1].u[generate(family, 2).boundary_vertices].max() == 0.0  # u = 0 on the boundary
+
+
+def test_ball_spectrum_needs_dirichlet():
+    from polyfem.errors import CaseError
+
+    with pytest.raises(CaseError, match="Dirichlet"):
+        Eigen(n_eigen=4, analytic="ball").solve(generate("ball_hexes", 0), "vr")
+    with pytest.raises(CaseError, match="no boundary"):
+        Eigen(n_eigen=4, dirichlet=True).solve(generate("sphere_quads", 0), "vr")
+
+
+def test_course_ball_table(polylaplace):
+    """eig3d.csv: the 34 smallest Dirichlet eigenvalues of the hexahedral ball, within 2 %."""
+    from polyfem.report.course import reproduce
+
+    rows = reproduce(polylaplace.parents[1], ["eig3d.csv"], methods=["vr", "diamond"])
+    assert {r.element for r in rows} == {"vr", "diamond"}
+    assert all(r.ok for r in rows), [(r.method, r.reference, r.ours) for r in rows]

@@ -6,7 +6,7 @@ import pytest
 
 from polyfem.report.course import TABLES, reproduce, write_report
 
-DEFAULT_TABLES = [t for t, (kind, _) in TABLES.items() if kind not in ("eigen", "franke3d")]
+DEFAULT_TABLES = [t for t, (kind, _) in TABLES.items() if kind not in ("eigen", "franke3d", "eigen3d")]
 
 
 @pytest.fixture
