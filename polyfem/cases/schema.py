@@ -107,7 +107,7 @@ class Case(_Model):
     exact: Expr | list[Expr] | None = None
     rhs: Expr | None = None
     body_force: list[Expr] | None = None
-    rhs_mode: Literal["lumped", "consistent"] = "lumped"
+    rhs_mode: Literal["lumped", "consistent", "mass"] = "lumped"
     surface: str | None = None
     boundary: BoundarySpec = BoundarySpec()
     material: MaterialSpec | None = None

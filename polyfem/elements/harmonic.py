@@ -89,8 +89,8 @@ def _quadrature_triangles(P: np.ndarray, x3: np.ndarray):
     m, k, _ = P.shape
     nxt = np.roll(P, -1, axis=1)
 
-    def fan(c):
-        return np.stack([np.broadcast_to(c[:, None], P.shape), P, nxt], axis=2)
+    def fan(c, rows=slice(None)):
+        return np.stack([np.broadcast_to(c[:, None], P[rows].shape), P[rows], nxt[rows]], axis=2)
 
     c = P.mean(axis=1)
     tris = fan(c)
@@ -100,7 +100,7 @@ def _quadrature_triangles(P: np.ndarray, x3: np.ndarray):
 
         w = trace_minimizer_weights(x3[bad])
         c2 = np.einsum("mk,mkd->md", w, P[bad])
-        t2 = fan(c2)
+        t2 = fan(c2, bad)
         still = np.any(_cross2(t2[:, :, 1] - t2[:, :, 0], t2[:, :, 2] - t2[:, :, 0]) <= 0, axis=1)
         tris[bad] = t2
         for j in np.flatnonzero(bad)[still]:
@@ -180,17 +180,22 @@ class Harmonic(Element):
     """Harmonic basis functions on polygons (method of fundamental solutions): all operators."""
 
     name = "harmonic"
-    kinds = ("planar", "surface")
+    kinds = ("planar", "surface", "volume")
     parameters = {
         "kernels": Param(int, 4, "fundamental solutions per edge"),
         "probes": Param(int, 16, "least-squares samples per edge"),
         "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)"),
         "subdivisions": Param(int, 2, "splits per side of every quadrature triangle"),
+        "cell_offset": Param(float, 0.5, "polyhedra: distance of the sources from the cell boundary (cell radius = 1)"),
     }
     paper = "Martin, Kaufmann, Botsch, Wicke & Gross 2008, Polyhedral finite elements using harmonic basis functions"
 
     def local(self, mesh):
         p = self.params
+        if mesh.kind == "volume":
+            from polyfem.elements.harmonic_polyhedron import harmonic_volume_batches
+
+            return harmonic_volume_batches(mesh, p)
         out = []
         for k, (rows, block) in mesh.faces.groups().items():
             # bound the (polygons x points x sources) work arrays: cache-sized chunks

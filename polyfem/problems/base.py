@@ -63,8 +63,8 @@ class LinearProblem:
 
     def __init__(self, exact=None, source=None, dirichlet="all", neumann=(), rhs_mode="lumped",
                  constraint=None, surface=None):
-        if rhs_mode not in ("lumped", "consistent"):
-            raise CaseError(f"rhs_mode must be 'lumped' or 'consistent', got {rhs_mode!r}")
+        if rhs_mode not in ("lumped", "consistent", "mass"):
+            raise CaseError(f"rhs_mode must be 'lumped', 'consistent' or 'mass', got {rhs_mode!r}")
         if constraint not in (None, "mean"):
             raise CaseError(f"constraint must be 'mean' or absent, got {constraint!r}")
         self.exact = exact  # list of sympy expressions (one per component) or None
@@ -149,8 +149,9 @@ class LinearProblem:
         for i, fi in enumerate(f):
             if fi == 0:
                 continue
-            if self.rhs_mode == "lumped":
-                b[:, i] = mass(mesh, el, lumped=True) @ ex.evaluate(fi, layout.positions, key="rhs")
+            if self.rhs_mode in ("lumped", "mass"):  # (lumped or consistent) mass x nodal source
+                M = mass(mesh, el, lumped=self.rhs_mode == "lumped")
+                b[:, i] = M @ ex.evaluate(fi, layout.positions, key="rhs")
             else:
                 if not batches:
                     raise CaseError(f"element {el.name!r} gives no basis values on {mesh.kind} meshes: use rhs_mode: lumped")

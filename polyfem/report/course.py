@@ -34,6 +34,7 @@ TABLES = {
     "shsphere.csv": ("sh", 0.02),
     "franke3d.csv": ("franke3d", 0.01),
     "eig3d.csv": ("eigen3d", 0.02),
+    "franke3d_harm.csv": ("franke3d", 0.03),
 }
 _POINTS = {"SqAreaMin": "area", "TraceMin": "trace", "Centroid": "centroid"}
 
@@ -117,11 +118,14 @@ def _measure(kind, mesh, element):
     if kind == "franke":
         return Poisson(exact=FRANKE_2D).solve(mesh, element).errors["rmse"]
     if kind == "franke3d":
-        return Poisson(exact=FRANKE_3D).solve(mesh, element).errors["rmse"]
+        # the reference's polyhedral harmonic code loads with its consistent mass
+        mode = "mass" if element.name == "harmonic" else "lumped"
+        return Poisson(exact=FRANKE_3D, rhs_mode=mode).solve(mesh, element).errors["rmse"]
     if kind == "eigen":
         return Eigen(n_eigen=49, analytic="sphere").solve(mesh, element).errors["eig_rmse"]
     if kind == "eigen3d":
-        return Eigen(n_eigen=34, analytic="ball", dirichlet=True).solve(mesh, element).errors["eig_rmse"]
+        mk = "consistent" if element.name == "harmonic" else "lumped"  # as the reference code
+        return Eigen(n_eigen=34, analytic="ball", dirichlet=True, mass_kind=mk).solve(mesh, element).errors["eig_rmse"]
     return spherical_harmonic_error(mesh, element)
 
 
