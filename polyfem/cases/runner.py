@@ -172,6 +172,17 @@ def build_element(case: Case):
 def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     """(label, loader) per level of the case's mesh specification."""
     spec = case.mesh
+    if spec.tetrahedralize is not None:
+        from polyfem.mesh.generate import tetrahedralize
+
+        ts = spec.tetrahedralize
+        if spec.file is not None:
+            stem, surface = Path(spec.file).stem, (lambda p=base / spec.file: read_mesh(p))
+        else:
+            stem = f"{spec.generate}_{spec.start_level}"
+            surface = (lambda: _generated(spec, spec.start_level))
+        return [(f"{stem}_tets{lv}", lambda lv=lv: tetrahedralize(surface(), edge_length=ts.edge_length * ts.ratio**lv))
+                for lv in range(spec.levels)]
     if spec.file is not None:
         path = base / spec.file
         return [(Path(spec.file).stem, lambda p=path: read_mesh(p))]
@@ -185,11 +196,17 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     domain = FAMILIES[fam][0]
     if spec.domain is not None and spec.domain != domain:
         raise CaseError(f"mesh.domain: family {fam!r} meshes the {domain}, not {spec.domain!r}")
-    opts = {k: getattr(spec, k) for k in ("jitter", "depth", "lloyd", "cap") if getattr(spec, k) is not None}
-    out = []
-    for lv in range(spec.start_level, spec.start_level + spec.levels):
-        out.append((f"{fam}_{lv}", lambda lv=lv: generate(fam, lv, cells=spec.cells, n=spec.n, seed=spec.seed, **opts)))
-    return out
+    return [(f"{fam}_{lv}", lambda lv=lv: _generated(spec, lv)) for lv in range(spec.start_level, spec.start_level + spec.levels)]
+
+
+def _generated(spec, level):
+    fam = spec.generate
+    if fam not in FAMILIES:
+        from polyfem.suggest import hint
+
+        raise CaseError(f"mesh.generate: unknown family {fam!r}{hint(fam, FAMILIES)} (available: {', '.join(FAMILIES)})")
+    opts = {k: getattr(spec, k) for k in ("jitter", "depth", "lloyd", "cap", "core", "perturb") if getattr(spec, k) is not None}
+    return generate(fam, level, cells=spec.cells, n=spec.n, seed=spec.seed, **opts)
 
 
 def run(case, outdir=None, progress=None) -> Result:

@@ -21,8 +21,17 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
+class TetSpec(_Model):
+    """``mesh.tetrahedralize``: fill the closed triangle surface with fTetWild tetrahedra;
+    level l uses the target edge length ``edge_length · ratio^l``."""
+
+    edge_length: float = Field(gt=0)
+    ratio: float = Field(0.5, gt=0, lt=1)
+
+
 class MeshSpec(_Model):
-    """``mesh:`` one file, a list of files (one level each), or a generated family."""
+    """``mesh:`` one file, a list of files (one level each), or a generated family;
+    optionally tetrahedralized (the file or family is then a closed triangle surface)."""
 
     file: str | None = None
     files: list[str] | None = None
@@ -37,6 +46,9 @@ class MeshSpec(_Model):
     depth: float | None = None
     lloyd: int | None = Field(None, ge=0)
     cap: float | None = None
+    core: float | None = Field(None, gt=0, lt=1)
+    perturb: float | None = Field(None, ge=0, lt=0.5)
+    tetrahedralize: TetSpec | None = None
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -45,8 +57,13 @@ class MeshSpec(_Model):
             raise ValueError("give exactly one of file, files or generate" + (f" (got {', '.join(given)})" if given else ""))
         if self.files is not None and not self.files:
             raise ValueError("files: the list is empty")
+        if self.tetrahedralize is not None and self.files is not None:
+            raise ValueError("tetrahedralize takes one surface (file or generate), not files")
+        if self.file is not None and self.levels > 1 and self.tetrahedralize is None:
+            raise ValueError("levels > 1 needs files, generate or tetrahedralize (one file is one level)")
         if self.generate is None:
-            extra = [k for k in ("domain", "cells", "n", "jitter", "depth", "lloyd", "cap") if getattr(self, k) is not None]
+            extra = [k for k in ("domain", "cells", "n", "jitter", "depth", "lloyd", "cap", "core", "perturb")
+                     if getattr(self, k) is not None]
             if extra:
                 raise ValueError(f"{extra[0]} only applies to generated meshes (mesh.generate)")
         return self

@@ -675,6 +675,97 @@ def tet_ball(n: int, core: float = 0.5) -> Mesh:
     return Mesh(_ball_map(t.points, core), cells=t.tets)
 
 
+def mixed_cube(n: int) -> Mesh:
+    """Unit cube of n³ grid cubes (n ≥ 3) filled with four kinds of cells: Kuhn tetrahedra
+    (6 per cube) where x < 1/3, pyramids (6 per cube, about its centre) where x > 2/3,
+    hexahedra in between, except that the cubes touching the tetrahedra have their quads
+    on that side split into the tetrahedra's triangles: general polyhedra of 7-8 faces.
+    The mesh is conforming."""
+    _check_n(n)
+    if n < 3:
+        raise MeshError(f"mixed_cube needs n >= 3 (three regions), got {n}")
+    idx = np.arange((n + 1) ** 3).reshape(n + 1, n + 1, n + 1)
+    pts = [_grid_points(n, 3)]
+    nextv = (n + 1) ** 3
+    region = lambda i: 0 if (i + 0.5) / n < 1 / 3 else (2 if (i + 0.5) / n > 2 / 3 else 1)  # noqa: E731
+    cells = []
+    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                v = [int(idx[i + a, j + b, k + c]) for a, b, c in corners]
+                r = region(i)
+                if r == 0:
+                    cells += _kuhn_tets(v)
+                elif r == 2:
+                    apex = nextv
+                    nextv += 1
+                    pts.append(((np.array([i, j, k]) + 0.5) / n)[None])
+                    cells += [[[v[q] for q in face]] + [[v[face[t]], v[face[(t + 1) % 4]], apex] for t in range(4)]
+                              for face in _HEX_FACES]
+                else:
+                    faces = []
+                    for fi, face in enumerate(_HEX_FACES):
+                        quad = [v[q] for q in face]
+                        if fi == 5 and i > 0 and region(i - 1) == 0:  # face x = i touches the tetrahedra
+                            faces += _kuhn_split(quad)
+                        else:
+                            faces.append(quad)
+                    cells.append(faces)
+    import warnings as _w
+
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")  # faces are oriented by Mesh
+        return Mesh(np.concatenate(pts), cells=cells)
+
+
+def _kuhn_split(quad):
+    """The two triangles of a grid quad along the diagonal through its smallest and largest
+    vertex index (the Kuhn tetrahedra cut every cube face that way)."""
+    lo = int(np.argmin(quad))
+    q = quad[lo:] + quad[:lo]  # q[0] smallest, q[2] the opposite (largest) corner
+    return [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+
+
+def _kuhn_tets(v):
+    """6 tetrahedra (as face lists) of a cube with corners v (VTK order) along its main
+    diagonal v[0]-v[6]."""
+    from itertools import permutations
+
+    pos = {(0, 0, 0): 0, (1, 0, 0): 1, (1, 1, 0): 2, (0, 1, 0): 3, (0, 0, 1): 4, (1, 0, 1): 5, (1, 1, 1): 6, (0, 1, 1): 7}
+    out = []
+    for perm in permutations(range(3)):
+        p = [0, 0, 0]
+        path = [tuple(p)]
+        for ax in perm:
+            p[ax] = 1
+            path.append(tuple(p))
+        t = [v[pos[c]] for c in path]
+        out.append([[t[0], t[1], t[2]], [t[0], t[1], t[3]], [t[0], t[2], t[3]], [t[1], t[2], t[3]]])
+    return out
+
+
+def torus_surface(n: int, major: float = 1.0, minor: float = 0.4) -> Mesh:
+    """Closed triangulated torus (genus 1) about the z axis: 3n x n grid quads in the
+    (around, tube) angles, each split in two (6 n² triangles)."""
+    _check_n(n)
+    if not 0 < minor < major:
+        raise MeshError(f"torus_surface: need 0 < minor < major, got minor={minor}, major={major}")
+    if n < 3:
+        raise MeshError(f"torus_surface needs n >= 3, got {n}")
+    nu, nv = 3 * n, n
+    u, v = np.meshgrid(np.arange(nu) * 2 * np.pi / nu, np.arange(nv) * 2 * np.pi / nv, indexing="ij")
+    rr = major + minor * np.cos(v)
+    pts = np.stack([rr * np.cos(u), rr * np.sin(u), minor * np.sin(v)], axis=-1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a = i * nv + j
+    b = ((i + 1) % nu) * nv + j
+    c = ((i + 1) % nu) * nv + (j + 1) % nv
+    d = i * nv + (j + 1) % nv
+    tri = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return Mesh(pts, faces=tri)
+
+
 def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
     """The same mesh with every interior vertex moved randomly by up to ``amount`` times
     the mean edge length per coordinate (faces become non-planar; boundary fixed)."""
@@ -688,6 +779,27 @@ def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
         loops, owner = mesh.cell_face_loops
         return Mesh(p, cells=CellLoops(loops, owner))
     return Mesh(p, faces=mesh.faces)
+
+
+def _peel_flat_tets(v, t, rel=1e-10):
+    """Remove the flat (zero-volume) tetrahedra fTetWild sometimes leaves on the boundary
+    (repeatedly, as peeling exposes others); flat ones inside the volume are an error."""
+    p = v[t]
+    vol = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])) / 6
+    longest = np.max([np.linalg.norm(p[:, i] - p[:, j], axis=1) for i in range(4) for j in range(i + 1, 4)], axis=0)
+    flat = vol < rel * longest**3
+    keep = np.ones(len(t), dtype=bool)
+    while flat[keep].any():
+        tt = t[keep]
+        f = np.sort(tt[:, [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]]].reshape(-1, 3), axis=1)
+        _, inv, cnt = unique_rows(f)
+        on_boundary = (cnt[inv].reshape(-1, 4) == 1).any(axis=1)
+        drop = flat[keep] & on_boundary
+        if not drop.any():
+            raise MeshError(f"tetrahedralize: fTetWild left {int(flat[keep].sum())} flat tetrahedra inside the volume; "
+                            "try a slightly different edge_length")
+        keep[np.flatnonzero(keep)[drop]] = False
+    return t[keep]
 
 
 def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: float = 0.05, **opts) -> Mesh:
@@ -717,12 +829,15 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
         pts, tri = surface
     pts = np.array(pts, dtype=np.float64, order="C")  # writable copies: nanobind refuses read-only arrays
     tri = np.array(tri, dtype=np.uint32, order="C")  # the compiled wrapper takes uint32 (its annotation says int32)
-    kw = {"edge_length_fac": edge_length_fac, "quiet": True} | opts
+    # simplify=False: keep the input surface (fTetWild would coarsen it otherwise);
+    # one thread: with several, fTetWild here sometimes returns a grossly over-refined mesh
+    kw = {"edge_length_fac": edge_length_fac, "quiet": True, "simplify": False, "num_threads": 1} | opts
     if edge_length is not None:
         kw["edge_length_abs"] = float(edge_length)
     v, t = pytetwild.tetrahedralize(pts, tri, **kw)
     if len(t) == 0:
         raise MeshError("tetrahedralize: fTetWild produced no tetrahedra (is the surface closed and non-degenerate?)")
+    t = _peel_flat_tets(v, np.asarray(t, dtype=np.int64))
     used = np.unique(t)
     remap = np.full(len(v), -1)
     remap[used] = np.arange(len(used))
@@ -736,5 +851,7 @@ FAMILIES.update({
     "truncated": ("unit_cube", 3, lambda n, seed, **o: truncated_cube(n, seed=seed, **o), lambda c: (c / 9) ** (1 / 3)),
     "truncated_octahedra": ("unit_cube", 3, lambda n, seed, **o: truncated_octahedra_cube(n, **o), lambda c: max(1.0, (c / 2) ** (1 / 3))),
     "ball_hexes": ("unit_ball", 3, lambda n, seed, **o: hex_ball(n, **o), lambda c: (c / 8) ** (1 / 3)),
+    "torus": ("torus", 2, lambda n, seed, **o: torus_surface(n, **o), lambda c: max(3.0, math.sqrt(c / 6))),
+    "mixed": ("unit_cube", 3, lambda n, seed, **o: mixed_cube(max(3, n), **o), lambda c: max(3.0, c ** (1 / 3))),
     "ball_tets": ("unit_ball", 3, lambda n, seed, **o: tet_ball(n, **o), lambda c: (c / 48) ** (1 / 3)),
 })

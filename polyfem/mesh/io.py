@@ -219,7 +219,10 @@ def _runs(keys):
 
 
 def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
-    """A ``meshio.Mesh`` of ``mesh``; cell order is kept, so cell_data rows match cells."""
+    """A ``meshio.Mesh`` of ``mesh`` with ``cell_data`` rows (one per cell) attached.
+
+    Polygons and tetrahedra keep the cell order; general polyhedra are grouped by vertex
+    count (the cell data follow them; a ``cell`` array holds the polyfem cell index)."""
     import meshio
 
     pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
@@ -231,9 +234,12 @@ def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
         else:
             loops, owner = mesh.cell_face_loops
             nv = mesh.cell_vertices.lengths
-            for k, a, b in _runs(nv):
+            # VTK_POLYHEDRON blocks by vertex count, in increasing count: meshio's reader
+            # regroups polyhedra that way, so this keeps its cell data aligned
+            order = np.argsort(nv, kind="stable")
+            for k, a, b in _runs(nv[order]):
                 cells = []
-                for c in range(a, b):
+                for c in order[a:b]:
                     lo, hi = mesh.cells.offsets[c], mesh.cells.offsets[c + 1]
                     cells.append([loops[j] for j in range(lo, hi)])
                 blocks.append((f"polyhedron{int(k)}", cells))
@@ -244,10 +250,15 @@ def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
             name = {3: "triangle", 4: "quad"}.get(int(k), "polygon")
             blocks.append((name, arr))
     cd = {}
-    for name, vals in (cell_data or {}).items():
+    perm = order if mesh.kind == "volume" and mesh.tets is None else np.arange(mesh.n_cells)
+    cell_data = dict(cell_data or {})
+    if mesh.kind == "volume" and mesh.tets is None:
+        cell_data.setdefault("cell", np.arange(mesh.n_cells))
+    for name, vals in cell_data.items():
         vals = np.asarray(vals)
         if len(vals) != mesh.n_cells:
             raise MeshError(f"cell_data[{name!r}] has {len(vals)} rows, the mesh has {mesh.n_cells} cells")
+        vals = vals[perm]
         runs = [(a, b) for _, a, b in _split_bounds(blocks)]
         cd[name] = [vals[a:b] for a, b in runs]
     pd = {}

@@ -30,7 +30,7 @@ def case(**kw):
         (case(output={"vtk": True}), r"output.vtk: unknown key; did you mean 'vtu'\?"),
         (case(element={"lambda": 1}), "needs a name"),
         ({"mesh": {"file": "a.obj"}}, "problem: required key is missing"),
-        (case(rhs_mode="lump"), r"rhs_mode: must be 'lumped' or 'consistent'"),
+        (case(rhs_mode="lump"), r"rhs_mode: must be 'lumped', 'consistent' or 'mass'"),
     ],
 )
 def test_errors_name_the_key_path(data, match):

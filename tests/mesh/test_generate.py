@@ -20,6 +20,9 @@ def test_every_family_by_level(family):
         assert np.allclose(a.bounding_box()[0], 0) and np.allclose(a.bounding_box()[1], 1)
     elif domain == "unit_cube":
         assert a.cell_volumes.sum() == pytest.approx(1.0)
+    elif domain == "torus":
+        assert len(b.boundary_vertices) == 0
+        assert a.face_areas.sum() < b.face_areas.sum() < 4 * np.pi**2 * 0.4
     elif domain == "unit_ball":
         assert np.allclose(np.linalg.norm(b.points[b.boundary_vertices], axis=1), 1.0)
         assert a.cell_volumes.sum() < b.cell_volumes.sum() < 4 / 3 * np.pi

@@ -158,3 +158,18 @@ def test_every_benchmark_mesh_loads(polylaplace):
             assert m.kind == "planar" and m.face_areas.sum() == pytest.approx(np.prod(hi - lo), rel=1e-2)
         else:
             assert m.kind == "surface" and len(m.boundary_vertices) == 0
+
+
+def test_polyhedra_of_mixed_vertex_counts_keep_their_cell_data(tmp_path):
+    """meshio regroups VTK polyhedra by vertex count: the cell data must follow."""
+    from polyfem.mesh.generate import mixed_cube
+
+    m = mixed_cube(3)  # tetrahedra (4 vertices), polyhedra (8), pyramids (5), in that order
+    vol = m.cell_volumes
+    write_mesh(tmp_path / "mixed.vtu", m, cell_data={"volume": vol})
+    r = meshio.read(tmp_path / "mixed.vtu")
+    ids = np.concatenate(r.cell_data["cell"]).astype(int)
+    assert sorted(ids) == list(range(m.n_cells))
+    assert np.allclose(np.concatenate(r.cell_data["volume"]), vol[ids])
+    nverts = [len(np.unique(np.concatenate(c))) for blk in r.cells for c in blk.data]
+    assert np.array_equal(nverts, m.cell_vertices.lengths[ids])
