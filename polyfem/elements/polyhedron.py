@@ -265,3 +265,43 @@ def volume_diamond_operators(mesh, method: str = "area"):
     np.add.at(md, nv + face, dvol / 3)
     M = (0.5 * (P.T @ sp.diags(md) @ P)).tocsr()
     return K, M, G, dvol, pts.mean(axis=1), face
+
+
+def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness"):
+    """Stiffness, consistent mass or gradient of polyhedral virtual refinement as sparse products:
+    the P1 operators of the refined tetrahedra (a, b, face point, cell point) over the nodes
+    vertices + face points + cell points, restricted by the prolongation: K = Pᵀ K_ref P,
+    M = Pᵀ M_ref P. Same matrices as the quadrature batches, without the dense (tets x
+    cell vertices) arrays, so that memory stays linear in the mesh size."""
+    import scipy.sparse as sp
+
+    from polyfem.assembly import scatter
+
+    vp = volume_virtual_points(mesh, method)
+    loops, owner = vp.loops, vp.owner
+    nv, nf, nc = mesh.n_vertices, mesh.n_faces, mesh.n_cells
+    a = loops.values
+    b = a[loops.next_index]
+    lrow = loops.row_of
+    cell = owner[lrow]
+    face = mesh.cells.values[lrow]  # the mesh face of every half-edge's loop
+    nodes = np.stack([a, b, nv + face, nv + nf + cell], axis=1)
+    X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
+    grad, vol = tet_gradients(X[nodes])
+    P = vp.P
+    if operator == "gradient":
+        from polyfem.assembly import GradientOperator
+
+        T = len(nodes)
+        rows = np.broadcast_to((np.arange(T)[:, None] * 3 + np.arange(3))[:, :, None], (T, 3, 4)).ravel()
+        cols = np.broadcast_to(nodes[:, None, :], (T, 3, 4)).ravel()
+        Gref = sp.coo_matrix((grad.ravel(), (rows, cols)), shape=(3 * T, nv + nf + nc)).tocsr()
+        # one point per refined tetrahedron: the gradient is constant there
+        return GradientOperator((Gref @ P).tocsr(), vol, X[nodes].mean(axis=1), cell, 3)
+    if operator == "stiffness":
+        local = np.einsum("m,mdi,mdj->mij", vol, grad, grad)
+    else:
+        local = vol[:, None, None] / 20.0 * (np.ones((4, 4)) + np.eye(4))
+    out = (P.T.tocsr() @ scatter([nodes], [local], nv + nf + nc) @ P).tocsr()
+    out.sum_duplicates()
+    return out

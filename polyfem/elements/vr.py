@@ -91,6 +91,27 @@ class VirtualRefinement(Element):
             return volume_vr_batches(mesh, self.params["virtual_vertex"])
         return [fan_batch(x, block, rows, w, mesh.dim) for rows, block, x, w in self._groups(mesh)]
 
+    def global_matrix(self, mesh, operator, lumped=False):
+        """Polyhedra: stiffness, mass and gradient as sparse products through the refined
+        tetrahedra (linear memory); elasticity and polygon meshes use the batches."""
+        if mesh.kind != "volume" or operator not in ("stiffness", "mass", "gradient"):
+            return None
+        from polyfem.elements.base import _CACHE
+        from polyfem.elements.polyhedron import volume_vr_operators
+
+        per_mesh = _CACHE.setdefault(mesh, {})
+        key = ("vr3d", operator) + self.key
+        if key not in per_mesh:
+            per_mesh[key] = volume_vr_operators(mesh, self.params["virtual_vertex"], operator)
+        if operator != "mass":
+            return per_mesh[key]
+        M = per_mesh[key]
+        if lumped:  # row-lumped Galerkin mass
+            import scipy.sparse as sp
+
+            return sp.diags(np.asarray(M.sum(axis=1)).ravel()).tocsr()
+        return M
+
     def local_stiffness(self, mesh):
         if mesh.kind == "volume":
             return None

@@ -516,7 +516,8 @@ def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
     from scipy.spatial import Voronoi
 
     cells = len(seeds)
-    vor = Voronoi(_mirror6(seeds))
+    allp = _mirror6(seeds)
+    vor = Voronoi(allp)
     own = np.asarray(vor.ridge_points)
     keep = np.flatnonzero((own < cells).any(axis=1))
     verts = np.clip(vor.vertices, 0.0, 1.0)
@@ -537,32 +538,40 @@ def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
     kept &= good[row]
     loops = Ragged(vals[kept], np.concatenate([[0], np.cumsum(counts[good])]))
     pairs = own[keep][good]
+    # orient every ridge loop from its first seed towards its second (Newell normal)
+    lv = verts[loops.values]
+    nrm = np.stack([np.bincount(loops.row_of, np.cross(lv, lv[loops.next_index])[:, d], minlength=len(loops))
+                    for d in range(3)], 1)
+    flip = np.einsum("rd,rd->r", nrm, allp[pairs[:, 1]] - allp[pairs[:, 0]]) < 0
+    fwd = loops.reversed_rows(flip)  # outward for pairs[:, 0]
+    bwd = fwd.reversed_rows(np.ones(len(fwd), dtype=bool))  # outward for pairs[:, 1]
     # every ridge is a face of each of its (one or two) own cells
     side = [np.flatnonzero(pairs[:, k] < cells) for k in (0, 1)]
-    face_rows = np.concatenate(side)
+    both = Ragged(np.concatenate([Mesh._subset(fwd, side[0]).values, Mesh._subset(bwd, side[1]).values]),
+                  np.concatenate([[0], np.cumsum(np.concatenate([fwd.lengths[side[0]], bwd.lengths[side[1]]]))]))
     owner = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
     order = np.argsort(owner, kind="stable")
-    face_rows, owner = face_rows[order], owner[order]
-    sub = Mesh._subset(loops, face_rows)
+    sub = Mesh._subset(both, order)
+    owner = owner[order]
     used = np.unique(sub.values)
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
-    import warnings as _w
-
-    with _w.catch_warnings():
-        _w.simplefilter("ignore")  # ridge loops come in either orientation: Mesh orients them
-        return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
+    return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
 
 
-def _mirror6(p):
+def _mirror6(p, band: float | None = None):
     """The seeds and their mirror images at the six sides of the unit cube (seeds on a side
-    are their own image: not repeated)."""
+    are their own image: not repeated). Only seeds within ``band`` of a side are mirrored
+    (default: 4 mean seed spacings), the others' cells cannot reach it."""
+    if band is None:
+        band = 4.0 * len(p) ** (-1 / 3)
     out = [p]
     for ax in range(3):
         for side in (0.0, 2.0):
-            q = p.copy()
+            near = np.abs(p[:, ax] - side / 2) < band
+            q = p[near].copy()
             q[:, ax] = side - q[:, ax]
-            out.append(q[np.abs(q[:, ax] - p[:, ax]) > 1e-12])
+            out.append(q[np.abs(q[:, ax] - p[near, ax]) > 1e-12])
     return np.concatenate(out)
 
 

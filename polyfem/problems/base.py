@@ -112,7 +112,11 @@ class LinearProblem:
         layout = el.layout(mesh)
         n = layout.n_dofs
         pos = layout.positions
-        batches = el.batches(mesh)
+        # the quadrature batches only when the load or the H1 error needs them (a family
+        # with a global gradient, e.g. on polyhedra, gives the H1 error without them)
+        need = self.rhs_mode == "consistent" or (
+            self.exact is not None and ("gradient" not in el.operators or el.global_matrix(mesh, "gradient") is None))
+        batches = el.batches(mesh) if need else []
         b = self._load(mesh, el, batches, layout, c)
         timings["assembly"] = time.perf_counter() - t0
 
@@ -295,6 +299,15 @@ class LinearProblem:
         except PolyfemError:  # a family without a consistent mass
             pass
         grads = self.exact_gradients(mesh)
+        op = el.global_matrix(mesh, "gradient") if "gradient" in el.operators else None
+        if op is not None and op.G.shape[1] == U.shape[0]:
+            total = 0.0
+            for i, gi in enumerate(grads):
+                gh = (op.G @ U[:, i]).reshape(-1, op.dim)
+                gx = np.stack([ex.evaluate(gc, op.points, key="exact gradient") for gc in gi], axis=1)
+                total += float(op.weights @ ((gh - gx[:, : op.dim]) ** 2).sum(axis=1))
+            out["h1"] = float(np.sqrt(total))
+            return out
         total = 0.0
         have = True
         for bt in batches:

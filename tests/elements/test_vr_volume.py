@@ -61,3 +61,26 @@ def test_poisson_converges_on_hexes():
     assert e[1] / e[2] > 3.4  # rate ~2 in the nodal error
     h1 = [p.solve(hex_cube(n, jitter=0.15, seed=n), "vr").errors["h1"] for n in (4, 8, 16)]
     assert h1[1] / h1[2] == pytest.approx(2.0, abs=0.15)  # rate 1 in H1 on non-planar faces
+
+
+def test_sparse_product_operators_equal_the_batches():
+    """Stiffness, mass and gradient of polyhedral vr come from Pᵀ (P1 of the refined tets) P;
+    they must equal the quadrature batches (which elasticity still uses)."""
+    from polyfem.assembly import scatter, stiffness_blocks
+    from polyfem.elements.base import get_element
+    from polyfem.mesh.generate import perturb, voronoi_cube
+
+    m = perturb(voronoi_cube(60, seed=2), 0.1, seed=1)
+    el = get_element("vr")
+    bs = el.batches(m)
+    n = m.n_vertices
+    Kb = scatter([b.dofs for b in bs], [stiffness_blocks(b) for b in bs], n)
+    Mb = scatter([b.dofs for b in bs], [np.einsum("mr,mri,mrj->mij", b.vweights, b.values, b.values) for b in bs], n)
+    K, M = polyfem.stiffness(m, el), polyfem.mass(m, el)
+    assert abs(K - Kb).max() < 1e-10 * abs(Kb).max()  # round-off of tiny refined tets
+    assert abs(M - Mb).max() < 1e-10 * abs(Mb).max()
+    assert np.allclose(polyfem.mass(m, el, lumped=True).diagonal(), np.asarray(Mb.sum(axis=1)).ravel())
+    G, W = polyfem.gradient(m, el)
+    assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
+    u = m.points @ np.array([0.5, -1.0, 2.0])
+    assert np.allclose((G @ u).reshape(-1, 3), [0.5, -1.0, 2.0])
