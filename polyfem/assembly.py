@@ -234,9 +234,14 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **param
     The material is E and nu, or the Lamé parameters lmbda and mu.
     """
     lam, m_ = lame_parameters(E, nu, lmbda, mu)
-    el, batches, n = _prepare(mesh, element, "elasticity", params)
     if mesh.kind == "surface":
         raise ElementError("elasticity is defined on planar (plane strain) and volume meshes, not on surfaces")
+    el = get_element(element, **params)
+    el.check(mesh, "elasticity")
+    op = el.global_matrix(mesh, "gradient")
+    if op is not None:  # a family with a global gradient (polyhedral vr and diamond)
+        return elasticity_from_gradient(op, lam, m_)
+    el, batches, n = _prepare(mesh, element, "elasticity", params)
     d = mesh.dim
     dofs, blocks = [], []
     for b in batches:
@@ -245,6 +250,27 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **param
         dofs.append((b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1))
         blocks.append(elasticity_blocks(b, lam, m_))
     return scatter(dofs, blocks, n * d)
+
+
+def elasticity_from_gradient(op: GradientOperator, lmbda: float, mu: float) -> sp.csr_matrix:
+    """Elasticity from a gradient operator, DoFs interleaved: with H = ∇u at the points
+    (H_ic = ∂_c u_i), K = Σ_q w_q [λ (tr H)² + μ (H:H + H:Hᵀ)] (the form of
+    :func:`elasticity_blocks`)."""
+    d = op.dim
+    # B maps interleaved u to H: row (q·d + c)·d + i, from G's row q·d + c and component i
+    B = sp.kron(op.G, sp.identity(d), format="csr")
+    nq = len(op.weights)
+    w = np.repeat(op.weights, d * d)
+    # S swaps (c, i) -> (i, c) within every point's d x d block
+    q, c, i = np.meshgrid(np.arange(nq), np.arange(d), np.arange(d), indexing="ij")
+    S = sp.coo_matrix((np.ones(nq * d * d), (((q * d + c) * d + i).ravel(), ((q * d + i) * d + c).ravel())),
+                      shape=(nq * d * d, nq * d * d)).tocsr()
+    diag = ((np.arange(nq)[:, None] * d + np.arange(d)) * d + np.arange(d)).ravel()  # rows with c == i
+    Dv = sp.coo_matrix((np.ones(nq * d), (np.repeat(np.arange(nq), d), diag)), shape=(nq, nq * d * d)).tocsr() @ B
+    Wb = sp.diags(w)
+    Bt = B.T.tocsr()
+    K = mu * (Bt @ Wb @ B + Bt @ Wb @ (S @ B)) + lmbda * (Dv.T @ sp.diags(op.weights) @ Dv)
+    return K.tocsr()
 
 
 def dof_positions(mesh, element="p1", **params) -> np.ndarray:

@@ -179,10 +179,6 @@ class Diamond(Element):
             return None
         return diamond_batches(mesh, self.params["virtual_vertex"], full=False)
 
-    def check(self, mesh, operator):
-        super().check(mesh, operator)
-        if mesh.kind == "volume" and operator == "elasticity":
-            raise ElementError("element 'diamond' has no elasticity on volume meshes yet (stiffness, mass, gradient)")
 
     def _volume_check(self, mesh):
         if self.params["virtual_vertex"] != "area":

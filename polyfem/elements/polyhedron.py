@@ -90,8 +90,11 @@ class VolumePoints:
         sig = np.stack([cv.lengths, ntet, nfc], 1)
         self.groups = []
         cell_rows, cell_cols, cell_vals = [], [], []
-        for kc, T, nf in np.unique(sig, axis=0):
-            cells = np.flatnonzero((sig[:, 0] == kc) & (sig[:, 1] == T) & (sig[:, 2] == nf))
+        usig, ginv = np.unique(sig, axis=0, return_inverse=True)
+        gorder = np.argsort(ginv.ravel(), kind="stable")
+        gstart = np.concatenate([[0], np.cumsum(np.bincount(ginv.ravel(), minlength=len(usig)))])
+        for g_i, (kc, T, nf) in enumerate(usig):
+            cells = gorder[gstart[g_i]:gstart[g_i + 1]]  # one sort for all groups: linear in the mesh
             m = len(cells)
             li = mesh.cells.offsets[cells][:, None] + np.arange(nf)  # (m, nf) the cells' loops
             face_rows = np.zeros((m, nf, kc))

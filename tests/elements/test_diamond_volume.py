@@ -34,9 +34,30 @@ def test_poisson_converges_on_hexes():
     assert e[0] > e[1] > e[2] and e[1] / e[2] > 2.8
 
 
+def test_volume_elasticity():
+    """From the diamond gradient: symmetric, PSD, kernel = the 6 rigid motions; linear
+    displacements are reproduced and the error converges."""
+    from polyfem import expressions as ex
+    from polyfem.mesh.generate import perturb, voronoi_cube
+    from polyfem.problems import BoundaryPart, Elasticity
+
+    m = perturb(voronoi_cube(30, seed=3), 0.1, seed=2)
+    K = polyfem.elasticity(m, "diamond", E=1.0, nu=0.3).toarray()
+    ev = np.linalg.eigvalsh(K)
+    assert abs(K - K.T).max() < 1e-12 * abs(K).max()
+    assert ev[0] > -1e-10 * ev[-1] and np.sum(ev < 1e-9 * ev[-1]) == 6
+    left = [BoundaryPart(ex.parse("x < 1e-9", "w"))]
+    # the patch test on planar faces (with non-planar faces the polyhedral diamond loses
+    # linear precision, also for the Laplacian: its gradient stays exact, the weights do not)
+    lin = Elasticity(exact=["0.01*x + 0.02*y - 0.01*z", "-0.03*x + 0.01*y", "0.02*z - 0.01*x"], E=2.0, nu=0.3,
+                     dirichlet="all").solve(voronoi_cube(30, seed=3), "diamond")
+    assert lin.errors["max"] < 1e-10
+    p = Elasticity(exact=["0.1*y*z", "0.05*x*x", "0.02*sin(y)*x"], lmbda=1.0, mu=0.5, dirichlet=left)
+    e = [p.solve(hex_cube(n), "diamond").errors for n in (4, 8)]
+    assert e[1]["rmse"] < e[0]["rmse"] / 2.5 and e[1]["h1"] < e[0]["h1"] / 1.7
+
+
 def test_unsupported_volume_options_are_named():
-    with pytest.raises(polyfem.ElementError, match="no elasticity on volume meshes"):
-        polyfem.elasticity(hex_cube(1), "diamond", E=1, nu=0.3)
     with pytest.raises(polyfem.ElementError, match="virtual_vertex: area only"):
         polyfem.stiffness(hex_cube(1), "diamond", virtual_vertex="trace")
 
