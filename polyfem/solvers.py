@@ -1,7 +1,8 @@
 """Linear solvers for symmetric positive definite systems, chosen by name or ``auto``.
 
 - ``cholmod``: sparse Cholesky of scikit-sparse (needs Debian's libsuitesparse-dev);
-- ``amg``: conjugate gradients preconditioned by pyamg smoothed aggregation (the fast
+- ``amg``: conjugate gradients preconditioned by pyamg: classical Ruge–Stüben AMG for
+  scalar problems, smoothed aggregation with the rigid motions for elasticity (the fast
   choice for large 3D problems);
 - ``superlu``: scipy's sparse LU, always available.
 
@@ -57,7 +58,12 @@ def _superlu(A, b, tol, **kw):
 def _amg(A, b, tol, near_null=None, maxiter=2000, **kw):
     import pyamg
 
-    ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500)
+    if near_null is None:
+        # scalar problems: classical (Ruge-Stüben) AMG; on polyhedral operators with ~70
+        # entries per row it needs ~20 CG iterations where smoothed aggregation needs ~150
+        ml = pyamg.ruge_stuben_solver(A, max_coarse=500)
+    else:  # elasticity: smoothed aggregation with the rigid motions as near-null space
+        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500)
     its = []
     x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=ml.aspreconditioner(), callback=lambda xk: its.append(1))
     if flag != 0:
