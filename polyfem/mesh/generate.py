@@ -805,8 +805,8 @@ def _peel_flat_tets(v, t, rel=1e-10):
         on_boundary = (cnt[inv].reshape(-1, 4) == 1).any(axis=1)
         drop = flat[keep] & on_boundary
         if not drop.any():
-            raise MeshError(f"tetrahedralize: fTetWild left {int(flat[keep].sum())} flat tetrahedra inside the volume; "
-                            "try a slightly different edge_length")
+            raise MeshError(f"tetrahedralize: fTetWild left {int(flat[keep].sum())} flat tetrahedra inside the volume "
+                            "(after 4 attempts with edge lengths 3 % apart); try another edge_length")
         keep[np.flatnonzero(keep)[drop]] = False
     return t[keep]
 
@@ -843,10 +843,21 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
     kw = {"edge_length_fac": edge_length_fac, "quiet": True, "simplify": False, "num_threads": 1} | opts
     if edge_length is not None:
         kw["edge_length_abs"] = float(edge_length)
-    v, t = pytetwild.tetrahedralize(pts, tri, **kw)
-    if len(t) == 0:
-        raise MeshError("tetrahedralize: fTetWild produced no tetrahedra (is the surface closed and non-degenerate?)")
-    t = _peel_flat_tets(v, np.asarray(t, dtype=np.int64))
+    for attempt in range(4):
+        v, t = pytetwild.tetrahedralize(pts, tri, **kw)
+        if len(t) == 0:
+            raise MeshError("tetrahedralize: fTetWild produced no tetrahedra (is the surface closed and non-degenerate?)")
+        try:
+            t = _peel_flat_tets(v, np.asarray(t, dtype=np.int64))
+            break
+        except MeshError:
+            if attempt == 3:
+                raise
+            # fTetWild occasionally leaves a flat tetrahedron inside: retry, nudging the size
+            if "edge_length_abs" in kw:
+                kw["edge_length_abs"] *= 0.97
+            else:
+                kw["edge_length_fac"] *= 0.97
     used = np.unique(t)
     remap = np.full(len(v), -1)
     remap[used] = np.arange(len(used))
