@@ -292,6 +292,9 @@ def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness")
     X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
     grad, vol = tet_gradients(X[nodes])
     P = vp.P
+    if operator == "lumped":
+        # row sums of Pᵀ M_ref P = Pᵀ (M_ref 1), as P reproduces constants; M_ref 1 = vol/4 per corner
+        return P.T @ np.bincount(nodes.ravel(), np.repeat(vol / 4.0, 4), minlength=nv + nf + nc)
     if operator == "gradient":
         from polyfem.assembly import GradientOperator
 

@@ -100,6 +100,13 @@ class VirtualRefinement(Element):
         from polyfem.elements.polyhedron import volume_vr_operators
 
         per_mesh = _CACHE.setdefault(mesh, {})
+        if operator == "mass" and lumped:  # row-lumped Galerkin mass, without the consistent one
+            key = ("vr3d", "lumped") + self.key
+            if key not in per_mesh:
+                import scipy.sparse as sp
+
+                per_mesh[key] = sp.diags(volume_vr_operators(mesh, self.params["virtual_vertex"], "lumped")).tocsr()
+            return per_mesh[key]
         key = ("vr3d", operator) + self.key
         if key not in per_mesh:
             per_mesh[key] = volume_vr_operators(mesh, self.params["virtual_vertex"], operator)
