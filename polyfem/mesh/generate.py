@@ -790,9 +790,10 @@ def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
     return Mesh(p, faces=mesh.faces)
 
 
-def _peel_flat_tets(v, t, rel=1e-10):
-    """Remove the flat (zero-volume) tetrahedra fTetWild sometimes leaves on the boundary
-    (repeatedly, as peeling exposes others); flat ones inside the volume are an error."""
+def _peel_flat_tets(v, t, rel=1e-3):
+    """Remove the (nearly) flat tetrahedra fTetWild sometimes leaves on the boundary
+    (volume < ``rel`` · longest edge³; its optimized tets are above 1e-2, a regular one is
+    0.118), repeatedly, as peeling exposes others; flat ones inside are an error."""
     p = v[t]
     vol = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])) / 6
     longest = np.max([np.linalg.norm(p[:, i] - p[:, j], axis=1) for i in range(4) for j in range(i + 1, 4)], axis=0)
