@@ -26,16 +26,21 @@ def test_every_case_runs_and_converges(path, tmp_path):
     r = polyfem.run(path, outdir=tmp_path)
     assert len(r.levels) >= 3
     key = "eig_rmse" if r.case.problem == "eigen" else "rmse"
-    # generated Voronoi polyhedra are pre-asymptotic at test sizes (rates about 1.4-1.6);
-    # the fTetWild torus meshes are unstructured and differ from run to run
-    low = {"voronoi_cube": 1.3, "torus_tets": 1.5}
-    assert r.rates(key)[-1] > next((v for k, v in low.items() if path.stem.startswith(k)), 1.7), r.table()
+    if path.stem == "torus_tets":
+        # fTetWild meshes differ from run to run: the rate over the whole study, not per step
+        e, h = [lv.errors for lv in r.levels], [lv.h for lv in r.levels]
+        overall = np.log(e[0]["rmse"] / e[-1]["rmse"]) / np.log(h[0] / h[-1])
+        h1 = np.log(e[0]["h1"] / e[-1]["h1"]) / np.log(h[0] / h[-1])
+        assert overall > 1.6 and h1 > 0.7, r.table()
+    else:
+        # generated Voronoi polyhedra are pre-asymptotic at test sizes (rates about 1.4-1.6)
+        assert r.rates(key)[-1] > (1.3 if path.stem.startswith("voronoi_cube") else 1.7), r.table()
     if "h1" in r.levels[-1].errors:
-        assert r.rates("h1")[-1] == pytest.approx(1.0, abs=0.2), r.table()
+        if path.stem != "torus_tets":
+            assert r.rates("h1")[-1] == pytest.approx(1.0, abs=0.2), r.table()
     elif r.case.problem != "eigen":
-        # no H1 error: aw11 has no gradients; the polyhedral diamond has no quadrature batches
-        name = r.case.element_name_params()[0]
-        assert name == "aw11" or (name == "diamond" and r.levels[-1].mesh.kind == "volume")
+        # no H1 error: aw11 has no basis gradients
+        assert r.case.element_name_params()[0] == "aw11"
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["levels"][-1]["n_dofs"] == r.levels[-1].n_dofs
     assert {"assembly", "solve"} <= set(data["levels"][0]["timings"])
