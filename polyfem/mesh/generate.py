@@ -844,8 +844,13 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
     kw = {"edge_length_fac": edge_length_fac, "quiet": True, "simplify": False, "num_threads": 1} | opts
     if edge_length is not None:
         kw["edge_length_abs"] = float(edge_length)
+    import contextlib
+    import tempfile
+
     for attempt in range(4):
-        v, t = pytetwild.tetrahedralize(pts, tri, **kw)
+        # fTetWild writes a scratch file (__tracked_surface.stl) to the working directory
+        with tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch):
+            v, t = pytetwild.tetrahedralize(pts, tri, **kw)
         if len(t) == 0:
             raise MeshError("tetrahedralize: fTetWild produced no tetrahedra (is the surface closed and non-degenerate?)")
         try:
