@@ -30,7 +30,6 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from polyfem.elements.base import Batch
-from polyfem.mesh.ragged import Ragged
 
 # positive 14-point degree-5 rule on the reference tetrahedron (weights sum to 1)
 _A1, _A2, _B3 = 0.3108859192633006, 0.0927352503108912, 0.0455037041256496
@@ -67,7 +66,6 @@ def _face_samples(mesh, params):
     from polyfem.elements.harmonic import harmonic_local
 
     faces = mesh.faces
-    nf = len(faces)
     q_of = 6 * faces.lengths  # one degree-4 triangle rule per fan triangle (no subdivision)
     soff = np.concatenate([[0], np.cumsum(q_of)])
     e_of = q_of * faces.lengths
@@ -223,7 +221,7 @@ class _Owned:
 
 def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int) -> Batch:
     """Fit the basis of ``cells`` (all with k vertices) and evaluate it at their quadrature points."""
-    m, nc = len(cells), mesh.n_cells
+    m = len(cells)
     c0, R = fl.centre[cells], fl.radius[cells]
     cv = fl.cv
     dofs = cv.values[cv.offsets[cells][:, None] + np.arange(k)]
