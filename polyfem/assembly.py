@@ -145,13 +145,29 @@ class GradientOperator:
     ``q·d + c`` is component c at point q); ``weights`` (nq,) the quadrature weights;
     ``points`` (nq, D) the points; ``cells`` (nq,) the cell of each point. ``W`` is the
     diagonal weight matrix on the rows of G, so that K = Gᵀ W G. Unpacks as ``G, W``.
+    A family may give ``matvec`` (u -> G u without the matrix) and ``build`` (the matrix,
+    formed on first use of ``G``) instead of the matrix itself: on large polyhedral meshes G
+    has hundreds of entries per cell.
     """
 
-    G: sp.csr_matrix
+    matrix: sp.csr_matrix | None
     weights: np.ndarray
     points: np.ndarray
     cells: np.ndarray
     dim: int
+    matvec: object = None
+    build: object = None
+    n_dofs: int | None = None
+
+    @property
+    def G(self) -> sp.csr_matrix:
+        if self.matrix is None:
+            self.matrix = self.build()
+        return self.matrix
+
+    @property
+    def n_cols(self) -> int:
+        return self.matrix.shape[1] if self.matrix is not None else self.n_dofs
 
     @property
     def W(self) -> sp.dia_matrix:
@@ -163,6 +179,8 @@ class GradientOperator:
 
     def apply(self, u: np.ndarray) -> np.ndarray:
         """(nq, d) gradient of the DoF vector ``u`` at the quadrature points."""
+        if self.matrix is None and self.matvec is not None:
+            return np.asarray(self.matvec(u)).reshape(-1, self.dim)
         return (self.G @ u).reshape(-1, self.dim)
 
 

@@ -31,11 +31,19 @@ def cell_anchor_vertices(mesh) -> np.ndarray:
 
 
 def _loop_face_weights(mesh, loops: Ragged, method: str) -> np.ndarray:
-    """Weights of every cell-face loop's virtual point, aligned with ``loops.values``."""
-    w = np.zeros(len(loops.values))
-    for k, (rows, block) in loops.groups().items():
-        w[loops.offsets[rows][:, None] + np.arange(k)] = virtual_vertex_weights(mesh.points[block], method)
-    return w
+    """Weights of every cell-face loop's virtual point, aligned with ``loops.values``: computed
+    once per mesh face (the weights of a corner do not depend on the loop's orientation) and
+    mapped to the two loops of an interior face, so that both cells share the face point."""
+    f = mesh.faces
+    wf = np.zeros(len(f.values))
+    for k, (rows, block) in f.groups().items():
+        for s in range(0, len(rows), 20_000):  # chunks: cache-sized temporaries
+            wf[f.offsets[rows[s:s + 20_000]][:, None] + np.arange(k)] = virtual_vertex_weights(
+                mesh.points[block[s:s + 20_000]], method)
+    face = mesh.cells.values[loops.row_of]
+    j = loops.position
+    rev = (mesh.cell_face_signs < 0)[loops.row_of]  # the loops reversed against the stored face
+    return wf[f.offsets[face] + np.where(rev, loops.lengths[loops.row_of] - 1 - j, j)]
 
 
 def anchored_affine_weights(X: np.ndarray, p: np.ndarray, anchor: np.ndarray) -> np.ndarray:
@@ -73,22 +81,34 @@ class VolumePoints:
                                       for i in range(3)], 1)
         cv = mesh.cell_vertices  # sorted vertices per cell
         self.keys = keys = cv.row_of * nv + cv.values
-        cell_of = owner[loops.row_of]
+        # flat position in the cell vertex lists of every loop entry
+        self.pa = pa_all = np.searchsorted(keys, owner[loops.row_of] * nv + loops.values)
         ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=ncell) for i in range(3)], 1) / cv.lengths[:, None]
-        A, B, F = X[loops.values] - ref[cell_of], X[loops.values[loops.next_index]] - ref[cell_of], pf[loops.row_of] - ref[cell_of]
-        # tet volume as a function of the cell point: det(A − C, B − C, F − C)/6 = α + β·C
-        alpha = np.einsum("ij,ij->i", A, np.cross(B, F)) / 6.0
-        beta = -(np.cross(A, B) + np.cross(B, F) + np.cross(F, A)) / 6.0
+        # tet volume as a function of the cell point: det(A − C, B − C, F − C)/6 = α + β·C; the
+        # normal equations Q C = rhs of Σ (α + β·C)² per cell, accumulated chunk by chunk
         Q = np.zeros((ncell, 3, 3))
-        np.add.at(Q, cell_of, np.einsum("ti,tj->tij", beta, beta))
-        rhs = -np.stack([np.bincount(cell_of, alpha * beta[:, i], minlength=ncell) for i in range(3)], 1)
+        rhs = np.zeros((ncell, 3))
+        for c0, c1, h0, h1 in _cell_chunks(mesh, loops):
+            lrow = loops.row_of[h0:h1]
+            cell_of = owner[lrow]
+            a = loops.values[h0:h1]
+            r = ref[cell_of]
+            A, B, F = X[a] - r, X[a[loops.next_index[h0:h1] - h0]] - r, pf[lrow] - r
+            BF = np.cross(B, F)
+            alpha = np.einsum("ij,ij->i", A, BF) / 6.0
+            beta = -(np.cross(A, B) + BF + np.cross(F, A)) / 6.0
+            starts = np.flatnonzero(np.r_[True, cell_of[1:] != cell_of[:-1]])  # cells are contiguous
+            cs = cell_of[starts]
+            Q[cs] = np.add.reduceat(beta[:, :, None] * beta[:, None, :], starts, axis=0)
+            rhs[cs] = -np.add.reduceat(alpha[:, None] * beta, starts, axis=0)
         C = np.linalg.solve(Q, rhs[..., None])[..., 0]
         self.cell_points = ref + C
         anchors = cell_anchor_vertices(mesh)
-        ntet = np.bincount(cell_of, minlength=ncell)
+        ntet = np.bincount(owner, loops.lengths, minlength=ncell).astype(np.int64)
         nfc = mesh.cells.lengths
         sig = np.stack([cv.lengths, ntet, nfc], 1)
         self.groups = []
+        self.wc = np.zeros(len(cv.values))  # cell weights over the sorted cell vertex lists
         cell_rows, cell_cols, cell_vals = [], [], []
         usig, ginv = np.unique(sig, axis=0, return_inverse=True)
         gorder = np.argsort(ginv.ravel(), kind="stable")
@@ -102,7 +122,7 @@ class VolumePoints:
             for j in range(int(ln.max())):  # over the positions of a face loop
                 has = j < ln
                 pos = np.where(has, lo + j, 0)
-                col = np.searchsorted(keys, cells[:, None] * nv + loops.values[pos]) - cv.offsets[cells][:, None]
+                col = pa_all[pos] - cv.offsets[cells][:, None]
                 mi, fi = np.nonzero(has)
                 face_rows[mi, fi, col[has]] += wf[pos[has]]
             verts = cv.values[cv.offsets[cells][:, None] + np.arange(kc)]
@@ -110,6 +130,7 @@ class VolumePoints:
             anchor_col = nf + np.searchsorted(keys, cells * nv + anchors[cells]) - cv.offsets[cells]
             w_all = anchored_affine_weights(pts_all, C[cells], anchor_col)
             wc = np.einsum("mf,mfk->mk", w_all[:, :nf], face_rows) + w_all[:, nf:]
+            self.wc[cv.offsets[cells][:, None] + np.arange(kc)] = wc
             self.groups.append({"cells": cells, "kc": int(kc), "T": int(T), "nf": int(nf), "verts": verts,
                                 "face_rows": face_rows, "wc": wc})
             cell_rows.append(np.repeat(cells, kc))
@@ -270,44 +291,197 @@ def volume_diamond_operators(mesh, method: str = "area"):
     return K, M, G, dvol, pts.mean(axis=1), face
 
 
-def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness"):
-    """Stiffness, consistent mass or gradient of polyhedral virtual refinement as sparse products:
-    the P1 operators of the refined tetrahedra (a, b, face point, cell point) over the nodes
-    vertices + face points + cell points, restricted by the prolongation: K = Pᵀ K_ref P,
-    M = Pᵀ M_ref P. Same matrices as the quadrature batches, without the dense (tets x
-    cell vertices) arrays, so that memory stays linear in the mesh size."""
+# refined tetrahedra per chunk: the temporaries of a chunk (a few MB) are reused from malloc's
+# pools; whole-mesh temporaries of 10⁷ rows are fresh mappings, and their page faults cost
+# more than the arithmetic (10× slower per cell at 10⁵ cells on this class of machine)
+CHUNK = 150_000
+
+
+def _cell_chunks(mesh, loops, target: int | None = None):
+    """Contiguous cell ranges (c0, c1) and their half-edge ranges (h0, h1), about ``target``
+    refined tetrahedra each (one per half-edge of the cell-face loops, cell-major)."""
+    target = target or CHUNK
+    he = loops.offsets[mesh.cells.offsets]
+    cuts = np.unique(np.concatenate([[0], np.searchsorted(he, np.arange(target, he[-1], target)), [mesh.n_cells]]))
+    for c0, c1 in zip(cuts[:-1], cuts[1:]):
+        yield int(c0), int(c1), int(he[c0]), int(he[c1])
+
+
+class _Chunk:
+    """The refined tetrahedra (a, b, face point, cell point) of the half-edges h0:h1."""
+
+    def __init__(self, mesh, vp: "VolumePoints", c0, c1, h0, h1):
+        loops = vp.loops
+        self.c0, self.c1, self.h0, self.h1 = c0, c1, h0, h1
+        self.a = loops.values[h0:h1]
+        self.nxt = loops.next_index[h0:h1] - h0
+        self.lrow = loops.row_of[h0:h1]
+        self.cell = vp.owner[self.lrow]
+        self.corners = np.stack([mesh.points[self.a], mesh.points[self.a[self.nxt]], vp.pf_loop[self.lrow],
+                                 vp.cell_points[self.cell]], axis=1)
+
+    def nodes(self, mesh):
+        """(T, 4) indices in the refined node space: vertices, face points, cell points."""
+        nv, nf = mesh.n_vertices, mesh.n_faces
+        return np.stack([self.a, self.a[self.nxt], nv + mesh.cells.values[self.lrow], nv + nf + self.cell], axis=1)
+
+    def volumes(self):
+        x = self.corners
+        return np.abs(np.einsum("ij,ij->i", x[:, 1] - x[:, 0], np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))) / 6.0
+
+
+def _pairs(ch: _Chunk, operator: str) -> np.ndarray:
+    """(T, 4, 4) local P1 blocks of the chunk's tetrahedra: stiffness or consistent mass."""
+    if operator == "stiffness":
+        # S_pq = n_p·n_q / (36 V) with n_p the doubled area vector of the face opposite p
+        x = np.moveaxis(ch.corners, 0, -1)  # (4, 3, T): components contiguous
+        e1, e2, e3 = x[1] - x[0], x[2] - x[0], x[3] - x[0]
+        n1, n2, n3 = _cross3(e2, e3), _cross3(e3, e1), _cross3(e1, e2)
+        det = (e1 * n1).sum(axis=0)
+        n = np.stack([-(n1 + n2 + n3), n1, n2, n3])  # (4, 3, T), = det · gradients
+        S = np.einsum("pdt,qdt->tpq", n, n) / (6.0 * np.abs(det))[:, None, None]
+        return S
+    return ch.volumes()[:, None, None] / 20.0 * (np.ones((4, 4)) + np.eye(4))
+
+
+def _cross3(a, b):
+    """Cross product of (3, T) arrays (components first: contiguous, no temporaries of np.cross)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _condense_chunk(mesh, vp, ch: _Chunk, S: np.ndarray, boff, L, rows, cols):
+    """Pᵀ A_ref P restricted to the cells c0:c1, written to their slice of the flat cell
+    blocks (L, rows, cols); see :func:`_condensed`."""
+    loops, owner = vp.loops, vp.owner
+    cv = mesh.cell_vertices
+    kc, cvo = cv.lengths, cv.offsets
+    nv = mesh.n_vertices
+    c0, c1, h0, h1 = ch.c0, ch.c1, ch.h0, ch.h1
+    b0 = boff[c0]
+    pa = vp.pa[h0:h1]  # flat positions in the cell vertex lists
+    pb = pa[ch.nxt]
+    la, lb = pa - cvo[ch.cell], pb - cvo[ch.cell]
+    kcell, base = kc[ch.cell], boff[ch.cell] - b0
+    Lc = np.zeros(boff[c1] - b0)
+    # (i) the edge terms between vertices; np.add.at is fast on these cell-local indices
+    loc = (la, lb)
+    for p in (0, 1):
+        for q_ in (0, 1):
+            np.add.at(Lc, base + loc[p] * kcell + loc[q_], S[:, p, q_])
+    # (ii) the face terms, per loop length
+    l0, l1 = mesh.cells.offsets[c0], mesh.cells.offsets[c1]
+    wf = vp.wf[h0:h1]
+    q = S[:, 0, 2] + np.bincount(ch.nxt, S[:, 1, 2], minlength=h1 - h0)
+    sff = np.bincount(ch.lrow - l0, S[:, 2, 2], minlength=l1 - l0)
+    scf = np.bincount(ch.lrow - l0, S[:, 2, 3], minlength=l1 - l0)
+    lens, offs = loops.lengths[l0:l1], loops.offsets[l0:l1] - h0
+    for n in np.unique(lens):
+        r = np.flatnonzero(lens == n)
+        pos = offs[r][:, None] + np.arange(n)
+        c = owner[l0 + r]
+        loc = pa[pos] - cvo[c][:, None]
+        wl, ql = wf[pos], q[pos]
+        blk = sff[r][:, None, None] * wl[:, :, None] * wl[:, None, :] + wl[:, :, None] * ql[:, None, :] + \
+            ql[:, :, None] * wl[:, None, :]
+        np.add.at(Lc, ((boff[c] - b0)[:, None, None] + loc[:, :, None] * kc[c][:, None, None] + loc[:, None, :]).ravel(),
+                  blk.ravel())
+    # (iii) the rank-two cell term, per vertex count
+    f0, f1 = cvo[c0], cvo[c1]
+    h = np.bincount(np.concatenate([pa, pb, pa]) - f0, np.concatenate([S[:, 0, 3], S[:, 1, 3], scf[ch.lrow - l0] * wf]),
+                    minlength=f1 - f0)
+    wc = vp.wc[f0:f1]
+    h += 0.5 * np.bincount(ch.cell - c0, S[:, 3, 3], minlength=c1 - c0)[cv.row_of[f0:f1] - c0] * wc
+    kcc = kc[c0:c1]
+    for k in np.unique(kcc):
+        cs = c0 + np.flatnonzero(kcc == k)
+        e = cvo[cs][:, None] + np.arange(k) - f0
+        ii = (boff[cs] - b0)[:, None] + np.arange(k * k)
+        Lc[ii] += (wc[e][:, :, None] * h[e][:, None, :] + h[e][:, :, None] * wc[e][:, None, :]).reshape(len(cs), -1)
+        v = cv.values[e + f0]
+        rows[b0 + ii] = np.broadcast_to(v[:, :, None], (len(cs), k, k)).reshape(len(cs), -1)
+        cols[b0 + ii] = np.broadcast_to(v[:, None, :], (len(cs), k, k)).reshape(len(cs), -1)
+    L[b0:boff[c1]] = Lc
+
+
+def _condensed(mesh, vp: "VolumePoints", operator: str):
+    """Pᵀ A_ref P for the P1 stiffness or consistent mass A_ref of the refined tetrahedra,
+    summed cell by cell without forming A_ref (nor the product).
+
+    With the prolongation rows e_a, e_b, w_f (face weights) and w_c (cell weights), and the
+    local blocks S of the tetrahedra (a, b, face point, cell point), the block of a cell is
+    the sum of (i) the edge terms S_ab between vertices, (ii) per face loop
+    s_ff w_f w_fᵀ + w_f qᵀ + q w_fᵀ with s_ff = Σ S_ff, q = Σ (S_af e_a + S_bf e_b), and
+    (iii) the rank-two cell term w_c h'ᵀ + h' w_cᵀ with h' = Σ (S_ac e_a + S_bc e_b + S_fc w_f)
+    + ½ s_cc w_c. Every cell gives one dense block over its vertices; one COO -> CSR sums them.
+    """
     import scipy.sparse as sp
 
-    from polyfem.assembly import scatter
+    nv = mesh.n_vertices
+    kc = mesh.cell_vertices.lengths.astype(np.int64)
+    boff = np.concatenate([[0], np.cumsum(kc**2)])
+    n = int(boff[-1])
+    idt = np.int32 if nv < 2**31 - 1 else np.int64
+    L, rows, cols = np.empty(n), np.empty(n, dtype=idt), np.empty(n, dtype=idt)
+    for rng in _cell_chunks(mesh, vp.loops):
+        ch = _Chunk(mesh, vp, *rng)
+        _condense_chunk(mesh, vp, ch, _pairs(ch, operator), boff, L, rows, cols)
+    out = sp.coo_matrix((L, (rows, cols)), shape=(nv, nv)).tocsr()
+    out.sum_duplicates()
+    return out
+
+
+def _refined_gradient(mesh, vp, u):
+    """(T·3,) the gradient of the prolongated u on every refined tetrahedron, chunk by chunk."""
+    ur = vp.P @ u
+    out = []
+    for rng in _cell_chunks(mesh, vp.loops):
+        ch = _Chunk(mesh, vp, *rng)
+        grad, _ = tet_gradients(ch.corners)
+        out.append(np.einsum("mdc,mc->md", grad, ur[ch.nodes(mesh)]).ravel())
+    return np.concatenate(out)
+
+
+def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness"):
+    """Stiffness, consistent or lumped mass, or gradient of polyhedral virtual refinement:
+    the P1 operators of the refined tetrahedra (a, b, face point, cell point) over the nodes
+    vertices + face points + cell points, restricted by the prolongation: K = Pᵀ K_ref P,
+    M = Pᵀ M_ref P, G = G_ref P. Equal to the quadrature batches (tested), but assembled
+    cell by cell in chunks (see :func:`_condensed`), in memory linear in the mesh size; the
+    gradient is applied without forming G_ref P unless its matrix is asked for."""
+    import scipy.sparse as sp
 
     vp = volume_virtual_points(mesh, method)
-    loops, owner = vp.loops, vp.owner
     nv, nf, nc = mesh.n_vertices, mesh.n_faces, mesh.n_cells
-    a = loops.values
-    b = a[loops.next_index]
-    lrow = loops.row_of
-    cell = owner[lrow]
-    face = mesh.cells.values[lrow]  # the mesh face of every half-edge's loop
-    nodes = np.stack([a, b, nv + face, nv + nf + cell], axis=1)
-    X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
-    grad, vol = tet_gradients(X[nodes])
     P = vp.P
+    if operator in ("stiffness", "mass"):
+        return _condensed(mesh, vp, operator)
     if operator == "lumped":
         # row sums of Pᵀ M_ref P = Pᵀ (M_ref 1), as P reproduces constants; M_ref 1 = vol/4 per corner
-        return P.T @ np.bincount(nodes.ravel(), np.repeat(vol / 4.0, 4), minlength=nv + nf + nc)
+        md = np.zeros(nv + nf + nc)
+        for rng in _cell_chunks(mesh, vp.loops):
+            ch = _Chunk(mesh, vp, *rng)
+            np.add.at(md, ch.nodes(mesh).ravel(), np.repeat(ch.volumes() / 4.0, 4))
+        return P.T @ md
     if operator == "gradient":
         from polyfem.assembly import GradientOperator
 
-        T = len(nodes)
-        rows = np.broadcast_to((np.arange(T)[:, None] * 3 + np.arange(3))[:, :, None], (T, 3, 4)).ravel()
-        cols = np.broadcast_to(nodes[:, None, :], (T, 3, 4)).ravel()
-        Gref = sp.coo_matrix((grad.ravel(), (rows, cols)), shape=(3 * T, nv + nf + nc)).tocsr()
+        vol, centres, cells = [], [], []
+        for rng in _cell_chunks(mesh, vp.loops):
+            ch = _Chunk(mesh, vp, *rng)
+            vol.append(ch.volumes())
+            centres.append(ch.corners.mean(axis=1))
+            cells.append(ch.cell)
+
+        def build():
+            nodes = np.concatenate([_Chunk(mesh, vp, *rng).nodes(mesh) for rng in _cell_chunks(mesh, vp.loops)])
+            X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
+            grad, _ = tet_gradients(X[nodes])
+            T = len(nodes)
+            r = np.broadcast_to((np.arange(T)[:, None] * 3 + np.arange(3))[:, :, None], (T, 3, 4)).ravel()
+            c = np.broadcast_to(nodes[:, None, :], (T, 3, 4)).ravel()
+            return (sp.coo_matrix((grad.ravel(), (r, c)), shape=(3 * T, nv + nf + nc)).tocsr() @ P).tocsr()
+
         # one point per refined tetrahedron: the gradient is constant there
-        return GradientOperator((Gref @ P).tocsr(), vol, X[nodes].mean(axis=1), cell, 3)
-    if operator == "stiffness":
-        local = np.einsum("m,mdi,mdj->mij", vol, grad, grad)
-    else:
-        local = vol[:, None, None] / 20.0 * (np.ones((4, 4)) + np.eye(4))
-    out = (P.T.tocsr() @ scatter([nodes], [local], nv + nf + nc) @ P).tocsr()
-    out.sum_duplicates()
-    return out
+        return GradientOperator(None, np.concatenate(vol), np.concatenate(centres), np.concatenate(cells), 3,
+                                matvec=lambda u: _refined_gradient(mesh, vp, u), build=build, n_dofs=nv)
+    raise ValueError(f"unknown operator {operator!r}")

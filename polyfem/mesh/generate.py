@@ -21,7 +21,7 @@ import numpy as np
 
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import CellLoops, Mesh, unique_rows
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, unique
 
 
 def _grid_points(n: int, dim: int) -> np.ndarray:
@@ -153,7 +153,7 @@ def _voronoi_regions(seeds):
             break
     else:
         raise MeshError("voronoi_square: an unbounded Voronoi region (seeds outside the square?)")
-    if np.any(vor.vertices[np.unique(loops.values)] < -1e-9) or np.any(vor.vertices[np.unique(loops.values)] > 1 + 1e-9):
+    if np.any(vor.vertices[unique(loops.values)] < -1e-9) or np.any(vor.vertices[unique(loops.values)] > 1 + 1e-9):
         raise MeshError("voronoi_square: a cell left the square (seeds too close to each other?)")
     verts = np.clip(vor.vertices, 0.0, 1.0)
     verts[np.abs(verts) < 1e-12] = 0.0
@@ -197,7 +197,7 @@ def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20) -> Mesh:
         verts, loops = _voronoi_regions(seeds)
         seeds = np.clip(_polygon_centroids(verts, loops), 1e-6, 1 - 1e-6)
     verts, loops = _voronoi_regions(seeds)
-    used = np.unique(loops.values)
+    used = unique(loops.values)
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
     return Mesh(verts[used], Ragged(remap[loops.values], loops.offsets))
@@ -275,7 +275,7 @@ def triangle_sphere(level: int = 2, cap: float | None = None) -> Mesh:
             np.stack([f[:, 2], m[:, 2], m[:, 1]], 1), m])
     if cap is not None:
         f = f[v[f].mean(axis=1)[:, 2] > cap]
-        used = np.unique(f)
+        used = unique(f)
         remap = np.full(len(v), -1)
         remap[used] = np.arange(len(used))
         v, f = v[used], remap[f]
@@ -392,7 +392,7 @@ def _cube_sphere(planar: Mesh) -> Mesh:
     off = np.zeros(len(lens) + 1, dtype=np.int64)
     np.cumsum(lens, out=off[1:])
     P, faces = _merge_vertices(P, Ragged(vals, off))
-    used = np.unique(faces.values)
+    used = unique(faces.values)
     remap = np.full(len(P), -1)
     remap[used] = np.arange(len(used))
     P = P[used]
@@ -553,7 +553,7 @@ def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
     order = np.argsort(owner, kind="stable")
     sub = Mesh._subset(both, order)
     owner = owner[order]
-    used = np.unique(sub.values)
+    used = unique(sub.values)
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
     return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
@@ -867,7 +867,7 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
                 kw["edge_length_abs"] *= 0.97
             else:
                 kw["edge_length_fac"] *= 0.97
-    used = np.unique(t)
+    used = unique(t)
     remap = np.full(len(v), -1)
     remap[used] = np.arange(len(used))
     return Mesh(v[used], cells=remap[t].astype(np.int64))

@@ -21,7 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, unique
 
 # Local faces of the standard cell types, VTK vertex ordering, outward for positive cells.
 CELL_FACES = {
@@ -59,10 +59,20 @@ def unique_rows(a: np.ndarray):
     if len(a) == 0:
         e = np.zeros(0, dtype=np.int64)
         return e, e, e
-    order = np.lexsort(a.T[::-1])
-    s = a[order]
     new = np.ones(len(a), dtype=bool)
-    new[1:] = np.any(s[1:] != s[:-1], axis=1)
+    lo, hi = a.min(axis=0).astype(np.int64), a.max(axis=0).astype(np.int64)
+    span = hi - lo + 1
+    if a.dtype.kind in "iu" and np.prod(span.astype(float)) < 2.0**62:
+        # one int64 key per row: a single argsort instead of a lexsort over the columns
+        stride = np.concatenate([np.cumprod(span[::-1])[::-1][1:], [1]])
+        key = (a.astype(np.int64) - lo) @ stride
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        new[1:] = ks[1:] != ks[:-1]
+    else:
+        order = np.lexsort(a.T[::-1])
+        s = a[order]
+        new[1:] = np.any(s[1:] != s[:-1], axis=1)
     ids = np.cumsum(new) - 1
     inverse = np.empty(len(a), dtype=np.int64)
     inverse[order] = ids
@@ -558,7 +568,7 @@ class Mesh:
     @cached_property
     def boundary_vertices(self) -> np.ndarray:
         """Sorted indices of the vertices on the boundary."""
-        return np.unique(self.boundary_facets.values)
+        return unique(self.boundary_facets.values)
 
     @cached_property
     def is_boundary_vertex(self) -> np.ndarray:
@@ -574,12 +584,11 @@ class Mesh:
         f = self.faces
         cell_of = np.repeat(self.cells.row_of, f.lengths[self.cells.values])
         verts = self._subset(f, self.cells.values).values
-        first, _, _ = unique_rows(np.stack([cell_of, verts], axis=1))
-        pairs = np.stack([cell_of, verts], axis=1)[first]
-        counts = np.bincount(pairs[:, 0], minlength=self.n_cells)
+        key = unique(cell_of.astype(np.int64) * self.n_vertices + verts)  # sorted by cell, then vertex
+        counts = np.bincount(key // self.n_vertices, minlength=self.n_cells)
         off = np.zeros(self.n_cells + 1, dtype=np.int64)
         np.cumsum(counts, out=off[1:])
-        return Ragged(pairs[:, 1], off)
+        return Ragged(key % self.n_vertices, off)
 
     @cached_property
     def cell_face_loops(self) -> tuple[Ragged, np.ndarray]:

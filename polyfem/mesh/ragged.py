@@ -13,6 +13,18 @@ from functools import cached_property
 import numpy as np
 
 
+
+def unique(a: np.ndarray) -> np.ndarray:
+    """Sorted unique values of a 1D array: a sort and a mask (numpy 2's ``np.unique`` is over
+    ten times slower on large integer arrays of wide range)."""
+    s = np.sort(np.asarray(a).ravel())
+    if len(s) == 0:
+        return s
+    keep = np.empty(len(s), dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
+
 class Ragged:
     """Rows of integers of varying length.
 

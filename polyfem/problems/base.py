@@ -300,10 +300,10 @@ class LinearProblem:
             pass
         grads = self.exact_gradients(mesh)
         op = el.global_matrix(mesh, "gradient") if "gradient" in el.operators else None
-        if op is not None and op.G.shape[1] == U.shape[0]:
+        if op is not None and op.n_cols == U.shape[0]:
             total = 0.0
             for i, gi in enumerate(grads):
-                gh = (op.G @ U[:, i]).reshape(-1, op.dim)
+                gh = op.apply(U[:, i])
                 gx = np.stack([ex.evaluate(gc, op.points, key="exact gradient") for gc in gi], axis=1)
                 total += float(op.weights @ ((gh - gx[:, : op.dim]) ** 2).sum(axis=1))
             out["h1"] = float(np.sqrt(total))

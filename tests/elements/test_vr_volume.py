@@ -63,14 +63,21 @@ def test_poisson_converges_on_hexes():
     assert h1[1] / h1[2] == pytest.approx(2.0, abs=0.15)  # rate 1 in H1 on non-planar faces
 
 
-def test_sparse_product_operators_equal_the_batches():
-    """Stiffness, mass and gradient of polyhedral vr come from Pᵀ (P1 of the refined tets) P;
-    they must equal the quadrature batches (which elasticity still uses)."""
+@pytest.mark.parametrize("chunk", [None, 97])
+def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
+    """Stiffness, mass and gradient of polyhedral vr come from Pᵀ (P1 of the refined tets) P,
+    condensed cell by cell in chunks of refined tets (here also many small chunks that split
+    the mesh anywhere); they must equal the quadrature batches."""
+    import polyfem.elements.polyhedron as ph
     from polyfem.assembly import scatter, stiffness_blocks
-    from polyfem.elements.base import get_element
+    from polyfem.elements.base import _CACHE, get_element
     from polyfem.mesh.generate import perturb, voronoi_cube
 
+    if chunk:
+        monkeypatch.setattr(ph, "CHUNK", chunk)
+    _CACHE.clear()
     m = perturb(voronoi_cube(60, seed=2), 0.1, seed=1)
+    assert len(list(ph._cell_chunks(m, m.cell_face_loops[0]))) > (10 if chunk else 0)
     el = get_element("vr")
     bs = el.batches(m)
     n = m.n_vertices
@@ -80,7 +87,12 @@ def test_sparse_product_operators_equal_the_batches():
     assert abs(K - Kb).max() < 1e-10 * abs(Kb).max()  # round-off of tiny refined tets
     assert abs(M - Mb).max() < 1e-10 * abs(Mb).max()
     assert np.allclose(polyfem.mass(m, el, lumped=True).diagonal(), np.asarray(Mb.sum(axis=1)).ravel())
-    G, W = polyfem.gradient(m, el)
-    assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
+    op = polyfem.gradient(m, el)
     u = m.points @ np.array([0.5, -1.0, 2.0])
-    assert np.allclose((G @ u).reshape(-1, 3), [0.5, -1.0, 2.0])
+    assert np.allclose(op.apply(u), [0.5, -1.0, 2.0])  # matrix-free
+    v = np.random.default_rng(0).standard_normal(n)
+    gv = op.apply(v)
+    G, W = op  # the matrix on request
+    assert np.allclose((G @ v).reshape(-1, 3), gv)
+    assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
+    assert np.isclose(op.weights @ (gv**2).sum(axis=1), v @ (Kb @ v))
