@@ -202,6 +202,11 @@ class Element:
             per_mesh[k] = fast if fast is not None else self.batches(mesh)
         return per_mesh[k]
 
+    def mass_norms(self, mesh, U: np.ndarray) -> np.ndarray | None:
+        """(c,) uᵀ M u of every column of U (n, c) with the consistent mass, without assembling
+        M (hook for the error norms of large meshes); None: assemble M instead."""
+        return None
+
     def global_matrix(self, mesh, operator: str, lumped: bool = False):
         """Optional: a family that assembles an operator globally (sparse products, e.g. the
         polyhedral diamond) returns it here; None means "use the batches"."""

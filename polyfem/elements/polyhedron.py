@@ -31,7 +31,8 @@ def cell_anchor_vertices(mesh) -> np.ndarray:
 
 
 def _loop_face_weights(mesh, loops: Ragged, method: str) -> np.ndarray:
-    """Weights of every cell-face loop's virtual point, aligned with ``loops.values``: computed
+    """Weights of every cell-face loop's virtual point, aligned with ``loops.values`` (and with
+    ``mesh.faces.values``, the second result): computed
     once per mesh face (the weights of a corner do not depend on the loop's orientation) and
     mapped to the two loops of an interior face, so that both cells share the face point."""
     f = mesh.faces
@@ -43,7 +44,7 @@ def _loop_face_weights(mesh, loops: Ragged, method: str) -> np.ndarray:
     face = mesh.cells.values[loops.row_of]
     j = loops.position
     rev = (mesh.cell_face_signs < 0)[loops.row_of]  # the loops reversed against the stored face
-    return wf[f.offsets[face] + np.where(rev, loops.lengths[loops.row_of] - 1 - j, j)]
+    return wf[f.offsets[face] + np.where(rev, loops.lengths[loops.row_of] - 1 - j, j)], wf
 
 
 def anchored_affine_weights(X: np.ndarray, p: np.ndarray, anchor: np.ndarray) -> np.ndarray:
@@ -52,8 +53,12 @@ def anchored_affine_weights(X: np.ndarray, p: np.ndarray, anchor: np.ndarray) ->
     minimum-norm solution of Σ w_i (x_i − x_anchor) = p − x_anchor."""
     m, n, _ = X.shape
     xa = X[np.arange(m), anchor]
-    M = X - xa[:, None]  # the anchor's column is zero: pinv gives it no weight
-    w = np.einsum("mki,mi->mk", np.linalg.pinv(np.transpose(M, (0, 2, 1))), p - xa)
+    M = X - xa[:, None]  # the anchor's row is zero: it gets no weight
+    r = p - xa
+    try:  # minimum norm through the 3x3 Gram matrix: w = M (MᵀM)⁻¹ r (cells span 3D)
+        w = np.einsum("mki,mi->mk", M, np.linalg.solve(np.einsum("mki,mkj->mij", M, M), r[..., None])[..., 0])
+    except np.linalg.LinAlgError:  # a flat cell: the pseudo-inverse
+        w = np.einsum("mki,mi->mk", np.linalg.pinv(np.transpose(M, (0, 2, 1))), r)
     w[np.arange(m), anchor] = 0.0
     w[np.arange(m), anchor] = 1.0 - w.sum(axis=1)
     return w
@@ -76,7 +81,8 @@ class VolumePoints:
         X = mesh.points
         nv, nf_all, ncell = mesh.n_vertices, mesh.n_faces, mesh.n_cells
         self.loops, self.owner = loops, owner
-        self.wf = wf = _loop_face_weights(mesh, loops, method)
+        self.wf, wface = _loop_face_weights(mesh, loops, method)
+        wf = self.wf
         self.pf_loop = pf = np.stack([np.bincount(loops.row_of, wf * X[loops.values, i], minlength=len(loops))
                                       for i in range(3)], 1)
         cv = mesh.cell_vertices  # sorted vertices per cell
@@ -108,46 +114,31 @@ class VolumePoints:
         nfc = mesh.cells.lengths
         sig = np.stack([cv.lengths, ntet, nfc], 1)
         self.groups = []
+        wl = np.zeros(len(loops))  # the weight of every loop's face point in its cell point
         self.wc = np.zeros(len(cv.values))  # cell weights over the sorted cell vertex lists
-        cell_rows, cell_cols, cell_vals = [], [], []
         usig, ginv = np.unique(sig, axis=0, return_inverse=True)
         gorder = np.argsort(ginv.ravel(), kind="stable")
         gstart = np.concatenate([[0], np.cumsum(np.bincount(ginv.ravel(), minlength=len(usig)))])
         for g_i, (kc, T, nf) in enumerate(usig):
             cells = gorder[gstart[g_i]:gstart[g_i + 1]]  # one sort for all groups: linear in the mesh
-            m = len(cells)
             li = mesh.cells.offsets[cells][:, None] + np.arange(nf)  # (m, nf) the cells' loops
-            face_rows = np.zeros((m, nf, kc))
-            lo, ln = loops.offsets[li], loops.lengths[li]
-            for j in range(int(ln.max())):  # over the positions of a face loop
-                has = j < ln
-                pos = np.where(has, lo + j, 0)
-                col = pa_all[pos] - cv.offsets[cells][:, None]
-                mi, fi = np.nonzero(has)
-                face_rows[mi, fi, col[has]] += wf[pos[has]]
-            verts = cv.values[cv.offsets[cells][:, None] + np.arange(kc)]
-            pts_all = np.concatenate([pf[li], X[verts]], axis=1) - ref[cells][:, None]
+            e = cv.offsets[cells][:, None] + np.arange(kc)
+            pts_all = np.concatenate([pf[li], X[cv.values[e]]], axis=1) - ref[cells][:, None]
             anchor_col = nf + np.searchsorted(keys, cells * nv + anchors[cells]) - cv.offsets[cells]
             w_all = anchored_affine_weights(pts_all, C[cells], anchor_col)
-            wc = np.einsum("mf,mfk->mk", w_all[:, :nf], face_rows) + w_all[:, nf:]
-            self.wc[cv.offsets[cells][:, None] + np.arange(kc)] = wc
-            self.groups.append({"cells": cells, "kc": int(kc), "T": int(T), "nf": int(nf), "verts": verts,
-                                "face_rows": face_rows, "wc": wc})
-            cell_rows.append(np.repeat(cells, kc))
-            cell_cols.append(verts.ravel())
-            cell_vals.append(wc.ravel())
-        # every unique face takes the weights of its first loop (both cells agree on them)
-        fid = mesh.cells.values
-        fl = np.full(nf_all, -1)
-        fl[fid[::-1]] = np.arange(len(fid))[::-1]
-        self.face_points = pf[fl]
-        flen = loops.lengths[fl]
-        fpos = np.repeat(loops.offsets[fl], flen) + (np.arange(flen.sum()) - np.repeat(np.cumsum(flen) - flen, flen))
-        rows = [np.arange(nv), nv + np.repeat(np.arange(nf_all), flen), nv + nf_all + np.concatenate(cell_rows)]
-        cols = [np.arange(nv), loops.values[fpos], np.concatenate(cell_cols)]
-        vals = [np.ones(nv), wf[fpos], np.concatenate(cell_vals)]
-        self.P = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                               shape=(nv + nf_all + ncell, nv)).tocsr()
+            wl[li] = w_all[:, :nf]
+            self.wc[e] = w_all[:, nf:]
+            self.groups.append({"cells": cells, "kc": int(kc), "T": int(T), "nf": int(nf), "verts": cv.values[e]})
+        # two-step weights: the face points' shares go to their faces' vertices
+        self.wc += np.bincount(pa_all, wl[loops.row_of] * wf, minlength=len(cv.values))
+        f = mesh.faces
+        self.face_points = np.stack([np.bincount(f.row_of, wface * X[f.values, i], minlength=nf_all)
+                                     for i in range(3)], 1)
+        # P row by row (vertices, faces, cells), directly in CSR form
+        indptr = np.concatenate([np.arange(nv), nv + f.offsets[:-1], nv + len(f.values) + cv.offsets])
+        self.P = sp.csr_matrix((np.concatenate([np.ones(nv), wface, self.wc]),
+                                np.concatenate([np.arange(nv), f.values, cv.values]), indptr),
+                               shape=(nv + nf_all + ncell, nv))
 
 
 def volume_virtual_points(mesh, method: str = "area") -> VolumePoints:
@@ -158,6 +149,21 @@ def volume_virtual_points(mesh, method: str = "area") -> VolumePoints:
     if key not in per_mesh:
         per_mesh[key] = VolumePoints(mesh, method)
     return per_mesh[key]
+
+
+def _face_rows(mesh, vp, cells, kc, nf):
+    """(m, nf, kc) the face weights of the cells' loops over their sorted vertex lists."""
+    loops, cv = vp.loops, mesh.cell_vertices
+    li = mesh.cells.offsets[cells][:, None] + np.arange(nf)
+    out = np.zeros((len(cells), nf, kc))
+    lo, ln = loops.offsets[li], loops.lengths[li]
+    for j in range(int(ln.max())):  # over the positions of a face loop
+        has = j < ln
+        pos = np.where(has, lo + j, 0)
+        col = vp.pa[pos] - cv.offsets[cells][:, None]
+        mi, fi = np.nonzero(has)
+        out[mi, fi, col[has]] += vp.wf[pos[has]]
+    return out
 
 
 def volume_vr_batches(mesh, method: str = "area") -> list[Batch]:
@@ -180,14 +186,15 @@ def volume_vr_batches(mesh, method: str = "area") -> list[Batch]:
         m = len(cells)
         idx = tet_start[cells][:, None] + np.arange(T)  # (m, T) refined tetrahedra
         li = loops.row_of[idx]  # the loop (face of the cell) of every tetrahedron
-        Wf = np.take_along_axis(g["face_rows"], (li - mesh.cells.offsets[cells][:, None])[:, :, None], axis=1)
+        Wf = np.take_along_axis(_face_rows(mesh, vp, cells, kc, g["nf"]),
+                                (li - mesh.cells.offsets[cells][:, None])[:, :, None], axis=1)
         cpt = vp.cell_points[cells]
         corners = np.stack([X[a[idx]], X[b[idx]], vp.pf_loop[li], np.broadcast_to(cpt[:, None], (m, T, 3))], axis=2)
         grad_t, vol = tet_gradients(corners.reshape(m * T, 4, 3))
         grad_t = grad_t.reshape(m, T, 3, 4)
         vol = vol.reshape(m, T)
         eye = np.eye(kc)
-        Pc = np.broadcast_to(g["wc"][:, None, :], (m, T, kc))
+        Pc = np.broadcast_to(vp.wc[cv.offsets[cells][:, None] + np.arange(kc)][:, None, :], (m, T, kc))
         rows = np.stack([eye[la[idx]], eye[lb[idx]], Wf, Pc], axis=2)  # (m, T, 4, kc) prolongated corners
         grad = np.einsum("mtdc,mtck->mtdk", grad_t, rows)
         vals = np.einsum("rc,mtck->mtrk", _TET_BARY, rows).reshape(m, 4 * T, kc)
@@ -349,9 +356,9 @@ def _cross3(a, b):
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _condense_chunk(mesh, vp, ch: _Chunk, S: np.ndarray, boff, L, rows, cols):
-    """Pᵀ A_ref P restricted to the cells c0:c1, written to their slice of the flat cell
-    blocks (L, rows, cols); see :func:`_condensed`."""
+def _condense_chunk(mesh, vp, ch: _Chunk, S: np.ndarray, boff, dest, data, indices):
+    """Pᵀ A_ref P restricted to the cells c0:c1: their dense blocks, written row by row to the
+    CSR arrays (``dest``: where every block row goes); see :func:`_condensed`."""
     loops, owner = vp.loops, vp.owner
     cv = mesh.cell_vertices
     kc, cvo = cv.lengths, cv.offsets
@@ -397,10 +404,9 @@ def _condense_chunk(mesh, vp, ch: _Chunk, S: np.ndarray, boff, L, rows, cols):
         e = cvo[cs][:, None] + np.arange(k) - f0
         ii = (boff[cs] - b0)[:, None] + np.arange(k * k)
         Lc[ii] += (wc[e][:, :, None] * h[e][:, None, :] + h[e][:, :, None] * wc[e][:, None, :]).reshape(len(cs), -1)
-        v = cv.values[e + f0]
-        rows[b0 + ii] = np.broadcast_to(v[:, :, None], (len(cs), k, k)).reshape(len(cs), -1)
-        cols[b0 + ii] = np.broadcast_to(v[:, None, :], (len(cs), k, k)).reshape(len(cs), -1)
-    L[b0:boff[c1]] = Lc
+        to = (dest[e + f0][:, :, None] + np.arange(k)).reshape(len(cs), -1)
+        data[to] = Lc[ii]
+        indices[to] = np.broadcast_to(cv.values[e + f0][:, None, :], (len(cs), k, k)).reshape(len(cs), -1)
 
 
 def _condensed(mesh, vp: "VolumePoints", operator: str):
@@ -412,20 +418,30 @@ def _condensed(mesh, vp: "VolumePoints", operator: str):
     the sum of (i) the edge terms S_ab between vertices, (ii) per face loop
     s_ff w_f w_fᵀ + w_f qᵀ + q w_fᵀ with s_ff = Σ S_ff, q = Σ (S_af e_a + S_bf e_b), and
     (iii) the rank-two cell term w_c h'ᵀ + h' w_cᵀ with h' = Σ (S_ac e_a + S_bc e_b + S_fc w_f)
-    + ½ s_cc w_c. Every cell gives one dense block over its vertices; one COO -> CSR sums them.
+    + ½ s_cc w_c. Every cell gives one dense block over its vertices.
     """
     import scipy.sparse as sp
 
     nv = mesh.n_vertices
-    kc = mesh.cell_vertices.lengths.astype(np.int64)
+    cv = mesh.cell_vertices
+    kc = cv.lengths.astype(np.int64)
     boff = np.concatenate([[0], np.cumsum(kc**2)])
+    # the rows of all cell blocks in CSR order (by vertex, then cell): written in place, so
+    # that no COO triplets are sorted by row; the duplicates within a row are summed at the end
+    blen = kc[cv.row_of]
+    order = np.argsort(cv.values, kind="stable")
+    dest = np.empty(len(order), dtype=np.int64)
+    dest[order] = np.concatenate([[0], np.cumsum(blen[order])[:-1]])
     n = int(boff[-1])
-    idt = np.int32 if nv < 2**31 - 1 else np.int64
-    L, rows, cols = np.empty(n), np.empty(n, dtype=idt), np.empty(n, dtype=idt)
+    idt = np.int32 if n < 2**31 - 1 else np.int64
+    indptr = np.zeros(nv + 1, dtype=idt)
+    np.cumsum(np.bincount(cv.values, blen, minlength=nv).astype(idt), out=indptr[1:])
+    data, indices = np.empty(n), np.empty(n, dtype=idt)
     for rng in _cell_chunks(mesh, vp.loops):
         ch = _Chunk(mesh, vp, *rng)
-        _condense_chunk(mesh, vp, ch, _pairs(ch, operator), boff, L, rows, cols)
-    out = sp.coo_matrix((L, (rows, cols)), shape=(nv, nv)).tocsr()
+        _condense_chunk(mesh, vp, ch, _pairs(ch, operator), boff, dest, data, indices)
+    out = sp.csr_matrix((data, indices, indptr), shape=(nv, nv))
+    out.has_canonical_format = False
     out.sum_duplicates()
     return out
 
@@ -439,6 +455,20 @@ def _refined_gradient(mesh, vp, u):
         grad, _ = tet_gradients(ch.corners)
         out.append(np.einsum("mdc,mc->md", grad, ur[ch.nodes(mesh)]).ravel())
     return np.concatenate(out)
+
+
+def volume_mass_norms(mesh, method: str, U: np.ndarray) -> np.ndarray:
+    """(c,) uᵀ M u for the columns of U (n, c), M = Pᵀ M_ref P the consistent vr mass: the P1
+    tet mass (|t|/20)(Σ u_i² + (Σ u_i)²) of the prolongated values, chunk by chunk."""
+    vp = volume_virtual_points(mesh, method)
+    U = np.asarray(U, dtype=float).reshape(mesh.n_vertices, -1)
+    ur = vp.P @ U
+    out = np.zeros(U.shape[1])
+    for rng in _cell_chunks(mesh, vp.loops):
+        ch = _Chunk(mesh, vp, *rng)
+        v = ur[ch.nodes(mesh)]  # (T, 4, c)
+        out += np.einsum("t,tc->c", ch.volumes() / 20.0, (v**2).sum(axis=1) + v.sum(axis=1) ** 2)
+    return out
 
 
 def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness"):

@@ -119,6 +119,13 @@ class VirtualRefinement(Element):
             return sp.diags(np.asarray(M.sum(axis=1)).ravel()).tocsr()
         return M
 
+    def mass_norms(self, mesh, U):
+        if mesh.kind != "volume":
+            return None
+        from polyfem.elements.polyhedron import volume_mass_norms
+
+        return volume_mass_norms(mesh, self.params["virtual_vertex"], U)
+
     def local_stiffness(self, mesh):
         if mesh.kind == "volume":
             return None

@@ -293,11 +293,15 @@ class LinearProblem:
         e = U - Uex
         pointwise = np.sqrt((e**2).sum(axis=1))
         out = {"rmse": float(np.sqrt(np.mean(pointwise**2))), "max": float(pointwise.max())}
-        try:
-            M = mass(mesh, el)
-            out["l2"] = float(np.sqrt(max(sum(e[:, i] @ (M @ e[:, i]) for i in range(e.shape[1])), 0.0)))
-        except PolyfemError:  # a family without a consistent mass
-            pass
+        norms = el.mass_norms(mesh, e)  # without assembling M where the family can
+        if norms is not None:
+            out["l2"] = float(np.sqrt(max(norms.sum(), 0.0)))
+        else:
+            try:
+                M = mass(mesh, el)
+                out["l2"] = float(np.sqrt(max(sum(e[:, i] @ (M @ e[:, i]) for i in range(e.shape[1])), 0.0)))
+            except PolyfemError:  # a family without a consistent mass
+                pass
         grads = self.exact_gradients(mesh)
         op = el.global_matrix(mesh, "gradient") if "gradient" in el.operators else None
         if op is not None and op.n_cols == U.shape[0]:

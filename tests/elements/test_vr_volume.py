@@ -87,6 +87,8 @@ def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
     assert abs(K - Kb).max() < 1e-10 * abs(Kb).max()  # round-off of tiny refined tets
     assert abs(M - Mb).max() < 1e-10 * abs(Mb).max()
     assert np.allclose(polyfem.mass(m, el, lumped=True).diagonal(), np.asarray(Mb.sum(axis=1)).ravel())
+    U = np.random.default_rng(1).standard_normal((n, 2))
+    assert np.allclose(el.mass_norms(m, U), np.einsum("ic,ic->c", U, Mb @ U))  # without M
     op = polyfem.gradient(m, el)
     u = m.points @ np.array([0.5, -1.0, 2.0])
     assert np.allclose(op.apply(u), [0.5, -1.0, 2.0])  # matrix-free
