@@ -92,22 +92,24 @@ def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
 def min_norm_affine_weights(X: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Minimum-norm w with Σ w_i x_i = p and Σ w_i = 1 (X (m, k, 3) centred, p (m, 3)).
 
-    w = Aᵀ (A Aᵀ)⁺ b with A = [Xᵀ; 1ᵀ]: a 4x4 pseudo-inverse per polygon (eigen-
-    decomposition); planar polygons (z = 0) take a 3x3 solve.
+    w = Aᵀ (A Aᵀ)⁺ b with A = [Xᵀ; 1ᵀ]; as the corners are centred, A Aᵀ is block diagonal,
+    diag(XᵀX, k), so w = X (XᵀX)⁺ p + 1/k: a 3x3 pseudo-inverse per polygon (eigen-
+    decomposition; exactly planar polygons in 3D have rank 2); planar meshes (z = 0) take
+    a 2x2 solve.
     """
     m, k, _ = X.shape
     planar = not np.any(X[..., 2])
-    A = np.concatenate([np.transpose(X[..., :2] if planar else X, (0, 2, 1)), np.ones((m, 1, k))], axis=1)
-    b = np.concatenate([p[:, :2] if planar else p, np.ones((m, 1))], axis=1)
-    AAt = np.einsum("mik,mjk->mij", A, A)
+    Y = X[..., :2] if planar else X
+    q = p[:, : Y.shape[2]]
+    G = np.einsum("mki,mkj->mij", Y, Y)
     if planar:
-        y = np.linalg.solve(AAt, b[..., None])[..., 0]
+        y = np.linalg.solve(G, q[..., None])[..., 0]
     else:
-        lam, V = np.linalg.eigh(AAt)
+        lam, V = np.linalg.eigh(G)
         keep = lam > 1e-12 * lam[:, -1:]
         inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
-        y = np.einsum("mij,mj,mkj,mk->mi", V, inv, V, b)
-    return np.einsum("mik,mi->mk", A, y)
+        y = np.einsum("mij,mj,mkj,mk->mi", V, inv, V, q)
+    return np.einsum("mki,mi->mk", Y, y) + 1.0 / k
 
 
 def centroid_weights(x: np.ndarray) -> np.ndarray:
