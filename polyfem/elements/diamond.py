@@ -198,9 +198,14 @@ class Diamond(Element):
         key = ("diamond3d",) + self.key
         if key not in per_mesh:
             per_mesh[key] = volume_diamond_operators(mesh, self.params["virtual_vertex"])
-        K, M, G, w, centres, faces = per_mesh[key]
+        K, M, Gh, w, centres, faces = per_mesh[key]
         if operator == "stiffness":
             return K
         if operator == "mass":
             return M
-        return GradientOperator(G, w, centres, faces, 3)  # one point per diamond (cells = its face)
+        from polyfem.elements.polyhedron import volume_virtual_points
+
+        P = volume_virtual_points(mesh, self.params["virtual_vertex"]).P
+        # one point per diamond (cells = its face); G = Ĝ P formed only when asked for
+        return GradientOperator(None, w, centres, faces, 3, matvec=lambda u: Gh @ (P @ u),
+                                build=lambda: (Gh @ P).tocsr(), n_dofs=mesh.n_vertices)

@@ -218,8 +218,9 @@ def volume_diamond_operators(mesh, method: str = "area"):
     face point takes the missing tip's half) and is halved, as every diamond is counted
     twice: M = ½ Pᵀ M◇ P.
 
-    Returns (K, M, G, weights, centres, faces): G (3·nd, nv) the gradient, the diamond
-    volumes, centres (nd, 3) and the face of every diamond.
+    Returns (K, M, Ĝ, weights, centres, faces): Ĝ (3·nd, nv + nf + nc) the gradient on the
+    refined nodes (G = Ĝ P), the diamond volumes, centres (nd, 3) and the face of every
+    diamond.
     """
     import scipy.sparse as sp
 
@@ -285,9 +286,10 @@ def volume_diamond_operators(mesh, method: str = "area"):
     Gh = sp.coo_matrix((grad.ravel(), (np.broadcast_to(rows, grad.shape).ravel(),
                                        np.broadcast_to(nodes[:, None, :], grad.shape).ravel())),
                        shape=(3 * nd, nv + nf + nc)).tocsr()
-    G = (Gh @ P).tocsr()
+    # K = Pᵀ (Ĝᵀ V Ĝ) P: the product in the refined node space first (5 nodes per diamond);
+    # forming G = Ĝ P first would give ~60 entries per row and 50x the flops in Gᵀ V G
     W = sp.diags(np.repeat(dvol, 3))
-    K = (G.T @ W @ G).tocsr()
+    K = (P.T @ (Gh.T @ W @ Gh).tocsr() @ P).tocsr()
     md = np.zeros(nv + nf + nc)
     np.add.at(md, n0, dvol / 2)
     np.add.at(md, n1, dvol / 2)
@@ -295,7 +297,7 @@ def volume_diamond_operators(mesh, method: str = "area"):
     np.add.at(md, b, dvol / 3)
     np.add.at(md, nv + face, dvol / 3)
     M = (0.5 * (P.T @ sp.diags(md) @ P)).tocsr()
-    return K, M, G, dvol, pts.mean(axis=1), face
+    return K, M, Gh, dvol, pts.mean(axis=1), face
 
 
 # refined tetrahedra per chunk: the temporaries of a chunk (a few MB) are reused from malloc's
