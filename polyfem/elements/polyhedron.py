@@ -30,21 +30,17 @@ def cell_anchor_vertices(mesh) -> np.ndarray:
     return cv.values[cv.offsets[1:] - 1]  # cell vertex lists are sorted
 
 
-def _loop_face_weights(mesh, loops: Ragged, method: str) -> np.ndarray:
-    """Weights of every cell-face loop's virtual point, aligned with ``loops.values`` (and with
-    ``mesh.faces.values``, the second result): computed
-    once per mesh face (the weights of a corner do not depend on the loop's orientation) and
-    mapped to the two loops of an interior face, so that both cells share the face point."""
+def _face_weights(mesh, method: str) -> np.ndarray:
+    """Weights of every mesh face's virtual point, aligned with ``mesh.faces.values``; the
+    weight of a corner does not depend on the loop's orientation, so both cells of an
+    interior face share its point."""
     f = mesh.faces
     wf = np.zeros(len(f.values))
     for k, (rows, block) in f.groups().items():
         for s in range(0, len(rows), 20_000):  # chunks: cache-sized temporaries
             wf[f.offsets[rows[s:s + 20_000]][:, None] + np.arange(k)] = virtual_vertex_weights(
                 mesh.points[block[s:s + 20_000]], method)
-    face = mesh.cells.values[loops.row_of]
-    j = loops.position
-    rev = (mesh.cell_face_signs < 0)[loops.row_of]  # the loops reversed against the stored face
-    return wf[f.offsets[face] + np.where(rev, loops.lengths[loops.row_of] - 1 - j, j)], wf
+    return wf
 
 
 def anchored_affine_weights(X: np.ndarray, p: np.ndarray, anchor: np.ndarray) -> np.ndarray:
@@ -81,23 +77,31 @@ class VolumePoints:
         X = mesh.points
         nv, nf_all, ncell = mesh.n_vertices, mesh.n_faces, mesh.n_cells
         self.loops, self.owner = loops, owner
-        self.wf, wface = _loop_face_weights(mesh, loops, method)
-        wf = self.wf
-        self.pf_loop = pf = np.stack([np.bincount(loops.row_of, wf * X[loops.values, i], minlength=len(loops))
-                                      for i in range(3)], 1)
+        wface = _face_weights(mesh, method)
         cv = mesh.cell_vertices  # sorted vertices per cell
         self.keys = keys = cv.row_of * nv + cv.values
-        # flat position in the cell vertex lists of every loop entry
-        self.pa = pa_all = np.searchsorted(keys, owner[loops.row_of] * nv + loops.values)
         ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=ncell) for i in range(3)], 1) / cv.lengths[:, None]
-        # tet volume as a function of the cell point: det(A − C, B − C, F − C)/6 = α + β·C; the
-        # normal equations Q C = rhs of Σ (α + β·C)² per cell, accumulated chunk by chunk
+        f = mesh.faces
+        rev_face = mesh.cell_face_signs < 0  # loops reversed against their stored face
+        nhe = len(loops.values)
+        self.wf = wf = np.empty(nhe)  # face weights aligned with the loops
+        self.pa = pa_all = np.empty(nhe, dtype=np.int64)  # flat positions in the cell vertex lists
+        self.pf_loop = pf = np.empty((len(loops), 3))
+        # one pass over the half-edges, chunk by chunk: the loops' weights and face points,
+        # and, as the tet volume is a function of the cell point, det(A − C, B − C, F − C)/6
+        # = α + β·C, the normal equations Q C = rhs of Σ (α + β·C)² per cell
         Q = np.zeros((ncell, 3, 3))
         rhs = np.zeros((ncell, 3))
         for c0, c1, h0, h1 in _cell_chunks(mesh, loops):
+            l0, l1 = mesh.cells.offsets[c0], mesh.cells.offsets[c1]
             lrow = loops.row_of[h0:h1]
             cell_of = owner[lrow]
             a = loops.values[h0:h1]
+            j = loops.position[h0:h1]
+            face = mesh.cells.values[lrow]
+            wf[h0:h1] = w = wface[f.offsets[face] + np.where(rev_face[lrow], loops.lengths[lrow] - 1 - j, j)]
+            pa_all[h0:h1] = np.searchsorted(keys, cell_of * nv + a)
+            pf[l0:l1] = np.add.reduceat(w[:, None] * X[a], loops.offsets[l0:l1] - h0, axis=0)
             r = ref[cell_of]
             A, B, F = X[a] - r, X[a[loops.next_index[h0:h1] - h0]] - r, pf[lrow] - r
             BF = np.cross(B, F)
@@ -130,8 +134,9 @@ class VolumePoints:
             self.wc[e] = w_all[:, nf:]
             self.groups.append({"cells": cells, "kc": int(kc), "T": int(T), "nf": int(nf), "verts": cv.values[e]})
         # two-step weights: the face points' shares go to their faces' vertices
-        self.wc += np.bincount(pa_all, wl[loops.row_of] * wf, minlength=len(cv.values))
-        f = mesh.faces
+        for c0, c1, h0, h1 in _cell_chunks(mesh, loops):
+            f0, f1 = cv.offsets[c0], cv.offsets[c1]
+            self.wc[f0:f1] += np.bincount(pa_all[h0:h1] - f0, wl[loops.row_of[h0:h1]] * wf[h0:h1], minlength=f1 - f0)
         self.face_points = np.stack([np.bincount(f.row_of, wface * X[f.values, i], minlength=nf_all)
                                      for i in range(3)], 1)
         # P row by row (vertices, faces, cells), directly in CSR form
