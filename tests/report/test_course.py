@@ -37,11 +37,19 @@ def test_reference_tables_levels_1_3(shared):
 
 def test_franke3d_on_the_symmetric_cell_families(shared):
     """Polyhedral vr and diamond reproduce the reference exactly where the cells are
-    symmetric (hexahedra, pyramids, truncated octahedra); on the Voronoi cubes they are
-    within 2 % (the reference's cell weights depend on its vertex order)."""
+    symmetric (hexahedra, pyramids, truncated octahedra)."""
     rows = [r for r in reproduce(shared, ["franke3d.csv"], max_level=3) if "voronoi" not in r.mesh]
     assert {r.element for r in rows} == {"vr", "diamond"} and len(rows) == 12
     assert all(abs(r.rel) < 1e-4 for r in rows), [(r.mesh, r.method, r.rel) for r in rows]
+
+
+def test_franke3d_on_the_voronoi_cubes_within_one_percent(shared):
+    """On the Voronoi cubes the operators depend on the cell weights' anchor vertex (the
+    reference's last, i.e. largest-index, cell vertex; the smallest index moves the errors by
+    5-20 %). With it, vr and diamond are within the 1 % asked at every level."""
+    rows = [r for r in reproduce(shared, ["franke3d.csv"], max_level=4) if "voronoi" in r.mesh]
+    assert {r.element for r in rows} == {"vr", "diamond"} and len(rows) == 8
+    assert all(abs(r.rel) < 0.01 for r in rows), [(r.mesh, r.method, f"{r.rel:+.2%}") for r in rows]
 
 
 @pytest.mark.slow
