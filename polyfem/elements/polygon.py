@@ -10,6 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 VIRTUAL_VERTEX = ("area", "centroid", "trace")
+# eigenvalue cut (relative) of the 3x3 pseudo-inverse in min_norm_affine_weights: it drops the
+# normal of a face that is planar to round-off (eigenvalue ~1e-32) and keeps that of a face
+# stored with 6-7 digits (~1e-14), as the reference's complete orthogonal decomposition does;
+# anything from 3e-17 to 1e-14 reproduces its Voronoi-cube Franke errors within 0.02 %, 1e-12
+# within 1 % (the operators are sensitive to these weights), 1e-20 keeps round-off and fails
+PINV_RTOL = 1e-15
 
 
 def virtual_vertex_param():
@@ -106,7 +112,7 @@ def min_norm_affine_weights(X: np.ndarray, p: np.ndarray) -> np.ndarray:
         y = np.linalg.solve(G, q[..., None])[..., 0]
     else:
         lam, V = np.linalg.eigh(G)
-        keep = lam > 1e-12 * lam[:, -1:]
+        keep = lam > PINV_RTOL * lam[:, -1:]
         inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
         y = np.einsum("mij,mj,mkj,mk->mi", V, inv, V, q)
     return np.einsum("mki,mi->mk", Y, y) + 1.0 / k

@@ -46,10 +46,12 @@ def test_franke3d_on_the_symmetric_cell_families(shared):
 def test_franke3d_on_the_voronoi_cubes_within_one_percent(shared):
     """On the Voronoi cubes the operators depend on the cell weights' anchor vertex (the
     reference's last, i.e. largest-index, cell vertex; the smallest index moves the errors by
-    5-20 %). With it, vr and diamond are within the 1 % asked at every level."""
+    5-20 %) and on which near-zero directions the face weights' pseudo-inverse keeps (the
+    files' faces are planar to 6-7 digits). With both as in the reference, vr and diamond
+    reproduce it at every level (1 % asked; 0.01 % measured)."""
     rows = [r for r in reproduce(shared, ["franke3d.csv"], max_level=4) if "voronoi" in r.mesh]
     assert {r.element for r in rows} == {"vr", "diamond"} and len(rows) == 8
-    assert all(abs(r.rel) < 0.01 for r in rows), [(r.mesh, r.method, f"{r.rel:+.2%}") for r in rows]
+    assert all(abs(r.rel) < 1e-3 for r in rows), [(r.mesh, r.method, f"{r.rel:+.3%}") for r in rows]
 
 
 @pytest.mark.slow
