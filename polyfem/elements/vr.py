@@ -46,28 +46,34 @@ def fan_batch(x, dofs, cells, w, dim) -> Batch:
 def fan_cotan_stiffness(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Pᵀ K_fan P of the fan (x_i, x_{i+1}, p) from cotangents, without gradient arrays:
     on fan triangle i, with c0, c1, c2 the cotangents at p, x_{i+1}, x_i, the P1 weights
-    are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p)."""
-    m, k, _ = x.shape
-    p = np.einsum("mk,mkd->md", w, x)[:, None, :]
-    a, b = x, np.roll(x, -1, axis=1)
-    ea, eb = a - p, b - p
-    if x.shape[2] == 2:
-        twice_area = np.abs(ea[..., 0] * eb[..., 1] - ea[..., 1] * eb[..., 0])
+    are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p). With e_a = x_i − p and
+    e_b = x_{i+1} − p: c0 = e_a·e_b / 2A, c1 = (|e_b|² − e_a·e_b) / 2A, c2 = (|e_a|² − e_a·e_b) / 2A."""
+    m, k, d = x.shape
+    comp = [np.ascontiguousarray(x[..., c]) for c in range(d)]  # (m, k) per coordinate
+    ea = [xc - (w * xc).sum(axis=1, keepdims=True) for xc in comp]
+    eb = [np.roll(e, -1, axis=1) for e in ea]
+    dot = sum(a * b for a, b in zip(ea, eb))
+    aa = sum(a * a for a in ea)
+    bb = np.roll(aa, -1, axis=1)
+    if d == 2:
+        twice_area = np.abs(ea[0] * eb[1] - ea[1] * eb[0])
     else:
-        twice_area = np.linalg.norm(np.cross(ea, eb), axis=2)
-    c0 = np.einsum("mkd,mkd->mk", ea, eb) / twice_area
-    c1 = np.einsum("mkd,mkd->mk", a - b, p - b) / twice_area
-    c2 = np.einsum("mkd,mkd->mk", b - a, p - a) / twice_area
+        cx = ea[1] * eb[2] - ea[2] * eb[1]
+        cy = ea[2] * eb[0] - ea[0] * eb[2]
+        cz = ea[0] * eb[1] - ea[1] * eb[0]
+        twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
+    inv = 0.5 / twice_area
+    h0, h1, h2 = dot * inv, (bb - dot) * inv, (aa - dot) * inv  # halves of c0, c1, c2
+    A = np.zeros((m, k * k))
     i = np.arange(k)
     j = (i + 1) % k
-    A = np.zeros((m, k, k))
-    A[:, i, i] += 0.5 * (c0 + c1)
-    A[:, j, j] += 0.5 * (c0 + c2)
-    A[:, i, j] -= 0.5 * c0
-    A[:, j, i] -= 0.5 * c0
-    ln = -0.5 * c1 - 0.5 * np.roll(c2, 1, axis=1)  # corner i meets p in fan triangles i and i-1
-    lvv = 0.5 * (c1 + c2).sum(axis=1)
-    return A + ln[:, :, None] * w[:, None, :] + w[:, :, None] * ln[:, None, :] + lvv[:, None, None] * w[:, :, None] * w[:, None, :]
+    A[:, i * k + i] = h0 + h1 + np.roll(h0 + h2, 1, axis=1)  # corner i is x_i of triangle i, x_{i+1} of i-1
+    A[:, i * k + j] = -h0
+    A[:, j * k + i] -= h0  # k = 2 cannot occur; for k >= 3 (i, j) and (j, i) differ
+    A = A.reshape(m, k, k)
+    ln = -h1 - np.roll(h2, 1, axis=1)  # corner i meets p in fan triangles i and i-1
+    g = ln + 0.5 * (h1 + h2).sum(axis=1, keepdims=True) * w
+    return A + g[:, :, None] * w[:, None, :] + w[:, :, None] * g[:, None, :]
 
 
 @register
