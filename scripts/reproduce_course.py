@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from polyfem.report.course import (  # noqa: E402
-    TABLES, condition_numbers, own_family_rates, own_rates_markdown, reproduce, write_report)
+    TABLES, condition_numbers, own_family_rates, own_rates_markdown, own_volume_rates, reproduce, write_report)
 
 
 def main():
@@ -54,7 +54,9 @@ def main():
         own = own_family_rates(a.shared, levels=min(a.levels, 4))
         md = a.out / "polyfem_vs_reference.md"
         md.write_text(md.read_text() + "\n" + own_rates_markdown(own))
-        for r in own:
+        own3 = own_volume_rates(a.shared, levels=3)
+        md.write_text(md.read_text() + "\n" + own_rates_markdown(own3, "3D Franke, unit cube"))
+        for r in own + own3:
             print("own", r["family"], r["method"], [f"{x:.2f}" for x in r["rates"]], "reference", [f"{x:.2f}" for x in r["reference_rates"]])
     print(f"\n{sum(r.ok for r in rows)} of {len(rows)} within tolerance; wrote {len(files)} files to {a.out}")
 

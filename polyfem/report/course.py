@@ -279,8 +279,47 @@ def own_family_rates(shared=None, levels: int = 4) -> list[dict]:
     return out
 
 
-def own_rates_markdown(rows: list[dict]) -> str:
-    lines = ["## Convergence on polyfem's own meshes (Franke, unit square)", "",
+OWN_VOLUME_FAMILIES = {  # polyfem generator -> (reference family in franke3d.csv, generate() options)
+    "voronoi_cube": ("cubes_cube_voronoi", {"cells": 500, "lloyd": 2}),
+    "hexes": ("cubes_cube_hexahedron", {"n": 4}),
+    "pyramids": ("cubes_cube_pyramids", {"n": 2}),
+    "truncated": ("cubes_cube_truncated", {"n": 2}),
+}
+OWN_VOLUME_METHODS = [("vr", "BHKB20_PolySimple"), ("diamond", "BBA21_Diamond")]
+
+
+def own_volume_rates(shared=None, levels: int = 3, families=None) -> list[dict]:
+    """3D Franke errors and rates (against the mean edge length) on polyfem's own unit-cube
+    families, next to the rates of the reference's .ovm cubes of the same family
+    (``franke3d.csv``, against its invMEL). Level l of voronoi_cube has 500·8^l cells."""
+    import polyfem
+    from polyfem.mesh.generate import generate
+    from polyfem.problems import Poisson
+
+    ref = {}
+    if shared is not None and (Path(shared) / "reference" / "franke3d.csv").is_file():
+        for r in read_table(Path(shared), "franke3d.csv"):
+            ref.setdefault((_family(r["mesh"]), r["method"]), []).append(
+                (mesh_level(r["mesh"]), float(r["invMEL"]), float(r["error"])))
+    out = []
+    problem = Poisson(exact=FRANKE_3D)
+    for fam, (ref_fam, opts) in OWN_VOLUME_FAMILIES.items():
+        if families and fam not in families:
+            continue
+        meshes = [generate(fam, lv, seed=1, **opts) for lv in range(levels)]
+        hs = [m.mean_edge_length for m in meshes]
+        for el, method in OWN_VOLUME_METHODS:
+            errs = [problem.solve(m, el).errors["rmse"] for m in meshes]
+            rr = sorted(ref.get((ref_fam, method), []))
+            ref_rates = [math.log(rr[i][2] / rr[i + 1][2]) / math.log(rr[i + 1][1] / rr[i][1]) for i in range(len(rr) - 1)]
+            out.append({"family": fam, "method": method, "element": el, "params": {}, "errors": errs,
+                        "rates": rates(errs, hs), "reference_rates": ref_rates,
+                        "cells": [m.n_cells for m in meshes]})
+    return out
+
+
+def own_rates_markdown(rows: list[dict], title: str = "Franke, unit square") -> str:
+    lines = [f"## Convergence on polyfem's own meshes ({title})", "",
              "| family | method | errors | observed rates | reference rates (same family) |", "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['family']} | {r['method']} | {', '.join(f'{e:.2e}' for e in r['errors'])} | "

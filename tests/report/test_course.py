@@ -62,3 +62,17 @@ def test_own_generated_families_show_the_reference_rates(shared):
         assert 1.7 <= r["rates"][-1] <= 2.3, r
         if r["reference_rates"]:
             assert abs(r["rates"][-1] - r["reference_rates"][-1]) < 0.35, r
+
+
+@pytest.mark.slow
+def test_own_volume_families_show_the_reference_rates(shared):
+    """3D Franke on polyfem's own unit-cube families (Voronoi up to 32 000 cells): the last
+    rate is about 2 for vr and diamond, as on the reference's cubes; on the families that
+    are the same meshes as the reference's (hexes, truncated) the rates agree closely."""
+    from polyfem.report.course import own_volume_rates
+
+    for r in own_volume_rates(shared, levels=3):
+        assert 1.6 <= r["rates"][-1] <= 2.8, r
+        assert r["errors"][0] > r["errors"][1] > r["errors"][2], r
+        if r["family"] in ("hexes", "truncated"):
+            assert abs(r["rates"][-1] - r["reference_rates"][-1]) < 0.1, r
