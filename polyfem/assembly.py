@@ -256,6 +256,9 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **param
         raise ElementError("elasticity is defined on planar (plane strain) and volume meshes, not on surfaces")
     el = get_element(element, **params)
     el.check(mesh, "elasticity")
+    direct = el.elasticity_matrix(mesh, lam, m_)
+    if direct is not None:  # polyhedral vr: condensed cell by cell
+        return direct
     op = el.global_matrix(mesh, "gradient")
     if op is not None:  # a family with a global gradient (polyhedral vr and diamond)
         return elasticity_from_gradient(op, lam, m_)

@@ -202,6 +202,11 @@ class Element:
             per_mesh[k] = fast if fast is not None else self.batches(mesh)
         return per_mesh[k]
 
+    def elasticity_matrix(self, mesh, lmbda: float, mu: float):
+        """The assembled elasticity matrix (DoFs interleaved) where the family has a direct
+        route (hook); None: built from the gradient or the batches."""
+        return None
+
     def mass_norms(self, mesh, U: np.ndarray) -> np.ndarray | None:
         """(c,) uᵀ M u of every column of U (n, c) with the consistent mass, without assembling
         M (hook for the error norms of large meshes); None: assemble M instead."""

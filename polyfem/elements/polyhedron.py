@@ -344,18 +344,28 @@ class _Chunk:
         return np.abs(np.einsum("ij,ij->i", x[:, 1] - x[:, 0], np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))) / 6.0
 
 
-def _pairs(ch: _Chunk, operator: str) -> np.ndarray:
-    """(T, 4, 4) local P1 blocks of the chunk's tetrahedra: stiffness or consistent mass."""
+def _pairs(ch: _Chunk, operator: str, lmbda: float = 0.0, mu: float = 0.0) -> np.ndarray:
+    """(T, 4, 4, d, d) local P1 blocks of the chunk's tetrahedra between corners p, q: the
+    stiffness or consistent mass (d = 1), or linear elasticity (d = 3, the form of
+    :func:`polyfem.assembly.elasticity_blocks`)."""
+    if operator == "mass":
+        return (ch.volumes()[:, None, None] / 20.0 * (np.ones((4, 4)) + np.eye(4)))[..., None, None]
+    # n_p = det · ∇φ_p (the doubled area vector of the face opposite p), so that
+    # V ∇φ_p·∇φ_q = n_p·n_q / (36 V) = n_p·n_q / (6 |det|)
+    x = np.moveaxis(ch.corners, 0, -1)  # (4, 3, T): components contiguous
+    e1, e2, e3 = x[1] - x[0], x[2] - x[0], x[3] - x[0]
+    n1, n2, n3 = _cross3(e2, e3), _cross3(e3, e1), _cross3(e1, e2)
+    det = (e1 * n1).sum(axis=0)
+    n = np.stack([-(n1 + n2 + n3), n1, n2, n3])  # (4, 3, T)
+    scale = 1.0 / (6.0 * np.abs(det))
     if operator == "stiffness":
-        # S_pq = n_p·n_q / (36 V) with n_p the doubled area vector of the face opposite p
-        x = np.moveaxis(ch.corners, 0, -1)  # (4, 3, T): components contiguous
-        e1, e2, e3 = x[1] - x[0], x[2] - x[0], x[3] - x[0]
-        n1, n2, n3 = _cross3(e2, e3), _cross3(e3, e1), _cross3(e1, e2)
-        det = (e1 * n1).sum(axis=0)
-        n = np.stack([-(n1 + n2 + n3), n1, n2, n3])  # (4, 3, T), = det · gradients
-        S = np.einsum("pdt,qdt->tpq", n, n) / (6.0 * np.abs(det))[:, None, None]
-        return S
-    return ch.volumes()[:, None, None] / 20.0 * (np.ones((4, 4)) + np.eye(4))
+        return (np.einsum("pdt,qdt->tpq", n, n) * scale[:, None, None])[..., None, None]
+    # elasticity: V [λ ∂_i φp ∂_j φq + μ (δ_ij ∇φp·∇φq + ∂_j φp ∂_i φq)]
+    outer = np.einsum("pit,qjt->tpqij", n, n) * scale[:, None, None, None, None]
+    lap = np.einsum("tpqii->tpq", outer)
+    S = lmbda * outer + mu * np.swapaxes(outer, 3, 4)
+    S += mu * lap[..., None, None] * np.eye(3)
+    return S
 
 
 def _cross3(a, b):
@@ -363,91 +373,117 @@ def _cross3(a, b):
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
+def _tr(x):
+    """Swap the two trailing (block) axes."""
+    return np.swapaxes(x, -1, -2)
+
+
 def _condense_chunk(mesh, vp, ch: _Chunk, S: np.ndarray, boff, dest, data, indices):
-    """Pᵀ A_ref P restricted to the cells c0:c1: their dense blocks, written row by row to the
-    CSR arrays (``dest``: where every block row goes); see :func:`_condensed`."""
+    """Pᵀ A_ref P restricted to the cells c0:c1 (blocks d x d per node pair, A_ref symmetric:
+    S_qp = S_pqᵀ): their dense blocks, written row by row to the CSR arrays (``dest``: where
+    every block row goes); see :func:`_condensed`."""
     loops, owner = vp.loops, vp.owner
     cv = mesh.cell_vertices
     kc, cvo = cv.lengths, cv.offsets
-    nv = mesh.n_vertices
+    d = S.shape[-1]
     c0, c1, h0, h1 = ch.c0, ch.c1, ch.h0, ch.h1
     b0 = boff[c0]
     pa = vp.pa[h0:h1]  # flat positions in the cell vertex lists
     pb = pa[ch.nxt]
     la, lb = pa - cvo[ch.cell], pb - cvo[ch.cell]
-    kcell, base = kc[ch.cell], boff[ch.cell] - b0
+    kd, base = (kc[ch.cell] * d)[:, None, None], (boff[ch.cell] - b0)[:, None, None]
+    di = np.arange(d)
     Lc = np.zeros(boff[c1] - b0)
+
+    def at(loc_r, loc_c, kdim, start):
+        """Flat local indices (.., d, d) of the blocks (row node, column node)."""
+        return start + (loc_r[..., None, None] * d + di[:, None]) * kdim + loc_c[..., None, None] * d + di
+
     # (i) the edge terms between vertices; np.add.at is fast on these cell-local indices
     loc = (la, lb)
     for p in (0, 1):
         for q_ in (0, 1):
-            np.add.at(Lc, base + loc[p] * kcell + loc[q_], S[:, p, q_])
-    # (ii) the face terms, per loop length
+            np.add.at(Lc, at(loc[p], loc[q_], kd, base), S[:, p, q_])
+    # (ii) the face terms, per loop length: s_ff w wᵀ + Q w + w Qᵀ
     l0, l1 = mesh.cells.offsets[c0], mesh.cells.offsets[c1]
     wf = vp.wf[h0:h1]
-    q = S[:, 0, 2] + np.bincount(ch.nxt, S[:, 1, 2], minlength=h1 - h0)
-    sff = np.bincount(ch.lrow - l0, S[:, 2, 2], minlength=l1 - l0)
-    scf = np.bincount(ch.lrow - l0, S[:, 2, 3], minlength=l1 - l0)
+    q = S[:, 0, 2].copy()
+    np.add.at(q, ch.nxt, S[:, 1, 2])
+    sff = np.zeros((l1 - l0, d, d))
+    scf = np.zeros((l1 - l0, d, d))
+    np.add.at(sff, ch.lrow - l0, S[:, 2, 2])
+    np.add.at(scf, ch.lrow - l0, S[:, 2, 3])
     lens, offs = loops.lengths[l0:l1], loops.offsets[l0:l1] - h0
     for n in np.unique(lens):
         r = np.flatnonzero(lens == n)
         pos = offs[r][:, None] + np.arange(n)
         c = owner[l0 + r]
-        loc = pa[pos] - cvo[c][:, None]
-        wl, ql = wf[pos], q[pos]
-        blk = sff[r][:, None, None] * wl[:, :, None] * wl[:, None, :] + wl[:, :, None] * ql[:, None, :] + \
-            ql[:, :, None] * wl[:, None, :]
-        np.add.at(Lc, ((boff[c] - b0)[:, None, None] + loc[:, :, None] * kc[c][:, None, None] + loc[:, None, :]).ravel(),
-                  blk.ravel())
-    # (iii) the rank-two cell term, per vertex count
+        lp = pa[pos] - cvo[c][:, None]
+        wl, ql = wf[pos], q[pos]  # (m, n), (m, n, d, d)
+        blk = (sff[r][:, None, None] * (wl[:, :, None] * wl[:, None, :])[..., None, None]
+               + ql[:, :, None] * wl[:, None, :, None, None] + wl[:, :, None, None, None] * _tr(ql)[:, None, :])
+        np.add.at(Lc, at(lp[:, :, None], lp[:, None, :], (kc[c] * d)[:, None, None, None, None],
+                         (boff[c] - b0)[:, None, None, None, None]), blk)
+    # (iii) the rank-two cell term, per vertex count: h wcᵀ + wc hᵀ
     f0, f1 = cvo[c0], cvo[c1]
-    h = np.bincount(np.concatenate([pa, pb, pa]) - f0, np.concatenate([S[:, 0, 3], S[:, 1, 3], scf[ch.lrow - l0] * wf]),
-                    minlength=f1 - f0)
+    h = np.zeros((f1 - f0, d, d))
+    np.add.at(h, pa - f0, S[:, 0, 3] + scf[ch.lrow - l0] * wf[:, None, None])
+    np.add.at(h, pb - f0, S[:, 1, 3])
+    scc = np.zeros((c1 - c0, d, d))
+    np.add.at(scc, ch.cell - c0, S[:, 3, 3])
     wc = vp.wc[f0:f1]
-    h += 0.5 * np.bincount(ch.cell - c0, S[:, 3, 3], minlength=c1 - c0)[cv.row_of[f0:f1] - c0] * wc
+    h += 0.5 * scc[cv.row_of[f0:f1] - c0] * wc[:, None, None]
     kcc = kc[c0:c1]
     for k in np.unique(kcc):
         cs = c0 + np.flatnonzero(kcc == k)
-        e = cvo[cs][:, None] + np.arange(k) - f0
-        ii = (boff[cs] - b0)[:, None] + np.arange(k * k)
-        Lc[ii] += (wc[e][:, :, None] * h[e][:, None, :] + h[e][:, :, None] * wc[e][:, None, :]).reshape(len(cs), -1)
-        to = (dest[e + f0][:, :, None] + np.arange(k)).reshape(len(cs), -1)
+        e = cvo[cs][:, None] + np.arange(k) - f0  # (m, k)
+        blk = h[e][:, :, None] * wc[e][:, None, :, None, None] + wc[e][:, :, None, None, None] * _tr(h[e])[:, None, :]
+        ii = (boff[cs] - b0)[:, None] + np.arange((k * d) ** 2)  # the cells' blocks, row-major (y, i, z, j)
+        Lc[ii] += np.transpose(blk, (0, 1, 3, 2, 4)).reshape(len(cs), -1)
+        # block row (y, i) -> CSR row v_y·d + i, its k·d entries contiguous
+        rows = (e + f0)[:, :, None] * d + di  # (m, k, d) positions in dest
+        to = (dest[rows][..., None] + np.arange(k * d)).reshape(len(cs), -1)
         data[to] = Lc[ii]
-        indices[to] = np.broadcast_to(cv.values[e + f0][:, None, :], (len(cs), k, k)).reshape(len(cs), -1)
+        cols = (cv.values[e + f0][:, :, None] * d + di).reshape(len(cs), 1, k * d)
+        indices[to] = np.broadcast_to(cols, (len(cs), k * d, k * d)).reshape(len(cs), -1)
 
 
-def _condensed(mesh, vp: "VolumePoints", operator: str):
-    """Pᵀ A_ref P for the P1 stiffness or consistent mass A_ref of the refined tetrahedra,
-    summed cell by cell without forming A_ref (nor the product).
+def _condensed(mesh, vp: "VolumePoints", operator: str, lmbda: float = 0.0, mu: float = 0.0):
+    """Pᵀ A_ref P for the P1 stiffness, consistent mass or elasticity A_ref of the refined
+    tetrahedra, summed cell by cell without forming A_ref (nor the product).
 
     With the prolongation rows e_a, e_b, w_f (face weights) and w_c (cell weights), and the
     local blocks S of the tetrahedra (a, b, face point, cell point), the block of a cell is
     the sum of (i) the edge terms S_ab between vertices, (ii) per face loop
-    s_ff w_f w_fᵀ + w_f qᵀ + q w_fᵀ with s_ff = Σ S_ff, q = Σ (S_af e_a + S_bf e_b), and
-    (iii) the rank-two cell term w_c h'ᵀ + h' w_cᵀ with h' = Σ (S_ac e_a + S_bc e_b + S_fc w_f)
-    + ½ s_cc w_c. Every cell gives one dense block over its vertices.
+    s_ff w_f w_fᵀ + q w_fᵀ + w_f qᵀ with s_ff = Σ S_ff, q = Σ (S_af e_a + S_bf e_b), and
+    (iii) the rank-two cell term h' w_cᵀ + w_c h'ᵀ with h' = Σ (S_ac e_a + S_bc e_b + S_fc w_f)
+    + ½ s_cc w_c (for elasticity every S is a 3x3 block and the products are Kronecker
+    products with the weights; DoFs interleaved). Every cell gives one dense block over its
+    vertices.
     """
     import scipy.sparse as sp
 
+    d = 3 if operator == "elasticity" else 1
     nv = mesh.n_vertices
     cv = mesh.cell_vertices
     kc = cv.lengths.astype(np.int64)
-    boff = np.concatenate([[0], np.cumsum(kc**2)])
-    # the rows of all cell blocks in CSR order (by vertex, then cell): written in place, so
-    # that no COO triplets are sorted by row; the duplicates within a row are summed at the end
-    blen = kc[cv.row_of]
-    order = np.argsort(cv.values, kind="stable")
+    boff = np.concatenate([[0], np.cumsum((kc * d) ** 2)])
+    # the rows of all cell blocks in CSR order (by DoF, then cell): written in place, so that
+    # no COO triplets are sorted by row; the duplicates within a row are summed at the end
+    brow = (cv.values[:, None] * d + np.arange(d)).ravel()
+    blen = np.repeat(kc[cv.row_of] * d, d)
+    order = np.argsort(brow, kind="stable")
     dest = np.empty(len(order), dtype=np.int64)
     dest[order] = np.concatenate([[0], np.cumsum(blen[order])[:-1]])
     n = int(boff[-1])
     idt = np.int32 if n < 2**31 - 1 else np.int64
-    indptr = np.zeros(nv + 1, dtype=idt)
-    np.cumsum(np.bincount(cv.values, blen, minlength=nv).astype(idt), out=indptr[1:])
+    indptr = np.zeros(nv * d + 1, dtype=idt)
+    np.cumsum(np.bincount(brow, blen, minlength=nv * d).astype(idt), out=indptr[1:])
     data, indices = np.empty(n), np.empty(n, dtype=idt)
-    for rng in _cell_chunks(mesh, vp.loops):
+    for rng in _cell_chunks(mesh, vp.loops, CHUNK // (4 if d > 1 else 1)):
         ch = _Chunk(mesh, vp, *rng)
-        _condense_chunk(mesh, vp, ch, _pairs(ch, operator), boff, dest, data, indices)
-    out = sp.csr_matrix((data, indices, indptr), shape=(nv, nv))
+        _condense_chunk(mesh, vp, ch, _pairs(ch, operator, lmbda, mu), boff, dest, data, indices)
+    out = sp.csr_matrix((data, indices, indptr), shape=(nv * d, nv * d))
     out.has_canonical_format = False
     out.sum_duplicates()
     return out

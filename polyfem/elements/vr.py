@@ -125,6 +125,13 @@ class VirtualRefinement(Element):
             return sp.diags(np.asarray(M.sum(axis=1)).ravel()).tocsr()
         return M
 
+    def elasticity_matrix(self, mesh, lmbda, mu):
+        if mesh.kind != "volume":
+            return None
+        from polyfem.elements.polyhedron import _condensed, volume_virtual_points
+
+        return _condensed(mesh, volume_virtual_points(mesh, self.params["virtual_vertex"]), "elasticity", lmbda, mu)
+
     def mass_norms(self, mesh, U):
         if mesh.kind != "volume":
             return None

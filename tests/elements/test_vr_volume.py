@@ -98,3 +98,10 @@ def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
     assert np.allclose((G @ v).reshape(-1, 3), gv)
     assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
     assert np.isclose(op.weights @ (gv**2).sum(axis=1), v @ (Kb @ v))
+    # elasticity condensed with 3x3 blocks = elasticity from the batches' gradients
+    from polyfem.assembly import elasticity_blocks
+
+    E = polyfem.elasticity(m, el, lmbda=1.3, mu=0.7)
+    Eb = scatter([(b.dofs[:, :, None] * 3 + np.arange(3)).reshape(b.m, -1) for b in bs],
+                 [elasticity_blocks(b, 1.3, 0.7) for b in bs], 3 * n)
+    assert abs(E - Eb).max() < 1e-10 * abs(Eb).max()
