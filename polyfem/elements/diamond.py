@@ -184,6 +184,24 @@ class Diamond(Element):
         if self.params["virtual_vertex"] != "area":
             raise ElementError("element 'diamond' on volume meshes supports virtual_vertex: area only")
 
+    def elasticity_matrix(self, mesh, lmbda, mu):
+        """Polyhedral diamond: elasticity of the diamond gradients on the refined nodes (five
+        per diamond), then restricted by P ⊗ I₃ (as the stiffness: far fewer products than
+        from G = Ĝ P with ~60 entries per row)."""
+        if mesh.kind != "volume":
+            return None
+        import scipy.sparse as sp
+
+        from polyfem.assembly import GradientOperator, elasticity_from_gradient
+        from polyfem.elements.base import _CACHE
+        from polyfem.elements.polyhedron import volume_virtual_points
+
+        self.global_matrix(mesh, "stiffness")  # fills the cache
+        _, _, Gh, w, centres, faces = _CACHE[mesh][("diamond3d",) + self.key]
+        P3 = sp.kron(volume_virtual_points(mesh, self.params["virtual_vertex"]).P, sp.identity(3), format="csr")
+        Kref = elasticity_from_gradient(GradientOperator(Gh, w, centres, faces, 3), lmbda, mu)
+        return (P3.T @ Kref @ P3).tocsr()
+
     def global_matrix(self, mesh, operator, lumped=False):
         """Polyhedral diamond: stiffness, mass (M = ½ Pᵀ M◇ P, also for lumped=True) and the
         gradient, assembled with sparse products (polyfem.elements.polyhedron)."""

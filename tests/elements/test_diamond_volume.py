@@ -41,8 +41,13 @@ def test_volume_elasticity():
     from polyfem.mesh.generate import perturb, voronoi_cube
     from polyfem.problems import BoundaryPart, Elasticity
 
+    from polyfem.assembly import elasticity_from_gradient, lame_parameters
+
     m = perturb(voronoi_cube(30, seed=3), 0.1, seed=2)
     K = polyfem.elasticity(m, "diamond", E=1.0, nu=0.3).toarray()
+    # assembled on the refined nodes, then restricted: the same as from G = Ĝ P
+    Kg = elasticity_from_gradient(polyfem.gradient(m, "diamond"), *lame_parameters(1.0, 0.3, None, None)).toarray()
+    assert abs(K - Kg).max() < 1e-12 * abs(Kg).max()
     ev = np.linalg.eigvalsh(K)
     assert abs(K - K.T).max() < 1e-12 * abs(K).max()
     assert ev[0] > -1e-10 * ev[-1] and np.sum(ev < 1e-9 * ev[-1]) == 6
