@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     total = time.perf_counter() - t
     print(f"\nPoisson, vr, {args.cells[-1]} Voronoi cells ({big.n_vertices} unknowns): {total:.1f} s end to end "
           f"(assembly {sol.timings.get('assembly', float('nan')):.1f} s, solve {sol.timings.get('solve', float('nan')):.1f} s, "
-          f"solver {sol.solver}); rmse {sol.errors['rmse']:.3e}; target < 60 s: {'met' if total < 60 else 'NOT met'}")
+          f"solver {sol.solver}, {sol.info.get('iterations')} iterations); rmse {sol.errors['rmse']:.3e}; target < 60 s: {'met' if total < 60 else 'NOT met'}")
     # peer: P1 on a tet grid with about as many vertices
     n = max(2, round(big.n_vertices ** (1 / 3)) - 1)
     tets = tet_cube(n)
