@@ -133,6 +133,29 @@ def test_area_minimizer_of_a_square_is_its_centre():
     assert np.allclose(w, 0.25) and np.isclose(w.sum(), 1)
 
 
+def test_min_norm_weights_keep_the_normal_of_nearly_planar_faces():
+    """A face planar only to 1e-7 (as stored in 6-7 digit files) keeps its normal direction
+    in the pseudo-inverse, as the reference's complete orthogonal decomposition does: the
+    weights reproduce the point exactly. A face planar to round-off drops it (weights stay
+    bounded); the minimum-norm weights of a planar pentagon are those of its 2D problem."""
+    from polyfem.elements.polygon import min_norm_affine_weights
+
+    rng = np.random.default_rng(3)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 5))
+    flat = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(5)])
+    bumpy = flat + np.column_stack([np.zeros((5, 2)), 1e-7 * rng.standard_normal(5)])
+    for x in (flat, bumpy):
+        X = (x - x.mean(axis=0))[None]
+        p = np.array([[0.1, -0.05, X[0, :, 2].mean() + 3e-8]])  # a point slightly off the plane
+        w = min_norm_affine_weights(X, p)
+        assert np.isclose(w.sum(), 1) and np.all(np.isfinite(w))
+        if x is bumpy:
+            assert np.allclose(w[0] @ X[0], p[0], atol=1e-12)
+        else:  # the off-plane part cannot be reached: the in-plane minimum-norm solution
+            w2 = min_norm_affine_weights(X * [1, 1, 0], p * [1, 1, 0])
+            assert np.allclose(w, w2, atol=1e-9) and abs(w).max() < 10
+
+
 def test_aw11_quad_by_hand():
     # unit square: AW11 with λ = 1 is the bilinear-like stencil 1/2 (I - J/4) ... check the
     # energy of u = x (must be the area 1) and of the checkerboard mode (only stabilization)

@@ -19,6 +19,19 @@ def test_ragged_groups_and_navigation():
     assert r.reversed_rows(np.array([False, True, False]))[1].tolist() == [6, 5, 4, 3]
 
 
+def test_unique_helpers_match_numpy():
+    from polyfem.mesh.mesh import unique_rows
+    from polyfem.mesh.ragged import unique
+
+    rng = np.random.default_rng(0)
+    a = rng.integers(-5, 7, size=(500, 3))
+    first, inv, counts = unique_rows(a)
+    ref, ref_inv, ref_counts = np.unique(a, axis=0, return_inverse=True, return_counts=True)
+    assert np.array_equal(a[first], ref) and np.array_equal(inv, ref_inv.ravel()) and np.array_equal(counts, ref_counts)
+    v = rng.integers(0, 10**9, size=10_000)
+    assert np.array_equal(unique(v), np.unique(v)) and len(unique(np.zeros(0, int))) == 0
+
+
 def test_planar_square_of_two_triangles():
     m = Mesh(SQUARE, [[0, 1, 2], [0, 2, 3]])
     assert m.kind == "planar" and m.dim == 2 and m.tdim == 2
