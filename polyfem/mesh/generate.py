@@ -553,10 +553,30 @@ def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
     order = np.argsort(owner, kind="stable")
     sub = Mesh._subset(both, order)
     owner = owner[order]
-    used = unique(sub.values)
+    used = _first_appearance(sub.values)  # vertices numbered cell by cell: local in memory
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
     return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
+
+
+def _first_appearance(values: np.ndarray) -> np.ndarray:
+    """The distinct values in the order of their first occurrence."""
+    order = np.argsort(values, kind="stable")
+    s = values[order]
+    new = np.r_[True, s[1:] != s[:-1]]
+    return s[new][np.argsort(order[new], kind="stable")]
+
+
+def _morton_order(p: np.ndarray) -> np.ndarray:
+    """Permutation sorting points of the unit cube along a Z-order (Morton) curve: cells
+    numbered along it have neighbours close in memory (assembly and solver matvecs touch
+    nearby rows), as mesh generators usually number them."""
+    q = np.clip((p * 1024).astype(np.int64), 0, 1023)
+    code = np.zeros(len(p), dtype=np.int64)
+    for bit in range(10):
+        for ax in range(3):
+            code |= ((q[:, ax] >> bit) & 1) << (3 * bit + ax)
+    return np.argsort(code, kind="stable")
 
 
 def _mirror6(p, band: float | None = None):
@@ -593,7 +613,7 @@ def voronoi_cube(cells: int, seed: int = 0, lloyd: int = 5) -> Mesh:
         flat = np.fromiter((v for r in regs for v in r), dtype=np.int64, count=int(lens.sum()))
         owner = np.repeat(np.arange(cells), lens)
         p = np.stack([np.bincount(owner, verts[flat, k], minlength=cells) for k in range(3)], 1) / lens[:, None]
-    return _clipped_voronoi(p)
+    return _clipped_voronoi(p[_morton_order(p)])
 
 
 _HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
