@@ -305,10 +305,11 @@ def volume_diamond_operators(mesh, method: str = "area"):
     return K, M, Gh, dvol, pts.mean(axis=1), face
 
 
-# refined tetrahedra per chunk: the temporaries of a chunk (a few MB) are reused from malloc's
-# pools; whole-mesh temporaries of 10⁷ rows are fresh mappings, and their page faults cost
-# more than the arithmetic (10× slower per cell at 10⁵ cells on this class of machine)
-CHUNK = 150_000
+# refined tetrahedra per chunk: the temporaries of a chunk (about a MB) stay in cache and are
+# reused from malloc's pools; whole-mesh temporaries of 10⁷ rows are fresh mappings whose page
+# faults cost more than the arithmetic (10× slower per cell at 10⁵ cells on this machine
+# class). 25k-150k measured: 50k is within noise of the best at 10³, 10⁴ and 10⁵ cells.
+CHUNK = 50_000
 
 
 def _cell_chunks(mesh, loops, target: int | None = None):
