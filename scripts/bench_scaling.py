@@ -56,8 +56,10 @@ def main(argv=None) -> int:
     worst = 0.0
     for el in args.methods:
         per = [build_seconds(meshes[c], el, args.repeat) / c * 1e6 for c in args.cells]
-        worst = max(worst, max(abs(p / per[0] - 1) for p in per))
-        print(f"{el:>10}" + "".join(f" {p:>8.1f} ({p / per[0]:.2f}x)" for p in per), flush=True)
+        dev = max(abs(p / per[0] - 1) for p in per)
+        worst = max(worst, dev)
+        print(f"{el:>10}" + "".join(f" {p:>8.1f} ({p / per[0]:.2f}x)" for p in per)
+              + f"   {'met' if dev <= 0.3 else 'NOT met'}", flush=True)
     print(f"largest deviation from the smallest size: {worst:.0%} ({'met' if worst <= 0.3 else 'NOT met'}: ±30 %)")
 
     big = meshes[args.cells[-1]]
