@@ -257,7 +257,7 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **param
     el = get_element(element, **params)
     el.check(mesh, "elasticity")
     direct = el.elasticity_matrix(mesh, lam, m_)
-    if direct is not None:  # polyhedral vr: condensed cell by cell
+    if direct is not None:  # a family's own route (polyhedral vr and diamond)
         return direct
     op = el.global_matrix(mesh, "gradient")
     if op is not None:  # a family with a global gradient (polyhedral vr and diamond)

@@ -179,10 +179,21 @@ class Diamond(Element):
             return None
         return diamond_batches(mesh, self.params["virtual_vertex"], full=False)
 
-
     def _volume_check(self, mesh):
         if self.params["virtual_vertex"] != "area":
             raise ElementError("element 'diamond' on volume meshes supports virtual_vertex: area only")
+
+    def _volume_operators(self, mesh):
+        """(K, M, Ĝ, weights, centres, faces) of polyhedral diamond, computed once per mesh."""
+        from polyfem.elements.base import _CACHE
+        from polyfem.elements.polyhedron import volume_diamond_operators
+
+        self._volume_check(mesh)
+        per_mesh = _CACHE.setdefault(mesh, {})
+        key = ("diamond3d",) + self.key
+        if key not in per_mesh:
+            per_mesh[key] = volume_diamond_operators(mesh, self.params["virtual_vertex"])
+        return per_mesh[key]
 
     def elasticity_matrix(self, mesh, lmbda, mu):
         """Polyhedral diamond: elasticity of the diamond gradients on the refined nodes (five
@@ -193,11 +204,9 @@ class Diamond(Element):
         import scipy.sparse as sp
 
         from polyfem.assembly import GradientOperator, elasticity_from_gradient
-        from polyfem.elements.base import _CACHE
         from polyfem.elements.polyhedron import volume_virtual_points
 
-        self.global_matrix(mesh, "stiffness")  # fills the cache
-        _, _, Gh, w, centres, faces = _CACHE[mesh][("diamond3d",) + self.key]
+        _, _, Gh, w, centres, faces = self._volume_operators(mesh)
         P3 = sp.kron(volume_virtual_points(mesh, self.params["virtual_vertex"]).P, sp.identity(3), format="csr")
         Kref = elasticity_from_gradient(GradientOperator(Gh, w, centres, faces, 3), lmbda, mu)
         return (P3.T @ Kref @ P3).tocsr()
@@ -207,16 +216,9 @@ class Diamond(Element):
         gradient, assembled with sparse products (polyfem.elements.polyhedron)."""
         if mesh.kind != "volume":
             return None
-        self._volume_check(mesh)
         from polyfem.assembly import GradientOperator
-        from polyfem.elements.base import _CACHE
-        from polyfem.elements.polyhedron import volume_diamond_operators
 
-        per_mesh = _CACHE.setdefault(mesh, {})
-        key = ("diamond3d",) + self.key
-        if key not in per_mesh:
-            per_mesh[key] = volume_diamond_operators(mesh, self.params["virtual_vertex"])
-        K, M, Gh, w, centres, faces = per_mesh[key]
+        K, M, Gh, w, centres, faces = self._volume_operators(mesh)
         if operator == "stiffness":
             return K
         if operator == "mass":

@@ -361,12 +361,12 @@ def _pairs(ch: _Chunk, operator: str, lmbda: float = 0.0, mu: float = 0.0) -> np
     scale = 1.0 / (6.0 * np.abs(det))
     if operator == "stiffness":
         return (np.einsum("pdt,qdt->tpq", n, n) * scale[:, None, None])[..., None, None]
-    # elasticity: V [λ ∂_i φp ∂_j φq + μ (δ_ij ∇φp·∇φq + ∂_j φp ∂_i φq)]
-    outer = np.einsum("pit,qjt->tpqij", n, n) * scale[:, None, None, None, None]
-    lap = np.einsum("tpqii->tpq", outer)
-    S = lmbda * outer + mu * np.swapaxes(outer, 3, 4)
-    S += mu * lap[..., None, None] * np.eye(3)
-    return S
+    from polyfem.assembly import elasticity_blocks
+
+    # the shared elasticity form, one point per tet: (T, 12, 12) with DoF p·3 + i -> (T, p, q, i, j)
+    b = Batch(dofs=np.zeros((len(det), 4), dtype=np.int64), cells=np.zeros(len(det), dtype=np.int64),
+              weights=(np.abs(det) / 6.0)[:, None], grad=np.transpose(n / det, (2, 1, 0))[:, None])
+    return np.transpose(elasticity_blocks(b, lmbda, mu).reshape(-1, 4, 3, 4, 3), (0, 1, 3, 2, 4))
 
 
 def _cross3(a, b):

@@ -98,8 +98,9 @@ class VirtualRefinement(Element):
         return [fan_batch(x, block, rows, w, mesh.dim) for rows, block, x, w in self._groups(mesh)]
 
     def global_matrix(self, mesh, operator, lumped=False):
-        """Polyhedra: stiffness, mass and gradient as sparse products through the refined
-        tetrahedra (linear memory); elasticity and polygon meshes use the batches."""
+        """Polyhedra: stiffness, mass and gradient through the refined tetrahedra, condensed
+        cell by cell (linear memory; elasticity: :meth:`elasticity_matrix`); polygon meshes
+        use the batches."""
         if mesh.kind != "volume" or operator not in ("stiffness", "mass", "gradient"):
             return None
         from polyfem.elements.base import _CACHE
