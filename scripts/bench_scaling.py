@@ -40,9 +40,11 @@ def build_seconds(mesh, element, repeat):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cells", type=int, nargs="*", default=[1000, 10000, 100000])
-    ap.add_argument("--methods", nargs="*", default=["vr", "diamond"])
+    ap.add_argument("--methods", nargs="*", default=["vr", "diamond"], choices=["vr", "diamond", "harmonic"])
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args(argv)
+    if not args.cells or min(args.cells) < 2:
+        ap.error("--cells needs one or more sizes of at least 2 cells")
 
     meshes = {}
     print(f"{'cells':>8} {'vertices':>9} {'generate s':>10}")
