@@ -20,20 +20,33 @@ from polyfem.errors import ElementError
 
 
 def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
-    """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix."""
+    """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix.
+
+    A block array may also be the (m, k, k) view of a C-contiguous (k, k, m) array (the
+    corner-major layout of the polygon families): its triplets are then taken in memory
+    order, without a transposing copy."""
     n_cols = n_rows if n_cols is None else n_cols
+    # int32 triplets: scipy would otherwise convert int64 indices, one more copy of each
+    idx = np.int32 if max(n_rows, n_cols) < 2**31 - 1 else np.int64
     rows, cols, data = [], [], []
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
+        blocks = np.asarray(blocks)
+        if blocks.ndim == 3 and not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous:
+            dt = dofs.T.astype(idx)
+            rows.append(np.broadcast_to(dt[:, None, :], (k, k, m)).ravel())
+            cols.append(np.broadcast_to(dt[None, :, :], (k, k, m)).ravel())
+            data.append(blocks.transpose(1, 2, 0).ravel())
+            continue
+        dofs = dofs.astype(idx)
         rows.append(np.broadcast_to(dofs[:, :, None], (m, k, k)).ravel())
         cols.append(np.broadcast_to(dofs[:, None, :], (m, k, k)).ravel())
-        data.append(np.asarray(blocks).ravel())
+        data.append(blocks.ravel())
     if not rows:
         return sp.csr_matrix((n_rows, n_cols))
-    # COO -> CSR sums the duplicates once; indices within a row stay unsorted (no extra sort)
-    return sp.coo_matrix(
-        (np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(n_rows, n_cols)
-    ).tocsr()
+    cat = (lambda a: a[0]) if len(rows) == 1 else np.concatenate
+    # COO -> CSR sums the duplicates once
+    return sp.coo_matrix((cat(data), (cat(rows), cat(cols))), shape=(n_rows, n_cols)).tocsr()
 
 
 def stiffness_blocks(b: Batch) -> np.ndarray:

@@ -13,22 +13,39 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import Batch, Element, Param, register
-from polyfem.elements.polygon import d_sandwich, diagonal_polygon_mass, polygon_frame
+from polyfem.elements.polygon import (add_cyclic_laplacian, centred_corners, diagonal_polygon_mass, nxt, prv,
+                                      signed_squares, vector_area_cm)
 
 
 def aw11_blocks(x: np.ndarray, lam: float):
-    """Local AW11 stiffness (m, k, k) and polygon areas (m,) of polygons ``x`` (m, k, D)."""
-    X, a, area, n, t1, t2 = polygon_frame(x)
-    m, k, _ = X.shape
-    E = np.roll(X, -1, axis=1) - X
-    B = 0.5 * (np.roll(X, -1, axis=1) + X)
-    BB = B @ np.transpose(B, (0, 2, 1))
-    BB /= area[:, None, None]
-    # kernel projector of Ēᵀ: Ē in the in-plane frame has rank 2
-    Ep = E @ np.stack([t1, t2], axis=2)  # (m, k, 2)
-    EpT = np.transpose(Ep, (0, 2, 1))
-    proj = np.eye(k) - (Ep @ np.linalg.inv(EpT @ Ep)) @ EpT
-    return d_sandwich(BB + lam * proj), area
+    """Local AW11 stiffness (m, k, k) and polygon areas (m,) of polygons ``x`` (m, k, D).
+
+    Corner-major closed form: with C Cᵀ = I − Q Qᵀ (Q an orthonormal basis of the columns
+    of Ē, by Gram–Schmidt), K_f = Σ_c z_c z_cᵀ / |a_f| + λ (dᵀd − Σ_r (dᵀq_r)(dᵀq_r)ᵀ),
+    z = dᵀB, i.e. z_j = ½(x_{j−1} − x_{j+1}). The result is the (m, k, k) view of a
+    (k, k, m) array."""
+    cs, _ = centred_corners(x)
+    E = [nxt(c) - c for c in cs]
+    a = vector_area_cm(cs)
+    area = np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+    if len(cs) == 2:
+        Ep = E  # planar: the plane's own frame
+    else:
+        n = [ac / area for ac in a]
+        e0n = sum(E[c][0] * n[c] for c in range(3))
+        t1 = [E[c][0] - e0n * n[c] for c in range(3)]
+        t1n = np.sqrt(sum(t * t for t in t1))
+        t1 = [t / t1n for t in t1]
+        t2 = [n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0]]
+        Ep = [sum(E[c] * t[c] for c in range(3)) for t in (t1, t2)]
+    q0 = Ep[0] / np.sqrt((Ep[0] * Ep[0]).sum(axis=0))
+    r = Ep[1] - (q0 * Ep[1]).sum(axis=0) * q0
+    q1 = r / np.sqrt((r * r).sum(axis=0))
+    s = 1.0 / np.sqrt(area)
+    sl = np.sqrt(lam)
+    vs = [0.5 * (prv(c) - nxt(c)) * s for c in cs] + [(prv(q) - q) * sl for q in (q0, q1)]
+    K = signed_squares(vs, [1.0] * len(cs) + [-1.0, -1.0])
+    return add_cyclic_laplacian(K, lam).transpose(2, 0, 1), area
 
 
 @register
@@ -38,7 +55,7 @@ class AW11(Element):
     name = "aw11"
     kinds = ("planar", "surface")
     operators = ("stiffness", "mass")
-    parameters = {"lam": Param(float, 1.0, "stabilization weight λ", yaml="lambda")}
+    parameters = {"lam": Param(float, 1.0, "stabilization weight λ ≥ 0", yaml="lambda", minimum=0.0)}
     paper = "Alexa & Wardetzky 2011, Discrete Laplacians on general polygonal meshes"
 
     def local(self, mesh):
@@ -49,3 +66,7 @@ class AW11(Element):
             out.append(Batch(dofs=block, cells=rows, stiffness=K,
                              mass=lumped[:, :, None] * np.eye(k), lumped=lumped))
         return out
+
+    def local_stiffness(self, mesh):
+        return [Batch(dofs=block, cells=rows, stiffness=aw11_blocks(mesh.points[block], self.params["lam"])[0])
+                for k, (rows, block) in mesh.faces.groups().items()]

@@ -115,6 +115,7 @@ class Param:
     doc: str = ""
     yaml: str | None = None
     choices: tuple | None = None
+    minimum: float | None = None  # for numbers: the smallest value allowed
 
 
 _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -152,6 +153,9 @@ class Element:
                     value = float(value)
                 except (TypeError, ValueError):
                     raise ElementError(f"element {self.name!r}: {key} must be a number, got {value!r}") from None
+                if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum):
+                    bound = f" >= {spec.minimum:g}" if spec.minimum is not None else ""
+                    raise ElementError(f"element {self.name!r}: {key} must be a finite number{bound}, got {value!r}")
             self.params[key] = value
 
     @property

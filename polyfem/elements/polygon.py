@@ -75,24 +75,96 @@ def area_minimizer_weights(x: np.ndarray) -> np.ndarray:
     return min_norm_affine_weights(X, p)
 
 
+def corner_major(x: np.ndarray) -> list[np.ndarray]:
+    """(m, k, D) corners -> D contiguous (k, m) arrays, one per coordinate.
+
+    The polygon kernels work corner-major: numpy reduces and shifts (k, m) arrays along the
+    short axis 0 with whole-row operations, 10-20x faster than along axis 1 of (m, k)."""
+    return [np.ascontiguousarray(x[:, :, c].T) for c in range(x.shape[2])]
+
+
+def nxt(a: np.ndarray) -> np.ndarray:
+    """Corner-major shift: row i of the result is row i + 1 (cyclic)."""
+    return np.concatenate([a[1:], a[:1]])
+
+
+def prv(a: np.ndarray) -> np.ndarray:
+    """Corner-major shift: row i of the result is row i − 1 (cyclic)."""
+    return np.concatenate([a[-1:], a[:-1]])
+
+
+def outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k, k, m) per-polygon outer products a bᵀ of corner-major vectors a, b (k, m)."""
+    return a[:, None, :] * b[None, :, :]
+
+
+def signed_squares(vs: list[np.ndarray], signs: list[float]) -> np.ndarray:
+    """(k, k, m) Σ_a s_a v_a v_aᵀ per polygon (v_a corner-major (k, m), s_a = ±1), row by
+    row (a loop over the corner index, not the cells). Entries (i, j) and (j, i) sum the
+    same products in the same order, so the blocks are exactly symmetric."""
+    k, m = vs[0].shape
+    K = np.zeros((k, k, m))
+    tmp = np.empty((k, m))
+    for i in range(k):
+        for v, s in zip(vs, signs):
+            np.multiply(v, v[i], out=tmp)
+            if s > 0:
+                K[i] += tmp
+            else:
+                K[i] -= tmp
+    return K
+
+
+def add_cyclic_laplacian(K: np.ndarray, lam) -> np.ndarray:
+    """K += λ dᵀd in place for corner-major blocks K (k, k, m), d the cyclic coboundary
+    ((d u)_i = u_{i+1} − u_i): 2λ on the diagonal, −λ between neighbouring corners."""
+    k = K.shape[0]
+    i = np.arange(k)
+    j = (i + 1) % k
+    K[i, i] += 2.0 * lam
+    K[i, j] -= lam
+    K[j, i] -= lam
+    return K
+
+
+def centred_corners(x: np.ndarray):
+    """Corner-major coordinates of ``x`` (m, k, D) about the vertex mean: (list of D
+    (k, m) arrays, (m, D) means). Centring keeps cross products of large coordinates exact."""
+    cs = corner_major(x)
+    means = [c.mean(axis=0) for c in cs]
+    return [c - mu for c, mu in zip(cs, means)], np.stack(means, axis=1)
+
+
+def vector_area_cm(cs: list[np.ndarray]):
+    """Vector area ½ Σ x_i × x_{i+1} of centred corner-major corners: (3 (m,) components)."""
+    if len(cs) == 2:
+        x, y = cs
+        z = 0.5 * (x * nxt(y) - y * nxt(x)).sum(axis=0)
+        return [np.zeros_like(z), np.zeros_like(z), z]
+    x, y, z = cs
+    x1, y1, z1 = nxt(x), nxt(y), nxt(z)
+    return [0.5 * (y * z1 - z * y1).sum(0), 0.5 * (z * x1 - x * z1).sum(0), 0.5 * (x * y1 - y * x1).sum(0)]
+
+
 def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
     """The planar case in closed form: the fan areas are ½(c_i + r_i·p) with
     r_i = (−e_y, e_x); (Σ r rᵀ) p = −Σ r c is 2x2, and with centred corners A Aᵀ of the
-    minimum-norm problem is block diagonal (2x2 and k)."""
-    X = x - x.mean(axis=1, keepdims=True)
-    X1 = np.roll(X, -1, axis=1)
-    ex, ey = (X1 - X)[..., 0], (X1 - X)[..., 1]
-    c = X[..., 0] * X1[..., 1] - X[..., 1] * X1[..., 0]
-    rx, ry = -ey, ex
-    a, b, d = (rx * rx).sum(1), (rx * ry).sum(1), (ry * ry).sum(1)
-    fx, fy = -(rx * c).sum(1), -(ry * c).sum(1)
+    minimum-norm problem is block diagonal (2x2 and k). Computed corner-major."""
+    k = x.shape[1]
+    X, Y = corner_major(x)
+    X -= X.mean(axis=0)
+    Y -= Y.mean(axis=0)
+    X1, Y1 = nxt(X), nxt(Y)
+    c = X * Y1 - Y * X1
+    rx, ry = Y - Y1, X1 - X
+    a, b, d = (rx * rx).sum(0), (rx * ry).sum(0), (ry * ry).sum(0)
+    fx, fy = -(rx * c).sum(0), -(ry * c).sum(0)
     det = a * d - b * b
     px, py = (d * fx - b * fy) / det, (a * fy - b * fx) / det
-    sxx, sxy, syy = (X[..., 0] ** 2).sum(1), (X[..., 0] * X[..., 1]).sum(1), (X[..., 1] ** 2).sum(1)
+    sxx, sxy, syy = (X * X).sum(0), (X * Y).sum(0), (Y * Y).sum(0)
     det2 = sxx * syy - sxy * sxy
     y0, y1 = (syy * px - sxy * py) / det2, (sxx * py - sxy * px) / det2
-    k = x.shape[1]
-    return X[..., 0] * y0[:, None] + X[..., 1] * y1[:, None] + 1.0 / k
+    return np.ascontiguousarray((X * y0 + Y * y1 + 1.0 / k).T)
 
 
 def min_norm_affine_weights(X: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import Batch, Element, register
-from polyfem.elements.polygon import fan_gradients, mesh_virtual_weights, virtual_vertex_param
+from polyfem.elements.polygon import corner_major, fan_gradients, mesh_virtual_weights, nxt, prv, virtual_vertex_param
 
 
 def fan_batch(x, dofs, cells, w, dim) -> Batch:
@@ -44,17 +44,19 @@ def fan_batch(x, dofs, cells, w, dim) -> Batch:
 
 
 def fan_cotan_stiffness(x: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Pᵀ K_fan P of the fan (x_i, x_{i+1}, p) from cotangents, without gradient arrays:
-    on fan triangle i, with c0, c1, c2 the cotangents at p, x_{i+1}, x_i, the P1 weights
-    are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p). With e_a = x_i − p and
-    e_b = x_{i+1} − p: c0 = e_a·e_b / 2A, c1 = (|e_b|² − e_a·e_b) / 2A, c2 = (|e_a|² − e_a·e_b) / 2A."""
+    """Pᵀ K_fan P (m, k, k) of the fan (x_i, x_{i+1}, p) from cotangents, without gradient
+    arrays: on fan triangle i, with c0, c1, c2 the cotangents at p, x_{i+1}, x_i, the P1
+    weights are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p). With e_a = x_i − p
+    and e_b = x_{i+1} − p: c0 = e_a·e_b / 2A, c1 = (|e_b|² − e_a·e_b) / 2A,
+    c2 = (|e_a|² − e_a·e_b) / 2A. Computed corner-major; the result is the (m, k, k) view
+    of a (k, k, m) array (``assembly.scatter`` takes it without a copy)."""
     m, k, d = x.shape
-    comp = [np.ascontiguousarray(x[..., c]) for c in range(d)]  # (m, k) per coordinate
-    ea = [xc - (w * xc).sum(axis=1, keepdims=True) for xc in comp]
-    eb = [np.roll(e, -1, axis=1) for e in ea]
+    wt = np.ascontiguousarray(w.T)  # (k, m)
+    ea = [xc - (wt * xc).sum(axis=0) for xc in corner_major(x)]
+    eb = [nxt(e) for e in ea]
     dot = sum(a * b for a, b in zip(ea, eb))
     aa = sum(a * a for a in ea)
-    bb = np.roll(aa, -1, axis=1)
+    bb = nxt(aa)
     if d == 2:
         twice_area = np.abs(ea[0] * eb[1] - ea[1] * eb[0])
     else:
@@ -64,16 +66,18 @@ def fan_cotan_stiffness(x: np.ndarray, w: np.ndarray) -> np.ndarray:
         twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
     inv = 0.5 / twice_area
     h0, h1, h2 = dot * inv, (bb - dot) * inv, (aa - dot) * inv  # halves of c0, c1, c2
-    A = np.zeros((m, k * k))
+    ln = -h1 - prv(h2)  # corner i meets p in fan triangles i and i-1
+    g = ln + 0.5 * (h1 + h2).sum(axis=0) * wt
+    K = np.empty((k, k, m))
+    for a in range(k):  # g wᵀ + w gᵀ row by row (a loop over the corner index, not the cells)
+        np.multiply(wt, g[a], out=K[a])
+        K[a] += g * wt[a]
     i = np.arange(k)
     j = (i + 1) % k
-    A[:, i * k + i] = h0 + h1 + np.roll(h0 + h2, 1, axis=1)  # corner i is x_i of triangle i, x_{i+1} of i-1
-    A[:, i * k + j] = -h0
-    A[:, j * k + i] -= h0  # k = 2 cannot occur; for k >= 3 (i, j) and (j, i) differ
-    A = A.reshape(m, k, k)
-    ln = -h1 - np.roll(h2, 1, axis=1)  # corner i meets p in fan triangles i and i-1
-    g = ln + 0.5 * (h1 + h2).sum(axis=1, keepdims=True) * w
-    return A + g[:, :, None] * w[:, None, :] + w[:, :, None] * g[:, None, :]
+    K[i, i] += h0 + h1 + prv(h0 + h2)  # corner i is x_i of triangle i, x_{i+1} of i-1
+    K[i, j] -= h0  # k = 2 cannot occur; for k >= 3 (i, j) and (j, i) differ
+    K[j, i] -= h0
+    return K.transpose(2, 0, 1)
 
 
 @register

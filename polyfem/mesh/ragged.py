@@ -92,14 +92,23 @@ class Ragged:
         return idx
 
     def groups(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """``{k: (rows, block)}``: indices of the rows of length ``k`` and their (m, k) values."""
+        """``{k: (rows, block)}``: indices of the rows of length ``k`` and their (m, k) values
+        (computed once; the arrays are read-only)."""
+        return self._groups
+
+    @cached_property
+    def _groups(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         out = {}
         lengths = self.lengths
-        for k in np.unique(lengths):
-            rows = np.flatnonzero(lengths == k)
+        order = np.argsort(lengths, kind="stable")
+        bounds = np.flatnonzero(np.diff(lengths[order])) + 1
+        for rows in np.split(order, bounds) if len(order) else []:
+            k = int(lengths[rows[0]])
             block = self.values[self.offsets[rows][:, None] + np.arange(k)[None, :]]
-            out[int(k)] = (rows, block)
-        return out
+            rows.setflags(write=False)
+            block.setflags(write=False)
+            out[k] = (rows, block)
+        return dict(sorted(out.items()))
 
     def to_list(self) -> list[list[int]]:
         return [r.tolist() for r in self]

@@ -195,3 +195,72 @@ def test_elasticity_patch_test(el):
     s = Elasticity(exact=["0.01*x + 0.02*y", "-0.03*x + 0.01*y"], E=1, nu=0.3,
                    dirichlet=[BoundaryPart(ex.parse("x < 0.2", "w"))]).solve(mesh, el)
     assert s.errors["max"] < (1e-4 if el == "harmonic" else 1e-10)
+
+
+def _literal_aw11(x, lam):
+    """AW11 Eq. (10) as written: K = dᵀ (B Bᵀ/|a| + λ (I − Ē(ĒᵀĒ)⁻¹Ēᵀ)) d, one polygon."""
+    X = np.column_stack([x, np.zeros(len(x))]) if x.shape[1] == 2 else x
+    k = len(X)
+    d = np.roll(np.eye(k), 1, axis=1) - np.eye(k)  # (d u)_i = u_{i+1} − u_i
+    E, B = d @ X, 0.5 * (np.roll(X, -1, axis=0) + X)
+    a = 0.5 * np.cross(X, np.roll(X, -1, axis=0)).sum(axis=0)
+    n = a / np.linalg.norm(a)
+    Ebar = E - np.outer(E @ n, n)
+    U, s, _ = np.linalg.svd(Ebar, full_matrices=False)
+    Q = U[:, :2]  # Ē has rank 2
+    return d.T @ (B @ B.T / np.linalg.norm(a) + lam * (np.eye(k) - Q @ Q.T)) @ d
+
+
+def _literal_degoes(x, lam):
+    """dGBD20 Sec. 4 as written: G = U d, P = I − V U, K = A GᵀG + λ (P d)ᵀ(P d)."""
+    X = np.column_stack([x, np.zeros(len(x))]) if x.shape[1] == 2 else x
+    k = len(X)
+    d = np.roll(np.eye(k), 1, axis=1) - np.eye(k)
+    E, B, c = d @ X, 0.5 * (np.roll(X, -1, axis=0) + X), X.mean(axis=0)
+    a = 0.5 * np.cross(X, np.roll(X, -1, axis=0)).sum(axis=0)
+    A = np.linalg.norm(a)
+    n = a / A
+    U = np.cross(n, B - c).T / A
+    V = E - np.outer(E @ n, n)
+    P = np.eye(k) - V @ U
+    G = U @ d
+    return A * G.T @ G + lam * (P @ d).T @ (P @ d), G
+
+
+@pytest.mark.parametrize("planar", [True, False])
+@pytest.mark.parametrize("k", [3, 4, 5, 7, 12])
+def test_aw11_and_degoes_closed_forms_equal_the_papers_formulas(k, planar):
+    # the corner-major closed forms (Cholesky / Gram–Schmidt / squares) against the literal
+    # matrices of the papers, on random convex, star-shaped and non-planar polygons
+    from polyfem.elements.aw11 import aw11_blocks
+    from polyfem.elements.degoes20 import degoes_blocks
+
+    rng = np.random.default_rng(k)
+    polys = []
+    for nonconvex in (False, True):
+        pts, faces = star_polygon_mesh(k, int(rng.integers(1000)), nonconvex)
+        x = pts[faces[0]] * 3.0 + [100.0, -50.0]  # offset: the forms must be translation-stable
+        polys.append(x if planar else np.column_stack([x, 0.2 * rng.uniform(-1, 1, k)]))
+    x = np.stack(polys)
+    for lam in (0.0, 0.5, 2.0):
+        K, _ = aw11_blocks(x, lam)
+        Kd, G, _, _ = degoes_blocks(x, lam)
+        for j in range(len(x)):
+            ref = _literal_aw11(x[j], lam)
+            assert np.allclose(K[j], ref, rtol=0, atol=1e-9 * abs(ref).max())
+            refd, Gref = _literal_degoes(x[j], lam)
+            assert np.allclose(Kd[j], refd, rtol=0, atol=1e-9 * abs(refd).max())
+            assert np.allclose(G[j], Gref[: x.shape[2]], atol=1e-9 * abs(Gref).max())
+        assert np.array_equal(K, np.transpose(K, (0, 2, 1))) and np.array_equal(Kd, np.transpose(Kd, (0, 2, 1)))
+
+
+@pytest.mark.parametrize("el", ["vr", "aw11", "degoes20"])
+def test_polygon_stiffness_is_exactly_symmetric(el):
+    K = polyfem.stiffness(voronoi_square(200, seed=4, lloyd=2), el)
+    assert (K != K.T).nnz == 0
+
+
+@pytest.mark.parametrize("el", ["aw11", "degoes20"])
+def test_a_negative_stabilization_is_refused(el):
+    with pytest.raises(polyfem.ElementError, match=f"{el}.*lam must be a finite number >= 0"):
+        polyfem.stiffness(quad_square(2), el, lam=-1.0)
