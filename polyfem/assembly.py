@@ -49,6 +49,96 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     return sp.coo_matrix((cat(data), (cat(rows), cat(cols))), shape=(n_rows, n_cols)).tocsr()
 
 
+class CliquePattern:
+    """The CSR pattern of the vertex cliques of a Ragged (every row's values coupled with
+    each other: the polygons of a surface mesh) and the CSR slot of every local entry.
+
+    With it, assembling per-polygon blocks is one ``np.bincount`` into the slots instead of
+    a COO sort (5x faster on voronoi_5). It depends only on the connectivity and is kept on
+    the Ragged; :func:`clique_pattern` builds it at the second assembly on a mesh, so a
+    single build costs what the COO route costs.
+    """
+
+    def __init__(self, groups: dict, n: int):
+        ks = list(groups)
+        T = sum(b.size * b.shape[1] for _, b in groups.values())
+        # triplets in (m, k, k) order per group; a composite key (row, col, triplet) sorts
+        # them in one pass (numpy's vectorized int64 sort) when it fits in 63 bits
+        rows = np.concatenate([np.repeat(groups[k][1].ravel(), k) for k in ks]).astype(np.int64)
+        cols = np.concatenate([np.broadcast_to(groups[k][1][:, None, :], (len(groups[k][1]), k, k)).ravel()
+                               for k in ks]).astype(np.int64)
+        key = rows * n + cols
+        if n * n * max(T, 1) < 2**62:
+            order = np.sort(key * T + np.arange(T)) % T
+        else:
+            order = np.argsort(key, kind="stable")
+        ks_sorted = key[order]
+        new = np.empty(T, dtype=bool)
+        new[:1] = True
+        np.not_equal(ks_sorted[1:], ks_sorted[:-1], out=new[1:])
+        slot = np.empty(T, dtype=np.intp)
+        slot[order] = np.cumsum(new) - 1
+        uniq = ks_sorted[new]
+        urow = uniq // n
+        self.n = n
+        self.indices = (uniq - urow * n).astype(np.int32)
+        self.indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(np.bincount(urow, minlength=n), out=self.indptr[1:])
+        self.slots, o = {}, 0
+        for k in ks:
+            m = len(groups[k][1])
+            self.slots[k] = slot[o:o + m * k * k].reshape(m, k, k)
+            o += m * k * k
+        self._cm = {}
+
+    def _slot(self, k, corner_major):
+        if not corner_major:
+            return self.slots[k].ravel()
+        if k not in self._cm:
+            self._cm[k] = np.ascontiguousarray(self.slots[k].transpose(1, 2, 0)).ravel()
+        return self._cm[k]
+
+    def assemble(self, ks, blocks_list) -> sp.csr_matrix:
+        """Sum the blocks of the groups ``ks`` ((m, k, k), or views of (k, k, m)) into CSR."""
+        slots, data = [], []
+        for k, blocks in zip(ks, blocks_list):
+            blocks = np.asarray(blocks)
+            cm = not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous
+            slots.append(self._slot(k, cm))
+            data.append(blocks.transpose(1, 2, 0).ravel() if cm else blocks.ravel())
+        cat = (lambda a: a[0]) if len(slots) == 1 else np.concatenate
+        vals = np.bincount(cat(slots), weights=cat(data), minlength=len(self.indices))
+        A = sp.csr_matrix((vals, self.indices.copy(), self.indptr.copy()), shape=(self.n, self.n))
+        A.has_sorted_indices = True
+        return A
+
+
+def clique_pattern(faces, n: int, batches):
+    """The :class:`CliquePattern` of ``faces`` (a Ragged) when ``batches`` hold exactly its
+    groups' blocks as DoFs (one batch per group), else None. Built at the second request."""
+    groups = faces.groups()
+    if len(batches) != len(groups) or any(groups.get(b.k, (None, None))[1] is not b.dofs for b in batches):
+        return None
+    cache = faces.__dict__
+    if "_clique_pattern" not in cache:
+        cache["_clique_requests"] = cache.get("_clique_requests", 0) + 1
+        if cache["_clique_requests"] < 2:
+            return None
+        cache["_clique_pattern"] = CliquePattern(groups, n)
+    pat = cache["_clique_pattern"]
+    return pat if pat.n == n else None
+
+
+def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
+    """scatter() of per-batch blocks; through the mesh's clique pattern when the batches are
+    the polygons of a surface mesh with vertex DoFs."""
+    if getattr(mesh, "kind", None) in ("planar", "surface"):
+        pat = clique_pattern(mesh.faces, n, batches)
+        if pat is not None:
+            return pat.assemble([b.k for b in batches], blocks_list)
+    return scatter([b.dofs for b in batches], blocks_list, n)
+
+
 def stiffness_blocks(b: Batch) -> np.ndarray:
     """(m, k, k) local stiffness: the batch's own blocks, else Σ_q w_q ∇φi·∇φj."""
     if b.stiffness is not None:
@@ -104,7 +194,7 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
         low_rank = sum(b.m * b.grad.shape[1] * b.grad.shape[2] * b.k for b in batches)
         if 2 * low_rank < sum(b.m * b.k * b.k for b in batches):
             return _product_stiffness(batches, n)
-    return scatter([b.dofs for b in batches], [stiffness_blocks(b) for b in batches], n)
+    return _scatter_batches(mesh, batches, [stiffness_blocks(b) for b in batches], n)
 
 
 def _product_stiffness(batches, n) -> sp.csr_matrix:
@@ -147,7 +237,7 @@ def mass(mesh, element="p1", lumped: bool = False, **params) -> sp.csr_matrix:
         for b in batches:
             d += np.bincount(b.dofs.ravel(), lumped_blocks(b).ravel(), minlength=n)
         return sp.diags(d, format="csr")
-    return scatter([b.dofs for b in batches], [mass_blocks(b) for b in batches], n)
+    return _scatter_batches(mesh, batches, [mass_blocks(b) for b in batches], n)
 
 
 @dataclass

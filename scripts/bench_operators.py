@@ -5,7 +5,11 @@
 Meshes: voronoi_5 (25 600 polygons, 48 454 vertices) and quad_5 of
 ../shared/data/polylaplace/surface_meshes/grid (or polyfem's own generators when absent).
 The reference build times (ms, same machine class) are read from
-../shared/reference/timings/. Prints polyfem ms, reference ms and the ratio (target <= 1).
+../shared/reference/timings/. Prints, per method, the first build on a freshly read mesh
+("cold": the mesh's connectivity — face groups, edges, the polygon sparsity pattern — is
+computed inside it) and the best of --repeat later builds with the operator caches dropped
+("warm": the connectivity is kept, as it is in a study that assembles several operators on
+one mesh), the reference's build time and both ratios (target <= 1).
 """
 
 from __future__ import annotations
@@ -43,14 +47,25 @@ def reference_ms(shared: Path, name: str) -> dict:
         return {r["Method"]: float(r["Build"]) for r in csv.DictReader(fh)}
 
 
-def build_ms(mesh, el, params, repeat):
+def build_ms(load, el, params, repeat):
+    """(cold, warm) ms: the first build on a fresh mesh, then the best of ``repeat``."""
+    mesh = load()
+    t = time.perf_counter()
+    polyfem.stiffness(mesh, el, **params)
+    cold = time.perf_counter() - t
     best = float("inf")
     for _ in range(repeat):
         _CACHE.pop(mesh, None)
         t = time.perf_counter()
         polyfem.stiffness(mesh, el, **params)
         best = min(best, time.perf_counter() - t)
-    return best * 1e3
+    return cold * 1e3, best * 1e3
+
+
+def row(name, label, cold, warm, r):
+    ratio = (lambda ms: f"{ms / r:6.2f}") if r else (lambda ms: "     -")
+    rs = f"{r:9.1f}" if r else f"{'-':>9}"
+    print(f"{name:<18} {label:<12} {cold:9.1f} {warm:9.1f} {rs} {ratio(cold)} {ratio(warm)}", flush=True)
 
 
 def main():
@@ -63,31 +78,28 @@ def main():
     for name, path, timing, fallback in (("voronoi_5", grid / "clean" / "voronoi_5.obj", "noharm_timings_2DVoronoi.csv",
                                           lambda: voronoi_square(25600, seed=0)),
                                          ("quad_5", grid / "quad_5.obj", "noharm_timings_2DQuad.csv", lambda: quad_square(160))):
-        mesh = polyfem.read_mesh(path) if path.is_file() else fallback()
-        meshes.append((name, mesh, reference_ms(a.shared, timing)))
-    print(f"{'mesh':<10} {'method':<18} {'polyfem ms':>11} {'reference ms':>13} {'ratio':>7}")
-    for name, mesh, ref in meshes:
+        load = (lambda p=path: polyfem.read_mesh(p)) if path.is_file() else fallback
+        meshes.append((name, load, reference_ms(a.shared, timing)))
+    print(f"{'mesh':<18} {'method':<12} {'cold ms':>9} {'warm ms':>9} {'ref ms':>9} {'cold×':>6} {'warm×':>6}")
+    for name, load, ref in meshes:
         for label, el, params, col in METHODS:
             if el is None:
                 continue
-            ms = build_ms(mesh, el, params, 1 if el == "harmonic" else a.repeat)
+            cold, warm = build_ms(load, el, params, 1 if el == "harmonic" else a.repeat)
             r = ref.get(col) if col else (HARMONIC_REFERENCE_S.get(name, None) and HARMONIC_REFERENCE_S[name] * 1e3 if el == "harmonic" else None)
-            ratio = f"{ms / r:7.2f}" if r else "      -"
-            rs = f"{r:13.1f}" if r else f"{'-':>13}"
-            print(f"{name:<10} {label:<18} {ms:11.1f} {rs} {ratio}", flush=True)
+            row(name, label, cold, warm, r)
     cubes = a.shared / "data" / "polylaplace" / "volume_meshes" / "cubes"
     for name, timing, fallback in (("cube_hexahedron_4", "noharm_timings_3DHexahedra.csv", lambda: hex_cube(16)),
                                    ("cube_voronoi_4", "noharm_timings_3DVoronoi.csv", None)):
         path = cubes / f"{name}.ovm"
         if not path.is_file() and fallback is None:
             continue
-        mesh = polyfem.read_mesh(path) if path.is_file() else fallback()
+        load = (lambda p=path: polyfem.read_mesh(p)) if path.is_file() else fallback
         ref = reference_ms(a.shared, timing)
         for label, el, col in (("vr", "vr", "Polysimple"), ("diamond", "diamond", "Diamond")):
-            ms = build_ms(mesh, el, {}, a.repeat)
-            r = ref.get(col)
-            print(f"{name:<10} {label:<18} {ms:11.1f} {r if r else '-':>13} {ms / r if r else float('nan'):7.2f}", flush=True)
-    print("ratio = polyfem / reference build time (target <= 1.0; harmonic target <= 0.02, i.e. 50x faster)")
+            cold, warm = build_ms(load, el, {}, a.repeat)
+            row(name, label, cold, warm, ref.get(col))
+    print("× = polyfem / reference build time (target <= 1.0; harmonic target <= 0.02, i.e. 50x faster)")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import numpy as np
 
 from polyfem.elements.base import Batch, Element, register
 from polyfem.errors import ElementError
+from polyfem.mesh.ragged import unique
 from polyfem.elements.polygon import as3d, mesh_virtual_weights, virtual_vertex_param
 
 
@@ -61,9 +62,9 @@ def diamond_batches(mesh, method, full=True) -> list[Batch]:
     P3 = as3d(mesh.points)
     T3 = as3d(T)
     out = []
-    pairs = np.stack([kf, kg], axis=1)
-    for key in np.unique(pairs, axis=0):
-        a, b = int(key[0]), int(key[1])
+    base = int(f.lengths.max()) + 1 if len(f.lengths) else 1  # kg may exceed max(kf)
+    for key in unique(kf * base + kg):  # (kf, kg) degree pairs; np.unique(axis=0) is 30x slower
+        a, b = int(key // base), int(key % base)
         sel = np.flatnonzero((kf == a) & (kg == b))
         out.append(_diamond_group(mesh, sel, F1i[sel], F2i[sel], fa[sel], fb[sel] if b else None, a, b, w, P3, T3,
                                   h0[sel], h1[sel], full))

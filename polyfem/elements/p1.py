@@ -108,5 +108,5 @@ class P1(Element):
                 f"element 'p1' needs a triangle mesh; face {bad} has {deg[bad]} vertices. "
                 "Use a polygon element or triangulate the mesh."
             )
-        tri = mesh.faces.values.reshape(-1, 3)
-        return [simplex_batch(mesh.points[tri], tri, np.arange(len(tri)))]
+        rows, tri = mesh.faces.groups()[3]  # the group block: assembly can use the mesh's clique pattern
+        return [simplex_batch(mesh.points[tri], tri, rows)]

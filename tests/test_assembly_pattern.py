@@ -1,0 +1,47 @@
+"""The polygon clique pattern: the second assembly on a mesh goes through cached CSR slots
+and must give exactly the matrix of the COO route."""
+
+import numpy as np
+import pytest
+
+import polyfem
+from polyfem.assembly import CliquePattern, scatter
+from polyfem.elements.base import _CACHE
+from polyfem.mesh.generate import (concave_square, irregular_triangle_square, triangle_sphere, voronoi_sphere,
+                                   voronoi_square)
+
+
+@pytest.mark.parametrize("make", [lambda: voronoi_square(300, seed=3, lloyd=2), lambda: concave_square(6),
+                                  lambda: voronoi_sphere(200)])
+@pytest.mark.parametrize("el", ["vr", "aw11", "degoes20", "harmonic", "p1"])
+def test_second_assembly_through_the_pattern_equals_the_first(make, el):
+    mesh = make()
+    if el == "p1":  # triangle meshes of the same kinds
+        mesh = irregular_triangle_square(8) if mesh.kind == "planar" else triangle_sphere(2)
+    K1 = polyfem.stiffness(mesh, el)
+    assert "_clique_pattern" not in mesh.faces.__dict__  # a single build: the COO route
+    _CACHE.pop(mesh, None)
+    K2 = polyfem.stiffness(mesh, el)
+    M2 = polyfem.mass(mesh, el)
+    pattern_used = "_clique_pattern" in mesh.faces.__dict__
+    assert pattern_used or el == "harmonic"  # harmonic batches are chunks, not the face groups
+    assert K2.has_canonical_format and K1.nnz == K2.nnz
+    assert np.array_equal(K1.indptr, K2.indptr) and np.array_equal(K1.indices, K2.indices)
+    assert abs(K1 - K2).max() <= 1e-15 * abs(K1).max()
+    _CACHE.pop(mesh, None)
+    assert abs(polyfem.mass(mesh, el) - M2).max() <= 1e-15 * abs(M2).max()
+
+
+def test_pattern_sums_shared_entries_of_both_block_layouts():
+    # two triangles sharing an edge, blocks given row-major for one group and corner-major
+    # (the view of a (k, k, m) array) for the other: same matrix as scatter()
+    mesh = polyfem.Mesh(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [2, 0.5]]), [[0, 1, 2, 3], [1, 4, 2]])
+    groups = mesh.faces.groups()
+    pat = CliquePattern(groups, 5)
+    rng = np.random.default_rng(0)
+    B4 = rng.standard_normal((1, 4, 4))
+    B3 = np.ascontiguousarray(rng.standard_normal((3, 3, 1))).transpose(2, 0, 1)
+    A = pat.assemble([3, 4], [B3, B4])
+    ref = scatter([groups[3][1], groups[4][1]], [np.ascontiguousarray(B3), B4], 5)
+    assert np.array_equal(A.toarray(), ref.toarray())
+    assert A[1, 2] == pytest.approx(B4[0, 1, 2] + B3[0, 0, 2])
