@@ -49,6 +49,9 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     return sp.coo_matrix((cat(data), (cat(rows), cat(cols))), shape=(n_rows, n_cols)).tocsr()
 
 
+PATTERN_MAX_TRIPLETS = 20_000_000
+
+
 class CliquePattern:
     """The CSR pattern of the vertex cliques of a Ragged (every row's values coupled with
     each other: the polygons of a surface mesh) and the CSR slot of every local entry.
@@ -115,14 +118,15 @@ class CliquePattern:
 
 def clique_pattern(faces, n: int, batches):
     """The :class:`CliquePattern` of ``faces`` (a Ragged) when ``batches`` hold exactly its
-    groups' blocks as DoFs (one batch per group), else None. Built at the second request."""
+    groups' blocks as DoFs (one batch per group), else None. Built at the third request,
+    and not for meshes above PATTERN_MAX_TRIPLETS (its slots take 8 bytes per triplet)."""
     groups = faces.groups()
     if len(batches) != len(groups) or any(groups.get(b.k, (None, None))[1] is not b.dofs for b in batches):
         return None
     cache = faces.__dict__
     if "_clique_pattern" not in cache:
         cache["_clique_requests"] = cache.get("_clique_requests", 0) + 1
-        if cache["_clique_requests"] < 2:
+        if cache["_clique_requests"] < 3 or sum(b.m * b.k * b.k for b in batches) > PATTERN_MAX_TRIPLETS:
             return None
         cache["_clique_pattern"] = CliquePattern(groups, n)
     pat = cache["_clique_pattern"]

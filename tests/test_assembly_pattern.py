@@ -1,5 +1,5 @@
-"""The polygon clique pattern: the second assembly on a mesh goes through cached CSR slots
-and must give exactly the matrix of the COO route."""
+"""The polygon clique pattern: from the third assembly on a mesh, assembly goes through
+cached CSR slots and must give exactly the matrix of the COO route."""
 
 import numpy as np
 import pytest
@@ -14,15 +14,17 @@ from polyfem.mesh.generate import (concave_square, irregular_triangle_square, tr
 @pytest.mark.parametrize("make", [lambda: voronoi_square(300, seed=3, lloyd=2), lambda: concave_square(6),
                                   lambda: voronoi_sphere(200)])
 @pytest.mark.parametrize("el", ["vr", "aw11", "degoes20", "harmonic", "p1"])
-def test_second_assembly_through_the_pattern_equals_the_first(make, el):
+def test_assembly_through_the_pattern_equals_the_coo_route(make, el):
     mesh = make()
     if el == "p1":  # triangle meshes of the same kinds
         mesh = irregular_triangle_square(8) if mesh.kind == "planar" else triangle_sphere(2)
     K1 = polyfem.stiffness(mesh, el)
-    assert "_clique_pattern" not in mesh.faces.__dict__  # a single build: the COO route
+    M1 = polyfem.mass(mesh, el)
+    assert "_clique_pattern" not in mesh.faces.__dict__  # stiffness + mass: the COO route
     _CACHE.pop(mesh, None)
     K2 = polyfem.stiffness(mesh, el)
     M2 = polyfem.mass(mesh, el)
+    assert abs(M1 - M2).max() <= 1e-15 * abs(M2).max()
     pattern_used = "_clique_pattern" in mesh.faces.__dict__
     assert pattern_used or el == "harmonic"  # harmonic batches are chunks, not the face groups
     assert K2.has_canonical_format and K1.nnz == K2.nnz

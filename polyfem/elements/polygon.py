@@ -93,11 +93,6 @@ def prv(a: np.ndarray) -> np.ndarray:
     return np.concatenate([a[-1:], a[:-1]])
 
 
-def outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(k, k, m) per-polygon outer products a bᵀ of corner-major vectors a, b (k, m)."""
-    return a[:, None, :] * b[None, :, :]
-
-
 def signed_squares(vs: list[np.ndarray], signs: list[float]) -> np.ndarray:
     """(k, k, m) Σ_a s_a v_a v_aᵀ per polygon (v_a corner-major (k, m), s_a = ±1), row by
     row (a loop over the corner index, not the cells). Entries (i, j) and (j, i) sum the
@@ -243,17 +238,6 @@ def polygon_frame(x: np.ndarray):
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     t2 = np.cross(n, t1)
     return X, a, area, n, t1, t2
-
-
-def d_sandwich(M: np.ndarray) -> np.ndarray:
-    """dᵀ M d for the cyclic coboundary d of a k-gon ((d u)_i = u_{i+1} − u_i), M (m, k, k)."""
-    Md = np.roll(M, 1, axis=2) - M
-    return np.roll(Md, 1, axis=1) - Md
-
-
-def apply_d(U: np.ndarray) -> np.ndarray:
-    """U d for U (m, r, k): the operator U applied to the edge differences of corner values."""
-    return np.roll(U, 1, axis=2) - U
 
 
 def ambient(v3: np.ndarray, dim: int) -> np.ndarray:
