@@ -9,9 +9,15 @@ from polyfem.elements.base import Batch
 _G2 = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])  # 2-point Gauss on [0, 1]
 
 
-def linear_facet_batches(mesh, layout) -> list[Batch]:
+def linear_facet_batches(mesh, layout, centre_weights=None) -> list[Batch]:
     """Boundary facets as batches of value quadrature: ``values`` (m, r, k), ``vweights``,
-    ``vpoints`` and outward unit ``normals`` (conormals on surfaces)."""
+    ``vpoints`` and outward unit ``normals`` (conormals on surfaces).
+
+    Polygonal boundary faces of volume meshes are split into the fan about the point
+    c = Σ w_i x_i whose value is Σ w_i u_i: ``centre_weights`` (aligned with
+    ``mesh.boundary_face_loops.values``; default the vertex mean, w_i = 1/k). With a
+    family's own face virtual points this is its exact trace (vr, diamond), which makes
+    Neumann loads consistent: a linear solution is then reproduced."""
     vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
     vd = np.flatnonzero(layout.entity_dim == 0)
     vdof[layout.entity[vd]] = vd
@@ -41,7 +47,9 @@ def linear_facet_batches(mesh, layout) -> list[Batch]:
     bf = mesh.boundary_faces
     for k, (rows, block) in loops.groups().items():
         x = p[block]  # (m, k, 3)
-        c = x.mean(axis=1)
+        w = (np.full((len(rows), k), 1.0 / k) if centre_weights is None else
+             centre_weights[loops.offsets[rows][:, None] + np.arange(k)])
+        c = np.einsum("mk,mkd->md", w, x)
         # fan triangles (c, v_i, v_{i+1}), three edge-midpoint points each (degree 2 exact)
         nxt = np.roll(np.arange(k), -1)
         bary = np.zeros((k, 3, k))
@@ -51,15 +59,15 @@ def linear_facet_batches(mesh, layout) -> list[Batch]:
         bary[ii, 1, nxt] += 0.5
         bary[ii, 2, nxt] += 0.5  # midpoint of (v_{i+1}, c)
         cw = np.array([0.5, 0.0, 0.5])  # weight of the centre at the three points
-        bary += cw[None, :, None] / k
-        bary = bary.reshape(3 * k, k)
-        pts = np.einsum("rk,mkd->mrd", bary, x)
+        centre = np.broadcast_to(cw[None, None, :, None] * w[:, None, None, :], (len(rows), k, 3, k))
+        bary = bary.reshape(1, 3 * k, k) + centre.reshape(len(rows), 3 * k, k)  # points (triangle i, point q)
+        pts = np.einsum("mrk,mkd->mrd", bary, x)
         cr = np.cross(x - c[:, None], x[:, nxt] - c[:, None])  # (m, k, 3), twice triangle areas
         area = np.linalg.norm(cr, axis=2) / 2
         nrm = cr / np.maximum(2 * area, 1e-300)[..., None]
         out.append(Batch(
             dofs=vdof[block], cells=bf[rows],
             vweights=np.repeat(area / 3, 3, axis=1), vpoints=pts,
-            values=np.broadcast_to(bary, (len(rows), 3 * k, k)).copy(),
+            values=bary,
             normals=np.repeat(nrm, 3, axis=1)))
     return out

@@ -77,7 +77,7 @@ class VolumePoints:
         X = mesh.points
         nv, nf_all, ncell = mesh.n_vertices, mesh.n_faces, mesh.n_cells
         self.loops, self.owner = loops, owner
-        wface = _face_weights(mesh, method)
+        self.wface = wface = _face_weights(mesh, method)  # aligned with mesh.faces.values
         cv = mesh.cell_vertices  # sorted vertices per cell
         self.keys = keys = cv.row_of * nv + cv.values
         ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=ncell) for i in range(3)], 1) / cv.lengths[:, None]
@@ -144,6 +144,18 @@ class VolumePoints:
         self.P = sp.csr_matrix((np.concatenate([np.ones(nv), wface, self.wc]),
                                 np.concatenate([np.arange(nv), f.values, cv.values]), indptr),
                                shape=(nv + nf_all + ncell, nv))
+
+
+def boundary_loop_weights(mesh, vp: VolumePoints) -> np.ndarray:
+    """The face virtual-point weights aligned with ``mesh.boundary_face_loops.values`` (the
+    loops run forward or backward along their stored faces)."""
+    loops, f = mesh.boundary_face_loops, mesh.faces
+    face = mesh.boundary_faces[loops.row_of]
+    j = loops.position
+    start = f.offsets[mesh.boundary_faces]
+    backward = loops.values[loops.offsets[:-1]] != f.values[start]  # a reversed row starts at its last corner
+    k = loops.lengths[loops.row_of]
+    return vp.wface[f.offsets[face] + np.where(backward[loops.row_of], k - 1 - j, j)]
 
 
 def volume_virtual_points(mesh, method: str = "area") -> VolumePoints:
