@@ -50,26 +50,29 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
 
 
 PATTERN_MAX_TRIPLETS = 20_000_000
+PATTERN_REQUESTS = 3  # build the pattern at the third assembly with the same DoF blocks
+PATTERNS_PER_MESH = 4
 
 
 class CliquePattern:
-    """The CSR pattern of the vertex cliques of a Ragged (every row's values coupled with
-    each other: the polygons of a surface mesh) and the CSR slot of every local entry.
+    """The CSR pattern of a list of DoF blocks (each row of a (m, k) block couples its k
+    DoFs with each other: the polygons of a surface mesh, the diamonds of its edges) and
+    the CSR slot of every local entry.
 
-    With it, assembling per-polygon blocks is one ``np.bincount`` into the slots instead of
-    a COO sort (5x faster on voronoi_5). It depends only on the connectivity and is kept on
-    the Ragged; :func:`clique_pattern` builds it at the second assembly on a mesh, so a
-    single build costs what the COO route costs.
+    With it, assembling the local blocks is one ``np.bincount`` into the slots instead of
+    a COO sort (4-5x faster on voronoi_5). It depends only on the connectivity and is kept
+    on the mesh. Building it costs about two COO sorts, so :func:`clique_pattern` builds it
+    at the third assembly with the same blocks: a Poisson solve (stiffness and mass) costs
+    what the COO route costs, and a study that reuses the mesh gains from then on.
     """
 
-    def __init__(self, groups: dict, n: int):
-        ks = list(groups)
-        T = sum(b.size * b.shape[1] for _, b in groups.values())
-        # triplets in (m, k, k) order per group; a composite key (row, col, triplet) sorts
+    def __init__(self, dofs_list, n: int):
+        T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
+        # triplets in (m, k, k) order per block; a composite key (row, col, triplet) sorts
         # them in one pass (numpy's vectorized int64 sort) when it fits in 63 bits
-        rows = np.concatenate([np.repeat(groups[k][1].ravel(), k) for k in ks]).astype(np.int64)
-        cols = np.concatenate([np.broadcast_to(groups[k][1][:, None, :], (len(groups[k][1]), k, k)).ravel()
-                               for k in ks]).astype(np.int64)
+        rows = np.concatenate([np.repeat(d.ravel(), d.shape[1]) for d in dofs_list]).astype(np.int64)
+        cols = np.concatenate([np.broadcast_to(d[:, None, :], (d.shape[0], d.shape[1], d.shape[1])).ravel()
+                               for d in dofs_list]).astype(np.int64)
         key = rows * n + cols
         if n * n * max(T, 1) < 2**62:
             order = np.sort(key * T + np.arange(T)) % T
@@ -87,27 +90,28 @@ class CliquePattern:
         self.indices = (uniq - urow * n).astype(np.int32)
         self.indptr = np.zeros(n + 1, dtype=np.int32)
         np.cumsum(np.bincount(urow, minlength=n), out=self.indptr[1:])
-        self.slots, o = {}, 0
-        for k in ks:
-            m = len(groups[k][1])
-            self.slots[k] = slot[o:o + m * k * k].reshape(m, k, k)
+        self.slots, o = [], 0
+        for d in dofs_list:
+            m, k = d.shape
+            self.slots.append(slot[o:o + m * k * k].reshape(m, k, k))
             o += m * k * k
         self._cm = {}
 
-    def _slot(self, k, corner_major):
+    def _slot(self, i, corner_major):
         if not corner_major:
-            return self.slots[k].ravel()
-        if k not in self._cm:
-            self._cm[k] = np.ascontiguousarray(self.slots[k].transpose(1, 2, 0)).ravel()
-        return self._cm[k]
+            return self.slots[i].ravel()
+        if i not in self._cm:
+            self._cm[i] = np.ascontiguousarray(self.slots[i].transpose(1, 2, 0)).ravel()
+        return self._cm[i]
 
-    def assemble(self, ks, blocks_list) -> sp.csr_matrix:
-        """Sum the blocks of the groups ``ks`` ((m, k, k), or views of (k, k, m)) into CSR."""
+    def assemble(self, blocks_list) -> sp.csr_matrix:
+        """Sum the blocks ((m, k, k), or views of (k, k, m)), in the order of the DoF blocks,
+        into CSR."""
         slots, data = [], []
-        for k, blocks in zip(ks, blocks_list):
+        for i, blocks in enumerate(blocks_list):
             blocks = np.asarray(blocks)
             cm = not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous
-            slots.append(self._slot(k, cm))
+            slots.append(self._slot(i, cm))
             data.append(blocks.transpose(1, 2, 0).ravel() if cm else blocks.ravel())
         cat = (lambda a: a[0]) if len(slots) == 1 else np.concatenate
         vals = np.bincount(cat(slots), weights=cat(data), minlength=len(self.indices))
@@ -116,30 +120,42 @@ class CliquePattern:
         return A
 
 
-def clique_pattern(faces, n: int, batches):
-    """The :class:`CliquePattern` of ``faces`` (a Ragged) when ``batches`` hold exactly its
-    groups' blocks as DoFs (one batch per group), else None. Built at the third request,
-    and not for meshes above PATTERN_MAX_TRIPLETS (its slots take 8 bytes per triplet)."""
-    groups = faces.groups()
-    if len(batches) != len(groups) or any(groups.get(b.k, (None, None))[1] is not b.dofs for b in batches):
+class _PatternEntry:
+    def __init__(self, dofs_list, n):
+        self.dofs, self.n, self.requests, self.pattern = list(dofs_list), n, 0, None
+
+    def matches(self, dofs_list, n) -> bool:
+        return n == self.n and len(dofs_list) == len(self.dofs) and all(
+            a is b or (a.shape == b.shape and np.array_equal(a, b)) for a, b in zip(dofs_list, self.dofs))
+
+
+def clique_pattern(mesh, dofs_list, n: int):
+    """The :class:`CliquePattern` of the DoF blocks ``dofs_list`` on ``mesh`` once they have
+    been assembled PATTERN_REQUESTS times (blocks equal to earlier ones, not only the same
+    arrays: the diamonds are rebuilt on every call), else None. Not for more than
+    PATTERN_MAX_TRIPLETS triplets: the slots take 8 bytes each."""
+    cache = getattr(mesh, "__dict__", None)
+    if cache is None or not dofs_list:
         return None
-    cache = faces.__dict__
-    if "_clique_pattern" not in cache:
-        cache["_clique_requests"] = cache.get("_clique_requests", 0) + 1
-        if cache["_clique_requests"] < 3 or sum(b.m * b.k * b.k for b in batches) > PATTERN_MAX_TRIPLETS:
-            return None
-        cache["_clique_pattern"] = CliquePattern(groups, n)
-    pat = cache["_clique_pattern"]
-    return pat if pat.n == n else None
+    entries = cache.setdefault("_clique_patterns", [])
+    entry = next((e for e in entries if e.matches(dofs_list, n)), None)
+    if entry is None:
+        entry = _PatternEntry(dofs_list, n)
+        entries.append(entry)
+        del entries[:-PATTERNS_PER_MESH]
+    entry.requests += 1
+    if entry.pattern is None and entry.requests >= PATTERN_REQUESTS and \
+            sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list) <= PATTERN_MAX_TRIPLETS:
+        entry.pattern = CliquePattern(entry.dofs, n)
+    return entry.pattern
 
 
 def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
-    """scatter() of per-batch blocks; through the mesh's clique pattern when the batches are
-    the polygons of a surface mesh with vertex DoFs."""
-    if getattr(mesh, "kind", None) in ("planar", "surface"):
-        pat = clique_pattern(mesh.faces, n, batches)
-        if pat is not None:
-            return pat.assemble([b.k for b in batches], blocks_list)
+    """scatter() of per-batch blocks; through the mesh's clique pattern of these DoF blocks
+    once it exists."""
+    pat = clique_pattern(mesh, [b.dofs for b in batches], n)
+    if pat is not None:
+        return pat.assemble(blocks_list)
     return scatter([b.dofs for b in batches], blocks_list, n)
 
 
@@ -197,6 +213,9 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     if batches and all(b.stiffness is None and b.grad is not None for b in batches):
         low_rank = sum(b.m * b.grad.shape[1] * b.grad.shape[2] * b.k for b in batches)
         if 2 * low_rank < sum(b.m * b.k * b.k for b in batches):
+            pat = clique_pattern(mesh, [b.dofs for b in batches], n)
+            if pat is not None:  # the dense blocks into cached slots beat the sparse product
+                return pat.assemble([stiffness_blocks(b) for b in batches])
             return _product_stiffness(batches, n)
     return _scatter_batches(mesh, batches, [stiffness_blocks(b) for b in batches], n)
 

@@ -13,20 +13,20 @@ from polyfem.mesh.generate import (concave_square, irregular_triangle_square, tr
 
 @pytest.mark.parametrize("make", [lambda: voronoi_square(300, seed=3, lloyd=2), lambda: concave_square(6),
                                   lambda: voronoi_sphere(200)])
-@pytest.mark.parametrize("el", ["vr", "aw11", "degoes20", "harmonic", "p1"])
+@pytest.mark.parametrize("el", ["vr", "aw11", "degoes20", "harmonic", "p1", "diamond"])
 def test_assembly_through_the_pattern_equals_the_coo_route(make, el):
     mesh = make()
     if el == "p1":  # triangle meshes of the same kinds
         mesh = irregular_triangle_square(8) if mesh.kind == "planar" else triangle_sphere(2)
     K1 = polyfem.stiffness(mesh, el)
     M1 = polyfem.mass(mesh, el)
-    assert "_clique_pattern" not in mesh.faces.__dict__  # stiffness + mass: the COO route
+    assert not built(mesh)  # stiffness + mass: the COO route
     _CACHE.pop(mesh, None)
     K2 = polyfem.stiffness(mesh, el)
     M2 = polyfem.mass(mesh, el)
     assert abs(M1 - M2).max() <= 1e-15 * abs(M2).max()
-    pattern_used = "_clique_pattern" in mesh.faces.__dict__
-    assert pattern_used or el == "harmonic"  # harmonic batches are chunks, not the face groups
+    assert built(mesh)
+    K1 = K1.sorted_indices()  # the diamond's sparse product leaves rows unsorted
     assert K2.has_canonical_format and K1.nnz == K2.nnz
     assert np.array_equal(K1.indptr, K2.indptr) and np.array_equal(K1.indices, K2.indices)
     assert abs(K1 - K2).max() <= 1e-15 * abs(K1).max()
@@ -34,16 +34,33 @@ def test_assembly_through_the_pattern_equals_the_coo_route(make, el):
     assert abs(polyfem.mass(mesh, el) - M2).max() <= 1e-15 * abs(M2).max()
 
 
+def built(mesh):
+    return any(e.pattern is not None for e in mesh.__dict__.get("_clique_patterns", []))
+
+
+def test_diamond_uses_dense_blocks_through_the_pattern_equal_to_the_sparse_product():
+    # the diamond's rank-2 gradients: Gᵀ W G as a sparse product, later through the pattern
+    mesh = voronoi_square(300, seed=3, lloyd=2)
+    Ks = []
+    for _ in range(4):
+        _CACHE.pop(mesh, None)
+        Ks.append(polyfem.stiffness(mesh, "diamond"))
+    assert built(mesh)
+    for K in Ks[1:]:
+        assert abs(K - Ks[0]).max() <= 1e-14 * abs(Ks[0]).max()
+    assert (Ks[-1] != Ks[-1].T).nnz == 0 or abs(Ks[-1] - Ks[-1].T).max() <= 1e-15 * abs(Ks[-1]).max()
+
+
 def test_pattern_sums_shared_entries_of_both_block_layouts():
     # two triangles sharing an edge, blocks given row-major for one group and corner-major
     # (the view of a (k, k, m) array) for the other: same matrix as scatter()
     mesh = polyfem.Mesh(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [2, 0.5]]), [[0, 1, 2, 3], [1, 4, 2]])
     groups = mesh.faces.groups()
-    pat = CliquePattern(groups, 5)
+    pat = CliquePattern([groups[3][1], groups[4][1]], 5)
     rng = np.random.default_rng(0)
     B4 = rng.standard_normal((1, 4, 4))
     B3 = np.ascontiguousarray(rng.standard_normal((3, 3, 1))).transpose(2, 0, 1)
-    A = pat.assemble([3, 4], [B3, B4])
+    A = pat.assemble([B3, B4])
     ref = scatter([groups[3][1], groups[4][1]], [np.ascontiguousarray(B3), B4], 5)
     assert np.array_equal(A.toarray(), ref.toarray())
     assert A[1, 2] == pytest.approx(B4[0, 1, 2] + B3[0, 0, 2])
