@@ -264,3 +264,26 @@ def test_polygon_stiffness_is_exactly_symmetric(el):
 def test_a_negative_stabilization_is_refused(el):
     with pytest.raises(polyfem.ElementError, match=f"{el}.*lam must be a finite number >= 0"):
         polyfem.stiffness(quad_square(2), el, lam=-1.0)
+
+
+def test_trace_minimizer_helpers_equal_their_dense_forms():
+    from polyfem.elements.polygon import corner_major
+    from polyfem.elements.trace import _newton_step, stiffness_trace
+    from polyfem.elements.vr import fan_cotan_stiffness
+
+    rng = np.random.default_rng(5)
+    # the clamped 2x2 Newton step against an eigendecomposition, for definite and indefinite H
+    H = rng.standard_normal((200, 2, 2))
+    H = H + np.transpose(H, (0, 2, 1))
+    g = rng.standard_normal((200, 2))
+    lam, V = np.linalg.eigh(H)
+    lam = np.maximum(lam, 1e-12 * np.abs(lam).max(axis=1, keepdims=True))
+    ref = -np.einsum("mij,mj,mkj,mk->mi", V, 1 / lam, V, g)
+    dx, dy = _newton_step(g[:, 0], g[:, 1], H[:, 0, 0], H[:, 0, 1], H[:, 1, 1])
+    assert np.allclose(np.stack([dx, dy], 1), ref, rtol=1e-9, atol=1e-9 * abs(ref).max())
+    # the trace in closed form against the fan stiffness, planar and lifted polygons
+    pts, faces = star_polygon_mesh(7, 3, True)
+    for x in (pts[faces[0]][None], lift(pts, 0.2, 1)[faces[0]][None]):
+        w = rng.dirichlet(np.ones(7), size=1)
+        assert stiffness_trace(corner_major(x), w.T.copy())[0] == pytest.approx(
+            np.trace(fan_cotan_stiffness(x, w)[0]), rel=1e-12)
