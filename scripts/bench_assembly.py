@@ -6,6 +6,9 @@ Meshes: ``triangle_square(N)`` (2 N² triangles; N=708 gives ~1M) and ``tet_cube
 (6 N³ tetrahedra; N=32 gives ~197k). Timed: everything from a built mesh to the CSR
 matrices K and M (polyfem: local batches + scatter; scikit-fem: Basis + two assembles).
 Prints the best of R runs, the ratio polyfem / scikit-fem and polyfem's peak extra memory.
+polyfem is timed twice: through the COO route (its clique patterns dropped before every run:
+what a single assembly on a new mesh costs, like scikit-fem's) and warm, once the mesh's
+clique pattern exists (from its third assembly on).
 """
 
 from __future__ import annotations
@@ -25,11 +28,13 @@ def best(fn, repeat):
     return min(times), out
 
 
-def polyfem_km(mesh):
+def polyfem_km(mesh, warm=False):
     import polyfem
     from polyfem.elements.base import _CACHE
 
     _CACHE.pop(mesh, None)  # time the local work too, not only the scatter
+    if not warm:
+        mesh.__dict__.pop("_clique_patterns", None)
     return polyfem.stiffness(mesh, "p1"), polyfem.mass(mesh, "p1")
 
 
@@ -59,6 +64,9 @@ def main():
         else:
             sm = skfem.MeshTri(mesh.points.T.copy(), mesh.faces.values.reshape(-1, 3).T.copy())
         tp, (K, M) = best(lambda: polyfem_km(mesh), a.repeat)
+        polyfem_km(mesh, warm=True)
+        polyfem_km(mesh, warm=True)  # the third assembly builds the pattern
+        tw, _ = best(lambda: polyfem_km(mesh, warm=True), a.repeat)
         ts, (Ks, Ms) = best(lambda: skfem_km(sm), a.repeat)
         err = max(abs(K - Ks).max() / abs(Ks).max(), abs(M - Ms).max() / abs(Ms).max())
         tracemalloc.start()
@@ -66,11 +74,14 @@ def main():
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         nnz_bytes = (K.nnz + M.nnz) * 12
-        rows.append((label, mesh.n_cells, mesh.n_vertices, tp, ts, tp / ts, err, peak / nnz_bytes))
-    print(f"{'mesh':<11} {'cells':>9} {'vertices':>9} {'polyfem s':>10} {'skfem s':>9} {'ratio':>6} {'max rel diff':>13} {'peak/nnz':>9}")
+        rows.append((label, mesh.n_cells, mesh.n_vertices, tp, tw, ts, tp / ts, tw / ts, err, peak / nnz_bytes))
+    print(f"{'mesh':<11} {'cells':>9} {'vertices':>9} {'polyfem s':>10} {'warm s':>8} {'skfem s':>9} {'ratio':>6} "
+          f"{'warm':>6} {'max rel diff':>13} {'peak/nnz':>9}")
     for r in rows:
-        print(f"{r[0]:<11} {r[1]:>9d} {r[2]:>9d} {r[3]:>10.3f} {r[4]:>9.3f} {r[5]:>6.2f} {r[6]:>13.1e} {r[7]:>9.1f}")
-    print("ratio = polyfem time / scikit-fem time (target <= 1.0); peak/nnz = peak traced memory over the CSR size")
+        print(f"{r[0]:<11} {r[1]:>9d} {r[2]:>9d} {r[3]:>10.3f} {r[4]:>8.3f} {r[5]:>9.3f} {r[6]:>6.2f} {r[7]:>6.2f} "
+              f"{r[8]:>13.1e} {r[9]:>9.1f}")
+    print("ratio = polyfem time (COO route) / scikit-fem time (target <= 1.0); warm = with the mesh's clique pattern; "
+          "peak/nnz = peak traced memory (COO route) over the CSR size")
 
 
 if __name__ == "__main__":
