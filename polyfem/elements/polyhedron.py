@@ -307,12 +307,9 @@ def volume_diamond_operators(mesh, method: str = "area"):
     # forming G = Ĝ P first would give ~60 entries per row and 50x the flops in Gᵀ V G
     W = sp.diags(np.repeat(dvol, 3))
     K = (P.T @ (Gh.T @ W @ Gh).tocsr() @ P).tocsr()
-    md = np.zeros(nv + nf + nc)
-    np.add.at(md, n0, dvol / 2)
-    np.add.at(md, n1, dvol / 2)
-    np.add.at(md, a, dvol / 3)
-    np.add.at(md, b, dvol / 3)
-    np.add.at(md, nv + face, dvol / 3)
+    N = nv + nf + nc
+    md = (np.bincount(n0, dvol / 2, N) + np.bincount(n1, dvol / 2, N) + np.bincount(a, dvol / 3, N)
+          + np.bincount(b, dvol / 3, N) + np.bincount(nv + face, dvol / 3, N))
     M = (0.5 * (P.T @ sp.diags(md) @ P)).tocsr()
     return K, M, Gh, dvol, pts.mean(axis=1), face
 

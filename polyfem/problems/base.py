@@ -127,8 +127,9 @@ class LinearProblem:
         fixed, shift = self._check_constrained(K, fixed, mesh, b, el, c, layout)
         free = np.flatnonzero(~fixed)
         t1 = time.perf_counter()
-        A = K[free][:, free]
-        rhs = b[free] - K[free][:, np.flatnonzero(fixed)] @ u[fixed]
+        Kf = K[free]
+        A = Kf[:, free]
+        rhs = b[free] - Kf @ np.where(fixed, u, 0.0)  # the fixed columns by one product, not a slice
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
