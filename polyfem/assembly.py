@@ -49,7 +49,7 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     return sp.coo_matrix((cat(data), (cat(rows), cat(cols))), shape=(n_rows, n_cols)).tocsr()
 
 
-PATTERN_MAX_TRIPLETS = 20_000_000
+PATTERN_MAX_TRIPLETS = 10_000_000  # slots 8 B per triplet; building one peaks at ~10x that
 PATTERN_REQUESTS = 3  # build the pattern at the third assembly with the same DoF blocks
 PATTERNS_PER_MESH = 4
 
