@@ -263,37 +263,35 @@ def volume_diamond_operators(mesh, method: str = "area"):
     nd = len(a)
     pts = np.stack([C0, C1, A, B, T], axis=1)  # (nd, 5, 3)
 
-    def adj_rows(r0, r1, r2):
-        """adj(R) of R = [r0; r1; r2] (columns r1×r2, r2×r0, r0×r1) and det R."""
-        adj = np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], axis=2)
-        return adj, np.einsum("ij,ij->i", r0, np.cross(r1, r2))
-
     # gradient = Σ adj(R_t) D_t / Σ det(R_t) over the tetrahedra (C0, C1, X, Y) around the axis
-    # (boundary: (C0, mean, X, Y) around the base mean): the divergence theorem on the diamond
+    # (boundary: (C0, M, X, Y) around the base mean M): the divergence theorem on the diamond.
+    # With R = [r0; r1; r2] = D_t · pts, adj(R) has the columns r1×r2, r2×r0, r0×r1, and
+    # adj(R) D_t spreads them onto the five nodes (C0, C1, A, B, T) of the diamond.
     grad = np.zeros((nd, 3, 5))
     dets = np.zeros(nd)
     ii, bi = np.flatnonzero(interior), np.flatnonzero(~interior)
+    gi, gb = np.zeros((len(ii), 3, 5)), np.zeros((len(bi), 3, 5))
+    di, db = np.zeros(len(ii)), np.zeros(len(bi))
+    Pi = {0: C0[ii], 1: C1[ii], 2: A[ii], 3: B[ii], 4: T[ii]}
+    Pb = {0: C0[bi], 2: A[bi], 3: B[bi], 4: T[bi]}
+    Mb = (Pb[2] + Pb[3] + Pb[4]) / 3.0
     for j1, j2 in ((2, 3), (3, 4), (4, 2)):
-        D = np.zeros((3, 5))
-        D[:, 0] = -1
-        D[0, 1] = 1
-        D[1, j1] = 1
-        D[2, j2] = 1
-        r = np.einsum("ij,mjd->mid", D, pts[ii])
-        adj, det = adj_rows(r[:, 0], r[:, 1], r[:, 2])
-        grad[ii] += adj @ D
-        dets[ii] += det
-        Db = np.zeros((3, 5))
-        Db[0, 2:] = 1 / 3
-        Db[0, 0] = -1
-        Db[1, 2:] = -1 / 3
-        Db[1, j1] += 1
-        Db[2, 2:] = -1 / 3
-        Db[2, j2] += 1
-        rb = np.einsum("ij,mjd->mid", Db, pts[bi])
-        adj, det = adj_rows(rb[:, 0], rb[:, 1], rb[:, 2])
-        grad[bi] += adj @ Db
-        dets[bi] += det
+        r0, r1, r2 = Pi[1] - Pi[0], Pi[j1] - Pi[0], Pi[j2] - Pi[0]
+        c0, c1, c2 = np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)
+        gi[:, :, 0] -= c0 + c1 + c2
+        gi[:, :, 1] += c0
+        gi[:, :, j1] += c1
+        gi[:, :, j2] += c2
+        di += np.einsum("ij,ij->i", r0, c0)
+        r0, r1, r2 = Mb - Pb[0], Pb[j1] - Mb, Pb[j2] - Mb
+        c0, c1, c2 = np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)
+        gb[:, :, 0] -= c0
+        gb[:, :, 2:] += ((c0 - c1 - c2) / 3.0)[:, :, None]
+        gb[:, :, j1] += c1
+        gb[:, :, j2] += c2
+        db += np.einsum("ij,ij->i", r0, c0)
+    grad[ii], dets[ii] = gi, di
+    grad[bi], dets[bi] = gb, db
     grad /= dets[:, None, None]
     # diamond volumes for the metric: the two tetrahedra on the base (A, B, T_f)
     vK = np.abs(np.einsum("ij,ij->i", B - A, np.cross(T - A, C0 - A))) / 6.0
