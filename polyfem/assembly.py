@@ -19,6 +19,15 @@ from polyfem.elements.base import Batch, get_element
 from polyfem.errors import ElementError
 
 
+def _flat_blocks(blocks):
+    """(corner_major, flat data) of (m, k, k) blocks: the (m, k, k) view of a C-contiguous
+    (k, k, m) array (the polygon families' corner-major layout) is read in memory order."""
+    blocks = np.asarray(blocks)
+    if blocks.ndim == 3 and not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous:
+        return True, blocks.transpose(1, 2, 0).ravel()
+    return False, blocks.ravel()
+
+
 def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix.
 
@@ -31,17 +40,16 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     rows, cols, data = [], [], []
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
-        blocks = np.asarray(blocks)
-        if blocks.ndim == 3 and not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous:
+        cm, flat = _flat_blocks(blocks)
+        data.append(flat)
+        if cm:
             dt = dofs.T.astype(idx)
             rows.append(np.broadcast_to(dt[:, None, :], (k, k, m)).ravel())
             cols.append(np.broadcast_to(dt[None, :, :], (k, k, m)).ravel())
-            data.append(blocks.transpose(1, 2, 0).ravel())
-            continue
-        dofs = dofs.astype(idx)
-        rows.append(np.broadcast_to(dofs[:, :, None], (m, k, k)).ravel())
-        cols.append(np.broadcast_to(dofs[:, None, :], (m, k, k)).ravel())
-        data.append(blocks.ravel())
+        else:
+            d = dofs.astype(idx)
+            rows.append(np.broadcast_to(d[:, :, None], (m, k, k)).ravel())
+            cols.append(np.broadcast_to(d[:, None, :], (m, k, k)).ravel())
     if not rows:
         return sp.csr_matrix((n_rows, n_cols))
     cat = (lambda a: a[0]) if len(rows) == 1 else np.concatenate
@@ -109,10 +117,9 @@ class CliquePattern:
         into CSR."""
         slots, data = [], []
         for i, blocks in enumerate(blocks_list):
-            blocks = np.asarray(blocks)
-            cm = not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous
+            cm, flat = _flat_blocks(blocks)
             slots.append(self._slot(i, cm))
-            data.append(blocks.transpose(1, 2, 0).ravel() if cm else blocks.ravel())
+            data.append(flat)
         cat = (lambda a: a[0]) if len(slots) == 1 else np.concatenate
         vals = np.bincount(cat(slots), weights=cat(data), minlength=len(self.indices))
         A = sp.csr_matrix((vals, self.indices.copy(), self.indptr.copy()), shape=(self.n, self.n))

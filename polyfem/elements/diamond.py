@@ -176,15 +176,11 @@ class Diamond(Element):
         return diamond_batches(mesh, self.params["virtual_vertex"])
 
     def boundary_batches(self, mesh):
-        """Volume meshes: the boundary faces split about their own virtual points (the exact
-        trace of the family), so that Neumann loads are consistent."""
         if mesh.kind != "volume":
             return super().boundary_batches(mesh)
-        from polyfem.elements.facets import linear_facet_batches
-        from polyfem.elements.polyhedron import boundary_loop_weights, volume_virtual_points
+        from polyfem.elements.polyhedron import virtual_point_facet_batches
 
-        vp = volume_virtual_points(mesh, self.params["virtual_vertex"])
-        return linear_facet_batches(mesh, self.layout(mesh), boundary_loop_weights(mesh, vp))
+        return virtual_point_facet_batches(mesh, self.layout(mesh), self.params["virtual_vertex"])
 
     def local_stiffness(self, mesh):
         if mesh.kind == "volume":

@@ -24,15 +24,16 @@ def virtual_vertex_param():
     return Param(str, "area", "virtual vertex: area | centroid | trace", choices=VIRTUAL_VERTEX)
 
 
-def mesh_virtual_weights(mesh, method: str) -> dict:
+def mesh_virtual_weights(mesh, method: str, corners: dict | None = None) -> dict:
     """{degree: (m, k) weights} of every face group of ``mesh``, computed once per mesh
-    (the trace minimizer is an iteration: vr and diamond, stiffness and mass share it)."""
+    (the trace minimizer is an iteration: vr and diamond, stiffness and mass share it).
+    ``corners``: the groups' (m, k, D) corner coordinates when the caller has them."""
     from polyfem.elements.base import _CACHE
 
     per_mesh = _CACHE.setdefault(mesh, {})
     key = ("virtual_vertex", method)
     if key not in per_mesh:
-        per_mesh[key] = {k: virtual_vertex_weights(mesh.points[block], method)
+        per_mesh[key] = {k: virtual_vertex_weights(mesh.points[block] if corners is None else corners[k], method)
                          for k, (rows, block) in mesh.faces.groups().items()}
     return per_mesh[key]
 
@@ -91,6 +92,31 @@ def nxt(a: np.ndarray) -> np.ndarray:
 def prv(a: np.ndarray) -> np.ndarray:
     """Corner-major shift: row i of the result is row i − 1 (cyclic)."""
     return np.concatenate([a[-1:], a[:-1]])
+
+
+def fan_cotan_halves(cs: list[np.ndarray], w: np.ndarray):
+    """The cotangent terms of the fan (x_i, x_{i+1}, p), p = Σ w_j x_j, corner-major.
+
+    With e_a = x_i − p, e_b = x_{i+1} − p and A the area of fan triangle i, returns
+    h0, h1, h2 (k, m): halves of the cotangents at p, x_{i+1}, x_i (c0 = e_a·e_b / 2A,
+    c1 = (|e_b|² − e_a·e_b) / 2A, c2 = (|e_a|² − e_a·e_b) / 2A), and g (k, m) with
+    Pᵀ K_fan P = T + g wᵀ + w gᵀ, T the cyclic edge part (BHKB20, Sec. 3)."""
+    ea = [c - (w * c).sum(axis=0) for c in cs]
+    eb = [nxt(e) for e in ea]
+    dot = sum(a * b for a, b in zip(ea, eb))
+    aa = sum(a * a for a in ea)
+    bb = nxt(aa)
+    if len(cs) == 2:
+        twice_area = np.abs(ea[0] * eb[1] - ea[1] * eb[0])
+    else:
+        cx = ea[1] * eb[2] - ea[2] * eb[1]
+        cy = ea[2] * eb[0] - ea[0] * eb[2]
+        cz = ea[0] * eb[1] - ea[1] * eb[0]
+        twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
+    inv = 0.5 / twice_area
+    h0, h1, h2 = dot * inv, (bb - dot) * inv, (aa - dot) * inv
+    g = -h1 - prv(h2) + 0.5 * (h1 + h2).sum(axis=0) * w  # corner i meets p in fan triangles i and i-1
+    return h0, h1, h2, g
 
 
 def signed_squares(vs: list[np.ndarray], signs: list[float]) -> np.ndarray:

@@ -158,6 +158,15 @@ def boundary_loop_weights(mesh, vp: VolumePoints) -> np.ndarray:
     return vp.wface[f.offsets[face] + np.where(backward[loops.row_of], k - 1 - j, j)]
 
 
+def virtual_point_facet_batches(mesh, layout, method: str = "area"):
+    """Neumann facet batches of polyhedral vr and diamond: the boundary faces split about
+    their own virtual points, the exact trace of both families (so that loads are
+    consistent and a linear solution is reproduced)."""
+    from polyfem.elements.facets import linear_facet_batches
+
+    return linear_facet_batches(mesh, layout, boundary_loop_weights(mesh, volume_virtual_points(mesh, method)))
+
+
 def volume_virtual_points(mesh, method: str = "area") -> VolumePoints:
     from polyfem.elements.base import _CACHE
 

@@ -18,16 +18,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.polygon import area_minimizer_weights, corner_major, nxt, polygon_frame, prv
+from polyfem.elements.polygon import area_minimizer_weights, corner_major, fan_cotan_halves, nxt, polygon_frame, prv
+
+
+def _fan_terms(px, py, qx, qy, L2):
+    """Fan-triangle edges from the point q, signed areas A and numerators S (all (k, m))."""
+    e1x, e1y = px - qx, py - qy
+    e2x, e2y = nxt(e1x), nxt(e1y)
+    A = 0.5 * (e1x * e2y - e1y * e2x)
+    S = e1x * e1x + e1y * e1y + e2x * e2x + e2y * e2y + L2
+    return e1x, e1y, e2x, e2y, A, S
 
 
 def _energy(px, py, qx, qy, L2):
     """E (m,) at the points (qx, qy) (m,) of projected polygons (px, py) (k, m), with the
     squared edge lengths L2 (k, m); inf where a fan triangle flips."""
-    e1x, e1y = px - qx, py - qy
-    e2x, e2y = nxt(e1x), nxt(e1y)
-    A = 0.5 * (e1x * e2y - e1y * e2x)
-    S = e1x * e1x + e1y * e1y + e2x * e2x + e2y * e2y + L2
+    _, _, _, _, A, S = _fan_terms(px, py, qx, qy, L2)
     with np.errstate(divide="ignore", invalid="ignore"):
         E = (S / (4.0 * A)).sum(axis=0)
     E[np.any(A <= 0, axis=0)] = np.inf
@@ -36,10 +42,7 @@ def _energy(px, py, qx, qy, L2):
 
 def _energy_grad_hess(px, py, qx, qy, L2):
     """E, its gradient (gx, gy) and Hessian (hxx, hxy, hyy), all (m,)."""
-    e1x, e1y = px - qx, py - qy
-    e2x, e2y = nxt(e1x), nxt(e1y)
-    A = 0.5 * (e1x * e2y - e1y * e2x)
-    S = e1x * e1x + e1y * e1y + e2x * e2x + e2y * e2y + L2
+    e1x, e1y, e2x, e2y, A, S = _fan_terms(px, py, qx, qy, L2)
     e3x, e3y = px - nxt(px), py - nxt(py)
     ax, ay = 0.5 * e3y, -0.5 * e3x  # ∇_p A (A is linear in p)
     sx, sy = -2.0 * (e1x + e2x), -2.0 * (e1y + e2y)  # ∇_p S
@@ -87,19 +90,7 @@ def cotan_weights(px, py, qx, qy):
 def stiffness_trace(cs, w):
     """(m,) trace of the fan stiffness Pᵀ K_fan P of corner-major corners ``cs`` (D (k, m)
     arrays) and weights w (k, m): the diagonal of :func:`vr.fan_cotan_stiffness`."""
-    ea = [c - (w * c).sum(axis=0) for c in cs]
-    eb = [nxt(e) for e in ea]
-    dot = sum(a * b for a, b in zip(ea, eb))
-    aa = sum(a * a for a in ea)
-    bb = nxt(aa)
-    if len(cs) == 2:
-        twice = np.abs(ea[0] * eb[1] - ea[1] * eb[0])
-    else:
-        twice = np.sqrt((ea[1] * eb[2] - ea[2] * eb[1]) ** 2 + (ea[2] * eb[0] - ea[0] * eb[2]) ** 2
-                        + (ea[0] * eb[1] - ea[1] * eb[0]) ** 2)
-    inv = 0.5 / twice
-    h0, h1, h2 = dot * inv, (bb - dot) * inv, (aa - dot) * inv
-    g = -h1 - prv(h2) + 0.5 * (h1 + h2).sum(axis=0) * w
+    h0, h1, h2, g = fan_cotan_halves(cs, w)
     return (h0 + h1 + prv(h0 + h2) + 2.0 * g * w).sum(axis=0)
 
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import Batch, Element, register
-from polyfem.elements.polygon import corner_major, fan_gradients, mesh_virtual_weights, nxt, prv, virtual_vertex_param
+from polyfem.elements.polygon import (corner_major, fan_cotan_halves, fan_gradients, mesh_virtual_weights, prv,
+                                      virtual_vertex_param)
 
 
 def fan_batch(x, dofs, cells, w, dim) -> Batch:
@@ -46,28 +47,12 @@ def fan_batch(x, dofs, cells, w, dim) -> Batch:
 def fan_cotan_stiffness(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Pᵀ K_fan P (m, k, k) of the fan (x_i, x_{i+1}, p) from cotangents, without gradient
     arrays: on fan triangle i, with c0, c1, c2 the cotangents at p, x_{i+1}, x_i, the P1
-    weights are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p). With e_a = x_i − p
-    and e_b = x_{i+1} − p: c0 = e_a·e_b / 2A, c1 = (|e_b|² − e_a·e_b) / 2A,
-    c2 = (|e_a|² − e_a·e_b) / 2A. Computed corner-major; the result is the (m, k, k) view
-    of a (k, k, m) array (``assembly.scatter`` takes it without a copy)."""
-    m, k, d = x.shape
+    weights are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p)
+    (:func:`polygon.fan_cotan_halves`). Computed corner-major; the result is the (m, k, k)
+    view of a (k, k, m) array (``assembly.scatter`` takes it without a copy)."""
+    m, k, _ = x.shape
     wt = np.ascontiguousarray(w.T)  # (k, m)
-    ea = [xc - (wt * xc).sum(axis=0) for xc in corner_major(x)]
-    eb = [nxt(e) for e in ea]
-    dot = sum(a * b for a, b in zip(ea, eb))
-    aa = sum(a * a for a in ea)
-    bb = nxt(aa)
-    if d == 2:
-        twice_area = np.abs(ea[0] * eb[1] - ea[1] * eb[0])
-    else:
-        cx = ea[1] * eb[2] - ea[2] * eb[1]
-        cy = ea[2] * eb[0] - ea[0] * eb[2]
-        cz = ea[0] * eb[1] - ea[1] * eb[0]
-        twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
-    inv = 0.5 / twice_area
-    h0, h1, h2 = dot * inv, (bb - dot) * inv, (aa - dot) * inv  # halves of c0, c1, c2
-    ln = -h1 - prv(h2)  # corner i meets p in fan triangles i and i-1
-    g = ln + 0.5 * (h1 + h2).sum(axis=0) * wt
+    h0, h1, h2, g = fan_cotan_halves(corner_major(x), wt)
     K = np.empty((k, k, m))
     for a in range(k):  # g wᵀ + w gᵀ row by row (a loop over the corner index, not the cells)
         np.multiply(wt, g[a], out=K[a])
@@ -90,9 +75,11 @@ class VirtualRefinement(Element):
     paper = "Bunge, Herholz, Kazhdan & Botsch 2020, Polygon Laplacian made simple"
 
     def _groups(self, mesh):
-        weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"])
-        for k, (rows, block) in mesh.faces.groups().items():
-            yield rows, block, mesh.points[block], weights[k]
+        groups = mesh.faces.groups()
+        corners = {k: mesh.points[block] for k, (rows, block) in groups.items()}  # gathered once
+        weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"], corners)
+        for k, (rows, block) in groups.items():
+            yield rows, block, corners[k], weights[k]
 
     def local(self, mesh):
         if mesh.kind == "volume":
@@ -145,15 +132,11 @@ class VirtualRefinement(Element):
         return volume_mass_norms(mesh, self.params["virtual_vertex"], U)
 
     def boundary_batches(self, mesh):
-        """Volume meshes: the boundary faces split about their own virtual points (the exact
-        trace of the family), so that Neumann loads are consistent."""
         if mesh.kind != "volume":
             return super().boundary_batches(mesh)
-        from polyfem.elements.facets import linear_facet_batches
-        from polyfem.elements.polyhedron import boundary_loop_weights, volume_virtual_points
+        from polyfem.elements.polyhedron import virtual_point_facet_batches
 
-        vp = volume_virtual_points(mesh, self.params["virtual_vertex"])
-        return linear_facet_batches(mesh, self.layout(mesh), boundary_loop_weights(mesh, vp))
+        return virtual_point_facet_batches(mesh, self.layout(mesh), self.params["virtual_vertex"])
 
     def local_stiffness(self, mesh):
         if mesh.kind == "volume":
