@@ -7,10 +7,14 @@ fundamental solutions: φ_i(x) ≈ Σ_j c_ij log|x − s_j| + a_i·x + b_i with 
 outside the polygon (``kernels`` per edge, at distance ``offset`` of the polygon's radius
 along the outward edge normal), fitted in the least-squares sense to the hat functions at
 ``probes`` samples per edge (Sec. 4 of the paper). Stiffness and mass are integrated on a
-triangulation of the polygon (a fan about a point of its kernel, or an ear-clipping
-triangulation when there is none; every triangle split ``subdivisions``² times, a
-degree-4 Gauss rule on each). Surface polygons are treated in their best-fit plane (the
-plane of the vector area).
+triangulation of the polygon. ``quadrature: subdivided`` (default): a fan about a point of
+its kernel, or an ear-clipping triangulation when there is none, every triangle split
+``subdivisions``² times with a degree-4 Gauss rule on each. ``quadrature: area_fan``: the
+rule of the polyLaplace reference code, one six-point degree-3 rule on each triangle of the
+fan about the squared-area minimizing point; with its ``kernels: 20, probes: 80,
+offset: 0.001`` it reproduces the course's harmonic Franke errors (its integration error
+is part of those numbers; ``subdivided`` converges to the exact Galerkin values).
+Surface polygons are treated in their best-fit plane (the plane of the vector area).
 
 Everything runs batched over the polygons of equal degree (chunks bound the memory); no
 Python loop over polygons except ear clipping of polygons that are not star-shaped.
@@ -29,6 +33,11 @@ _GWA, _GWB = 0.223381589678011, 0.109951743655322
 _G_BARY = np.array([[_GA, _GA, 1 - 2 * _GA], [_GA, 1 - 2 * _GA, _GA], [1 - 2 * _GA, _GA, _GA],
                     [_GB, _GB, 1 - 2 * _GB], [_GB, 1 - 2 * _GB, _GB], [1 - 2 * _GB, _GB, _GB]])
 _G_W = np.array([_GWA] * 3 + [_GWB] * 3)
+# six-point degree-3 rule (weights 1/6): the quadrature of the polyLaplace harmonic code
+_S6 = np.array([0.659027622374092, 0.231933368553031, 0.109039009072877])
+_S6_BARY = np.array([_S6[list(p)] for p in ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))])
+_S6_W = np.full(6, 1 / 6)
+QUADRATURES = ("subdivided", "area_fan")
 CHUNK_ENTRIES = 300_000  # work arrays of a few MB stay in cache: 3x faster than large chunks
 
 
@@ -83,16 +92,22 @@ def _ear_clip(poly: np.ndarray) -> np.ndarray:
     return np.array(tris)
 
 
-def _quadrature_triangles(P: np.ndarray, x3: np.ndarray):
-    """Triangles (m, k, 3, 2) covering each polygon P (m, k, 2): a fan about the vertex mean,
-    or about the trace-minimizing point, or an ear-clipping triangulation (padded)."""
+def _quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
+    """Triangles (m, k, 3, 2) covering each polygon P (m, k, 2): a fan about the vertex mean
+    (``centre="mean"``) or the squared-area minimizer (``"area"``), else about the
+    trace-minimizing point, else an ear-clipping triangulation (padded)."""
     m, k, _ = P.shape
     nxt = np.roll(P, -1, axis=1)
 
     def fan(c, rows=slice(None)):
         return np.stack([np.broadcast_to(c[:, None], P[rows].shape), P[rows], nxt[rows]], axis=2)
 
-    c = P.mean(axis=1)
+    if centre == "area":
+        from polyfem.elements.polygon import area_minimizer_weights
+
+        c = np.einsum("mk,mkd->md", area_minimizer_weights(P), P)
+    else:
+        c = P.mean(axis=1)
     tris = fan(c)
     bad = np.any(_cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0]) <= 0, axis=1)
     if bad.any():
@@ -112,7 +127,8 @@ def _quadrature_triangles(P: np.ndarray, x3: np.ndarray):
     return tris
 
 
-def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, subdiv: int, dim: int):
+def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, subdiv: int, dim: int,
+                   quadrature: str = "subdivided"):
     """Basis values and gradients at quadrature points of polygons ``x`` (m, k, D).
 
     Returns points (m, q, D), weights (m, q), values (m, q, k) and gradients (m, q, D, k).
@@ -155,8 +171,12 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     AtA = np.einsum("mpi,mpj->mij", A, A, optimize=True)
     coef = np.linalg.solve(AtA, np.einsum("mpi,pk->mik", A, hat, optimize=True))  # (m, NK + 3, k)
 
-    tris = _quadrature_triangles(P, X)  # (m, k, 3, 2)
-    bary, wq = subdivided_rule(subdiv)
+    if quadrature == "area_fan":
+        tris = _quadrature_triangles(P, X, centre="area")  # (m, k, 3, 2)
+        bary, wq = _S6_BARY, _S6_W
+    else:
+        tris = _quadrature_triangles(P, X)
+        bary, wq = subdivided_rule(subdiv)
     qp = np.einsum("qc,mtcd->mtqd", bary, tris).reshape(m, -1, 2)
     tarea = 0.5 * _cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
     weights = (tarea[:, :, None] * wq[None, None, :]).reshape(m, -1) * scale[:, None] ** 2
@@ -184,8 +204,10 @@ class Harmonic(Element):
     parameters = {
         "kernels": Param(int, 4, "fundamental solutions per edge"),
         "probes": Param(int, 16, "least-squares samples per edge"),
-        "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)"),
-        "subdivisions": Param(int, 2, "splits per side of every quadrature triangle"),
+        "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)", minimum=1e-12),
+        "subdivisions": Param(int, 2, "splits per side of every quadrature triangle (quadrature: subdivided)"),
+        "quadrature": Param(str, "subdivided", "polygon quadrature: subdivided | area_fan (the reference code's)",
+                            choices=QUADRATURES),
         "cell_offset": Param(float, 0.5, "polyhedra: distance of the sources from the cell boundary (cell radius = 1)"),
     }
     paper = "Martin, Kaufmann, Botsch, Wicke & Gross 2008, Polyhedral finite elements using harmonic basis functions"
@@ -199,12 +221,12 @@ class Harmonic(Element):
         out = []
         for k, (rows, block) in mesh.faces.groups().items():
             # bound the (polygons x points x sources) work arrays: cache-sized chunks
-            q = k * 6 * int(p["subdivisions"]) ** 2
+            q = k * 6 * (int(p["subdivisions"]) ** 2 if p["quadrature"] == "subdivided" else 1)
             chunk = max(1, int(CHUNK_ENTRIES // (q * k * int(p["kernels"]) + k * int(p["probes"]) * k * int(p["kernels"]))))
             for s in range(0, len(rows), chunk):
                 r, b = rows[s:s + chunk], block[s:s + chunk]
                 pts, w, vals, grad = harmonic_local(mesh.points[b], int(p["kernels"]), int(p["probes"]),
-                                                    p["offset"], int(p["subdivisions"]), mesh.dim)
+                                                    p["offset"], int(p["subdivisions"]), mesh.dim, p["quadrature"])
                 out.append(Batch(dofs=b, cells=r, weights=w, points=pts, grad=grad,
                                  vweights=w, vpoints=pts, values=vals, vgrad=grad))
         return out

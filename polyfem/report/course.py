@@ -37,10 +37,16 @@ TABLES = {
     "franke3d_harm.csv": ("franke3d", 0.03),
 }
 _POINTS = {"SqAreaMin": "area", "TraceMin": "trace", "Centroid": "centroid"}
+# the polyLaplace code's polygon harmonic basis: 20 sources and 80 samples per edge, sources
+# 1e-3 outside (polygon radius 1), one six-point rule per triangle of the area-point fan.
+# Its coarse quadrature is part of the published errors (the converged basis of our default
+# parameters is 4-10 % below them at levels 3-4), so the 2D tables run with these settings.
+HARMONIC_2D_REFERENCE = {"kernels": 20, "probes": 80, "offset": 1e-3, "quadrature": "area_fan"}
 
 
-def method_element(method: str):
-    """(element name, parameters) of a reference method name, or None if not covered."""
+def method_element(method: str, kind: str = "franke"):
+    """(element name, parameters) of a reference method name in a table of ``kind`` (see
+    TABLES), or None if not covered."""
     if method.startswith("AW11_l="):
         return "aw11", {"lam": float(method[7:])}
     if method.startswith("dGBD20_l="):
@@ -50,7 +56,7 @@ def method_element(method: str):
     if method.startswith("BBA21_") and method[6:] in _POINTS:
         return "diamond", {"virtual_vertex": _POINTS[method[6:]]}
     if method == "MKB08_Harmonic":
-        return "harmonic", {}
+        return "harmonic", (dict(HARMONIC_2D_REFERENCE) if kind in ("franke", "eigen", "sh") else {})
     if method == "BHKB20_PolySimple":
         return "vr", {}
     if method == "BBA21_Diamond":
@@ -97,7 +103,7 @@ def read_table(shared: Path, name: str) -> list[dict]:
 def run_row(shared: Path, r: dict, kind: str):
     import polyfem
 
-    el, params = method_element(r["method"])
+    el, params = method_element(r["method"], kind)
     mesh = polyfem.read_mesh(shared / r["mesh"].replace("data/polylaplace", "data/polylaplace"))
     element = polyfem.get_element(el, **params)
     t = time.perf_counter()
@@ -136,7 +142,7 @@ def reproduce(shared, tables=None, max_level: int = 5, methods=None, progress=No
     for name in tables or TABLES:
         kind, tol = TABLES[name]
         for r in read_table(shared, name):
-            spec = method_element(r["method"])
+            spec = method_element(r["method"], kind)
             lv = mesh_level(r["mesh"])
             if spec is None or lv > max_level or (methods and spec[0] not in methods):
                 continue

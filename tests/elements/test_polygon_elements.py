@@ -15,7 +15,7 @@ FAMILIES = [
     ("aw11", {"lam": 1.0}), ("aw11", {"lam": 0.1}), ("degoes20", {"lam": 1.0}), ("degoes20", {"lam": 2.0}),
     ("vr", {"virtual_vertex": "area"}), ("vr", {"virtual_vertex": "centroid"}), ("vr", {"virtual_vertex": "trace"}),
     ("diamond", {"virtual_vertex": "area"}), ("diamond", {"virtual_vertex": "trace"}),
-    ("harmonic", {}),
+    ("harmonic", {}), ("harmonic", {"quadrature": "area_fan"}),
 ]
 IDS = [f"{n}-{'-'.join(map(str, p.values()))}" for n, p in FAMILIES]
 
@@ -56,7 +56,9 @@ def assert_properties(mesh, el, params, planar=True):
         inner = ~mesh.is_boundary_vertex
         for a in ([1.0, 0.0], [0.3, -0.8]):
             u = mesh.points[:, :2] @ np.array(a)
-            tol = 1e-2 if el == "harmonic" else 1e-9  # harmonic: up to the MFS fit and quadrature error
+            # harmonic: up to the MFS fit and quadrature error (measured: 1e-3 subdivided; the
+            # reference code's single six-point rule per fan triangle, area_fan: 1e-2 on stars)
+            tol = (3e-2 if params.get("quadrature") == "area_fan" else 1e-2) if el == "harmonic" else 1e-9
             assert np.all(abs((K @ u)[inner]) <= tol * scale), "linear precision"
     M = polyfem.mass(mesh, el, lumped=True, **params)
     if planar:  # non-planar polygons: each family has its own notion of area

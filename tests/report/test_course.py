@@ -31,7 +31,7 @@ def test_reference_tables_levels_1_2(shared, tmp_path):
 
 @pytest.mark.slow
 def test_reference_tables_levels_1_3(shared):
-    rows = reproduce(shared, [t for t in TABLES if "harmonic" not in t and "3d" not in t], max_level=3)
+    rows = reproduce(shared, [t for t in TABLES if "3d" not in t], max_level=3)
     _check(rows)
 
 
