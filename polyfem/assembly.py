@@ -227,6 +227,26 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     return _scatter_batches(mesh, batches, [stiffness_blocks(b) for b in batches], n)
 
 
+def scale_columns(A: sp.csr_matrix, w: np.ndarray) -> sp.csr_matrix:
+    """A · diag(w) for CSR A, by scaling its entries (no sparse product)."""
+    A = A.tocsr(copy=True)
+    A.data *= w[A.indices]
+    return A
+
+
+def restrict(A, P: sp.csr_matrix, PT: sp.csr_matrix | None = None) -> sp.csr_matrix:
+    """Pᵀ A P in CSR with sorted indices (A square, P CSR; PT = Pᵀ in CSR if known).
+
+    Every product is CSR @ CSR: with scipy, ``P.T @ X`` is a CSC @ CSR product that first
+    converts X to CSC and returns CSC, i.e. two transpositions of the large matrices. On a
+    10⁵-cell diamond Laplace (2.6·10⁸ entries) those took 11 of 41 s."""
+    if PT is None:
+        PT = P.T.tocsr()
+    K = PT @ (sp.csr_matrix(A) @ P)
+    K.sort_indices()  # row by row: cache-friendly, unlike a double transposition
+    return K
+
+
 def _product_stiffness(batches, n) -> sp.csr_matrix:
     """K = Gᵀ W G as one sparse product, for local gradients of low rank (q·d ≪ k, e.g.
     diamonds): far fewer triplets than the dense (k, k) blocks."""

@@ -192,7 +192,8 @@ class Diamond(Element):
             raise ElementError("element 'diamond' on volume meshes supports virtual_vertex: area only")
 
     def _volume_operators(self, mesh):
-        """(K, M, Ĝ, weights, centres, faces) of polyhedral diamond, computed once per mesh."""
+        """The polyhedral diamond's :class:`~polyfem.elements.polyhedron.VolumeDiamond`,
+        computed once per mesh."""
         from polyfem.elements.base import _CACHE
         from polyfem.elements.polyhedron import volume_diamond_operators
 
@@ -211,13 +212,12 @@ class Diamond(Element):
             return None
         import scipy.sparse as sp
 
-        from polyfem.assembly import GradientOperator, elasticity_from_gradient
-        from polyfem.elements.polyhedron import volume_virtual_points
+        from polyfem.assembly import GradientOperator, elasticity_from_gradient, restrict
 
-        _, _, Gh, w, centres, faces = self._volume_operators(mesh)
-        P3 = sp.kron(volume_virtual_points(mesh, self.params["virtual_vertex"]).P, sp.identity(3), format="csr")
-        Kref = elasticity_from_gradient(GradientOperator(Gh, w, centres, faces, 3), lmbda, mu)
-        return (P3.T @ Kref @ P3).tocsr()
+        ops = self._volume_operators(mesh)
+        P3 = sp.kron(ops.P, sp.identity(3), format="csr")
+        Kref = elasticity_from_gradient(GradientOperator(ops.Gh, ops.weights, ops.centres, ops.faces, 3), lmbda, mu)
+        return restrict(Kref, P3)
 
     def global_matrix(self, mesh, operator, lumped=False):
         """Polyhedral diamond: stiffness, mass (M = ½ Pᵀ M◇ P, also for lumped=True) and the
@@ -226,14 +226,12 @@ class Diamond(Element):
             return None
         from polyfem.assembly import GradientOperator
 
-        K, M, Gh, w, centres, faces = self._volume_operators(mesh)
+        ops = self._volume_operators(mesh)
         if operator == "stiffness":
-            return K
+            return ops.K
         if operator == "mass":
-            return M
-        from polyfem.elements.polyhedron import volume_virtual_points
-
-        P = volume_virtual_points(mesh, self.params["virtual_vertex"]).P
+            return ops.M
+        Gh, P = ops.Gh, ops.P
         # one point per diamond (cells = its face); G = Ĝ P formed only when asked for
-        return GradientOperator(None, w, centres, faces, 3, matvec=lambda u: Gh @ (P @ u),
+        return GradientOperator(None, ops.weights, ops.centres, ops.faces, 3, matvec=lambda u: Gh @ (P @ u),
                                 build=lambda: (Gh @ P).tocsr(), n_dofs=mesh.n_vertices)

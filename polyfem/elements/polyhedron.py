@@ -244,9 +244,9 @@ def volume_diamond_operators(mesh, method: str = "area"):
     face point takes the missing tip's half) and is halved, as every diamond is counted
     twice: M = ½ Pᵀ M◇ P.
 
-    Returns (K, M, Ĝ, weights, centres, faces): Ĝ (3·nd, nv + nf + nc) the gradient on the
-    refined nodes (G = Ĝ P), the diamond volumes, centres (nd, 3) and the face of every
-    diamond.
+    Returns a :class:`VolumeDiamond`: Ĝ (3·nd, nv + nf + nc) the gradient on the refined
+    nodes (G = Ĝ P), the diamond volumes, centres (nd, 3) and the face of every diamond;
+    K and M are formed on first use.
     """
     import scipy.sparse as sp
 
@@ -310,15 +310,51 @@ def volume_diamond_operators(mesh, method: str = "area"):
     Gh = sp.coo_matrix((grad.ravel(), (np.broadcast_to(rows, grad.shape).ravel(),
                                        np.broadcast_to(nodes[:, None, :], grad.shape).ravel())),
                        shape=(3 * nd, nv + nf + nc)).tocsr()
-    # K = Pᵀ (Ĝᵀ V Ĝ) P: the product in the refined node space first (5 nodes per diamond);
-    # forming G = Ĝ P first would give ~60 entries per row and 50x the flops in Gᵀ V G
-    W = sp.diags(np.repeat(dvol, 3))
-    K = (P.T @ (Gh.T @ W @ Gh).tocsr() @ P).tocsr()
     N = nv + nf + nc
     md = (np.bincount(n0, dvol / 2, N) + np.bincount(n1, dvol / 2, N) + np.bincount(a, dvol / 3, N)
           + np.bincount(b, dvol / 3, N) + np.bincount(nv + face, dvol / 3, N))
-    M = (0.5 * (P.T @ sp.diags(md) @ P)).tocsr()
-    return K, M, Gh, dvol, pts.mean(axis=1), face
+    return VolumeDiamond(Gh, dvol, pts.mean(axis=1), face, P, md)
+
+
+class VolumeDiamond:
+    """The polyhedral diamond operators of :func:`volume_diamond_operators`: ``Gh``,
+    ``weights`` (diamond volumes), ``centres``, ``faces``, ``P``; ``K`` and ``M`` are
+    computed on first use (a Poisson solve needs both, an eigen- or gradient study not)."""
+
+    def __init__(self, Gh, weights, centres, faces, P, lumped_nodes):
+        self.Gh, self.weights, self.centres, self.faces, self.P = Gh, weights, centres, faces, P
+        self._md = lumped_nodes
+        self._K = self._M = self._PT = None
+
+    @property
+    def PT(self):
+        if self._PT is None:
+            self._PT = self.P.T.tocsr()
+        return self._PT
+
+    @property
+    def K(self):
+        """K = Pᵀ (Ĝᵀ V Ĝ) P: the product in the refined node space first (5 nodes per
+        diamond); forming G = Ĝ P first would give ~60 entries per row and 50x the flops."""
+        if self._K is None:
+            from polyfem.assembly import restrict, scale_columns
+
+            GhT = scale_columns(self.Gh.T.tocsr(), np.repeat(self.weights, 3))
+            self._K = restrict(GhT @ self.Gh, self.P, self.PT)
+        return self._K
+
+    @property
+    def M(self):
+        """M = ½ Pᵀ M◇ P (M◇ diagonal on the refined nodes)."""
+        if self._M is None:
+            from polyfem.assembly import scale_columns
+
+            M = scale_columns(self.PT, 0.5 * self._md) @ self.P
+            M.sort_indices()
+            self._M = M
+        return self._M
+
+
 
 
 # refined tetrahedra per chunk: the temporaries of a chunk (about a MB) stay in cache and are
