@@ -37,24 +37,29 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     n_cols = n_rows if n_cols is None else n_cols
     # int32 triplets: scipy would otherwise convert int64 indices, one more copy of each
     idx = np.int32 if max(n_rows, n_cols) < 2**31 - 1 else np.int64
-    rows, cols, data = [], [], []
+    T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
+    if T == 0:
+        return sp.csr_matrix((n_rows, n_cols))
+    # every block's triplets are written straight into the preallocated arrays (no
+    # per-block copies joined by a concatenation)
+    rows, cols = np.empty(T, dtype=idx), np.empty(T, dtype=idx)
+    data = np.empty(T, dtype=np.result_type(*[np.asarray(b).dtype for b in blocks_list]))
+    o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
+        t = m * k * k
         cm, flat = _flat_blocks(blocks)
-        data.append(flat)
+        data[o:o + t] = flat
         if cm:
-            dt = dofs.T.astype(idx)
-            rows.append(np.broadcast_to(dt[:, None, :], (k, k, m)).ravel())
-            cols.append(np.broadcast_to(dt[None, :, :], (k, k, m)).ravel())
+            dt = dofs.T
+            rows[o:o + t].reshape(k, k, m)[...] = dt[:, None, :]
+            cols[o:o + t].reshape(k, k, m)[...] = dt[None, :, :]
         else:
-            d = dofs.astype(idx)
-            rows.append(np.broadcast_to(d[:, :, None], (m, k, k)).ravel())
-            cols.append(np.broadcast_to(d[:, None, :], (m, k, k)).ravel())
-    if not rows:
-        return sp.csr_matrix((n_rows, n_cols))
-    cat = (lambda a: a[0]) if len(rows) == 1 else np.concatenate
+            rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
+            cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
+        o += t
     # COO -> CSR sums the duplicates once
-    return sp.coo_matrix((cat(data), (cat(rows), cat(cols))), shape=(n_rows, n_cols)).tocsr()
+    return sp.coo_matrix((data, (rows, cols)), shape=(n_rows, n_cols)).tocsr()
 
 
 PATTERN_MAX_TRIPLETS = 10_000_000  # slots 8 B per triplet; building one peaks at ~10x that
