@@ -250,34 +250,63 @@ def volume_diamond_operators(mesh, method: str = "area"):
     """
     import scipy.sparse as sp
 
-
     vp = volume_virtual_points(mesh, method)
     pf, pc, P = vp.face_points, vp.cell_points, vp.P
     f = mesh.faces
     nv, nf, nc = mesh.n_vertices, mesh.n_faces, mesh.n_cells
     X = mesh.points
     fc = mesh.face_cells
-    a = f.values
-    b = f.values[f.next_index]
-    face = f.row_of
-    c0 = fc[face, 0]
-    c1 = fc[face, 1]
-    interior = c1 >= 0
-    A, B, T, C0 = X[a], X[b], pf[face], pc[c0]
-    C1 = np.where(interior[:, None], pc[np.maximum(c1, 0)], T)
+    nd = len(f.values)  # one diamond per (face, edge of the face)
+    nxt = f.next_index
+    N = nv + nf + nc
     # node indices in the refined space: C0, C1 (or T_f), A, B, T_f
-    n0 = nv + nf + c0
-    n1 = np.where(interior, nv + nf + np.maximum(c1, 0), nv + face)
-    nodes = np.stack([n0, n1, a, b, nv + face], axis=1)
-    nd = len(a)
-    pts = np.stack([C0, C1, A, B, T], axis=1)  # (nd, 5, 3)
+    nodes = np.empty((nd, 5), dtype=np.int32 if N < 2**31 - 1 else np.int64)
+    grad = np.empty((nd, 3, 5))
+    dvol = np.empty(nd)
+    centres = np.empty((nd, 3))
+    # chunks of diamonds: whole-mesh temporaries of 10⁶-10⁷ rows cost more in page faults
+    # than in arithmetic (see CHUNK)
+    for s0 in range(0, nd, CHUNK):
+        s1 = min(nd, s0 + CHUNK)
+        a, b, face = f.values[s0:s1], f.values[nxt[s0:s1]], f.row_of[s0:s1]
+        c0, c1 = fc[face, 0], fc[face, 1]
+        interior = c1 >= 0
+        nodes[s0:s1] = np.stack([nv + nf + c0, np.where(interior, nv + nf + np.maximum(c1, 0), nv + face),
+                                 a, b, nv + face], axis=1)
+        A, B, T, C0 = X[a], X[b], pf[face], pc[c0]
+        C1 = np.where(interior[:, None], pc[np.maximum(c1, 0)], T)
+        g, det = _diamond_gradients(C0, C1, A, B, T, interior)
+        grad[s0:s1] = g / det[:, None, None]
+        # diamond volumes for the metric: the two tetrahedra on the base (A, B, T_f)
+        BA, TAc = B - A, np.cross(T - A, C0 - A)
+        vK = np.abs(np.einsum("ij,ij->i", BA, TAc)) / 6.0
+        vL = np.abs(np.einsum("ij,ij->i", BA, np.cross(T - A, C1 - A))) / 6.0
+        dvol[s0:s1] = vK + np.where(interior, vL, 0.0)
+        centres[s0:s1] = (C0 + C1 + A + B + T) / 5.0
+    # Ĝ directly in CSR form: three rows per diamond on its five nodes; a boundary diamond
+    # has four (its second tip is the face point, whose column it already has)
+    boundary = fc[f.row_of, 1] < 0
+    keep = np.ones((nd, 3, 5), dtype=bool)
+    keep[boundary, :, 1] = False
+    counts = np.where(boundary, 4, 5).repeat(3)
+    indptr = np.zeros(3 * nd + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    Gh = sp.csr_matrix((grad[keep], np.broadcast_to(nodes[:, None, :], (nd, 3, 5))[keep], indptr), shape=(3 * nd, N))
+    n0, n1, a, b, t = nodes.T
+    md = (np.bincount(n0, dvol / 2, N) + np.bincount(n1, dvol / 2, N) + np.bincount(a, dvol / 3, N)
+          + np.bincount(b, dvol / 3, N) + np.bincount(t, dvol / 3, N))
+    return VolumeDiamond(Gh, dvol, centres, f.row_of, P, md)
 
-    # gradient = Σ adj(R_t) D_t / Σ det(R_t) over the tetrahedra (C0, C1, X, Y) around the axis
-    # (boundary: (C0, M, X, Y) around the base mean M): the divergence theorem on the diamond.
-    # With R = [r0; r1; r2] = D_t · pts, adj(R) has the columns r1×r2, r2×r0, r0×r1, and
-    # adj(R) D_t spreads them onto the five nodes (C0, C1, A, B, T) of the diamond.
-    grad = np.zeros((nd, 3, 5))
-    dets = np.zeros(nd)
+
+def _diamond_gradients(C0, C1, A, B, T, interior):
+    """Unnormalized gradients (m, 3, 5) on the nodes (C0, C1, A, B, T) and the normalizer:
+    Σ adj(R_t) D_t / Σ det(R_t) over the tetrahedra (C0, C1, X, Y) around the axis
+    (boundary: (C0, M, X, Y) around the base mean M), the divergence theorem on the diamond.
+    With R = [r0; r1; r2] = D_t · pts, adj(R) has the columns r1×r2, r2×r0, r0×r1, and
+    adj(R) D_t spreads them onto the five nodes."""
+    m = len(A)
+    g = np.zeros((m, 3, 5))
+    det = np.zeros(m)
     ii, bi = np.flatnonzero(interior), np.flatnonzero(~interior)
     gi, gb = np.zeros((len(ii), 3, 5)), np.zeros((len(bi), 3, 5))
     di, db = np.zeros(len(ii)), np.zeros(len(bi))
@@ -299,21 +328,9 @@ def volume_diamond_operators(mesh, method: str = "area"):
         gb[:, :, j1] += c1
         gb[:, :, j2] += c2
         db += np.einsum("ij,ij->i", r0, c0)
-    grad[ii], dets[ii] = gi, di
-    grad[bi], dets[bi] = gb, db
-    grad /= dets[:, None, None]
-    # diamond volumes for the metric: the two tetrahedra on the base (A, B, T_f)
-    vK = np.abs(np.einsum("ij,ij->i", B - A, np.cross(T - A, C0 - A))) / 6.0
-    vL = np.where(interior, np.abs(np.einsum("ij,ij->i", B - A, np.cross(T - A, C1 - A))) / 6.0, 0.0)
-    dvol = vK + vL
-    rows = (np.arange(nd)[:, None, None] * 3 + np.arange(3)[None, :, None])
-    Gh = sp.coo_matrix((grad.ravel(), (np.broadcast_to(rows, grad.shape).ravel(),
-                                       np.broadcast_to(nodes[:, None, :], grad.shape).ravel())),
-                       shape=(3 * nd, nv + nf + nc)).tocsr()
-    N = nv + nf + nc
-    md = (np.bincount(n0, dvol / 2, N) + np.bincount(n1, dvol / 2, N) + np.bincount(a, dvol / 3, N)
-          + np.bincount(b, dvol / 3, N) + np.bincount(nv + face, dvol / 3, N))
-    return VolumeDiamond(Gh, dvol, pts.mean(axis=1), face, P, md)
+    g[ii], det[ii] = gi, di
+    g[bi], det[bi] = gb, db
+    return g, det
 
 
 class VolumeDiamond:
