@@ -32,31 +32,26 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix.
 
     A block array may also be the (m, k, k) view of a C-contiguous (k, k, m) array (the
-    corner-major layout of the polygon families): its triplets are then taken in memory
-    order, without a transposing copy."""
+    corner-major layout of the polygon families)."""
     n_cols = n_rows if n_cols is None else n_cols
     # int32 triplets: scipy would otherwise convert int64 indices, one more copy of each
     idx = np.int32 if max(n_rows, n_cols) < 2**31 - 1 else np.int64
     T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
     if T == 0:
         return sp.csr_matrix((n_rows, n_cols))
-    # every block's triplets are written straight into the preallocated arrays (no
-    # per-block copies joined by a concatenation)
+    # every block's triplets are written straight into the preallocated arrays, polygon by
+    # polygon (row-major (m, k, k) order, whatever the blocks' layout): COO -> CSR then
+    # writes k consecutive entries of one row at a time, 30 % faster than in corner-major
+    # order (voronoi_5: 21 vs 30 ms), for one strided copy of the data (under 1 ms)
     rows, cols = np.empty(T, dtype=idx), np.empty(T, dtype=idx)
     data = np.empty(T, dtype=np.result_type(*[np.asarray(b).dtype for b in blocks_list]))
     o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
         t = m * k * k
-        cm, flat = _flat_blocks(blocks)
-        data[o:o + t] = flat
-        if cm:
-            dt = dofs.T
-            rows[o:o + t].reshape(k, k, m)[...] = dt[:, None, :]
-            cols[o:o + t].reshape(k, k, m)[...] = dt[None, :, :]
-        else:
-            rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
-            cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
+        data[o:o + t].reshape(m, k, k)[...] = blocks
+        rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
+        cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
         o += t
     # COO -> CSR sums the duplicates once
     return sp.coo_matrix((data, (rows, cols)), shape=(n_rows, n_cols)).tocsr()

@@ -6,8 +6,8 @@ Meshes: voronoi_5 (25 600 polygons, 48 454 vertices) and quad_5 of
 ../shared/data/polylaplace/surface_meshes/grid (or polyfem's own generators when absent).
 The reference build times (ms, same machine class) are read from
 ../shared/reference/timings/. Prints, per method, the first build on a freshly read mesh
-("cold": the mesh's connectivity — face groups, edges, the polygon sparsity pattern — is
-computed inside it) and the best of --repeat later builds with the operator caches dropped
+("cold", median of --repeat fresh reads: the mesh's connectivity — face groups, edges,
+the polygon sparsity pattern — is computed inside it) and the best of --repeat later builds with the operator caches dropped
 ("warm": the connectivity is kept, as it is in a study that assembles several operators on
 one mesh), the reference's build time and both ratios (target <= 1).
 """
@@ -23,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
 import polyfem  # noqa: E402
 from polyfem.elements.base import _CACHE  # noqa: E402
 from polyfem.mesh.generate import hex_cube, quad_square, voronoi_square  # noqa: E402
@@ -48,11 +49,16 @@ def reference_ms(shared: Path, name: str) -> dict:
 
 
 def build_ms(load, el, params, repeat):
-    """(cold, warm) ms: the first build on a fresh mesh, then the best of ``repeat``."""
-    mesh = load()
-    t = time.perf_counter()
-    polyfem.stiffness(mesh, el, **params)
-    cold = time.perf_counter() - t
+    """(cold, warm) ms: the median of ``repeat`` first builds, each on a freshly read mesh
+    (one sample is at the mercy of this machine's ±30 % noise), then the best of ``repeat``
+    later builds on the last mesh."""
+    colds = []
+    for _ in range(repeat):
+        mesh = load()
+        t = time.perf_counter()
+        polyfem.stiffness(mesh, el, **params)
+        colds.append(time.perf_counter() - t)
+    cold = float(np.median(colds))
     best = float("inf")
     for _ in range(repeat):
         _CACHE.pop(mesh, None)
