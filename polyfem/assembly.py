@@ -441,9 +441,8 @@ def elasticity_from_gradient(op: GradientOperator, lmbda: float, mu: float) -> s
                       shape=(nq * d * d, nq * d * d)).tocsr()
     diag = ((np.arange(nq)[:, None] * d + np.arange(d)) * d + np.arange(d)).ravel()  # rows with c == i
     Dv = sp.coo_matrix((np.ones(nq * d), (np.repeat(np.arange(nq), d), diag)), shape=(nq, nq * d * d)).tocsr() @ B
-    Wb = sp.diags(w)
-    Bt = B.T.tocsr()
-    K = mu * (Bt @ Wb @ B + Bt @ Wb @ (S @ B)) + lmbda * (Dv.T @ sp.diags(op.weights) @ Dv)
+    BtW = scale_columns(B.T.tocsr(), w)  # CSR @ CSR products only (see restrict)
+    K = mu * (BtW @ B + BtW @ (S @ B)) + lmbda * (scale_columns(Dv.T.tocsr(), op.weights) @ Dv)
     return K.tocsr()
 
 

@@ -5,11 +5,12 @@
 Meshes: voronoi_5 (25 600 polygons, 48 454 vertices) and quad_5 of
 ../shared/data/polylaplace/surface_meshes/grid (or polyfem's own generators when absent).
 The reference build times (ms, same machine class) are read from
-../shared/reference/timings/. Prints, per method, the first build on a freshly read mesh
-("cold", median of --repeat fresh reads: the mesh's connectivity — face groups, edges,
-the polygon sparsity pattern — is computed inside it) and the best of --repeat later builds with the operator caches dropped
-("warm": the connectivity is kept, as it is in a study that assembles several operators on
-one mesh), the reference's build time and both ratios (target <= 1).
+../shared/reference/timings/. Prints, per method:
+- cold: the median of --repeat first builds, each on a freshly read mesh (the mesh's
+  connectivity — face groups, edges, the polygon sparsity pattern — is computed inside it);
+- warm: the best of --repeat later builds with the operator caches dropped (the
+  connectivity is kept, as in a study that assembles several operators on one mesh);
+- the reference's build time and both ratios (target <= 1).
 """
 
 from __future__ import annotations

@@ -264,6 +264,7 @@ def volume_diamond_operators(mesh, method: str = "area"):
     grad = np.empty((nd, 3, 5))
     dvol = np.empty(nd)
     centres = np.empty((nd, 3))
+    boundary = np.empty(nd, dtype=bool)
     # chunks of diamonds: whole-mesh temporaries of 10⁶-10⁷ rows cost more in page faults
     # than in arithmetic (see CHUNK)
     for s0 in range(0, nd, CHUNK):
@@ -271,6 +272,7 @@ def volume_diamond_operators(mesh, method: str = "area"):
         a, b, face = f.values[s0:s1], f.values[nxt[s0:s1]], f.row_of[s0:s1]
         c0, c1 = fc[face, 0], fc[face, 1]
         interior = c1 >= 0
+        boundary[s0:s1] = ~interior
         nodes[s0:s1] = np.stack([nv + nf + c0, np.where(interior, nv + nf + np.maximum(c1, 0), nv + face),
                                  a, b, nv + face], axis=1)
         A, B, T, C0 = X[a], X[b], pf[face], pc[c0]
@@ -285,7 +287,6 @@ def volume_diamond_operators(mesh, method: str = "area"):
         centres[s0:s1] = (C0 + C1 + A + B + T) / 5.0
     # Ĝ directly in CSR form: three rows per diamond on its five nodes; a boundary diamond
     # has four (its second tip is the face point, whose column it already has)
-    boundary = fc[f.row_of, 1] < 0
     keep = np.ones((nd, 3, 5), dtype=bool)
     keep[boundary, :, 1] = False
     counts = np.where(boundary, 4, 5).repeat(3)
@@ -370,8 +371,6 @@ class VolumeDiamond:
             M.sort_indices()
             self._M = M
         return self._M
-
-
 
 
 # refined tetrahedra per chunk: the temporaries of a chunk (about a MB) stay in cache and are
