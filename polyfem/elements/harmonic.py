@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import Batch, Element, Param, register
+from polyfem.errors import ElementError
 from polyfem.elements.polygon import polygon_frame
 
 # degree-4 Gauss rule on the reference triangle (barycentric points, weights summing to 1)
@@ -211,6 +212,12 @@ class Harmonic(Element):
         "cell_offset": Param(float, 0.5, "polyhedra: distance of the sources from the cell boundary (cell radius = 1)"),
     }
     paper = "Martin, Kaufmann, Botsch, Wicke & Gross 2008, Polyhedral finite elements using harmonic basis functions"
+
+    def check(self, mesh, operator: str):
+        super().check(mesh, operator)
+        if mesh.kind == "volume" and self.params["quadrature"] != "subdivided":
+            raise ElementError("element 'harmonic': quadrature: area_fan is a polygon quadrature; on volume "
+                               "meshes the cells are integrated on tetrahedra (leave quadrature: subdivided)")
 
     def local(self, mesh):
         p = self.params

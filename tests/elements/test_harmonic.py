@@ -84,3 +84,10 @@ def test_area_fan_reproduces_the_course_franke_errors(polylaplace):
         assert abs(e / e_ref - 1) < 3e-3, (lv, e, e_ref)
         e0 = Poisson(exact=FRANKE_2D).solve(mesh, polyfem.get_element("harmonic")).errors["rmse"]
         assert e0 < e  # the accurate quadrature sees a smaller error
+
+
+def test_area_fan_is_refused_on_volume_meshes():
+    from polyfem.mesh.generate import hex_cube
+
+    with pytest.raises(ElementError, match="quadrature: area_fan"):
+        polyfem.stiffness(hex_cube(2), "harmonic", quadrature="area_fan")
