@@ -29,7 +29,8 @@ def _flat_blocks(blocks):
 
 
 def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
-    """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix.
+    """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix
+    in canonical form (sorted indices, duplicates summed).
 
     A block array may also be the (m, k, k) view of a C-contiguous (k, k, m) array (the
     corner-major layout of the polygon families)."""
@@ -39,22 +40,52 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
     if T == 0:
         return sp.csr_matrix((n_rows, n_cols))
-    # every block's triplets are written straight into the preallocated arrays, polygon by
-    # polygon (row-major (m, k, k) order, whatever the blocks' layout): COO -> CSR then
-    # writes k consecutive entries of one row at a time, 30 % faster than in corner-major
-    # order (voronoi_5: 21 vs 30 ms), for one strided copy of the data (under 1 ms)
+    # the triplets of Kᵀ, written straight into preallocated arrays polygon by polygon, k
+    # consecutive entries of one row of Kᵀ at a time (the counting sort below then writes
+    # them into one row: 30 % faster than corner-major order on voronoi_5)
     rows, cols = np.empty(T, dtype=idx), np.empty(T, dtype=idx)
     data = np.empty(T, dtype=np.result_type(*[np.asarray(b).dtype for b in blocks_list]))
     o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
         t = m * k * k
-        data[o:o + t].reshape(m, k, k)[...] = blocks
+        data[o:o + t].reshape(m, k, k)[...] = np.asarray(blocks).transpose(0, 2, 1)
         rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
         cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
         o += t
-    # COO -> CSR sums the duplicates once
-    return sp.coo_matrix((data, (rows, cols)), shape=(n_rows, n_cols)).tocsr()
+    return _triplets_to_csr(rows, cols, data, n_cols, n_rows)  # overwrites cols and data
+
+
+def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t) -> sp.csr_matrix:
+    """The canonical CSR of K from the triplets of Kᵀ ((n_rows_t, n_cols_t) = Kᵀ's shape);
+    ``cols_t`` and ``data`` are overwritten (K's indices and values are stored in them).
+
+    Two stable counting sorts, no comparison sort: triplets -> CSR of Kᵀ (grouped by the
+    columns of K), whose transposition visits them in column order, so each row of K comes
+    out with sorted columns and its duplicates adjacent (summed in the blocks' order, so
+    symmetric blocks give an exactly symmetric K). scipy's ``coo.tocsr()`` instead sorts
+    every row: 11 of 20 ms on voronoi_5 (862 k triplets), against 6 ms for the second
+    counting sort here."""
+    try:
+        from scipy.sparse._sparsetools import coo_tocsr, csr_sum_duplicates, csr_tocsc
+    except ImportError:  # a scipy without these kernels: its public (row-sorting) route
+        return sp.coo_matrix((data, (cols_t, rows_t)), shape=(n_cols_t, n_rows_t)).tocsr()
+    T = len(data)
+    idx = rows_t.dtype
+    ip1, ix1, d1 = np.empty(n_rows_t + 1, dtype=idx), np.empty(T, dtype=idx), np.empty(T, dtype=data.dtype)
+    coo_tocsr(n_rows_t, n_cols_t, T, rows_t, cols_t, data, ip1, ix1, d1)
+    # the transposition writes into the triplets' buffers: memory already touched (fresh
+    # pages cost more than these sorts on this machine class)
+    indptr, indices, values = np.empty(n_cols_t + 1, dtype=idx), cols_t, data
+    csr_tocsc(n_rows_t, n_cols_t, ip1, ix1, d1, indptr, indices, values)
+    del ip1, ix1, d1
+    csr_sum_duplicates(n_cols_t, n_rows_t, indptr, indices, values)
+    nnz = int(indptr[-1])
+    if 2 * nnz < T:  # as scipy's prune: do not keep twice the memory alive through views
+        values, indices = values[:nnz].copy(), indices[:nnz].copy()
+    K = sp.csr_matrix((values[:nnz], indices[:nnz], indptr), shape=(n_cols_t, n_rows_t))
+    K.has_canonical_format = True  # sorted, summed: scipy would check it again row by row
+    return K
 
 
 PATTERN_MAX_TRIPLETS = 10_000_000  # slots 8 B per triplet; building one peaks at ~10x that

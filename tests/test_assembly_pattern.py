@@ -3,6 +3,7 @@ cached CSR slots and must give exactly the matrix of the COO route."""
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import polyfem
 from polyfem.assembly import CliquePattern, scatter
@@ -64,3 +65,30 @@ def test_pattern_sums_shared_entries_of_both_block_layouts():
     ref = scatter([groups[3][1], groups[4][1]], [np.ascontiguousarray(B3), B4], 5)
     assert np.array_equal(A.toarray(), ref.toarray())
     assert A[1, 2] == pytest.approx(B4[0, 1, 2] + B3[0, 0, 2])
+
+
+@pytest.mark.parametrize("n_cols", [None, 9])
+def test_scatter_is_canonical_and_equals_scipys_coo_sum(n_cols):
+    # random blocks (not symmetric) on overlapping DoF cliques of two degrees, one group given
+    # corner-major: the two counting sorts must give scipy's canonical COO sum, and K itself
+    # (not Kᵀ), also for a rectangular shape
+    rng = np.random.default_rng(1)
+    d3 = rng.permuted(np.tile(np.arange(7), (5, 1)), axis=1)[:, :3]
+    d4 = rng.permuted(np.tile(np.arange(7), (4, 1)), axis=1)[:, :4]
+    b3 = rng.normal(size=(5, 3, 3))
+    b4 = np.ascontiguousarray(rng.normal(size=(4, 4, 4)).transpose(1, 2, 0)).transpose(2, 0, 1)
+    K = scatter([d3, d4], [b3, b4], 7, n_cols)
+    rows = np.concatenate([np.repeat(d.ravel(), d.shape[1]) for d in (d3, d4)])
+    cols = np.concatenate([np.broadcast_to(d[:, None, :], (len(d),) + (d.shape[1],) * 2).ravel() for d in (d3, d4)])
+    ref = sp.coo_matrix((np.concatenate([b3.ravel(), b4.ravel()]), (rows, cols)), shape=(7, n_cols or 7)).tocsr()
+    assert K.shape == ref.shape and K.has_canonical_format
+    assert np.array_equal(K.indptr, ref.indptr) and np.array_equal(K.indices, ref.indices)
+    assert np.allclose(K.data, ref.data, rtol=1e-14, atol=1e-14)
+    assert np.all(np.diff(K.indices[K.indptr[0]:K.indptr[1]]) > 0)
+
+
+def test_scatter_of_symmetric_blocks_is_exactly_symmetric():
+    # duplicates are summed in the blocks' order for (i, j) and for (j, i) alike
+    mesh = voronoi_square(300, seed=3, lloyd=2)
+    K = polyfem.stiffness(mesh, "vr")
+    assert (K != K.T).nnz == 0

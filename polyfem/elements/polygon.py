@@ -18,6 +18,17 @@ VIRTUAL_VERTEX = ("area", "centroid", "trace")
 PINV_RTOL = 1e-15
 
 
+# polygons per chunk of the corner-major kernels: their (k, CHUNK) temporaries stay in the
+# cache and are reused by the allocator instead of touching fresh pages (vr on quad_5 and
+# voronoi_5: 25-30 % faster than whole-group arrays; 2048-8192 measure alike)
+CHUNK = 4096
+
+
+def chunks(m: int, size: int = CHUNK):
+    """Slices covering range(m) in pieces of ``size``."""
+    return [slice(s, min(s + size, m)) for s in range(0, m, size)] if m else []
+
+
 def virtual_vertex_param():
     from polyfem.elements.base import Param
 
@@ -170,22 +181,28 @@ def vector_area_cm(cs: list[np.ndarray]):
 def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
     """The planar case in closed form: the fan areas are ½(c_i + r_i·p) with
     r_i = (−e_y, e_x); (Σ r rᵀ) p = −Σ r c is 2x2, and with centred corners A Aᵀ of the
-    minimum-norm problem is block diagonal (2x2 and k). Computed corner-major."""
-    k = x.shape[1]
-    X, Y = corner_major(x)
-    X -= X.mean(axis=0)
-    Y -= Y.mean(axis=0)
-    X1, Y1 = nxt(X), nxt(Y)
-    c = X * Y1 - Y * X1
-    rx, ry = Y - Y1, X1 - X
-    a, b, d = (rx * rx).sum(0), (rx * ry).sum(0), (ry * ry).sum(0)
-    fx, fy = -(rx * c).sum(0), -(ry * c).sum(0)
-    det = a * d - b * b
-    px, py = (d * fx - b * fy) / det, (a * fy - b * fx) / det
-    sxx, sxy, syy = (X * X).sum(0), (X * Y).sum(0), (Y * Y).sum(0)
-    det2 = sxx * syy - sxy * sxy
-    y0, y1 = (syy * px - sxy * py) / det2, (sxx * py - sxy * px) / det2
-    return np.ascontiguousarray((X * y0 + Y * y1 + 1.0 / k).T)
+    minimum-norm problem is block diagonal (2x2 and k). Computed corner-major, in chunks."""
+    m, k, _ = x.shape
+    out = np.empty((k, m))
+    for s in chunks(m):
+        X, Y = corner_major(x[s])
+        X -= X.mean(axis=0)
+        Y -= Y.mean(axis=0)
+        X1, Y1 = nxt(X), nxt(Y)
+        c = X * Y1 - Y * X1
+        rx, ry = Y - Y1, X1 - X
+        a, b, d = (rx * rx).sum(0), (rx * ry).sum(0), (ry * ry).sum(0)
+        fx, fy = -(rx * c).sum(0), -(ry * c).sum(0)
+        det = a * d - b * b
+        px, py = (d * fx - b * fy) / det, (a * fy - b * fx) / det
+        sxx, sxy, syy = (X * X).sum(0), (X * Y).sum(0), (Y * Y).sum(0)
+        det2 = sxx * syy - sxy * sxy
+        y0, y1 = (syy * px - sxy * py) / det2, (sxx * py - sxy * px) / det2
+        o = out[:, s]
+        np.multiply(X, y0, out=o)
+        o += Y * y1
+        o += 1.0 / k
+    return np.ascontiguousarray(out.T)
 
 
 def min_norm_affine_weights(X: np.ndarray, p: np.ndarray) -> np.ndarray:

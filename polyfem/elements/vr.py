@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import Batch, Element, register
-from polyfem.elements.polygon import (corner_major, fan_cotan_halves, fan_gradients, mesh_virtual_weights, prv,
+from polyfem.elements.polygon import (chunks, corner_major, fan_cotan_halves, fan_gradients, mesh_virtual_weights, prv,
                                       virtual_vertex_param)
 
 
@@ -48,20 +48,22 @@ def fan_cotan_stiffness(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Pᵀ K_fan P (m, k, k) of the fan (x_i, x_{i+1}, p) from cotangents, without gradient
     arrays: on fan triangle i, with c0, c1, c2 the cotangents at p, x_{i+1}, x_i, the P1
     weights are −c0/2 (x_i x_{i+1}), −c1/2 (x_i p), −c2/2 (x_{i+1} p)
-    (:func:`polygon.fan_cotan_halves`). Computed corner-major; the result is the (m, k, k)
+    (:func:`polygon.fan_cotan_halves`). Computed corner-major in chunks; the result is the (m, k, k)
     view of a (k, k, m) array (``assembly.scatter`` takes it without a copy)."""
     m, k, _ = x.shape
-    wt = np.ascontiguousarray(w.T)  # (k, m)
-    h0, h1, h2, g = fan_cotan_halves(corner_major(x), wt)
     K = np.empty((k, k, m))
-    for a in range(k):  # g wᵀ + w gᵀ row by row (a loop over the corner index, not the cells)
-        np.multiply(wt, g[a], out=K[a])
-        K[a] += g * wt[a]
     i = np.arange(k)
     j = (i + 1) % k
-    K[i, i] += h0 + h1 + prv(h0 + h2)  # corner i is x_i of triangle i, x_{i+1} of i-1
-    K[i, j] -= h0  # k = 2 cannot occur; for k >= 3 (i, j) and (j, i) differ
-    K[j, i] -= h0
+    for s in chunks(m):
+        wt = np.ascontiguousarray(w[s].T)  # (k, c)
+        h0, h1, h2, g = fan_cotan_halves(corner_major(x[s]), wt)
+        Ks = K[:, :, s]
+        for a in range(k):  # g wᵀ + w gᵀ row by row (a loop over the corner index, not the cells)
+            np.multiply(wt, g[a], out=Ks[a])
+            Ks[a] += g * wt[a]
+        Ks[i, i] += h0 + h1 + prv(h0 + h2)  # corner i is x_i of triangle i, x_{i+1} of i-1
+        Ks[i, j] -= h0  # k = 2 cannot occur; for k >= 3 (i, j) and (j, i) differ
+        Ks[j, i] -= h0
     return K.transpose(2, 0, 1)
 
 

@@ -13,7 +13,6 @@ from functools import cached_property
 import numpy as np
 
 
-
 def unique(a: np.ndarray) -> np.ndarray:
     """Sorted unique values of a 1D array: a sort and a mask (numpy 2's ``np.unique`` is over
     ten times slower on large integer arrays of wide range)."""
@@ -24,6 +23,7 @@ def unique(a: np.ndarray) -> np.ndarray:
     keep[0] = True
     np.not_equal(s[1:], s[:-1], out=keep[1:])
     return s[keep]
+
 
 class Ragged:
     """Rows of integers of varying length.
@@ -100,6 +100,13 @@ class Ragged:
     def _groups(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         out = {}
         lengths = self.lengths
+        if (len(lengths) and lengths.min() == lengths.max() > 0 and self.offsets[0] == 0
+                and self.offsets[-1] == len(self.values)):  # one degree (all quads, ...): views
+            k = int(lengths[0])
+            rows, block = np.arange(len(lengths)), self.values.reshape(-1, k)[:, :]
+            rows.setflags(write=False)
+            block.setflags(write=False)
+            return {k: (rows, block)}
         order = np.argsort(lengths, kind="stable")
         bounds = np.flatnonzero(np.diff(lengths[order])) + 1
         for rows in np.split(order, bounds) if len(order) else []:

@@ -19,6 +19,16 @@ def test_ragged_groups_and_navigation():
     assert r.reversed_rows(np.array([False, True, False]))[1].tolist() == [6, 5, 4, 3]
 
 
+def test_ragged_groups_of_one_degree_are_read_only_views():
+    r = Ragged.from_rows(np.arange(12).reshape(3, 4))
+    (k, (rows, block)), = r.groups().items()
+    assert k == 4 and rows.tolist() == [0, 1, 2] and block.tolist() == np.arange(12).reshape(3, 4).tolist()
+    assert not block.flags.writeable and np.shares_memory(block, r.values) and r.values.flags.writeable
+    # offsets that do not start at 0 cover part of the values: the general route
+    part = Ragged(np.arange(10), np.array([2, 5, 8]))
+    assert part.groups()[3][1].tolist() == [[2, 3, 4], [5, 6, 7]]
+
+
 def test_unique_helpers_match_numpy():
     from polyfem.mesh.mesh import unique_rows
     from polyfem.mesh.ragged import unique
