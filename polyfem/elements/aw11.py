@@ -61,12 +61,12 @@ class AW11(Element):
     def local(self, mesh):
         out = []
         for k, (rows, block) in mesh.faces.groups().items():
-            K, area = aw11_blocks(mesh.points[block], self.params["lam"])
+            K, area = aw11_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
             lumped = diagonal_polygon_mass(area, k)
             out.append(Batch(dofs=block, cells=rows, stiffness=K,
                              mass=lumped[:, :, None] * np.eye(k), lumped=lumped))
         return out
 
     def local_stiffness(self, mesh):
-        return [Batch(dofs=block, cells=rows, stiffness=aw11_blocks(mesh.points[block], self.params["lam"])[0])
+        return [Batch(dofs=block, cells=rows, stiffness=aw11_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])[0])
                 for k, (rows, block) in mesh.faces.groups().items()]

@@ -81,7 +81,7 @@ class DeGoes20(Element):
         out = []
         d = mesh.dim
         for k, (rows, block) in mesh.faces.groups().items():
-            K, G, area, c = degoes_blocks(mesh.points[block], self.params["lam"])
+            K, G, area, c = degoes_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
             lumped = diagonal_polygon_mass(area, k)
             out.append(Batch(dofs=block, cells=rows, stiffness=K, weights=area[:, None],
                              points=c[:, None, :d], grad=G[:, None, :d, :],
@@ -89,5 +89,5 @@ class DeGoes20(Element):
         return out
 
     def local_stiffness(self, mesh):
-        return [Batch(dofs=block, cells=rows, stiffness=degoes_blocks(mesh.points[block], self.params["lam"])[0])
+        return [Batch(dofs=block, cells=rows, stiffness=degoes_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])[0])
                 for k, (rows, block) in mesh.faces.groups().items()]

@@ -30,7 +30,7 @@ def face_virtual_points(mesh, method):
     pts = np.zeros((len(f), mesh.dim))
     weights = mesh_virtual_weights(mesh, method)
     for k, (rows, block) in f.groups().items():
-        x = mesh.points[block]
+        x = np.take(mesh.points, block, axis=0)
         wk = weights[k]
         w[f.offsets[rows][:, None] + np.arange(k)] = wk
         pts[rows] = np.einsum("mk,mkd->md", wk, x)

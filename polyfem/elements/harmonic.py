@@ -232,7 +232,7 @@ class Harmonic(Element):
             chunk = max(1, int(CHUNK_ENTRIES // (q * k * int(p["kernels"]) + k * int(p["probes"]) * k * int(p["kernels"]))))
             for s in range(0, len(rows), chunk):
                 r, b = rows[s:s + chunk], block[s:s + chunk]
-                pts, w, vals, grad = harmonic_local(mesh.points[b], int(p["kernels"]), int(p["probes"]),
+                pts, w, vals, grad = harmonic_local(np.take(mesh.points, b, axis=0), int(p["kernels"]), int(p["probes"]),
                                                     p["offset"], int(p["subdivisions"]), mesh.dim, p["quadrature"])
                 out.append(Batch(dofs=b, cells=r, weights=w, points=pts, grad=grad,
                                  vweights=w, vpoints=pts, values=vals, vgrad=grad))

@@ -79,12 +79,12 @@ def _face_samples(mesh, params):
         chunk = max(1, 200_000 // (q * k * int(params["kernels"]) + 1))
         for s in range(0, len(rows), chunk):
             r, b = rows[s:s + chunk], block[s:s + chunk]
-            _, _, vals, _ = harmonic_local(mesh.points[b], int(params["kernels"]), int(params["probes"]),
+            _, _, vals, _ = harmonic_local(np.take(mesh.points, b, axis=0), int(params["kernels"]), int(params["probes"]),
                                            params["offset"], 1, 3)
             # the sample where the face basis interpolates the corners: Σ φ_i x_i (it is the
             # quadrature point lifted off the best-fit plane of a non-planar face), so that
             # linear functions are matched exactly
-            pts = vals @ mesh.points[b]
+            pts = vals @ np.take(mesh.points, b, axis=0)
             sidx = soff[r][:, None] + np.arange(q)  # (m, q)
             spts[sidx] = pts
             eidx = eoff[r][:, None, None] + (np.arange(q)[:, None] * k + np.arange(k))[None]  # (m, q, k)
@@ -246,7 +246,7 @@ def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int) -> Batch:
     Be = np.zeros((m, Pe.shape[1], k))
     np.add.at(Be, (gr, gpos, fl.pe_a[gi]), 1 - fl.pe_t[gi])
     np.add.at(Be, (gr, gpos, fl.pe_b[gi]), fl.pe_t[gi])
-    Pv = (mesh.points[dofs] - c0[:, None]) / R[:, None, None]
+    Pv = (np.take(mesh.points, dofs, axis=0) - c0[:, None]) / R[:, None, None]
     probes = np.concatenate([Pf, Pe, Pv], axis=1)
     pmask = np.concatenate([Mf, Me, np.ones((m, k))], axis=1)
     B = np.concatenate([Bf, Be, np.broadcast_to(np.eye(k), (m, k, k))], axis=1) * pmask[..., None]

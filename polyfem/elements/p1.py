@@ -100,7 +100,7 @@ class P1(Element):
                     f"element 'p1' needs a tetrahedral mesh; cell {bad} is a {mesh.cell_types[bad]} "
                     f"({mesh.cells.lengths[bad]} faces). Use a polyhedral element or tetrahedralize the mesh."
                 )
-            return [simplex_batch(mesh.points[tets], tets, np.arange(len(tets)))]
+            return [simplex_batch(np.take(mesh.points, tets, axis=0), tets, np.arange(len(tets)))]
         deg = mesh.faces.lengths
         if np.any(deg != 3):
             bad = int(np.flatnonzero(deg != 3)[0])
@@ -109,4 +109,4 @@ class P1(Element):
                 "Use a polygon element or triangulate the mesh."
             )
         rows, tri = mesh.faces.groups()[3]  # the group block: assembly can use the mesh's clique pattern
-        return [simplex_batch(mesh.points[tri], tri, rows)]
+        return [simplex_batch(np.take(mesh.points, tri, axis=0), tri, rows)]

@@ -44,7 +44,7 @@ def mesh_virtual_weights(mesh, method: str, corners: dict | None = None) -> dict
     per_mesh = _CACHE.setdefault(mesh, {})
     key = ("virtual_vertex", method)
     if key not in per_mesh:
-        per_mesh[key] = {k: virtual_vertex_weights(mesh.points[block] if corners is None else corners[k], method)
+        per_mesh[key] = {k: virtual_vertex_weights(np.take(mesh.points, block, axis=0) if corners is None else corners[k], method)
                          for k, (rows, block) in mesh.faces.groups().items()}
     return per_mesh[key]
 

@@ -78,7 +78,7 @@ class VirtualRefinement(Element):
 
     def _groups(self, mesh):
         groups = mesh.faces.groups()
-        corners = {k: mesh.points[block] for k, (rows, block) in groups.items()}  # gathered once
+        corners = {k: np.take(mesh.points, block, axis=0) for k, (rows, block) in groups.items()}  # gathered once
         weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"], corners)
         for k, (rows, block) in groups.items():
             yield rows, block, corners[k], weights[k]
