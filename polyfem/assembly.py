@@ -43,8 +43,14 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     # the triplets of Kᵀ, written straight into preallocated arrays polygon by polygon, k
     # consecutive entries of one row of Kᵀ at a time (the counting sort below then writes
     # them into one row: 30 % faster than corner-major order on voronoi_5)
-    rows, cols = np.empty(T, dtype=idx), np.empty(T, dtype=idx)
-    data = np.empty(T, dtype=np.result_type(*[np.asarray(b).dtype for b in blocks_list]))
+    dtype = np.result_type(*[np.asarray(b).dtype for b in blocks_list])
+    isz, dsz = np.dtype(idx).itemsize, np.dtype(dtype).itemsize
+    # every T-sized array lives in a reused scratch buffer (only K's nnz-sized arrays are
+    # new): fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
+    # on quad_5
+    sizes = (isz, isz, dsz, isz, dsz)  # Kᵀ's rows, columns, values; its CSR indices, values
+    scratch = _scratch(T * sum(sizes))
+    rows, cols, data, ix1, d1 = _views(scratch, T, (idx, idx, dtype, idx, dtype))
     o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
@@ -53,12 +59,52 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
         rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
         cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
         o += t
-    return _triplets_to_csr(rows, cols, data, n_cols, n_rows)  # overwrites cols and data
+    try:
+        return _triplets_to_csr(rows, cols, data, n_cols, n_rows, ix1, d1, copy=True)
+    finally:
+        _release(scratch)
 
 
-def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t) -> sp.csr_matrix:
-    """The canonical CSR of K from the triplets of Kᵀ ((n_rows_t, n_cols_t) = Kᵀ's shape);
-    ``cols_t`` and ``data`` are overwritten (K's indices and values are stored in them).
+def _views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
+    """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf``."""
+    out, o = [], 0
+    for dt in dtypes:
+        size = n * np.dtype(dt).itemsize
+        out.append(buf[o:o + size].view(dt))
+        o += size
+    return out
+
+
+_SCRATCH: list[np.ndarray] = []
+SCRATCH_MAX_BYTES = 64 << 20  # kept between assemblies (larger ones are allocated each time)
+
+
+def _scratch(nbytes: int) -> np.ndarray:
+    """A byte buffer of at least ``nbytes``, reused from an earlier assembly if one is spare
+    (a thread takes it out of the pool, so concurrent assemblies never share one)."""
+    for i, b in enumerate(_SCRATCH):
+        if b.nbytes >= nbytes:
+            try:
+                return _SCRATCH.pop(i)
+            except IndexError:  # taken by another thread meanwhile
+                break
+    return np.empty(nbytes, dtype=np.uint8)
+
+
+def _release(buf: np.ndarray) -> None:
+    if buf.nbytes <= SCRATCH_MAX_BYTES:
+        _SCRATCH.append(buf)
+        _SCRATCH.sort(key=lambda b: b.nbytes)
+        while sum(b.nbytes for b in _SCRATCH) > SCRATCH_MAX_BYTES:
+            _SCRATCH.pop(0)
+
+
+def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t, ix1=None, d1=None, copy=False) -> sp.csr_matrix:
+    """The canonical CSR of K from the triplets of Kᵀ ((n_rows_t, n_cols_t) = Kᵀ's shape).
+
+    ``cols_t`` and ``data`` are overwritten: K's indices and values are computed in them (and
+    copied out to nnz-sized arrays if ``copy``, e.g. when they are scratch memory);
+    ``ix1``, ``d1``: work arrays like them (allocated if not given).
 
     Two stable counting sorts, no comparison sort: triplets -> CSR of Kᵀ (grouped by the
     columns of K), whose transposition visits them in column order, so each row of K comes
@@ -72,7 +118,9 @@ def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t) -> sp.csr_matrix:
         return sp.coo_matrix((data, (cols_t, rows_t)), shape=(n_cols_t, n_rows_t)).tocsr()
     T = len(data)
     idx = rows_t.dtype
-    ip1, ix1, d1 = np.empty(n_rows_t + 1, dtype=idx), np.empty(T, dtype=idx), np.empty(T, dtype=data.dtype)
+    ip1 = np.empty(n_rows_t + 1, dtype=idx)
+    ix1 = np.empty(T, dtype=idx) if ix1 is None else ix1
+    d1 = np.empty(T, dtype=data.dtype) if d1 is None else d1
     coo_tocsr(n_rows_t, n_cols_t, T, rows_t, cols_t, data, ip1, ix1, d1)
     # the transposition writes into the triplets' buffers: memory already touched (fresh
     # pages cost more than these sorts on this machine class)
@@ -81,7 +129,7 @@ def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t) -> sp.csr_matrix:
     del ip1, ix1, d1
     csr_sum_duplicates(n_cols_t, n_rows_t, indptr, indices, values)
     nnz = int(indptr[-1])
-    if 2 * nnz < T:  # as scipy's prune: do not keep twice the memory alive through views
+    if copy or 2 * nnz < T:  # (as scipy's prune: do not keep twice the memory alive through views)
         values, indices = values[:nnz].copy(), indices[:nnz].copy()
     K = sp.csr_matrix((values[:nnz], indices[:nnz], indptr), shape=(n_cols_t, n_rows_t))
     K.has_canonical_format = True  # sorted, summed: scipy would check it again row by row
