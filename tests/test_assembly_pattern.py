@@ -92,3 +92,22 @@ def test_scatter_of_symmetric_blocks_is_exactly_symmetric():
     mesh = voronoi_square(300, seed=3, lloyd=2)
     K = polyfem.stiffness(mesh, "vr")
     assert (K != K.T).nnz == 0
+
+
+def test_scatter_reuses_scratch_without_aliasing_its_results():
+    # a large assembly, then a small one in its scratch buffer: both correct, and neither
+    # result shares memory with the pooled scratch
+    from polyfem.assembly import _SCRATCH
+
+    rng = np.random.default_rng(2)
+    out = []
+    for m, n in ((400, 60), (7, 9)):
+        d = np.stack([rng.choice(n, 4, replace=False) for _ in range(m)])
+        b = rng.normal(size=(m, 4, 4))
+        K = scatter([d], [b], n)
+        ref = sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 4), np.tile(d, 4).ravel())), shape=(n, n)).tocsr()
+        out.append((K, ref))
+    assert _SCRATCH
+    for K, ref in out:
+        assert abs(K - ref).max() <= 1e-13
+        assert not any(np.shares_memory(K.data, s) or np.shares_memory(K.indices, s) for s in _SCRATCH)
