@@ -183,7 +183,7 @@ def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
     r_i = (−e_y, e_x); (Σ r rᵀ) p = −Σ r c is 2x2, and with centred corners A Aᵀ of the
     minimum-norm problem is block diagonal (2x2 and k). Computed corner-major, in chunks."""
     m, k, _ = x.shape
-    out = np.empty((k, m))
+    out = np.empty((m, k))
     for s in chunks(m):
         X, Y = corner_major(x[s])
         X -= X.mean(axis=0)
@@ -198,11 +198,11 @@ def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
         sxx, sxy, syy = (X * X).sum(0), (X * Y).sum(0), (Y * Y).sum(0)
         det2 = sxx * syy - sxy * sxy
         y0, y1 = (syy * px - sxy * py) / det2, (sxx * py - sxy * px) / det2
-        o = out[:, s]
+        o = out[s].T  # written in place through the transposed view: no (k, m) copy
         np.multiply(X, y0, out=o)
         o += Y * y1
         o += 1.0 / k
-    return np.ascontiguousarray(out.T)
+    return out
 
 
 def min_norm_affine_weights(X: np.ndarray, p: np.ndarray) -> np.ndarray:
