@@ -10,6 +10,7 @@ K_ij = ∫ ∇φi·∇φj; the discrete Laplacian is −M⁻¹K (libigl's cotmat
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,23 +77,25 @@ def _views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
 
 
 _SCRATCH: list[np.ndarray] = []
+_SCRATCH_LOCK = threading.Lock()
 SCRATCH_MAX_BYTES = 64 << 20  # kept between assemblies (larger ones are allocated each time)
 
 
 def _scratch(nbytes: int) -> np.ndarray:
-    """A byte buffer of at least ``nbytes``, reused from an earlier assembly if one is spare
-    (a thread takes it out of the pool, so concurrent assemblies never share one)."""
-    for i, b in enumerate(_SCRATCH):
-        if b.nbytes >= nbytes:
-            try:
+    """A byte buffer of at least ``nbytes``: a spare one of an earlier assembly if there is
+    one (taken out of the pool, so concurrent assemblies never share one), else new."""
+    with _SCRATCH_LOCK:
+        for i, b in enumerate(_SCRATCH):
+            if b.nbytes >= nbytes:
                 return _SCRATCH.pop(i)
-            except IndexError:  # taken by another thread meanwhile
-                break
     return np.empty(nbytes, dtype=np.uint8)
 
 
 def _release(buf: np.ndarray) -> None:
-    if buf.nbytes <= SCRATCH_MAX_BYTES:
+    """Return a scratch buffer to the pool (the pool keeps at most SCRATCH_MAX_BYTES)."""
+    if buf.nbytes > SCRATCH_MAX_BYTES:
+        return
+    with _SCRATCH_LOCK:
         _SCRATCH.append(buf)
         _SCRATCH.sort(key=lambda b: b.nbytes)
         while sum(b.nbytes for b in _SCRATCH) > SCRATCH_MAX_BYTES:

@@ -111,3 +111,20 @@ def test_scatter_reuses_scratch_without_aliasing_its_results():
     for K, ref in out:
         assert abs(K - ref).max() <= 1e-13
         assert not any(np.shares_memory(K.data, s) or np.shares_memory(K.indices, s) for s in _SCRATCH)
+
+
+def test_concurrent_scatters_do_not_share_scratch():
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(3)
+    jobs = []
+    for j in range(8):
+        m, n = 2000 + 300 * j, 500
+        d = np.stack([rng.choice(n, 5, replace=False) for _ in range(m)])
+        jobs.append((d, rng.normal(size=(m, 5, 5)), n))
+    refs = [sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 5), np.tile(d, 5).ravel())), shape=(n, n)).tocsr()
+            for d, b, n in jobs]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(3):
+            out = list(pool.map(lambda a: scatter([a[0]], [a[1]], a[2]), jobs))
+            assert all(abs(K - r).max() <= 1e-12 for K, r in zip(out, refs))
