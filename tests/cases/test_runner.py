@@ -27,11 +27,12 @@ def test_every_case_runs_and_converges(path, tmp_path):
     assert len(r.levels) >= 3
     key = "eig_rmse" if r.case.problem == "eigen" else "rmse"
     if path.stem == "torus_tets":
-        # fTetWild meshes differ from run to run: the rate over the whole study, not per step
+        # fTetWild meshes differ from run to run (also with one thread): the rates over the
+        # whole study, not per step. Measured: nodal RMSE 1.57-2.11 and H1 0.98-1.10 over 7
+        # runs, L2 1.69-2.32 over 3 of them (P1: 2, 2, 1); an O(h) method fails all three bounds
         e, h = [lv.errors for lv in r.levels], [lv.h for lv in r.levels]
-        overall = np.log(e[0]["rmse"] / e[-1]["rmse"]) / np.log(h[0] / h[-1])
-        h1 = np.log(e[0]["h1"] / e[-1]["h1"]) / np.log(h[0] / h[-1])
-        assert overall > 1.6 and h1 > 0.7, r.table()
+        rate = {k: np.log(e[0][k] / e[-1][k]) / np.log(h[0] / h[-1]) for k in ("l2", "rmse", "h1")}
+        assert rate["l2"] > 1.6 and rate["rmse"] > 1.45 and rate["h1"] > 0.8, r.table()
     else:
         # generated Voronoi polyhedra are pre-asymptotic at test sizes (rates about 1.4-1.6)
         assert r.rates(key)[-1] > (1.3 if path.stem.startswith("voronoi_cube") else 1.7), r.table()
