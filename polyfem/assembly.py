@@ -49,9 +49,10 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     # every T-sized array lives in a reused scratch buffer (only K's nnz-sized arrays are
     # new): fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
     # on quad_5
-    sizes = (isz, isz, dsz, isz, dsz)  # Kᵀ's rows, columns, values; its CSR indices, values
-    scratch = _scratch(T * sum(sizes))
-    rows, cols, data, ix1, d1 = _views(scratch, T, (idx, idx, dtype, idx, dtype))
+    # Kᵀ's values, its CSR values, then Kᵀ's rows, columns, CSR indices: the wider items
+    # first, so that every view is aligned for its dtype whatever T
+    scratch = _scratch(T * (2 * dsz + 3 * isz))
+    data, d1, rows, cols, ix1 = _views(scratch, T, (dtype, dtype, idx, idx, idx))
     o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
@@ -67,7 +68,8 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
 
 
 def _views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
-    """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf``."""
+    """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf`` (aligned if the
+    dtypes come in order of decreasing item size)."""
     out, o = [], 0
     for dt in dtypes:
         size = n * np.dtype(dt).itemsize

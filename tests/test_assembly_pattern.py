@@ -128,3 +128,10 @@ def test_concurrent_scatters_do_not_share_scratch():
         for _ in range(3):
             out = list(pool.map(lambda a: scatter([a[0]], [a[1]], a[2]), jobs))
             assert all(abs(K - r).max() <= 1e-12 for K, r in zip(out, refs))
+
+
+def test_scratch_views_are_aligned_for_an_odd_triplet_count():
+    from polyfem.assembly import _views
+
+    buf = np.empty(9 * 28, dtype=np.uint8)
+    assert all(v.flags.aligned and len(v) == 9 for v in _views(buf, 9, (np.float64, np.float64, np.int32, np.int32, np.int32)))
