@@ -50,9 +50,17 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     # new): fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
     # on quad_5
     # Kᵀ's values, its CSR values, then Kᵀ's rows, columns, CSR indices: the wider items
-    # first, so that every view is aligned for its dtype whatever T
-    scratch = _scratch(T * (2 * dsz + 3 * isz))
-    data, d1, rows, cols, ix1 = _views(scratch, T, (dtype, dtype, idx, idx, idx))
+    # first, so that every view is aligned for its dtype whatever T. An assembly too large
+    # for the pool computes K's arrays in fresh columns/values arrays instead (no copy out:
+    # the peak memory of a large COO route stays 28 B per triplet)
+    pooled = T * (2 * dsz + 3 * isz) <= SCRATCH_MAX_BYTES
+    if pooled:
+        scratch = _scratch(T * (2 * dsz + 3 * isz))
+        data, d1, rows, cols, ix1 = _views(scratch, T, (dtype, dtype, idx, idx, idx))
+    else:
+        scratch = np.empty(T * (dsz + 2 * isz), dtype=np.uint8)
+        d1, rows, ix1 = _views(scratch, T, (dtype, idx, idx))
+        cols, data = np.empty(T, dtype=idx), np.empty(T, dtype=dtype)
     o = 0
     for dofs, blocks in zip(dofs_list, blocks_list):
         m, k = dofs.shape
@@ -62,9 +70,10 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
         cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
         o += t
     try:
-        return _triplets_to_csr(rows, cols, data, n_cols, n_rows, ix1, d1, copy=True)
+        return _triplets_to_csr(rows, cols, data, n_cols, n_rows, ix1, d1, copy=pooled)
     finally:
-        _release(scratch)
+        if pooled:
+            _release(scratch)
 
 
 def _views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:

@@ -135,3 +135,16 @@ def test_scratch_views_are_aligned_for_an_odd_triplet_count():
 
     buf = np.empty(9 * 28, dtype=np.uint8)
     assert all(v.flags.aligned and len(v) == 9 for v in _views(buf, 9, (np.float64, np.float64, np.int32, np.int32, np.int32)))
+
+
+def test_scatter_too_large_for_the_scratch_pool(monkeypatch):
+    # the route of large assemblies (K's arrays computed in fresh arrays, nothing pooled)
+    import polyfem.assembly as asm
+
+    monkeypatch.setattr(asm, "SCRATCH_MAX_BYTES", 0)
+    rng = np.random.default_rng(4)
+    d = np.stack([rng.choice(40, 3, replace=False) for _ in range(101)])  # T odd
+    b = rng.normal(size=(101, 3, 3))
+    K = scatter([d], [b], 40)
+    ref = sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 3), np.tile(d, 3).ravel())), shape=(40, 40)).tocsr()
+    assert K.has_canonical_format and np.array_equal(K.indices, ref.indices) and abs(K - ref).max() <= 1e-13
