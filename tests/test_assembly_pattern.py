@@ -94,6 +94,12 @@ def test_scatter_of_symmetric_blocks_is_exactly_symmetric():
     assert (K != K.T).nnz == 0
 
 
+def coo_sum(d, b, n):
+    """scipy's COO sum of the blocks b (m, k, k) at the DoFs d (m, k): the oracle."""
+    k = d.shape[1]
+    return sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), k), np.tile(d, k).ravel())), shape=(n, n)).tocsr()
+
+
 def test_scatter_reuses_scratch_without_aliasing_its_results():
     # a large assembly, then a small one in its scratch buffer: both correct, and neither
     # result shares memory with the pooled scratch
@@ -105,7 +111,7 @@ def test_scatter_reuses_scratch_without_aliasing_its_results():
         d = np.stack([rng.choice(n, 4, replace=False) for _ in range(m)])
         b = rng.normal(size=(m, 4, 4))
         K = scatter([d], [b], n)
-        ref = sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 4), np.tile(d, 4).ravel())), shape=(n, n)).tocsr()
+        ref = coo_sum(d, b, n)
         out.append((K, ref))
     assert _SCRATCH
     for K, ref in out:
@@ -122,8 +128,7 @@ def test_concurrent_scatters_do_not_share_scratch():
         m, n = 2000 + 300 * j, 500
         d = np.stack([rng.choice(n, 5, replace=False) for _ in range(m)])
         jobs.append((d, rng.normal(size=(m, 5, 5)), n))
-    refs = [sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 5), np.tile(d, 5).ravel())), shape=(n, n)).tocsr()
-            for d, b, n in jobs]
+    refs = [coo_sum(d, b, n) for d, b, n in jobs]
     with ThreadPoolExecutor(4) as pool:
         for _ in range(3):
             out = list(pool.map(lambda a: scatter([a[0]], [a[1]], a[2]), jobs))
@@ -146,5 +151,5 @@ def test_scatter_too_large_for_the_scratch_pool(monkeypatch):
     d = np.stack([rng.choice(40, 3, replace=False) for _ in range(101)])  # T odd
     b = rng.normal(size=(101, 3, 3))
     K = scatter([d], [b], 40)
-    ref = sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), 3), np.tile(d, 3).ravel())), shape=(40, 40)).tocsr()
+    ref = coo_sum(d, b, 40)
     assert K.has_canonical_format and np.array_equal(K.indices, ref.indices) and abs(K - ref).max() <= 1e-13
