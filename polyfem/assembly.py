@@ -46,13 +46,11 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     # them into one row: 30 % faster than corner-major order on voronoi_5)
     dtype = np.result_type(*[np.asarray(b).dtype for b in blocks_list])
     isz, dsz = np.dtype(idx).itemsize, np.dtype(dtype).itemsize
-    # every T-sized array lives in a reused scratch buffer (only K's nnz-sized arrays are
-    # new): fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
-    # on quad_5
-    # Kᵀ's values, its CSR values, then Kᵀ's rows, columns, CSR indices: the wider items
-    # first, so that every view is aligned for its dtype whatever T. An assembly too large
-    # for the pool computes K's arrays in fresh columns/values arrays instead (no copy out:
-    # the peak memory of a large COO route stays 28 B per triplet)
+    # the T-sized arrays live in a reused scratch buffer and only K's nnz-sized arrays are
+    # new: fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
+    # on quad_5. Wider items first, so that every view is aligned whatever T. An assembly
+    # too large for the pool computes K's arrays in fresh cols/data arrays instead (no copy
+    # out: the peak of a large COO route stays 28 B per triplet)
     pooled = T * (2 * dsz + 3 * isz) <= SCRATCH_MAX_BYTES
     if pooled:
         scratch = _scratch(T * (2 * dsz + 3 * isz))

@@ -103,7 +103,7 @@ class Ragged:
         if (len(lengths) and lengths.min() == lengths.max() > 0 and self.offsets[0] == 0
                 and self.offsets[-1] == len(self.values)):  # one degree (all quads, ...): views
             k = int(lengths[0])
-            rows, block = np.arange(len(lengths)), self.values.reshape(-1, k)[:, :]
+            rows, block = np.arange(len(lengths)), self.values.reshape(-1, k)
             rows.setflags(write=False)
             block.setflags(write=False)
             return {k: (rows, block)}
