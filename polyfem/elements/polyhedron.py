@@ -14,6 +14,8 @@ tetrahedra are restricted to the vertex values through P.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from polyfem.elements.base import Batch
@@ -342,35 +344,28 @@ class VolumeDiamond:
     def __init__(self, Gh, weights, centres, faces, P, lumped_nodes):
         self.Gh, self.weights, self.centres, self.faces, self.P = Gh, weights, centres, faces, P
         self._md = lumped_nodes
-        self._K = self._M = self._PT = None
 
-    @property
+    @cached_property
     def PT(self):
-        if self._PT is None:
-            self._PT = self.P.T.tocsr()
-        return self._PT
+        return self.P.T.tocsr()
 
-    @property
+    @cached_property
     def K(self):
         """K = Pᵀ (Ĝᵀ V Ĝ) P: the product in the refined node space first (5 nodes per
         diamond); forming G = Ĝ P first would give ~60 entries per row and 50x the flops."""
-        if self._K is None:
-            from polyfem.assembly import restrict, scale_columns
+        from polyfem.assembly import restrict, scale_columns
 
-            GhT = scale_columns(self.Gh.T.tocsr(), np.repeat(self.weights, 3))
-            self._K = restrict(GhT @ self.Gh, self.P, self.PT)
-        return self._K
+        GhT = scale_columns(self.Gh.T.tocsr(), np.repeat(self.weights, 3))
+        return restrict(GhT @ self.Gh, self.P, self.PT)
 
-    @property
+    @cached_property
     def M(self):
         """M = ½ Pᵀ M◇ P (M◇ diagonal on the refined nodes)."""
-        if self._M is None:
-            from polyfem.assembly import scale_columns
+        from polyfem.assembly import scale_columns
 
-            M = scale_columns(self.PT, 0.5 * self._md) @ self.P
-            M.sort_indices()
-            self._M = M
-        return self._M
+        M = scale_columns(self.PT, 0.5 * self._md) @ self.P
+        M.sort_indices()
+        return M
 
 
 # refined tetrahedra per chunk: the temporaries of a chunk (about a MB) stay in cache and are
