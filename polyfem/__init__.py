@@ -4,25 +4,46 @@ Sign convention: ``stiffness`` is symmetric positive semi-definite, K_ij = ∫ �
 the discrete Laplacian is −M⁻¹K.
 """
 
+from polyfem import elements
 from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, stiffness
 from polyfem.elements import Element, available_elements, get_element, register
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, PolyfemError, SolverError
 from polyfem.mesh import Mesh, read_mesh, write_mesh
-from polyfem.mesh import generate as generators  # noqa: F401
+from polyfem.mesh import generate as generators
+from polyfem.results import LevelResult, Result
 
 __version__ = "0.1.0"
 
 
-def run(case, outdir=None, progress=None):
-    """Run a case (path to a YAML file, YAML text or dict); returns a :class:`Result`."""
-    from polyfem.cases.runner import run as _run
+def run(case, outdir=None, progress=None) -> Result:
+    """Run a case and write its files.
 
-    return _run(case, outdir=outdir, progress=progress)
+    Parameters
+    ----------
+    case : path to a YAML file, YAML text, dict or Case
+    outdir : str or Path, optional
+        Where to write results.json, one .vtu per level and PNGs; defaults to the case's
+        ``output.dir`` (relative to the case file); without either, nothing is written.
+    progress : callable(done, total, label), optional
+
+    Returns
+    -------
+    :class:`Result` (``result.files``: the written paths)
+    """
+    # deferred: every ``import polyfem.<module>`` runs this file first, and most of them need
+    # neither the case machinery (pydantic, yaml, sympy) nor the report writers
+    from polyfem.cases.runner import run as run_case
+    from polyfem.report import write_outputs
+
+    result = run_case(case, outdir=outdir, progress=progress)
+    if result.outdir is not None:
+        write_outputs(result, result.outdir)
+    return result
 
 
 __all__ = [
-    "Mesh", "read_mesh", "write_mesh", "generators",
+    "Mesh", "read_mesh", "write_mesh", "generators", "elements",
     "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters",
-    "Element", "available_elements", "get_element", "register", "run",
+    "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult",
     "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError",
 ]

@@ -1,8 +1,9 @@
-"""The shared assembler: element batches -> global scipy CSR matrices.
+"""The assembler: an element's typed batches -> global scipy CSR matrices.
 
-Every global operator is built from the batches of :mod:`polyfem.elements.base` with
-array operations (einsum over stacked local blocks) and one COO -> CSR conversion. No
-function here knows which element family produced the batches.
+Every global operator is derived from the records of :mod:`polyfem.elements.batches` with
+array operations (einsum over stacked local blocks) and one COO -> CSR conversion
+(:mod:`polyfem.sparse`), or taken from a family that assembles it directly
+(:class:`~polyfem.elements.base.AssembledElement`). Nothing here knows a family by name.
 
 Sign convention: ``stiffness`` is symmetric positive semi-definite,
 K_ij = ∫ ∇φi·∇φj; the discrete Laplacian is −M⁻¹K (libigl's cotmatrix is −K).
@@ -10,242 +11,24 @@ K_ij = ∫ ∇φi·∇φj; the discrete Laplacian is −M⁻¹K (libigl's cotmat
 
 from __future__ import annotations
 
-import threading
-from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.elements.base import Batch, get_element
+from polyfem.elements.base import AssembledElement, get_element
+from polyfem.elements.batches import BlockBatch, DiagonalBatch
+from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
 from polyfem.errors import ElementError
+from polyfem.sparse import GradientOperator, clique_pattern, elasticity_from_gradient, gram_product, scatter
 
 
-def _flat_blocks(blocks):
-    """(corner_major, flat data) of (m, k, k) blocks: the (m, k, k) view of a C-contiguous
-    (k, k, m) array (the polygon families' corner-major layout) is read in memory order."""
-    blocks = np.asarray(blocks)
-    if blocks.ndim == 3 and not blocks.flags.c_contiguous and blocks.transpose(1, 2, 0).flags.c_contiguous:
-        return True, blocks.transpose(1, 2, 0).ravel()
-    return False, blocks.ravel()
-
-
-def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
-    """Sum local blocks (m, k, k) at their DoFs (m, k) into an (n_rows, n_cols) CSR matrix
-    in canonical form (sorted indices, duplicates summed).
-
-    A block array may also be the (m, k, k) view of a C-contiguous (k, k, m) array (the
-    corner-major layout of the polygon families)."""
-    n_cols = n_rows if n_cols is None else n_cols
-    # int32 triplets: scipy would otherwise convert int64 indices, one more copy of each
-    idx = np.int32 if max(n_rows, n_cols) < 2**31 - 1 else np.int64
-    T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
-    if T == 0:
-        return sp.csr_matrix((n_rows, n_cols))
-    # the triplets of Kᵀ, written straight into preallocated arrays polygon by polygon, k
-    # consecutive entries of one row of Kᵀ at a time (the counting sort below then writes
-    # them into one row: 30 % faster than corner-major order on voronoi_5)
-    dtype = np.result_type(*[np.asarray(b).dtype for b in blocks_list])
-    isz, dsz = np.dtype(idx).itemsize, np.dtype(dtype).itemsize
-    # the T-sized arrays live in a reused scratch buffer and only K's nnz-sized arrays are
-    # new: fresh pages cost about 0.5 ms/MB on this machine class, a third of a cold build
-    # on quad_5. Wider items first, so that every view is aligned whatever T. An assembly
-    # too large for the pool computes K's arrays in fresh cols/data arrays instead (no copy
-    # out: the peak of a large COO route stays 28 B per triplet)
-    pooled = T * (2 * dsz + 3 * isz) <= SCRATCH_MAX_BYTES
-    if pooled:
-        scratch = _scratch(T * (2 * dsz + 3 * isz))
-        data, d1, rows, cols, ix1 = _views(scratch, T, (dtype, dtype, idx, idx, idx))
-    else:
-        scratch = np.empty(T * (dsz + 2 * isz), dtype=np.uint8)
-        d1, rows, ix1 = _views(scratch, T, (dtype, idx, idx))
-        cols, data = np.empty(T, dtype=idx), np.empty(T, dtype=dtype)
-    o = 0
-    for dofs, blocks in zip(dofs_list, blocks_list):
-        m, k = dofs.shape
-        t = m * k * k
-        data[o:o + t].reshape(m, k, k)[...] = np.asarray(blocks).transpose(0, 2, 1)
-        rows[o:o + t].reshape(m, k, k)[...] = dofs[:, :, None]
-        cols[o:o + t].reshape(m, k, k)[...] = dofs[:, None, :]
-        o += t
-    try:
-        return _triplets_to_csr(rows, cols, data, n_cols, n_rows, ix1, d1, copy=pooled)
-    finally:
-        if pooled:
-            _release(scratch)
-
-
-def _views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
-    """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf`` (aligned if the
-    dtypes come in order of decreasing item size)."""
-    out, o = [], 0
-    for dt in dtypes:
-        size = n * np.dtype(dt).itemsize
-        out.append(buf[o:o + size].view(dt))
-        o += size
-    return out
-
-
-_SCRATCH: list[np.ndarray] = []
-_SCRATCH_LOCK = threading.Lock()
-SCRATCH_MAX_BYTES = 64 << 20  # kept between assemblies (larger ones are allocated each time)
-
-
-def _scratch(nbytes: int) -> np.ndarray:
-    """A byte buffer of at least ``nbytes``: a spare one of an earlier assembly if there is
-    one (taken out of the pool, so concurrent assemblies never share one), else new."""
-    with _SCRATCH_LOCK:
-        for i, b in enumerate(_SCRATCH):
-            if b.nbytes >= nbytes:
-                return _SCRATCH.pop(i)
-    return np.empty(nbytes, dtype=np.uint8)
-
-
-def _release(buf: np.ndarray) -> None:
-    """Return a scratch buffer to the pool (the pool keeps at most SCRATCH_MAX_BYTES)."""
-    if buf.nbytes > SCRATCH_MAX_BYTES:
-        return
-    with _SCRATCH_LOCK:
-        _SCRATCH.append(buf)
-        _SCRATCH.sort(key=lambda b: b.nbytes)
-        while sum(b.nbytes for b in _SCRATCH) > SCRATCH_MAX_BYTES:
-            _SCRATCH.pop(0)
-
-
-def _triplets_to_csr(rows_t, cols_t, data, n_rows_t, n_cols_t, ix1=None, d1=None, copy=False) -> sp.csr_matrix:
-    """The canonical CSR of K from the triplets of Kᵀ ((n_rows_t, n_cols_t) = Kᵀ's shape).
-
-    ``cols_t`` and ``data`` are overwritten: K's indices and values are computed in them (and
-    copied out to nnz-sized arrays if ``copy``, e.g. when they are scratch memory);
-    ``ix1``, ``d1``: work arrays like them (allocated if not given).
-
-    Two stable counting sorts, no comparison sort: triplets -> CSR of Kᵀ (grouped by the
-    columns of K), whose transposition visits them in column order, so each row of K comes
-    out with sorted columns and its duplicates adjacent (summed in the blocks' order, so
-    symmetric blocks give an exactly symmetric K). scipy's ``coo.tocsr()`` instead sorts
-    every row: 11 of 20 ms on voronoi_5 (862 k triplets), against 6 ms for the second
-    counting sort here."""
-    try:
-        from scipy.sparse._sparsetools import coo_tocsr, csr_sum_duplicates, csr_tocsc
-    except ImportError:  # a scipy without these kernels: its public (row-sorting) route
-        return sp.coo_matrix((data, (cols_t, rows_t)), shape=(n_cols_t, n_rows_t)).tocsr()
-    T = len(data)
-    idx = rows_t.dtype
-    ip1 = np.empty(n_rows_t + 1, dtype=idx)
-    ix1 = np.empty(T, dtype=idx) if ix1 is None else ix1
-    d1 = np.empty(T, dtype=data.dtype) if d1 is None else d1
-    coo_tocsr(n_rows_t, n_cols_t, T, rows_t, cols_t, data, ip1, ix1, d1)
-    # the transposition writes into the triplets' buffers: memory already touched (fresh
-    # pages cost more than these sorts on this machine class)
-    indptr, indices, values = np.empty(n_cols_t + 1, dtype=idx), cols_t, data
-    csr_tocsc(n_rows_t, n_cols_t, ip1, ix1, d1, indptr, indices, values)
-    del ip1, ix1, d1
-    csr_sum_duplicates(n_cols_t, n_rows_t, indptr, indices, values)
-    nnz = int(indptr[-1])
-    if copy or 2 * nnz < T:  # (as scipy's prune: do not keep twice the memory alive through views)
-        values, indices = values[:nnz].copy(), indices[:nnz].copy()
-    K = sp.csr_matrix((values[:nnz], indices[:nnz], indptr), shape=(n_cols_t, n_rows_t))
-    K.has_canonical_format = True  # sorted, summed: scipy would check it again row by row
-    return K
-
-
-PATTERN_MAX_TRIPLETS = 10_000_000  # slots 8 B per triplet; building one peaks at ~10x that
-PATTERN_REQUESTS = 3  # build the pattern at the third assembly with the same DoF blocks
-PATTERNS_PER_MESH = 4
-
-
-class CliquePattern:
-    """The CSR pattern of a list of DoF blocks (each row of a (m, k) block couples its k
-    DoFs with each other: the polygons of a surface mesh, the diamonds of its edges) and
-    the CSR slot of every local entry.
-
-    With it, assembling the local blocks is one ``np.bincount`` into the slots instead of
-    a COO sort (4-5x faster on voronoi_5). It depends only on the connectivity and is kept
-    on the mesh. Building it costs about two COO sorts, so :func:`clique_pattern` builds it
-    at the third assembly with the same blocks: a Poisson solve (stiffness and mass) costs
-    what the COO route costs, and a study that reuses the mesh gains from then on.
-    """
-
-    def __init__(self, dofs_list, n: int):
-        T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
-        # triplets in (m, k, k) order per block; a composite key (row, col, triplet) sorts
-        # them in one pass (numpy's vectorized int64 sort) when it fits in 63 bits
-        rows = np.concatenate([np.repeat(d.ravel(), d.shape[1]) for d in dofs_list]).astype(np.int64)
-        cols = np.concatenate([np.broadcast_to(d[:, None, :], (d.shape[0], d.shape[1], d.shape[1])).ravel()
-                               for d in dofs_list]).astype(np.int64)
-        key = rows * n + cols
-        if n * n * max(T, 1) < 2**62:
-            order = np.sort(key * T + np.arange(T)) % T
-        else:
-            order = np.argsort(key, kind="stable")
-        ks_sorted = key[order]
-        new = np.empty(T, dtype=bool)
-        new[:1] = True
-        np.not_equal(ks_sorted[1:], ks_sorted[:-1], out=new[1:])
-        slot = np.empty(T, dtype=np.intp)
-        slot[order] = np.cumsum(new) - 1
-        uniq = ks_sorted[new]
-        urow = uniq // n
-        self.n = n
-        self.indices = (uniq - urow * n).astype(np.int32)
-        self.indptr = np.zeros(n + 1, dtype=np.int32)
-        np.cumsum(np.bincount(urow, minlength=n), out=self.indptr[1:])
-        self.slots, o = [], 0
-        for d in dofs_list:
-            m, k = d.shape
-            self.slots.append(slot[o:o + m * k * k].reshape(m, k, k))
-            o += m * k * k
-        self._cm = {}
-
-    def _slot(self, i, corner_major):
-        if not corner_major:
-            return self.slots[i].ravel()
-        if i not in self._cm:
-            self._cm[i] = np.ascontiguousarray(self.slots[i].transpose(1, 2, 0)).ravel()
-        return self._cm[i]
-
-    def assemble(self, blocks_list) -> sp.csr_matrix:
-        """Sum the blocks ((m, k, k), or views of (k, k, m)), in the order of the DoF blocks,
-        into CSR."""
-        slots, data = [], []
-        for i, blocks in enumerate(blocks_list):
-            cm, flat = _flat_blocks(blocks)
-            slots.append(self._slot(i, cm))
-            data.append(flat)
-        cat = (lambda a: a[0]) if len(slots) == 1 else np.concatenate
-        vals = np.bincount(cat(slots), weights=cat(data), minlength=len(self.indices))
-        A = sp.csr_matrix((vals, self.indices.copy(), self.indptr.copy()), shape=(self.n, self.n))
-        A.has_sorted_indices = True
-        return A
-
-
-class _PatternEntry:
-    def __init__(self, dofs_list, n):
-        self.dofs, self.n, self.requests, self.pattern = list(dofs_list), n, 0, None
-
-    def matches(self, dofs_list, n) -> bool:
-        return n == self.n and len(dofs_list) == len(self.dofs) and all(
-            a is b or (a.shape == b.shape and np.array_equal(a, b)) for a, b in zip(dofs_list, self.dofs))
-
-
-def clique_pattern(mesh, dofs_list, n: int):
-    """The :class:`CliquePattern` of the DoF blocks ``dofs_list`` on ``mesh`` once they have
-    been assembled PATTERN_REQUESTS times (blocks equal to earlier ones, not only the same
-    arrays: the diamonds are rebuilt on every call), else None. Not for more than
-    PATTERN_MAX_TRIPLETS triplets: the slots take 8 bytes each."""
-    cache = getattr(mesh, "__dict__", None)
-    if cache is None or not dofs_list:
-        return None
-    entries = cache.setdefault("_clique_patterns", [])
-    entry = next((e for e in entries if e.matches(dofs_list, n)), None)
-    if entry is None:
-        entry = _PatternEntry(dofs_list, n)
-        entries.append(entry)
-        del entries[:-PATTERNS_PER_MESH]
-    entry.requests += 1
-    if entry.pattern is None and entry.requests >= PATTERN_REQUESTS and \
-            sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list) <= PATTERN_MAX_TRIPLETS:
-        entry.pattern = CliquePattern(entry.dofs, n)
-    return entry.pattern
+def resolve(mesh, element="p1", operator: str | None = None, **params):
+    """The element object for ``mesh`` (a name picks its class by the mesh kind), checked
+    to provide ``operator``."""
+    el = get_element(element, mesh, **params)
+    el.check(mesh, operator)
+    return el
 
 
 def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
@@ -257,35 +40,6 @@ def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
     return scatter([b.dofs for b in batches], blocks_list, n)
 
 
-def stiffness_blocks(b: Batch) -> np.ndarray:
-    """(m, k, k) local stiffness: the batch's own blocks, else Σ_q w_q ∇φi·∇φj."""
-    if b.stiffness is not None:
-        return b.stiffness
-    return np.einsum("mq,mqdi,mqdj->mij", b.weights, b.grad, b.grad, optimize=True)
-
-
-def mass_blocks(b: Batch) -> np.ndarray:
-    """(m, k, k) local consistent mass: the batch's own blocks, else Σ_r w_r φi φj."""
-    if b.mass is not None:
-        return b.mass
-    if b.values is None:
-        raise ElementError("this element provides neither mass blocks nor basis values")
-    return np.einsum("mr,mri,mrj->mij", b.vweights, b.values, b.values, optimize=True)
-
-
-def lumped_blocks(b: Batch) -> np.ndarray:
-    """(m, k) local diagonal mass: the family's own, else row sums of the consistent mass."""
-    if b.lumped is not None:
-        return b.lumped
-    return mass_blocks(b).sum(axis=2)
-
-
-def _prepare(mesh, element, operator, params):
-    el = get_element(element, **params)
-    el.check(mesh, operator)
-    return el, el.batches(mesh), el.layout(mesh).n_dofs
-
-
 def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     """Stiffness matrix K_ij = ∫ ∇φi·∇φj (symmetric positive semi-definite).
 
@@ -293,7 +47,8 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     ----------
     mesh : Mesh
     element : str or Element
-        A registered element name (``polyfem.available_elements()``) or element object.
+        A registered element name (``polyfem.available_elements()``) or element object
+        (e.g. ``polyfem.elements.AW11(lam=0.5)``).
     **params
         Element parameters (e.g. ``lam=0.5`` for aw11).
 
@@ -301,147 +56,84 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     -------
     (n, n) scipy.sparse.csr_matrix, n = number of DoFs. The Laplacian is −M⁻¹K.
     """
-    el = get_element(element, **params)
-    el.check(mesh, "stiffness")
-    direct = el.global_matrix(mesh, "stiffness")
-    if direct is not None:
-        return direct
-    batches = el.stiffness_batches(mesh)
+    el = resolve(mesh, element, "stiffness", **params)
+    if isinstance(el, AssembledElement):
+        return el.global_stiffness(mesh)
     n = el.layout(mesh).n_dofs
-    if batches and all(b.stiffness is None and b.grad is not None for b in batches):
-        low_rank = sum(b.m * b.grad.shape[1] * b.grad.shape[2] * b.k for b in batches)
-        if 2 * low_rank < sum(b.m * b.k * b.k for b in batches):
-            pat = clique_pattern(mesh, [b.dofs for b in batches], n)
-            if pat is not None:  # the dense blocks into cached slots beat the sparse product
-                return pat.assemble([stiffness_blocks(b) for b in batches])
-            return _product_stiffness(batches, n)
-    return _scatter_batches(mesh, batches, [stiffness_blocks(b) for b in batches], n)
+    blocks = el.stiffness_batches(mesh)
+    if blocks is not None:
+        return _scatter_batches(mesh, blocks, [b.blocks for b in blocks], n)
+    grads = el.gradient_batches(mesh)
+    if not grads:
+        raise ElementError(f"element {el.name!r} gives neither stiffness blocks nor basis gradients")
+    low_rank = sum(b.m * b.q * b.d * b.k for b in grads)
+    if 2 * low_rank < sum(b.m * b.k * b.k for b in grads):
+        pat = clique_pattern(mesh, [b.dofs for b in grads], n)
+        if pat is not None:  # the dense blocks into cached slots beat the sparse product
+            return pat.assemble([stiffness_form(b.weights, b.grad) for b in grads])
+        return gram_product(grads, n)
+    return _scatter_batches(mesh, grads, [stiffness_form(b.weights, b.grad) for b in grads], n)
 
 
-def scale_columns(A: sp.csr_matrix, w: np.ndarray) -> sp.csr_matrix:
-    """A · diag(w) for CSR A, by scaling its entries (no sparse product)."""
-    A = A.tocsr(copy=True)
-    A.data *= w[A.indices]
-    return A
-
-
-def restrict(A, P: sp.csr_matrix, PT: sp.csr_matrix | None = None) -> sp.csr_matrix:
-    """Pᵀ A P in CSR with sorted indices (A square, P CSR; PT = Pᵀ in CSR if known).
-
-    Every product is CSR @ CSR: with scipy, ``P.T @ X`` is a CSC @ CSR product that first
-    converts X to CSC and returns CSC, i.e. two transpositions of the large matrices. On a
-    10⁵-cell diamond Laplace (2.6·10⁸ entries) those took 11 of 41 s."""
-    if PT is None:
-        PT = P.T.tocsr()
-    K = PT @ (sp.csr_matrix(A) @ P)
-    K.sort_indices()  # row by row: cache-friendly, unlike a double transposition
-    return K
-
-
-def _product_stiffness(batches, n) -> sp.csr_matrix:
-    """K = Gᵀ W G as one sparse product, for local gradients of low rank (q·d ≪ k, e.g.
-    diamonds): far fewer triplets than the dense (k, k) blocks."""
-    rows, cols, data, signs = [], [], [], []
-    offset = 0
-    for b in batches:
-        m, q, d, k = b.grad.shape
-        r = (offset + np.arange(m * q)).reshape(m, q)[:, :, None, None] * d + np.arange(d)[None, None, :, None]
-        rows.append(np.broadcast_to(r, (m, q, d, k)).ravel())
-        cols.append(np.broadcast_to(b.dofs[:, None, None, :], (m, q, d, k)).ravel())
-        data.append((b.grad * np.sqrt(np.abs(b.weights))[:, :, None, None]).ravel())
-        signs.append(np.repeat(np.sign(b.weights).ravel(), d))
-        offset += m * q  # quadrature points so far
-    d = batches[0].grad.shape[2]
-    G = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(offset * d, n)).tocsr()
-    s = np.concatenate(signs)
-    if np.all(s >= 0):
-        return (G.T.tocsr() @ G).tocsr()
-    return (G.T.tocsr() @ sp.diags(s) @ G).tocsr()
+def _mass_batches(el, mesh) -> list[BlockBatch]:
+    blocks = el.mass_batches(mesh)
+    if blocks is not None:
+        return blocks
+    values = el.value_batches(mesh)
+    if not values:
+        raise ElementError(f"element {el.name!r} provides neither mass blocks nor basis values")
+    return [BlockBatch(b.dofs, b.cells, mass_form(b.weights, b.values)) for b in values]
 
 
 def mass(mesh, element="p1", lumped: bool = False, **params) -> sp.csr_matrix:
-    """Mass matrix M_ij = ∫ φi φj; with ``lumped=True`` the family's lumped mass: the
-    row-lumped Galerkin mass unless the family defines its own (the diagonal polygon mass of
-    aw11/degoes20; Pᵀ M◇ P of diamond, lumped before the prolongation and so not diagonal)."""
-    el = get_element(element, **params)
-    el.check(mesh, "mass")
-    direct = el.global_matrix(mesh, "mass", lumped=lumped)
-    if direct is not None:
-        return direct
-    batches, n = el.batches(mesh), el.layout(mesh).n_dofs
-    if lumped and any(np.ndim(b.lumped) == 3 for b in batches):
-        # a family whose "lumped" mass is lumped before a prolongation (diamond): blocks
-        return scatter([b.dofs for b in batches], [b.lumped if np.ndim(b.lumped) == 3 else
-                                                   b.lumped[:, :, None] * np.eye(b.k) for b in batches], n)
-    if lumped:
-        d = np.zeros(n)
-        for b in batches:
-            d += np.bincount(b.dofs.ravel(), lumped_blocks(b).ravel(), minlength=n)
-        return sp.diags(d, format="csr")
-    return _scatter_batches(mesh, batches, [mass_blocks(b) for b in batches], n)
+    """Mass matrix M_ij = ∫ φi φj.
 
+    With ``lumped=True`` the family's lumped mass: the row-lumped Galerkin mass unless the
+    family defines its own (the diagonal polygon mass of aw11/degoes20; Pᵀ M◇ P of diamond,
+    lumped before the prolongation and so not diagonal).
 
-@dataclass
-class GradientOperator:
-    """Discrete gradient at quadrature points.
-
-    ``G`` (nq·d, n) maps DoF values to the gradient at every quadrature point (row
-    ``q·d + c`` is component c at point q); ``weights`` (nq,) the quadrature weights;
-    ``points`` (nq, D) the points; ``cells`` (nq,) the cell of each point. ``W`` is the
-    diagonal weight matrix on the rows of G, so that K = Gᵀ W G. Unpacks as ``G, W``.
-    A family may give ``matvec`` (u -> G u without the matrix) and ``build`` (the matrix,
-    formed on first use of ``G``) instead of the matrix itself: on large polyhedral meshes G
-    has hundreds of entries per cell.
+    Returns
+    -------
+    (n, n) scipy.sparse.csr_matrix
     """
-
-    matrix: sp.csr_matrix | None
-    weights: np.ndarray
-    points: np.ndarray
-    cells: np.ndarray
-    dim: int
-    matvec: object = None
-    build: object = None
-    n_dofs: int | None = None
-
-    @property
-    def G(self) -> sp.csr_matrix:
-        if self.matrix is None:
-            self.matrix = self.build()
-        return self.matrix
-
-    @property
-    def n_cols(self) -> int:
-        return self.matrix.shape[1] if self.matrix is not None else self.n_dofs
-
-    @property
-    def W(self) -> sp.dia_matrix:
-        return sp.diags(np.repeat(self.weights, self.dim))
-
-    def __iter__(self):
-        yield self.G
-        yield self.W
-
-    def apply(self, u: np.ndarray) -> np.ndarray:
-        """(nq, d) gradient of the DoF vector ``u`` at the quadrature points."""
-        if self.matrix is None and self.matvec is not None:
-            return np.asarray(self.matvec(u)).reshape(-1, self.dim)
-        return (self.G @ u).reshape(-1, self.dim)
+    el = resolve(mesh, element, "mass", **params)
+    if isinstance(el, AssembledElement):
+        return el.global_mass(mesh, lumped=lumped)
+    n = el.layout(mesh).n_dofs
+    if not lumped:
+        blocks = _mass_batches(el, mesh)
+        return _scatter_batches(mesh, blocks, [b.blocks for b in blocks], n)
+    own = el.lumped_batches(mesh)
+    if own is not None and any(isinstance(b, BlockBatch) for b in own):
+        # a lumped mass that is not diagonal (lumped before a prolongation): blocks
+        return scatter([b.dofs for b in own], [b.blocks if isinstance(b, BlockBatch) else
+                                               b.diagonal[:, :, None] * np.eye(b.k) for b in own], n)
+    diag = own if own is not None else [DiagonalBatch(b.dofs, b.cells, b.blocks.sum(axis=2))
+                                        for b in _mass_batches(el, mesh)]
+    d = np.zeros(n)
+    for b in diag:
+        d += np.bincount(b.dofs.ravel(), b.diagonal.ravel(), minlength=n)
+    return sp.diags(d, format="csr")
 
 
 def gradient(mesh, element="p1", **params) -> GradientOperator:
-    """The gradient operator G and weights W with K = Gᵀ W G (see :class:`GradientOperator`)."""
-    el = get_element(element, **params)
-    el.check(mesh, "gradient")
-    direct = el.global_matrix(mesh, "gradient")
-    if direct is not None:
-        return direct
-    batches, n = el.batches(mesh), el.layout(mesh).n_dofs
+    """The gradient operator G and weights W with K = Gᵀ W G.
+
+    Returns
+    -------
+    :class:`polyfem.sparse.GradientOperator`; unpacks as ``G, W`` with G (nq·d, n), row
+    ``q·d + c`` the component c at quadrature point q.
+    """
+    el = resolve(mesh, element, "gradient", **params)
+    if isinstance(el, AssembledElement):
+        return el.global_gradient(mesh)
+    batches, n = el.gradient_batches(mesh), el.layout(mesh).n_dofs
+    if not batches:
+        raise ElementError(f"element {el.name!r} gives no basis gradients")
     rows, cols, data, w, pts, cells = [], [], [], [], [], []
     offset = 0
     d = mesh.dim
     for b in batches:
-        if b.grad is None:
-            raise ElementError(f"element {el.name!r} gives no basis gradients")
         m, q, _, k = b.grad.shape
         qid = offset + np.arange(m * q).reshape(m, q)
         r = (qid[:, :, None, None] * d + np.arange(d)[None, None, :, None])
@@ -475,68 +167,109 @@ def lame_parameters(E=None, nu=None, lmbda=None, mu=None) -> tuple[float, float]
     return E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
 
 
-def elasticity_blocks(b: Batch, lmbda: float, mu: float) -> np.ndarray:
-    """(m, k·d, k·d) local linear-elasticity stiffness, DoF index a·d + i (node a, component i).
-
-    K[(a,i),(b,j)] = Σ_q w_q [λ ∂_i φa ∂_j φb + μ (δ_ij ∇φa·∇φb + ∂_j φa ∂_i φb)].
-    """
-    w, g = b.weights, b.grad
-    m, q, d, k = g.shape
-    div = np.einsum("mq,mqia,mqjb->maibj", w, g, g, optimize=True)
-    lap = np.einsum("mq,mqca,mqcb->mab", w, g, g, optimize=True)
-    out = lmbda * div + mu * div.transpose(0, 1, 4, 3, 2)
-    out[:, :, np.arange(d), :, np.arange(d)] += mu * lap[None]
-    return out.reshape(m, k * d, k * d)
-
-
 def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **params) -> sp.csr_matrix:
     """Linear-elasticity stiffness (3D, or plane strain in 2D) from the element's gradients.
 
     DoFs are interleaved per node: u0x, u0y[, u0z], u1x, ... (as scikit-fem orders them).
     The material is E and nu, or the Lamé parameters lmbda and mu.
+
+    Returns
+    -------
+    (n·d, n·d) scipy.sparse.csr_matrix
     """
     lam, m_ = lame_parameters(E, nu, lmbda, mu)
     if mesh.kind == "surface":
         raise ElementError("elasticity is defined on planar (plane strain) and volume meshes, not on surfaces")
-    el = get_element(element, **params)
-    el.check(mesh, "elasticity")
-    direct = el.elasticity_matrix(mesh, lam, m_)
-    if direct is not None:  # a family's own route (polyhedral vr and diamond)
-        return direct
-    op = el.global_matrix(mesh, "gradient")
-    if op is not None:  # a family with a global gradient (polyhedral vr and diamond)
-        return elasticity_from_gradient(op, lam, m_)
-    el, batches, n = _prepare(mesh, element, "elasticity", params)
+    el = resolve(mesh, element, "elasticity", **params)
+    if isinstance(el, AssembledElement):
+        return el.global_elasticity(mesh, lam, m_)
+    batches, n = el.gradient_batches(mesh), el.layout(mesh).n_dofs
+    if not batches:
+        raise ElementError(f"element {el.name!r} gives no basis gradients")
     d = mesh.dim
-    dofs, blocks = [], []
-    for b in batches:
-        if b.grad is None:
-            raise ElementError(f"element {el.name!r} gives no basis gradients")
-        dofs.append((b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1))
-        blocks.append(elasticity_blocks(b, lam, m_))
-    return scatter(dofs, blocks, n * d)
-
-
-def elasticity_from_gradient(op: GradientOperator, lmbda: float, mu: float) -> sp.csr_matrix:
-    """Elasticity from a gradient operator, DoFs interleaved: with H = ∇u at the points
-    (H_ic = ∂_c u_i), K = Σ_q w_q [λ (tr H)² + μ (H:H + H:Hᵀ)] (the form of
-    :func:`elasticity_blocks`)."""
-    d = op.dim
-    # B maps interleaved u to H: row (q·d + c)·d + i, from G's row q·d + c and component i
-    B = sp.kron(op.G, sp.identity(d), format="csr")
-    nq = len(op.weights)
-    w = np.repeat(op.weights, d * d)
-    # S swaps (c, i) -> (i, c) within every point's d x d block
-    q, c, i = np.meshgrid(np.arange(nq), np.arange(d), np.arange(d), indexing="ij")
-    S = sp.coo_matrix((np.ones(nq * d * d), (((q * d + c) * d + i).ravel(), ((q * d + i) * d + c).ravel())),
-                      shape=(nq * d * d, nq * d * d)).tocsr()
-    diag = ((np.arange(nq)[:, None] * d + np.arange(d)) * d + np.arange(d)).ravel()  # rows with c == i
-    Dv = sp.coo_matrix((np.ones(nq * d), (np.repeat(np.arange(nq), d), diag)), shape=(nq, nq * d * d)).tocsr() @ B
-    BtW = scale_columns(B.T.tocsr(), w)  # CSR @ CSR products only (see restrict)
-    K = mu * (BtW @ B + BtW @ (S @ B)) + lmbda * (scale_columns(Dv.T.tocsr(), op.weights) @ Dv)
-    return K.tocsr()
+    dofs = [(b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1) for b in batches]
+    return scatter(dofs, [elasticity_form(b.weights, b.grad, lam, m_) for b in batches], n * d)
 
 
 def dof_positions(mesh, element="p1", **params) -> np.ndarray:
     """(n, D) the nodal point of every DoF (mesh vertices for linear elements)."""
-    return get_element(element, **params).layout(mesh).positions
+    return get_element(element, mesh, **params).layout(mesh).positions
+
+
+def load_vector(mesh, element, f: Callable[[np.ndarray], np.ndarray], **params) -> np.ndarray:
+    """b_i = ∫ f φ_i by the element's value quadrature.
+
+    Parameters
+    ----------
+    f : callable
+        (N, D) points -> (N,) values.
+
+    Returns
+    -------
+    (n,) load vector
+    """
+    el = resolve(mesh, element, None, **params)
+    n = el.layout(mesh).n_dofs
+    batches = el.value_batches(mesh)
+    if not batches:
+        raise ElementError(f"element {el.name!r} gives no basis values on {mesh.kind} meshes: use rhs_mode: lumped")
+    b = np.zeros(n)
+    for bt in batches:
+        fv = np.asarray(f(bt.points.reshape(-1, bt.points.shape[-1]))).reshape(bt.weights.shape)
+        loc = np.einsum("mr,mr,mrk->mk", bt.weights, fv, bt.values)
+        b += np.bincount(bt.dofs.ravel(), loc.ravel(), minlength=n)
+    return b
+
+
+def mass_norms(mesh, element, U: np.ndarray, **params) -> np.ndarray | None:
+    """(c,) uᵀ M u of every column of U (n, c) with the consistent mass (without assembling
+    M where the family can); None if the family has no consistent mass."""
+    el = resolve(mesh, element, None, **params)
+    if isinstance(el, AssembledElement):
+        return el.mass_norms(mesh, U)
+    try:
+        M = mass(mesh, el)
+    except ElementError:
+        return None
+    U = np.asarray(U).reshape(M.shape[0], -1)
+    return np.array([U[:, i] @ (M @ U[:, i]) for i in range(U.shape[1])])
+
+
+def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], **params) -> float | None:
+    """Σ_components ∫ |∇u_h − ∇u|² by the element's quadrature (the squared H1 seminorm
+    of the error), or None when the family gives no basis gradients.
+
+    Parameters
+    ----------
+    U : (n, c) DoF values per component
+    exact_gradients : c callables, (N, D) points -> (N, D) gradients (only the first d
+        components are compared)
+    """
+    el = resolve(mesh, element, None, **params)
+    U = np.asarray(U).reshape(el.layout(mesh).n_dofs, -1)
+    if isinstance(el, AssembledElement) and "gradient" in el.operators:
+        op = el.global_gradient(mesh)
+        if op.n_cols == U.shape[0]:
+            total = 0.0
+            for i, grad in enumerate(exact_gradients):
+                gh = op.apply(U[:, i])
+                total += float(op.weights @ ((gh - grad(op.points)[:, : op.dim]) ** 2).sum(axis=1))
+            return total
+    # at the value points where the family gives gradients there (a richer rule), else at
+    # the gradient points
+    values = el.value_batches(mesh)
+    if values and all(b.grad is not None for b in values):
+        rules = [(b.dofs, b.grad, b.weights, b.points) for b in values]
+    else:
+        rules = [(b.dofs, b.grad, b.weights, b.points) for b in el.gradient_batches(mesh)]
+    if not rules:
+        return None
+    total = 0.0
+    for dofs, g, w, p in rules:
+        m, q = w.shape
+        pts = p.reshape(m * q, -1)
+        for i, grad in enumerate(exact_gradients):
+            gh = np.einsum("mqdk,mk->mqd", g, U[:, i][dofs])
+            gx = np.asarray(grad(pts)).reshape(m, q, -1)
+            total += float(np.einsum("mq,mqd->", w, (gh - gx[..., : gh.shape[2]]) ** 2))
+    return total

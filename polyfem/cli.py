@@ -8,20 +8,21 @@ import sys
 import warnings
 from pathlib import Path
 
+from tqdm import tqdm
+
+from polyfem import run
+from polyfem.cases.runner import build_element, build_problem, load_case, mesh_levels
 from polyfem.errors import PolyfemError
+from polyfem.mesh.io import read_mesh
 
 
 def _cmd_run(args) -> int:
-    from polyfem.cases.runner import load_case, run
-
     case, base, source = load_case(args.case)
     out = args.output
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
     bar = None
     if not args.quiet:
-        from tqdm import tqdm
-
         bar = tqdm(total=None, desc="polyfem", unit="level", file=sys.stderr, leave=False, disable=None)
 
     def progress(done, total, label):
@@ -51,8 +52,6 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from polyfem.cases.runner import build_element, build_problem, load_case, mesh_levels
-
     case, base, _ = load_case(args.case)
     build_problem(case)
     build_element(case)
@@ -66,8 +65,6 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from polyfem.mesh.io import read_mesh
-
     mesh = read_mesh(args.mesh)
     info = mesh.info()
     if args.json:

@@ -16,7 +16,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from polyfem.report.course import (  # noqa: E402
+from polyfem.benchmarks.course import (  # noqa: E402
     TABLES, condition_numbers, own_family_rates, own_rates_markdown, own_volume_rates, reproduce, write_report)
 
 

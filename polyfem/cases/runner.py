@@ -1,10 +1,11 @@
-"""Running cases: YAML -> problem, meshes (levels), element -> solves -> Result (+ files)."""
+"""Running cases: YAML -> problem, meshes (levels), element -> solves -> Result.
+
+Writing the result's files is the reports' part (:func:`polyfem.report.write_outputs`;
+:func:`polyfem.run` does both)."""
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -12,92 +13,14 @@ import yaml
 
 from polyfem import expressions as ex
 from polyfem.cases.schema import Case, parse_case
-from polyfem.elements.base import get_element
+from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
-from polyfem.mesh.generate import FAMILIES, generate
+from polyfem.mesh.generate import FAMILIES, generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
-
-ERROR_KEYS = ("rmse", "l2", "h1", "max", "eig_rmse", "eig_max_rel")
-
-
-@dataclass
-class LevelResult:
-    """One mesh of a case: the solution at the DoFs and its errors and timings."""
-
-    label: str
-    mesh: object
-    n_dofs: int
-    h: float
-    u: np.ndarray
-    dof_positions: np.ndarray
-    errors: dict
-    timings: dict
-    exact: np.ndarray | None = None
-    solver: str = ""
-    vertex_dofs: np.ndarray | None = None
-    eigenvalues: list | None = None
-    analytic: list | None = None
-    analytic_kind: str | None = None
-    modes: np.ndarray | None = None
-
-    def to_dict(self) -> dict:
-        extra = {}
-        if self.eigenvalues is not None:
-            extra["eigenvalues"] = [float(v) for v in self.eigenvalues]
-            if self.analytic is not None:
-                extra["analytic_eigenvalues"] = [float(v) for v in self.analytic]
-        return extra | {
-            "label": self.label,
-            "n_vertices": int(self.mesh.n_vertices),
-            "n_cells": int(self.mesh.n_cells),
-            "n_dofs": int(self.n_dofs),
-            "h": float(self.h),
-            "errors": {k: float(v) for k, v in self.errors.items()},
-            "timings": {k: float(v) for k, v in self.timings.items()},
-            "solver": self.solver,
-        }
-
-
-@dataclass
-class Result:
-    """All levels of a case; ``rates(key)`` are the observed convergence orders in h."""
-
-    case: Case
-    name: str
-    levels: list[LevelResult] = field(default_factory=list)
-    outdir: Path | None = None
-    files: list[str] = field(default_factory=list)
-
-    def rates(self, key: str) -> list[float | None]:
-        out = [None]
-        for a, b in zip(self.levels[:-1], self.levels[1:]):
-            ea, eb = a.errors.get(key), b.errors.get(key)
-            if ea and eb and ea > 0 and eb > 0 and a.h != b.h and math.isfinite(ea) and math.isfinite(eb):
-                out.append(math.log(ea / eb) / math.log(a.h / b.h))
-            else:
-                out.append(None)
-        return out
-
-    def table(self, markdown: bool = False) -> str:
-        from polyfem.report.tables import convergence_table
-
-        return convergence_table(self, markdown=markdown)
-
-    def to_dict(self) -> dict:
-        keys = [k for k in ERROR_KEYS if any(k in lv.errors for lv in self.levels)]
-        return {
-            "name": self.name,
-            "problem": self.case.problem,
-            "element": self.case.element_name_params()[0],
-            "element_params": self.case.element_name_params()[1],
-            "case": self.case.model_dump(mode="json", by_alias=True, exclude_none=True),
-            "levels": [lv.to_dict() for lv in self.levels],
-            "rates": {k: self.rates(k) for k in keys},
-            "files": list(self.files),
-        }
-
+from polyfem.results import LevelResult, Result
+from polyfem.suggest import hint
 
 def load_case(case) -> tuple[Case, Path, str | None]:
     """A validated case and the folder its relative paths start from."""
@@ -158,12 +81,12 @@ def build_problem(case: Case):
     return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu, **common)
 
 
-def build_element(case: Case):
-    """The element object; YAML parameter names (e.g. ``lambda``) map to Python ones."""
+def build_element(case: Case) -> ElementSpec:
+    """The case's element (resolved per mesh); YAML parameter names (e.g. ``lambda``) map to
+    Python ones."""
     name, params = case.element_name_params()
     try:
-        cls = get_element(name).__class__
-        alias = {spec.yaml: key for key, spec in cls.parameters.items() if spec.yaml}
+        alias = {spec.yaml: key for key, spec in get_element(name).parameters.items() if spec.yaml}
         return get_element(name, **{alias.get(k, k): v for k, v in params.items()})
     except ElementError as exc:
         raise CaseError(f"element: {exc}") from None
@@ -173,8 +96,6 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     """(label, loader) per level of the case's mesh specification."""
     spec = case.mesh
     if spec.tetrahedralize is not None:
-        from polyfem.mesh.generate import tetrahedralize
-
         ts = spec.tetrahedralize
         if spec.file is not None:
             stem, surface = Path(spec.file).stem, (lambda p=base / spec.file: read_mesh(p))
@@ -190,8 +111,6 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
         return [(Path(f).stem, lambda p=base / f: read_mesh(p)) for f in spec.files]
     fam = spec.generate
     if fam not in FAMILIES:
-        from polyfem.suggest import hint
-
         raise CaseError(f"mesh.generate: unknown family {fam!r}{hint(fam, FAMILIES)} (available: {', '.join(FAMILIES)})")
     domain = FAMILIES[fam][0]
     if spec.domain is not None and spec.domain != domain:
@@ -202,8 +121,6 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
 def _generated(spec, level):
     fam = spec.generate
     if fam not in FAMILIES:
-        from polyfem.suggest import hint
-
         raise CaseError(f"mesh.generate: unknown family {fam!r}{hint(fam, FAMILIES)} (available: {', '.join(FAMILIES)})")
     opts = {k: getattr(spec, k) for k in ("jitter", "depth", "lloyd", "cap", "core", "perturb") if getattr(spec, k) is not None}
     return generate(fam, level, cells=spec.cells, n=spec.n, seed=spec.seed, **opts)
@@ -216,13 +133,14 @@ def run(case, outdir=None, progress=None) -> Result:
     ----------
     case : path, YAML text, dict or Case
     outdir : str or Path, optional
-        Where to write results.json, one .vtu per level and PNGs; defaults to the case's
-        ``output.dir`` (relative to the case file); without either, nothing is written.
+        Where the files of the result belong (see Returns).
     progress : callable(done, total, label), optional
 
     Returns
     -------
-    Result with ``levels`` (mesh, n_dofs, h, u, dof_positions, errors, timings).
+    Result with ``levels`` (mesh, n_dofs, h, u, dof_positions, errors, timings) and
+    ``outdir``: where its files belong (``outdir``, else the case's ``output.dir``
+    relative to the case file, else None). Nothing is written here.
     """
     c, base, source = load_case(case)
     name = c.name or (Path(source).stem if source else "case")
@@ -253,9 +171,5 @@ def run(case, outdir=None, progress=None) -> Result:
     if progress:
         progress(total, total, "done")
     out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())
-    if out is not None:
-        from polyfem.report import write_outputs
-
-        result.outdir = Path(out)
-        result.files = write_outputs(result, Path(out))
+    result.outdir = None if out is None else Path(out)
     return result

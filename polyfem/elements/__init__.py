@@ -1,6 +1,39 @@
-"""Element families behind one interface (:mod:`polyfem.elements.base`)."""
+"""Element families behind one interface (:mod:`polyfem.elements.base`).
 
-from polyfem.elements import aw11, degoes20, diamond, harmonic, p1, vr  # noqa: F401  (register the families)
-from polyfem.elements.base import ELEMENTS, Batch, DofLayout, Element, Param, available_elements, get_element, register
+One class per (method, mesh kind), registered under the method's user-facing name; a name
+picks its class by the mesh kind. The classes can also be used directly::
 
-__all__ = ["ELEMENTS", "Batch", "DofLayout", "Element", "Param", "available_elements", "get_element", "register"]
+    polyfem.stiffness(mesh, polyfem.elements.AW11(lam=0.5))
+
+==========  ================================  =====================================
+name        planar and surface meshes         volume meshes
+==========  ================================  =====================================
+p1          :class:`P1Triangles`              :class:`P1Tetrahedra`
+aw11        :class:`AW11`                     —
+degoes20    :class:`DeGoes20`                 —
+vr          :class:`VirtualRefinementPolygon` :class:`VirtualRefinementPolyhedron`
+diamond     :class:`DiamondPolygon`           :class:`DiamondPolyhedron`
+harmonic    :class:`HarmonicPolygon`          :class:`HarmonicPolyhedron`
+==========  ================================  =====================================
+"""
+
+from polyfem.elements.aw11 import AW11
+from polyfem.elements.base import (MESH_KINDS, OPERATORS, REGISTRY, AssembledElement, DofLayout, Element, ElementSpec,
+                                   Param, available_elements, element_classes, get_element, kinds_of, register)
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.degoes20 import DeGoes20
+from polyfem.elements.diamond_polygon import DiamondPolygon
+from polyfem.elements.diamond_polyhedron import DiamondPolyhedron
+from polyfem.elements.harmonic_polygon import HarmonicPolygon
+from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
+from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
+from polyfem.elements.vr_polygon import VirtualRefinementPolygon
+from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
+
+__all__ = [
+    "AW11", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
+    "P1Tetrahedra", "P1Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron",
+    "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
+    "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",
+    "available_elements", "element_classes", "get_element", "kinds_of", "register",
+]

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Batch, Element, Param, register
-from polyfem.elements.polygon import (add_cyclic_laplacian, centred_corners, diagonal_polygon_mass, nxt, prv,
-                                      signed_squares, vector_area_cm)
+from polyfem.elements.base import Element, Param, register
+from polyfem.elements.batches import BlockBatch, DiagonalBatch
+from polyfem.elements.polygon import (add_cyclic_laplacian, centred_corners, diagonal_polygon_mass, nxt, polygon_areas,
+                                      prv, signed_squares, vector_area_cm)
 
 
 def aw11_blocks(x: np.ndarray, lam: float):
@@ -50,7 +51,8 @@ def aw11_blocks(x: np.ndarray, lam: float):
 
 @register
 class AW11(Element):
-    """Alexa–Wardetzky polygon Laplacian: stiffness and its diagonal polygon mass."""
+    """Alexa–Wardetzky polygon Laplacian on planar and surface meshes: stiffness and its
+    diagonal polygon mass."""
 
     name = "aw11"
     kinds = ("planar", "surface")
@@ -58,15 +60,18 @@ class AW11(Element):
     parameters = {"lam": Param(float, 1.0, "stabilization weight λ ≥ 0", yaml="lambda", minimum=0.0)}
     paper = "Alexa & Wardetzky 2011, Discrete Laplacians on general polygonal meshes"
 
-    def local(self, mesh):
-        out = []
-        for k, (rows, block) in mesh.faces.groups().items():
-            K, area = aw11_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
-            lumped = diagonal_polygon_mass(area, k)
-            out.append(Batch(dofs=block, cells=rows, stiffness=K,
-                             mass=lumped[:, :, None] * np.eye(k), lumped=lumped))
-        return out
+    def _blocks(self, mesh):
+        """[(rows, block, K (m, k, k), area (m,))] per face degree."""
+        return [(rows, block) + aw11_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
+                for k, (rows, block) in mesh.faces.groups().items()]
 
     def local_stiffness(self, mesh):
-        return [Batch(dofs=block, cells=rows, stiffness=aw11_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])[0])
+        return [BlockBatch(block, rows, K) for rows, block, K, _ in self._blocks(mesh)]
+
+    def local_lumped_mass(self, mesh):
+        return [DiagonalBatch(block, rows, diagonal_polygon_mass(polygon_areas(np.take(mesh.points, block, axis=0)), k))
                 for k, (rows, block) in mesh.faces.groups().items()]
+
+    def local_mass(self, mesh):
+        # the method defines no consistent mass: its diagonal polygon mass is the mass
+        return [BlockBatch(b.dofs, b.cells, b.diagonal[:, :, None] * np.eye(b.k)) for b in self.lumped_batches(mesh)]

@@ -1,15 +1,30 @@
-"""The element interface shared by every element family, and the element registry.
+"""The element interface, the typed hooks a family implements, and the registry.
 
-An element family turns a mesh into **batches**: groups of cells with the same number of
-local DoFs, each holding stacked arrays. The shared assembler (:mod:`polyfem.assembly`)
-derives every global operator from them, so a family only describes its local basis:
+A family is one class per (method, mesh kind) — e.g. ``VirtualRefinementPolygon`` for
+planar and surface meshes and ``VirtualRefinementPolyhedron`` for volume meshes — both
+registered under the user-facing name ``"vr"``; :func:`get_element` picks the class by the
+mesh kind. A class describes its local basis through hooks that return typed records
+(:mod:`polyfem.elements.batches`), and the shared assembler (:mod:`polyfem.assembly`)
+derives every global operator from them:
 
-- ``grad`` (m, q, d, k) gradients of the k local basis functions at q quadrature points
-  and ``weights`` (m, q): then K = Gᵀ W G, the gradient operator and elasticity follow;
-- ``values`` (m, r, k) at ``vpoints`` with ``vweights``: consistent mass, ∫ f φ, L2 errors;
-- or, for methods defined directly by an inner product (e.g. AW11), local ``stiffness``
-  and ``mass`` blocks (m, k, k). A family may give closed-form blocks next to ``grad``
-  for speed; they must agree.
+==========================  =============================================================
+hook                        returns
+==========================  =============================================================
+``local_gradients(mesh)``   [GradientBatch]: K = Gᵀ W G, the gradient operator, elasticity
+``local_values(mesh)``      [ValueBatch]: consistent mass, ∫ f φ, L2 and H1 errors
+``local_stiffness(mesh)``   [BlockBatch] closed-form stiffness blocks, or None (from the
+                            gradients)
+``local_mass(mesh)``        [BlockBatch] closed-form mass blocks, or None (from the values)
+``local_lumped_mass(mesh)`` [DiagonalBatch] or [BlockBatch] (a lumped mass that is not
+                            diagonal), or None (row sums of the consistent mass)
+``local_facets(mesh)``      [FacetBatch] boundary quadrature for Neumann data (default: a
+                            linear trace between vertex DoFs)
+``dof_layout(mesh)``        :class:`DofLayout` (default: one DoF per vertex)
+==========================  =============================================================
+
+Families that build global operators directly (the condensed polyhedral routes) derive
+from :class:`AssembledElement` and implement its ``global_*`` hooks instead. Every hook
+result is cached per mesh and parameter set (:mod:`polyfem.mesh.cache`).
 
 Sign convention: stiffness is symmetric positive semi-definite, K_ij = ∫ ∇φi·∇φj; the
 discrete Laplacian is −M⁻¹K.
@@ -17,50 +32,20 @@ discrete Laplacian is −M⁻¹K.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.facets import linear_facet_batches
 from polyfem.errors import ElementError
+from polyfem.mesh.cache import cached
+from polyfem.sparse import elasticity_from_gradient
 from polyfem.suggest import hint
 
 OPERATORS = ("stiffness", "mass", "gradient", "elasticity")
 MESH_KINDS = ("planar", "surface", "volume")
-
-
-@dataclass
-class Batch:
-    """Local data of ``m`` cells with ``k`` local DoFs each (see the module docstring).
-
-    Shapes: ``dofs`` (m, k); ``cells`` (m,) element indices; ``weights`` (m, q);
-    ``points`` (m, q, D); ``grad`` (m, q, d, k) with d the ambient dimension; ``vweights``
-    (m, r); ``vpoints`` (m, r, D); ``values`` (m, r, k); ``stiffness``/``mass`` (m, k, k);
-    ``lumped`` (m, k) a family-specific diagonal mass (default: row sums of ``mass``).
-    """
-
-    dofs: np.ndarray
-    cells: np.ndarray
-    weights: np.ndarray | None = None
-    points: np.ndarray | None = None
-    grad: np.ndarray | None = None
-    vweights: np.ndarray | None = None
-    vpoints: np.ndarray | None = None
-    values: np.ndarray | None = None
-    stiffness: np.ndarray | None = None
-    mass: np.ndarray | None = None
-    lumped: np.ndarray | None = None
-    vgrad: np.ndarray | None = None  # (m, r, d, k) gradients at the value points (H1 errors)
-    normals: np.ndarray | None = None  # (m, r, D) outward unit normals (boundary facet batches)
-
-    @property
-    def m(self) -> int:
-        return self.dofs.shape[0]
-
-    @property
-    def k(self) -> int:
-        return self.dofs.shape[1]
 
 
 @dataclass
@@ -118,15 +103,13 @@ class Param:
     minimum: float | None = None  # for numbers: the smallest value allowed
 
 
-_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
 class Element:
-    """Base class of the element families.
+    """Base class of the element families (one subclass per method and mesh kind).
 
-    Subclasses set ``name``, ``kinds`` (supported mesh kinds), ``operators``,
-    ``parameters`` and ``paper``, and implement :meth:`local` (and :meth:`dof_layout`
-    when DoFs are not the mesh vertices).
+    Class attributes: ``name`` (the user-facing name, shared by the classes of one method),
+    ``kinds`` (the mesh kinds the class handles), ``operators``, ``parameters``
+    ({python name: :class:`Param`}) and ``paper``. Subclasses implement the ``local_*``
+    hooks of the module docstring that their method provides.
     """
 
     name: ClassVar[str] = ""
@@ -139,142 +122,261 @@ class Element:
         unknown = [p for p in params if p not in self.parameters]
         if unknown:
             raise ElementError(_unknown_param_message(self.name, unknown[0], self.parameters))
-        self.params = {}
-        for key, spec in self.parameters.items():
-            value = params.get(key, spec.default)
-            if spec.choices is not None and value not in spec.choices:
-                raise ElementError(f"element {self.name!r}: {key} must be one of {list(spec.choices)}, got {value!r}")
-            if spec.kind is int:
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                    raise ElementError(f"element {self.name!r}: {key} must be a positive integer, got {value!r}")
-                value = int(value)
-            if spec.kind is float:
-                try:
-                    value = float(value)
-                except (TypeError, ValueError):
-                    raise ElementError(f"element {self.name!r}: {key} must be a number, got {value!r}") from None
-                if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum):
-                    bound = f" >= {spec.minimum:g}" if spec.minimum is not None else ""
-                    raise ElementError(f"element {self.name!r}: {key} must be a finite number{bound}, got {value!r}")
-            self.params[key] = value
+        # a name with one class per mesh kind says which class refused a value
+        label = repr(self.name) + (f" on {', '.join(self.kinds)} meshes" if len(element_classes(self.name)) > 1 else "")
+        self.params = {key: _checked(label, key, spec, params.get(key, spec.default))
+                       for key, spec in self.parameters.items()}
 
     @property
     def key(self) -> tuple:
-        return (self.name, tuple(sorted(self.params.items())))
+        """Identifies the class and its parameters (cache key)."""
+        return (type(self).__name__, tuple(sorted(self.params.items())))
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
         return f"{type(self).__name__}({args})"
 
-    # -- to implement -------------------------------------------------------------------
-    def local(self, mesh) -> list[Batch]:  # pragma: no cover - abstract
-        raise NotImplementedError
+    # -- hooks to implement (see the module docstring) ---------------------------------
+    def local_gradients(self, mesh) -> list[GradientBatch]:
+        """Basis gradients at quadrature points, one record per group of cells."""
+        return []
+
+    def local_values(self, mesh) -> list[ValueBatch]:
+        """Basis values at quadrature points, one record per group of cells."""
+        return []
+
+    def local_stiffness(self, mesh) -> list[BlockBatch] | None:
+        """Closed-form stiffness blocks; None: Σ_q w_q ∇φi·∇φj of :meth:`local_gradients`."""
+        return None
+
+    def local_mass(self, mesh) -> list[BlockBatch] | None:
+        """Closed-form mass blocks; None: Σ_r w_r φi φj of :meth:`local_values`."""
+        return None
+
+    def local_lumped_mass(self, mesh) -> list[DiagonalBatch] | list[BlockBatch] | None:
+        """The family's own lumped mass; None: the row-lumped consistent mass."""
+        return None
+
+    def local_facets(self, mesh) -> list[FacetBatch]:
+        """Value quadrature on the boundary facets (Neumann data).
+
+        Default: the trace is linear along every boundary edge between vertex DoFs (true
+        for linear elements); polygonal boundary faces of volume meshes are split into a fan
+        about their vertex mean, whose value is the mean of the corner values."""
+        return linear_facet_batches(mesh, self.layout(mesh))
 
     def dof_layout(self, mesh) -> DofLayout:
         return DofLayout.vertices(mesh)
 
-    # -- shared -------------------------------------------------------------------------
-    def check(self, mesh, operator: str):
+    # -- cached accessors used by the assembler ------------------------------------------
+    def _memo(self, mesh, what: str, build):
+        return cached(mesh, ("element", self.key, what), lambda: build(mesh))
+
+    def gradient_batches(self, mesh) -> list[GradientBatch]:
+        return self._memo(mesh, "gradients", self.local_gradients)
+
+    def value_batches(self, mesh) -> list[ValueBatch]:
+        return self._memo(mesh, "values", self.local_values)
+
+    def stiffness_batches(self, mesh) -> list[BlockBatch] | None:
+        return self._memo(mesh, "stiffness", self.local_stiffness)
+
+    def mass_batches(self, mesh) -> list[BlockBatch] | None:
+        return self._memo(mesh, "mass", self.local_mass)
+
+    def lumped_batches(self, mesh) -> list[DiagonalBatch] | list[BlockBatch] | None:
+        return self._memo(mesh, "lumped", self.local_lumped_mass)
+
+    def boundary_batches(self, mesh) -> list[FacetBatch]:
+        return self._memo(mesh, "facets", self.local_facets)
+
+    def layout(self, mesh) -> DofLayout:
+        return self._memo(mesh, "layout", self.dof_layout)
+
+    # -- checks --------------------------------------------------------------------------
+    def check(self, mesh, operator: str | None = None):
         """Refuse an unsupported mesh kind or operator with a message listing what works."""
         if mesh.kind not in self.kinds:
+            other = REGISTRY.get(self.name, {}).get(mesh.kind)
             raise ElementError(
-                f"element {self.name!r} does not support {mesh.kind} meshes (it supports: {', '.join(self.kinds)})"
-            )
-        if operator not in self.operators:
-            others = [e.name for e in ELEMENTS.values() if operator in e.operators and mesh.kind in e.kinds]
+                f"{type(self).__name__} ({self.name!r}) handles {', '.join(self.kinds)} meshes, not {mesh.kind} ones"
+                + (f"; use {other.__name__} or the name {self.name!r}" if other is not None
+                   else f" (element {self.name!r} supports: {', '.join(kinds_of(self.name))})"))
+        if operator is not None and operator not in self.operators:
+            others = sorted(n for n, by_kind in REGISTRY.items()
+                            if mesh.kind in by_kind and operator in by_kind[mesh.kind].operators)
             raise ElementError(
                 f"element {self.name!r} provides {', '.join(self.operators)} but not {operator}"
                 + (f"; elements with {operator} on {mesh.kind} meshes: {', '.join(others)}" if others else "")
             )
 
-    def batches(self, mesh) -> list[Batch]:
-        """The local batches of ``mesh``, computed once per mesh and parameter set."""
-        per_mesh = _CACHE.setdefault(mesh, {})
-        if self.key not in per_mesh:
-            per_mesh[self.key] = self.local(mesh)
-        return per_mesh[self.key]
 
-    def stiffness_batches(self, mesh) -> list[Batch]:
-        """Batches with at least ``stiffness`` blocks (or grad + weights). Families with a
-        cheaper closed form for the stiffness alone override :meth:`local_stiffness`."""
-        per_mesh = _CACHE.setdefault(mesh, {})
-        if self.key in per_mesh:
-            return per_mesh[self.key]
-        k = ("stiffness",) + self.key
-        if k not in per_mesh:
-            fast = self.local_stiffness(mesh)
-            per_mesh[k] = fast if fast is not None else self.batches(mesh)
-        return per_mesh[k]
+class AssembledElement(Element):
+    """A family that builds its global operators directly (sparse products, cell-by-cell
+    condensation) instead of handing local batches to the assembler.
 
-    def elasticity_matrix(self, mesh, lmbda: float, mu: float):
-        """The assembled elasticity matrix (DoFs interleaved) where the family has a direct
-        route (hook); None: built from the gradient or the batches."""
-        return None
+    Implement :meth:`global_stiffness`, :meth:`global_mass` and :meth:`global_gradient`;
+    :meth:`global_elasticity` defaults to the form of the gradient operator and
+    :meth:`mass_norms` to the assembled mass. ``local_values`` and ``local_facets`` may
+    still be given (loads ∫ f φ, Neumann data).
+    """
 
-    def mass_norms(self, mesh, U: np.ndarray) -> np.ndarray | None:
-        """(c,) uᵀ M u of every column of U (n, c) with the consistent mass, without assembling
-        M (hook for the error norms of large meshes); None: assemble M instead."""
-        return None
+    def global_stiffness(self, mesh):  # pragma: no cover - abstract
+        """(n, n) CSR stiffness."""
+        raise NotImplementedError
 
-    def global_matrix(self, mesh, operator: str, lumped: bool = False):
-        """Optional: a family that assembles an operator globally (sparse products, e.g. the
-        polyhedral diamond) returns it here; None means "use the batches"."""
-        return None
+    def global_mass(self, mesh, lumped: bool = False):  # pragma: no cover - abstract
+        """(n, n) CSR consistent mass, or the family's lumped mass."""
+        raise NotImplementedError
 
-    def local_stiffness(self, mesh) -> list[Batch] | None:
-        """Optional fast path: batches holding only ``dofs``, ``cells`` and ``stiffness``."""
-        return None
+    def global_gradient(self, mesh):  # pragma: no cover - abstract
+        """:class:`polyfem.sparse.GradientOperator` with K = Gᵀ W G."""
+        raise NotImplementedError
 
-    def layout(self, mesh) -> DofLayout:
-        per_mesh = _CACHE.setdefault(mesh, {})
-        k = ("layout",) + self.key
-        if k not in per_mesh:
-            per_mesh[k] = self.dof_layout(mesh)
-        return per_mesh[k]
+    def global_elasticity(self, mesh, lmbda: float, mu: float):
+        """(n·d, n·d) CSR elasticity, DoFs interleaved (default: from the gradient operator)."""
+        return elasticity_from_gradient(self.global_gradient(mesh), lmbda, mu)
 
-    def boundary_batches(self, mesh) -> list[Batch]:
-        """Value quadrature on the boundary facets (for Neumann data).
-
-        Default: the trace is linear along every boundary edge between vertex DoFs (true
-        for linear elements); polygonal boundary faces of volume meshes are split into a fan
-        about their vertex mean, whose value is the mean of the corner values. Families
-        with other traces override this.
-        """
-        from polyfem.elements.facets import linear_facet_batches
-
-        return linear_facet_batches(mesh, self.layout(mesh))
+    def mass_norms(self, mesh, U: np.ndarray) -> np.ndarray:
+        """(c,) uᵀ M u of every column of U (n, c) with the consistent mass."""
+        M = self.global_mass(mesh)
+        U = np.asarray(U).reshape(M.shape[0], -1)
+        return np.einsum("nc,nc->c", U, M @ U)
 
 
-ELEMENTS: dict[str, type[Element]] = {}
+# -- registry: user-facing name -> {mesh kind: class} ------------------------------------
+REGISTRY: dict[str, dict[str, type[Element]]] = {}
 
 
 def register(cls: type[Element]) -> type[Element]:
-    """Class decorator adding an element family to the registry under ``cls.name``."""
-    ELEMENTS[cls.name] = cls
+    """Class decorator adding an element class under ``cls.name`` for each of its ``kinds``."""
+    by_kind = REGISTRY.setdefault(cls.name, {})
+    for kind in cls.kinds:
+        by_kind[kind] = cls
     return cls
 
 
 def available_elements() -> list[str]:
-    return sorted(ELEMENTS)
+    """The registered user-facing names."""
+    return sorted(REGISTRY)
 
 
-def get_element(element, **params) -> Element:
-    """An element object from a registered name (plus parameters) or an element object."""
+def kinds_of(name: str) -> list[str]:
+    """The mesh kinds for which ``name`` has a class."""
+    return [k for k in MESH_KINDS if k in REGISTRY.get(name, {})]
+
+
+def element_classes(name: str) -> list[type[Element]]:
+    """The distinct classes registered under ``name`` (in mesh-kind order)."""
+    out = []
+    for k in kinds_of(name):
+        if REGISTRY[name][k] not in out:
+            out.append(REGISTRY[name][k])
+    return out
+
+
+class ElementSpec:
+    """A user-facing element name with parameters, resolved to a class per mesh.
+
+    Built by :func:`get_element` without a mesh: the parameters are checked against every
+    class of the name (at least one must accept them); :meth:`on` gives the element object
+    for a mesh, whose class may still refuse a value that only another kind allows.
+    """
+
+    def __init__(self, name: str, **params):
+        classes = element_classes(name)
+        errors = []
+        for cls in classes:
+            try:
+                cls(**params)
+                break
+            except ElementError as exc:
+                errors.append(exc)
+        else:
+            raise errors[0]
+        self.name, self.params = name, dict(params)
+
+    def on(self, mesh) -> Element:
+        cls = REGISTRY[self.name].get(mesh.kind)
+        if cls is None:
+            raise ElementError(f"element {self.name!r} does not support {mesh.kind} meshes "
+                               f"(it supports: {', '.join(kinds_of(self.name))})")
+        return cls(**self.params)
+
+    @property
+    def parameters(self) -> dict[str, Param]:
+        """The parameters of every class of the name."""
+        out = {}
+        for cls in element_classes(self.name):
+            out.update(cls.parameters)
+        return out
+
+    def layout(self, mesh) -> DofLayout:
+        return self.on(mesh).layout(mesh)
+
+    def __repr__(self) -> str:
+        args = "".join(f", {k}={v!r}" for k, v in self.params.items())
+        return f"ElementSpec({self.name!r}{args})"
+
+
+def get_element(element, mesh=None, **params):
+    """An element from a registered name (plus parameters), a class or an element object.
+
+    Parameters
+    ----------
+    element : str, Element, Element subclass or ElementSpec
+    mesh : Mesh, optional
+        Picks the class of a name by ``mesh.kind`` and checks an object against it.
+    **params
+        Element parameters (Python names, e.g. ``lam=0.5``).
+
+    Returns
+    -------
+    Element, or without a mesh for a name an :class:`ElementSpec` (resolved per mesh).
+    """
+    if isinstance(element, ElementSpec):
+        element, params = element.name, {**element.params, **params}
     if isinstance(element, Element):
         if params:
-            return type(element)(**{**element.params, **params})
+            element = type(element)(**{**element.params, **params})
+        if mesh is not None:
+            element.check(mesh)
         return element
     if isinstance(element, type) and issubclass(element, Element):
-        return element(**params)
+        el = element(**params)
+        if mesh is not None:
+            el.check(mesh)
+        return el
     if not isinstance(element, str):
         raise ElementError(f"element must be a name or an Element, got {type(element).__name__}")
-    if element not in ELEMENTS:
-        raise ElementError(f"unknown element {element!r}{hint(element, ELEMENTS)} (available: {', '.join(available_elements())})")
-    return ELEMENTS[element](**params)
+    if element not in REGISTRY:
+        raise ElementError(f"unknown element {element!r}{hint(element, REGISTRY)} "
+                           f"(available: {', '.join(available_elements())})")
+    spec = ElementSpec(element, **params)
+    return spec if mesh is None else spec.on(mesh)
+
+
+def _checked(label: str, key: str, spec: Param, value):
+    """A parameter value converted to its type, or a one-line ElementError naming the
+    element (``label``) and the parameter."""
+    if spec.choices is not None and value not in spec.choices:
+        raise ElementError(f"element {label}: {key} must be one of {list(spec.choices)}, got {value!r}")
+    if spec.kind is int:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ElementError(f"element {label}: {key} must be a positive integer, got {value!r}")
+        return int(value)
+    if spec.kind is float:
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ElementError(f"element {label}: {key} must be a number, got {value!r}") from None
+        if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum):
+            bound = f" >= {spec.minimum:g}" if spec.minimum is not None else ""
+            raise ElementError(f"element {label}: {key} must be a finite number{bound}, got {value!r}")
+    return value
 
 
 def _unknown_param_message(name, key, parameters):
     names = list(parameters)
     avail = ", ".join(names) if names else "none"
     return f"element {name!r} has no parameter {key!r}{hint(key, names)} (its parameters: {avail})"
-

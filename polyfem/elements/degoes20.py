@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Batch, Element, Param, register
-from polyfem.elements.polygon import (add_cyclic_laplacian, centred_corners, diagonal_polygon_mass, nxt, prv,
-                                      signed_squares, vector_area_cm)
+from polyfem.elements.base import Element, Param, register
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch
+from polyfem.elements.polygon import (add_cyclic_laplacian, centred_corners, diagonal_polygon_mass, nxt, polygon_areas,
+                                      prv, signed_squares, vector_area_cm)
 
 
 def degoes_blocks(x: np.ndarray, lam: float):
@@ -69,7 +70,8 @@ def degoes_blocks(x: np.ndarray, lam: float):
 
 @register
 class DeGoes20(Element):
-    """de Goes et al. polygon Laplacian: stiffness, per-face gradient, polygon mass."""
+    """de Goes et al. polygon Laplacian on planar and surface meshes: stiffness, per-face
+    gradient, polygon mass."""
 
     name = "degoes20"
     kinds = ("planar", "surface")
@@ -77,17 +79,24 @@ class DeGoes20(Element):
     parameters = {"lam": Param(float, 1.0, "stabilization weight λ ≥ 0", yaml="lambda", minimum=0.0)}
     paper = "de Goes, Butts & Desbrun 2020, Discrete differential operators on polygonal meshes"
 
-    def local(self, mesh):
-        out = []
-        d = mesh.dim
-        for k, (rows, block) in mesh.faces.groups().items():
-            K, G, area, c = degoes_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
-            lumped = diagonal_polygon_mass(area, k)
-            out.append(Batch(dofs=block, cells=rows, stiffness=K, weights=area[:, None],
-                             points=c[:, None, :d], grad=G[:, None, :d, :],
-                             mass=lumped[:, :, None] * np.eye(k), lumped=lumped))
-        return out
+    def _blocks(self, mesh):
+        """[(rows, block, K, G, area, centroid)] per face degree (:func:`degoes_blocks`)."""
+        return self._memo(mesh, "blocks", lambda mesh: [
+            (rows, block) + degoes_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])
+            for k, (rows, block) in mesh.faces.groups().items()])
 
     def local_stiffness(self, mesh):
-        return [Batch(dofs=block, cells=rows, stiffness=degoes_blocks(np.take(mesh.points, block, axis=0), self.params["lam"])[0])
+        return [BlockBatch(block, rows, K) for rows, block, K, _, _, _ in self._blocks(mesh)]
+
+    def local_gradients(self, mesh):
+        d = mesh.dim
+        return [GradientBatch(block, rows, grad=G[:, None, :d, :], weights=area[:, None], points=c[:, None, :d])
+                for rows, block, _, G, area, c in self._blocks(mesh)]
+
+    def local_lumped_mass(self, mesh):
+        return [DiagonalBatch(block, rows, diagonal_polygon_mass(polygon_areas(np.take(mesh.points, block, axis=0)), k))
                 for k, (rows, block) in mesh.faces.groups().items()]
+
+    def local_mass(self, mesh):
+        # the method defines no consistent mass: its diagonal polygon mass is the mass
+        return [BlockBatch(b.dofs, b.cells, b.diagonal[:, :, None] * np.eye(b.k)) for b in self.lumped_batches(mesh)]

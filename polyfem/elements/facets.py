@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Batch
+from polyfem.elements.batches import FacetBatch
 
 _G2 = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])  # 2-point Gauss on [0, 1]
 
 
-def linear_facet_batches(mesh, layout, centre_weights=None) -> list[Batch]:
-    """Boundary facets as batches of value quadrature: ``values`` (m, r, k), ``vweights``,
-    ``vpoints`` and outward unit ``normals`` (conormals on surfaces).
+def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
+    """Boundary facets as :class:`FacetBatch` records: ``values`` (m, r, k), ``weights``,
+    ``points`` and outward unit ``normals`` (conormals on surfaces).
 
     Polygonal boundary faces of volume meshes are split into the fan about the point
     c = Σ w_i x_i whose value is Σ w_i u_i: ``centre_weights`` (aligned with
@@ -37,10 +37,10 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[Batch]:
             n /= np.linalg.norm(n, axis=1, keepdims=True)
         values = np.stack([1 - _G2, _G2], axis=1)  # (r=2, k=2)
         pts = p[a][:, None, :] * values[None, :, 0, None] + p[b][:, None, :] * values[None, :, 1, None]
-        return [Batch(
-            dofs=np.stack([vdof[a], vdof[b]], 1), cells=f.row_of[on],
-            vweights=np.repeat(length[:, None] / 2, 2, axis=1), vpoints=pts,
+        return [FacetBatch(
+            np.stack([vdof[a], vdof[b]], 1), f.row_of[on],
             values=np.broadcast_to(values, (len(on), 2, 2)).copy(),
+            weights=np.repeat(length[:, None] / 2, 2, axis=1), points=pts,
             normals=np.repeat(n[:, None, :], 2, axis=1))]
     loops = mesh.boundary_face_loops
     out = []
@@ -65,9 +65,8 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[Batch]:
         cr = np.cross(x - c[:, None], x[:, nxt] - c[:, None])  # (m, k, 3), twice triangle areas
         area = np.linalg.norm(cr, axis=2) / 2
         nrm = cr / np.maximum(2 * area, 1e-300)[..., None]
-        out.append(Batch(
-            dofs=vdof[block], cells=bf[rows],
-            vweights=np.repeat(area / 3, 3, axis=1), vpoints=pts,
-            values=bary,
+        out.append(FacetBatch(
+            vdof[block], bf[rows], values=bary,
+            weights=np.repeat(area / 3, 3, axis=1), points=pts,
             normals=np.repeat(nrm, 3, axis=1)))
     return out

@@ -29,31 +29,16 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from polyfem.elements.base import Batch
+from threadpoolctl import threadpool_limits
 
-# positive 14-point degree-5 rule on the reference tetrahedron (weights sum to 1)
-_A1, _A2, _B3 = 0.3108859192633006, 0.0927352503108912, 0.0455037041256496
-_W1, _W2, _W3 = 0.1126879257180162, 0.0734930431163619, 0.0425460207770812
+from polyfem.elements.base import Element, Param, register
+from polyfem.elements.batches import GradientBatch, ValueBatch
+from polyfem.elements.harmonic_polygon import HARMONIC_PARAMETERS, harmonic_local
+from polyfem.elements.quadrature import TET_GAUSS14_BARY as TET_BARY
+from polyfem.elements.quadrature import TET_GAUSS14_W as TET_W
+from polyfem.errors import ElementError
+from polyfem.mesh.mesh import unique_rows
 
-
-def _tet_rule():
-    pts, wts = [], []
-    for a, w in ((_A1, _W1), (_A2, _W2)):
-        for i in range(4):
-            p = np.full(4, a)
-            p[i] = 1 - 3 * a
-            pts.append(p)
-            wts.append(w)
-    for i in range(4):
-        for j in range(i + 1, 4):
-            p = np.full(4, 0.5 - _B3)
-            p[[i, j]] = _B3
-            pts.append(p)
-            wts.append(_W3)
-    return np.array(pts), np.array(wts)
-
-
-TET_BARY, TET_W = _tet_rule()
 RIDGE = 1e-7  # relative Tikhonov weight on the (unit-norm scaled) source columns
 
 
@@ -63,8 +48,6 @@ def _face_samples(mesh, params):
     Returns ``spts`` (S, 3) sample points, ``soff`` (nf+1,) sample offsets per face, and the
     values as flat entries: ``eoff`` (nf+1,) per face, ``evert`` global vertex, ``eval``
     value, ``esamp`` global sample index (face-major, then sample, then corner)."""
-    from polyfem.elements.harmonic import harmonic_local
-
     faces = mesh.faces
     q_of = 6 * faces.lengths  # one degree-4 triangle rule per fan triangle (no subdivision)
     soff = np.concatenate([[0], np.cumsum(q_of)])
@@ -113,8 +96,6 @@ class _Flat:
     """Flat, cell-owned arrays of probes, sources and quadrature points of a volume mesh."""
 
     def __init__(self, mesh, params):
-        from polyfem.mesh.mesh import unique_rows
-
         X = mesh.points
         nv = mesh.n_vertices
         nc = mesh.n_cells
@@ -219,7 +200,7 @@ class _Owned:
         return self.order[_ranges(self.start[cells], c)], np.repeat(np.arange(len(cells)), c)
 
 
-def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int) -> Batch:
+def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int):
     """Fit the basis of ``cells`` (all with k vertices) and evaluate it at their quadrature points."""
     m = len(cells)
     c0, R = fl.centre[cells], fl.radius[cells]
@@ -297,12 +278,13 @@ def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int) -> Batch:
     grad = ICs.reshape(m, -1, 3, k) - Q[..., None] * IC[:, :, None, :] + lin[:, None]
     grad /= R[:, None, None, None]
     pts = c0[:, None] + R[:, None, None] * Q
-    return Batch(dofs=dofs, cells=cells, weights=W, points=pts, grad=grad,
-                 vweights=W, vpoints=pts, values=vals, vgrad=grad)
+    return dofs, cells, pts, W, vals, grad
 
 
-def harmonic_volume_batches(mesh, params, chunk_entries: int = 1_000_000) -> list[Batch]:
-    """Quadrature batches of the polyhedral harmonic basis, one per vertex count (chunked)."""
+def harmonic_volume_basis(mesh, params, chunk_entries: int = 1_000_000) -> list[tuple]:
+    """The polyhedral harmonic basis at the quadrature points: per chunk of cells of one
+    vertex count, (dofs (m, k), cells (m,), points (m, q, 3), weights (m, q), values
+    (m, q, k), gradients (m, q, 3, k))."""
     fl = _Flat(mesh, params)
     nq = np.bincount(fl.q_cell, minlength=mesh.n_cells)
     ns = np.bincount(fl.s_cell, minlength=mesh.n_cells)
@@ -316,8 +298,38 @@ def harmonic_volume_batches(mesh, params, chunk_entries: int = 1_000_000) -> lis
     workers = min(len(jobs), os.cpu_count() or 1)
     if workers <= 1:
         return [_fit(fl, mesh, c, k) for c, k in jobs]
-    from threadpoolctl import threadpool_limits
-
-    # one BLAS thread per worker: the per-cell matrices are small, oversubscription costs 2x
+    # one BLAS thread per worker: the per-cell matrices are small (oversubscription is slower)
     with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
         return list(pool.map(lambda job: _fit(fl, mesh, *job), jobs))
+
+
+@register
+class HarmonicPolyhedron(Element):
+    """Harmonic basis functions on polyhedra (fitted to the faces' 2D harmonic bases): all
+    operators."""
+
+    name = "harmonic"
+    kinds = ("volume",)
+    parameters = {
+        **HARMONIC_PARAMETERS,
+        "subdivisions": Param(int, 2, "polygon quadrature only (the cells are integrated on tetrahedra)"),
+        "quadrature": Param(str, "subdivided", "polygon quadrature only (the cells are integrated on tetrahedra)",
+                            choices=("subdivided", "area_fan")),
+        "cell_offset": Param(float, 0.5, "distance of the sources from the cell boundary (cell radius = 1)"),
+    }
+    paper = "Martin, Kaufmann, Botsch, Wicke & Gross 2008, Polyhedral finite elements using harmonic basis functions"
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        if self.params["quadrature"] != "subdivided":
+            raise ElementError("element 'harmonic': quadrature: area_fan is a polygon quadrature; on volume "
+                               "meshes the cells are integrated on tetrahedra (leave quadrature: subdivided)")
+
+    def _basis(self, mesh):
+        return self._memo(mesh, "basis", lambda mesh: harmonic_volume_basis(mesh, self.params))
+
+    def local_gradients(self, mesh):
+        return [GradientBatch(b, r, grad=grad, weights=w, points=pts) for b, r, pts, w, vals, grad in self._basis(mesh)]
+
+    def local_values(self, mesh):
+        return [ValueBatch(b, r, values=vals, weights=w, points=pts, grad=grad) for b, r, pts, w, vals, grad in self._basis(mesh)]

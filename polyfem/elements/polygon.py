@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-VIRTUAL_VERTEX = ("area", "centroid", "trace")
+from polyfem.elements.simplex import triangle_gradients
+
 # eigenvalue cut (relative) of the 3x3 pseudo-inverse in min_norm_affine_weights: it drops the
 # normal of a face that is planar to round-off (eigenvalue ~1e-32) and keeps that of a face
 # stored with 6-7 digits (~1e-14), as the reference's complete orthogonal decomposition does;
@@ -19,34 +20,14 @@ PINV_RTOL = 1e-15
 
 
 # polygons per chunk of the corner-major kernels: their (k, CHUNK) temporaries stay in the
-# cache and are reused by the allocator instead of touching fresh pages (vr on quad_5 and
-# voronoi_5: 25-30 % faster than whole-group arrays; 2048-8192 measure alike)
+# cache and are reused by the allocator instead of touching fresh pages (scripts/
+# bench_operators.py measures 2048-8192 alike)
 CHUNK = 4096
 
 
 def chunks(m: int, size: int = CHUNK):
     """Slices covering range(m) in pieces of ``size``."""
     return [slice(s, min(s + size, m)) for s in range(0, m, size)] if m else []
-
-
-def virtual_vertex_param():
-    from polyfem.elements.base import Param
-
-    return Param(str, "area", "virtual vertex: area | centroid | trace", choices=VIRTUAL_VERTEX)
-
-
-def mesh_virtual_weights(mesh, method: str, corners: dict | None = None) -> dict:
-    """{degree: (m, k) weights} of every face group of ``mesh``, computed once per mesh
-    (the trace minimizer is an iteration: vr and diamond, stiffness and mass share it).
-    ``corners``: the groups' (m, k, D) corner coordinates when the caller has them."""
-    from polyfem.elements.base import _CACHE
-
-    per_mesh = _CACHE.setdefault(mesh, {})
-    key = ("virtual_vertex", method)
-    if key not in per_mesh:
-        per_mesh[key] = {k: virtual_vertex_weights(np.take(mesh.points, block, axis=0) if corners is None else corners[k], method)
-                         for k, (rows, block) in mesh.faces.groups().items()}
-    return per_mesh[key]
 
 
 def as3d(x: np.ndarray) -> np.ndarray:
@@ -91,7 +72,7 @@ def corner_major(x: np.ndarray) -> list[np.ndarray]:
     """(m, k, D) corners -> D contiguous (k, m) arrays, one per coordinate.
 
     The polygon kernels work corner-major: numpy reduces and shifts (k, m) arrays along the
-    short axis 0 with whole-row operations, 10-20x faster than along axis 1 of (m, k)."""
+    short axis 0 with whole-row operations, much faster than along axis 1 of (m, k)."""
     return [np.ascontiguousarray(x[:, :, c].T) for c in range(x.shape[2])]
 
 
@@ -178,6 +159,12 @@ def vector_area_cm(cs: list[np.ndarray]):
     return [0.5 * (y * z1 - z * y1).sum(0), 0.5 * (z * x1 - x * z1).sum(0), 0.5 * (x * y1 - y * x1).sum(0)]
 
 
+def polygon_areas(x: np.ndarray) -> np.ndarray:
+    """(m,) |a_f| of polygons ``x`` (m, k, D), a_f the vector area (non-planar polygons too)."""
+    a = vector_area_cm(centred_corners(x)[0])
+    return np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+
+
 def _area_minimizer_weights_2d(x: np.ndarray) -> np.ndarray:
     """The planar case in closed form: the fan areas are ½(c_i + r_i·p) with
     r_i = (−e_y, e_x); (Σ r rᵀ) p = −Σ r c is 2x2, and with centred corners A Aᵀ of the
@@ -241,8 +228,6 @@ def fan_gradients(x: np.ndarray, w: np.ndarray):
     Returns ``grad`` (m, k, D, k): gradient on fan triangle i of corner basis j; ``area``
     (m, k) fan triangle areas; ``p`` (m, D) virtual vertices.
     """
-    from polyfem.elements.p1 import triangle_gradients
-
     m, k, d = x.shape
     p = np.einsum("mk,mkd->md", w, x)
     tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(p[:, None, :], x.shape)], axis=2)  # (m, k, 3, D)
@@ -291,16 +276,3 @@ def ambient(v3: np.ndarray, dim: int) -> np.ndarray:
 def diagonal_polygon_mass(area: np.ndarray, k: int) -> np.ndarray:
     """(m, k) the diagonal polygon mass of AW11/dGBD20: each corner gets |a_f| / k."""
     return np.repeat(area[:, None] / k, k, axis=1)
-
-
-def virtual_vertex_weights(x: np.ndarray, method: str) -> np.ndarray:
-    """(m, k) affine weights of the virtual vertices of polygons ``x`` (m, k, D)."""
-    if method == "area":
-        return area_minimizer_weights(x)
-    if method == "centroid":
-        return centroid_weights(x)
-    if method == "trace":
-        from polyfem.elements.trace import trace_minimizer_weights
-
-        return trace_minimizer_weights(x)
-    raise ValueError(f"unknown virtual_vertex {method!r}; choose one of {VIRTUAL_VERTEX}")

@@ -59,7 +59,7 @@ def _energy_grad_hess(px, py, qx, qy, L2):
     return E, gx, gy, hxx, hxy, hyy
 
 
-def _newton_step(gx, gy, hxx, hxy, hyy, eps=1e-12):
+def newton_step(gx, gy, hxx, hxy, hyy, eps=1e-12):
     """d = −H⁺ g with H's eigenvalues clamped to ≥ eps·max|λ| (2x2, closed form)."""
     mean, diff = 0.5 * (hxx + hyy), 0.5 * (hxx - hyy)
     r = np.sqrt(diff * diff + hxy * hxy)
@@ -114,7 +114,7 @@ def trace_minimizer_weights(x: np.ndarray, max_iter: int = 200, tol: float = 1e-
         idx = np.flatnonzero(active)
         Px, Py, Ls, ax, ay = px[:, idx], py[:, idx], L2[:, idx], qx[idx], qy[idx]
         E, gx, gy, hxx, hxy, hyy = _energy_grad_hess(Px, Py, ax, ay, Ls)
-        dx, dy = _newton_step(gx, gy, hxx, hxy, hyy)
+        dx, dy = newton_step(gx, gy, hxx, hxy, hyy)
         slope = dx * gx + dy * gy
         done = ~(-0.5 * slope > tol)
         s = np.ones(len(idx))

@@ -16,9 +16,8 @@ import sympy
 from scipy.sparse.csgraph import connected_components
 
 from polyfem import expressions as ex
-from polyfem.assembly import mass
-from polyfem.elements.base import get_element
-from polyfem.errors import CaseError, PolyfemError, SolverError
+from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, resolve
+from polyfem.errors import CaseError, ElementError, PolyfemError, SolverError
 from polyfem.solvers import solve as solve_linear
 
 
@@ -104,7 +103,7 @@ class LinearProblem:
 
     # -- the solve ------------------------------------------------------------------------
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
-        el = get_element(element)
+        el = resolve(mesh, element)
         c = self.ncomp_of(mesh)
         timings = {}
         t0 = time.perf_counter()
@@ -112,12 +111,7 @@ class LinearProblem:
         layout = el.layout(mesh)
         n = layout.n_dofs
         pos = layout.positions
-        # the quadrature batches only when the load or the H1 error needs them (a family
-        # with a global gradient, e.g. on polyhedra, gives the H1 error without them)
-        need = self.rhs_mode == "consistent" or (
-            self.exact is not None and ("gradient" not in el.operators or el.global_matrix(mesh, "gradient") is None))
-        batches = el.batches(mesh) if need else []
-        b = self._load(mesh, el, batches, layout, c)
+        b = self._load(mesh, el, layout, c)
         timings["assembly"] = time.perf_counter() - t0
 
         fixed, ufix = self._dirichlet(mesh, layout, c)
@@ -140,14 +134,14 @@ class LinearProblem:
                        info={"iterations": info.iterations, "residual": info.residual})
         if self.exact is not None:
             sol.exact = self._nodal_exact(pos, c)
-            sol.errors = self._errors(mesh, el, batches, u.reshape(n, c), sol.exact.reshape(n, c))
+            sol.errors = self._errors(mesh, el, u.reshape(n, c), sol.exact.reshape(n, c))
         return sol
 
     def _nodal_exact(self, pos, c):
         vals = np.stack([ex.evaluate(e, pos, key="exact") for e in self.exact], axis=1)
         return vals if c > 1 else vals[:, 0]
 
-    def _load(self, mesh, el, batches, layout, c):
+    def _load(self, mesh, el, layout, c):
         n = layout.n_dofs
         f = self.sources(mesh)
         b = np.zeros((n, c))
@@ -158,14 +152,10 @@ class LinearProblem:
                 M = mass(mesh, el, lumped=self.rhs_mode == "lumped")
                 b[:, i] = M @ ex.evaluate(fi, layout.positions, key="rhs")
             else:
-                if not batches:
-                    raise CaseError(f"element {el.name!r} gives no basis values on {mesh.kind} meshes: use rhs_mode: lumped")
-                for bt in batches:
-                    if bt.values is None:
-                        raise CaseError(f"element {el.name!r} has no basis values: use rhs_mode: lumped")
-                    fv = ex.evaluate(fi, bt.vpoints.reshape(-1, bt.vpoints.shape[-1]), key="rhs").reshape(bt.vweights.shape)
-                    loc = np.einsum("mr,mr,mrk->mk", bt.vweights, fv, bt.values)
-                    b[:, i] += np.bincount(bt.dofs.ravel(), loc.ravel(), minlength=n)
+                try:
+                    b[:, i] = load_vector(mesh, el, lambda pts, fi=fi: ex.evaluate(fi, pts, key="rhs"))
+                except ElementError as exc:
+                    raise CaseError(str(exc)) from None
         return b.reshape(-1)
 
     def _dirichlet(self, mesh, layout, c):
@@ -214,12 +204,12 @@ class LinearProblem:
             return b.reshape(-1)
         exact_flux = self.fluxes(mesh) if self.exact is not None else None
         for bt in fb:
-            m, r = bt.vweights.shape
-            cent = np.einsum("mr,mrd->md", bt.vweights, bt.vpoints) / bt.vweights.sum(axis=1, keepdims=True)
+            m, r = bt.weights.shape
+            cent = np.einsum("mr,mrd->md", bt.weights, bt.points) / bt.weights.sum(axis=1, keepdims=True)
             # Dirichlet claims no facet: what a facet adds to fixed DoFs is dropped by the
             # elimination, and a facet between a fixed and a free DoF is a Neumann facet
             claimed = np.zeros(m, dtype=bool)
-            pts = bt.vpoints.reshape(m * r, -1)
+            pts = bt.points.reshape(m * r, -1)
             nrm = bt.normals.reshape(m * r, -1)
             for part in self.neumann:
                 sel = _where_mask(part, cent) & ~claimed
@@ -238,10 +228,10 @@ class LinearProblem:
     def _add_facets(b, bt, sel, values, pts, nrm, n, key):
         if not sel.any():
             return
-        m, r = bt.vweights.shape
+        m, r = bt.weights.shape
         for i, g in enumerate(values):
             gv = ex.evaluate(g, pts, nrm, key=f"{key}.value").reshape(m, r)
-            loc = np.einsum("mr,mr,mrk->mk", bt.vweights[sel], gv[sel], bt.values[sel])
+            loc = np.einsum("mr,mr,mrk->mk", bt.weights[sel], gv[sel], bt.values[sel])
             b[:, i] += np.bincount(bt.dofs[sel].ravel(), loc.ravel(), minlength=n)
 
     def _check_constrained(self, K, fixed, mesh, b, el, c, layout):
@@ -288,48 +278,18 @@ class LinearProblem:
 
         return fixed, shift
 
-    def _errors(self, mesh, el, batches, U, Uex):
+    def _errors(self, mesh, el, U, Uex):
         """rmse (nodal, all DoFs), l2 (nodal error in the consistent mass norm), h1 (|∇(u − u_h)|
         by quadrature), max (nodal)."""
         e = U - Uex
         pointwise = np.sqrt((e**2).sum(axis=1))
         out = {"rmse": float(np.sqrt(np.mean(pointwise**2))), "max": float(pointwise.max())}
-        norms = el.mass_norms(mesh, e)  # without assembling M where the family can
+        norms = mass_norms(mesh, el, e)  # without assembling M where the family can
         if norms is not None:
             out["l2"] = float(np.sqrt(max(norms.sum(), 0.0)))
-        else:
-            try:
-                M = mass(mesh, el)
-                out["l2"] = float(np.sqrt(max(sum(e[:, i] @ (M @ e[:, i]) for i in range(e.shape[1])), 0.0)))
-            except PolyfemError:  # a family without a consistent mass
-                pass
-        grads = self.exact_gradients(mesh)
-        op = el.global_matrix(mesh, "gradient") if "gradient" in el.operators else None
-        if op is not None and op.n_cols == U.shape[0]:
-            total = 0.0
-            for i, gi in enumerate(grads):
-                gh = op.apply(U[:, i])
-                gx = np.stack([ex.evaluate(gc, op.points, key="exact gradient") for gc in gi], axis=1)
-                total += float(op.weights @ ((gh - gx[:, : op.dim]) ** 2).sum(axis=1))
-            out["h1"] = float(np.sqrt(total))
-            return out
-        total = 0.0
-        have = True
-        for bt in batches:
-            if bt.vgrad is not None:
-                g, w, p = bt.vgrad, bt.vweights, bt.vpoints
-            elif bt.grad is not None:
-                g, w, p = bt.grad, bt.weights, bt.points
-            else:
-                have = False
-                break
-            m, q = w.shape
-            pts = p.reshape(m * q, -1)
-            for i, gi in enumerate(grads):
-                gh = np.einsum("mqdk,mk->mqd", g, U[:, i][bt.dofs])
-                gx = np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1).reshape(m, q, -1)
-                total += float(np.einsum("mq,mqd->", w, (gh - gx[..., : gh.shape[2]]) ** 2))
-        if have and batches:  # families without basis gradients (aw11) report no H1 error
+        grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
+                 for gi in self.exact_gradients(mesh)]
+        total = gradient_error(mesh, el, U, grads)
+        if total is not None:  # families without basis gradients (aw11) report no H1 error
             out["h1"] = float(np.sqrt(total))
         return out
-

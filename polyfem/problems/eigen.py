@@ -21,8 +21,7 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 from scipy.special import spherical_jn
 
-from polyfem.assembly import mass, stiffness
-from polyfem.elements.base import get_element
+from polyfem.assembly import mass, resolve, stiffness
 from polyfem.errors import CaseError, SolverError
 from polyfem.problems.base import Solution
 
@@ -113,7 +112,7 @@ class Eigen:
         self.dirichlet = bool(dirichlet)
 
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
-        el = get_element(element)
+        el = resolve(mesh, element)
         t0 = time.perf_counter()
         K = stiffness(mesh, el)
         M = mass(mesh, el, lumped=self.mass_kind == "lumped")

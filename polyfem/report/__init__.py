@@ -6,13 +6,14 @@ import json
 import warnings
 from pathlib import Path
 
+from polyfem.report.plots import convergence_plot
+from polyfem.report.png import solution_png
+from polyfem.report.vtu import write_level_vtu
+
 
 def write_outputs(result, outdir: Path) -> list[str]:
-    """Write what the case's ``output:`` asks for; returns the written paths."""
-    from polyfem.report.plots import convergence_plot
-    from polyfem.report.png import solution_png
-    from polyfem.report.vtu import write_level_vtu
-
+    """Write what the case's ``output:`` asks for; returns the written paths (also kept in
+    ``result.files``)."""
     spec = result.case.output
     outdir.mkdir(parents=True, exist_ok=True)
     files = []
@@ -38,4 +39,5 @@ def write_outputs(result, outdir: Path) -> list[str]:
         data = result.to_dict()
         data["files"] = files
         p.write_text(json.dumps(data, indent=2))
+    result.files = files
     return files

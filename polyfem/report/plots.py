@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from polyfem.cases.runner import ERROR_KEYS
+from polyfem.results import ERROR_KEYS
 
 
 def convergence_plot(result, path, title: str | None = None):

@@ -41,7 +41,8 @@ def test_volume_elasticity():
     from polyfem.mesh.generate import perturb, voronoi_cube
     from polyfem.problems import BoundaryPart, Elasticity
 
-    from polyfem.assembly import elasticity_from_gradient, lame_parameters
+    from polyfem.assembly import lame_parameters
+    from polyfem.sparse import elasticity_from_gradient
 
     m = perturb(voronoi_cube(30, seed=3), 0.1, seed=2)
     K = polyfem.elasticity(m, "diamond", E=1.0, nu=0.3).toarray()
@@ -63,7 +64,7 @@ def test_volume_elasticity():
 
 
 def test_unsupported_volume_options_are_named():
-    with pytest.raises(polyfem.ElementError, match="virtual_vertex: area only"):
+    with pytest.raises(polyfem.ElementError, match=r"element 'diamond' on volume meshes: virtual_vertex must be one of \['area'\], got 'trace'"):
         polyfem.stiffness(hex_cube(1), "diamond", virtual_vertex="trace")
 
 

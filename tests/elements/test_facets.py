@@ -30,12 +30,12 @@ def test_facet_fan_about_given_points_keeps_area_and_first_moments(voronoi):
     vp = volume_virtual_points(voronoi, "area")
     for w in (None, boundary_loop_weights(voronoi, vp)):
         bs = linear_facet_batches(voronoi, polyfem.elements.base.DofLayout.vertices(voronoi), w)
-        area = sum(b.vweights.sum() for b in bs)
+        area = sum(b.weights.sum() for b in bs)
         assert area == pytest.approx(6.0, rel=1e-12)  # the unit cube's surface
         # the values are a partition of unity and reproduce the coordinates at the points
         for b in bs:
             assert np.allclose(b.values.sum(axis=2), 1.0)
-            assert np.allclose(np.einsum("mrk,mkd->mrd", b.values, voronoi.points[b.dofs]), b.vpoints)
+            assert np.allclose(np.einsum("mrk,mkd->mrd", b.values, voronoi.points[b.dofs]), b.points)
 
 
 @pytest.mark.parametrize("el", ["vr", "diamond"])

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import polyfem
-from polyfem.elements.harmonic import _S6_BARY, _S6_W, harmonic_local
+from polyfem.elements.harmonic_polygon import harmonic_local
+from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W
 from polyfem.errors import ElementError
 
 
@@ -15,7 +16,7 @@ def _area(T):
 
 def _polygon_moment(P, f):
     """∫ f over polygon P (k, 2) by a fine fan about its first corner (exact enough)."""
-    from polyfem.elements.harmonic import subdivided_rule
+    from polyfem.elements.quadrature import subdivided_rule
 
     bary, w = subdivided_rule(12)
     total = 0.0
@@ -29,11 +30,11 @@ def _polygon_moment(P, f):
 def test_six_point_rule_is_degree_three():
     T = np.array([[0.2, 0.1], [1.3, 0.4], [0.5, 1.1]])
     a = _area(T)
-    assert _S6_BARY.sum(axis=1) == pytest.approx(np.ones(6)) and _S6_W.sum() == pytest.approx(1)
+    assert TRI_S6_BARY.sum(axis=1) == pytest.approx(np.ones(6)) and TRI_S6_W.sum() == pytest.approx(1)
     for f in (lambda p: p[:, 0] ** 3, lambda p: p[:, 0] * p[:, 1] ** 2, lambda p: p[:, 1] ** 2 + p[:, 0]):
-        assert a * (_S6_W * f(_S6_BARY @ T)).sum() == pytest.approx(_polygon_moment(T, f), rel=1e-12)
+        assert a * (TRI_S6_W * f(TRI_S6_BARY @ T)).sum() == pytest.approx(_polygon_moment(T, f), rel=1e-12)
     quartic = lambda p: p[:, 0] ** 4
-    assert a * (_S6_W * quartic(_S6_BARY @ T)).sum() != pytest.approx(_polygon_moment(T, quartic), rel=1e-6)
+    assert a * (TRI_S6_W * quartic(TRI_S6_BARY @ T)).sum() != pytest.approx(_polygon_moment(T, quartic), rel=1e-6)
 
 
 def test_area_fan_quadrature_integrates_cubics_on_the_polygon():
@@ -53,11 +54,11 @@ def test_area_fan_quadrature_integrates_cubics_on_the_polygon():
 def test_area_fan_centre_is_the_squared_area_point():
     """On a kite the vertex mean and the squared-area point differ; the area_fan triangles
     share the latter."""
-    from polyfem.elements.harmonic import _quadrature_triangles
+    from polyfem.elements.harmonic_polygon import quadrature_triangles
     from polyfem.elements.polygon import area_minimizer_weights
 
     P = np.array([[[0.0, 0.0], [1.0, -0.3], [3.0, 0.0], [1.0, 0.3]]])
-    tris = _quadrature_triangles(P, P, centre="area")
+    tris = quadrature_triangles(P, P, centre="area")
     c = (area_minimizer_weights(P)[0] @ P[0])
     assert np.allclose(tris[0, :, 0], c) and not np.allclose(c, P[0].mean(axis=0))
 
@@ -75,7 +76,7 @@ def test_area_fan_reproduces_the_course_franke_errors(polylaplace):
     franke2d_voronoi_harmonic.csv are reproduced at levels 1-2 to 0.3 % (3 % asked); the
     converged default basis is 1.2-1.5 % below them, and further below at finer levels."""
     from polyfem.problems import Poisson
-    from polyfem.report.course import FRANKE_2D, HARMONIC_2D_REFERENCE
+    from polyfem.benchmarks.course import FRANKE_2D, HARMONIC_2D_REFERENCE
 
     ref = {1: 9.51702e-3, 2: 2.36514e-3}  # franke2d_voronoi_harmonic.csv
     for lv, e_ref in ref.items():

@@ -11,7 +11,8 @@ from skfem.helpers import dot, grad
 
 import polyfem
 from polyfem.mesh.mesh import CellLoops
-from polyfem.elements.harmonic_polyhedron import TET_BARY, TET_W
+from polyfem.elements.quadrature import TET_GAUSS14_BARY as TET_BARY
+from polyfem.elements.quadrature import TET_GAUSS14_W as TET_W
 from polyfem.mesh.generate import generate, hex_cube, perturb, pyramid_cube, truncated_cube, voronoi_cube
 from polyfem.problems import Poisson
 
@@ -61,7 +62,7 @@ def _meshes():
 @pytest.mark.parametrize("name", list(_meshes()))
 def test_properties(name):
     m = _meshes()[name]
-    el = polyfem.get_element("harmonic")
+    el = polyfem.get_element("harmonic", m)
     K = polyfem.stiffness(m, el).toarray()
     M = polyfem.mass(m, el).toarray()
     n = m.n_vertices
@@ -76,7 +77,7 @@ def test_properties(name):
     # basis only in the least-squares sense (the method is slightly nonconforming)
     assert abs((K @ u)[inner]).max() < 5e-3 * abs(K).max(), name
     # the basis reproduces constants and linear functions at the quadrature points
-    for b in el.batches(m):
+    for b in el.value_batches(m):
         # (to the round-off of the normal equations of the fit)
         on = b.weights != 0
         assert np.allclose(b.values.sum(axis=2)[on], 1.0, atol=1e-6), name
@@ -138,7 +139,7 @@ def test_poisson_error_decreases_on_voronoi_cells():
 def test_course_harmonic_rows_use_an_exact_basis(polylaplace):
     """franke3d_harm.csv: on cube_hexahedron_2 the reference's harmonic error (4.03e-2) is
     twice that of the exact trilinear basis; polyfem's harmonic matches the exact one."""
-    from polyfem.report.course import FRANKE_3D
+    from polyfem.benchmarks.course import FRANKE_3D
 
     m = polyfem.read_mesh(polylaplace / "volume_meshes" / "cubes" / "cube_hexahedron_2.ovm")
     ours = Poisson(exact=FRANKE_3D, rhs_mode="mass").solve(m, "harmonic").errors["rmse"]

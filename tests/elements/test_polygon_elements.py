@@ -270,8 +270,8 @@ def test_a_negative_stabilization_is_refused(el):
 
 def test_trace_minimizer_helpers_equal_their_dense_forms():
     from polyfem.elements.polygon import corner_major
-    from polyfem.elements.trace import _newton_step, stiffness_trace
-    from polyfem.elements.vr import fan_cotan_stiffness
+    from polyfem.elements.trace import newton_step, stiffness_trace
+    from polyfem.elements.vr_polygon import fan_cotan_stiffness
 
     rng = np.random.default_rng(5)
     # the clamped 2x2 Newton step against an eigendecomposition, for definite and indefinite H
@@ -281,7 +281,7 @@ def test_trace_minimizer_helpers_equal_their_dense_forms():
     lam, V = np.linalg.eigh(H)
     lam = np.maximum(lam, 1e-12 * np.abs(lam).max(axis=1, keepdims=True))
     ref = -np.einsum("mij,mj,mkj,mk->mi", V, 1 / lam, V, g)
-    dx, dy = _newton_step(g[:, 0], g[:, 1], H[:, 0, 0], H[:, 0, 1], H[:, 1, 1])
+    dx, dy = newton_step(g[:, 0], g[:, 1], H[:, 0, 0], H[:, 0, 1], H[:, 1, 1])
     assert np.allclose(np.stack([dx, dy], 1), ref, rtol=1e-9, atol=1e-9 * abs(ref).max())
     # the trace in closed form against the fan stiffness, planar and lifted polygons
     pts, faces = star_polygon_mesh(7, 3, True)

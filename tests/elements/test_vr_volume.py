@@ -5,8 +5,14 @@ import numpy as np
 import pytest
 
 import polyfem
+import polyfem.elements.polyhedron as ph
+import polyfem.elements.vr_polyhedron as vrp
 from polyfem import Mesh
-from polyfem.mesh.generate import hex_cube, tet_cube
+from polyfem.elements import get_element
+from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
+from polyfem.mesh.cache import clear_cache
+from polyfem.mesh.generate import hex_cube, perturb, tet_cube, voronoi_cube
+from polyfem.sparse import scatter
 
 
 def test_equals_p1_on_tets():
@@ -68,21 +74,17 @@ def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
     """Stiffness, mass and gradient of polyhedral vr come from Pᵀ (P1 of the refined tets) P,
     condensed cell by cell in chunks of refined tets (here also many small chunks that split
     the mesh anywhere); they must equal the quadrature batches."""
-    import polyfem.elements.polyhedron as ph
-    from polyfem.assembly import scatter, stiffness_blocks
-    from polyfem.elements.base import _CACHE, get_element
-    from polyfem.mesh.generate import perturb, voronoi_cube
-
     if chunk:
         monkeypatch.setattr(ph, "CHUNK", chunk)
-    _CACHE.clear()
+        monkeypatch.setattr(vrp, "CHUNK", chunk)
+    clear_cache()
     m = perturb(voronoi_cube(60, seed=2), 0.1, seed=1)
-    assert len(list(ph._cell_chunks(m, m.cell_face_loops[0]))) > (10 if chunk else 0)
-    el = get_element("vr")
-    bs = el.batches(m)
+    assert len(list(ph.cell_chunks(m, m.cell_face_loops[0]))) > (10 if chunk else 0)
+    el = get_element("vr", m)
+    gs, vs = el.gradient_batches(m), el.value_batches(m)
     n = m.n_vertices
-    Kb = scatter([b.dofs for b in bs], [stiffness_blocks(b) for b in bs], n)
-    Mb = scatter([b.dofs for b in bs], [np.einsum("mr,mri,mrj->mij", b.vweights, b.values, b.values) for b in bs], n)
+    Kb = scatter([b.dofs for b in gs], [stiffness_form(b.weights, b.grad) for b in gs], n)
+    Mb = scatter([b.dofs for b in vs], [mass_form(b.weights, b.values) for b in vs], n)
     K, M = polyfem.stiffness(m, el), polyfem.mass(m, el)
     assert abs(K - Kb).max() < 1e-10 * abs(Kb).max()  # round-off of tiny refined tets
     assert abs(M - Mb).max() < 1e-10 * abs(Mb).max()
@@ -99,9 +101,7 @@ def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
     assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
     assert np.isclose(op.weights @ (gv**2).sum(axis=1), v @ (Kb @ v))
     # elasticity condensed with 3x3 blocks = elasticity from the batches' gradients
-    from polyfem.assembly import elasticity_blocks
-
     E = polyfem.elasticity(m, el, lmbda=1.3, mu=0.7)
-    Eb = scatter([(b.dofs[:, :, None] * 3 + np.arange(3)).reshape(b.m, -1) for b in bs],
-                 [elasticity_blocks(b, 1.3, 0.7) for b in bs], 3 * n)
+    Eb = scatter([(b.dofs[:, :, None] * 3 + np.arange(3)).reshape(b.m, -1) for b in gs],
+                 [elasticity_form(b.weights, b.grad, 1.3, 0.7) for b in gs], 3 * n)
     assert abs(E - Eb).max() < 1e-10 * abs(Eb).max()

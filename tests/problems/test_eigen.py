@@ -71,7 +71,7 @@ def test_ball_spectrum_needs_dirichlet():
 
 def test_course_ball_table(polylaplace):
     """eig3d.csv: the 34 smallest Dirichlet eigenvalues of the hexahedral ball, within 2 %."""
-    from polyfem.report.course import reproduce
+    from polyfem.benchmarks.course import reproduce
 
     rows = reproduce(polylaplace.parents[1], ["eig3d.csv"], methods=["vr", "diamond"])
     assert {r.element for r in rows} == {"vr", "diamond"}

@@ -24,47 +24,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Batch, Element, Param, register
-from polyfem.errors import ElementError
-from polyfem.elements.polygon import polygon_frame
+from polyfem.elements.base import Element, Param, register
+from polyfem.elements.batches import GradientBatch, ValueBatch
+from polyfem.elements.polygon import area_minimizer_weights, polygon_frame
+from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W, subdivided_rule
+from polyfem.elements.trace import trace_minimizer_weights
 
-# degree-4 Gauss rule on the reference triangle (barycentric points, weights summing to 1)
-_GA, _GB = 0.445948490915965, 0.091576213509771
-_GWA, _GWB = 0.223381589678011, 0.109951743655322
-_G_BARY = np.array([[_GA, _GA, 1 - 2 * _GA], [_GA, 1 - 2 * _GA, _GA], [1 - 2 * _GA, _GA, _GA],
-                    [_GB, _GB, 1 - 2 * _GB], [_GB, 1 - 2 * _GB, _GB], [1 - 2 * _GB, _GB, _GB]])
-_G_W = np.array([_GWA] * 3 + [_GWB] * 3)
-# six-point degree-3 rule (weights 1/6): the quadrature of the polyLaplace harmonic code
-_S6 = np.array([0.659027622374092, 0.231933368553031, 0.109039009072877])
-_S6_BARY = np.array([_S6[list(p)] for p in ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))])
-_S6_W = np.full(6, 1 / 6)
 QUADRATURES = ("subdivided", "area_fan")
-CHUNK_ENTRIES = 300_000  # work arrays of a few MB stay in cache: 3x faster than large chunks
-
-
-def subdivided_rule(s: int):
-    """Barycentric points (Q, 3) and weights (Q,) of the Gauss rule on a triangle split into s² parts."""
-    pts, wts = [], []
-    for i in range(s):
-        for j in range(s - i):
-            # upward sub-triangle
-            corners = [np.array([i, j]), np.array([i + 1, j]), np.array([i, j + 1])]
-            tris = [corners]
-            if i + j < s - 1:
-                tris.append([np.array([i + 1, j]), np.array([i + 1, j + 1]), np.array([i, j + 1])])
-            for t in tris:
-                uv = np.array(t, dtype=float) / s  # (3, 2) in (λ1, λ2) of the big triangle
-                sub = _G_BARY @ uv
-                pts.append(np.column_stack([1 - sub.sum(axis=1), sub]))
-                wts.append(_G_W / s**2)
-    return np.concatenate(pts), np.concatenate(wts)
+CHUNK_ENTRIES = 300_000  # work arrays of a few MB stay in cache (faster than large chunks)
 
 
 def _cross2(u, v):
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-def _ear_clip(poly: np.ndarray) -> np.ndarray:
+def ear_clip(poly: np.ndarray) -> np.ndarray:
     """Triangles (k-2, 3) of a simple counter-clockwise polygon (k, 2) by ear clipping."""
     idx = list(range(len(poly)))
     tris = []
@@ -93,7 +67,7 @@ def _ear_clip(poly: np.ndarray) -> np.ndarray:
     return np.array(tris)
 
 
-def _quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
+def quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
     """Triangles (m, k, 3, 2) covering each polygon P (m, k, 2): a fan about the vertex mean
     (``centre="mean"``) or the squared-area minimizer (``"area"``), else about the
     trace-minimizing point, else an ear-clipping triangulation (padded)."""
@@ -104,23 +78,19 @@ def _quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
         return np.stack([np.broadcast_to(c[:, None], P[rows].shape), P[rows], nxt[rows]], axis=2)
 
     if centre == "area":
-        from polyfem.elements.polygon import area_minimizer_weights
-
         c = np.einsum("mk,mkd->md", area_minimizer_weights(P), P)
     else:
         c = P.mean(axis=1)
     tris = fan(c)
     bad = np.any(_cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0]) <= 0, axis=1)
     if bad.any():
-        from polyfem.elements.trace import trace_minimizer_weights
-
         w = trace_minimizer_weights(x3[bad])
         c2 = np.einsum("mk,mkd->md", w, P[bad])
         t2 = fan(c2, bad)
         still = np.any(_cross2(t2[:, :, 1] - t2[:, :, 0], t2[:, :, 2] - t2[:, :, 0]) <= 0, axis=1)
         tris[bad] = t2
         for j in np.flatnonzero(bad)[still]:
-            ear = _ear_clip(P[j])
+            ear = ear_clip(P[j])
             t = np.zeros((k, 3, 2))
             t[: len(ear)] = P[j][ear]
             t[len(ear):] = P[j][0]  # zero-area padding
@@ -173,10 +143,10 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     coef = np.linalg.solve(AtA, np.einsum("mpi,pk->mik", A, hat, optimize=True))  # (m, NK + 3, k)
 
     if quadrature == "area_fan":
-        tris = _quadrature_triangles(P, X, centre="area")  # (m, k, 3, 2)
-        bary, wq = _S6_BARY, _S6_W
+        tris = quadrature_triangles(P, X, centre="area")  # (m, k, 3, 2)
+        bary, wq = TRI_S6_BARY, TRI_S6_W
     else:
-        tris = _quadrature_triangles(P, X)
+        tris = quadrature_triangles(P, X)
         bary, wq = subdivided_rule(subdiv)
     qp = np.einsum("qc,mtcd->mtqd", bary, tris).reshape(m, -1, 2)
     tarea = 0.5 * _cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
@@ -196,35 +166,31 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     return pts[..., :dim], weights, vals, grad[:, :, :dim]
 
 
+HARMONIC_PARAMETERS = {
+    "kernels": Param(int, 4, "fundamental solutions per edge"),
+    "probes": Param(int, 16, "least-squares samples per edge"),
+    "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)", minimum=1e-12),
+}
+
+
 @register
-class Harmonic(Element):
-    """Harmonic basis functions on polygons (method of fundamental solutions): all operators."""
+class HarmonicPolygon(Element):
+    """Harmonic basis functions on planar and surface polygons (method of fundamental
+    solutions): all operators."""
 
     name = "harmonic"
-    kinds = ("planar", "surface", "volume")
+    kinds = ("planar", "surface")
     parameters = {
-        "kernels": Param(int, 4, "fundamental solutions per edge"),
-        "probes": Param(int, 16, "least-squares samples per edge"),
-        "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)", minimum=1e-12),
+        **HARMONIC_PARAMETERS,
         "subdivisions": Param(int, 2, "splits per side of every quadrature triangle (quadrature: subdivided)"),
         "quadrature": Param(str, "subdivided", "polygon quadrature: subdivided | area_fan (the reference code's)",
                             choices=QUADRATURES),
-        "cell_offset": Param(float, 0.5, "polyhedra: distance of the sources from the cell boundary (cell radius = 1)"),
     }
     paper = "Martin, Kaufmann, Botsch, Wicke & Gross 2008, Polyhedral finite elements using harmonic basis functions"
 
-    def check(self, mesh, operator: str):
-        super().check(mesh, operator)
-        if mesh.kind == "volume" and self.params["quadrature"] != "subdivided":
-            raise ElementError("element 'harmonic': quadrature: area_fan is a polygon quadrature; on volume "
-                               "meshes the cells are integrated on tetrahedra (leave quadrature: subdivided)")
-
-    def local(self, mesh):
+    def _local(self, mesh):
+        """[(dofs, cells, points, weights, values, grad)] per chunk of polygons of one degree."""
         p = self.params
-        if mesh.kind == "volume":
-            from polyfem.elements.harmonic_polyhedron import harmonic_volume_batches
-
-            return harmonic_volume_batches(mesh, p)
         out = []
         for k, (rows, block) in mesh.faces.groups().items():
             # bound the (polygons x points x sources) work arrays: cache-sized chunks
@@ -234,6 +200,14 @@ class Harmonic(Element):
                 r, b = rows[s:s + chunk], block[s:s + chunk]
                 pts, w, vals, grad = harmonic_local(np.take(mesh.points, b, axis=0), int(p["kernels"]), int(p["probes"]),
                                                     p["offset"], int(p["subdivisions"]), mesh.dim, p["quadrature"])
-                out.append(Batch(dofs=b, cells=r, weights=w, points=pts, grad=grad,
-                                 vweights=w, vpoints=pts, values=vals, vgrad=grad))
+                out.append((b, r, pts, w, vals, grad))
         return out
+
+    def _basis(self, mesh):
+        return self._memo(mesh, "basis", self._local)
+
+    def local_gradients(self, mesh):
+        return [GradientBatch(b, r, grad=grad, weights=w, points=pts) for b, r, pts, w, vals, grad in self._basis(mesh)]
+
+    def local_values(self, mesh):
+        return [ValueBatch(b, r, values=vals, weights=w, points=pts, grad=grad) for b, r, pts, w, vals, grad in self._basis(mesh)]

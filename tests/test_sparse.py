@@ -6,8 +6,8 @@ import pytest
 import scipy.sparse as sp
 
 import polyfem
-from polyfem.assembly import CliquePattern, scatter
-from polyfem.elements.base import _CACHE
+from polyfem.mesh.cache import clear_cache, mesh_cache
+from polyfem.sparse import CLIQUE_PATTERNS, CliquePattern, scatter
 from polyfem.mesh.generate import (concave_square, irregular_triangle_square, triangle_sphere, voronoi_sphere,
                                    voronoi_square)
 
@@ -22,7 +22,7 @@ def test_assembly_through_the_pattern_equals_the_coo_route(make, el):
     K1 = polyfem.stiffness(mesh, el)
     M1 = polyfem.mass(mesh, el)
     assert not built(mesh)  # stiffness + mass: the COO route
-    _CACHE.pop(mesh, None)
+    drop_element_caches(mesh)
     K2 = polyfem.stiffness(mesh, el)
     M2 = polyfem.mass(mesh, el)
     assert abs(M1 - M2).max() <= 1e-15 * abs(M2).max()
@@ -31,12 +31,17 @@ def test_assembly_through_the_pattern_equals_the_coo_route(make, el):
     assert K2.has_canonical_format and K1.nnz == K2.nnz
     assert np.array_equal(K1.indptr, K2.indptr) and np.array_equal(K1.indices, K2.indices)
     assert abs(K1 - K2).max() <= 1e-15 * abs(K1).max()
-    _CACHE.pop(mesh, None)
+    drop_element_caches(mesh)
     assert abs(polyfem.mass(mesh, el) - M2).max() <= 1e-15 * abs(M2).max()
 
 
 def built(mesh):
-    return any(e.pattern is not None for e in mesh.__dict__.get("_clique_patterns", []))
+    return any(e.pattern is not None for e in mesh_cache(mesh).get(CLIQUE_PATTERNS, []))
+
+
+def drop_element_caches(mesh):
+    """Drop everything but the clique patterns (the local batches are computed again)."""
+    clear_cache(mesh, keep=lambda key: key == CLIQUE_PATTERNS)
 
 
 def test_diamond_uses_dense_blocks_through_the_pattern_equal_to_the_sparse_product():
@@ -44,7 +49,7 @@ def test_diamond_uses_dense_blocks_through_the_pattern_equal_to_the_sparse_produ
     mesh = voronoi_square(300, seed=3, lloyd=2)
     Ks = []
     for _ in range(4):
-        _CACHE.pop(mesh, None)
+        drop_element_caches(mesh)
         Ks.append(polyfem.stiffness(mesh, "diamond"))
     assert built(mesh)
     for K in Ks[1:]:
@@ -98,58 +103,3 @@ def coo_sum(d, b, n):
     """scipy's COO sum of the blocks b (m, k, k) at the DoFs d (m, k): the oracle."""
     k = d.shape[1]
     return sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), k), np.tile(d, k).ravel())), shape=(n, n)).tocsr()
-
-
-def test_scatter_reuses_scratch_without_aliasing_its_results():
-    # a large assembly, then a small one in its scratch buffer: both correct, and neither
-    # result shares memory with the pooled scratch
-    from polyfem.assembly import _SCRATCH
-
-    rng = np.random.default_rng(2)
-    out = []
-    for m, n in ((400, 60), (7, 9)):
-        d = np.stack([rng.choice(n, 4, replace=False) for _ in range(m)])
-        b = rng.normal(size=(m, 4, 4))
-        K = scatter([d], [b], n)
-        ref = coo_sum(d, b, n)
-        out.append((K, ref))
-    assert _SCRATCH
-    for K, ref in out:
-        assert abs(K - ref).max() <= 1e-13
-        assert not any(np.shares_memory(K.data, s) or np.shares_memory(K.indices, s) for s in _SCRATCH)
-
-
-def test_concurrent_scatters_do_not_share_scratch():
-    from concurrent.futures import ThreadPoolExecutor
-
-    rng = np.random.default_rng(3)
-    jobs = []
-    for j in range(8):
-        m, n = 2000 + 300 * j, 500
-        d = np.stack([rng.choice(n, 5, replace=False) for _ in range(m)])
-        jobs.append((d, rng.normal(size=(m, 5, 5)), n))
-    refs = [coo_sum(d, b, n) for d, b, n in jobs]
-    with ThreadPoolExecutor(4) as pool:
-        for _ in range(3):
-            out = list(pool.map(lambda a: scatter([a[0]], [a[1]], a[2]), jobs))
-            assert all(abs(K - r).max() <= 1e-12 for K, r in zip(out, refs))
-
-
-def test_scratch_views_are_aligned_for_an_odd_triplet_count():
-    from polyfem.assembly import _views
-
-    buf = np.empty(9 * 28, dtype=np.uint8)
-    assert all(v.flags.aligned and len(v) == 9 for v in _views(buf, 9, (np.float64, np.float64, np.int32, np.int32, np.int32)))
-
-
-def test_scatter_too_large_for_the_scratch_pool(monkeypatch):
-    # the route of large assemblies (K's arrays computed in fresh arrays, nothing pooled)
-    import polyfem.assembly as asm
-
-    monkeypatch.setattr(asm, "SCRATCH_MAX_BYTES", 0)
-    rng = np.random.default_rng(4)
-    d = np.stack([rng.choice(40, 3, replace=False) for _ in range(101)])  # T odd
-    b = rng.normal(size=(101, 3, 3))
-    K = scatter([d], [b], 40)
-    ref = coo_sum(d, b, 40)
-    assert K.has_canonical_format and np.array_equal(K.indices, ref.indices) and abs(K - ref).max() <= 1e-13

@@ -4,7 +4,7 @@ eigenvalue tables, whose meshes start at level 3)."""
 
 import pytest
 
-from polyfem.report.course import TABLES, reproduce, write_report
+from polyfem.benchmarks.course import TABLES, reproduce, write_report
 
 DEFAULT_TABLES = [t for t, (kind, _) in TABLES.items() if kind not in ("eigen", "franke3d", "eigen3d")]
 
@@ -56,7 +56,7 @@ def test_franke3d_on_the_voronoi_cubes_within_one_percent(shared):
 
 @pytest.mark.slow
 def test_own_generated_families_show_the_reference_rates(shared):
-    from polyfem.report.course import own_family_rates
+    from polyfem.benchmarks.course import own_family_rates
 
     for r in own_family_rates(shared, levels=4):
         assert 1.7 <= r["rates"][-1] <= 2.3, r
@@ -69,7 +69,7 @@ def test_own_volume_families_show_the_reference_rates(shared):
     """3D Franke on polyfem's own unit-cube families (Voronoi up to 32 000 cells): the last
     rate is about 2 for vr and diamond, as on the reference's cubes; on the families that
     are the same meshes as the reference's (hexes, truncated) the rates agree closely."""
-    from polyfem.report.course import own_volume_rates
+    from polyfem.benchmarks.course import own_volume_rates
 
     for r in own_volume_rates(shared, levels=3):
         assert 1.6 <= r["rates"][-1] <= 2.8, r

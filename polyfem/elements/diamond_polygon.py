@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Batch, Element, register
-from polyfem.errors import ElementError
+from polyfem.elements.base import Element, register
+from polyfem.elements.batches import BlockBatch, GradientBatch, ValueBatch
+from polyfem.elements.polygon import as3d
+from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
 from polyfem.mesh.ragged import unique
-from polyfem.elements.polygon import as3d, mesh_virtual_weights, virtual_vertex_param
 
 
 def face_virtual_points(mesh, method):
@@ -48,7 +49,11 @@ def edge_faces(mesh):
     return h0, h1
 
 
-def diamond_batches(mesh, method, full=True) -> list[Batch]:
+def diamond_batches(mesh, method, full=True) -> list:
+    """Per (kf, kg) degree pair of the two faces of an edge: the diamonds' GradientBatch
+    (``full=False``), or (GradientBatch, ValueBatch, BlockBatch of the lumped-then-prolongated
+    mass) (``full=True``). Local DoFs: the corners of f, then those of g other than the
+    edge's two vertices."""
     f = mesh.faces
     w, T = face_virtual_points(mesh, method)
     h0, h1 = edge_faces(mesh)
@@ -122,7 +127,8 @@ def _diamond_group(mesh, edges, F1i, F2i, fa, fb, ka, kb, w, P3, T3, h0, h1, ful
             grad[rows, :, i0] -= 0.5 * cT3
             grad[rows, :, i0n] -= 0.5 * cT3
         area = 0.5 * L * (t1[:, 0] - t2[:, 0])
-        return Batch(dofs=dofs, cells=edges, weights=area[:, None], grad=grad[:, None])
+        centre = (0.25 * (F1 + F2 + Tf + Tg))[:, :dim]
+        return GradientBatch(dofs, edges, grad=grad[:, None], weights=area[:, None], points=centre[:, None, :])
     nodes = np.zeros((m, 4 if kb else 3, k))
     nodes[rows, 0, i0] = 1
     nodes[rows, 1, i0n] = 1
@@ -153,85 +159,34 @@ def _diamond_group(mesh, edges, F1i, F2i, fa, fb, ka, kb, w, P3, T3, h0, h1, ful
     dia_area = 0.5 * L * (t1[:, 0] - t2[:, 0])
     centre = (0.25 * (F1 + F2 + Tf + Tg))[:, :dim]
     mass = np.einsum("mr,mri,mrj->mij", node_mass, nodes, nodes)
-    return Batch(dofs=dofs, cells=edges, weights=dia_area[:, None], points=centre[:, None, :],
-                 grad=grad[:, None], vweights=node_mass, vpoints=node_pts, values=nodes,
-                 # the gradient is constant on a diamond: the corner rule integrates H1 errors
-                 vgrad=np.repeat(grad[:, None], node_mass.shape[1], axis=1),
-                 mass=mass, lumped=mass)
+    return (GradientBatch(dofs, edges, grad=grad[:, None], weights=dia_area[:, None], points=centre[:, None, :]),
+            # the gradient is constant on a diamond: the corner rule integrates H1 errors
+            ValueBatch(dofs, edges, values=nodes, weights=node_mass, points=node_pts,
+                       grad=np.repeat(grad[:, None], node_mass.shape[1], axis=1)),
+            BlockBatch(dofs, edges, mass))
 
 
 @register
-class Diamond(Element):
-    """Diamond (DDFV) Laplace on polygon meshes: all operators."""
+class DiamondPolygon(Element):
+    """Diamond (DDFV) Laplace on planar and surface polygon meshes: all operators."""
 
     name = "diamond"
-    kinds = ("planar", "surface", "volume")
+    kinds = ("planar", "surface")
     parameters = {"virtual_vertex": virtual_vertex_param()}
     paper = "Bunge, Botsch & Alexa 2021, The diamond Laplace for polygonal and polyhedral meshes"
 
-    def local(self, mesh):
-        if mesh.kind == "volume":
-            self._volume_check(mesh)
-            return []  # assembled globally: see global_matrix
-        return diamond_batches(mesh, self.params["virtual_vertex"])
+    def _full(self, mesh):
+        return self._memo(mesh, "diamonds", lambda mesh: diamond_batches(mesh, self.params["virtual_vertex"]))
 
-    def boundary_batches(self, mesh):
-        if mesh.kind != "volume":
-            return super().boundary_batches(mesh)
-        from polyfem.elements.polyhedron import virtual_point_facet_batches
-
-        return virtual_point_facet_batches(mesh, self.layout(mesh), self.params["virtual_vertex"])
-
-    def local_stiffness(self, mesh):
-        if mesh.kind == "volume":
-            return None
+    def local_gradients(self, mesh):
         return diamond_batches(mesh, self.params["virtual_vertex"], full=False)
 
-    def _volume_check(self, mesh):
-        if self.params["virtual_vertex"] != "area":
-            raise ElementError("element 'diamond' on volume meshes supports virtual_vertex: area only")
+    def local_values(self, mesh):
+        return [v for _, v, _ in self._full(mesh)]
 
-    def _volume_operators(self, mesh):
-        """The polyhedral diamond's :class:`~polyfem.elements.polyhedron.VolumeDiamond`,
-        computed once per mesh."""
-        from polyfem.elements.base import _CACHE
-        from polyfem.elements.polyhedron import volume_diamond_operators
+    def local_mass(self, mesh):
+        return [b for _, _, b in self._full(mesh)]
 
-        self._volume_check(mesh)
-        per_mesh = _CACHE.setdefault(mesh, {})
-        key = ("diamond3d",) + self.key
-        if key not in per_mesh:
-            per_mesh[key] = volume_diamond_operators(mesh, self.params["virtual_vertex"])
-        return per_mesh[key]
-
-    def elasticity_matrix(self, mesh, lmbda, mu):
-        """Polyhedral diamond: elasticity of the diamond gradients on the refined nodes (five
-        per diamond), then restricted by P ⊗ I₃ (as the stiffness: far fewer products than
-        from G = Ĝ P with ~60 entries per row)."""
-        if mesh.kind != "volume":
-            return None
-        import scipy.sparse as sp
-
-        from polyfem.assembly import GradientOperator, elasticity_from_gradient, restrict
-
-        ops = self._volume_operators(mesh)
-        P3 = sp.kron(ops.P, sp.identity(3), format="csr")
-        Kref = elasticity_from_gradient(GradientOperator(ops.Gh, ops.weights, ops.centres, ops.faces, 3), lmbda, mu)
-        return restrict(Kref, P3)
-
-    def global_matrix(self, mesh, operator, lumped=False):
-        """Polyhedral diamond: stiffness, mass (M = ½ Pᵀ M◇ P, also for lumped=True) and the
-        gradient, assembled with sparse products (polyfem.elements.polyhedron)."""
-        if mesh.kind != "volume":
-            return None
-        from polyfem.assembly import GradientOperator
-
-        ops = self._volume_operators(mesh)
-        if operator == "stiffness":
-            return ops.K
-        if operator == "mass":
-            return ops.M
-        Gh, P = ops.Gh, ops.P
-        # one point per diamond (cells = its face); G = Ĝ P formed only when asked for
-        return GradientOperator(None, ops.weights, ops.centres, ops.faces, 3, matvec=lambda u: Gh @ (P @ u),
-                                build=lambda: (Gh @ P).tocsr(), n_dofs=mesh.n_vertices)
+    def local_lumped_mass(self, mesh):
+        # lumped on the diamonds' nodes, then prolongated: not diagonal (the reference's pairing)
+        return self.mass_batches(mesh)

@@ -1,4 +1,5 @@
-"""Reproduction of the course's reference tables (``../shared/reference``).
+"""Reproduction of the course's reference tables (``../shared/reference``): the harness of
+``scripts/reproduce_course.py`` and of the course tests; nothing in the package imports it.
 
 Runs every method variant of a reference CSV on the same meshes with the same protocol
 (see ``shared/reference/README.md``) and compares: 2D Franke Poisson (nodal RMSE), unit
@@ -17,6 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse.linalg as spla
+
+import polyfem
+from polyfem.errors import PolyfemError
+from polyfem.mesh.generate import generate
+from polyfem.problems import Poisson
+from polyfem.problems.eigen import Eigen, spherical_harmonic_error
 
 FRANKE_3D = ("3/4*exp(-((9*x-2)^2 + (9*y-2)^2 + (9*z-2)^2)/4) + 3/4*exp(-(9*x+1)^2/49 - (9*y+1)/10 - (9*z+1)/10)"
              " + 1/2*exp(-((9*x-7)^2 + (9*y-3)^2 + (9*z-5)^2)/4) - 1/5*exp(-(9*x-4)^2 - (9*y-7)^2 - (9*z-5)^2)")
@@ -101,15 +108,12 @@ def read_table(shared: Path, name: str) -> list[dict]:
 
 
 def run_row(shared: Path, r: dict, kind: str):
-    import polyfem
 
     el, params = method_element(r["method"], kind)
     mesh = polyfem.read_mesh(shared / r["mesh"].replace("data/polylaplace", "data/polylaplace"))
     element = polyfem.get_element(el, **params)
     t = time.perf_counter()
     if math.isnan(float(r.get("error") or r.get("eig_rmse"))):
-        from polyfem.errors import PolyfemError
-
         try:
             return _measure(kind, mesh, element), time.perf_counter() - t
         except PolyfemError:
@@ -118,8 +122,6 @@ def run_row(shared: Path, r: dict, kind: str):
 
 
 def _measure(kind, mesh, element):
-    from polyfem.problems import Poisson
-    from polyfem.problems.eigen import Eigen, spherical_harmonic_error
 
     if kind == "franke":
         return Poisson(exact=FRANKE_2D).solve(mesh, element).errors["rmse"]
@@ -158,7 +160,6 @@ def reproduce(shared, tables=None, max_level: int = 5, methods=None, progress=No
 def condition_numbers(mesh, element, **params) -> dict:
     """cond(K) on the interior vertices and cond of the pencil (K, M_lumped) there (2-norm,
     from the extreme eigenvalues)."""
-    import polyfem
 
     K = polyfem.stiffness(mesh, element, **params)
     M = polyfem.mass(mesh, element, lumped=True, **params)
@@ -259,9 +260,6 @@ OWN_METHODS = [("aw11", {"lam": 1.0}, "AW11_l=1.0"), ("degoes20", {"lam": 1.0}, 
 def own_family_rates(shared=None, levels: int = 4) -> list[dict]:
     """Franke errors and rates on polyfem's own generated families (unit square), next to
     the rates of the reference meshes of the same family where the CSVs have them."""
-    import polyfem
-    from polyfem.mesh.generate import generate
-    from polyfem.problems import Poisson
 
     ref = {}
     if shared is not None:
@@ -298,9 +296,6 @@ def own_volume_rates(shared=None, levels: int = 3, families=None) -> list[dict]:
     """3D Franke errors and rates (against the mean edge length) on polyfem's own unit-cube
     families, next to the rates of the reference's .ovm cubes of the same family
     (``franke3d.csv``, against its invMEL). Level l of voronoi_cube has 500·8^l cells."""
-    import polyfem
-    from polyfem.mesh.generate import generate
-    from polyfem.problems import Poisson
 
     ref = {}
     if shared is not None and (Path(shared) / "reference" / "franke3d.csv").is_file():

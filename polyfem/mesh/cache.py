@@ -1,0 +1,49 @@
+"""Per-mesh caches: derived data (face groups, virtual points, local batches, sparsity
+patterns) kept with a mesh and dropped with it.
+
+A mesh is immutable once built, so anything computed from it can be kept for its lifetime.
+Every layer above the mesh stores such data here under a key of its own instead of keeping a
+module-level dictionary: one place to look, one function to drop it (benchmarks time cold
+builds by clearing it).
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any, Callable, Hashable
+
+_STORE: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
+
+
+def mesh_cache(mesh) -> dict:
+    """The cache dictionary of ``mesh`` (created on first use, freed with the mesh)."""
+    try:
+        return _STORE[mesh]
+    except KeyError:
+        return _STORE.setdefault(mesh, {})
+
+
+def cached(mesh, key: Hashable, build: Callable[[], Any]):
+    """The value stored under ``key`` for ``mesh``, computed by ``build()`` on first use.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    key : hashable
+        Unique to what is stored, e.g. ``("virtual_vertex", "area")``.
+    build : callable
+        Called without arguments when the key is missing.
+    """
+    store = mesh_cache(mesh)
+    if key not in store:
+        store[key] = build()
+    return store[key]
+
+
+def clear_cache(mesh=None, keep: Callable[[Hashable], bool] | None = None) -> None:
+    """Drop what is cached for ``mesh`` (every mesh when None), except the keys for which
+    ``keep(key)`` is true."""
+    stores = [_STORE.get(mesh, {})] if mesh is not None else list(_STORE.values())
+    for store in stores:
+        for key in [k for k in store if keep is None or not keep(k)]:
+            del store[key]

@@ -1,0 +1,117 @@
+"""Results of a case: one :class:`LevelResult` per mesh, gathered in a :class:`Result`,
+with the convergence table. A leaf module: the case runner and the reports both import it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ERROR_KEYS = ("rmse", "l2", "h1", "max", "eig_rmse", "eig_max_rel")
+
+
+@dataclass
+class LevelResult:
+    """One mesh of a case: the solution at the DoFs and its errors and timings."""
+
+    label: str
+    mesh: object
+    n_dofs: int
+    h: float
+    u: np.ndarray
+    dof_positions: np.ndarray
+    errors: dict
+    timings: dict
+    exact: np.ndarray | None = None
+    solver: str = ""
+    vertex_dofs: np.ndarray | None = None
+    eigenvalues: list | None = None
+    analytic: list | None = None
+    analytic_kind: str | None = None
+    modes: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        extra = {}
+        if self.eigenvalues is not None:
+            extra["eigenvalues"] = [float(v) for v in self.eigenvalues]
+            if self.analytic is not None:
+                extra["analytic_eigenvalues"] = [float(v) for v in self.analytic]
+        return extra | {
+            "label": self.label,
+            "n_vertices": int(self.mesh.n_vertices),
+            "n_cells": int(self.mesh.n_cells),
+            "n_dofs": int(self.n_dofs),
+            "h": float(self.h),
+            "errors": {k: float(v) for k, v in self.errors.items()},
+            "timings": {k: float(v) for k, v in self.timings.items()},
+            "solver": self.solver,
+        }
+
+
+@dataclass
+class Result:
+    """All levels of a case; ``rates(key)`` are the observed convergence orders in h."""
+
+    case: object  # the validated polyfem.cases.schema.Case
+    name: str
+    levels: list[LevelResult] = field(default_factory=list)
+    outdir: Path | None = None
+    files: list[str] = field(default_factory=list)
+
+    def rates(self, key: str) -> list[float | None]:
+        out = [None]
+        for a, b in zip(self.levels[:-1], self.levels[1:]):
+            ea, eb = a.errors.get(key), b.errors.get(key)
+            if ea and eb and ea > 0 and eb > 0 and a.h != b.h and math.isfinite(ea) and math.isfinite(eb):
+                out.append(math.log(ea / eb) / math.log(a.h / b.h))
+            else:
+                out.append(None)
+        return out
+
+    def table(self, markdown: bool = False) -> str:
+        """The convergence table (plain text, or Markdown): :func:`convergence_table`."""
+        return convergence_table(self, markdown=markdown)
+
+    def to_dict(self) -> dict:
+        keys = [k for k in ERROR_KEYS if any(k in lv.errors for lv in self.levels)]
+        return {
+            "name": self.name,
+            "problem": self.case.problem,
+            "element": self.case.element_name_params()[0],
+            "element_params": self.case.element_name_params()[1],
+            "case": self.case.model_dump(mode="json", by_alias=True, exclude_none=True),
+            "levels": [lv.to_dict() for lv in self.levels],
+            "rates": {k: self.rates(k) for k in keys},
+            "files": list(self.files),
+        }
+
+
+def _fmt_rate(r):
+    return "" if r is None else f"{r:.2f}"
+
+
+def convergence_table(result, markdown: bool = False) -> str:
+    """Level, DoFs, h, every error with its observed rate, assembly and solve seconds."""
+    keys = [k for k in ERROR_KEYS if any(k in lv.errors for lv in result.levels)]
+    head = ["level", "DoFs", "h"]
+    for k in keys:
+        head += [k, "rate"]
+    head += ["assembly s", "solve s"]
+    rates = {k: result.rates(k) for k in keys}
+    rows = []
+    for i, lv in enumerate(result.levels):
+        row = [lv.label, str(lv.n_dofs), f"{lv.h:.3e}"]
+        for k in keys:
+            row += [f"{lv.errors[k]:.3e}", _fmt_rate(rates[k][i])]
+        row += [f"{lv.timings.get('assembly', 0):.3f}", f"{lv.timings.get('solve', 0):.3f}"]
+        rows.append(row)
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(lines)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
+    return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
