@@ -14,8 +14,12 @@ clique pattern exists (from its third assembly on).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 
@@ -30,11 +34,11 @@ def best(fn, repeat):
 
 def polyfem_km(mesh, warm=False):
     import polyfem
-    from polyfem.elements.base import _CACHE
+    from polyfem.mesh.cache import clear_cache
+    from polyfem.sparse import CLIQUE_PATTERNS
 
-    _CACHE.pop(mesh, None)  # time the local work too, not only the scatter
-    if not warm:
-        mesh.__dict__.pop("_clique_patterns", None)
+    # time the local work too, not only the scatter; cold: the clique pattern dropped as well
+    clear_cache(mesh, keep=(lambda key: key == CLIQUE_PATTERNS) if warm else None)
     return polyfem.stiffness(mesh, "p1"), polyfem.mass(mesh, "p1")
 
 
