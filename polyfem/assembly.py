@@ -20,7 +20,7 @@ from polyfem.elements.base import AssembledElement, get_element
 from polyfem.elements.batches import BlockBatch, DiagonalBatch
 from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
 from polyfem.errors import ElementError
-from polyfem.sparse import GradientOperator, clique_pattern, elasticity_from_gradient, gram_product, scatter
+from polyfem.sparse import GradientOperator, clique_pattern, gram_product, scatter
 
 
 def resolve(mesh, element="p1", operator: str | None = None, **params):

@@ -8,19 +8,17 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from polyfem import expressions as ex
 from polyfem.cases.schema import Case, parse_case
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
-from polyfem.mesh.generate import FAMILIES, generate, tetrahedralize
+from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result
-from polyfem.suggest import hint
 
 def load_case(case) -> tuple[Case, Path, str | None]:
     """A validated case and the folder its relative paths start from."""
@@ -110,20 +108,11 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     if spec.files is not None:
         return [(Path(f).stem, lambda p=base / f: read_mesh(p)) for f in spec.files]
     fam = spec.generate
-    if fam not in FAMILIES:
-        raise CaseError(f"mesh.generate: unknown family {fam!r}{hint(fam, FAMILIES)} (available: {', '.join(FAMILIES)})")
-    domain = FAMILIES[fam][0]
-    if spec.domain is not None and spec.domain != domain:
-        raise CaseError(f"mesh.domain: family {fam!r} meshes the {domain}, not {spec.domain!r}")
     return [(f"{fam}_{lv}", lambda lv=lv: _generated(spec, lv)) for lv in range(spec.start_level, spec.start_level + spec.levels)]
 
 
 def _generated(spec, level):
-    fam = spec.generate
-    if fam not in FAMILIES:
-        raise CaseError(f"mesh.generate: unknown family {fam!r}{hint(fam, FAMILIES)} (available: {', '.join(FAMILIES)})")
-    opts = {k: getattr(spec, k) for k in ("jitter", "depth", "lloyd", "cap", "core", "perturb") if getattr(spec, k) is not None}
-    return generate(fam, level, cells=spec.cells, n=spec.n, seed=spec.seed, **opts)
+    return generate(spec.generate, level, cells=spec.cells, n=spec.n, seed=spec.seed, **spec.family_options())
 
 
 def run(case, outdir=None, progress=None) -> Result:

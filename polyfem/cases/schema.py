@@ -9,10 +9,11 @@ from __future__ import annotations
 import typing
 from typing import Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
 from polyfem.errors import CaseError
-from polyfem.suggest import closest
+from polyfem.mesh.generate.families import FAMILIES, OPTIONS
+from polyfem.suggest import closest, hint
 
 Expr = Union[str, float, int]
 
@@ -29,9 +30,10 @@ class TetSpec(_Model):
     ratio: float = Field(0.5, gt=0, lt=1)
 
 
-class MeshSpec(_Model):
+class _MeshSource(_Model):
     """``mesh:`` one file, a list of files (one level each), or a generated family;
-    optionally tetrahedralized (the file or family is then a closed triangle surface)."""
+    optionally tetrahedralized (the file or family is then a closed triangle surface).
+    The options of the generated families are added from their records (:data:`OPTIONS`)."""
 
     file: str | None = None
     files: list[str] | None = None
@@ -42,12 +44,6 @@ class MeshSpec(_Model):
     levels: int = Field(1, ge=1, le=12)
     start_level: int = Field(0, ge=0)
     seed: int = 0
-    jitter: float | None = Field(None, ge=0, lt=0.5)
-    depth: float | None = None
-    lloyd: int | None = Field(None, ge=0)
-    cap: float | None = None
-    core: float | None = Field(None, gt=0, lt=1)
-    perturb: float | None = Field(None, ge=0, lt=0.5)
     tetrahedralize: TetSpec | None = None
 
     @model_validator(mode="after")
@@ -61,12 +57,31 @@ class MeshSpec(_Model):
             raise ValueError("tetrahedralize takes one surface (file or generate), not files")
         if self.file is not None and self.levels > 1 and self.tetrahedralize is None:
             raise ValueError("levels > 1 needs files, generate or tetrahedralize (one file is one level)")
+        options = [k for k in OPTIONS if getattr(self, k) is not None]
         if self.generate is None:
-            extra = [k for k in ("domain", "cells", "n", "jitter", "depth", "lloyd", "cap", "core", "perturb")
-                     if getattr(self, k) is not None]
+            extra = [k for k in ("domain", "cells", "n") if getattr(self, k) is not None] + options
             if extra:
                 raise ValueError(f"{extra[0]} only applies to generated meshes (mesh.generate)")
+            return self
+        if self.generate not in FAMILIES:
+            raise ValueError(f"generate: unknown family {self.generate!r}{hint(self.generate, FAMILIES)} "
+                             f"(available: {', '.join(FAMILIES)})")
+        fam = FAMILIES[self.generate]
+        if self.domain is not None and self.domain != fam.domain:
+            raise ValueError(f"domain: family {fam.name!r} meshes the {fam.domain}, not {self.domain!r}")
+        for k in options:
+            if k != "perturb" and k not in fam.options:
+                raise ValueError(f"{k}: family {fam.name!r} has no option {k!r} "
+                                 f"(its options: {', '.join(fam.options + ('perturb',))})")
         return self
+
+    def family_options(self) -> dict:
+        """The family options given (name -> value)."""
+        return {k: getattr(self, k) for k in OPTIONS if getattr(self, k) is not None}
+
+
+MeshSpec = create_model("MeshSpec", __base__=_MeshSource, __doc__=_MeshSource.__doc__,
+                        **{o.name: (o.kind | None, Field(None, description=o.doc, **o.bounds)) for o in OPTIONS.values()})
 
 
 class BoundaryPartSpec(_Model):
@@ -215,7 +230,7 @@ def _loc_str(loc) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("str", "float", "int", "list[...]", "function-after[_one_source(), MeshSpec]") or "[" in str(part) or part in {"ElementCaseSpec", "BoundaryPartSpec"}:
+        elif part in ("str", "float", "int", "list[...]", "function-after[_one_source(), MeshSpec]", "function-after[_one_source(), _MeshSource]") or "[" in str(part) or part in {"ElementCaseSpec", "BoundaryPartSpec"}:
             continue
         else:
             out += ("." if out else "") + str(part)

@@ -17,7 +17,7 @@ from scipy.sparse.csgraph import connected_components
 
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, resolve
-from polyfem.errors import CaseError, ElementError, PolyfemError, SolverError
+from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.solvers import solve as solve_linear
 
 

@@ -14,7 +14,7 @@ def test_every_family_by_level(family):
     assert b.mean_edge_length < 0.6 * a.mean_edge_length
     again = generate(family, 1, seed=3)
     assert np.array_equal(again.points, b.points)  # deterministic by seed
-    domain = FAMILIES[family][0]
+    domain = FAMILIES[family].domain
     if domain == "unit_square":
         assert a.face_areas.sum() == pytest.approx(1.0)
         assert np.allclose(a.bounding_box()[0], 0) and np.allclose(a.bounding_box()[1], 1)

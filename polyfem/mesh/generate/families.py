@@ -1,0 +1,197 @@
+"""The generated mesh families: one :class:`Family` record per family, from which
+:func:`generate`, the YAML schema's ``mesh.generate`` options, its "did you mean" hints and
+the README's family table are all derived.
+
+Every level halves the mesh size: 4x the cells in 2D, 8x in 3D (``size: subdivisions``:
+twice the subdivisions per side; ``size: cells``: 4^l or 8^l times the cells; ``size:
+level``: one more subdivision level of a recursive construction).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+from polyfem.errors import MeshError
+from polyfem.mesh.generate.ball import hex_ball, tet_ball
+from polyfem.mesh.generate.common import perturb
+from polyfem.mesh.generate.cube import (hex_cube, mixed_cube, prism_cube, pyramid_cube, tet_cube, truncated_cube,
+                                        truncated_octahedra_cube, voronoi_cube)
+from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
+from polyfem.mesh.generate.square import (concave_square, irregular_triangle_square, quad_square, triangle_square,
+                                          voronoi_square)
+from polyfem.mesh.mesh import Mesh
+from polyfem.suggest import hint
+
+
+@dataclass(frozen=True)
+class Option:
+    """A family option: its type, bounds (pydantic ``Field`` keywords) and a line of help."""
+
+    name: str
+    kind: type
+    doc: str
+    bounds: dict = field(default_factory=dict)
+
+
+OPTIONS = {o.name: o for o in (
+    Option("jitter", float, "move interior vertices by up to this fraction of h per coordinate", {"ge": 0, "lt": 0.5}),
+    Option("depth", float, "depth of the chevron notch (fraction of h)"),
+    Option("lloyd", int, "Lloyd relaxation steps of the Voronoi seeds", {"ge": 0}),
+    Option("cap", float, "keep the faces with z > cap (a spherical cap with a boundary)"),
+    Option("core", float, "relative size of the inner cube of the ball", {"gt": 0, "lt": 1}),
+    Option("perturb", float, "move interior vertices randomly by up to this fraction of the mean edge length "
+                             "(non-planar faces; every family)", {"ge": 0, "lt": 0.5}),
+)}
+
+
+@dataclass(frozen=True)
+class Family:
+    """A generated mesh family.
+
+    ``build(size, seed, **options)`` makes the mesh of a given size, where the size is the
+    subdivisions per side (``size == "subdivisions"``), the number of cells (``"cells"``)
+    or a recursion level (``"level"``); ``first(cells, n)`` gives the size of level 0 from
+    the case's ``cells`` / ``n`` (None when not given).
+    """
+
+    name: str
+    domain: str
+    kind: str
+    summary: str
+    build: Callable[..., Mesh]
+    size: str
+    first: Callable[[int | None, int | None], int]
+    options: tuple[str, ...] = ()
+    seeded: bool = False
+
+    def size_at(self, level: int, cells: int | None = None, n: int | None = None) -> int:
+        s0 = self.first(cells, n)
+        if self.size == "subdivisions":
+            return int(s0) * 2**level
+        if self.size == "cells":
+            return int(s0) * (8 if self.kind == "volume" else 4) ** level
+        return int(s0) + level
+
+    def mesh(self, level: int = 0, cells: int | None = None, n: int | None = None, seed: int = 0, **options) -> Mesh:
+        """The mesh at ``level``; ``options`` among :attr:`options` (and ``perturb``)."""
+        unknown = [k for k in options if k not in self.options and k != "perturb"]
+        if unknown:
+            raise MeshError(f"mesh family {self.name!r} has no option {unknown[0]!r}"
+                            f" (its options: {', '.join(self.options + ('perturb',))})")
+        if level < 0:
+            raise MeshError(f"level must be >= 0, got {level}")
+        amount = options.pop("perturb", 0.0) or 0.0
+        mesh = self.build(self.size_at(level, cells, n), seed, **options)
+        return perturb(mesh, amount, seed) if amount else mesh
+
+
+def _subdivisions(per_cell: Callable[[float], float], default_cells: int):
+    """Level-0 subdivisions: ``n``, else from ``cells`` (default ``default_cells``)."""
+    return lambda cells, n: n if n is not None else max(1, round(per_cell(cells if cells is not None else default_cells)))
+
+
+def _sphere_level(base: int, cells_at_base: int, divisor: int):
+    return lambda cells, n: base if cells is None else max(0, round(math.log(max(cells, cells_at_base) / divisor, 4)))
+
+
+_FAMILIES = [
+    Family("triangles", "unit_square", "planar", "structured right triangles",
+           lambda n, seed, **o: triangle_square(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 2), 16),
+           ("jitter",), True),
+    Family("irregular_triangles", "unit_square", "planar", "Delaunay triangles of jittered points",
+           lambda n, seed, **o: irregular_triangle_square(n, seed=seed), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 2), 16),
+           (), True),
+    Family("quads", "unit_square", "planar", "structured quadrilaterals",
+           lambda n, seed, **o: quad_square(n, seed=seed, **o), "subdivisions", _subdivisions(math.sqrt, 16), ("jitter",), True),
+    Family("concave", "unit_square", "planar", "non-convex chevron polygons",
+           lambda n, seed, **o: concave_square(n, **o), "subdivisions", _subdivisions(math.sqrt, 16), ("depth",)),
+    Family("voronoi", "unit_square", "planar", "Lloyd-relaxed Voronoi polygons, clipped",
+           lambda c, seed, **o: voronoi_square(c, seed=seed, **o), "cells",
+           lambda cells, n: cells if cells is not None else (n * n if n else 16), ("lloyd",), True),
+    Family("sphere_triangles", "unit_sphere", "surface", "subdivided icosahedron (closed, or a cap)",
+           lambda lv, seed, **o: triangle_sphere(lv, **o), "level", _sphere_level(0, 20, 20), ("cap",)),
+    Family("sphere_quads", "unit_sphere", "surface", "cube-sphere quadrilaterals",
+           lambda n, seed, **o: quad_sphere(n), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 6), 16)),
+    Family("sphere_concave", "unit_sphere", "surface", "cube-sphere chevrons (non-convex, non-planar)",
+           lambda n, seed, **o: concave_sphere(n, **o), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 6), 16), ("depth",)),
+    Family("sphere_hexagons", "unit_sphere", "surface", "Goldberg polyhedra (hexagons and 12 pentagons)",
+           lambda lv, seed, **o: hex_sphere(lv), "level", _sphere_level(1, 12, 10)),
+    Family("sphere_voronoi", "unit_sphere", "surface", "spherical Voronoi cells",
+           lambda c, seed, **o: voronoi_sphere(c, seed=seed, **o), "cells",
+           lambda cells, n: cells if cells is not None else 64, ("lloyd",), True),
+    Family("torus", "torus", "surface", "a closed triangle surface (for tetrahedralize)",
+           lambda n, seed, **o: torus_surface(n), "subdivisions", _subdivisions(lambda c: max(3.0, math.sqrt(c / 6)), 16)),
+    Family("tets", "unit_cube", "volume", "Kuhn tetrahedra of a hexahedral grid",
+           lambda n, seed, **o: tet_cube(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: (c / 6) ** (1 / 3), 8),
+           ("jitter",), True),
+    Family("hexes", "unit_cube", "volume", "hexahedra",
+           lambda n, seed, **o: hex_cube(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: c ** (1 / 3), 8),
+           ("jitter",), True),
+    Family("pyramids", "unit_cube", "volume", "six pyramids per grid cube",
+           lambda n, seed, **o: pyramid_cube(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: (c / 6) ** (1 / 3), 8),
+           ("jitter",), True),
+    Family("prisms", "unit_cube", "volume", "two triangular prisms per grid cube",
+           lambda n, seed, **o: prism_cube(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: (c / 2) ** (1 / 3), 8),
+           ("jitter",), True),
+    Family("truncated", "unit_cube", "volume", "cuboctahedra and corner tetrahedra (the course's family)",
+           lambda n, seed, **o: truncated_cube(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: (c / 9) ** (1 / 3), 8),
+           ("jitter",), True),
+    Family("truncated_octahedra", "unit_cube", "volume", "body-centred cubic Voronoi cells, clipped",
+           lambda n, seed, **o: truncated_octahedra_cube(n), "subdivisions",
+           _subdivisions(lambda c: max(1.0, (c / 2) ** (1 / 3)), 8)),
+    Family("voronoi_cube", "unit_cube", "volume", "clipped Voronoi polyhedra",
+           lambda c, seed, **o: voronoi_cube(c, seed=seed, **o), "cells",
+           lambda cells, n: cells if cells is not None else 27, ("lloyd",), True),
+    Family("mixed", "unit_cube", "volume", "tetrahedra, hexahedra, pyramids and polyhedra, conforming",
+           lambda n, seed, **o: mixed_cube(max(3, n)), "subdivisions", _subdivisions(lambda c: max(3.0, c ** (1 / 3)), 8)),
+    Family("ball_hexes", "unit_ball", "volume", "cube-sphere hexahedra",
+           lambda n, seed, **o: hex_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 8) ** (1 / 3), 8), ("core",)),
+    Family("ball_tets", "unit_ball", "volume", "tetrahedra of the cube-sphere ball",
+           lambda n, seed, **o: tet_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 48) ** (1 / 3), 8), ("core",)),
+]
+FAMILIES: dict[str, Family] = {f.name: f for f in _FAMILIES}
+
+
+def family(name: str) -> Family:
+    """The :class:`Family` of ``name``, or a MeshError with the closest names."""
+    if name not in FAMILIES:
+        raise MeshError(f"unknown mesh family {name!r}{hint(name, FAMILIES)} (available: {', '.join(FAMILIES)})")
+    return FAMILIES[name]
+
+
+def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: int | None = None, seed: int = 0,
+             **options) -> Mesh:
+    """A mesh of a generated family at a refinement level.
+
+    Parameters
+    ----------
+    family_name : str
+        One of ``FAMILIES`` (see :func:`family_table`).
+    level : int
+        Refinement level; every level halves the mesh size.
+    cells : int, optional
+        Approximate number of cells at level 0 (default 16 in 2D, 8 in 3D).
+    n : int, optional
+        Subdivisions per side at level 0 instead of ``cells`` (structured families).
+    seed : int
+        Random seed (Voronoi and irregular families, jitter, perturb).
+    **options
+        Family options (:data:`OPTIONS`): those of the family, and ``perturb`` for every
+        family.
+
+    Returns
+    -------
+    Mesh
+    """
+    return family(family_name).mesh(level, cells=cells, n=n, seed=seed, **options)
+
+
+def family_table() -> str:
+    """The Markdown table of the families (name, domain, mesh kind, cells, options)."""
+    rows = ["| family | domain | kind | cells | options |", "| --- | --- | --- | --- | --- |"]
+    for f in FAMILIES.values():
+        rows.append(f"| `{f.name}` | {f.domain.replace('_', ' ')} | {f.kind} | {f.summary} | "
+                    f"{', '.join(f'`{o}`' for o in f.options) or '—'} |")
+    return "\n".join(rows)

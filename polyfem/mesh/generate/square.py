@@ -1,0 +1,174 @@
+"""Unit-square polygon meshes: structured and irregular triangles, quads, Lloyd-relaxed
+Voronoi polygons, concave (chevron) polygons."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import Delaunay, Voronoi
+
+from polyfem.errors import MeshError
+from polyfem.mesh.generate.common import check_n, grid_points, jitter_points
+from polyfem.mesh.mesh import Mesh, unique_rows
+from polyfem.mesh.ragged import Ragged, unique
+
+
+def quad_square(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
+    """Unit square split into ``n x n`` quadrilaterals (interior vertices moved by up to
+    ``jitter * h``)."""
+    check_n(n)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)  # idx[i, j]: x = i/n, y = j/n
+    a = idx[:-1, :-1].ravel()
+    b = idx[1:, :-1].ravel()
+    c = idx[1:, 1:].ravel()
+    d = idx[:-1, 1:].ravel()
+    pts = jitter_points(grid_points(n, 2), 1.0 / n, jitter, seed)
+    return Mesh(pts, np.stack([a, b, c, d], axis=1))
+
+
+def triangle_square(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
+    """Unit square split into ``2 n^2`` right triangles (diagonals alternate direction)."""
+    check_n(n)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a = idx[:-1, :-1]
+    b = idx[1:, :-1]
+    c = idx[1:, 1:]
+    d = idx[:-1, 1:]
+    alt = ((np.add.outer(np.arange(n), np.arange(n))) % 2 == 0)
+    t1 = np.where(alt[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1)).reshape(-1, 3)
+    t2 = np.where(alt[..., None], np.stack([a, c, d], -1), np.stack([b, c, d], -1)).reshape(-1, 3)
+    pts = jitter_points(grid_points(n, 2), 1.0 / n, jitter, seed)
+    return Mesh(pts, np.concatenate([t1, t2]))
+
+
+def irregular_triangle_square(n: int, seed: int = 0) -> Mesh:
+    """Delaunay triangulation of about ``(n+1)^2`` points: jittered interior grid points and
+    randomly spaced boundary points."""
+
+    check_n(n)
+    rng = np.random.default_rng(seed)
+    h = 1.0 / n
+    t = np.linspace(0, 1, n + 1)[1:-1]
+    if n > 1:
+        xi, yi = np.meshgrid(t, t, indexing="ij")
+        inner = np.stack([xi.ravel(), yi.ravel()], 1) + (rng.random(((n - 1) ** 2, 2)) - 0.5) * 0.6 * h
+    else:
+        inner = np.zeros((0, 2))
+    s = np.sort(np.clip(t + (rng.random((4, n - 1)) - 0.5) * 0.6 * h, 1e-3, 1 - 1e-3), axis=1)
+    z, o = np.zeros(n - 1), np.ones(n - 1)
+    edges = [np.stack([s[0], z], 1), np.stack([o, s[1]], 1), np.stack([s[2], o], 1), np.stack([z, s[3]], 1)]
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    pts = np.concatenate([corners, *edges, inner])
+    tri = Delaunay(pts).simplices
+    return Mesh(pts, tri)
+
+
+def concave_square(n: int, depth: float = 0.25, all_sides: bool = False) -> Mesh:
+    """Unit square tiled by ``n x n`` non-convex hexagons (chevrons).
+
+    Each grid cell gets the midpoints of its two vertical edges as extra corners; interior
+    midpoints are moved right by ``depth / n``, so every cell has a reflex corner on its left
+    side. The boundary stays straight.
+    """
+    check_n(n)
+    if not 0 < depth < 0.5:
+        raise MeshError(f"concave_square: depth must lie in (0, 0.5), got {depth}")
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    grid = grid_points(n, 2)
+    nm = (n + 1) * n
+    mid = np.arange(nm).reshape(n + 1, n) + len(grid)  # mid[i, j]: on the edge x=i/n, y in (j/n, (j+1)/n)
+    ii, jj = np.meshgrid(np.arange(n + 1), np.arange(n), indexing="ij")
+    mx = ii / n + np.where((ii > 0) & (ii < n), depth / n, 0.0)
+    my = (jj + 0.5) / n
+    pts = np.concatenate([grid, np.stack([mx.ravel(), my.ravel()], 1)])
+    a = idx[:-1, :-1].ravel()
+    b = idx[1:, :-1].ravel()
+    c = idx[1:, 1:].ravel()
+    d = idx[:-1, 1:].ravel()
+    mr = mid[1:, :].ravel()
+    ml = mid[:-1, :].ravel()
+    if not all_sides:
+        return Mesh(pts, np.stack([a, b, mr, c, d, ml], axis=1))
+    # also a (straight) midpoint on the bottom and top sides: every side of the square then
+    # carries the same points, so that squares can be glued along any side (cube spheres)
+    xs = (np.arange(n) + 0.5) / n
+    bottom = len(pts) + np.arange(n)
+    top = len(pts) + n + np.arange(n)
+    pts = np.concatenate([pts, np.stack([xs, np.zeros(n)], 1), np.stack([xs, np.ones(n)], 1)])
+    ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    i, j = ii.ravel(), jj.ravel()
+    faces = []
+    for f_a, f_b, f_mr, f_c, f_d, f_ml, fi, fj in zip(a, b, mr, c, d, ml, i, j):
+        loop = [f_a] + ([bottom[fi]] if fj == 0 else []) + [f_b, f_mr, f_c] + ([top[fi]] if fj == n - 1 else []) + [f_d, f_ml]
+        faces.append(loop)
+    return Mesh(pts, faces)
+
+
+def _voronoi_regions(seeds):
+    """Voronoi cells of ``seeds`` clipped to the unit square (mirror trick), as a Ragged of
+    counter-clockwise loops into the returned vertex array."""
+
+    m = len(seeds)
+    # mirror only the seeds near each side: their images bound the boundary cells
+    for band in (min(1.0, 8.0 / math.sqrt(m)), 1.0):
+        x, y = seeds[:, 0], seeds[:, 1]
+        mirrored = [seeds]
+        for near, img in ((x < band, np.stack([-x, y], 1)), (x > 1 - band, np.stack([2 - x, y], 1)),
+                          (y < band, np.stack([x, -y], 1)), (y > 1 - band, np.stack([x, 2 - y], 1))):
+            mirrored.append(img[near])
+        vor = Voronoi(np.concatenate(mirrored))
+        regions = [vor.regions[r] for r in vor.point_region[:m]]
+        loops = Ragged.from_rows(regions)
+        if not np.any(loops.values < 0):
+            break
+    else:
+        raise MeshError("voronoi_square: an unbounded Voronoi region (seeds outside the square?)")
+    if np.any(vor.vertices[unique(loops.values)] < -1e-9) or np.any(vor.vertices[unique(loops.values)] > 1 + 1e-9):
+        raise MeshError("voronoi_square: a cell left the square (seeds too close to each other?)")
+    verts = np.clip(vor.vertices, 0.0, 1.0)
+    verts[np.abs(verts) < 1e-12] = 0.0
+    verts[np.abs(verts - 1) < 1e-12] = 1.0
+    # merge vertices that coincide up to round-off (cocircular mirrored seeds)
+    key = np.round(verts / 1e-10).astype(np.int64)
+    first, inv, _ = unique_rows(key)
+    verts = verts[first]
+    vals = inv[loops.values]
+    # sort every loop counter-clockwise about its seed, then drop repeated corners
+    ang = np.arctan2(verts[vals, 1] - seeds[loops.row_of, 1], verts[vals, 0] - seeds[loops.row_of, 0])
+    order = np.lexsort((ang, loops.row_of))
+    vals = vals[order]
+    loops = Ragged(vals, loops.offsets)
+    keep = vals != vals[loops.next_index]
+    row = loops.row_of[keep]
+    counts = np.bincount(row, minlength=m)
+    off = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(counts, out=off[1:])
+    return verts, Ragged(vals[keep], off)
+
+
+def _polygon_centroids(verts, loops: Ragged):
+    a = verts[loops.values]
+    b = verts[loops.values[loops.next_index]]
+    cr = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    area = np.bincount(loops.row_of, cr) / 2
+    cx = np.bincount(loops.row_of, (a[:, 0] + b[:, 0]) * cr) / (6 * area)
+    cy = np.bincount(loops.row_of, (a[:, 1] + b[:, 1]) * cr) / (6 * area)
+    return np.stack([cx, cy], 1)
+
+
+def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20) -> Mesh:
+    """Voronoi polygons of ``cells`` random seeds in the unit square, clipped to it, after
+    ``lloyd`` Lloyd relaxation steps (seeds moved to their cells' centroids)."""
+    if cells < 2:
+        raise MeshError(f"voronoi_square needs at least 2 cells, got {cells}")
+    rng = np.random.default_rng(seed)
+    seeds = rng.random((cells, 2)) * 0.98 + 0.01
+    for _ in range(lloyd):
+        verts, loops = _voronoi_regions(seeds)
+        seeds = np.clip(_polygon_centroids(verts, loops), 1e-6, 1 - 1e-6)
+    verts, loops = _voronoi_regions(seeds)
+    used = unique(loops.values)
+    remap = np.full(len(verts), -1)
+    remap[used] = np.arange(len(used))
+    return Mesh(verts[used], Ragged(remap[loops.values], loops.offsets))
