@@ -21,6 +21,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from polyfem.errors import SolverError
+from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
 AMG_THRESHOLD = 2_000_000
@@ -95,8 +96,6 @@ def cholmod_available() -> bool:
 def choose(n: int, dim: int, method: str = "auto") -> str:
     if method != "auto":
         if method not in SOLVERS:
-            from polyfem.suggest import hint
-
             raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
                               f"(available: auto, {', '.join(SOLVERS)})")
         return method

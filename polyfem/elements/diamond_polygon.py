@@ -68,7 +68,7 @@ def diamond_batches(mesh, method, full=True) -> list:
     T3 = as3d(T)
     out = []
     base = int(f.lengths.max()) + 1 if len(f.lengths) else 1  # kg may exceed max(kf)
-    for key in unique(kf * base + kg):  # (kf, kg) degree pairs; np.unique(axis=0) is 30x slower
+    for key in unique(kf * base + kg):  # (kf, kg) degree pairs; a sort of the composite key, not np.unique(axis=0)
         a, b = int(key // base), int(key % base)
         sel = np.flatnonzero((kf == a) & (kg == b))
         out.append(_diamond_group(mesh, sel, F1i[sel], F2i[sel], fa[sel], fb[sel] if b else None, a, b, w, P3, T3,

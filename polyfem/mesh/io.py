@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import meshio
 import numpy as np
 
 from polyfem.errors import MeshError
@@ -44,8 +45,6 @@ def read_mesh(path) -> Mesh:
         return read_ovm(path)
     if path.suffix.lower() == ".off":
         return read_off(path)
-    import meshio
-
     try:
         m = meshio.read(src)
     except meshio.ReadError as exc:
@@ -223,8 +222,6 @@ def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
 
     Polygons and tetrahedra keep the cell order; general polyhedra are grouped by vertex
     count (the cell data follow them; a ``cell`` array holds the polyfem cell index)."""
-    import meshio
-
     pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
     blocks = []
     if mesh.kind == "volume":
@@ -286,8 +283,6 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
     The format follows the extension (meshio); ``.vtu`` keeps polygons and
     VTK_POLYHEDRON cells and opens in ParaView.
     """
-    import meshio
-
     path = Path(path)
     if path.parent and not path.parent.exists():
         os.makedirs(path.parent, exist_ok=True)

@@ -19,8 +19,11 @@ import warnings
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from polyfem.errors import MeshError
+from polyfem.mesh.quality import quality_summary
 from polyfem.mesh.ragged import Ragged, unique
 
 # Local faces of the standard cell types, VTK vertex ordering, outward for positive cells.
@@ -280,9 +283,6 @@ class Mesh:
 
     def _orientation_flips(self, inv, counts):
         """Faces to flip so that the two faces at every interior edge agree (BFS per component)."""
-        import scipy.sparse as sp
-        from scipy.sparse.csgraph import breadth_first_order, connected_components
-
         nf = len(self.faces)
         a, b = self._halfedges()
         order = np.argsort(inv, kind="stable")
@@ -723,7 +723,5 @@ class Mesh:
     # ------------------------------------------------------------------ summary
     def info(self) -> dict:
         """Counts, degrees, boundary and quality figures (what ``polyfem info`` prints)."""
-        from polyfem.mesh.quality import quality_summary
-
         return quality_summary(self)
 

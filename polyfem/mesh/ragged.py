@@ -14,8 +14,8 @@ import numpy as np
 
 
 def unique(a: np.ndarray) -> np.ndarray:
-    """Sorted unique values of a 1D array: a sort and a mask (numpy 2's ``np.unique`` is over
-    ten times slower on large integer arrays of wide range)."""
+    """Sorted unique values of a 1D array: a sort and a mask (numpy 2's ``np.unique`` is much
+    slower on large integer arrays of wide range)."""
     s = np.sort(np.asarray(a).ravel())
     if len(s) == 0:
         return s

@@ -1,0 +1,125 @@
+"""The package's layering: imports point one way (mesh -> elements -> assembly -> problems
+-> cases -> report/cli), no import cycles, no private names imported across modules, no
+function-local imports of polyfem modules (they would hide a cycle)."""
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "polyfem"
+
+# lower layers first; a module may import its own layer and the layers below
+LAYERS = [
+    ["polyfem.errors", "polyfem.suggest"],
+    ["polyfem.mesh"],
+    ["polyfem.sparse"],
+    ["polyfem.elements"],
+    ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions"],
+    ["polyfem.problems"],
+    ["polyfem.results"],
+    ["polyfem.cases"],
+    ["polyfem.report", "polyfem.benchmarks"],
+    ["polyfem.cli", "polyfem.__main__", "polyfem"],
+]
+
+
+def layer(module: str) -> int:
+    best = None
+    for i, names in enumerate(LAYERS):
+        for n in names:
+            if (module == n or module.startswith(n + ".")) and (best is None or len(n) > best[1]):
+                best = (i, len(n))
+    assert best is not None, module
+    return best[0]
+
+
+def modules():
+    for p in sorted(PKG.rglob("*.py")):
+        rel = p.relative_to(PKG.parent).with_suffix("")
+        name = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        yield name, p
+
+
+def imports(path: Path, name: str):
+    """(imported module, names, line, top level?) of every polyfem import in a file."""
+    tree = ast.parse(path.read_text())
+    top = set(id(n) for n in tree.body)
+    is_pkg = path.name == "__init__.py"
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            mod = node.module
+            if node.level:  # relative
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                mod = ".".join(base[: len(base) - node.level + 1] + [mod])
+            if mod.split(".")[0] == "polyfem":
+                yield mod, [a.name for a in node.names], node.lineno, id(node) in top
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "polyfem":
+                    yield a.name, [], node.lineno, id(node) in top
+
+
+ALL = dict(modules())
+
+
+def _target(mod: str, names: list[str]) -> list[str]:
+    """`from polyfem.x import y`: y may itself be a submodule."""
+    out = [mod]
+    for n in names:
+        if f"{mod}.{n}" in ALL:
+            out.append(f"{mod}.{n}")
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(ALL))
+def test_imports_point_down_and_are_public(name):
+    for mod, names, line, top in imports(ALL[name], name):
+        where = f"{ALL[name].relative_to(PKG.parent)}:{line}"
+        if name != "polyfem":  # the package's run() defers the case machinery (load time)
+            assert top, f"{where}: function-local import of {mod}"
+        for target in _target(mod, names):
+            if target == "polyfem":
+                continue
+            assert layer(target) <= layer(name), f"{where}: {name} (layer {layer(name)}) imports {target} (layer {layer(target)})"
+        private = [n for n in names if n.startswith("_") and n != "__version__"]
+        assert not private, f"{where}: imports private {private} from {mod}"
+
+
+def test_no_import_cycles():
+    graph = {name: set() for name in ALL}
+    for name, path in ALL.items():
+        for mod, names, _, top in imports(path, name):
+            if top:
+                graph[name].update(t for t in _target(mod, names) if t in ALL and t != name)
+    state = {}
+
+    def visit(n, stack):
+        state[n] = 1
+        for m in graph[n]:
+            if state.get(m) == 1 and not (n.startswith(m + ".") and ALL[m].name == "__init__.py"):
+                raise AssertionError("import cycle: " + " -> ".join(stack + [n, m]))
+            if m not in state:
+                visit(m, stack + [n])
+        state[n] = 2
+
+    for n in graph:
+        if n not in state:
+            visit(n, [])
+
+
+def test_tables_do_not_load_the_case_runner():
+    code = "import sys, polyfem.report.tables; print('polyfem.cases.runner' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "False"
+
+
+def test_the_assembler_names_no_family_and_no_mesh_kind_route():
+    text = (PKG / "assembly.py").read_text()
+    for family in ("vr", "diamond", "harmonic", "aw11", "degoes20", "Polyhedron", "Polygon"):
+        assert f"'{family}'" not in text and f'"{family}"' not in text and family + "(" not in text
+    # the only test of the mesh kind: elasticity is not defined on surfaces (a fact of the problem)
+    assert re.findall(r"mesh\.kind\s*(?:==|!=|not in|in)\s*\S+", text) == ['mesh.kind == "surface"']
