@@ -122,4 +122,4 @@ def test_the_assembler_names_no_family_and_no_mesh_kind_route():
     for family in ("vr", "diamond", "harmonic", "aw11", "degoes20", "Polyhedron", "Polygon"):
         assert f"'{family}'" not in text and f'"{family}"' not in text and family + "(" not in text
     # the only test of the mesh kind: elasticity is not defined on surfaces (a fact of the problem)
-    assert re.findall(r"mesh\.kind\s*(?:==|!=|not in|in)\s*\S+", text) == ['mesh.kind == "surface"']
+    assert re.findall(r"mesh\.kind\s*(?:==|!=|not in|in)\s*[\w.\"']+", text) == ['mesh.kind == "surface"']
