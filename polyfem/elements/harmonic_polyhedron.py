@@ -1,5 +1,5 @@
 """Harmonic basis functions on polyhedra (Martin, Kaufmann, Botsch, Wicke & Gross 2008,
-Sec. 4–5): the volume case of :mod:`polyfem.elements.harmonic`.
+Sec. 4–5): the volume case of :mod:`polyfem.elements.harmonic_polygon`.
 
 The basis function φ_i of cell corner i is harmonic in the cell; on every face it equals
 the 2D harmonic basis function of i on that face (zero on faces without i), so
@@ -312,7 +312,6 @@ class HarmonicPolyhedron(Element):
     kinds = ("volume",)
     parameters = {
         **HARMONIC_PARAMETERS,
-        "subdivisions": Param(int, 2, "polygon quadrature only (the cells are integrated on tetrahedra)"),
         "quadrature": Param(str, "subdivided", "polygon quadrature only (the cells are integrated on tetrahedra)",
                             choices=("subdivided", "area_fan")),
         "cell_offset": Param(float, 0.5, "distance of the sources from the cell boundary (cell radius = 1)"),

@@ -14,8 +14,6 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 
 def test_every_family_record_builds_its_kind_and_domain():
     for f in FAMILIES.values():
-        if f.name == "ball_tets":  # fTetWild: covered by the generator tests
-            continue
         m = f.mesh(0, seed=1)
         assert m.kind == f.kind, f.name
         assert set(f.options) <= set(OPTIONS), f.name

@@ -148,7 +148,7 @@ _FAMILIES = [
            lambda n, seed, **o: mixed_cube(max(3, n)), "subdivisions", _subdivisions(lambda c: max(3.0, c ** (1 / 3)), 8)),
     Family("ball_hexes", "unit_ball", "volume", "cube-sphere hexahedra",
            lambda n, seed, **o: hex_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 8) ** (1 / 3), 8), ("core",)),
-    Family("ball_tets", "unit_ball", "volume", "tetrahedra of the cube-sphere ball",
+    Family("ball_tets", "unit_ball", "volume", "Kuhn tetrahedra mapped to the ball",
            lambda n, seed, **o: tet_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 48) ** (1 / 3), 8), ("core",)),
 ]
 FAMILIES: dict[str, Family] = {f.name: f for f in _FAMILIES}
