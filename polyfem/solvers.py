@@ -60,8 +60,8 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, **kw):
     import pyamg
 
     # forward Gauss-Seidel before and backward after the coarse correction keeps the V-cycle
-    # symmetric (CG) at half the smoothing cost of symmetric sweeps on both sides: on a
-    # 600k-unknown polyhedral system 31 iterations in 17 s instead of 28 in 24 s
+    # symmetric (CG) at half the smoothing cost of symmetric sweeps on both sides, for a few
+    # more iterations (docs/performance.md)
     smooth = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
                   postsmoother=("gauss_seidel", {"sweep": "backward"}))
     if near_null is None:

@@ -123,3 +123,23 @@ def test_the_assembler_names_no_family_and_no_mesh_kind_route():
         assert f"'{family}'" not in text and f'"{family}"' not in text and family + "(" not in text
     # the only test of the mesh kind: elasticity is not defined on surfaces (a fact of the problem)
     assert re.findall(r"mesh\.kind\s*(?:==|!=|not in|in)\s*[\w.\"']+", text) == ['mesh.kind == "surface"']
+
+
+GEOMETRY = {"batches", "forms", "params", "quadrature", "simplex", "polygon", "trace", "virtual_vertex", "facets",
+            "polyhedron", "harmonic_basis"}
+
+
+@pytest.mark.parametrize("name", sorted(n for n in ALL if n.startswith("polyfem.elements.")))
+def test_element_geometry_imports_no_family(name):
+    """Shared geometry imports only other geometry (never the interface or a family); a
+    family imports the interface and geometry, never another family."""
+    short = name.rsplit(".", 1)[1]
+    for mod, names, line, _ in imports(ALL[name], name):
+        for target in _target(mod, names):
+            if not target.startswith("polyfem.elements.") or target == name:
+                continue
+            other = target.rsplit(".", 1)[1]
+            if short in GEOMETRY:
+                assert other in GEOMETRY, f"{name}:{line} (geometry) imports {target}"
+            else:
+                assert other in GEOMETRY or other == "base", f"{name}:{line} (family) imports {target}"

@@ -33,12 +33,13 @@ discrete Laplacian is −M⁻¹K.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import linear_facet_batches
+from polyfem.elements.params import Param, checked_value, unknown_parameter_message
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
 from polyfem.sparse import elasticity_from_gradient
@@ -91,18 +92,6 @@ class DofLayout:
         return v[np.argsort(self.entity[v])]
 
 
-@dataclass(frozen=True)
-class Param:
-    """A parameter of an element family: type, default, YAML key and a line of help."""
-
-    kind: type
-    default: Any
-    doc: str = ""
-    yaml: str | None = None
-    choices: tuple | None = None
-    minimum: float | None = None  # for numbers: the smallest value allowed
-
-
 class Element:
     """Base class of the element families (one subclass per method and mesh kind).
 
@@ -121,10 +110,10 @@ class Element:
     def __init__(self, **params):
         unknown = [p for p in params if p not in self.parameters]
         if unknown:
-            raise ElementError(_unknown_param_message(self.name, unknown[0], self.parameters))
+            raise ElementError(unknown_parameter_message(self.name, unknown[0], self.parameters))
         # a name with one class per mesh kind says which class refused a value
         label = repr(self.name) + (f" on {', '.join(self.kinds)} meshes" if len(element_classes(self.name)) > 1 else "")
-        self.params = {key: _checked(label, key, spec, params.get(key, spec.default))
+        self.params = {key: checked_value(label, key, spec, params.get(key, spec.default))
                        for key, spec in self.parameters.items()}
 
     @property
@@ -138,23 +127,61 @@ class Element:
 
     # -- hooks to implement (see the module docstring) ---------------------------------
     def local_gradients(self, mesh) -> list[GradientBatch]:
-        """Basis gradients at quadrature points, one record per group of cells."""
+        """Basis gradients at quadrature points.
+
+        Parameters
+        ----------
+        mesh : Mesh
+
+        Returns
+        -------
+        list of GradientBatch
+            One per group of cells with k local DoFs: ``grad`` (m, q, d, k), ``weights``
+            (m, q), ``points`` (m, q, D); ``[]`` when the family has no gradients.
+        """
         return []
 
     def local_values(self, mesh) -> list[ValueBatch]:
-        """Basis values at quadrature points, one record per group of cells."""
+        """Basis values at quadrature points (consistent mass, loads, L2 and H1 errors).
+
+        Returns
+        -------
+        list of ValueBatch
+            ``values`` (m, r, k), ``weights`` (m, r), ``points`` (m, r, D) and optionally
+            ``grad`` (m, r, d, k) at the same points; ``[]`` when the family has none.
+        """
         return []
 
     def local_stiffness(self, mesh) -> list[BlockBatch] | None:
-        """Closed-form stiffness blocks; None: Σ_q w_q ∇φi·∇φj of :meth:`local_gradients`."""
+        """Closed-form local stiffness.
+
+        Returns
+        -------
+        list of BlockBatch or None
+            ``blocks`` (m, k, k), symmetric; None: Σ_q w_q ∇φi·∇φj from
+            :meth:`local_gradients`.
+        """
         return None
 
     def local_mass(self, mesh) -> list[BlockBatch] | None:
-        """Closed-form mass blocks; None: Σ_r w_r φi φj of :meth:`local_values`."""
+        """Closed-form local consistent mass.
+
+        Returns
+        -------
+        list of BlockBatch or None
+            ``blocks`` (m, k, k); None: Σ_r w_r φi φj from :meth:`local_values`.
+        """
         return None
 
     def local_lumped_mass(self, mesh) -> list[DiagonalBatch] | list[BlockBatch] | None:
-        """The family's own lumped mass; None: the row-lumped consistent mass."""
+        """The family's own lumped mass.
+
+        Returns
+        -------
+        list of DiagonalBatch (``diagonal`` (m, k)), list of BlockBatch (a lumped mass that
+        is not diagonal, e.g. lumped before a prolongation), or None: the row sums of the
+        consistent mass.
+        """
         return None
 
     def local_facets(self, mesh) -> list[FacetBatch]:
@@ -162,10 +189,19 @@ class Element:
 
         Default: the trace is linear along every boundary edge between vertex DoFs (true
         for linear elements); polygonal boundary faces of volume meshes are split into a fan
-        about their vertex mean, whose value is the mean of the corner values."""
+        about their vertex mean, whose value is the mean of the corner values.
+
+        Returns
+        -------
+        list of FacetBatch
+            ``values`` (m, r, k), ``weights`` (m, r), ``points`` (m, r, D), outward unit
+            ``normals`` (m, r, D) (conormals on surfaces); ``cells``: the boundary edge or
+            face of each row.
+        """
         return linear_facet_batches(mesh, self.layout(mesh))
 
     def dof_layout(self, mesh) -> DofLayout:
+        """Where the DoFs live (default: one per mesh vertex, in vertex order)."""
         return DofLayout.vertices(mesh)
 
     # -- cached accessors used by the assembler ------------------------------------------
@@ -354,29 +390,3 @@ def get_element(element, mesh=None, **params):
                            f"(available: {', '.join(available_elements())})")
     spec = ElementSpec(element, **params)
     return spec if mesh is None else spec.on(mesh)
-
-
-def _checked(label: str, key: str, spec: Param, value):
-    """A parameter value converted to its type, or a one-line ElementError naming the
-    element (``label``) and the parameter."""
-    if spec.choices is not None and value not in spec.choices:
-        raise ElementError(f"element {label}: {key} must be one of {list(spec.choices)}, got {value!r}")
-    if spec.kind is int:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ElementError(f"element {label}: {key} must be a positive integer, got {value!r}")
-        return int(value)
-    if spec.kind is float:
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ElementError(f"element {label}: {key} must be a number, got {value!r}") from None
-        if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum):
-            bound = f" >= {spec.minimum:g}" if spec.minimum is not None else ""
-            raise ElementError(f"element {label}: {key} must be a finite number{bound}, got {value!r}")
-    return value
-
-
-def _unknown_param_message(name, key, parameters):
-    names = list(parameters)
-    avail = ", ".join(names) if names else "none"
-    return f"element {name!r} has no parameter {key!r}{hint(key, names)} (its parameters: {avail})"

@@ -33,7 +33,7 @@ from threadpoolctl import threadpool_limits
 
 from polyfem.elements.base import Element, Param, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
-from polyfem.elements.harmonic_polygon import HARMONIC_PARAMETERS, harmonic_local
+from polyfem.elements.harmonic_basis import HARMONIC_PARAMETERS, harmonic_local
 from polyfem.elements.quadrature import TET_GAUSS14_BARY as TET_BARY
 from polyfem.elements.quadrature import TET_GAUSS14_W as TET_W
 from polyfem.errors import ElementError

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.base import Param
+from polyfem.elements.params import Param
 from polyfem.elements.polygon import area_minimizer_weights, centroid_weights
 from polyfem.elements.trace import trace_minimizer_weights
 from polyfem.mesh.cache import cached

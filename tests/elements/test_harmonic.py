@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import polyfem
-from polyfem.elements.harmonic_polygon import harmonic_local
+from polyfem.elements.harmonic_basis import harmonic_local
 from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W
 from polyfem.errors import ElementError
 
@@ -54,7 +54,7 @@ def test_area_fan_quadrature_integrates_cubics_on_the_polygon():
 def test_area_fan_centre_is_the_squared_area_point():
     """On a kite the vertex mean and the squared-area point differ; the area_fan triangles
     share the latter."""
-    from polyfem.elements.harmonic_polygon import quadrature_triangles
+    from polyfem.elements.harmonic_basis import quadrature_triangles
     from polyfem.elements.polygon import area_minimizer_weights
 
     P = np.array([[[0.0, 0.0], [1.0, -0.3], [3.0, 0.0], [1.0, 0.3]]])

@@ -1,0 +1,165 @@
+"""The harmonic basis of polygons by the method of fundamental solutions (Martin,
+Kaufmann, Botsch, Wicke & Gross 2008, Sec. 4), shared by the polygon and the polyhedron
+classes (a polyhedron's faces carry the 2D bases).
+
+The basis function φ_i of corner i is harmonic in the polygon and equals the hat function
+of i on its boundary (linear along every edge). It is approximated by
+φ_i(x) ≈ Σ_j c_ij log|x − s_j| + a_i·x + b_i with sources s_j just outside the polygon
+(``kernels`` per edge, at distance ``offset`` of the polygon's radius along the outward
+edge normal), fitted in the least-squares sense to the hat functions at ``probes`` samples
+per edge. Surface polygons are treated in their best-fit plane (the plane of the vector
+area). Quadrature: a fan about a point of the polygon's kernel (or an ear-clipping
+triangulation when there is none) with a subdivided degree-4 rule, or the reference
+code's six-point rule on the fan about the squared-area point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.elements.params import Param
+from polyfem.elements.polygon import area_minimizer_weights, polygon_frame
+from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W, subdivided_rule
+from polyfem.elements.trace import trace_minimizer_weights
+
+QUADRATURES = ("subdivided", "area_fan")
+CHUNK_ENTRIES = 300_000  # work arrays of a few MB stay in cache (faster than large chunks)
+
+
+def _cross2(u, v):
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def ear_clip(poly: np.ndarray) -> np.ndarray:
+    """Triangles (k-2, 3) of a simple counter-clockwise polygon (k, 2) by ear clipping."""
+    idx = list(range(len(poly)))
+    tris = []
+    guard = 0
+    while len(idx) > 3 and guard < 10 * len(poly) ** 2:
+        guard += 1
+        n = len(idx)
+        for t in range(n):
+            i0, i1, i2 = idx[t - 1], idx[t], idx[(t + 1) % n]
+            a, b, c = poly[i0], poly[i1], poly[i2]
+            if _cross2(b - a, c - a) <= 0:
+                continue
+            inside = False
+            for j in idx:
+                if j in (i0, i1, i2):
+                    continue
+                p = poly[j]
+                if _cross2(b - a, p - a) >= 0 and _cross2(c - b, p - b) >= 0 and _cross2(a - c, p - c) >= 0:
+                    inside = True
+                    break
+            if not inside:
+                tris.append((i0, i1, i2))
+                idx.pop(t)
+                break
+    tris.append(tuple(idx))
+    return np.array(tris)
+
+
+def quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
+    """Triangles (m, k, 3, 2) covering each polygon P (m, k, 2): a fan about the vertex mean
+    (``centre="mean"``) or the squared-area minimizer (``"area"``), else about the
+    trace-minimizing point, else an ear-clipping triangulation (padded)."""
+    m, k, _ = P.shape
+    nxt = np.roll(P, -1, axis=1)
+
+    def fan(c, rows=slice(None)):
+        return np.stack([np.broadcast_to(c[:, None], P[rows].shape), P[rows], nxt[rows]], axis=2)
+
+    if centre == "area":
+        c = np.einsum("mk,mkd->md", area_minimizer_weights(P), P)
+    else:
+        c = P.mean(axis=1)
+    tris = fan(c)
+    bad = np.any(_cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0]) <= 0, axis=1)
+    if bad.any():
+        w = trace_minimizer_weights(x3[bad])
+        c2 = np.einsum("mk,mkd->md", w, P[bad])
+        t2 = fan(c2, bad)
+        still = np.any(_cross2(t2[:, :, 1] - t2[:, :, 0], t2[:, :, 2] - t2[:, :, 0]) <= 0, axis=1)
+        tris[bad] = t2
+        for j in np.flatnonzero(bad)[still]:
+            ear = ear_clip(P[j])
+            t = np.zeros((k, 3, 2))
+            t[: len(ear)] = P[j][ear]
+            t[len(ear):] = P[j][0]  # zero-area padding
+            tris[j] = t
+    return tris
+
+
+def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, subdiv: int, dim: int,
+                   quadrature: str = "subdivided"):
+    """Basis values and gradients at quadrature points of polygons ``x`` (m, k, D).
+
+    Returns points (m, q, D), weights (m, q), values (m, q, k) and gradients (m, q, D, k).
+    """
+    X, a, area, nrm, t1, t2 = polygon_frame(x)
+    m, k, _ = X.shape
+    c3 = X.mean(axis=1)
+    Y = X - c3[:, None]
+    scale = np.linalg.norm(Y, axis=2).max(axis=1)
+    P = np.stack([np.einsum("mkd,md->mk", Y, t1), np.einsum("mkd,md->mk", Y, t2)], axis=2) / scale[:, None, None]
+    A0, B0 = P, np.roll(P, -1, axis=1)
+    e = B0 - A0
+    out_n = np.stack([e[..., 1], -e[..., 0]], axis=2) / np.linalg.norm(e, axis=2, keepdims=True)
+    tk = (np.arange(n_kernels) + 0.5) / n_kernels
+    kern = (A0[:, :, None] * (1 - tk)[None, None, :, None] + B0[:, :, None] * tk[None, None, :, None]
+            + offset * out_n[:, :, None]).reshape(m, k * n_kernels, 2)
+    tp = np.arange(n_probes) / n_probes
+    probes = (A0[:, :, None] * (1 - tp)[None, None, :, None] + B0[:, :, None] * tp[None, None, :, None]).reshape(m, -1, 2)
+    hat = np.zeros((k, n_probes, k))
+    ii = np.arange(k)
+    hat[ii, :, ii] = 1 - tp
+    hat[ii, :, (ii + 1) % k] = tp
+    hat = hat.reshape(k * n_probes, k)
+
+    ss = (kern**2).sum(-1)  # (m, NK)
+
+    def inv_r2_log(pts):
+        """1/|p − s_j|² and log|p − s_j| for points (m, q, 2), via one batched matmul."""
+        r2 = pts @ np.transpose(kern, (0, 2, 1))
+        r2 *= -2.0
+        r2 += (pts**2).sum(-1)[:, :, None]
+        r2 += ss[:, None, :]
+        logr = np.log(r2)
+        logr *= 0.5
+        return np.reciprocal(r2, out=r2), logr
+
+    _, logp = inv_r2_log(probes)
+    A = np.concatenate([logp, probes, np.ones(probes.shape[:2] + (1,))], axis=2)
+    # normal equations (as the reference code): small dense systems, one per polygon
+    AtA = np.einsum("mpi,mpj->mij", A, A, optimize=True)
+    coef = np.linalg.solve(AtA, np.einsum("mpi,pk->mik", A, hat, optimize=True))  # (m, NK + 3, k)
+
+    if quadrature == "area_fan":
+        tris = quadrature_triangles(P, X, centre="area")  # (m, k, 3, 2)
+        bary, wq = TRI_S6_BARY, TRI_S6_W
+    else:
+        tris = quadrature_triangles(P, X)
+        bary, wq = subdivided_rule(subdiv)
+    qp = np.einsum("qc,mtcd->mtqd", bary, tris).reshape(m, -1, 2)
+    tarea = 0.5 * _cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
+    weights = (tarea[:, :, None] * wq[None, None, :]).reshape(m, -1) * scale[:, None] ** 2
+    nk = k * n_kernels
+    W, L = inv_r2_log(qp)
+    C = coef[:, :nk]
+    vals = L @ C + np.einsum("mqd,mdk->mqk", qp, coef[:, nk:nk + 2]) + coef[:, None, nk + 2]
+    # ∇ log|p − s| = (p − s)/|p − s|²
+    WC = W @ C  # (m, q, k)
+    WCs = W @ (C[:, :, None, :] * kern[:, :, :, None]).reshape(m, nk, 2 * k)  # (m, q, 2k)
+    g2 = qp[..., None] * WC[:, :, None, :] - WCs.reshape(m, -1, 2, k) + coef[:, None, nk:nk + 2, :]
+    # back to the ambient frame
+    frame = np.stack([t1, t2], axis=1)  # (m, 2, 3)
+    grad = np.einsum("mqek,med->mqdk", g2, frame) / scale[:, None, None, None]
+    pts = c3[:, None] + scale[:, None, None] * np.einsum("mqe,med->mqd", qp, frame)
+    return pts[..., :dim], weights, vals, grad[:, :, :dim]
+
+
+HARMONIC_PARAMETERS = {
+    "kernels": Param(int, 4, "fundamental solutions per edge"),
+    "probes": Param(int, 16, "least-squares samples per edge"),
+    "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)", minimum=1e-12),
+}
