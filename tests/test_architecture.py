@@ -143,3 +143,11 @@ def test_element_geometry_imports_no_family(name):
                 assert other in GEOMETRY, f"{name}:{line} (geometry) imports {target}"
             else:
                 assert other in GEOMETRY or other == "base", f"{name}:{line} (family) imports {target}"
+
+
+def test_nothing_in_the_package_imports_the_benchmarks():
+    for name, path in ALL.items():
+        if name.startswith("polyfem.benchmarks"):
+            continue
+        for mod, names, line, _ in imports(path, name):
+            assert not any(t.startswith("polyfem.benchmarks") for t in _target(mod, names)), f"{name}:{line}"

@@ -108,11 +108,11 @@ class Element:
     paper: ClassVar[str] = ""
 
     def __init__(self, **params):
-        unknown = [p for p in params if p not in self.parameters]
-        if unknown:
-            raise ElementError(unknown_parameter_message(self.name, unknown[0], self.parameters))
         # a name with one class per mesh kind says which class refused a value
         label = repr(self.name) + (f" on {', '.join(self.kinds)} meshes" if len(element_classes(self.name)) > 1 else "")
+        unknown = [p for p in params if p not in self.parameters]
+        if unknown:
+            raise ElementError(unknown_parameter_message(label, unknown[0], self.parameters))
         self.params = {key: checked_value(label, key, spec, params.get(key, spec.default))
                        for key, spec in self.parameters.items()}
 
@@ -321,6 +321,10 @@ class ElementSpec:
 
     def __init__(self, name: str, **params):
         classes = element_classes(name)
+        known = {k: v for cls in classes for k, v in cls.parameters.items()}
+        unknown = [k for k in params if k not in known]
+        if unknown:  # a parameter of no class of the name
+            raise ElementError(unknown_parameter_message(repr(name), unknown[0], known))
         errors = []
         for cls in classes:
             try:

@@ -44,7 +44,8 @@ def checked_value(label: str, key: str, spec: Param, value):
     return value
 
 
-def unknown_parameter_message(name, key, parameters):
+def unknown_parameter_message(label: str, key: str, parameters: dict) -> str:
+    """'element LABEL has no parameter KEY; did you mean ...? (its parameters: ...)'."""
     names = list(parameters)
     avail = ", ".join(names) if names else "none"
-    return f"element {name!r} has no parameter {key!r}{hint(key, names)} (its parameters: {avail})"
+    return f"element {label} has no parameter {key!r}{hint(key, names)} (its parameters: {avail})"

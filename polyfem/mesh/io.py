@@ -278,10 +278,17 @@ def _split_bounds(blocks):
 
 
 def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
-    """Write ``mesh`` with optional per-vertex ``point_data`` and per-cell ``cell_data``.
+    """Write a mesh file.
 
-    The format follows the extension (meshio); ``.vtu`` keeps polygons and
-    VTK_POLYHEDRON cells and opens in ParaView.
+    Parameters
+    ----------
+    path : str or Path
+        The format follows the extension (meshio; ``.off`` written directly); ``.vtu`` keeps
+        polygons and VTK_POLYHEDRON cells and opens in ParaView.
+    mesh : Mesh
+    point_data : dict of name -> (n_vertices, ...) arrays, optional
+    cell_data : dict of name -> (n_cells, ...) arrays, optional
+        Per face (polygon meshes) or per cell (volume meshes), in cell order.
     """
     path = Path(path)
     if path.parent and not path.parent.exists():

@@ -14,7 +14,7 @@ def test_unknown_element_lists_what_is_available():
 
 
 def test_unknown_parameter_is_named():
-    with pytest.raises(ElementError, match=r"element 'p1' has no parameter 'lam'"):
+    with pytest.raises(ElementError, match=r"element 'p1' on planar, surface meshes has no parameter 'lam' \(its parameters: none\)"):
         polyfem.stiffness(triangle_square(2), "p1", lam=1.0)
 
 
