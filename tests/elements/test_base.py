@@ -14,8 +14,12 @@ def test_unknown_element_lists_what_is_available():
 
 
 def test_unknown_parameter_is_named():
-    with pytest.raises(ElementError, match=r"element 'p1' on planar, surface meshes has no parameter 'lam' \(its parameters: none\)"):
+    with pytest.raises(ElementError, match=r"element 'p1' has no parameter 'lam' \(its parameters: none\)"):
         polyfem.stiffness(triangle_square(2), "p1", lam=1.0)
+    # a parameter of the volume class only, on polygons: the refusing class's kinds are named
+    with pytest.raises(ElementError, match=r"element 'harmonic' on planar, surface meshes has no parameter "
+                                           r"'cell_offset'; did you mean 'offset'\?"):
+        polyfem.stiffness(quad_square(2), "harmonic", cell_offset=0.3)
 
 
 @pytest.fixture
