@@ -125,7 +125,7 @@ def test_the_assembler_names_no_family_and_no_mesh_kind_route():
     assert re.findall(r"mesh\.kind\s*(?:==|!=|not in|in)\s*[\w.\"']+", text) == ['mesh.kind == "surface"']
 
 
-GEOMETRY = {"batches", "forms", "params", "quadrature", "simplex", "polygon", "trace", "virtual_vertex", "facets",
+GEOMETRY = {"batches", "forms", "params", "quadrature", "simplex", "lagrange", "polygon", "trace", "virtual_vertex", "facets",
             "polyhedron", "harmonic_basis"}
 
 

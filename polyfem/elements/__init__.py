@@ -9,6 +9,7 @@ picks its class by the mesh kind. The classes can also be used directly::
 name        planar and surface meshes         volume meshes
 ==========  ================================  =====================================
 p1          :class:`P1Triangles`              :class:`P1Tetrahedra`
+p2          :class:`P2Triangles`              :class:`P2Tetrahedra`
 aw11        :class:`AW11`                     —
 degoes20    :class:`DeGoes20`                 —
 vr          :class:`VirtualRefinementPolygon` :class:`VirtualRefinementPolyhedron`
@@ -27,12 +28,13 @@ from polyfem.elements.diamond_polyhedron import DiamondPolyhedron
 from polyfem.elements.harmonic_polygon import HarmonicPolygon
 from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
 from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
+from polyfem.elements.p2 import P2Tetrahedra, P2Triangles
 from polyfem.elements.vr_polygon import VirtualRefinementPolygon
 from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
 
 __all__ = [
     "AW11", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
-    "P1Tetrahedra", "P1Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron",
+    "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron",
     "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
     "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",
     "available_elements", "element_classes", "get_element", "kinds_of", "register",

@@ -106,6 +106,10 @@ class Element:
     operators: ClassVar[tuple[str, ...]] = OPERATORS
     parameters: ClassVar[dict[str, Param]] = {}
     paper: ClassVar[str] = ""
+    #: whether the lumped mass may stand in for the mass in loads and eigenproblems: False
+    #: for quadratic elements, whose lumped mass (HRZ) is a diagonal for explicit dynamics,
+    #: not a quadrature of f φ (the consistent mass is used instead)
+    lumped_loads: ClassVar[bool] = True
 
     def __init__(self, **params):
         # a name with one class per mesh kind says which class refused a value

@@ -5,8 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.batches import FacetBatch
+from polyfem.elements.lagrange import TRI_EDGES, p2_values
+from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W
+from polyfem.errors import ElementError
 
 _G2 = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])  # 2-point Gauss on [0, 1]
+_G3 = 0.5 + 0.5 * np.sqrt(0.6) * np.array([-1.0, 0.0, 1.0])  # 3-point Gauss on [0, 1] (degree 5)
+_G3_W = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
@@ -30,11 +35,7 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
         a, b = f.values[on], f.values[f.next_index][on]
         t = p[b] - p[a]
         length = np.linalg.norm(t, axis=1)
-        if mesh.dim == 2:
-            n = np.stack([t[:, 1], -t[:, 0]], 1) / length[:, None]
-        else:
-            n = np.cross(t, mesh.face_normals[f.row_of[on]])
-            n /= np.linalg.norm(n, axis=1, keepdims=True)
+        n = _edge_normals(mesh, f, on, t, length)
         values = np.stack([1 - _G2, _G2], axis=1)  # (r=2, k=2)
         pts = p[a][:, None, :] * values[None, :, 0, None] + p[b][:, None, :] * values[None, :, 1, None]
         return [FacetBatch(
@@ -70,3 +71,58 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
             weights=np.repeat(area / 3, 3, axis=1), points=pts,
             normals=np.repeat(nrm, 3, axis=1)))
     return out
+
+
+def _edge_normals(mesh, f, on, t, length):
+    """Outward unit normals of boundary half-edges ``on`` with tangents t (conormals on surfaces)."""
+    if mesh.dim == 2:
+        return np.stack([t[:, 1], -t[:, 0]], 1) / length[:, None]
+    n = np.cross(t, mesh.face_normals[f.row_of[on]])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def quadratic_facet_batches(mesh, layout) -> list[FacetBatch]:
+    """Boundary facets with a quadratic trace through the vertex and edge-midpoint DoFs
+    (P2): boundary edges with a 3-point Gauss rule (polygon meshes), boundary triangles with
+    a degree-4 rule (volume meshes; every boundary face must be a triangle)."""
+    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    edof = np.full(mesh.n_edges, -1, dtype=np.int64)
+    for dim, table in ((0, vdof), (1, edof)):
+        sel = np.flatnonzero(layout.entity_dim == dim)
+        table[layout.entity[sel]] = sel
+    p = mesh.points
+    if mesh.kind != "volume":
+        f = mesh.faces
+        on = np.flatnonzero(mesh.edge_face_counts[mesh.face_edges] == 1)
+        if len(on) == 0:
+            return []
+        a, b = f.values[on], f.values[f.next_index][on]
+        t = p[b] - p[a]
+        length = np.linalg.norm(t, axis=1)
+        n = _edge_normals(mesh, f, on, t, length)
+        # 1D P2 on [0, 1]: (1 − s)(1 − 2s), s(2s − 1), 4s(1 − s) for a, b, the midpoint
+        vals = np.stack([(1 - _G3) * (1 - 2 * _G3), _G3 * (2 * _G3 - 1), 4 * _G3 * (1 - _G3)], axis=1)
+        pts = p[a][:, None, :] * (1 - _G3)[None, :, None] + p[b][:, None, :] * _G3[None, :, None]
+        return [FacetBatch(
+            np.stack([vdof[a], vdof[b], edof[mesh.face_edges[on]]], 1), f.row_of[on],
+            values=np.broadcast_to(vals, (len(on), 3, 3)).copy(),
+            weights=length[:, None] * _G3_W[None, :], points=pts,
+            normals=np.repeat(n[:, None, :], 3, axis=1))]
+    loops = mesh.boundary_face_loops
+    if len(loops) and np.any(loops.lengths != 3):
+        bad = int(mesh.boundary_faces[np.flatnonzero(loops.lengths != 3)[0]])
+        raise ElementError(f"quadratic facets need triangular boundary faces; face {bad} is not a triangle")
+    if len(loops) == 0:
+        return []
+    tri = loops.values.reshape(-1, 3)
+    x = p[tri]
+    i, j = np.array(TRI_EDGES).T
+    dofs = np.concatenate([vdof[tri], edof[mesh.edge_index(tri[:, i], tri[:, j])]], axis=1)
+    cr = np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
+    area = 0.5 * np.linalg.norm(cr, axis=1)
+    nrm = cr / (2 * area)[:, None]
+    vals = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
+    m, r = len(tri), len(TRI_GAUSS6_W)
+    return [FacetBatch(dofs, mesh.boundary_faces, values=np.broadcast_to(vals, (m,) + vals.shape).copy(),
+                       weights=area[:, None] * TRI_GAUSS6_W[None, :], points=np.einsum("rc,mcd->mrd", TRI_GAUSS6_BARY, x),
+                       normals=np.repeat(nrm[:, None, :], r, axis=1))]

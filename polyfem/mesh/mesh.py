@@ -506,6 +506,23 @@ class Mesh:
         return self._edge_data[2]
 
     @cached_property
+    def _edge_keys(self):
+        """Sorted keys min·nv + max of the edges and the edge of each (for :meth:`edge_index`)."""
+        e = self.edges.astype(np.int64)
+        key = e[:, 0] * self.n_vertices + e[:, 1]
+        order = np.argsort(key, kind="stable")
+        return key[order], order
+
+    def edge_index(self, a, b) -> np.ndarray:
+        """Edge ids of the vertex pairs (a[i], b[i]), in either order; -1 where no edge
+        joins them. ``a``, ``b``: int arrays of one shape; the result has that shape."""
+        a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+        key = np.minimum(a, b) * self.n_vertices + np.maximum(a, b)
+        keys, order = self._edge_keys
+        pos = np.minimum(np.searchsorted(keys, key), len(keys) - 1)
+        return np.where(keys[pos] == key, order[pos], -1)
+
+    @cached_property
     def edge_face_counts(self) -> np.ndarray:
         """(ne,) number of faces at every edge."""
         return self._edge_data[3]

@@ -149,7 +149,7 @@ class LinearProblem:
             if fi == 0:
                 continue
             if self.rhs_mode in ("lumped", "mass"):  # (lumped or consistent) mass x nodal source
-                M = mass(mesh, el, lumped=self.rhs_mode == "lumped")
+                M = mass(mesh, el, lumped=self.rhs_mode == "lumped" and el.lumped_loads)
                 b[:, i] = M @ ex.evaluate(fi, layout.positions, key="rhs")
             else:
                 try:

@@ -115,7 +115,7 @@ class Eigen:
         el = resolve(mesh, element)
         t0 = time.perf_counter()
         K = stiffness(mesh, el)
-        M = mass(mesh, el, lumped=self.mass_kind == "lumped")
+        M = mass(mesh, el, lumped=self.mass_kind == "lumped" and el.lumped_loads)
         t1 = time.perf_counter()
         layout = el.layout(mesh)
         n_all = K.shape[0]

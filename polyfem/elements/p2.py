@@ -1,0 +1,131 @@
+"""Quadratic Lagrange elements: P2 triangles (planar and on surfaces) and P2 tetrahedra.
+
+DoFs at the vertices and the edge midpoints (global numbering: the mesh vertices, then
+the mesh edges). With barycentric coordinates λ, the basis is λ_i(2λ_i − 1) at vertex i
+and 4 λ_i λ_j at the midpoint of edge (i, j); its gradients are (4λ_i − 1)∇λ_i and
+4(λ_i∇λ_j + λ_j∇λ_i). Stiffness and elasticity are integrated exactly by a degree-2 rule
+(the gradients are linear), mass and loads by a degree-4 (triangles) or degree-5
+(tetrahedra) rule, exact for the mass.
+
+Row-sum lumping is meaningless for P2 (the vertex rows of the mass sum to 0), so the
+lumped mass is the HRZ diagonal (Hinton, Rock & Zienkiewicz 1976): the diagonal of the
+consistent mass scaled so that every cell keeps its area or volume.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.elements.base import DofLayout, Element, register
+from polyfem.elements.batches import DiagonalBatch, GradientBatch, ValueBatch
+from polyfem.elements.facets import quadratic_facet_batches
+from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W,
+                                         TRI_MIDPOINTS_BARY)
+from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.simplex import tet_gradients, triangle_gradients
+from polyfem.errors import ElementError
+
+def p2_layout(mesh) -> DofLayout:
+    """Vertices, then edge midpoints."""
+    nv, ne = mesh.n_vertices, mesh.n_edges
+    e = mesh.edges
+    return DofLayout(nv + ne, np.concatenate([mesh.points, 0.5 * (mesh.points[e[:, 0]] + mesh.points[e[:, 1]])]),
+                     np.concatenate([np.zeros(nv, dtype=np.int64), np.ones(ne, dtype=np.int64)]),
+                     np.concatenate([np.arange(nv), np.arange(ne)]))
+
+
+class _Simplices:
+    """Corners x (m, c, D), P2 DoFs (m, c + edges), barycentric gradients (m, d, c), sizes (m,)."""
+
+    def __init__(self, mesh, x, corners, cells, edges):
+        self.x, self.cells, self.edges = x, cells, edges
+        self.c = x.shape[1]
+        i, j = np.array(edges).T
+        eid = mesh.edge_index(corners[:, i], corners[:, j])
+        self.dofs = np.concatenate([corners, mesh.n_vertices + eid], axis=1)
+        if self.c == 3:
+            self.grad, self.size = triangle_gradients(x)
+            self.stiff_rule, (self.mass_rule, self.mass_w) = TRI_MIDPOINTS_BARY, (TRI_GAUSS6_BARY, TRI_GAUSS6_W)
+        else:
+            self.grad, self.size = tet_gradients(x)
+            self.stiff_rule, (self.mass_rule, self.mass_w) = TET_DEGREE2_BARY, (TET_GAUSS14_BARY, TET_GAUSS14_W)
+
+
+class _P2(Element):
+    """Shared hooks of the P2 classes (subclasses give :meth:`simplices`)."""
+
+    name = "p2"
+    lumped_loads = False
+    paper = "Lagrange P2 (e.g. Zienkiewicz & Taylor, The Finite Element Method, Vol. 1, Ch. 8)"
+
+    def simplices(self, mesh) -> _Simplices:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _s(self, mesh) -> _Simplices:
+        return self._memo(mesh, "simplices", self.simplices)
+
+    def dof_layout(self, mesh) -> DofLayout:
+        return p2_layout(mesh)
+
+    def local_gradients(self, mesh):
+        s = self._s(mesh)
+        r = len(s.stiff_rule)
+        return [GradientBatch(s.dofs, s.cells, grad=p2_gradients(s.stiff_rule, s.grad, s.edges),
+                              weights=np.repeat(s.size[:, None] / r, r, axis=1),
+                              points=np.einsum("rc,mcd->mrd", s.stiff_rule, s.x))]
+
+    def local_values(self, mesh):
+        s = self._s(mesh)
+        m = len(s.x)
+        vals = p2_values(s.mass_rule, s.edges)
+        return [ValueBatch(s.dofs, s.cells, values=np.broadcast_to(vals, (m,) + vals.shape),
+                           weights=s.size[:, None] * s.mass_w[None, :],
+                           points=np.einsum("rc,mcd->mrd", s.mass_rule, s.x),
+                           grad=p2_gradients(s.mass_rule, s.grad, s.edges))]
+
+    def local_lumped_mass(self, mesh):
+        """The HRZ diagonal: diag(M_T) · |T| / tr(M_T) per cell (row sums of the P2 mass
+        vanish at the vertices, so row lumping is not used)."""
+        out = []
+        for b in self.value_batches(mesh):
+            diag = np.einsum("mr,mri,mri->mi", b.weights, b.values, b.values)
+            size = b.weights.sum(axis=1)
+            out.append(DiagonalBatch(b.dofs, b.cells, diag * (size / diag.sum(axis=1))[:, None]))
+        return out
+
+    def local_mass(self, mesh):
+        return None  # Σ_r w_r φi φj of the values (exact)
+
+    def local_facets(self, mesh):
+        return quadratic_facet_batches(mesh, self.layout(mesh))
+
+
+@register
+class P2Triangles(_P2):
+    """Quadratic triangles (vertex and edge-midpoint DoFs) on planar and surface meshes."""
+
+    kinds = ("planar", "surface")
+
+    def simplices(self, mesh):
+        deg = mesh.faces.lengths
+        if np.any(deg != 3):
+            bad = int(np.flatnonzero(deg != 3)[0])
+            raise ElementError(f"element 'p2' needs a triangle mesh; face {bad} has {deg[bad]} vertices. "
+                               "Use vr with order: 2 on polygons, or triangulate the mesh.")
+        rows, tri = mesh.faces.groups()[3]
+        return _Simplices(mesh, np.take(mesh.points, tri, axis=0), tri, rows, TRI_EDGES)
+
+
+@register
+class P2Tetrahedra(_P2):
+    """Quadratic tetrahedra (vertex and edge-midpoint DoFs)."""
+
+    kinds = ("volume",)
+
+    def simplices(self, mesh):
+        tets = mesh.tets
+        if tets is None:
+            bad = int(np.flatnonzero(mesh.cell_types != "tetra")[0])
+            raise ElementError(f"element 'p2' needs a tetrahedral mesh; cell {bad} is a {mesh.cell_types[bad]}. "
+                               "Tetrahedralize the mesh (mesh.tetrahedralize) or use a polyhedral element.")
+        return _Simplices(mesh, np.take(mesh.points, tets, axis=0), tets, np.arange(len(tets)), TET_EDGES)
