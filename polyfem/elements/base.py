@@ -67,6 +67,16 @@ class DofLayout:
         n = mesh.n_vertices
         return cls(n, mesh.points, np.zeros(n, dtype=np.int64), np.arange(n))
 
+    @classmethod
+    def vertices_and_edges(cls, mesh) -> "DofLayout":
+        """Quadratic elements: the mesh vertices, then one DoF at the midpoint of every edge
+        (in ``mesh.edges`` order)."""
+        nv, ne = mesh.n_vertices, mesh.n_edges
+        e = mesh.edges
+        return cls(nv + ne, np.concatenate([mesh.points, 0.5 * (mesh.points[e[:, 0]] + mesh.points[e[:, 1]])]),
+                   np.concatenate([np.zeros(nv, dtype=np.int64), np.ones(ne, dtype=np.int64)]),
+                   np.concatenate([np.arange(nv), np.arange(ne)]))
+
     def boundary_dofs(self, mesh) -> np.ndarray:
         """Indices of the DoFs on the mesh boundary (boundary vertices and boundary edges)."""
         on = np.zeros(self.n_dofs, dtype=bool)
@@ -112,6 +122,10 @@ class Element:
     lumped_loads: ClassVar[bool] = True
 
     def __init__(self, **params):
+        target = type(self).variant(params)
+        if target is not type(self):
+            raise ElementError(f"{type(self).__name__} does not implement {params}: use {target.__name__}, "
+                               f"or the name {self.name!r} with these parameters")
         # a name with one class per mesh kind says which class refused a value
         label = repr(self.name) + (f" on {', '.join(self.kinds)} meshes" if len(element_classes(self.name)) > 1 else "")
         unknown = [p for p in params if p not in self.parameters]
@@ -119,6 +133,22 @@ class Element:
             raise ElementError(unknown_parameter_message(label, unknown[0], self.parameters))
         self.params = {key: checked_value(label, key, spec, params.get(key, spec.default))
                        for key, spec in self.parameters.items()}
+
+    #: parameter values that select this class among the classes of its name and mesh kinds
+    #: (e.g. ``{"order": 2}``); the class without ``selects`` is the default
+    selects: ClassVar[dict] = {}
+
+    @classmethod
+    def variant(cls, params: dict) -> "type[Element]":
+        """The class of this name and mesh kinds that implements ``params``: the one whose
+        ``selects`` all match (a parameter not given counts with its default)."""
+        default = REGISTRY.get(cls.name, {}).get(cls.kinds[0], cls)
+        for c in VARIANTS.get((cls.name, cls.kinds[0]), []):
+            # a parameter not given takes the default class's default
+            if c.selects and all(params.get(k, default.parameters[k].default if k in default.parameters else None) == v
+                                 for k, v in c.selects.items()):
+                return c
+        return default if cls.selects and any(k in params and params[k] != v for k, v in cls.selects.items()) else cls
 
     @property
     def key(self) -> tuple:
@@ -288,11 +318,17 @@ class AssembledElement(Element):
 REGISTRY: dict[str, dict[str, type[Element]]] = {}
 
 
+VARIANTS: dict[tuple[str, str], list[type[Element]]] = {}
+
+
 def register(cls: type[Element]) -> type[Element]:
-    """Class decorator adding an element class under ``cls.name`` for each of its ``kinds``."""
+    """Class decorator adding an element class under ``cls.name`` for each of its ``kinds``
+    (as the default class, or, with ``selects``, as the variant those parameters choose)."""
     by_kind = REGISTRY.setdefault(cls.name, {})
     for kind in cls.kinds:
-        by_kind[kind] = cls
+        VARIANTS.setdefault((cls.name, kind), []).append(cls)
+        if not cls.selects:
+            by_kind[kind] = cls
     return cls
 
 
@@ -306,12 +342,14 @@ def kinds_of(name: str) -> list[str]:
     return [k for k in MESH_KINDS if k in REGISTRY.get(name, {})]
 
 
-def element_classes(name: str) -> list[type[Element]]:
-    """The distinct classes registered under ``name`` (in mesh-kind order)."""
+def element_classes(name: str, variants: bool = False) -> list[type[Element]]:
+    """The distinct default classes registered under ``name`` (in mesh-kind order), and with
+    ``variants`` those chosen by parameters too."""
     out = []
     for k in kinds_of(name):
-        if REGISTRY[name][k] not in out:
-            out.append(REGISTRY[name][k])
+        for c in ([REGISTRY[name][k]] + (VARIANTS.get((name, k), []) if variants else [])):
+            if c not in out:
+                out.append(c)
     return out
 
 
@@ -325,14 +363,14 @@ class ElementSpec:
 
     def __init__(self, name: str, **params):
         classes = element_classes(name)
-        known = {k: v for cls in classes for k, v in cls.parameters.items()}
+        known = {k: v for cls in element_classes(name, variants=True) for k, v in cls.parameters.items()}
         unknown = [k for k in params if k not in known]
         if unknown:  # a parameter of no class of the name
             raise ElementError(unknown_parameter_message(repr(name), unknown[0], known))
         errors = []
         for cls in classes:
             try:
-                cls(**params)
+                cls.variant(params)(**params)
                 break
             except ElementError as exc:
                 errors.append(exc)
@@ -345,13 +383,13 @@ class ElementSpec:
         if cls is None:
             raise ElementError(f"element {self.name!r} does not support {mesh.kind} meshes "
                                f"(it supports: {', '.join(kinds_of(self.name))})")
-        return cls(**self.params)
+        return cls.variant(self.params)(**self.params)
 
     @property
     def parameters(self) -> dict[str, Param]:
         """The parameters of every class of the name."""
         out = {}
-        for cls in element_classes(self.name):
+        for cls in element_classes(self.name, variants=True):
             out.update(cls.parameters)
         return out
 
@@ -382,12 +420,13 @@ def get_element(element, mesh=None, **params):
         element, params = element.name, {**element.params, **params}
     if isinstance(element, Element):
         if params:
-            element = type(element)(**{**element.params, **params})
+            merged = {**element.params, **params}
+            element = type(element).variant(merged)(**merged)
         if mesh is not None:
             element.check(mesh)
         return element
     if isinstance(element, type) and issubclass(element, Element):
-        el = element(**params)
+        el = element.variant(params)(**params)
         if mesh is not None:
             el.check(mesh)
         return el

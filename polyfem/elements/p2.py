@@ -25,15 +25,6 @@ from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_val
 from polyfem.elements.simplex import tet_gradients, triangle_gradients
 from polyfem.errors import ElementError
 
-def p2_layout(mesh) -> DofLayout:
-    """Vertices, then edge midpoints."""
-    nv, ne = mesh.n_vertices, mesh.n_edges
-    e = mesh.edges
-    return DofLayout(nv + ne, np.concatenate([mesh.points, 0.5 * (mesh.points[e[:, 0]] + mesh.points[e[:, 1]])]),
-                     np.concatenate([np.zeros(nv, dtype=np.int64), np.ones(ne, dtype=np.int64)]),
-                     np.concatenate([np.arange(nv), np.arange(ne)]))
-
-
 class _Simplices:
     """Corners x (m, c, D), P2 DoFs (m, c + edges), barycentric gradients (m, d, c), sizes (m,)."""
 
@@ -65,7 +56,7 @@ class _P2(Element):
         return self._memo(mesh, "simplices", self.simplices)
 
     def dof_layout(self, mesh) -> DofLayout:
-        return p2_layout(mesh)
+        return DofLayout.vertices_and_edges(mesh)
 
     def local_gradients(self, mesh):
         s = self._s(mesh)

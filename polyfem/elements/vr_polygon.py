@@ -15,6 +15,7 @@ import numpy as np
 
 from polyfem.elements.base import Element, register
 from polyfem.elements.batches import BlockBatch, GradientBatch, ValueBatch
+from polyfem.elements.params import Param
 from polyfem.elements.polygon import chunks, corner_major, fan_cotan_halves, fan_gradients, prv
 from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
 
@@ -76,7 +77,8 @@ class VirtualRefinementPolygon(Element):
 
     name = "vr"
     kinds = ("planar", "surface")
-    parameters = {"virtual_vertex": virtual_vertex_param()}
+    parameters = {"virtual_vertex": virtual_vertex_param(),
+                  "order": Param(int, 1, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(1, 2))}
     paper = "Bunge, Herholz, Kazhdan & Botsch 2020, Polygon Laplacian made simple"
 
     def _groups(self, mesh):

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from polyfem.elements.base import AssembledElement, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
 from polyfem.elements.forms import elasticity_form
+from polyfem.elements.params import Param
 from polyfem.elements.polyhedron import CHUNK, VolumePoints, cell_chunks, virtual_point_facet_batches, volume_virtual_points
 from polyfem.elements.quadrature import TET_DEGREE2_BARY
 from polyfem.elements.simplex import tet_gradients
@@ -319,7 +320,9 @@ class VirtualRefinementPolyhedron(AssembledElement):
 
     name = "vr"
     kinds = ("volume",)
-    parameters = {"virtual_vertex": virtual_vertex_param()}
+    parameters = {"virtual_vertex": virtual_vertex_param(),
+                  "order": Param(int, 1, "polynomial order (polyhedra: 1; quadratic polyhedra are not implemented)",
+                                 choices=(1,))}
     paper = "Bunge, Herholz, Kazhdan & Botsch 2020, Polygon Laplacian made simple (Sec. 5, polyhedra)"
 
     @property

@@ -65,7 +65,6 @@ def test_properties(name):
     el = polyfem.get_element("harmonic", m)
     K = polyfem.stiffness(m, el).toarray()
     M = polyfem.mass(m, el).toarray()
-    n = m.n_vertices
     assert abs(K - K.T).max() < 1e-12 * abs(K).max(), name
     ev = np.linalg.eigvalsh(K)
     assert ev[0] > -1e-10 * ev[-1] and np.sum(ev < 1e-9 * ev[-1]) == 1, name  # kernel: the constants

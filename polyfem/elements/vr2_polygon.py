@@ -1,0 +1,171 @@
+"""Quadratic virtual refinement of polygons: Bunge, Herholz, Sorkine-Hornung, Botsch &
+Kazhdan 2022, "Variational quadratic shape functions for polygons and polyhedra", ACM TOG
+41(4).
+
+Coarse DoFs: the polygon's corners and edge midpoints. The polygon is refined into the fan
+of triangles (x_i, x_{i+1}, c) about its virtual vertex c (``virtual_vertex`` as for linear
+``vr``: the squared-area minimizer by default); the fine space is P2 on the fan, whose
+fine-only nodes are c and the midpoints of the spokes (x_i, c). Every coarse basis function
+is its coarse P2 hat plus the combination of fine-only hats that minimizes the squared
+jump of the gradient across the spokes, Σ_spokes ∫ |∇φ⁺ − ∇φ⁻|² ds (Sec. 4 of the paper;
+for continuous P2 functions only the normal derivatives jump, and each triangle's
+normal derivative is taken in its own plane, so non-planar polygons work). Where the
+jump energy leaves freedom (its kernel on the fine-only nodes), the member with the least
+Dirichlet energy on the cell is taken, as the authors' code does. On planar polygons the
+constants and the quadratics have no jumps, so partition of unity and quadratic precision
+hold without constraints. K = Pᵀ K_fan P, M = Pᵀ M_fan P with the fan's exact P2
+quadrature; on triangles this is P2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.elements.base import DofLayout, Element, register
+from polyfem.elements.batches import DiagonalBatch, GradientBatch, ValueBatch
+from polyfem.elements.facets import quadratic_facet_batches
+from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.params import Param
+from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
+from polyfem.elements.simplex import triangle_gradients
+from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
+
+_GAUSS2 = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)  # 2-point Gauss on [0, 1]: the jumps are linear
+KERNEL_RTOL = 1e-10  # eigenvalues of the jump energy below this (relative) span its kernel
+
+
+def fan_nodes(k: int) -> np.ndarray:
+    """(k, 6) the fan nodes of the P2 nodes of fan triangle t = (x_t, x_{t+1}, c), in the
+    order corners, then edges (0,1), (1,2), (0,2). Fan nodes: corners 0..k−1, edge
+    midpoints k..2k−1 (edge t joins corners t and t+1), the virtual vertex 2k, spoke
+    midpoints 2k+1..3k (spoke t joins corner t and the virtual vertex)."""
+    t = np.arange(k)
+    t1 = (t + 1) % k
+    return np.stack([t, t1, np.full(k, 2 * k), k + t, 2 * k + 1 + t1, 2 * k + 1 + t], axis=1)
+
+
+def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
+    """The prolongation of quadratic virtual refinement and the fan's P2 data.
+
+    Parameters
+    ----------
+    x : (m, k, D) polygon corners
+    w : (m, k) affine weights of the virtual vertices
+
+    Returns
+    -------
+    P : (m, 3k+1, 2k) fan-node values of the 2k coarse basis functions (corners, then edge
+        midpoints); rows 0..2k−1 are the identity
+    tri : (m, k, 3, D) the fan triangles; G : (m, k, D, 3) their barycentric gradients;
+    area : (m, k)
+    """
+    m, k, D = x.shape
+    c = np.einsum("mk,mkd->md", w, x)
+    tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(c[:, None, :], x.shape)], axis=2)  # (m, k, 3, D)
+    g, area = triangle_gradients(tri.reshape(m * k, 3, D))
+    G = g.reshape(m, k, D, 3)
+    area = area.reshape(m, k)
+    N, C = 3 * k + 1, 2 * k
+    S = np.zeros((k, 6, N))  # one-hot: local P2 node of triangle t -> fan node
+    S[np.arange(k)[:, None], np.arange(6)[None, :], fan_nodes(k)] = 1.0
+    # Dirichlet energy of the fan (exact: midpoint rule on the linear gradients)
+    gq = p2_gradients(TRI_MIDPOINTS_BARY, G.reshape(m * k, D, 3), TRI_EDGES).reshape(m, k, 3, D, 6)
+    Kt = np.einsum("mk,mkqdi,mkqdj->mkij", area / 3.0, gq, gq)
+    Kfan = np.einsum("mkij,kin,kjp->mnp", Kt, S, S)
+    # normal-derivative jumps across the spokes: spoke t is edge (0,2) of triangle t and
+    # edge (1,2) of triangle t−1; outward normals −∇λ_opposite/|∇λ_opposite|
+    on02 = np.stack([1 - _GAUSS2, np.zeros(2), _GAUSS2], axis=1)  # from x_t to c
+    on12 = np.stack([np.zeros(2), 1 - _GAUSS2, _GAUSS2], axis=1)
+    Gf = G.reshape(m * k, D, 3)
+    n02 = -G[..., 1] / np.linalg.norm(G[..., 1], axis=2, keepdims=True)  # (m, k, D)
+    n12 = -G[..., 0] / np.linalg.norm(G[..., 0], axis=2, keepdims=True)
+    d02 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on02, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n02)
+    d12 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on12, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n12)
+    jump = np.einsum("mkgj,kjn->mkgn", d02, S) + np.einsum("mkgj,kjn->mkgn", np.roll(d12, 1, axis=1), S[np.roll(np.arange(k), 1)])
+    length = np.linalg.norm(x - c[:, None, :], axis=2)  # (m, k) spoke lengths
+    E = np.einsum("mk,mkgn,mkgp->mnp", 0.5 * length, jump, jump)
+    fine, coarse = slice(C, N), slice(0, C)
+    Q, L = E[:, fine, fine], E[:, fine, coarse]
+    lam, V = np.linalg.eigh(Q)
+    img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
+    inv = np.where(img, 1.0 / np.where(img, lam, 1.0), 0.0)
+    X = -np.einsum("mfa,ma,mga,mgc->mfc", V, inv, V, L)
+    if not img.all():  # the least Dirichlet energy member of the kernel
+        Vk = V * (~img)[:, None, :]
+        kQ, kL = Kfan[:, fine, fine], Kfan[:, fine, coarse]
+        A = np.einsum("mfa,mfg,mgb->mab", Vk, kQ, Vk) + np.eye(N - C)[None] * img[:, None, :]
+        rhs = -np.einsum("mfa,mfc->mac", Vk, kL + kQ @ X)
+        X = X + np.einsum("mfa,mac->mfc", Vk, np.linalg.solve(A, rhs))
+    P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
+    return P, tri, G, area, S
+
+
+@register
+class QuadraticVirtualRefinementPolygon(Element):
+    """Quadratic virtual refinement of polygons (``vr`` with ``order: 2``), planar and on
+    surfaces: vertex and edge-midpoint DoFs; all operators."""
+
+    name = "vr"
+    kinds = ("planar", "surface")
+    parameters = {
+        "virtual_vertex": virtual_vertex_param(),
+        "order": Param(int, 2, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(2,)),
+    }
+    selects = {"order": 2}
+    lumped_loads = False
+    paper = ("Bunge, Herholz, Sorkine-Hornung, Botsch & Kazhdan 2022, Variational quadratic shape functions "
+             "for polygons and polyhedra")
+
+    def dof_layout(self, mesh) -> DofLayout:
+        return DofLayout.vertices_and_edges(mesh)
+
+    def _cells(self, mesh):
+        """Per face degree: (rows, coarse DoFs (m, 2k), P, triangles, G, areas, S)."""
+        def build(mesh):
+            f = mesh.faces
+            weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"])
+            out = []
+            for k, (rows, block) in f.groups().items():
+                x = np.take(mesh.points, block, axis=0)
+                edges = mesh.face_edges[f.offsets[rows][:, None] + np.arange(k)]
+                dofs = np.concatenate([block, mesh.n_vertices + edges], axis=1)
+                out.append((rows, dofs) + quadratic_prolongation(x, weights[k]))
+            return out
+
+        return self._memo(mesh, "prolongation", build)
+
+    def _rule(self, mesh, bary, weights, with_values):
+        out = []
+        for rows, dofs, P, tri, G, area, S in self._cells(mesh):
+            m, k = area.shape
+            D = tri.shape[-1]
+            r = len(bary)
+            g = p2_gradients(bary, G.reshape(m * k, D, 3), TRI_EDGES).reshape(m, k, r, D, 6)
+            grad = np.einsum("mtqdj,tjn,mnc->mtqdc", g, S, P).reshape(m, k * r, D, -1)
+            w = (area[:, :, None] * weights[None, None, :]).reshape(m, k * r)
+            pts = np.einsum("qc,mtcd->mtqd", bary, tri).reshape(m, k * r, D)
+            if with_values:
+                vals = np.einsum("qj,tjn,mnc->mtqc", p2_values(bary, TRI_EDGES), S, P).reshape(m, k * r, -1)
+                out.append(ValueBatch(dofs, rows, values=vals, weights=w, points=pts, grad=grad))
+            else:
+                out.append(GradientBatch(dofs, rows, grad=grad, weights=w, points=pts))
+        return out
+
+    def local_gradients(self, mesh):
+        # the P2 gradients are linear: the midpoint rule of every fan triangle is exact
+        return self._rule(mesh, TRI_MIDPOINTS_BARY, np.full(3, 1 / 3), with_values=False)
+
+    def local_values(self, mesh):
+        return self._rule(mesh, TRI_GAUSS6_BARY, TRI_GAUSS6_W, with_values=True)
+
+    def local_lumped_mass(self, mesh):
+        """The HRZ diagonal (diag(M_f) scaled to the polygon's area): row sums of a
+        quadratic mass are not a usable lumping."""
+        out = []
+        for b in self.value_batches(mesh):
+            diag = np.einsum("mr,mri,mri->mi", b.weights, b.values, b.values)
+            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.weights.sum(axis=1) / diag.sum(axis=1))[:, None]))
+        return out
+
+    def local_facets(self, mesh):
+        return quadratic_facet_batches(mesh, self.layout(mesh))
