@@ -2,7 +2,7 @@
 
     python scripts/reproduce_course.py [--levels 5] [--tables franke2d_voronoi.csv ...]
                                        [--methods vr diamond ...] [--shared ../shared] [--out out/reproduce]
-                                       [--conditions] [--own]
+                                       [--conditions] [--own] [--quadratic]
 
 Protocol and reference numbers: ../shared/reference/README.md.
 """
@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from polyfem.benchmarks.course import (  # noqa: E402
-    TABLES, condition_numbers, own_family_rates, own_rates_markdown, own_volume_rates, reproduce, write_report)
+    TABLES, condition_numbers, own_family_rates, own_rates_markdown, own_volume_rates, quadratic_family_rates,
+    quadratic_rows, reproduce, write_report)
 
 
 def main():
@@ -29,6 +30,8 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "reproduce")
     ap.add_argument("--conditions", action="store_true", help="also condition numbers on the Voronoi family")
     ap.add_argument("--own", action="store_true", help="also rates on polyfem's own generated families")
+    ap.add_argument("--quadratic", action="store_true", help="also vr order 2 against the authors' code (Voronoi family) "
+                                                             "and its rates on the grid families")
     a = ap.parse_args()
     if not (a.shared / "reference").is_dir():
         sys.exit(f"no reference data at {a.shared / 'reference'} (pass --shared)")
@@ -39,6 +42,8 @@ def main():
               f"polyfem {r.ours:.5e} {r.rel:+.3%} ({r.seconds:.2f} s)", flush=True)
 
     rows = reproduce(a.shared, a.tables, a.levels, a.methods, progress=show)
+    if a.quadratic:
+        rows += quadratic_rows(a.shared, a.levels, progress=show)
     conds = None
     if a.conditions:
         import polyfem
@@ -58,6 +63,12 @@ def main():
         md.write_text(md.read_text() + "\n" + own_rates_markdown(own3, "3D Franke, unit cube"))
         for r in own + own3:
             print("own", r["family"], r["method"], [f"{x:.2f}" for x in r["rates"]], "reference", [f"{x:.2f}" for x in r["reference_rates"]])
+    if a.quadratic:
+        quad = quadratic_family_rates(a.shared, levels=min(a.levels, 4))
+        md = a.out / "polyfem_vs_reference.md"
+        md.write_text(md.read_text() + "\n" + own_rates_markdown(quad, "vr order 2, Franke, grid families"))
+        for r in quad:
+            print("quadratic", r["family"], [f"{x:.2f}" for x in r["rates"]])
     print(f"\n{sum(r.ok for r in rows)} of {len(rows)} within tolerance; wrote {len(files)} files to {a.out}")
 
 

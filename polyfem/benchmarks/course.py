@@ -326,3 +326,44 @@ def own_rates_markdown(rows: list[dict], title: str = "Franke, unit square") -> 
         lines.append(f"| {r['family']} | {r['method']} | {', '.join(f'{e:.2e}' for e in r['errors'])} | "
                      f"{', '.join(f'{x:.2f}' for x in r['rates'])} | {', '.join(f'{x:.2f}' for x in r['reference_rates']) or '-'} |")
     return "\n".join(lines) + "\n"
+
+
+# quadratic virtual refinement (Bunge et al. 2022): the authors' current code on the Voronoi
+# family (../shared/reference/README.md, "Quadratic virtual refinement"; the slides round
+# these to 2.49856e-4, 1.9939e-5, 2.01787e-6, 2.2815e-7, 2.72628e-8)
+QUADRATIC_VORONOI = {1: 2.498555e-4, 2: 1.993903e-5, 3: 2.017873e-6, 4: 2.281505e-7, 5: 2.726310e-8}
+QUADRATIC_FAMILIES = ("quad", "concave", "str_hex", "comp_hex", "triangle")  # grid families for the rates
+QUADRATIC_TOLERANCE = 0.01
+
+
+def quadratic_rows(shared, max_level: int = 5, progress=None) -> list[Row]:
+    """Franke errors of ``vr`` with ``order: 2`` on the Voronoi family against the authors'
+    code (protocol: consistent-mass right-hand side, Dirichlet at the boundary nodes, nodal
+    RMSE over vertices and edge midpoints)."""
+    out = []
+    element = polyfem.get_element("vr", order=2)
+    for lv in range(1, max_level + 1):
+        path = f"data/polylaplace/surface_meshes/grid/clean/voronoi_{lv}.obj"
+        mesh = polyfem.read_mesh(Path(shared) / path)
+        t = time.perf_counter()
+        value = Poisson(exact=FRANKE_2D).solve(mesh, element).errors["rmse"]
+        row = Row("quadratic (authors' code)", path, lv, "BHSBK22_quadratic", "vr", {"order": 2},
+                  QUADRATIC_VORONOI[lv], value, QUADRATIC_TOLERANCE, time.perf_counter() - t, 1 / mesh.mean_edge_length)
+        out.append(row)
+        if progress:
+            progress(row)
+    return out
+
+
+def quadratic_family_rates(shared, levels: int = 4) -> list[dict]:
+    """Rates of ``vr`` order 2 (Franke, nodal RMSE against the mean edge length) on the grid
+    families of ../shared/data/polylaplace/surface_meshes/grid/."""
+    out = []
+    element = polyfem.get_element("vr", order=2)
+    for fam in QUADRATIC_FAMILIES:
+        meshes = [polyfem.read_mesh(Path(shared) / f"data/polylaplace/surface_meshes/grid/{fam}_{lv}.obj")
+                  for lv in range(1, levels + 1)]
+        errs = [Poisson(exact=FRANKE_2D).solve(m, element).errors["rmse"] for m in meshes]
+        out.append({"family": fam, "method": "vr order 2", "element": "vr", "params": {"order": 2}, "errors": errs,
+                    "rates": rates(errs, [m.mean_edge_length for m in meshes]), "reference_rates": []})
+    return out
