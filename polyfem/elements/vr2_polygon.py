@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.base import DofLayout, Element, register
-from polyfem.elements.batches import DiagonalBatch, GradientBatch, ValueBatch
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import quadratic_facet_batches
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.params import Param
@@ -44,6 +44,22 @@ def fan_nodes(k: int) -> np.ndarray:
     return np.stack([t, t1, np.full(k, 2 * k), k + t, 2 * k + 1 + t1, 2 * k + 1 + t], axis=1)
 
 
+def _scatter_fan(blocks: np.ndarray, fan: np.ndarray, N: int) -> np.ndarray:
+    """Σ_t of the triangles' (m, k, 6, 6) blocks at their fan nodes: (m, N, N). A loop over
+    the k triangles of a polygon (not over cells); the 6 nodes of one triangle are distinct."""
+    m, k = blocks.shape[:2]
+    out = np.zeros((m, N, N))
+    for t in range(k):
+        out[:, fan[t][:, None], fan[t][None, :]] += blocks[:, t]
+    return out
+
+
+def p2_reference_mass() -> np.ndarray:
+    """(6, 6) the P2 mass of a triangle of unit area (corners, then edges (0,1), (1,2), (0,2))."""
+    v = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
+    return np.einsum("q,qi,qj->ij", TRI_GAUSS6_W, v, v)
+
+
 def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     """The prolongation of quadratic virtual refinement and the fan's P2 data.
 
@@ -57,7 +73,7 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     P : (m, 3k+1, 2k) fan-node values of the 2k coarse basis functions (corners, then edge
         midpoints); rows 0..2k−1 are the identity
     tri : (m, k, 3, D) the fan triangles; G : (m, k, D, 3) their barycentric gradients;
-    area : (m, k)
+    area : (m, k); Kfan, Mfan : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
     """
     m, k, D = x.shape
     c = np.einsum("mk,mkd->md", w, x)
@@ -66,38 +82,50 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     G = g.reshape(m, k, D, 3)
     area = area.reshape(m, k)
     N, C = 3 * k + 1, 2 * k
-    S = np.zeros((k, 6, N))  # one-hot: local P2 node of triangle t -> fan node
-    S[np.arange(k)[:, None], np.arange(6)[None, :], fan_nodes(k)] = 1.0
-    # Dirichlet energy of the fan (exact: midpoint rule on the linear gradients)
-    gq = p2_gradients(TRI_MIDPOINTS_BARY, G.reshape(m * k, D, 3), TRI_EDGES).reshape(m, k, 3, D, 6)
-    Kt = np.einsum("mk,mkqdi,mkqdj->mkij", area / 3.0, gq, gq)
-    Kfan = np.einsum("mkij,kin,kjp->mnp", Kt, S, S)
+    fan = fan_nodes(k)
+    Gf = G.reshape(m * k, D, 3)
+    # Dirichlet energy and mass of the fan (exact: midpoint rule on the linear gradients)
+    gq = p2_gradients(TRI_MIDPOINTS_BARY, Gf, TRI_EDGES).reshape(m, k, 3 * D, 6)
+    Kt = np.matmul(np.swapaxes(gq, 2, 3), gq) * (area / 3.0)[:, :, None, None]
+    Kfan = _scatter_fan(Kt, fan, N)
+    Mfan = _scatter_fan(area[:, :, None, None] * p2_reference_mass(), fan, N)
     # normal-derivative jumps across the spokes: spoke t is edge (0,2) of triangle t and
     # edge (1,2) of triangle t−1; outward normals −∇λ_opposite/|∇λ_opposite|
     on02 = np.stack([1 - _GAUSS2, np.zeros(2), _GAUSS2], axis=1)  # from x_t to c
     on12 = np.stack([np.zeros(2), 1 - _GAUSS2, _GAUSS2], axis=1)
-    Gf = G.reshape(m * k, D, 3)
     n02 = -G[..., 1] / np.linalg.norm(G[..., 1], axis=2, keepdims=True)  # (m, k, D)
     n12 = -G[..., 0] / np.linalg.norm(G[..., 0], axis=2, keepdims=True)
     d02 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on02, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n02)
     d12 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on12, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n12)
-    jump = np.einsum("mkgj,kjn->mkgn", d02, S) + np.einsum("mkgj,kjn->mkgn", np.roll(d12, 1, axis=1), S[np.roll(np.arange(k), 1)])
-    length = np.linalg.norm(x - c[:, None, :], axis=2)  # (m, k) spoke lengths
-    E = np.einsum("mk,mkgn,mkgp->mnp", 0.5 * length, jump, jump)
+    # the jumps at the two Gauss points of every spoke, scaled by √(weight · length)
+    scale = np.sqrt(0.5 * np.linalg.norm(x - c[:, None, :], axis=2))  # (m, k)
+    J = np.zeros((m, k, 2, N))
+    for t in range(k):
+        Jt = J[:, t]  # a view: (m, 2, N)
+        Jt[:, :, fan[t]] += d02[:, t] * scale[:, t, None, None]
+        Jt[:, :, fan[t - 1]] += d12[:, t - 1] * scale[:, t, None, None]
+    J = J.reshape(m, 2 * k, N)
+    E = np.matmul(np.swapaxes(J, 1, 2), J)
     fine, coarse = slice(C, N), slice(0, C)
     Q, L = E[:, fine, fine], E[:, fine, coarse]
     lam, V = np.linalg.eigh(Q)
     img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
     inv = np.where(img, 1.0 / np.where(img, lam, 1.0), 0.0)
-    X = -np.einsum("mfa,ma,mga,mgc->mfc", V, inv, V, L)
+    X = -np.matmul(V * inv[:, None, :], np.matmul(np.swapaxes(V, 1, 2), L))
     if not img.all():  # the least Dirichlet energy member of the kernel
         Vk = V * (~img)[:, None, :]
         kQ, kL = Kfan[:, fine, fine], Kfan[:, fine, coarse]
-        A = np.einsum("mfa,mfg,mgb->mab", Vk, kQ, Vk) + np.eye(N - C)[None] * img[:, None, :]
-        rhs = -np.einsum("mfa,mfc->mac", Vk, kL + kQ @ X)
-        X = X + np.einsum("mfa,mac->mfc", Vk, np.linalg.solve(A, rhs))
+        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(N - C)[None] * img[:, None, :]
+        rhs = -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))
+        X = X + np.matmul(Vk, np.linalg.solve(A, rhs))
     P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
-    return P, tri, G, area, S
+    return P, tri, G, area, Kfan, Mfan
+
+
+def restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """Pᵀ A P for stacks P (m, N, C), A (m, N, N): (m, C, C), symmetrized."""
+    B = np.matmul(np.swapaxes(P, 1, 2), np.matmul(A, P))
+    return 0.5 * (B + np.swapaxes(B, 1, 2))
 
 
 @register
@@ -120,7 +148,7 @@ class QuadraticVirtualRefinementPolygon(Element):
         return DofLayout.vertices_and_edges(mesh)
 
     def _cells(self, mesh):
-        """Per face degree: (rows, coarse DoFs (m, 2k), P, triangles, G, areas, S)."""
+        """Per face degree: (rows, coarse DoFs (m, 2k), P, triangles, G, areas, Kfan, Mfan)."""
         def build(mesh):
             f = mesh.faces
             weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"])
@@ -136,16 +164,16 @@ class QuadraticVirtualRefinementPolygon(Element):
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
-        for rows, dofs, P, tri, G, area, S in self._cells(mesh):
+        for rows, dofs, P, tri, G, area, _, _ in self._cells(mesh):
             m, k = area.shape
-            D = tri.shape[-1]
-            r = len(bary)
-            g = p2_gradients(bary, G.reshape(m * k, D, 3), TRI_EDGES).reshape(m, k, r, D, 6)
-            grad = np.einsum("mtqdj,tjn,mnc->mtqdc", g, S, P).reshape(m, k * r, D, -1)
+            D, r, C = tri.shape[-1], len(bary), P.shape[2]
+            Pt = P[:, fan_nodes(k).ravel(), :].reshape(m, k, 6, C)  # each triangle's rows of P
+            g = p2_gradients(bary, G.reshape(m * k, D, 3), TRI_EDGES).reshape(m, k, r * D, 6)
+            grad = np.matmul(g, Pt).reshape(m, k, r, D, C).reshape(m, k * r, D, C)
             w = (area[:, :, None] * weights[None, None, :]).reshape(m, k * r)
             pts = np.einsum("qc,mtcd->mtqd", bary, tri).reshape(m, k * r, D)
             if with_values:
-                vals = np.einsum("qj,tjn,mnc->mtqc", p2_values(bary, TRI_EDGES), S, P).reshape(m, k * r, -1)
+                vals = np.matmul(p2_values(bary, TRI_EDGES)[None, None], Pt).reshape(m, k * r, C)
                 out.append(ValueBatch(dofs, rows, values=vals, weights=w, points=pts, grad=grad))
             else:
                 out.append(GradientBatch(dofs, rows, grad=grad, weights=w, points=pts))
@@ -158,13 +186,19 @@ class QuadraticVirtualRefinementPolygon(Element):
     def local_values(self, mesh):
         return self._rule(mesh, TRI_GAUSS6_BARY, TRI_GAUSS6_W, with_values=True)
 
+    def local_stiffness(self, mesh):
+        return [BlockBatch(dofs, rows, restricted(P, Kfan)) for rows, dofs, P, _, _, _, Kfan, _ in self._cells(mesh)]
+
+    def local_mass(self, mesh):
+        return [BlockBatch(dofs, rows, restricted(P, Mfan)) for rows, dofs, P, _, _, _, _, Mfan in self._cells(mesh)]
+
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal (diag(M_f) scaled to the polygon's area): row sums of a
         quadratic mass are not a usable lumping."""
         out = []
-        for b in self.value_batches(mesh):
-            diag = np.einsum("mr,mri,mri->mi", b.weights, b.values, b.values)
-            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.weights.sum(axis=1) / diag.sum(axis=1))[:, None]))
+        for b in self.mass_batches(mesh):
+            diag = np.diagonal(b.blocks, axis1=1, axis2=2)
+            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]))
         return out
 
     def local_facets(self, mesh):
