@@ -1,6 +1,6 @@
-"""P1 stiffness + mass assembly: polyfem against scikit-fem in the same run.
+"""P1 (or P2) stiffness + mass assembly: polyfem against scikit-fem in the same run.
 
-    python scripts/bench_assembly.py [--tri N] [--tet N] [--repeat R]
+    python scripts/bench_assembly.py [--tri N] [--tet N] [--repeat R] [--order 2]
 
 Meshes: ``triangle_square(N)`` (2 N² triangles; N=708 gives ~1M) and ``tet_cube(N)``
 (6 N³ tetrahedra; N=32 gives ~197k). Timed: everything from a built mesh to the CSR
@@ -19,6 +19,8 @@ import time
 import tracemalloc
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
@@ -32,23 +34,34 @@ def best(fn, repeat):
     return min(times), out
 
 
-def polyfem_km(mesh, warm=False):
+def polyfem_km(mesh, warm=False, element="p1"):
     import polyfem
     from polyfem.mesh.cache import clear_cache
     from polyfem.sparse import CLIQUE_PATTERNS
 
     # time the local work too, not only the scatter; cold: the clique pattern dropped as well
     clear_cache(mesh, keep=(lambda key: key == CLIQUE_PATTERNS) if warm else None)
-    return polyfem.stiffness(mesh, "p1"), polyfem.mass(mesh, "p1")
+    return polyfem.stiffness(mesh, element), polyfem.mass(mesh, element)
 
 
-def skfem_km(m):
+def skfem_km(m, order=1):
     import skfem
     from skfem.models.poisson import laplace, mass
 
-    e = skfem.ElementTriP1() if isinstance(m, skfem.MeshTri) else skfem.ElementTetP1()
+    tri = isinstance(m, skfem.MeshTri)
+    e = (skfem.ElementTriP1() if tri else skfem.ElementTetP1()) if order == 1 else (
+        skfem.ElementTriP2() if tri else skfem.ElementTetP2())
     b = skfem.Basis(m, e)
-    return laplace.assemble(b), mass.assemble(b)
+    return laplace.assemble(b), mass.assemble(b), b.doflocs.T
+
+
+def matching(ours, theirs):
+    """The permutation p with ours[p] == theirs (DoF positions, by lexicographic sorts)."""
+    a, b = np.round(ours, 9), np.round(theirs, 9)
+    oa, ob = np.lexsort(a.T[::-1]), np.lexsort(b.T[::-1])
+    p = np.empty(len(b), dtype=np.int64)
+    p[ob] = oa
+    return p
 
 
 def main():
@@ -56,9 +69,12 @@ def main():
     ap.add_argument("--tri", type=int, default=708)
     ap.add_argument("--tet", type=int, default=32)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--order", type=int, default=1, choices=(1, 2), help="1: p1 (default), 2: p2")
     a = ap.parse_args()
+    element = "p1" if a.order == 1 else "p2"
     import skfem
 
+    import polyfem
     from polyfem.mesh.generate import tet_cube, triangle_square
 
     rows = []
@@ -67,14 +83,16 @@ def main():
             sm = skfem.MeshTet(mesh.points.T.copy(), mesh.tets.T.copy())
         else:
             sm = skfem.MeshTri(mesh.points.T.copy(), mesh.faces.values.reshape(-1, 3).T.copy())
-        tp, (K, M) = best(lambda: polyfem_km(mesh), a.repeat)
-        polyfem_km(mesh, warm=True)
-        polyfem_km(mesh, warm=True)  # the third assembly builds the pattern
-        tw, _ = best(lambda: polyfem_km(mesh, warm=True), a.repeat)
-        ts, (Ks, Ms) = best(lambda: skfem_km(sm), a.repeat)
+        tp, (K, M) = best(lambda: polyfem_km(mesh, element=element), a.repeat)
+        polyfem_km(mesh, warm=True, element=element)
+        polyfem_km(mesh, warm=True, element=element)  # the third assembly builds the pattern
+        tw, _ = best(lambda: polyfem_km(mesh, warm=True, element=element), a.repeat)
+        ts, (Ks, Ms, locs) = best(lambda: skfem_km(sm, a.order), a.repeat)
+        p = matching(polyfem.dof_positions(mesh, element), locs)
+        K, M = K[p][:, p], M[p][:, p]
         err = max(abs(K - Ks).max() / abs(Ks).max(), abs(M - Ms).max() / abs(Ms).max())
         tracemalloc.start()
-        polyfem_km(mesh)
+        polyfem_km(mesh, element=element)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         nnz_bytes = (K.nnz + M.nnz) * 12

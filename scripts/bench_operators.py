@@ -35,6 +35,7 @@ METHODS = [  # (label, element, params, reference column)
     ("degoes20", "degoes20", {"lam": 1.0}, "deGoes"),
     ("vr (area)", "vr", {}, "Polysimple"),
     ("vr (trace)", "vr", {"virtual_vertex": "trace"}, None),
+    ("vr order 2", "vr", {"order": 2}, None),
     ("diamond", "diamond", {}, "Diamond"),
     ("harmonic", "harmonic", {}, None),
     ("p1 (triangulated)", None, {}, None),
