@@ -93,18 +93,24 @@ def cholmod_available() -> bool:
     return True
 
 
-def choose(n: int, dim: int, method: str = "auto") -> str:
+def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
+    """The solver ``auto`` picks: AMG-CG for large systems (3D above AMG_THRESHOLD_3D
+    unknowns, else above AMG_THRESHOLD), CHOLMOD if installed, else SuperLU. Quadratic
+    elements (``degree`` 2) stay with the direct solver ten times longer: classical AMG
+    converges poorly on their operators."""
     if method != "auto":
         if method not in SOLVERS:
             raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
                               f"(available: auto, {', '.join(SOLVERS)})")
         return method
-    if (dim == 3 and n > AMG_THRESHOLD_3D) or n > AMG_THRESHOLD:
+    scale = 1 if degree <= 1 else 10
+    if (dim == 3 and n > scale * AMG_THRESHOLD_3D) or n > scale * AMG_THRESHOLD:
         return "amg"
     return "cholmod" if cholmod_available() else "superlu"
 
 
-def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-10, dim: int = 2, near_null=None):
+def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-10, dim: int = 2, near_null=None,
+          degree: int = 1):
     """Solve the SPD system A x = b; returns ``(x, SolveInfo)``.
 
     Raises SolverError on a singular or indefinite matrix, a non-converged iteration or a
@@ -119,7 +125,7 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     if len(empty):
         raise SolverError(f"unknown {empty[0]} has a {'zero' if diag[empty[0]] == 0 else 'negative'} diagonal entry: "
                           "it belongs to no element (unused vertex?) or the matrix is not positive definite")
-    name = choose(n, dim, method)
+    name = choose(n, dim, method, degree)
     t = time.perf_counter()
     x, extra = SOLVERS[name](A, b, tol, near_null=near_null)
     info = SolveInfo(name, time.perf_counter() - t, extra.get("iterations"))

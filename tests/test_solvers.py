@@ -23,6 +23,7 @@ def test_methods_agree(method):
 
 def test_auto_prefers_amg_for_large_3d():
     assert choose(10**6, 3) == "amg"
+    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "superlu")
     assert choose(1000, 2) in ("cholmod", "superlu")
 
 

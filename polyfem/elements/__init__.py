@@ -30,12 +30,13 @@ from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
 from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
 from polyfem.elements.p2 import P2Tetrahedra, P2Triangles
 from polyfem.elements.vr2_polygon import QuadraticVirtualRefinementPolygon
+from polyfem.elements.vr2_polyhedron import QuadraticVirtualRefinementPolyhedron
 from polyfem.elements.vr_polygon import VirtualRefinementPolygon
 from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
 
 __all__ = [
     "AW11", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
-    "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron", "QuadraticVirtualRefinementPolygon",
+    "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron", "QuadraticVirtualRefinementPolygon", "QuadraticVirtualRefinementPolyhedron",
     "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
     "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",
     "available_elements", "element_classes", "get_element", "kinds_of", "register",

@@ -120,6 +120,8 @@ class Element:
     #: for quadratic elements, whose lumped mass (HRZ) is a diagonal for explicit dynamics,
     #: not a quadrature of f φ (the consistent mass is used instead)
     lumped_loads: ClassVar[bool] = True
+    #: polynomial degree of the basis (the solver choice depends on it)
+    degree: ClassVar[int] = 1
 
     def __init__(self, **params):
         target = type(self).variant(params)

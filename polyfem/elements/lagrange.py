@@ -31,7 +31,7 @@ def p2_gradients(bary: np.ndarray, G: np.ndarray, edges) -> np.ndarray:
 
     Parameters
     ----------
-    bary : (r, c) barycentric coordinates
+    bary : (r, c) barycentric coordinates, the same for every simplex, or (m, r, c) per simplex
     G : (m, d, c) gradients of the barycentric coordinates of m simplices
 
     Returns
@@ -39,6 +39,7 @@ def p2_gradients(bary: np.ndarray, G: np.ndarray, edges) -> np.ndarray:
     (m, r, d, c + len(edges))
     """
     i, j = np.array(edges).T
-    corner = G[:, None, :, :] * (4 * bary - 1)[None, :, None, :]
-    edge = 4 * (bary[None, :, None, i] * G[:, None, :, j] + bary[None, :, None, j] * G[:, None, :, i])
+    b = bary if bary.ndim == 3 else bary[None]
+    corner = G[:, None, :, :] * (4 * b - 1)[:, :, None, :]
+    edge = 4 * (b[:, :, None, i] * G[:, None, :, j] + b[:, :, None, j] * G[:, None, :, i])
     return np.concatenate([corner, edge], axis=3)

@@ -47,6 +47,7 @@ class _P2(Element):
 
     name = "p2"
     lumped_loads = False
+    degree = 2
     paper = "Lagrange P2 (e.g. Zienkiewicz & Taylor, The Finite Element Method, Vol. 1, Ch. 8)"
 
     def simplices(self, mesh) -> _Simplices:  # pragma: no cover - abstract

@@ -141,6 +141,7 @@ class QuadraticVirtualRefinementPolygon(Element):
     }
     selects = {"order": 2}
     lumped_loads = False
+    degree = 2
     paper = ("Bunge, Herholz, Sorkine-Hornung, Botsch & Kazhdan 2022, Variational quadratic shape functions "
              "for polygons and polyhedra")
 

@@ -321,8 +321,7 @@ class VirtualRefinementPolyhedron(AssembledElement):
     name = "vr"
     kinds = ("volume",)
     parameters = {"virtual_vertex": virtual_vertex_param(),
-                  "order": Param(int, 1, "polynomial order (polyhedra: 1; quadratic polyhedra are not implemented)",
-                                 choices=(1,))}
+                  "order": Param(int, 1, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(1, 2))}
     paper = "Bunge, Herholz, Kazhdan & Botsch 2020, Polygon Laplacian made simple (Sec. 5, polyhedra)"
 
     @property

@@ -124,7 +124,8 @@ class LinearProblem:
         Kf = K[free]
         A = Kf[:, free]
         rhs = b[free] - Kf @ np.where(fixed, u, 0.0)  # the fixed columns by one product, not a slice
-        x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free))
+        x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
+                               degree=el.degree)
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
         if shift is not None:

@@ -144,9 +144,14 @@ def test_bad_orders_are_named(el, params, match):
         polyfem.stiffness(quad_square(2), el, **params)
 
 
-def test_order_two_on_volumes_is_refused_by_name():
-    with pytest.raises(ElementError, match=r"element 'vr' on volume meshes: order must be one of \[1\], got 2"):
-        polyfem.stiffness(tet_cube(1), "vr", order=2)
+def test_order_picks_the_class_on_every_mesh_kind():
+    from polyfem import elements as E
+
+    assert type(polyfem.get_element("vr", quad_square(1), order=2)) is E.QuadraticVirtualRefinementPolygon
+    assert type(polyfem.get_element("vr", tet_cube(1), order=2)) is E.QuadraticVirtualRefinementPolyhedron
+    assert type(polyfem.get_element("vr", tet_cube(1), order=1)) is E.VirtualRefinementPolyhedron
+    with pytest.raises(ElementError, match=r"element 'vr' on volume meshes: order must be one of \[1, 2\], got 3"):
+        polyfem.stiffness(tet_cube(1), "vr", order=3)
 
 
 @pytest.mark.slow

@@ -1,0 +1,413 @@
+"""Quadratic virtual refinement of polyhedra: Bunge, Herholz, Sorkine-Hornung, Botsch &
+Kazhdan 2022, "Variational quadratic shape functions for polygons and polyhedra", Sec. 5.
+
+Coarse DoFs: the vertices and the edge midpoints. Every face is first solved as the 2D
+problem of :mod:`polyfem.elements.vr2_polygon` (its virtual point and spoke midpoints in
+terms of its corners and edge midpoints), so the two cells of a face agree on it: the space
+is conforming. Every cell is then refined into the tetrahedra (a, b, p_f, c) over the edges
+(a, b) of its faces f, with the face points p_f and a cell point c; the cell-interior P2
+nodes — c and the midpoints of its segments to the cell's vertices and face points — get
+the combination that minimizes the squared gradient jump across the interior triangles
+that contain c (the triangles (a, b, c) and (a, p_f, c)), the kernel member of least
+Dirichlet energy where that leaves freedom, as in the authors' code. The cell point
+minimizes the sum of squared volumes of those tetrahedra computed with each face's
+boundary centroid (the edge-length-weighted mean of its edge midpoints), as the authors'
+code does. K = Pᵀ K_P2 P and M = Pᵀ M_P2 P on the refined tetrahedra, cell by cell (the
+face rows of P are shared by both cells, so no averaging is needed); on tetrahedra this is
+P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.elements.base import DofLayout, Element, register
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.params import Param
+from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
+from polyfem.elements.simplex import tet_gradients
+from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
+from polyfem.elements.vr2_polygon import KERNEL_RTOL, fan_nodes, quadratic_prolongation
+from polyfem.errors import ElementError
+from polyfem.mesh.ragged import unique
+
+
+def p2_tet_reference_mass() -> np.ndarray:
+    """(10, 10) the P2 mass of a tetrahedron of unit volume."""
+    v = p2_values(TET_GAUSS14_BARY, TET_EDGES)
+    return np.einsum("q,qi,qj->ij", TET_GAUSS14_W, v, v)
+
+
+def face_prolongations(mesh, method: str):
+    """The 2D quadratic prolongation of every mesh face (in its stored orientation).
+
+    Returns
+    -------
+    points : (nf, 3) face virtual points; rows : dict degree -> (faces (m,), P (m, 3k+1, 2k))
+    """
+    f = mesh.faces
+    points = np.zeros((len(f), 3))
+    rows = {}
+    for k, (faces, block) in f.groups().items():
+        x = np.take(mesh.points, block, axis=0)
+        w = virtual_vertex_weights(x, method)
+        points[faces] = np.einsum("mk,mkd->md", w, x)
+        rows[k] = (faces, quadratic_prolongation(x, w))
+    return points, rows
+
+
+def boundary_centroids(mesh) -> np.ndarray:
+    """(nf, 3) the edge-length-weighted mean of every face's edge midpoints."""
+    f = mesh.faces
+    a, b = mesh.points[f.values], mesh.points[f.values[f.next_index]]
+    L = np.linalg.norm(b - a, axis=1)
+    num = np.stack([np.bincount(f.row_of, L * 0.5 * (a[:, i] + b[:, i]), minlength=len(f)) for i in range(3)], 1)
+    return num / np.bincount(f.row_of, L, minlength=len(f))[:, None]
+
+
+class _Refinement:
+    """The refined tetrahedra of all cells and the global ids of their P2 nodes.
+
+    Node spaces (global ids): vertices | edges | face points | face spokes (one per stored
+    face corner) | cell points | cell-vertex segments (one per entry of
+    ``mesh.cell_vertices``) | cell-face segments (one per cell-face loop)."""
+
+    def __init__(self, mesh, face_points):
+        loops, owner = mesh.cell_face_loops
+        f, cv = mesh.faces, mesh.cell_vertices
+        nv, ne, nf, nc = mesh.n_vertices, mesh.n_edges, mesh.n_faces, mesh.n_cells
+        self.base = {"edge": nv, "fpoint": nv + ne, "spoke": nv + ne + nf, "cpoint": nv + ne + nf + len(f.values)}
+        self.base["cvseg"] = self.base["cpoint"] + nc
+        self.base["cfseg"] = self.base["cvseg"] + len(cv.values)
+        h = np.arange(len(loops.values))
+        l = loops.row_of
+        a, b = loops.values, loops.values[loops.next_index]
+        face = mesh.cells.values[l]
+        cell = owner[l]
+        k = loops.lengths[l]
+        j = loops.position
+        rev = mesh.cell_face_signs[l] < 0
+        sa = np.where(rev, k - 1 - j, j)  # stored position of a in its face
+        jb = loops.position[loops.next_index]
+        sb = np.where(rev, k - 1 - jb, jb)
+        keys = cv.row_of.astype(np.int64) * nv + cv.values
+        pa = np.searchsorted(keys, cell.astype(np.int64) * nv + a)
+        pb = np.searchsorted(keys, cell.astype(np.int64) * nv + b)
+        B = self.base
+        # P2 nodes of the tetrahedron (a, b, p_f, c): corners, then TET_EDGES
+        self.nodes = np.stack([a, b, B["fpoint"] + face, B["cpoint"] + cell,
+                               B["edge"] + mesh.edge_index(a, b), B["spoke"] + f.offsets[face] + sb,
+                               B["spoke"] + f.offsets[face] + sa, B["cvseg"] + pa, B["cvseg"] + pb, B["cfseg"] + l], axis=1)
+        self.cell, self.face, self.h = cell, face, h
+        # the cell point: least squares of the tet volumes with the faces' boundary centroids
+        X = mesh.points
+        ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=nc) for i in range(3)], 1) / cv.lengths[:, None]
+        bc = boundary_centroids(mesh)
+        r = ref[cell]
+        A_, B_, F_ = X[a] - r, X[b] - r, bc[face] - r
+        BF = np.cross(B_, F_)
+        alpha = np.einsum("ij,ij->i", A_, BF) / 6.0
+        beta = -(np.cross(A_, B_) + BF + np.cross(F_, A_)) / 6.0
+        Q = np.zeros((nc, 3, 3))
+        rhs = np.zeros((nc, 3))
+        np.add.at(Q, cell, beta[:, :, None] * beta[:, None, :])
+        np.add.at(rhs, cell, -alpha[:, None] * beta)
+        self.cell_points = ref + np.linalg.solve(Q, rhs[..., None])[..., 0]
+        self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
+
+
+def _cell_groups(mesh, ref: _Refinement):
+    """Cells batched by (vertices, refined tets, faces, edges): (cells, their tets (m, T))."""
+    cv = mesh.cell_vertices
+    ntet = np.bincount(ref.cell, minlength=mesh.n_cells)
+    pairs = unique(ref.cell.astype(np.int64) * (mesh.n_edges + 1) + (ref.nodes[:, 4] - ref.base["edge"]))
+    ce = np.bincount(pairs // (mesh.n_edges + 1), minlength=mesh.n_cells)  # edges per cell
+    sig = np.stack([cv.lengths, ntet, mesh.cells.lengths, ce], 1)
+    usig, ginv = np.unique(sig, axis=0, return_inverse=True)
+    ginv = ginv.ravel()
+    tet_start = np.concatenate([[0], np.cumsum(ntet)])  # the tets are cell-major (one per loop half-edge)
+    for g, (kc, T, nfc, nec) in enumerate(usig):
+        cells = np.flatnonzero(ginv == g)
+        tets = tet_start[cells][:, None] + np.arange(T)
+        yield cells, tets, int(kc), int(T), int(nfc), int(nec)
+
+
+@register
+class QuadraticVirtualRefinementPolyhedron(Element):
+    """Quadratic virtual refinement of polyhedral cells (``vr`` with ``order: 2``): vertex
+    and edge-midpoint DoFs; all operators."""
+
+    name = "vr"
+    kinds = ("volume",)
+    selects = {"order": 2}
+    parameters = {
+        "virtual_vertex": virtual_vertex_param(("area", "centroid", "trace")),
+        "order": Param(int, 2, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(2,)),
+    }
+    lumped_loads = False
+    degree = 2
+    paper = ("Bunge, Herholz, Sorkine-Hornung, Botsch & Kazhdan 2022, Variational quadratic shape functions "
+             "for polygons and polyhedra (Sec. 5)")
+
+    def dof_layout(self, mesh) -> DofLayout:
+        return DofLayout.vertices_and_edges(mesh)
+
+    def _faces(self, mesh):
+        return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"]))
+
+    def _cells(self, mesh):
+        return self._memo(mesh, "cells", self._build)
+
+    def _build(self, mesh):
+        """Per group of cells: (cells, coarse DoFs (m, nb), the tets' local nodes (m, T, 10),
+        cell prolongation (m, N, nb), tet corners (m, T, 4, 3), barycentric gradients
+        (m, T, 3, 4), volumes (m, T))."""
+        fpoints, frows = self._faces(mesh)
+        ref = _Refinement(mesh, fpoints)
+        f = mesh.faces
+        nv = mesh.n_vertices
+        # face-level rows: the face point and spokes of every face in terms of its corners and edges
+        face_row = {}  # degree -> (faces, P rows of the fine nodes (m, k+1, 2k), coarse global ids (m, 2k))
+        for k, (faces, (P, *_)) in frows.items():
+            block = f.values[f.offsets[faces][:, None] + np.arange(k)]
+            edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
+            face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges], axis=1))
+        out = []
+        tet_mass = p2_tet_reference_mass()
+        for cells, tets, kc, T, nfc, nec in _cell_groups(mesh, ref):
+            m = len(cells)
+            nodes = ref.nodes[tets]  # (m, T, 10) global node ids
+            nb = kc + nec
+            nmid = nfc + T
+            nfine = 1 + kc + nfc
+            N = nb + nmid + nfine
+            # local numbering: base (vertices, edges), middle (face points, spokes), fine
+            cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fpoint"], 1,
+                           np.where(nodes < ref.base["spoke"], 2, np.where(nodes < ref.base["cpoint"], 3,
+                                    np.where(nodes < ref.base["cvseg"], 4, np.where(nodes < ref.base["cfseg"], 5, 6))))))
+            key = cat.astype(np.int64) << 40 | nodes.astype(np.int64)
+            flat = key.reshape(m, -1)
+            srt = np.sort(flat, axis=1)
+            uniq_mask = np.ones_like(srt, dtype=bool)
+            uniq_mask[:, 1:] = srt[:, 1:] != srt[:, :-1]
+            if not np.all(uniq_mask.sum(axis=1) == N):
+                bad = int(cells[np.flatnonzero(uniq_mask.sum(axis=1) != N)[0]])
+                raise ElementError(f"element 'vr' order 2: cell {bad} is not a closed polyhedron of genus 0 "
+                                   "(its vertices, edges and faces do not satisfy Euler's formula)")
+            ulist = srt[uniq_mask].reshape(m, N)  # every cell has N distinct nodes, sorted by category
+            local = _rowwise_searchsorted(ulist, flat).reshape(m, T, 10)
+            glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
+            dofs = glob[:, :nb].copy()  # vertices (global vertex ids), then edges (nv + edge id)
+            # tet geometry
+            x = ref.corners[tets]  # (m, T, 4, 3)
+            G, vol = tet_gradients(x.reshape(m * T, 4, 3))
+            G = G.reshape(m, T, 3, 4)
+            vol = vol.reshape(m, T)
+            # Dirichlet energy and mass of the cell's P2 tets, in local nodes
+            gq = p2_gradients(TET_DEGREE2_BARY, G.reshape(m * T, 3, 4), TET_EDGES).reshape(m, T, 12, 10)
+            Kt = np.matmul(np.swapaxes(gq, 2, 3), gq) * (vol / 4.0)[:, :, None, None]
+            Kc = _scatter_local(Kt, local, N)
+            Mc = _scatter_local(vol[:, :, None, None] * tet_mass, local, N)
+            E = self._jump_energy(mesh, nodes, local, G, x, N)
+            # middle rows from the face solves: (m, nmid, nb)
+            Pm = _middle_rows(glob, nb, nmid, face_row, ref, f, nv)
+            # Ptilde: base + fine -> all local nodes
+            Pt = np.zeros((m, N, nb + nfine))
+            Pt[:, :nb, :nb] = np.eye(nb)
+            Pt[:, nb:nb + nmid, :nb] = Pm
+            Pt[:, nb + nmid:, nb:] = np.eye(nfine)
+            Er = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(E, Pt))
+            Kr = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(Kc, Pt))
+            X = _minimize(Er, Kr, nb)
+            Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
+            out.append((cells, dofs, local, Pc, x, G, vol, Kc, Mc))
+        return out
+
+    @staticmethod
+    def _jump_energy(mesh, nodes, local, G, x, N):
+        """Σ over the interior triangles containing the cell point of ∫ (jump of ∂n)²: the
+        faces of every tet opposite corners 0, 1, 2 (each shared by two tets of the cell)."""
+        m, T = nodes.shape[:2]
+        tri_keys, contribs, weights = [], [], []
+        for opp in (0, 1, 2):
+            others = [i for i in range(4) if i != opp]
+            corner_ids = nodes[:, :, others]  # (m, T, 3) global ids
+            order = np.argsort(corner_ids, axis=2)
+            srt = np.take_along_axis(np.array(others)[None, None, :].repeat(m, 0).repeat(T, 1), order, axis=2)
+            # quadrature: midpoints of the sorted corner pairs (0,1), (1,2), (0,2) in tet barycentrics
+            bary = np.zeros((m, T, 3, 4))
+            for q, (p0, p1) in enumerate(((0, 1), (1, 2), (0, 2))):
+                for pp in (p0, p1):
+                    np.put_along_axis(bary[:, :, q], srt[:, :, pp:pp + 1], 0.5, axis=2)
+            grads = p2_gradients(bary.reshape(m * T, 3, 4), G.reshape(m * T, 3, 4), TET_EDGES)  # (mT, 3, 3, 10)
+            gn = G[:, :, :, opp]  # (m, T, 3)
+            n = -gn / np.linalg.norm(gn, axis=2, keepdims=True)
+            d = np.einsum("mqdj,md->mqj", grads, n.reshape(m * T, 3)).reshape(m, T, 3, 10)
+            pts = x[:, :, others]  # (m, T, 3, 3)
+            area = 0.5 * np.linalg.norm(np.cross(pts[:, :, 1] - pts[:, :, 0], pts[:, :, 2] - pts[:, :, 0]), axis=2)
+            tri_keys.append(np.sort(corner_ids, axis=2))
+            contribs.append(d)
+            weights.append(area / 3.0)
+        keys = np.concatenate(tri_keys, axis=1)  # (m, 3T, 3)
+        D = np.concatenate(contribs, axis=1)  # (m, 3T, 3, 10)
+        W = np.concatenate(weights, axis=1)  # (m, 3T)
+        loc = np.concatenate([local] * 3, axis=1)  # (m, 3T, 10)
+        # pair the two tets of every triangle: sort the rows of each cell by their triangle key
+        order = np.lexsort((keys[..., 2], keys[..., 1], keys[..., 0]), axis=-1)
+        D = np.take_along_axis(D, order[:, :, None, None], axis=1)
+        W = np.take_along_axis(W, order, axis=1)
+        loc = np.take_along_axis(loc, order[:, :, None], axis=1)
+        ntri = 3 * T // 2
+        J = np.zeros((m, ntri, 3, N))
+        mi = np.arange(m)[:, None, None, None]
+        ti = np.arange(ntri)[None, :, None, None]
+        qi = np.arange(3)[None, None, :, None]
+        for s in (0, 1):
+            rows = slice(s, 3 * T, 2)
+            np.add.at(J, (mi, ti, qi, loc[:, rows][:, :, None, :]), D[:, rows])
+        J *= np.sqrt(W[:, 0::2])[:, :, None, None]
+        J = J.reshape(m, ntri * 3, N)
+        return np.matmul(np.swapaxes(J, 1, 2), J)
+
+    def _rule(self, mesh, bary, weights, with_values):
+        out = []
+        for cells, dofs, local, Pc, x, G, vol, _, _ in self._cells(mesh):
+            m, T = vol.shape
+            r, nb = len(bary), Pc.shape[2]
+            Pt = np.take_along_axis(Pc[:, None, :, :], local[:, :, :, None], axis=2)  # (m, T, 10, nb)
+            g = p2_gradients(bary, G.reshape(m * T, 3, 4), TET_EDGES).reshape(m, T, r * 3, 10)
+            grad = np.matmul(g, Pt).reshape(m, T * r, 3, nb)
+            w = (vol[:, :, None] * weights[None, None, :]).reshape(m, T * r)
+            pts = np.einsum("qc,mtcd->mtqd", bary, x).reshape(m, T * r, 3)
+            if with_values:
+                vals = np.matmul(p2_values(bary, TET_EDGES)[None, None], Pt).reshape(m, T * r, nb)
+                out.append(ValueBatch(dofs, cells, values=vals, weights=w, points=pts, grad=grad))
+            else:
+                out.append(GradientBatch(dofs, cells, grad=grad, weights=w, points=pts))
+        return out
+
+    def local_gradients(self, mesh):
+        return self._rule(mesh, TET_DEGREE2_BARY, np.full(4, 0.25), with_values=False)
+
+    def local_values(self, mesh):
+        return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
+
+    def local_stiffness(self, mesh):
+        return [BlockBatch(dofs, cells, _restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _ in self._cells(mesh)]
+
+    def local_mass(self, mesh):
+        return [BlockBatch(dofs, cells, _restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc in self._cells(mesh)]
+
+    def local_lumped_mass(self, mesh):
+        """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
+        usable lumping)."""
+        out = []
+        for b in self.mass_batches(mesh):
+            diag = np.diagonal(b.blocks, axis1=1, axis2=2)
+            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]))
+        return out
+
+    def local_facets(self, mesh):
+        """Neumann data on the boundary faces with their 2D quadratic bases (the exact trace)."""
+        _, frows = self._faces(mesh)
+        f = mesh.faces
+        loops = mesh.boundary_face_loops
+        bf = mesh.boundary_faces
+        outward = np.zeros(len(f))
+        # +1 where the stored face runs as the outward boundary loop (a reversed row starts at
+        # its last corner)
+        outward[bf] = np.where(loops.values[loops.offsets[:-1]] == f.values[f.offsets[bf]], 1.0, -1.0)
+        onb = np.zeros(len(f), dtype=bool)
+        onb[bf] = True
+        out = []
+        vals6 = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
+        for k, (faces, (P, tri, G, area, _, _)) in frows.items():
+            sel = np.flatnonzero(onb[faces])
+            if not len(sel):
+                continue
+            fs = faces[sel]
+            m = len(sel)
+            block = f.values[f.offsets[fs][:, None] + np.arange(k)]
+            edges = mesh.face_edges[f.offsets[fs][:, None] + np.arange(k)]
+            dofs = np.concatenate([block, mesh.n_vertices + edges], axis=1)
+            Pt = P[sel][:, fan_nodes(k).ravel(), :].reshape(m, k, 6, 2 * k)
+            vals = np.matmul(vals6[None, None], Pt).reshape(m, k * len(TRI_GAUSS6_W), 2 * k)
+            t = tri[sel]
+            nrm = np.cross(t[:, :, 1] - t[:, :, 0], t[:, :, 2] - t[:, :, 0])
+            nrm = nrm / np.linalg.norm(nrm, axis=2, keepdims=True) * outward[fs][:, None, None]
+            pts = np.einsum("qc,mtcd->mtqd", TRI_GAUSS6_BARY, t).reshape(m, -1, 3)
+            w = (area[sel][:, :, None] * TRI_GAUSS6_W[None, None, :]).reshape(m, -1)
+            out.append(FacetBatch(dofs, fs, values=vals, weights=w, points=pts,
+                                  normals=np.repeat(nrm, len(TRI_GAUSS6_W), axis=1)))
+        return out
+
+
+def _rowwise_searchsorted(sorted_rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """np.searchsorted per row of (m, N) sorted rows for (m, n) values, by offsetting rows."""
+    m, N = sorted_rows.shape
+    span = (sorted_rows.max() + 1) if sorted_rows.size else 1
+    off = (np.arange(m, dtype=np.int64) * span)[:, None]
+    return np.searchsorted((sorted_rows + off).ravel(), (values + off).ravel()).reshape(values.shape) - \
+        (np.arange(m) * N)[:, None]
+
+
+def _scatter_local(blocks: np.ndarray, local: np.ndarray, N: int) -> np.ndarray:
+    """Σ over the tets of (m, T, 10, 10) blocks at their local nodes (m, T, 10): (m, N, N)."""
+    m, T = local.shape[:2]
+    out = np.zeros((m, N * N))
+    idx = (local[:, :, :, None] * N + local[:, :, None, :]).reshape(m, -1)
+    rows = np.broadcast_to(np.arange(m)[:, None], idx.shape)
+    np.add.at(out, (rows, idx), blocks.reshape(m, -1))
+    return out.reshape(m, N, N)
+
+
+def _middle_rows(glob, nb, nmid, face_row, ref, f, nv):
+    """(m, nmid, nb): the face points and spokes of every cell (local middle nodes) in terms
+    of the cell's vertices and edges (local base nodes), from the faces' 2D solves."""
+    m = len(glob)
+    Pm = np.zeros((m, nmid, nb))
+    base_ids = glob[:, :nb]  # global ids: vertices, then nv + edge (ascending)
+    mid_ids = glob[:, nb:nb + nmid]
+    for k, (faces, rowsP, coarse) in face_row.items():
+        # global ids of a face's fine nodes: its point, then its spokes in stored order
+        fine_ids = np.concatenate([ref.base["fpoint"] + faces[:, None],
+                                   ref.base["spoke"] + f.offsets[faces][:, None] + np.arange(k)], axis=1)  # (F, k+1)
+        coarse_ids = coarse  # vertices, then nv + edge: the node ids of the fine space too
+        # every (cell, face) pair of this degree: find the cell's middle rows of these nodes
+        for_cells = np.isin(mid_ids, fine_ids.ravel())
+        if not for_cells.any():
+            continue
+        lookup = np.full(ref.base["cpoint"], -1, dtype=np.int64)
+        lookup[fine_ids.ravel()] = np.arange(fine_ids.size)
+        ci, mi = np.nonzero(for_cells)
+        src = lookup[mid_ids[ci, mi]]  # flat (face index, fine row)
+        fi, ri = src // (k + 1), src % (k + 1)
+        cols_global = coarse_ids[fi]  # (n, 2k)
+        cols = _rowwise_searchsorted(base_ids[ci], cols_global)
+        np.add.at(Pm, (ci[:, None], mi[:, None], cols), rowsP[fi, ri])
+    return Pm
+
+
+def _minimize(E: np.ndarray, K: np.ndarray, nb: int) -> np.ndarray:
+    """The fine rows X (m, nf, nb) minimizing the energy E of [I; X] over the base columns,
+    the least-K member of the kernel where E leaves freedom."""
+    fine, base = slice(nb, None), slice(0, nb)
+    Q, L = E[:, fine, fine], E[:, fine, base]
+    lam, V = np.linalg.eigh(Q)
+    img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
+    inv = np.where(img, 1.0 / np.where(img, lam, 1.0), 0.0)
+    X = -np.matmul(V * inv[:, None, :], np.matmul(np.swapaxes(V, 1, 2), L))
+    if not img.all():
+        Vk = V * (~img)[:, None, :]
+        kQ, kL = K[:, fine, fine], K[:, fine, base]
+        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(Q.shape[1])[None] * img[:, None, :]
+        X = X + np.matmul(Vk, np.linalg.solve(A, -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))))
+    return X
+
+
+def _restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:
+    B = np.matmul(np.swapaxes(P, 1, 2), np.matmul(A, P))
+    return 0.5 * (B + np.swapaxes(B, 1, 2))
+
+

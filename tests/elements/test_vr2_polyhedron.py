@@ -1,0 +1,69 @@
+"""Quadratic virtual refinement of polyhedra (vr, order 2 on volume meshes): P2 on
+tetrahedra, properties and quadratic precision on cells with planar faces, conformity,
+Neumann traces and third-order convergence."""
+
+import numpy as np
+import pytest
+
+import polyfem
+from polyfem.benchmarks.course import FRANKE_3D
+from polyfem.expressions import parse
+from polyfem.mesh.generate import generate, tet_cube
+from polyfem.problems import BoundaryPart, Poisson
+
+VR2 = polyfem.get_element("vr", order=2)
+QUADRATIC = "x^2 - 2*x*y + 0.5*y^2 + x - 3 + z^2 - y*z"
+PLANAR = {  # families whose cells have planar faces
+    "hexes": {"n": 2}, "pyramids": {"n": 2}, "prisms": {"n": 2}, "truncated": {"n": 1}, "voronoi_cube": {"cells": 27},
+    "mixed": {}, "truncated_octahedra": {"n": 1},
+}
+
+
+def test_equals_p2_on_tetrahedra():
+    m = tet_cube(2, jitter=0.1, seed=1)
+    for op in (polyfem.stiffness, polyfem.mass):
+        A, B = op(m, VR2), op(m, "p2")
+        assert abs(A - B).max() <= 1e-12 * abs(B).max()
+
+
+@pytest.mark.parametrize("family", list(PLANAR))
+def test_properties(family):
+    m = generate(family, 0, seed=1, **PLANAR[family])
+    K, M = polyfem.stiffness(m, VR2), polyfem.mass(m, VR2)
+    n = m.n_vertices + m.n_edges
+    assert K.shape == (n, n) and abs(K - K.T).max() <= 1e-12 * abs(K).max()
+    ev = np.linalg.eigvalsh(K.toarray())
+    assert ev[0] > -1e-10 * ev[-1] and (ev < 1e-9 * ev[-1]).sum() == 1  # the constants
+    assert np.linalg.eigvalsh(M.toarray())[0] > 0
+    assert M.sum() == pytest.approx(1.0, rel=1e-10)  # partition of unity over the unit cube
+    d = polyfem.mass(m, VR2, lumped=True).diagonal()
+    assert d.min() > 0 and d.sum() == pytest.approx(1.0, rel=1e-10)
+
+
+@pytest.mark.parametrize("family", list(PLANAR))
+def test_quadratic_precision_with_planar_faces(family):
+    # Dirichlet data on one side, the exact flux through the others (the faces' 2D bases are
+    # the trace, so the Neumann load is consistent), the consistent right-hand side
+    m = generate(family, 0, seed=1, **PLANAR[family])
+    left = BoundaryPart(parse("x < 1e-9", "where"), None, "left")
+    sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[left]).solve(m, VR2)
+    assert sol.errors["max"] < 1e-10 and sol.errors["h1"] < 1e-9
+
+
+def test_conforming_across_faces():
+    # a function of the coarse DoFs has one trace on a shared face: its jump energy is zero
+    # exactly when the two cells' face rows agree, which the linear patch test detects
+    m = generate("voronoi_cube", 0, cells=27, seed=3)
+    u = polyfem.dof_positions(m, VR2) @ np.array([0.3, -0.7, 0.4])
+    K = polyfem.stiffness(m, VR2)
+    inner = np.setdiff1d(np.arange(K.shape[0]), polyfem.get_element("vr", m, order=2).layout(m).boundary_dofs(m))
+    assert abs((K @ u)[inner]).max() < 1e-11 * abs(K).max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family, opts, levels", [("hexes", {"n": 2}, 4), ("voronoi_cube", {"cells": 64}, 2)])
+def test_third_order_convergence(family, opts, levels):
+    meshes = [generate(family, lv, seed=1, **opts) for lv in range(levels)]
+    e = [Poisson(exact=FRANKE_3D).solve(m, VR2).errors["rmse"] for m in meshes]
+    h = [m.mean_edge_length for m in meshes]
+    assert np.log(e[-2] / e[-1]) / np.log(h[-2] / h[-1]) > 2.7
