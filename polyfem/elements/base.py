@@ -437,5 +437,16 @@ def get_element(element, mesh=None, **params):
     if element not in REGISTRY:
         raise ElementError(f"unknown element {element!r}{hint(element, REGISTRY)} "
                            f"(available: {', '.join(available_elements())})")
-    spec = ElementSpec(element, **params)
-    return spec if mesh is None else spec.on(mesh)
+    if mesh is None:
+        return ElementSpec(element, **params)
+    cls = REGISTRY[element].get(mesh.kind)
+    if cls is None:
+        raise ElementError(f"element {element!r} does not support {mesh.kind} meshes "
+                           f"(it supports: {', '.join(kinds_of(element))})")
+    known = {k for c in element_classes(element, variants=True) for k in c.parameters}
+    unknown = [k for k in params if k not in known]
+    if unknown:  # a parameter of no class of the name: named without a mesh kind
+        raise ElementError(unknown_parameter_message(repr(element), unknown[0],
+                                                     {k: None for c in element_classes(element, variants=True)
+                                                      for k in c.parameters}))
+    return cls.variant(params)(**params)

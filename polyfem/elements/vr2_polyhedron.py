@@ -28,7 +28,7 @@ from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
-from polyfem.elements.vr2_polygon import KERNEL_RTOL, fan_nodes, quadratic_prolongation
+from polyfem.elements.quadratic_refinement import KERNEL_RTOL, fan_nodes, quadratic_prolongation
 from polyfem.errors import ElementError
 from polyfem.mesh.ragged import unique
 

@@ -7,6 +7,7 @@ import pytest
 
 import polyfem
 from polyfem import CaseError, MeshError, SolverError
+from polyfem.cases.runner import build_element
 from polyfem.mesh.generate import irregular_triangle_square
 
 CASES = sorted((Path(__file__).resolve().parents[2] / "cases").glob("*.yaml"))
@@ -36,9 +37,10 @@ def test_every_case_runs_and_converges(path, tmp_path):
     else:
         # generated Voronoi polyhedra are pre-asymptotic at test sizes (rates about 1.4-1.6)
         assert r.rates(key)[-1] > (1.3 if path.stem.startswith("voronoi_cube") else 1.7), r.table()
+    degree = build_element(r.case).on(r.levels[-1].mesh).degree  # H1 converges at the basis degree
     if "h1" in r.levels[-1].errors:
         if path.stem != "torus_tets":
-            assert r.rates("h1")[-1] == pytest.approx(1.0, abs=0.2), r.table()
+            assert r.rates("h1")[-1] == pytest.approx(float(degree), abs=0.2), r.table()
     elif r.case.problem != "eigen":
         # no H1 error: aw11 has no basis gradients
         assert r.case.element_name_params()[0] == "aw11"

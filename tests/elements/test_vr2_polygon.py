@@ -8,7 +8,7 @@ import pytest
 import polyfem
 from polyfem import ElementError
 from polyfem.benchmarks.course import FRANKE_2D
-from polyfem.elements.vr2_polygon import quadratic_prolongation
+from polyfem.elements.quadratic_refinement import quadratic_prolongation
 from polyfem.elements.virtual_vertex import virtual_vertex_weights
 from polyfem.mesh.generate import (concave_sphere, generate, concave_square, irregular_triangle_square, quad_square, tet_cube,
                                    voronoi_sphere, voronoi_square)

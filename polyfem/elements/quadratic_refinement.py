@@ -1,0 +1,110 @@
+"""The quadratic virtual refinement of a polygon (Bunge, Herholz, Sorkine-Hornung, Botsch &
+Kazhdan 2022, Sec. 4): the prolongation of its corners and edge midpoints onto the P2 nodes
+of the fan about its virtual vertex, by the gradient-jump energy across the spokes. Shared
+geometry of :mod:`polyfem.elements.vr2_polygon` and :mod:`polyfem.elements.vr2_polyhedron`
+(whose faces carry these 2D solves)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
+from polyfem.elements.simplex import triangle_gradients
+
+_GAUSS2 = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)  # 2-point Gauss on [0, 1]: the jumps are linear
+KERNEL_RTOL = 1e-10  # eigenvalues of the jump energy below this (relative) span its kernel
+
+
+def fan_nodes(k: int) -> np.ndarray:
+    """(k, 6) the fan nodes of the P2 nodes of fan triangle t = (x_t, x_{t+1}, c), in the
+    order corners, then edges (0,1), (1,2), (0,2). Fan nodes: corners 0..k−1, edge
+    midpoints k..2k−1 (edge t joins corners t and t+1), the virtual vertex 2k, spoke
+    midpoints 2k+1..3k (spoke t joins corner t and the virtual vertex)."""
+    t = np.arange(k)
+    t1 = (t + 1) % k
+    return np.stack([t, t1, np.full(k, 2 * k), k + t, 2 * k + 1 + t1, 2 * k + 1 + t], axis=1)
+
+
+def _scatter_fan(blocks: np.ndarray, fan: np.ndarray, N: int) -> np.ndarray:
+    """Σ_t of the triangles' (m, k, 6, 6) blocks at their fan nodes: (m, N, N). A loop over
+    the k triangles of a polygon (not over cells); the 6 nodes of one triangle are distinct."""
+    m, k = blocks.shape[:2]
+    out = np.zeros((m, N, N))
+    for t in range(k):
+        out[:, fan[t][:, None], fan[t][None, :]] += blocks[:, t]
+    return out
+
+
+def p2_reference_mass() -> np.ndarray:
+    """(6, 6) the P2 mass of a triangle of unit area (corners, then edges (0,1), (1,2), (0,2))."""
+    v = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
+    return np.einsum("q,qi,qj->ij", TRI_GAUSS6_W, v, v)
+
+
+def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
+    """The prolongation of quadratic virtual refinement and the fan's P2 data.
+
+    Parameters
+    ----------
+    x : (m, k, D) polygon corners
+    w : (m, k) affine weights of the virtual vertices
+
+    Returns
+    -------
+    P : (m, 3k+1, 2k) fan-node values of the 2k coarse basis functions (corners, then edge
+        midpoints); rows 0..2k−1 are the identity
+    tri : (m, k, 3, D) the fan triangles; G : (m, k, D, 3) their barycentric gradients;
+    area : (m, k); Kfan, Mfan : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
+    """
+    m, k, D = x.shape
+    c = np.einsum("mk,mkd->md", w, x)
+    tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(c[:, None, :], x.shape)], axis=2)  # (m, k, 3, D)
+    g, area = triangle_gradients(tri.reshape(m * k, 3, D))
+    G = g.reshape(m, k, D, 3)
+    area = area.reshape(m, k)
+    N, C = 3 * k + 1, 2 * k
+    fan = fan_nodes(k)
+    Gf = G.reshape(m * k, D, 3)
+    # Dirichlet energy and mass of the fan (exact: midpoint rule on the linear gradients)
+    gq = p2_gradients(TRI_MIDPOINTS_BARY, Gf, TRI_EDGES).reshape(m, k, 3 * D, 6)
+    Kt = np.matmul(np.swapaxes(gq, 2, 3), gq) * (area / 3.0)[:, :, None, None]
+    Kfan = _scatter_fan(Kt, fan, N)
+    Mfan = _scatter_fan(area[:, :, None, None] * p2_reference_mass(), fan, N)
+    # normal-derivative jumps across the spokes: spoke t is edge (0,2) of triangle t and
+    # edge (1,2) of triangle t−1; outward normals −∇λ_opposite/|∇λ_opposite|
+    on02 = np.stack([1 - _GAUSS2, np.zeros(2), _GAUSS2], axis=1)  # from x_t to c
+    on12 = np.stack([np.zeros(2), 1 - _GAUSS2, _GAUSS2], axis=1)
+    n02 = -G[..., 1] / np.linalg.norm(G[..., 1], axis=2, keepdims=True)  # (m, k, D)
+    n12 = -G[..., 0] / np.linalg.norm(G[..., 0], axis=2, keepdims=True)
+    d02 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on02, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n02)
+    d12 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on12, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n12)
+    # the jumps at the two Gauss points of every spoke, scaled by √(weight · length)
+    scale = np.sqrt(0.5 * np.linalg.norm(x - c[:, None, :], axis=2))  # (m, k)
+    J = np.zeros((m, k, 2, N))
+    for t in range(k):
+        Jt = J[:, t]  # a view: (m, 2, N)
+        Jt[:, :, fan[t]] += d02[:, t] * scale[:, t, None, None]
+        Jt[:, :, fan[t - 1]] += d12[:, t - 1] * scale[:, t, None, None]
+    J = J.reshape(m, 2 * k, N)
+    E = np.matmul(np.swapaxes(J, 1, 2), J)
+    fine, coarse = slice(C, N), slice(0, C)
+    Q, L = E[:, fine, fine], E[:, fine, coarse]
+    lam, V = np.linalg.eigh(Q)
+    img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
+    inv = np.where(img, 1.0 / np.where(img, lam, 1.0), 0.0)
+    X = -np.matmul(V * inv[:, None, :], np.matmul(np.swapaxes(V, 1, 2), L))
+    if not img.all():  # the least Dirichlet energy member of the kernel
+        Vk = V * (~img)[:, None, :]
+        kQ, kL = Kfan[:, fine, fine], Kfan[:, fine, coarse]
+        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(N - C)[None] * img[:, None, :]
+        rhs = -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))
+        X = X + np.matmul(Vk, np.linalg.solve(A, rhs))
+    P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
+    return P, tri, G, area, Kfan, Mfan
+
+
+def restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """Pᵀ A P for stacks P (m, N, C), A (m, N, N): (m, C, C), symmetrized."""
+    B = np.matmul(np.swapaxes(P, 1, 2), np.matmul(A, P))
+    return 0.5 * (B + np.swapaxes(B, 1, 2))
