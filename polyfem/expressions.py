@@ -9,6 +9,8 @@ code: run only cases you trust.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import sympy
 from sympy.parsing.sympy_parser import convert_xor, parse_expr, standard_transformations
@@ -52,6 +54,13 @@ def parse(expr, key: str, allow_normal: bool = False) -> sympy.Expr:
     return out
 
 
+@functools.lru_cache(maxsize=512)
+def _compiled(expr: sympy.Expr):
+    """The numpy function of ``expr`` (x, y, z, nx, ny, nz): compiled once per expression,
+    as the error norms evaluate the same expressions on every batch."""
+    return sympy.lambdify((X, Y, Z, NX, NY, NZ), expr, modules="numpy")
+
+
 def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = None, key: str = "expression") -> np.ndarray:
     """Values of ``expr`` at ``points`` (n, D) (optionally with unit ``normals``), as (n,)."""
     n = len(points)
@@ -59,7 +68,7 @@ def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = 
     nrm = [normals[:, i] if normals is not None and i < normals.shape[1] else np.zeros(n) for i in range(3)]
     if isinstance(expr, sympy.logic.boolalg.BooleanAtom):
         return np.full(n, bool(expr))
-    f = sympy.lambdify((X, Y, Z, NX, NY, NZ), expr, modules="numpy")
+    f = _compiled(expr)
     with np.errstate(all="ignore"):
         try:
             v = f(*cols, *nrm)

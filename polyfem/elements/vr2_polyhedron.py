@@ -117,6 +117,9 @@ class _Refinement:
         self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
 
 
+CELL_CHUNK_ENTRIES = 1_000_000  # entries of one chunk's (m, N, N) arrays
+
+
 def _cell_groups(mesh, ref: _Refinement):
     """Cells batched by (vertices, refined tets, faces, edges): (cells, their tets (m, T))."""
     cv = mesh.cell_vertices
@@ -128,9 +131,14 @@ def _cell_groups(mesh, ref: _Refinement):
     ginv = ginv.ravel()
     tet_start = np.concatenate([[0], np.cumsum(ntet)])  # the tets are cell-major (one per loop half-edge)
     for g, (kc, T, nfc, nec) in enumerate(usig):
-        cells = np.flatnonzero(ginv == g)
-        tets = tet_start[cells][:, None] + np.arange(T)
-        yield cells, tets, int(kc), int(T), int(nfc), int(nec)
+        group = np.flatnonzero(ginv == g)
+        N = 3 * kc + 2 * nfc + T + nec + 1
+        # chunks of cells: the (m, N, N) work arrays of a chunk stay in cache
+        step = max(1, CELL_CHUNK_ENTRIES // (N * N))
+        for s0 in range(0, len(group), step):
+            cells = group[s0:s0 + step]
+            tets = tet_start[cells][:, None] + np.arange(T)
+            yield cells, tets, int(kc), int(T), int(nfc), int(nec)
 
 
 @register
@@ -259,14 +267,12 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         W = np.take_along_axis(W, order, axis=1)
         loc = np.take_along_axis(loc, order[:, :, None], axis=1)
         ntri = 3 * T // 2
-        J = np.zeros((m, ntri, 3, N))
-        mi = np.arange(m)[:, None, None, None]
-        ti = np.arange(ntri)[None, :, None, None]
-        qi = np.arange(3)[None, None, :, None]
-        for s in (0, 1):
-            rows = slice(s, 3 * T, 2)
-            np.add.at(J, (mi, ti, qi, loc[:, rows][:, :, None, :]), D[:, rows])
-        J *= np.sqrt(W[:, 0::2])[:, :, None, None]
+        # the two tets of triangle t are rows 2t and 2t+1: sum their derivative vectors at the
+        # triangle's three points into (m, ntri, 3, N), by one bincount
+        row = (np.arange(m)[:, None] * ntri + np.arange(3 * T)[None, :] // 2)  # (m, 3T) triangle of each row
+        flat = ((row[:, :, None, None] * 3 + np.arange(3)[None, None, :, None]) * N + loc[:, :, None, :])
+        J = np.bincount(flat.ravel(), np.broadcast_to(D, flat.shape).ravel(), minlength=m * ntri * 3 * N)
+        J = J.reshape(m, ntri, 3, N) * np.sqrt(W[:, 0::2])[:, :, None, None]
         J = J.reshape(m, ntri * 3, N)
         return np.matmul(np.swapaxes(J, 1, 2), J)
 
@@ -276,13 +282,16 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             m, T = vol.shape
             r, nb = len(bary), Pc.shape[2]
             Pt = np.take_along_axis(Pc[:, None, :, :], local[:, :, :, None], axis=2)  # (m, T, 10, nb)
-            g = p2_gradients(bary, G.reshape(m * T, 3, 4), TET_EDGES).reshape(m, T, r * 3, 10)
-            grad = np.matmul(g, Pt).reshape(m, T * r, 3, nb)
+            if not with_values:
+                g = p2_gradients(bary, G.reshape(m * T, 3, 4), TET_EDGES).reshape(m, T, r * 3, 10)
+                grad = np.matmul(g, Pt).reshape(m, T * r, 3, nb)
             w = (vol[:, :, None] * weights[None, None, :]).reshape(m, T * r)
             pts = np.einsum("qc,mtcd->mtqd", bary, x).reshape(m, T * r, 3)
             if with_values:
+                # no gradients at the 14 value points: (m, 14 T, 3, nb) would be the largest
+                # array of a study; the H1 error uses the gradient rule instead
                 vals = np.matmul(p2_values(bary, TET_EDGES)[None, None], Pt).reshape(m, T * r, nb)
-                out.append(ValueBatch(dofs, cells, values=vals, weights=w, points=pts, grad=grad))
+                out.append(ValueBatch(dofs, cells, values=vals, weights=w, points=pts))
             else:
                 out.append(GradientBatch(dofs, cells, grad=grad, weights=w, points=pts))
         return out
@@ -355,11 +364,8 @@ def _rowwise_searchsorted(sorted_rows: np.ndarray, values: np.ndarray) -> np.nda
 def _scatter_local(blocks: np.ndarray, local: np.ndarray, N: int) -> np.ndarray:
     """Σ over the tets of (m, T, 10, 10) blocks at their local nodes (m, T, 10): (m, N, N)."""
     m, T = local.shape[:2]
-    out = np.zeros((m, N * N))
-    idx = (local[:, :, :, None] * N + local[:, :, None, :]).reshape(m, -1)
-    rows = np.broadcast_to(np.arange(m)[:, None], idx.shape)
-    np.add.at(out, (rows, idx), blocks.reshape(m, -1))
-    return out.reshape(m, N, N)
+    idx = (local[:, :, :, None] * N + local[:, :, None, :]).reshape(m, -1) + (np.arange(m) * (N * N))[:, None]
+    return np.bincount(idx.ravel(), blocks.reshape(-1), minlength=m * N * N).reshape(m, N, N)
 
 
 def _middle_rows(glob, nb, nmid, face_row, ref, f, nv):
