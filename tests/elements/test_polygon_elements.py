@@ -16,6 +16,7 @@ FAMILIES = [
     ("vr", {"virtual_vertex": "area"}), ("vr", {"virtual_vertex": "centroid"}), ("vr", {"virtual_vertex": "trace"}),
     ("diamond", {"virtual_vertex": "area"}), ("diamond", {"virtual_vertex": "trace"}),
     ("harmonic", {}), ("harmonic", {"quadrature": "area_fan"}),
+    ("vr", {"order": 2}),  # vertex and edge-midpoint DoFs
 ]
 IDS = [f"{n}-{'-'.join(map(str, p.values()))}" for n, p in FAMILIES]
 
@@ -45,7 +46,8 @@ def lift(pts, amp, seed):
 
 def assert_properties(mesh, el, params, planar=True):
     K = polyfem.stiffness(mesh, el, **params)
-    n = mesh.n_vertices
+    layout = polyfem.get_element(el, mesh, **params).layout(mesh)
+    n, pos = layout.n_dofs, layout.positions
     scale = abs(K).max()
     assert abs(K - K.T).max() <= 1e-10 * scale, "symmetry"
     assert abs(K @ np.ones(n)).max() <= 1e-8 * scale, "null property: constants"
@@ -53,9 +55,9 @@ def assert_properties(mesh, el, params, planar=True):
     assert ev[0] >= -1e-9 * ev[-1], "positive semi-definite"
     assert np.sum(ev <= 1e-9 * ev[-1]) == 1, "kernel = constants"
     if planar:
-        inner = ~mesh.is_boundary_vertex
+        inner = np.setdiff1d(np.arange(n), layout.boundary_dofs(mesh))
         for a in ([1.0, 0.0], [0.3, -0.8]):
-            u = mesh.points[:, :2] @ np.array(a)
+            u = pos[:, :2] @ np.array(a)
             # harmonic: up to the MFS fit and quadrature error (measured: 1e-3 subdivided; the
             # reference code's single six-point rule per fan triangle, area_fan: 1e-2 on stars)
             tol = (3e-2 if params.get("quadrature") == "area_fan" else 1e-2) if el == "harmonic" else 1e-9
@@ -98,8 +100,9 @@ def test_nonplanar_surface_polygons(el, params, k, seed, amp):
 def test_generated_families(el, params):
     for mesh in (voronoi_square(40, seed=3, lloyd=5), concave_square(4), quad_square(4, jitter=0.2, seed=1)):
         K = assert_properties(mesh, el, params)
-        # locality: entries only between vertices sharing a face (diamond: faces sharing an edge)
-        if el != "diamond":
+        # locality: entries only between vertices sharing a face (diamond: faces sharing an edge;
+        # vr order 2, with edge DoFs: tests/elements/test_vr2_polygon.py)
+        if el != "diamond" and params.get("order", 1) == 1:
             n = mesh.n_vertices
             adj = sp.csr_matrix((n, n))
             for kk, (_, block) in mesh.faces.groups().items():
@@ -112,8 +115,10 @@ def test_generated_families(el, params):
               "of", off.nnz)
 
 
-@pytest.mark.parametrize("el, params", [f for f in FAMILIES if f[0] != "diamond"],
-                         ids=[i for i, f in zip(IDS, FAMILIES) if f[0] != "diamond"])
+LINEAR = [(f, i) for f, i in zip(FAMILIES, IDS) if f[0] != "diamond" and f[1].get("order", 1) == 1]
+
+
+@pytest.mark.parametrize("el, params", [f for f, _ in LINEAR], ids=[i for _, i in LINEAR])
 def test_reduces_to_p1_on_triangles(el, params):
     for mesh in (irregular_triangle_square(5, seed=8), triangle_sphere(2)):
         K1 = polyfem.stiffness(mesh, "p1")
