@@ -79,12 +79,14 @@ def spherical_harmonic_y32(points: np.ndarray) -> np.ndarray:
 
 
 def spherical_harmonic_error(mesh, element, **params) -> float:
-    """The course's SH test: e = Y − M⁻¹KY / 12 for Y = Y₃², error sqrt(eᵀMe / nV)."""
-    K = stiffness(mesh, element, **params)
-    M = mass(mesh, element, lumped=True, **params)
-    Y = spherical_harmonic_y32(mesh.points)
+    """The course's SH test: e = Y − M⁻¹KY / 12 for Y = Y₃² at the DoFs, error
+    sqrt(eᵀMe / n) with the lumped mass (the consistent one for quadratic elements)."""
+    el = resolve(mesh, element, None, **params)
+    K = stiffness(mesh, el)
+    M = mass(mesh, el, lumped=el.lumped_loads)
+    Y = spherical_harmonic_y32(el.layout(mesh).positions)
     e = Y - spla.spsolve(M.tocsc(), K @ Y) / 12.0
-    return float(np.sqrt(e @ (M @ e) / mesh.n_vertices))
+    return float(np.sqrt(e @ (M @ e) / len(Y)))
 
 
 class Eigen:
