@@ -168,3 +168,12 @@ def test_third_order_on_the_course_grid_families(polylaplace):
 
     for row in quadratic_family_rates(polylaplace.parent.parent, levels=4):
         assert min(row["rates"]) >= 2.9, row
+
+
+def test_sphere_eigenvalues_far_below_the_linear_methods(polylaplace):
+    # the course's hex_3 sphere, 49 eigenvalues: best linear method of the reference 0.2587
+    from polyfem.problems.eigen import Eigen
+
+    mesh = polyfem.read_mesh(polylaplace / "surface_meshes" / "sphere" / "hex_3.obj")
+    e = Eigen(n_eigen=49, analytic="sphere").solve(mesh, polyfem.get_element("vr", order=2)).errors["eig_rmse"]
+    assert e == pytest.approx(0.08127, rel=0.01)

@@ -76,3 +76,13 @@ def test_third_order_on_the_course_cubes(polylaplace, family):
     meshes = [polyfem.read_mesh(polylaplace / "volume_meshes" / "cubes" / f"cube_{family}_{lv}.ovm") for lv in (3, 4)]
     e = [Poisson(exact=FRANKE_3D).solve(m, VR2).errors["rmse"] for m in meshes]
     assert np.log(e[0] / e[1]) / np.log(meshes[0].mean_edge_length / meshes[1].mean_edge_length) > 2.7
+
+
+@pytest.mark.slow
+def test_ball_eigenvalues_far_below_the_linear_methods(polylaplace):
+    # 34 Dirichlet eigenvalues of the course's hexahedral ball: diamond 0.386, vr 3.77
+    from polyfem.problems.eigen import Eigen
+
+    mesh = polyfem.read_mesh(polylaplace / "volume_meshes" / "unit_balls" / "Hexahedral_sphere.ovm")
+    e = Eigen(n_eigen=34, analytic="ball", dirichlet=True).solve(mesh, VR2).errors["eig_rmse"]
+    assert e == pytest.approx(0.061409, rel=0.01)
