@@ -32,6 +32,9 @@ class LevelResult:
     analytic: list | None = None
     analytic_kind: str | None = None
     modes: np.ndarray | None = None
+    #: quadratic elements: {"points", "cell_type" ("triangle6" | "tetra10"), "cells",
+    #: "point_data"}: the FE function on the simplices where it is P2 (for VTU output)
+    quadratic: dict | None = None
 
     def to_dict(self) -> dict:
         extra = {}

@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from polyfem import expressions as ex
@@ -115,6 +116,28 @@ def _generated(spec, level):
     return generate(spec.generate, level, cells=spec.cells, n=spec.n, seed=spec.seed, **spec.family_options())
 
 
+def _quadratic_fields(problem, element, mesh, sol) -> dict | None:
+    """The solution (exact solution, error; eigen: modes) on the simplices where a quadratic
+    element's function is P2, or None for the other families."""
+    plot = get_element(element, mesh).plot_simplices(mesh)
+    if plot is None:
+        return None
+    points, cell_type, cells, interp = plot
+    data = {}
+    modes = sol.info.get("eigenvectors")
+    if modes is not None:
+        for i in range(min(modes.shape[1], 12)):
+            data[f"mode_{i}"] = interp @ modes[:, i]
+    else:
+        u = interp @ np.asarray(sol.u)
+        data["solution"] = u
+        if getattr(problem, "exact", None) is not None:
+            exact = np.stack([ex.evaluate(e, points, key="exact") for e in problem.exact], axis=1)
+            exact = exact[:, 0] if u.ndim == 1 else exact
+            data["exact"], data["error"] = exact, u - exact
+    return {"points": points, "cell_type": cell_type, "cells": cells, "point_data": data}
+
+
 def run(case, outdir=None, progress=None) -> Result:
     """Run a case.
 
@@ -156,7 +179,7 @@ def run(case, outdir=None, progress=None) -> Result:
             solver=sol.solver, vertex_dofs=layout.vertex_dofs,
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
-            modes=sol.info.get("eigenvectors")))
+            modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol)))
     if progress:
         progress(total, total, "done")
     out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())

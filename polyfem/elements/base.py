@@ -240,6 +240,18 @@ class Element:
         """Where the DoFs live (default: one per mesh vertex, in vertex order)."""
         return DofLayout.vertices(mesh)
 
+    def plot_simplices(self, mesh):
+        """Quadratic families: the simplices on which the FE function is P2, for output.
+
+        Returns
+        -------
+        None (the mesh and the vertex values represent the function), or (points (P, D),
+        VTK cell type ``"triangle6"`` or ``"tetra10"``, cells (m, 6 | 10) indices into the
+        points in VTK's node order, interpolation (P, n_dofs) scipy CSR: the FE function's
+        values at the points).
+        """
+        return None
+
     # -- cached accessors used by the assembler ------------------------------------------
     def _memo(self, mesh, what: str, build):
         return cached(mesh, ("element", self.key, what), lambda: build(mesh))

@@ -15,6 +15,7 @@ consistent mass scaled so that every cell keeps its area or volume.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import DiagonalBatch, GradientBatch, ValueBatch
@@ -90,6 +91,14 @@ class _P2(Element):
 
     def local_facets(self, mesh):
         return quadratic_facet_batches(mesh, self.layout(mesh))
+
+    def plot_simplices(self, mesh):
+        s = self._s(mesh)
+        layout = self.layout(mesh)
+        # VTK's quadratic triangle and tetrahedron order corners, then the edges (0,1), (1,2),
+        # (0,2) [, (0,3), (1,3), (2,3)]: the local order here
+        return (layout.positions, "triangle6" if s.c == 3 else "tetra10", s.dofs,
+                sp.identity(layout.n_dofs, format="csr"))
 
 
 @register

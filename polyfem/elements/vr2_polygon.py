@@ -20,6 +20,7 @@ quadrature; on triangles this is P2.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, ValueBatch
@@ -106,3 +107,26 @@ class QuadraticVirtualRefinementPolygon(Element):
 
     def local_facets(self, mesh):
         return quadratic_facet_batches(mesh, self.layout(mesh))
+
+    def plot_simplices(self, mesh):
+        """The fan triangles (P2 on each): the DoFs, then every polygon's virtual vertex and
+        spoke midpoints as extra points."""
+        layout = self.layout(mesh)
+        n = layout.n_dofs
+        pts, cells, rows, cols, vals = [layout.positions], [], [np.arange(n)], [np.arange(n)], [np.ones(n)]
+        start = n
+        for _, dofs, P, tri, _, _, _, _ in self._cells(mesh):
+            m, k = tri.shape[:2]
+            C = 2 * k
+            c = tri[:, 0, 2]  # the virtual vertices
+            extra = np.concatenate([c[:, None], 0.5 * (tri[:, :, 0] + c[:, None])], axis=1)  # (m, k+1, D)
+            ids = start + np.arange(m * (k + 1)).reshape(m, k + 1)
+            start += m * (k + 1)
+            pts.append(extra.reshape(-1, tri.shape[-1]))
+            node = np.concatenate([dofs, ids], axis=1)  # fan node -> plot point
+            cells.append(node[:, fan_nodes(k)].reshape(-1, 6))
+            rows.append(np.repeat(ids.ravel(), C))
+            cols.append(np.repeat(dofs, k + 1, axis=0).ravel())
+            vals.append(P[:, C:, :].ravel())
+        interp = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(start, n))
+        return np.concatenate(pts), "triangle6", np.concatenate(cells), interp

@@ -20,6 +20,7 @@ P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
@@ -229,7 +230,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             Kr = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(Kc, Pt))
             X = _minimize(Er, Kr, nb)
             Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
-            out.append((cells, dofs, local, Pc, x, G, vol, Kc, Mc))
+            out.append((cells, dofs, local, Pc, x, G, vol, Kc, Mc, glob))
         return out
 
     @staticmethod
@@ -278,7 +279,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
-        for cells, dofs, local, Pc, x, G, vol, _, _ in self._cells(mesh):
+        for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
             m, T = vol.shape
             r, nb = len(bary), Pc.shape[2]
             Pt = np.take_along_axis(Pc[:, None, :, :], local[:, :, :, None], axis=2)  # (m, T, 10, nb)
@@ -303,10 +304,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, cells, _restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, _restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _, _ in self._cells(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, cells, _restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, _restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc, _ in self._cells(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -316,6 +317,40 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             diag = np.diagonal(b.blocks, axis1=1, axis2=2)
             out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]))
         return out
+
+    def plot_simplices(self, mesh):
+        """The refined tetrahedra (P2 on each): the DoFs, then the face, spoke, cell and
+        segment nodes as extra points (a face's nodes once, though two cells have them)."""
+        n = self.layout(mesh).n_dofs
+        i, j = np.array(TET_EDGES).T
+        ids, pos, tets, rows = [], [], [], []
+        for cells, dofs, local, Pc, x, G, vol, _, _, glob in self._cells(mesh):
+            m, T = vol.shape
+            nb = dofs.shape[1]
+            # positions of the tets' P2 nodes: corners, then the midpoints of TET_EDGES
+            p10 = np.concatenate([x, 0.5 * (x[:, :, i] + x[:, :, j])], axis=2)  # (m, T, 10, 3)
+            g10 = np.take_along_axis(glob, local.reshape(m, -1), axis=1)
+            ids.append(g10.ravel())
+            pos.append(p10.reshape(-1, 3))
+            tets.append(g10.reshape(-1, 10))
+            rows.append((glob[:, nb:].ravel(), np.repeat(dofs, glob.shape[1] - nb, axis=0), Pc[:, nb:, :].reshape(-1, nb)))
+        ids = np.concatenate(ids)
+        uniq, first = np.unique(ids, return_index=True)
+        points = np.concatenate(pos)[first]  # every node once, in id order (the DoFs first)
+        plot_of = np.full(int(uniq.max()) + 1, -1, dtype=np.int64)
+        plot_of[uniq] = np.arange(len(uniq))
+        # one interpolation row per fine node: a face node's rows are equal in its two cells
+        taken = np.zeros(len(plot_of), dtype=bool)
+        r, c, v = [np.arange(n)], [np.arange(n)], [np.ones(n)]
+        for fine, cols, vals in rows:
+            cand = np.flatnonzero(~taken[fine])
+            keep = cand[_first_occurrence(fine[cand])]
+            taken[fine[keep]] = True
+            r.append(np.repeat(plot_of[fine[keep]], cols.shape[1]))
+            c.append(cols[keep].ravel())
+            v.append(vals[keep].ravel())
+        I = sp.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(len(uniq), n))
+        return points, "tetra10", plot_of[np.concatenate(tets)], I
 
     def local_facets(self, mesh):
         """Neumann data on the boundary faces with their 2D quadratic bases (the exact trace)."""
@@ -350,6 +385,13 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             out.append(FacetBatch(dofs, fs, values=vals, weights=w, points=pts,
                                   normals=np.repeat(nrm, len(TRI_GAUSS6_W), axis=1)))
         return out
+
+
+def _first_occurrence(values: np.ndarray) -> np.ndarray:
+    """Boolean mask of the first occurrence of every value."""
+    mask = np.zeros(len(values), dtype=bool)
+    mask[np.unique(values, return_index=True)[1]] = True
+    return mask
 
 
 def _rowwise_searchsorted(sorted_rows: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import write_level_vtu
+from polyfem.report.vtu import write_level_vtu, write_quadratic_vtu
 
 
 def write_outputs(result, outdir: Path) -> list[str]:
@@ -22,6 +22,10 @@ def write_outputs(result, outdir: Path) -> list[str]:
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
             write_level_vtu(p, lv)
             files.append(str(p))
+            if lv.quadratic is not None:
+                p = outdir / f"{result.name}_level{i}_{lv.label}_quadratic.vtu"
+                write_quadratic_vtu(p, lv)
+                files.append(str(p))
     if spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:

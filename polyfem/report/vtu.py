@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import meshio
 import numpy as np
 
 from polyfem.mesh.io import write_mesh
@@ -43,3 +44,13 @@ def cell_fields(mesh) -> dict:
 
 def write_level_vtu(path, level):
     write_mesh(path, level.mesh, point_data=level_fields(level), cell_data=cell_fields(level.mesh))
+
+
+def write_quadratic_vtu(path, level):
+    """The FE function of a quadratic element on its P2 simplices (VTK_QUADRATIC_TRIANGLE or
+    VTK_QUADRATIC_TETRA): ParaView interpolates it quadratically inside every simplex."""
+    q = level.quadratic
+    pts = q["points"]
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    meshio.write(path, meshio.Mesh(pts, [(q["cell_type"], q["cells"])], point_data=q["point_data"]))

@@ -1,5 +1,6 @@
 import meshio
 import numpy as np
+import pytest
 
 import polyfem
 from polyfem.report.tables import convergence_table
@@ -37,3 +38,22 @@ def test_elasticity_vtu_vectors(tmp_path):
     m = meshio.read(next(tmp_path.glob("*.vtu")))
     assert m.point_data["displacement"].shape[1] == 3  # padded for ParaView
     assert "error_magnitude" in m.point_data
+
+
+
+@pytest.mark.parametrize("mesh, element, cell_type", [
+    ({"generate": "tets", "n": 2, "levels": 1}, "p2", "tetra10"),
+    ({"generate": "concave", "n": 3, "levels": 1}, {"name": "vr", "order": 2}, "triangle6"),
+    ({"generate": "voronoi_cube", "cells": 8, "levels": 1}, {"name": "vr", "order": 2}, "tetra10"),
+])
+def test_quadratic_fields_are_written_on_their_p2_simplices(tmp_path, mesh, element, cell_type):
+    exact = "x^2 - x*y + 2*y" + (" + z^2" if cell_type == "tetra10" else "")
+    r = polyfem.run({"problem": "poisson", "mesh": mesh, "element": element, "exact": exact, "rhs_mode": "consistent",
+                     "output": {"png": False, "plot": False}}, outdir=tmp_path)
+    files = [f for f in r.files if f.endswith("_quadratic.vtu")]
+    assert len(files) == 1
+    m = meshio.read(files[0])
+    assert [c.type for c in m.cells] == [cell_type]
+    # a quadratic solution is in every space: exact at every node of the P2 simplices
+    assert abs(m.point_data["error"]).max() < 1e-9
+    assert abs(m.point_data["solution"] - m.point_data["exact"]).max() < 1e-9
