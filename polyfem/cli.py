@@ -105,6 +105,8 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
+            # one line per warning, as the errors
+            warnings.showwarning = lambda msg, *a, **k: print(f"polyfem: warning: {msg}", file=sys.stderr)
             return args.func(args)
     except PolyfemError as exc:
         print(f"polyfem: error: {exc}", file=sys.stderr)

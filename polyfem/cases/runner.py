@@ -6,6 +6,7 @@ Writing the result's files is the reports' part (:func:`polyfem.report.write_out
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -116,6 +117,18 @@ def _generated(spec, level):
     return generate(spec.generate, level, cells=spec.cells, n=spec.n, seed=spec.seed, **spec.family_options())
 
 
+def _warn_lumped(case: Case, element) -> None:
+    """A lumped mass asked for explicitly where the element has none for loads: say which
+    mass is used instead (one line, naming the key)."""
+    if element.lumped_loads:
+        return
+    asked = [k for k, v in (("rhs_mode", case.rhs_mode), ("mass", case.mass))
+             if k in case.model_fields_set and v == "lumped"]
+    for key in asked:
+        warnings.warn(f"{key}: lumped: element {element.name!r} is quadratic; its lumped mass (HRZ) is not a "
+                      "quadrature of the load, so the consistent mass is used", stacklevel=3)
+
+
 def _quadratic_fields(problem, element, mesh, sol) -> dict | None:
     """The solution (exact solution, error; eigen: modes) on the simplices where a quadratic
     element's function is P2, or None for the other families."""
@@ -168,6 +181,8 @@ def run(case, outdir=None, progress=None) -> Result:
         mesh = load()
         t_mesh = time.perf_counter() - t0
         try:
+            if i == 0:
+                _warn_lumped(c, get_element(element, mesh))
             sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)
         except PolyfemError as exc:
             raise type(exc)(f"{label}: {exc}") from None

@@ -110,3 +110,10 @@ def test_bad_cases(text, err, match):
 def test_missing_case_file():
     with pytest.raises(CaseError, match="no such case file"):
         polyfem.run("nothere.yaml")
+
+
+def test_lumped_mass_asked_of_a_quadratic_element_is_answered():
+    case = {"problem": "poisson", "mesh": {"generate": "quads", "n": 2}, "element": {"name": "vr", "order": 2},
+            "exact": "x*y", "rhs_mode": "lumped"}
+    with pytest.warns(UserWarning, match=r"rhs_mode: lumped: element 'vr' is quadratic; .* the consistent mass is used"):
+        polyfem.run(case)
