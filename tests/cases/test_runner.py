@@ -47,8 +47,9 @@ def test_every_case_runs_and_converges(path, tmp_path):
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["levels"][-1]["n_dofs"] == r.levels[-1].n_dofs
     assert {"assembly", "solve"} <= set(data["levels"][0]["timings"])
-    vtus = sorted(tmp_path.glob("*.vtu"))
+    vtus = sorted(p for p in tmp_path.glob("*.vtu") if not p.name.endswith("_quadratic.vtu"))
     assert len(vtus) == len(r.levels)
+    assert len(list(tmp_path.glob("*_quadratic.vtu"))) == (len(r.levels) if degree == 2 else 0)
     m = meshio.read(vtus[-1])
     assert ("mode_1" if key == "eig_rmse" else "error") in m.point_data
     assert any(p.name.endswith("_solution.png") for p in tmp_path.iterdir())
