@@ -23,19 +23,14 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
     ``mesh.boundary_face_loops.values``; default the vertex mean, w_i = 1/k). With a
     family's own face virtual points this is its exact trace (vr, diamond), which makes
     Neumann loads consistent: a linear solution is then reproduced."""
-    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    vd = np.flatnonzero(layout.entity_dim == 0)
-    vdof[layout.entity[vd]] = vd
+    vdof, _ = _dof_tables(mesh, layout)
     p = mesh.points
     if mesh.kind != "volume":
-        f = mesh.faces
-        on = np.flatnonzero(mesh.edge_face_counts[mesh.face_edges] == 1)
-        if len(on) == 0:
+        edges = _boundary_edges(mesh)
+        if edges is None:
             return []
-        a, b = f.values[on], f.values[f.next_index][on]
-        t = p[b] - p[a]
-        length = np.linalg.norm(t, axis=1)
-        n = _edge_normals(mesh, f, on, t, length)
+        on, a, b, length, n = edges
+        f = mesh.faces
         values = np.stack([1 - _G2, _G2], axis=1)  # (r=2, k=2)
         pts = p[a][:, None, :] * values[None, :, 0, None] + p[b][:, None, :] * values[None, :, 1, None]
         return [FacetBatch(
@@ -73,6 +68,29 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
     return out
 
 
+def _dof_tables(mesh, layout):
+    """The DoF of every vertex and of every edge (−1 where there is none)."""
+    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    edof = np.full(mesh.n_edges, -1, dtype=np.int64)
+    for dim, table in ((0, vdof), (1, edof)):
+        sel = np.flatnonzero(layout.entity_dim == dim)
+        table[layout.entity[sel]] = sel
+    return vdof, edof
+
+
+def _boundary_edges(mesh):
+    """Polygon meshes: the boundary half-edges ``on``, their end vertices a, b, lengths and
+    outward unit normals; None without a boundary."""
+    f, p = mesh.faces, mesh.points
+    on = np.flatnonzero(mesh.edge_face_counts[mesh.face_edges] == 1)
+    if len(on) == 0:
+        return None
+    a, b = f.values[on], f.values[f.next_index][on]
+    t = p[b] - p[a]
+    length = np.linalg.norm(t, axis=1)
+    return on, a, b, length, _edge_normals(mesh, f, on, t, length)
+
+
 def _edge_normals(mesh, f, on, t, length):
     """Outward unit normals of boundary half-edges ``on`` with tangents t (conormals on surfaces)."""
     if mesh.dim == 2:
@@ -85,21 +103,14 @@ def quadratic_facet_batches(mesh, layout) -> list[FacetBatch]:
     """Boundary facets with a quadratic trace through the vertex and edge-midpoint DoFs
     (P2): boundary edges with a 3-point Gauss rule (polygon meshes), boundary triangles with
     a degree-4 rule (volume meshes; every boundary face must be a triangle)."""
-    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    edof = np.full(mesh.n_edges, -1, dtype=np.int64)
-    for dim, table in ((0, vdof), (1, edof)):
-        sel = np.flatnonzero(layout.entity_dim == dim)
-        table[layout.entity[sel]] = sel
+    vdof, edof = _dof_tables(mesh, layout)
     p = mesh.points
     if mesh.kind != "volume":
-        f = mesh.faces
-        on = np.flatnonzero(mesh.edge_face_counts[mesh.face_edges] == 1)
-        if len(on) == 0:
+        edges = _boundary_edges(mesh)
+        if edges is None:
             return []
-        a, b = f.values[on], f.values[f.next_index][on]
-        t = p[b] - p[a]
-        length = np.linalg.norm(t, axis=1)
-        n = _edge_normals(mesh, f, on, t, length)
+        on, a, b, length, n = edges
+        f = mesh.faces
         # 1D P2 on [0, 1]: (1 − s)(1 − 2s), s(2s − 1), 4s(1 − s) for a, b, the midpoint
         vals = np.stack([(1 - _G3) * (1 - 2 * _G3), _G3 * (2 * _G3 - 1), 4 * _G3 * (1 - _G3)], axis=1)
         pts = p[a][:, None, :] * (1 - _G3)[None, :, None] + p[b][:, None, :] * _G3[None, :, None]

@@ -221,6 +221,21 @@ def centroid_weights(x: np.ndarray) -> np.ndarray:
     return np.full((m, k), 1.0 / k)
 
 
+def fan_triangles(x: np.ndarray, w: np.ndarray):
+    """The fan triangles (x_i, x_{i+1}, p), p = Σ w_j x_j, of polygons ``x`` (m, k, D).
+
+    Returns
+    -------
+    tri : (m, k, 3, D); grad : (m, k, D, 3) barycentric gradients (in each triangle's plane);
+    area : (m, k)
+    """
+    m, k, d = x.shape
+    p = np.einsum("mk,mkd->md", w, x)
+    tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(p[:, None, :], x.shape)], axis=2)
+    g, area = triangle_gradients(tri.reshape(m * k, 3, d))
+    return tri, g.reshape(m, k, d, 3), area.reshape(m, k)
+
+
 def fan_gradients(x: np.ndarray, w: np.ndarray):
     """P1 gradients on the fan triangles (x_i, x_{i+1}, p), p = Σ w_j x_j, expressed in the
     polygon's corner values through the prolongation (BHKB20, Eq. 5).
@@ -229,11 +244,8 @@ def fan_gradients(x: np.ndarray, w: np.ndarray):
     (m, k) fan triangle areas; ``p`` (m, D) virtual vertices.
     """
     m, k, d = x.shape
-    p = np.einsum("mk,mkd->md", w, x)
-    tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(p[:, None, :], x.shape)], axis=2)  # (m, k, 3, D)
-    g, area = triangle_gradients(tri.reshape(m * k, 3, d))
-    g = g.reshape(m, k, d, 3)
-    area = area.reshape(m, k)
+    tri, g, area = fan_triangles(x, w)
+    p = tri[:, 0, 2]
     # prolongation: corner i -> e_i, corner i+1 -> e_{i+1}, virtual -> w
     eye = np.eye(k)
     P0 = np.broadcast_to(eye, (m, k, k))

@@ -10,7 +10,7 @@ import numpy as np
 
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
-from polyfem.elements.simplex import triangle_gradients
+from polyfem.elements.polygon import fan_triangles
 
 _GAUSS2 = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)  # 2-point Gauss on [0, 1]: the jumps are linear
 KERNEL_RTOL = 1e-10  # eigenvalues of the jump energy below this (relative) span its kernel
@@ -58,11 +58,8 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     area : (m, k); Kfan, Mfan : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
     """
     m, k, D = x.shape
-    c = np.einsum("mk,mkd->md", w, x)
-    tri = np.stack([x, np.roll(x, -1, axis=1), np.broadcast_to(c[:, None, :], x.shape)], axis=2)  # (m, k, 3, D)
-    g, area = triangle_gradients(tri.reshape(m * k, 3, D))
-    G = g.reshape(m, k, D, 3)
-    area = area.reshape(m, k)
+    tri, G, area = fan_triangles(x, w)
+    c = tri[:, 0, 2]
     N, C = 3 * k + 1, 2 * k
     fan = fan_nodes(k)
     Gf = G.reshape(m * k, D, 3)
@@ -88,7 +85,22 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
         Jt[:, :, fan[t - 1]] += d12[:, t - 1] * scale[:, t, None, None]
     J = J.reshape(m, 2 * k, N)
     E = np.matmul(np.swapaxes(J, 1, 2), J)
-    fine, coarse = slice(C, N), slice(0, C)
+    X = least_jump_rows(E, Kfan, C)
+    P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
+    return P, tri, G, area, Kfan, Mfan
+
+
+def least_jump_rows(E: np.ndarray, K: np.ndarray, nc: int) -> np.ndarray:
+    """The fine-node values X minimizing the energy of [I; X] (stacks of energies E (m, N, N)
+    over nodes ordered coarse first, nc of them): per coarse column x = −Q⁺ L on the image of
+    Q = E_ff, then the member of the kernel of Q with the least energy K (the Dirichlet
+    energy), as the authors' code does.
+
+    Returns
+    -------
+    (m, N − nc, nc)
+    """
+    fine, coarse = slice(nc, None), slice(0, nc)
     Q, L = E[:, fine, fine], E[:, fine, coarse]
     lam, V = np.linalg.eigh(Q)
     img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
@@ -96,12 +108,10 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     X = -np.matmul(V * inv[:, None, :], np.matmul(np.swapaxes(V, 1, 2), L))
     if not img.all():  # the least Dirichlet energy member of the kernel
         Vk = V * (~img)[:, None, :]
-        kQ, kL = Kfan[:, fine, fine], Kfan[:, fine, coarse]
-        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(N - C)[None] * img[:, None, :]
-        rhs = -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))
-        X = X + np.matmul(Vk, np.linalg.solve(A, rhs))
-    P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
-    return P, tri, G, area, Kfan, Mfan
+        kQ, kL = K[:, fine, fine], K[:, fine, coarse]
+        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(Q.shape[1])[None] * img[:, None, :]
+        X = X + np.matmul(Vk, np.linalg.solve(A, -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))))
+    return X
 
 
 def restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:

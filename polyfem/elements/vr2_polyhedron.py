@@ -29,7 +29,7 @@ from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
-from polyfem.elements.quadratic_refinement import KERNEL_RTOL, fan_nodes, quadratic_prolongation
+from polyfem.elements.quadratic_refinement import fan_nodes, least_jump_rows, quadratic_prolongation, restricted
 from polyfem.errors import ElementError
 from polyfem.mesh.ragged import unique
 
@@ -228,7 +228,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             Pt[:, nb + nmid:, nb:] = np.eye(nfine)
             Er = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(E, Pt))
             Kr = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(Kc, Pt))
-            X = _minimize(Er, Kr, nb)
+            X = least_jump_rows(Er, Kr, nb)
             Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
             out.append((cells, dofs, local, Pc, x, G, vol, Kc, Mc, glob))
         return out
@@ -304,10 +304,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, cells, _restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _, _ in self._cells(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, cells, _restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc, _ in self._cells(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -435,27 +435,5 @@ def _middle_rows(glob, nb, nmid, face_row, ref, f, nv):
         cols = _rowwise_searchsorted(base_ids[ci], cols_global)
         np.add.at(Pm, (ci[:, None], mi[:, None], cols), rowsP[fi, ri])
     return Pm
-
-
-def _minimize(E: np.ndarray, K: np.ndarray, nb: int) -> np.ndarray:
-    """The fine rows X (m, nf, nb) minimizing the energy E of [I; X] over the base columns,
-    the least-K member of the kernel where E leaves freedom."""
-    fine, base = slice(nb, None), slice(0, nb)
-    Q, L = E[:, fine, fine], E[:, fine, base]
-    lam, V = np.linalg.eigh(Q)
-    img = lam > KERNEL_RTOL * np.maximum(lam[:, -1:], 1e-300)
-    inv = np.where(img, 1.0 / np.where(img, lam, 1.0), 0.0)
-    X = -np.matmul(V * inv[:, None, :], np.matmul(np.swapaxes(V, 1, 2), L))
-    if not img.all():
-        Vk = V * (~img)[:, None, :]
-        kQ, kL = K[:, fine, fine], K[:, fine, base]
-        A = np.matmul(np.swapaxes(Vk, 1, 2), np.matmul(kQ, Vk)) + np.eye(Q.shape[1])[None] * img[:, None, :]
-        X = X + np.matmul(Vk, np.linalg.solve(A, -np.matmul(np.swapaxes(Vk, 1, 2), kL + np.matmul(kQ, X))))
-    return X
-
-
-def _restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:
-    B = np.matmul(np.swapaxes(P, 1, 2), np.matmul(A, P))
-    return 0.5 * (B + np.swapaxes(B, 1, 2))
 
 
