@@ -42,13 +42,41 @@ def p2_reference_mass() -> np.ndarray:
     return np.einsum("q,qi,qj->ij", TRI_GAUSS6_W, v, v)
 
 
-def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
+LINEAR_PRECISION = ("never", "auto", "always")
+PLANARITY_RTOL = 1e-6  # auto: constrain faces whose corners leave their best-fit plane by more (of the diameter)
+
+
+def non_planar(x: np.ndarray, rtol: float = PLANARITY_RTOL) -> np.ndarray:
+    """(m,) polygons ``x`` (m, k, D) whose corners leave their best-fit plane by more than
+    ``rtol`` times their diameter (always False in 2D)."""
+    if x.shape[2] == 2:
+        return np.zeros(len(x), dtype=bool)
+    y = x - x.mean(axis=1, keepdims=True)
+    sv = np.linalg.svd(y, compute_uv=False)  # (m, 3): the smallest measures the bending
+    diam = np.linalg.norm(y, axis=2).max(axis=1)
+    return sv[:, 2] / np.sqrt(x.shape[1]) > rtol * diam
+
+
+def constrained_polygons(x: np.ndarray, linear_precision: str) -> np.ndarray:
+    """(m,) the polygons ``x`` (m, k, D) that get the hard constraints under
+    ``linear_precision``: never | auto (the non-planar ones) | always."""
+    if linear_precision == "always":
+        return np.ones(len(x), dtype=bool)
+    if linear_precision == "never":
+        return np.zeros(len(x), dtype=bool)
+    return non_planar(x)
+
+
+def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray | None = None):
     """The prolongation of quadratic virtual refinement and the fan's P2 data.
 
     Parameters
     ----------
     x : (m, k, D) polygon corners
     w : (m, k) affine weights of the virtual vertices
+    constrain : (m,) bool, optional
+        Polygons whose fine nodes must reproduce constants and linear functions exactly (hard
+        constraints; on planar polygons both hold without them)
 
     Returns
     -------
@@ -86,8 +114,34 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray):
     J = J.reshape(m, 2 * k, N)
     E = np.matmul(np.swapaxes(J, 1, 2), J)
     X = least_jump_rows(E, Kfan, C)
+    if constrain is not None and constrain.any():
+        X[constrain] = linearly_precise(X[constrain], tri[constrain], k)
     P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
     return P, tri, G, area, Kfan, Mfan
+
+
+def linearly_precise(X: np.ndarray, tri: np.ndarray, k: int) -> np.ndarray:
+    """The minimizer under the hard constraints Σ_c X[i, c] (1, p_c) = (1, p_i) for every fine
+    node i (partition of unity and linear precision).
+
+    All coarse columns share one quadratic form Q and the constraints act on the rows, so
+    the Lagrange conditions give X* = X − R (HᵀH)⁺ Hᵀ with H = [1, p_c] (coarse, homogeneous
+    positions) and R = X H − [1, p_i], independent of Q: the unconstrained minimizer
+    projected onto the constraints (a pseudo-inverse where the coarse nodes span less than
+    their dimension).
+
+    Parameters
+    ----------
+    X : (m, k+1, 2k) fine rows; tri : (m, k, 3, D) the fan triangles
+    """
+    x = tri[:, :, 0]  # corners
+    c = tri[:, 0, 2]
+    coarse = np.concatenate([x, 0.5 * (x + np.roll(x, -1, axis=1))], axis=1)  # (m, 2k, D)
+    fine = np.concatenate([c[:, None], 0.5 * (x + c[:, None])], axis=1)  # (m, k+1, D)
+    H = np.concatenate([np.ones(coarse.shape[:2] + (1,)), coarse], axis=2)
+    Hf = np.concatenate([np.ones(fine.shape[:2] + (1,)), fine], axis=2)
+    R = np.matmul(X, H) - Hf
+    return X - np.matmul(R, np.linalg.pinv(H))
 
 
 def least_jump_rows(E: np.ndarray, K: np.ndarray, nc: int) -> np.ndarray:

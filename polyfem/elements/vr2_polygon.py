@@ -27,7 +27,8 @@ from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, V
 from polyfem.elements.facets import quadratic_facet_batches
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.params import Param
-from polyfem.elements.quadratic_refinement import fan_nodes, quadratic_prolongation, restricted
+from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, quadratic_prolongation,
+                                                   restricted)
 from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
 from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
 
@@ -41,6 +42,9 @@ class QuadraticVirtualRefinementPolygon(Element):
     parameters = {
         "virtual_vertex": virtual_vertex_param(),
         "order": Param(int, 2, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(2,)),
+        "linear_precision": Param(str, "never", "hard partition-of-unity and linear-precision constraints: "
+                                  "never (the authors' default) | auto (on non-planar polygons) | always",
+                                  choices=LINEAR_PRECISION),
     }
     selects = {"order": 2}
     lumped_loads = False
@@ -61,7 +65,7 @@ class QuadraticVirtualRefinementPolygon(Element):
                 x = np.take(mesh.points, block, axis=0)
                 edges = mesh.face_edges[f.offsets[rows][:, None] + np.arange(k)]
                 dofs = np.concatenate([block, mesh.n_vertices + edges], axis=1)
-                out.append((rows, dofs) + quadratic_prolongation(x, weights[k]))
+                out.append((rows, dofs) + quadratic_prolongation(x, weights[k], constrained_polygons(x, self.params["linear_precision"])))
             return out
 
         return self._memo(mesh, "prolongation", build)

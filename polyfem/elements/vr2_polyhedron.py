@@ -29,7 +29,8 @@ from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
-from polyfem.elements.quadratic_refinement import fan_nodes, least_jump_rows, quadratic_prolongation, restricted
+from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, least_jump_rows,
+                                                   quadratic_prolongation, restricted)
 from polyfem.errors import ElementError
 from polyfem.mesh.ragged import unique
 
@@ -40,7 +41,7 @@ def p2_tet_reference_mass() -> np.ndarray:
     return np.einsum("q,qi,qj->ij", TET_GAUSS14_W, v, v)
 
 
-def face_prolongations(mesh, method: str):
+def face_prolongations(mesh, method: str, linear_precision: str = "never"):
     """The 2D quadratic prolongation of every mesh face (in its stored orientation).
 
     Returns
@@ -54,7 +55,7 @@ def face_prolongations(mesh, method: str):
         x = np.take(mesh.points, block, axis=0)
         w = virtual_vertex_weights(x, method)
         points[faces] = np.einsum("mk,mkd->md", w, x)
-        rows[k] = (faces, quadratic_prolongation(x, w))
+        rows[k] = (faces, quadratic_prolongation(x, w, constrained_polygons(x, linear_precision)))
     return points, rows
 
 
@@ -153,6 +154,9 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     parameters = {
         "virtual_vertex": virtual_vertex_param(("area", "centroid", "trace")),
         "order": Param(int, 2, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(2,)),
+        "linear_precision": Param(str, "never", "hard partition-of-unity and linear-precision constraints on the "
+                                  "faces: never (the authors' default) | auto (non-planar faces) | always",
+                                  choices=LINEAR_PRECISION),
     }
     lumped_loads = False
     degree = 2
@@ -163,7 +167,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return DofLayout.vertices_and_edges(mesh)
 
     def _faces(self, mesh):
-        return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"]))
+        return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"],
+                                                                         self.params["linear_precision"]))
 
     def _cells(self, mesh):
         return self._memo(mesh, "cells", self._build)

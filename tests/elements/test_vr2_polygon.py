@@ -177,3 +177,24 @@ def test_sphere_eigenvalues_far_below_the_linear_methods(polylaplace):
     mesh = polyfem.read_mesh(polylaplace / "surface_meshes" / "sphere" / "hex_3.obj")
     e = Eigen(n_eigen=49, analytic="sphere").solve(mesh, polyfem.get_element("vr", order=2)).errors["eig_rmse"]
     assert e == pytest.approx(0.08127, rel=0.01)
+
+
+@pytest.mark.parametrize("mode, exact", [("never", False), ("auto", True), ("always", True)])
+def test_linear_precision_constraints_on_non_planar_polygons(mode, exact):
+    from polyfem.elements.quadratic_refinement import constrained_polygons
+
+    rng = np.random.default_rng(7)
+    x = np.stack([np.c_[regular(k), 0.2 * rng.standard_normal(k)] for k in (6,)])
+    w = virtual_vertex_weights(x, "area")
+    P, *_ = quadratic_prolongation(x, w, constrained_polygons(x, mode))
+    p = nodes(x[0], w[0])
+    lin = p @ np.array([0.3, -0.2, 0.7])
+    assert np.allclose(P[0].sum(axis=1), 1.0, atol=1e-12)
+    assert (abs(P[0] @ lin[:12] - lin).max() < 1e-12) == exact
+
+
+def test_linear_precision_changes_nothing_on_planar_polygons():
+    mesh = voronoi_square(40, seed=9)
+    A = polyfem.stiffness(mesh, "vr", order=2)
+    B = polyfem.stiffness(mesh, "vr", order=2, linear_precision="always")
+    assert abs(A - B).max() <= 1e-10 * abs(A).max()
