@@ -51,7 +51,8 @@ def main():
         conds = {}
         for lv in range(1, min(a.levels, 4) + 1):
             mesh = polyfem.read_mesh(a.shared / f"data/polylaplace/surface_meshes/grid/clean/voronoi_{lv}.obj")
-            for el, kw in (("aw11", {"lam": 1.0}), ("degoes20", {"lam": 1.0}), ("vr", {}), ("diamond", {}), ("harmonic", {})):
+            for el, kw in (("aw11", {"lam": 1.0}), ("degoes20", {"lam": 1.0}), ("vr", {}), ("vr", {"order": 2}),
+                           ("diamond", {}), ("harmonic", {})):
                 conds[(f"voronoi_{lv}", f"{el} {kw}")] = condition_numbers(mesh, el, **kw)
                 print("cond", lv, el, conds[(f"voronoi_{lv}", f"{el} {kw}")], flush=True)
     files = write_report(rows, a.out, conds)

@@ -158,12 +158,13 @@ def reproduce(shared, tables=None, max_level: int = 5, methods=None, progress=No
 
 
 def condition_numbers(mesh, element, **params) -> dict:
-    """cond(K) on the interior vertices and cond of the pencil (K, M_lumped) there (2-norm,
-    from the extreme eigenvalues)."""
-
-    K = polyfem.stiffness(mesh, element, **params)
-    M = polyfem.mass(mesh, element, lumped=True, **params)
-    inner = np.flatnonzero(~mesh.is_boundary_vertex)
+    """cond(K) on the interior DoFs and cond of the pencil (K, M) there, M the lumped mass
+    (the consistent one for quadratic elements; 2-norm, from the extreme eigenvalues)."""
+    el = polyfem.get_element(element, mesh, **params)
+    K = polyfem.stiffness(mesh, el)
+    M = polyfem.mass(mesh, el, lumped=el.lumped_loads)
+    layout = el.layout(mesh)
+    inner = np.setdiff1d(np.arange(layout.n_dofs), layout.boundary_dofs(mesh))
     Ki = K[inner][:, inner].tocsc()
     Mi = M[inner][:, inner].tocsc()
     lmax = spla.eigsh(Ki, k=1, which="LA", return_eigenvectors=False)[0]
