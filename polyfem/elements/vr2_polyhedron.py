@@ -235,7 +235,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             Kr = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(Kc, Pt))
             X = least_jump_rows(Er, Kr, nb)
             Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
-            out.append((cells, dofs, local, Pc, x, G, vol, Kc, Mc, glob))
+            # the cell blocks Pᵀ K P, Pᵀ M P (the dense (m, N, N) matrices are not kept)
+            out.append((cells, dofs, local, Pc, x, G, vol, restricted(Pc, Kc), restricted(Pc, Mc), glob))
         return out
 
     @staticmethod
@@ -272,15 +273,22 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         D = np.take_along_axis(D, order[:, :, None, None], axis=1)
         W = np.take_along_axis(W, order, axis=1)
         loc = np.take_along_axis(loc, order[:, :, None], axis=1)
-        ntri = 3 * T // 2
-        # the two tets of triangle t are rows 2t and 2t+1: sum their derivative vectors at the
-        # triangle's three points into (m, ntri, 3, N), by one bincount
-        row = (np.arange(m)[:, None] * ntri + np.arange(3 * T)[None, :] // 2)  # (m, 3T) triangle of each row
-        flat = ((row[:, :, None, None] * 3 + np.arange(3)[None, None, :, None]) * N + loc[:, :, None, :])
-        J = np.bincount(flat.ravel(), np.broadcast_to(D, flat.shape).ravel(), minlength=m * ntri * 3 * N)
-        J = J.reshape(m, ntri, 3, N) * np.sqrt(W[:, 0::2])[:, :, None, None]
-        J = J.reshape(m, ntri * 3, N)
-        return np.matmul(np.swapaxes(J, 1, 2), J)
+        # the two tets of a triangle are rows 2t and 2t+1; the jump at a point is D_A + D_B, so
+        # its square is the four 10 x 10 products D_A D_Aᵀ, D_B D_Bᵀ, D_A D_Bᵀ, D_B D_Aᵀ,
+        # scattered at the two tets' local nodes (the jump vectors are sparse: a dense
+        # (nodes x nodes) product would cost N/10 times more)
+        w = W[:, 0::2]  # (m, ntri): both tets carry the triangle's weights
+        DA, DB = D[:, 0::2], D[:, 1::2]  # (m, ntri, 3, 10)
+        LA, LB = loc[:, 0::2], loc[:, 1::2]  # (m, ntri, 10)
+        base = (np.arange(m) * (N * N))[:, None, None, None]
+        idx, val = [], []
+        for Dp, Lp in ((DA, LA), (DB, LB)):
+            for Dq, Lq in ((DA, LA), (DB, LB)):
+                idx.append(base + Lp[:, :, :, None] * N + Lq[:, :, None, :])
+                val.append(np.einsum("mt,mtqi,mtqj->mtij", w, Dp, Dq))
+        E = np.bincount(np.concatenate([i.ravel() for i in idx]), np.concatenate([v.ravel() for v in val]),
+                        minlength=m * N * N)
+        return E.reshape(m, N, N)
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
@@ -309,10 +317,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, cells, restricted(Pc, Kc)) for cells, dofs, _, Pc, _, _, _, Kc, _, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, Kb) for cells, dofs, _, _, _, _, _, Kb, _, _ in self._cells(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, cells, restricted(Pc, Mc)) for cells, dofs, _, Pc, _, _, _, _, Mc, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, Mb) for cells, dofs, _, _, _, _, _, _, Mb, _ in self._cells(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
