@@ -81,6 +81,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--shared", type=Path, default=ROOT.parent / "shared")
+    ap.add_argument("--quadratic-cube", type=int, default=0, metavar="CELLS",
+                    help="also time vr order 2 (and vr) on a generated Voronoi cube of CELLS cells, e.g. 10000")
     a = ap.parse_args()
     grid = a.shared / "data" / "polylaplace" / "surface_meshes" / "grid"
     meshes = []
@@ -108,6 +110,13 @@ def main():
         for label, el, col in (("vr", "vr", "Polysimple"), ("diamond", "diamond", "Diamond")):
             cold, warm = build_ms(load, el, {}, a.repeat)
             row(name, label, cold, warm, ref.get(col))
+    if a.quadratic_cube:
+        from polyfem.mesh.generate import voronoi_cube
+
+        cube = voronoi_cube(a.quadratic_cube, seed=1)
+        for label, params in (("vr", {}), ("vr order 2", {"order": 2})):
+            cold, warm = build_ms(lambda: cube, "vr", params, 1)
+            row(f"voronoi_cube {a.quadratic_cube}", label, cold, warm, None)
     print("× = polyfem / reference build time (target <= 1.0; harmonic target <= 0.02, i.e. 50x faster)")
 
 
