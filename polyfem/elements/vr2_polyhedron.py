@@ -187,6 +187,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             block = f.values[f.offsets[faces][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges], axis=1))
+        lookup = _face_row_lookup(face_row, ref, f)
         out = []
         tet_mass = p2_tet_reference_mass()
         for cells, tets, kc, T, nfc, nec in _cell_groups(mesh, ref):
@@ -225,7 +226,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             Mc = _scatter_local(vol[:, :, None, None] * tet_mass, local, N)
             E = self._jump_energy(mesh, nodes, local, G, x, N)
             # middle rows from the face solves: (m, nmid, nb)
-            Pm = _middle_rows(glob, nb, nmid, face_row, ref, f, nv)
+            Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
             # Ptilde: base + fine -> all local nodes
             Pt = np.zeros((m, N, nb + nfine))
             Pt[:, :nb, :nb] = np.eye(nb)
@@ -423,30 +424,34 @@ def _scatter_local(blocks: np.ndarray, local: np.ndarray, N: int) -> np.ndarray:
     return np.bincount(idx.ravel(), blocks.reshape(-1), minlength=m * N * N).reshape(m, N, N)
 
 
-def _middle_rows(glob, nb, nmid, face_row, ref, f, nv):
+def _face_row_lookup(face_row, ref, f):
+    """For every face-level fine node id (face points, spokes): its face degree and its flat
+    index (face within the degree's arrays, fine row), built once per mesh."""
+    n = ref.base["cpoint"]
+    degree = np.zeros(n, dtype=np.int64)
+    flat = np.full(n, -1, dtype=np.int64)
+    for k, (faces, _, _) in face_row.items():
+        fine_ids = np.concatenate([ref.base["fpoint"] + faces[:, None],
+                                   ref.base["spoke"] + f.offsets[faces][:, None] + np.arange(k)], axis=1)  # (F, k+1)
+        degree[fine_ids.ravel()] = k
+        flat[fine_ids.ravel()] = np.arange(fine_ids.size)
+    return degree, flat
+
+
+def _middle_rows(glob, nb, nmid, face_row, lookup):
     """(m, nmid, nb): the face points and spokes of every cell (local middle nodes) in terms
     of the cell's vertices and edges (local base nodes), from the faces' 2D solves."""
+    degree, flat = lookup
     m = len(glob)
     Pm = np.zeros((m, nmid, nb))
     base_ids = glob[:, :nb]  # global ids: vertices, then nv + edge (ascending)
     mid_ids = glob[:, nb:nb + nmid]
-    for k, (faces, rowsP, coarse) in face_row.items():
-        # global ids of a face's fine nodes: its point, then its spokes in stored order
-        fine_ids = np.concatenate([ref.base["fpoint"] + faces[:, None],
-                                   ref.base["spoke"] + f.offsets[faces][:, None] + np.arange(k)], axis=1)  # (F, k+1)
-        coarse_ids = coarse  # vertices, then nv + edge: the node ids of the fine space too
-        # every (cell, face) pair of this degree: find the cell's middle rows of these nodes
-        for_cells = np.isin(mid_ids, fine_ids.ravel())
-        if not for_cells.any():
-            continue
-        lookup = np.full(ref.base["cpoint"], -1, dtype=np.int64)
-        lookup[fine_ids.ravel()] = np.arange(fine_ids.size)
-        ci, mi = np.nonzero(for_cells)
-        src = lookup[mid_ids[ci, mi]]  # flat (face index, fine row)
-        fi, ri = src // (k + 1), src % (k + 1)
-        cols_global = coarse_ids[fi]  # (n, 2k)
-        cols = _rowwise_searchsorted(base_ids[ci], cols_global)
-        np.add.at(Pm, (ci[:, None], mi[:, None], cols), rowsP[fi, ri])
+    deg = degree[mid_ids]
+    for k in np.unique(deg):
+        _, rowsP, coarse = face_row[int(k)]
+        ci, mi = np.nonzero(deg == k)
+        fi, ri = np.divmod(flat[mid_ids[ci, mi]], k + 1)  # face within the degree, fine row
+        # the face's coarse nodes (vertices, nv + edges) are node ids of the fine space too
+        cols = _rowwise_searchsorted(base_ids[ci], coarse[fi])
+        Pm[ci[:, None], mi[:, None], cols] = rowsP[fi, ri]  # one row per (cell, node): no sums
     return Pm
-
-
