@@ -37,7 +37,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.batches import (
+    BlockBatch,
+    DiagonalBatch,
+    FacetBatch,
+    GradientBatch,
+    ValueBatch,
+)
 from polyfem.elements.facets import linear_facet_batches
 from polyfem.elements.params import Param, checked_value, unknown_parameter_message
 from polyfem.errors import ElementError
@@ -367,6 +373,27 @@ def element_classes(name: str, variants: bool = False) -> list[type[Element]]:
     return out
 
 
+def _known_parameters(name: str) -> dict[str, Param]:
+    """The parameters of every class of ``name``, variants included."""
+    return {k: v for cls in element_classes(name, variants=True) for k, v in cls.parameters.items()}
+
+
+def _refuse_unknown(name: str, params: dict) -> None:
+    """A parameter that no class of the name has: named without a mesh kind."""
+    known = _known_parameters(name)
+    unknown = [k for k in params if k not in known]
+    if unknown:
+        raise ElementError(unknown_parameter_message(repr(name), unknown[0], known))
+
+
+def _on_kind(name: str, kind: str, params: dict) -> Element:
+    """The element of ``name`` for meshes of ``kind`` (the class its parameters select)."""
+    cls = REGISTRY[name].get(kind)
+    if cls is None:
+        raise ElementError(f"element {name!r} does not support {kind} meshes (it supports: {', '.join(kinds_of(name))})")
+    return cls.variant(params)(**params)
+
+
 class ElementSpec:
     """A user-facing element name with parameters, resolved to a class per mesh.
 
@@ -376,13 +403,9 @@ class ElementSpec:
     """
 
     def __init__(self, name: str, **params):
-        classes = element_classes(name)
-        known = {k: v for cls in element_classes(name, variants=True) for k, v in cls.parameters.items()}
-        unknown = [k for k in params if k not in known]
-        if unknown:  # a parameter of no class of the name
-            raise ElementError(unknown_parameter_message(repr(name), unknown[0], known))
+        _refuse_unknown(name, params)
         errors = []
-        for cls in classes:
+        for cls in element_classes(name):
             try:
                 cls.variant(params)(**params)
                 break
@@ -393,19 +416,12 @@ class ElementSpec:
         self.name, self.params = name, dict(params)
 
     def on(self, mesh) -> Element:
-        cls = REGISTRY[self.name].get(mesh.kind)
-        if cls is None:
-            raise ElementError(f"element {self.name!r} does not support {mesh.kind} meshes "
-                               f"(it supports: {', '.join(kinds_of(self.name))})")
-        return cls.variant(self.params)(**self.params)
+        return _on_kind(self.name, mesh.kind, self.params)
 
     @property
     def parameters(self) -> dict[str, Param]:
         """The parameters of every class of the name."""
-        out = {}
-        for cls in element_classes(self.name, variants=True):
-            out.update(cls.parameters)
-        return out
+        return _known_parameters(self.name)
 
     def layout(self, mesh) -> DofLayout:
         return self.on(mesh).layout(mesh)
@@ -451,14 +467,5 @@ def get_element(element, mesh=None, **params):
                            f"(available: {', '.join(available_elements())})")
     if mesh is None:
         return ElementSpec(element, **params)
-    cls = REGISTRY[element].get(mesh.kind)
-    if cls is None:
-        raise ElementError(f"element {element!r} does not support {mesh.kind} meshes "
-                           f"(it supports: {', '.join(kinds_of(element))})")
-    known = {k for c in element_classes(element, variants=True) for k in c.parameters}
-    unknown = [k for k in params if k not in known]
-    if unknown:  # a parameter of no class of the name: named without a mesh kind
-        raise ElementError(unknown_parameter_message(repr(element), unknown[0],
-                                                     {k: None for c in element_classes(element, variants=True)
-                                                      for k in c.parameters}))
-    return cls.variant(params)(**params)
+    _refuse_unknown(element, params)
+    return _on_kind(element, mesh.kind, params)

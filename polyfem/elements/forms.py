@@ -47,3 +47,11 @@ def elasticity_form(weights: np.ndarray, grad: np.ndarray, lmbda: float, mu: flo
     out = lmbda * div + mu * div.transpose(0, 1, 4, 3, 2)
     out[:, :, np.arange(d), :, np.arange(d)] += mu * lap[None]
     return out.reshape(m, k * d, k * d)
+
+
+def hrz_diagonal(mass_blocks: np.ndarray) -> np.ndarray:
+    """The HRZ lumped mass (Hinton, Rock & Zienkiewicz 1976) of consistent mass blocks
+    (m, k, k): the diagonal scaled so that every cell keeps its total mass; (m, k). The
+    lumping of quadratic elements, whose row sums vanish at the vertices."""
+    diag = np.diagonal(mass_blocks, axis1=1, axis2=2)
+    return diag * (mass_blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]

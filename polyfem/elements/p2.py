@@ -22,6 +22,7 @@ from polyfem.elements.batches import DiagonalBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import quadratic_facet_batches
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W,
                                          TRI_MIDPOINTS_BARY)
+from polyfem.elements.forms import hrz_diagonal, mass_form
 from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.simplex import tet_gradients, triangle_gradients
 from polyfem.errors import ElementError
@@ -77,14 +78,10 @@ class _P2(Element):
                            grad=p2_gradients(s.mass_rule, s.grad, s.edges))]
 
     def local_lumped_mass(self, mesh):
-        """The HRZ diagonal: diag(M_T) · |T| / tr(M_T) per cell (row sums of the P2 mass
-        vanish at the vertices, so row lumping is not used)."""
-        out = []
-        for b in self.value_batches(mesh):
-            diag = np.einsum("mr,mri,mri->mi", b.weights, b.values, b.values)
-            size = b.weights.sum(axis=1)
-            out.append(DiagonalBatch(b.dofs, b.cells, diag * (size / diag.sum(axis=1))[:, None]))
-        return out
+        """The HRZ diagonal: row sums of the P2 mass vanish at the vertices, so row lumping is
+        not used."""
+        return [DiagonalBatch(b.dofs, b.cells, hrz_diagonal(mass_form(b.weights, b.values)))
+                for b in self.value_batches(mesh)]
 
     def local_mass(self, mesh):
         return None  # Σ_r w_r φi φj of the values (exact)

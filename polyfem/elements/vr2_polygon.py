@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import quadratic_facet_batches
+from polyfem.elements.forms import hrz_diagonal
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.params import Param
 from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, quadratic_prolongation,
@@ -103,11 +104,7 @@ class QuadraticVirtualRefinementPolygon(Element):
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal (diag(M_f) scaled to the polygon's area): row sums of a
         quadratic mass are not a usable lumping."""
-        out = []
-        for b in self.mass_batches(mesh):
-            diag = np.diagonal(b.blocks, axis1=1, axis2=2)
-            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]))
-        return out
+        return [DiagonalBatch(b.dofs, b.cells, hrz_diagonal(b.blocks)) for b in self.mass_batches(mesh)]
 
     def local_facets(self, mesh):
         return quadratic_facet_batches(mesh, self.layout(mesh))

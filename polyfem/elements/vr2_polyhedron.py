@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.forms import hrz_diagonal
 from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
@@ -326,11 +327,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
         usable lumping)."""
-        out = []
-        for b in self.mass_batches(mesh):
-            diag = np.diagonal(b.blocks, axis1=1, axis2=2)
-            out.append(DiagonalBatch(b.dofs, b.cells, diag * (b.blocks.sum(axis=(1, 2)) / diag.sum(axis=1))[:, None]))
-        return out
+        return [DiagonalBatch(b.dofs, b.cells, hrz_diagonal(b.blocks)) for b in self.mass_batches(mesh)]
 
     def plot_simplices(self, mesh):
         """The refined tetrahedra (P2 on each): the DoFs, then the face, spoke, cell and
