@@ -37,13 +37,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from polyfem.elements.batches import (
-    BlockBatch,
-    DiagonalBatch,
-    FacetBatch,
-    GradientBatch,
-    ValueBatch,
-)
+from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import linear_facet_batches
 from polyfem.elements.params import Param, checked_value, unknown_parameter_message
 from polyfem.errors import ElementError
