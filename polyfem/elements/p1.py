@@ -13,8 +13,7 @@ import numpy as np
 from polyfem.elements.base import Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, ValueBatch
 from polyfem.elements.quadrature import TET_DEGREE2_BARY, TRI_MIDPOINTS_BARY
-from polyfem.elements.simplex import tet_gradients, triangle_gradients
-from polyfem.errors import ElementError
+from polyfem.elements.simplex import mesh_tetrahedra, mesh_triangles, tet_gradients, triangle_gradients
 
 
 class _Simplices:
@@ -76,14 +75,7 @@ class P1Triangles(_P1):
     kinds = ("planar", "surface")
 
     def simplices(self, mesh):
-        deg = mesh.faces.lengths
-        if np.any(deg != 3):
-            bad = int(np.flatnonzero(deg != 3)[0])
-            raise ElementError(
-                f"element 'p1' needs a triangle mesh; face {bad} has {deg[bad]} vertices. "
-                "Use a polygon element or triangulate the mesh."
-            )
-        rows, tri = mesh.faces.groups()[3]  # the group block: assembly can use the mesh's clique pattern
+        rows, tri = mesh_triangles(mesh, "p1", "Use a polygon element or triangulate the mesh.")
         return _Simplices(np.take(mesh.points, tri, axis=0), tri, rows)
 
 
@@ -94,11 +86,5 @@ class P1Tetrahedra(_P1):
     kinds = ("volume",)
 
     def simplices(self, mesh):
-        tets = mesh.tets
-        if tets is None:
-            bad = np.flatnonzero(mesh.cell_types != "tetra")[0]
-            raise ElementError(
-                f"element 'p1' needs a tetrahedral mesh; cell {bad} is a {mesh.cell_types[bad]} "
-                f"({mesh.cells.lengths[bad]} faces). Use a polyhedral element or tetrahedralize the mesh."
-            )
+        tets = mesh_tetrahedra(mesh, "p1", "Use a polyhedral element or tetrahedralize the mesh.")
         return _Simplices(np.take(mesh.points, tets, axis=0), tets, np.arange(len(tets)))

@@ -24,8 +24,7 @@ from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET
                                          TRI_MIDPOINTS_BARY)
 from polyfem.elements.forms import hrz_diagonal, mass_form
 from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
-from polyfem.elements.simplex import tet_gradients, triangle_gradients
-from polyfem.errors import ElementError
+from polyfem.elements.simplex import mesh_tetrahedra, mesh_triangles, tet_gradients, triangle_gradients
 
 class _Simplices:
     """Corners x (m, c, D), P2 DoFs (m, c + edges), barycentric gradients (m, d, c), sizes (m,)."""
@@ -105,12 +104,7 @@ class P2Triangles(_P2):
     kinds = ("planar", "surface")
 
     def simplices(self, mesh):
-        deg = mesh.faces.lengths
-        if np.any(deg != 3):
-            bad = int(np.flatnonzero(deg != 3)[0])
-            raise ElementError(f"element 'p2' needs a triangle mesh; face {bad} has {deg[bad]} vertices. "
-                               "Use vr with order: 2 on polygons, or triangulate the mesh.")
-        rows, tri = mesh.faces.groups()[3]
+        rows, tri = mesh_triangles(mesh, "p2", "Use vr with order: 2 on polygons, or triangulate the mesh.")
         return _Simplices(mesh, np.take(mesh.points, tri, axis=0), tri, rows, TRI_EDGES)
 
 
@@ -121,9 +115,5 @@ class P2Tetrahedra(_P2):
     kinds = ("volume",)
 
     def simplices(self, mesh):
-        tets = mesh.tets
-        if tets is None:
-            bad = int(np.flatnonzero(mesh.cell_types != "tetra")[0])
-            raise ElementError(f"element 'p2' needs a tetrahedral mesh; cell {bad} is a {mesh.cell_types[bad]}. "
-                               "Tetrahedralize the mesh (mesh.tetrahedralize) or use a polyhedral element.")
+        tets = mesh_tetrahedra(mesh, "p2", "Tetrahedralize the mesh (mesh.tetrahedralize) or use a polyhedral element.")
         return _Simplices(mesh, np.take(mesh.points, tets, axis=0), tets, np.arange(len(tets)), TET_EDGES)

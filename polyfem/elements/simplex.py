@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyfem.errors import ElementError
+
 
 def triangle_gradients(x: np.ndarray):
     """Barycentric gradients of triangles.
@@ -51,3 +53,24 @@ def tet_gradients(x: np.ndarray):
     g3 = np.cross(e1, e2) / det[:, None]
     grad = np.stack([-(g1 + g2 + g3), g1, g2, g3], axis=2)
     return grad, np.abs(det) / 6.0
+
+
+def mesh_triangles(mesh, element: str, advice: str):
+    """(rows, (m, 3) vertex indices) of a triangle mesh's face group, or an ElementError
+    naming the first face that is not a triangle and ``advice``."""
+    deg = mesh.faces.lengths
+    if np.any(deg != 3):
+        bad = int(np.flatnonzero(deg != 3)[0])
+        raise ElementError(f"element {element!r} needs a triangle mesh; face {bad} has {deg[bad]} vertices. {advice}")
+    return mesh.faces.groups()[3]  # the group block: assembly can use the mesh's clique pattern
+
+
+def mesh_tetrahedra(mesh, element: str, advice: str) -> np.ndarray:
+    """(m, 4) positively oriented tetrahedra of a tetrahedral mesh, or an ElementError naming
+    the first other cell and ``advice``."""
+    tets = mesh.tets
+    if tets is None:
+        bad = int(np.flatnonzero(mesh.cell_types != "tetra")[0])
+        raise ElementError(f"element {element!r} needs a tetrahedral mesh; cell {bad} is a {mesh.cell_types[bad]} "
+                           f"({mesh.cells.lengths[bad]} faces). {advice}")
+    return tets
