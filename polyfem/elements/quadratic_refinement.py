@@ -168,7 +168,14 @@ def least_jump_rows(E: np.ndarray, K: np.ndarray, nc: int) -> np.ndarray:
     return X
 
 
-def restricted(P: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """Pᵀ A P for stacks P (m, N, C), A (m, N, N): (m, C, C), symmetrized."""
-    B = np.matmul(np.swapaxes(P, 1, 2), np.matmul(A, P))
+def restricted(P: np.ndarray, A: np.ndarray, identity_rows: int = 0) -> np.ndarray:
+    """Pᵀ A P for stacks P (m, N, C), A (m, N, N): (m, C, C), symmetrized. If the first
+    ``identity_rows`` rows of P are the identity (coarse nodes first), they are not multiplied."""
+    i = identity_rows
+    AP = np.matmul(A[:, :, i:], P[:, i:]) if i else np.matmul(A, P)
+    if i:
+        AP[:, :, :i] += A[:, :, :i]
+    B = np.matmul(np.swapaxes(P[:, i:], 1, 2), AP[:, i:]) if i else np.matmul(np.swapaxes(P, 1, 2), AP)
+    if i:
+        B[:, :i] += AP[:, :i]
     return 0.5 * (B + np.swapaxes(B, 1, 2))

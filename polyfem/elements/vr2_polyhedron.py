@@ -25,7 +25,8 @@ import scipy.sparse as sp
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.forms import hrz_diagonal
-from polyfem.elements.lagrange import TET_EDGES, TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.lagrange import (TET_EDGES, TRI_EDGES, p2_gradient_coefficients, p2_gradients, p2_stiffness_tensor,
+                                       p2_values)
 from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
@@ -34,6 +35,16 @@ from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained
                                                    quadratic_prolongation, restricted)
 from polyfem.errors import ElementError
 from polyfem.mesh.ragged import unique
+
+
+# the P2 gradients at the six edge midpoints of a tetrahedron (TET_EDGES order) in terms of
+# the barycentric gradients; for the face opposite each corner: its edges, its own six P2
+# nodes (corners, then edges) and the four nodes of the tet off it
+EDGE_MIDPOINT_COEFFS = p2_gradient_coefficients(np.array([[0.5 * (i in e) for i in range(4)] for e in TET_EDGES]),
+                                                TET_EDGES)
+FACE_EDGES = {o: [q for q, e in enumerate(TET_EDGES) if o not in e] for o in range(4)}
+FACE_NODES = {o: [c for c in range(4) if c != o] + [4 + q for q in FACE_EDGES[o]] for o in range(4)}
+OWN_NODES = {o: [o] + [4 + q for q, e in enumerate(TET_EDGES) if o in e] for o in range(4)}
 
 
 def p2_tet_reference_mass() -> np.ndarray:
@@ -191,6 +202,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         lookup = _face_row_lookup(face_row, ref, f)
         out = []
         tet_mass = p2_tet_reference_mass()
+        stiff_tensor = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
         for cells, tets, kc, T, nfc, nec in _cell_groups(mesh, ref):
             m = len(cells)
             nodes = ref.nodes[tets]  # (m, T, 10) global node ids
@@ -221,76 +233,66 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             G = G.reshape(m, T, 3, 4)
             vol = vol.reshape(m, T)
             # Dirichlet energy and mass of the cell's P2 tets, in local nodes
-            gq = p2_gradients(TET_DEGREE2_BARY, G.reshape(m * T, 3, 4), TET_EDGES).reshape(m, T, 12, 10)
-            Kt = np.matmul(np.swapaxes(gq, 2, 3), gq) * (vol / 4.0)[:, :, None, None]
+            S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
+            Kt = (S.reshape(m * T, 16) @ stiff_tensor).reshape(m, T, 10, 10) * vol[:, :, None, None]
             Kc = _scatter_local(Kt, local, N)
             Mc = _scatter_local(vol[:, :, None, None] * tet_mass, local, N)
-            E = self._jump_energy(mesh, nodes, local, G, x, N)
-            # middle rows from the face solves: (m, nmid, nb)
+            J = self._jump_rows(nodes, local, S, vol, N)
+            # middle rows from the face solves: (m, nmid, nb); Pt = [[I, 0], [Pm, 0], [0, I]]
+            # maps base + fine values to all local nodes (applied blockwise, never formed)
             Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
-            # Ptilde: base + fine -> all local nodes
-            Pt = np.zeros((m, N, nb + nfine))
-            Pt[:, :nb, :nb] = np.eye(nb)
-            Pt[:, nb:nb + nmid, :nb] = Pm
-            Pt[:, nb + nmid:, nb:] = np.eye(nfine)
-            Er = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(E, Pt))
-            Kr = np.matmul(np.swapaxes(Pt, 1, 2), np.matmul(Kc, Pt))
+            JP = _through(J, Pm, nb)
+            Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
+            Kr = _through(np.swapaxes(_through(Kc, Pm, nb), 1, 2), Pm, nb)
             X = least_jump_rows(Er, Kr, nb)
             Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
             # the cell blocks Pᵀ K P, Pᵀ M P (the dense (m, N, N) matrices are not kept)
-            out.append((cells, dofs, local, Pc, x, G, vol, restricted(Pc, Kc), restricted(Pc, Mc), glob))
+            out.append((cells, dofs, local, Pc, x, G, vol, restricted(Pc, Kc, nb), restricted(Pc, Mc, nb), glob))
         return out
 
     @staticmethod
-    def _jump_energy(mesh, nodes, local, G, x, N):
-        """Σ over the interior triangles containing the cell point of ∫ (jump of ∂n)²: the
-        faces of every tet opposite corners 0, 1, 2 (each shared by two tets of the cell)."""
+    def _jump_rows(nodes, local, S, vol, N):
+        """(m, R, N) the normal-derivative jumps across the interior triangles that contain
+        the cell point, one row per quadrature point, scaled by √weight: the jump energy is
+        Jᵀ J. The triangles are the tets' faces opposite corners 0, 1, 2, each shared by
+        two tets of the cell; the jump of P2 functions is linear on a triangle, so the
+        midpoints of its edges (weights area / 3) integrate its square exactly.
+
+        ``S`` (m, T, 4, 4) is the Gram matrix of each tet's barycentric gradients: with the
+        outward normal n = −∇λ_o / |∇λ_o| of the face opposite corner o, ∂φ_j/∂n =
+        −Σ_c C_jc S_co / √S_oo, and the face's area is 3 |T| √S_oo."""
         m, T = nodes.shape[:2]
-        tri_keys, contribs, weights = [], [], []
+        Dsh, Lsh, Dns, Lns, keys, W = [], [], [], [], [], []
         for opp in (0, 1, 2):
-            others = [i for i in range(4) if i != opp]
-            corner_ids = nodes[:, :, others]  # (m, T, 3) global ids
-            order = np.argsort(corner_ids, axis=2)
-            srt = np.take_along_axis(np.array(others)[None, None, :].repeat(m, 0).repeat(T, 1), order, axis=2)
-            # quadrature: midpoints of the sorted corner pairs (0,1), (1,2), (0,2) in tet barycentrics
-            bary = np.zeros((m, T, 3, 4))
-            for q, (p0, p1) in enumerate(((0, 1), (1, 2), (0, 2))):
-                for pp in (p0, p1):
-                    np.put_along_axis(bary[:, :, q], srt[:, :, pp:pp + 1], 0.5, axis=2)
-            grads = p2_gradients(bary.reshape(m * T, 3, 4), G.reshape(m * T, 3, 4), TET_EDGES)  # (mT, 3, 3, 10)
-            gn = G[:, :, :, opp]  # (m, T, 3)
-            n = -gn / np.linalg.norm(gn, axis=2, keepdims=True)
-            d = np.einsum("mqdj,md->mqj", grads, n.reshape(m * T, 3)).reshape(m, T, 3, 10)
-            pts = x[:, :, others]  # (m, T, 3, 3)
-            area = 0.5 * np.linalg.norm(np.cross(pts[:, :, 1] - pts[:, :, 0], pts[:, :, 2] - pts[:, :, 0]), axis=2)
-            tri_keys.append(np.sort(corner_ids, axis=2))
-            contribs.append(d)
-            weights.append(area / 3.0)
-        keys = np.concatenate(tri_keys, axis=1)  # (m, 3T, 3)
-        D = np.concatenate(contribs, axis=1)  # (m, 3T, 3, 10)
-        W = np.concatenate(weights, axis=1)  # (m, 3T)
-        loc = np.concatenate([local] * 3, axis=1)  # (m, 3T, 10)
-        # pair the two tets of every triangle: sort the rows of each cell by their triangle key
-        order = np.lexsort((keys[..., 2], keys[..., 1], keys[..., 0]), axis=-1)
-        D = np.take_along_axis(D, order[:, :, None, None], axis=1)
-        W = np.take_along_axis(W, order, axis=1)
-        loc = np.take_along_axis(loc, order[:, :, None], axis=1)
-        # the two tets of a triangle are rows 2t and 2t+1; the jump at a point is D_A + D_B, so
-        # its square is the four 10 x 10 products D_A D_Aᵀ, D_B D_Bᵀ, D_A D_Bᵀ, D_B D_Aᵀ,
-        # scattered at the two tets' local nodes (the jump vectors are sparse: a dense
-        # (nodes x nodes) product would cost N/10 times more)
-        w = W[:, 0::2]  # (m, ntri): both tets carry the triangle's weights
-        DA, DB = D[:, 0::2], D[:, 1::2]  # (m, ntri, 3, 10)
-        LA, LB = loc[:, 0::2], loc[:, 1::2]  # (m, ntri, 10)
-        base = (np.arange(m) * (N * N))[:, None, None, None]
-        idx, val = [], []
-        for Dp, Lp in ((DA, LA), (DB, LB)):
-            for Dq, Lq in ((DA, LA), (DB, LB)):
-                idx.append(base + Lp[:, :, :, None] * N + Lq[:, :, None, :])
-                val.append(np.einsum("mt,mtqi,mtqj->mtij", w, Dp, Dq))
-        E = np.bincount(np.concatenate([i.ravel() for i in idx]), np.concatenate([v.ravel() for v in val]),
-                        minlength=m * N * N)
-        return E.reshape(m, N, N)
+            e = FACE_EDGES[opp]
+            shared, own = FACE_NODES[opp], OWN_NODES[opp]
+            g = np.sqrt(S[:, :, opp, opp])
+            d = np.einsum("mtc,qjc->mtqj", S[:, :, :, opp], EDGE_MIDPOINT_COEFFS[e]) * (-1.0 / g)[:, :, None, None]
+            # the points and the triangle's own nodes sorted by global id, so that the two
+            # tets of a triangle list them in the same order
+            pk = nodes[:, :, 4 + np.array(e)]
+            o = np.argsort(pk, axis=2)
+            d = np.take_along_axis(d, o[..., None], axis=2)
+            pk = np.take_along_axis(pk, o, axis=2).astype(np.int64)
+            keys.append(pk[:, :, 0] << 32 | pk[:, :, 1])  # two edges name a triangle
+            os_ = np.argsort(nodes[:, :, shared], axis=2)
+            Dsh.append(np.take_along_axis(d[..., shared], os_[:, :, None, :], axis=3))
+            Lsh.append(np.take_along_axis(local[:, :, shared], os_, axis=2))
+            Dns.append(d[..., own])
+            Lns.append(local[:, :, own])
+            W.append(vol * g)  # area / 3
+        order = np.argsort(np.concatenate(keys, axis=1), axis=1, kind="stable")
+        A, B = order[:, 0::2], order[:, 1::2]  # the two tets of every triangle
+        Dsh, Lsh, Dns, Lns = [np.concatenate(x, axis=1) for x in (Dsh, Lsh, Dns, Lns)]
+        W = np.concatenate(W, axis=1)
+        s = np.sqrt(np.take_along_axis(W, A, axis=1))[:, :, None, None]
+        # the jump D_A + D_B: the triangle's 6 nodes are shared, each tet adds its 4 own
+        vals = np.concatenate([_rows(Dsh, A) + _rows(Dsh, B), _rows(Dns, A), _rows(Dns, B)], axis=3) * s
+        cols = np.concatenate([_rows(Lsh, A), _rows(Lns, A), _rows(Lns, B)], axis=2)  # 14 distinct nodes
+        ntri = A.shape[1]
+        J = np.zeros((m, 3 * ntri, N))
+        J[np.arange(m)[:, None, None, None], np.arange(3 * ntri).reshape(1, ntri, 3, 1), cols[:, :, None, :]] = vals
+        return J
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
@@ -419,6 +421,18 @@ def _scatter_local(blocks: np.ndarray, local: np.ndarray, N: int) -> np.ndarray:
     m, T = local.shape[:2]
     idx = (local[:, :, :, None] * N + local[:, :, None, :]).reshape(m, -1) + (np.arange(m) * (N * N))[:, None]
     return np.bincount(idx.ravel(), blocks.reshape(-1), minlength=m * N * N).reshape(m, N, N)
+
+
+def _rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The rows ``idx`` (m, r) of every cell's stack ``a`` (m, n, ...)."""
+    return np.take_along_axis(a, idx.reshape(idx.shape + (1,) * (a.ndim - 2)), axis=1)
+
+
+def _through(A: np.ndarray, Pm: np.ndarray, nb: int) -> np.ndarray:
+    """A @ Pt for stacks A (m, r, N) and Pt = [[I, 0], [Pm, 0], [0, I]] (N, nb + nfine): the
+    base columns gain the middle ones through Pm (m, nmid, nb), the fine ones stay."""
+    nmid = Pm.shape[1]
+    return np.concatenate([A[:, :, :nb] + np.matmul(A[:, :, nb:nb + nmid], Pm), A[:, :, nb + nmid:]], axis=2)
 
 
 def _face_row_lookup(face_row, ref, f):
