@@ -227,12 +227,18 @@ def mass_norms(mesh, element, U: np.ndarray, **params) -> np.ndarray | None:
     el = resolve(mesh, element, None, **params)
     if isinstance(el, AssembledElement):
         return el.mass_norms(mesh, U)
+    if "mass" not in el.operators:
+        return None
     try:
-        M = mass(mesh, el)
+        batches = _mass_batches(el, mesh)
     except ElementError:
         return None
-    U = np.asarray(U).reshape(M.shape[0], -1)
-    return np.array([U[:, i] @ (M @ U[:, i]) for i in range(U.shape[1])])
+    U = np.asarray(U).reshape(el.layout(mesh).n_dofs, -1)
+    out = np.zeros(U.shape[1])
+    for b in batches:  # Σ over the cells of u_cᵀ M_c u_c: no assembly
+        u = U[b.dofs]
+        out += np.einsum("mic,mij,mjc->c", u, b.blocks, u)
+    return out
 
 
 def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], **params) -> float | None:
@@ -255,21 +261,14 @@ def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable]
                 gh = op.apply(U[:, i])
                 total += float(op.weights @ ((gh - grad(op.points)[:, : op.dim]) ** 2).sum(axis=1))
             return total
-    # at the value points where the family gives gradients there (a richer rule), else at
-    # the gradient points
-    values = el.value_batches(mesh)
-    if values and all(b.grad is not None for b in values):
-        rules = [(b.dofs, b.grad, b.weights, b.points) for b in values]
-    else:
-        rules = [(b.dofs, b.grad, b.weights, b.points) for b in el.gradient_batches(mesh)]
-    if not rules:
-        return None
-    total = 0.0
-    for dofs, g, w, p in rules:
+    total, found = 0.0, False
+    for w, p, gh in el.field_gradients(mesh, U):
+        found = True
         m, q = w.shape
         pts = p.reshape(m * q, -1)
         for i, grad in enumerate(exact_gradients):
-            gh = np.einsum("mqdk,mk->mqd", g, U[:, i][dofs])
             gx = np.asarray(grad(pts)).reshape(m, q, -1)
-            total += float(np.einsum("mq,mqd->", w, (gh - gx[..., : gh.shape[2]]) ** 2))
+            total += float(np.einsum("mq,mqd->", w, (gh[..., i] - gx[..., : gh.shape[2]]) ** 2))
+    if not found:
+        return None
     return total

@@ -188,6 +188,20 @@ class Element:
         """
         return []
 
+    def field_gradients(self, mesh, U: np.ndarray):
+        """The gradients of the FE fields with DoF values ``U`` (n, c) at quadrature points
+        (the H1 error). Default: at the value points where :meth:`local_values` gives
+        gradients there (a richer rule), else at the gradient points.
+
+        Returns
+        -------
+        iterator of (weights (m, q), points (m, q, D), gradients (m, q, d, c))
+        """
+        values = self.value_batches(mesh)
+        rules = values if values and all(b.grad is not None for b in values) else self.gradient_batches(mesh)
+        for b in rules:
+            yield b.weights, b.points, np.einsum("mqdk,mkc->mqdc", b.grad, U[b.dofs])
+
     def local_stiffness(self, mesh) -> list[BlockBatch] | None:
         """Closed-form local stiffness.
 

@@ -314,6 +314,19 @@ class QuadraticVirtualRefinementPolyhedron(Element):
                 out.append(GradientBatch(dofs, cells, grad=grad, weights=w, points=pts))
         return out
 
+    def field_gradients(self, mesh, U):
+        """At the degree-2 points of the refined tets, from the fine-node values P u of
+        every cell (never the per-DoF gradients, which would be (m, 4 T, 3, nb))."""
+        C = p2_gradient_coefficients(TET_DEGREE2_BARY, TET_EDGES)  # (4, 10, 4)
+        for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
+            m, T = vol.shape
+            uf = np.matmul(Pc, U[dofs])  # (m, N, c)
+            ut = uf[np.arange(m)[:, None, None], local]  # (m, T, 10, c)
+            g = np.einsum("mtdb,qjb,mtjc->mtqdc", G, C, ut, optimize=True).reshape(m, 4 * T, 3, -1)
+            w = np.repeat(vol / 4.0, 4, axis=1)
+            pts = np.einsum("qb,mtbd->mtqd", TET_DEGREE2_BARY, x).reshape(m, 4 * T, 3)
+            yield w, pts, g
+
     def local_gradients(self, mesh):
         return self._rule(mesh, TET_DEGREE2_BARY, np.full(4, 0.25), with_values=False)
 

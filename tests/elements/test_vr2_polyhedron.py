@@ -86,3 +86,19 @@ def test_ball_eigenvalues_far_below_the_linear_methods(polylaplace):
     mesh = polyfem.read_mesh(polylaplace / "volume_meshes" / "unit_balls" / "Hexahedral_sphere.ovm")
     e = Eigen(n_eigen=34, analytic="ball", dirichlet=True).solve(mesh, VR2).errors["eig_rmse"]
     assert e == pytest.approx(0.061409, rel=0.01)
+
+
+def test_field_gradients_and_mass_norms_equal_the_assembled_forms():
+    # the H1 error evaluates fine-node values instead of per-DoF gradient batches, the L2
+    # error sums cell blocks instead of assembling M: both must equal the assembled forms
+    m = generate("voronoi_cube", 0, cells=20, seed=2)
+    el = polyfem.get_element("vr", m, order=2)
+    U = np.random.default_rng(0).normal(size=(el.layout(m).n_dofs, 2))
+    K = polyfem.stiffness(m, el)
+    energy = sum(np.einsum("mq,mqdc,mqdc->c", w, g, g) for w, _, g in el.field_gradients(m, U))
+    assert np.allclose(energy, [U[:, i] @ K @ U[:, i] for i in range(2)], rtol=1e-11)
+    generic = [np.einsum("mqdk,mkc->mqdc", b.grad, U[b.dofs]) for b in el.gradient_batches(m)]
+    assert all(np.allclose(g, h, rtol=0, atol=1e-11 * abs(h).max())
+               for (_, _, g), h in zip(el.field_gradients(m, U), generic))
+    M = polyfem.mass(m, el)
+    assert np.allclose(polyfem.assembly.mass_norms(m, el, U), [U[:, i] @ M @ U[:, i] for i in range(2)], rtol=1e-12)
