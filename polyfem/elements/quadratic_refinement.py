@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
+from polyfem.elements.lagrange import TRI_EDGES, p2_gradient_coefficients, p2_stiffness_tensor, p2_values
 from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
 from polyfem.elements.polygon import fan_triangles
 
 _GAUSS2 = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)  # 2-point Gauss on [0, 1]: the jumps are linear
+# the P2 gradients at the 2 Gauss points of edge (0, 2) (from x_t to c) and of edge (1, 2),
+# in terms of the barycentric gradients, and the P2 stiffness as a map of their Gram matrix
+_ON02 = p2_gradient_coefficients(np.stack([1 - _GAUSS2, np.zeros(2), _GAUSS2], axis=1), TRI_EDGES)
+_ON12 = p2_gradient_coefficients(np.stack([np.zeros(2), 1 - _GAUSS2, _GAUSS2], axis=1), TRI_EDGES)
+_TRI_STIFFNESS = p2_stiffness_tensor(TRI_MIDPOINTS_BARY, np.full(3, 1 / 3), TRI_EDGES)
 KERNEL_RTOL = 1e-10  # eigenvalues of the jump energy below this (relative) span its kernel
 
 
@@ -90,20 +95,17 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray |
     c = tri[:, 0, 2]
     N, C = 3 * k + 1, 2 * k
     fan = fan_nodes(k)
-    Gf = G.reshape(m * k, D, 3)
-    # Dirichlet energy and mass of the fan (exact: midpoint rule on the linear gradients)
-    gq = p2_gradients(TRI_MIDPOINTS_BARY, Gf, TRI_EDGES).reshape(m, k, 3 * D, 6)
-    Kt = np.matmul(np.swapaxes(gq, 2, 3), gq) * (area / 3.0)[:, :, None, None]
+    # Dirichlet energy and mass of the fan (exact: degree-2 rule on the linear gradients),
+    # the stiffness as a linear map of the Gram matrix S = Gᵀ G of the barycentric gradients
+    S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, k, 3, 3)
+    Kt = (S.reshape(m * k, 9) @ _TRI_STIFFNESS).reshape(m, k, 6, 6) * area[:, :, None, None]
     Kfan = _scatter_fan(Kt, fan, N)
     Mfan = _scatter_fan(area[:, :, None, None] * p2_reference_mass(), fan, N)
     # normal-derivative jumps across the spokes: spoke t is edge (0,2) of triangle t and
-    # edge (1,2) of triangle t−1; outward normals −∇λ_opposite/|∇λ_opposite|
-    on02 = np.stack([1 - _GAUSS2, np.zeros(2), _GAUSS2], axis=1)  # from x_t to c
-    on12 = np.stack([np.zeros(2), 1 - _GAUSS2, _GAUSS2], axis=1)
-    n02 = -G[..., 1] / np.linalg.norm(G[..., 1], axis=2, keepdims=True)  # (m, k, D)
-    n12 = -G[..., 0] / np.linalg.norm(G[..., 0], axis=2, keepdims=True)
-    d02 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on02, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n02)
-    d12 = np.einsum("mkgdj,mkd->mkgj", p2_gradients(on12, Gf, TRI_EDGES).reshape(m, k, 2, D, 6), n12)
+    # edge (1,2) of triangle t−1; with the outward normal n = −∇λ_o/|∇λ_o| of the edge
+    # opposite corner o, ∂φ_j/∂n = −Σ_c C_jc S_co / √S_oo
+    d02 = np.einsum("mkc,gjc->mkgj", S[..., 1], _ON02) * (-1.0 / np.sqrt(S[..., 1, 1]))[:, :, None, None]
+    d12 = np.einsum("mkc,gjc->mkgj", S[..., 0], _ON12) * (-1.0 / np.sqrt(S[..., 0, 0]))[:, :, None, None]
     # the jumps at the two Gauss points of every spoke, scaled by √(weight · length)
     scale = np.sqrt(0.5 * np.linalg.norm(x - c[:, None, :], axis=2))  # (m, k)
     J = np.zeros((m, k, 2, N))

@@ -43,8 +43,10 @@ from polyfem.mesh.ragged import unique
 EDGE_MIDPOINT_COEFFS = p2_gradient_coefficients(np.array([[0.5 * (i in e) for i in range(4)] for e in TET_EDGES]),
                                                 TET_EDGES)
 FACE_EDGES = {o: [q for q, e in enumerate(TET_EDGES) if o not in e] for o in range(4)}
-FACE_NODES = {o: [c for c in range(4) if c != o] + [4 + q for q in FACE_EDGES[o]] for o in range(4)}
-OWN_NODES = {o: [o] + [4 + q for q, e in enumerate(TET_EDGES) if o in e] for o in range(4)}
+FACE_POINT_COEFFS = {o: EDGE_MIDPOINT_COEFFS[FACE_EDGES[o]].reshape(30, 4).T for o in range(4)}  # (4, 3 points x 10)
+FACE_POINT_NODES = np.array([[4 + q for q in FACE_EDGES[o]] for o in range(3)])  # (3, 3) the points' P2 nodes
+FACE_NODES_TABLE = np.array([[c for c in range(4) if c != o] + [4 + q for q in FACE_EDGES[o]] for o in range(3)])
+OWN_NODES_TABLE = np.array([[o] + [4 + q for q, e in enumerate(TET_EDGES) if o in e] for o in range(3)])
 
 
 def p2_tet_reference_mass() -> np.ndarray:
@@ -262,37 +264,49 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         outward normal n = −∇λ_o / |∇λ_o| of the face opposite corner o, ∂φ_j/∂n =
         −Σ_c C_jc S_co / √S_oo, and the face's area is 3 |T| √S_oo."""
         m, T = nodes.shape[:2]
-        Dsh, Lsh, Dns, Lns, keys, W = [], [], [], [], [], []
-        for opp in (0, 1, 2):
-            e = FACE_EDGES[opp]
-            shared, own = FACE_NODES[opp], OWN_NODES[opp]
-            g = np.sqrt(S[:, :, opp, opp])
-            d = np.einsum("mtc,qjc->mtqj", S[:, :, :, opp], EDGE_MIDPOINT_COEFFS[e]) * (-1.0 / g)[:, :, None, None]
-            # the points and the triangle's own nodes sorted by global id, so that the two
-            # tets of a triangle list them in the same order
-            pk = nodes[:, :, 4 + np.array(e)]
-            o = np.argsort(pk, axis=2)
-            d = np.take_along_axis(d, o[..., None], axis=2)
-            pk = np.take_along_axis(pk, o, axis=2).astype(np.int64)
-            keys.append(pk[:, :, 0] << 32 | pk[:, :, 1])  # two edges name a triangle
-            os_ = np.argsort(nodes[:, :, shared], axis=2)
-            Dsh.append(np.take_along_axis(d[..., shared], os_[:, :, None, :], axis=3))
-            Lsh.append(np.take_along_axis(local[:, :, shared], os_, axis=2))
-            Dns.append(d[..., own])
-            Lns.append(local[:, :, own])
-            W.append(vol * g)  # area / 3
-        order = np.argsort(np.concatenate(keys, axis=1), axis=1, kind="stable")
-        A, B = order[:, 0::2], order[:, 1::2]  # the two tets of every triangle
-        Dsh, Lsh, Dns, Lns = [np.concatenate(x, axis=1) for x in (Dsh, Lsh, Dns, Lns)]
-        W = np.concatenate(W, axis=1)
-        s = np.sqrt(np.take_along_axis(W, A, axis=1))[:, :, None, None]
-        # the jump D_A + D_B: the triangle's 6 nodes are shared, each tet adds its 4 own
-        vals = np.concatenate([_rows(Dsh, A) + _rows(Dsh, B), _rows(Dns, A), _rows(Dns, B)], axis=3) * s
-        cols = np.concatenate([_rows(Lsh, A), _rows(Lns, A), _rows(Lns, B)], axis=2)  # 14 distinct nodes
+        # d[o, cell, tet, point, node]: the normal derivatives on face o of every tet
+        g = np.sqrt(S[:, :, (0, 1, 2), (0, 1, 2)])  # (m, T, 3)
+        d = np.stack([(S[:, :, :, o].reshape(m * T, 4) @ FACE_POINT_COEFFS[o]).reshape(m, T, 3, 10)
+                      for o in (0, 1, 2)]) * (-1.0 / np.moveaxis(g, 2, 0))[..., None, None]
+        # the points of a face and its own six nodes sorted by global id, so that the two
+        # tets of a triangle list them in the same order; two edges name a triangle
+        pk = np.moveaxis(nodes[:, :, FACE_POINT_NODES], 2, 0)  # (3, m, T, 3)
+        po = np.argsort(pk, axis=3)
+        pk = np.take_along_axis(pk, po, axis=3).astype(np.int64)
+        keys = np.moveaxis(pk[..., 0] << 32 | pk[..., 1], 0, 1).reshape(m, 3 * T)  # row o T + t
+        sh = np.moveaxis(nodes[:, :, FACE_NODES_TABLE], 2, 0)  # (3, m, T, 6)
+        so = np.take_along_axis(np.broadcast_to(FACE_NODES_TABLE[:, None, None, :], sh.shape), np.argsort(sh, axis=3),
+                                axis=3)  # the shared nodes (tet-local) in id order
+        order = np.argsort(keys, axis=1, kind="stable")
+        A, B = order[:, 0::2], order[:, 1::2]  # (m, ntri): the rows o T + t of the two tets
         ntri = A.shape[1]
-        J = np.zeros((m, 3 * ntri, N))
-        J[np.arange(m)[:, None, None, None], np.arange(3 * ntri).reshape(1, ntri, 3, 1), cols[:, :, None, :]] = vals
-        return J
+        cell = np.arange(m)[:, None]
+
+        def gather(rows):
+            """(flat index of d (m, ntri, 3, 14 slots), local node (m, ntri, 14)) of one
+            side; the own-node slots of the other side point to a zero."""
+            o, t = np.divmod(rows, T)
+            pts = po[o, cell, t]  # (m, ntri, 3) point order
+            nodes_sh = so[o, cell, t]  # (m, ntri, 6)
+            nodes_own = OWN_NODES_TABLE[o]  # (m, ntri, 4)
+            base = ((o * m + cell) * T + t) * 30  # d is (3, m, T, 3, 10)
+            idx_sh = base[..., None, None] + pts[..., None] * 10 + nodes_sh[:, :, None, :]
+            idx_own = base[..., None, None] + pts[..., None] * 10 + nodes_own[:, :, None, :]
+            loc = local[cell[:, :, None], t[..., None], np.concatenate([nodes_sh, nodes_own], axis=2)]
+            return idx_sh, idx_own, loc
+
+        ia_sh, ia_own, la = gather(A)
+        ib_sh, ib_own, lb = gather(B)
+        flat = d.reshape(-1)
+        w = np.sqrt(vol[cell, A % T] * g[cell, A % T, A // T])[..., None, None]  # √(area / 3)
+        # the jump D_A + D_B: the triangle's 6 nodes are shared, each tet adds its 4 own
+        vals = np.concatenate([flat[ia_sh] + flat[ib_sh], flat[ia_own], flat[ib_own]], axis=3) * w
+        cols = np.concatenate([la, lb[:, :, 6:]], axis=2)  # (m, ntri, 14) distinct nodes
+        R = 3 * ntri
+        J = np.zeros(m * R * N)
+        rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * N  # (m, ntri, 3)
+        J[(rows[..., None] + cols[:, :, None, :]).ravel()] = vals.ravel()
+        return J.reshape(m, R, N)
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
