@@ -81,12 +81,21 @@ def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = 
     return v
 
 
+@functools.lru_cache(maxsize=256)
+def _gradient(u: sympy.Expr, dim: int) -> tuple:
+    return tuple(sympy.diff(u, c) for c in COORDS[:dim])
+
+
 def gradient(u: sympy.Expr, dim: int) -> list[sympy.Expr]:
-    return [sympy.diff(u, c) for c in COORDS[:dim]]
+    """[∂u/∂x, ∂u/∂y, ...] (the first ``dim`` coordinates; cached: the loads and the H1
+    error of one case differentiate the same expressions)."""
+    return list(_gradient(u, dim))
 
 
 def laplacian(u: sympy.Expr, dim: int) -> sympy.Expr:
-    return sum(sympy.diff(u, c, 2) for c in COORDS[:dim])
+    """Σ ∂²u/∂x_i², as the divergence of the cached gradient (sympy differentiates the
+    first derivatives faster than it takes second derivatives of u)."""
+    return sum(sympy.diff(g, c) for g, c in zip(_gradient(u, dim), COORDS[:dim]))
 
 
 def surface_normal(phi: sympy.Expr) -> list[sympy.Expr]:

@@ -205,6 +205,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         out = []
         tet_mass = p2_tet_reference_mass()
         stiff_tensor = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
+        jbuf = np.empty(0)  # the jump rows of a chunk, reused (zeroing beats fresh pages)
         for cells, tets, kc, T, nfc, nec in _cell_groups(mesh, ref):
             m = len(cells)
             nodes = ref.nodes[tets]  # (m, T, 10) global node ids
@@ -239,24 +240,30 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             Kt = (S.reshape(m * T, 16) @ stiff_tensor).reshape(m, T, 10, 10) * vol[:, :, None, None]
             Kc = _scatter_local(Kt, local, N)
             Mc = _scatter_local(vol[:, :, None, None] * tet_mass, local, N)
-            J = self._jump_rows(nodes, local, S, vol, N)
+            need = m * (9 * T // 2) * N  # 3 points on each of the 3 T / 2 interior triangles
+            if jbuf.size < need:
+                jbuf = np.empty(need)
+            J = self._jump_rows(nodes, local, S, vol, N, jbuf[:need])
             # middle rows from the face solves: (m, nmid, nb); Pt = [[I, 0], [Pm, 0], [0, I]]
             # maps base + fine values to all local nodes (applied blockwise, never formed)
             Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
             JP = _through(J, Pm, nb)
             Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
             Kr = _through(np.swapaxes(_through(Kc, Pm, nb), 1, 2), Pm, nb)
+            Mr = _through(np.swapaxes(_through(Mc, Pm, nb), 1, 2), Pm, nb)
             X = least_jump_rows(Er, Kr, nb)
             Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
-            # the cell blocks Pᵀ K P, Pᵀ M P (the dense (m, N, N) matrices are not kept)
-            out.append((cells, dofs, local, Pc, x, G, vol, restricted(Pc, Kc, nb), restricted(Pc, Mc, nb), glob))
+            # the cell blocks Pᵀ K P = [I; X]ᵀ (Ptᵀ K Pt) [I; X], the same for M (the dense
+            # (m, N, N) matrices are not kept)
+            IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
+            out.append((cells, dofs, local, Pc, x, G, vol, restricted(IX, Kr, nb), restricted(IX, Mr, nb), glob))
         return out
 
     @staticmethod
-    def _jump_rows(nodes, local, S, vol, N):
+    def _jump_rows(nodes, local, S, vol, N, out):
         """(m, R, N) the normal-derivative jumps across the interior triangles that contain
         the cell point, one row per quadrature point, scaled by √weight: the jump energy is
-        Jᵀ J. The triangles are the tets' faces opposite corners 0, 1, 2, each shared by
+        Jᵀ J (written into ``out``, (m R N,)). The triangles are the tets' faces opposite corners 0, 1, 2, each shared by
         two tets of the cell; the jump of P2 functions is linear on a triangle, so the
         midpoints of its edges (weights area / 3) integrate its square exactly.
 
@@ -303,7 +310,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         vals = np.concatenate([flat[ia_sh] + flat[ib_sh], flat[ia_own], flat[ib_own]], axis=3) * w
         cols = np.concatenate([la, lb[:, :, 6:]], axis=2)  # (m, ntri, 14) distinct nodes
         R = 3 * ntri
-        J = np.zeros(m * R * N)
+        J = out  # (m R N,) scratch
+        J[:] = 0.0
         rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * N  # (m, ntri, 3)
         J[(rows[..., None] + cols[:, :, None, :]).ravel()] = vals.ravel()
         return J.reshape(m, R, N)
