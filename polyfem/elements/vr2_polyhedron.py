@@ -19,8 +19,12 @@ P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import scipy.sparse as sp
+from threadpoolctl import threadpool_limits
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
@@ -45,8 +49,6 @@ EDGE_MIDPOINT_COEFFS = p2_gradient_coefficients(np.array([[0.5 * (i in e) for i 
 FACE_EDGES = {o: [q for q, e in enumerate(TET_EDGES) if o not in e] for o in range(4)}
 FACE_POINT_COEFFS = {o: EDGE_MIDPOINT_COEFFS[FACE_EDGES[o]].reshape(30, 4).T for o in range(4)}  # (4, 3 points x 10)
 FACE_POINT_NODES = np.array([[4 + q for q in FACE_EDGES[o]] for o in range(3)])  # (3, 3) the points' P2 nodes
-FACE_NODES_TABLE = np.array([[c for c in range(4) if c != o] + [4 + q for q in FACE_EDGES[o]] for o in range(3)])
-OWN_NODES_TABLE = np.array([[o] + [4 + q for q, e in enumerate(TET_EDGES) if o in e] for o in range(3)])
 
 
 def p2_tet_reference_mass() -> np.ndarray:
@@ -202,119 +204,15 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges], axis=1))
         lookup = _face_row_lookup(face_row, ref, f)
-        out = []
-        tet_mass = p2_tet_reference_mass()
-        stiff_tensor = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
-        jbuf = np.empty(0)  # the jump rows of a chunk, reused (zeroing beats fresh pages)
-        for cells, tets, kc, T, nfc, nec in _cell_groups(mesh, ref):
-            m = len(cells)
-            nodes = ref.nodes[tets]  # (m, T, 10) global node ids
-            nb = kc + nec
-            nmid = nfc + T
-            nfine = 1 + kc + nfc
-            N = nb + nmid + nfine
-            # local numbering: base (vertices, edges), middle (face points, spokes), fine
-            cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fpoint"], 1,
-                           np.where(nodes < ref.base["spoke"], 2, np.where(nodes < ref.base["cpoint"], 3,
-                                    np.where(nodes < ref.base["cvseg"], 4, np.where(nodes < ref.base["cfseg"], 5, 6))))))
-            key = cat.astype(np.int64) << 40 | nodes.astype(np.int64)
-            flat = key.reshape(m, -1)
-            srt = np.sort(flat, axis=1)
-            uniq_mask = np.ones_like(srt, dtype=bool)
-            uniq_mask[:, 1:] = srt[:, 1:] != srt[:, :-1]
-            if not np.all(uniq_mask.sum(axis=1) == N):
-                bad = int(cells[np.flatnonzero(uniq_mask.sum(axis=1) != N)[0]])
-                raise ElementError(f"element 'vr' order 2: cell {bad} is not a closed polyhedron of genus 0 "
-                                   "(its vertices, edges and faces do not satisfy Euler's formula)")
-            ulist = srt[uniq_mask].reshape(m, N)  # every cell has N distinct nodes, sorted by category
-            local = _rowwise_searchsorted(ulist, flat).reshape(m, T, 10)
-            glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
-            dofs = glob[:, :nb].copy()  # vertices (global vertex ids), then edges (nv + edge id)
-            # tet geometry
-            x = ref.corners[tets]  # (m, T, 4, 3)
-            G, vol = tet_gradients(x.reshape(m * T, 4, 3))
-            G = G.reshape(m, T, 3, 4)
-            vol = vol.reshape(m, T)
-            # Dirichlet energy and mass of the cell's P2 tets, in local nodes
-            S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
-            Kt = (S.reshape(m * T, 16) @ stiff_tensor).reshape(m, T, 10, 10) * vol[:, :, None, None]
-            Kc = _scatter_local(Kt, local, N)
-            Mc = _scatter_local(vol[:, :, None, None] * tet_mass, local, N)
-            need = m * (9 * T // 2) * N  # 3 points on each of the 3 T / 2 interior triangles
-            if jbuf.size < need:
-                jbuf = np.empty(need)
-            J = self._jump_rows(nodes, local, S, vol, N, jbuf[:need])
-            # middle rows from the face solves: (m, nmid, nb); Pt = [[I, 0], [Pm, 0], [0, I]]
-            # maps base + fine values to all local nodes (applied blockwise, never formed)
-            Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
-            JP = _through(J, Pm, nb)
-            Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
-            Kr = _through(np.swapaxes(_through(Kc, Pm, nb), 1, 2), Pm, nb)
-            Mr = _through(np.swapaxes(_through(Mc, Pm, nb), 1, 2), Pm, nb)
-            X = least_jump_rows(Er, Kr, nb)
-            Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
-            # the cell blocks Pᵀ K P = [I; X]ᵀ (Ptᵀ K Pt) [I; X], the same for M (the dense
-            # (m, N, N) matrices are not kept)
-            IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
-            out.append((cells, dofs, local, Pc, x, G, vol, restricted(IX, Kr, nb), restricted(IX, Mr, nb), glob))
-        return out
-
-    @staticmethod
-    def _jump_rows(nodes, local, S, vol, N, out):
-        """(m, R, N) the normal-derivative jumps across the interior triangles that contain
-        the cell point, one row per quadrature point, scaled by √weight: the jump energy is
-        Jᵀ J (written into ``out``, (m R N,)). The triangles are the tets' faces opposite corners 0, 1, 2, each shared by
-        two tets of the cell; the jump of P2 functions is linear on a triangle, so the
-        midpoints of its edges (weights area / 3) integrate its square exactly.
-
-        ``S`` (m, T, 4, 4) is the Gram matrix of each tet's barycentric gradients: with the
-        outward normal n = −∇λ_o / |∇λ_o| of the face opposite corner o, ∂φ_j/∂n =
-        −Σ_c C_jc S_co / √S_oo, and the face's area is 3 |T| √S_oo."""
-        m, T = nodes.shape[:2]
-        # d[o, cell, tet, point, node]: the normal derivatives on face o of every tet
-        g = np.sqrt(S[:, :, (0, 1, 2), (0, 1, 2)])  # (m, T, 3)
-        d = np.stack([(S[:, :, :, o].reshape(m * T, 4) @ FACE_POINT_COEFFS[o]).reshape(m, T, 3, 10)
-                      for o in (0, 1, 2)]) * (-1.0 / np.moveaxis(g, 2, 0))[..., None, None]
-        # the points of a face and its own six nodes sorted by global id, so that the two
-        # tets of a triangle list them in the same order; two edges name a triangle
-        pk = np.moveaxis(nodes[:, :, FACE_POINT_NODES], 2, 0)  # (3, m, T, 3)
-        po = np.argsort(pk, axis=3)
-        pk = np.take_along_axis(pk, po, axis=3).astype(np.int64)
-        keys = np.moveaxis(pk[..., 0] << 32 | pk[..., 1], 0, 1).reshape(m, 3 * T)  # row o T + t
-        sh = np.moveaxis(nodes[:, :, FACE_NODES_TABLE], 2, 0)  # (3, m, T, 6)
-        so = np.take_along_axis(np.broadcast_to(FACE_NODES_TABLE[:, None, None, :], sh.shape), np.argsort(sh, axis=3),
-                                axis=3)  # the shared nodes (tet-local) in id order
-        order = np.argsort(keys, axis=1, kind="stable")
-        A, B = order[:, 0::2], order[:, 1::2]  # (m, ntri): the rows o T + t of the two tets
-        ntri = A.shape[1]
-        cell = np.arange(m)[:, None]
-
-        def gather(rows):
-            """(flat index of d (m, ntri, 3, 14 slots), local node (m, ntri, 14)) of one
-            side; the own-node slots of the other side point to a zero."""
-            o, t = np.divmod(rows, T)
-            pts = po[o, cell, t]  # (m, ntri, 3) point order
-            nodes_sh = so[o, cell, t]  # (m, ntri, 6)
-            nodes_own = OWN_NODES_TABLE[o]  # (m, ntri, 4)
-            base = ((o * m + cell) * T + t) * 30  # d is (3, m, T, 3, 10)
-            idx_sh = base[..., None, None] + pts[..., None] * 10 + nodes_sh[:, :, None, :]
-            idx_own = base[..., None, None] + pts[..., None] * 10 + nodes_own[:, :, None, :]
-            loc = local[cell[:, :, None], t[..., None], np.concatenate([nodes_sh, nodes_own], axis=2)]
-            return idx_sh, idx_own, loc
-
-        ia_sh, ia_own, la = gather(A)
-        ib_sh, ib_own, lb = gather(B)
-        flat = d.reshape(-1)
-        w = np.sqrt(vol[cell, A % T] * g[cell, A % T, A // T])[..., None, None]  # √(area / 3)
-        # the jump D_A + D_B: the triangle's 6 nodes are shared, each tet adds its 4 own
-        vals = np.concatenate([flat[ia_sh] + flat[ib_sh], flat[ia_own], flat[ib_own]], axis=3) * w
-        cols = np.concatenate([la, lb[:, :, 6:]], axis=2)  # (m, ntri, 14) distinct nodes
-        R = 3 * ntri
-        J = out  # (m R N,) scratch
-        J[:] = 0.0
-        rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * N  # (m, ntri, 3)
-        J[(rows[..., None] + cols[:, :, None, :]).ravel()] = vals.ravel()
-        return J.reshape(m, R, N)
+        jobs = list(_cell_groups(mesh, ref))
+        ctx = (ref, face_row, lookup)
+        # the batched matmuls, eigensolves and scatters release the GIL: chunks run on all
+        # cores, with one BLAS thread each (the per-cell matrices are small)
+        workers = min(len(jobs), os.cpu_count() or 1)
+        if workers <= 1:
+            return [_cell_chunk(ctx, *job) for job in jobs]
+        with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
+            return list(pool.map(lambda job: _cell_chunk(ctx, *job), jobs))
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
@@ -435,6 +333,103 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return out
 
 
+TET_MASS = p2_tet_reference_mass()
+TET_STIFFNESS = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
+
+
+def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec):
+    """The prolongation and cell blocks of one chunk of cells of one signature (see
+    :meth:`QuadraticVirtualRefinementPolyhedron._build`)."""
+    ref, face_row, lookup = ctx
+    m = len(cells)
+    nodes = ref.nodes[tets]  # (m, T, 10) global node ids
+    nb = kc + nec
+    nmid = nfc + T
+    nfine = 1 + kc + nfc
+    N = nb + nmid + nfine
+    # local numbering: base (vertices, edges), middle (face points, spokes), fine
+    cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fpoint"], 1,
+                   np.where(nodes < ref.base["spoke"], 2, np.where(nodes < ref.base["cpoint"], 3,
+                            np.where(nodes < ref.base["cvseg"], 4, np.where(nodes < ref.base["cfseg"], 5, 6))))))
+    key = cat.astype(np.int64) << 40 | nodes.astype(np.int64)
+    flat = key.reshape(m, -1)
+    srt = np.sort(flat, axis=1)
+    uniq_mask = np.ones_like(srt, dtype=bool)
+    uniq_mask[:, 1:] = srt[:, 1:] != srt[:, :-1]
+    if not np.all(uniq_mask.sum(axis=1) == N):
+        bad = int(cells[np.flatnonzero(uniq_mask.sum(axis=1) != N)[0]])
+        raise ElementError(f"element 'vr' order 2: cell {bad} is not a closed polyhedron of genus 0 "
+                           "(its vertices, edges and faces do not satisfy Euler's formula)")
+    ulist = srt[uniq_mask].reshape(m, N)  # every cell has N distinct nodes, sorted by category
+    local = _rowwise_searchsorted(ulist, flat).reshape(m, T, 10)
+    glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
+    dofs = glob[:, :nb].copy()  # vertices (global vertex ids), then edges (nv + edge id)
+    # tet geometry
+    x = ref.corners[tets]  # (m, T, 4, 3)
+    G, vol = tet_gradients(x.reshape(m * T, 4, 3))
+    G = G.reshape(m, T, 3, 4)
+    vol = vol.reshape(m, T)
+    # Dirichlet energy and mass of the cell's P2 tets, in local nodes
+    S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
+    Kt = (S.reshape(m * T, 16) @ TET_STIFFNESS).reshape(m, T, 10, 10) * vol[:, :, None, None]
+    # every tet's 10 P2 nodes in terms of the reduced nodes (its face's corners and
+    # edges, whose face rows give the face point and spokes, and its 4 fine nodes):
+    # the energies are reduced tet by tet, never as (m, N, N) arrays
+    Q, cols, k = _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup)
+    C = nb + nfine
+    Kr, Mr = _reduced([Kt, vol[:, :, None, None] * TET_MASS], Q, cols, k, C)
+    JP = _jump_rows(nodes, S, vol, Q, cols, C)
+    Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
+    Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
+    X = least_jump_rows(Er, Kr, nb)
+    Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
+    # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X], the same for M
+    IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
+    return cells, dofs, local, Pc, x, G, vol, restricted(IX, Kr, nb), restricted(IX, Mr, nb), glob
+
+
+def _jump_rows(nodes, S, vol, Q, cols, C):
+    """(m, R, C) the normal-derivative jumps across the interior triangles that contain
+    the cell point, in the reduced nodes, one row per quadrature point, scaled by
+    √weight: the jump energy is Jᵀ J. The triangles are the tets' faces opposite
+    corners 0, 1, 2, each shared by two tets of the cell; the jump of P2 functions is
+    linear on a triangle, so the midpoints of its edges (weights area / 3) integrate its
+    square exactly.
+
+    ``S`` (m, T, 4, 4) is the Gram matrix of each tet's barycentric gradients: with the
+    outward normal n = −∇λ_o / |∇λ_o| of the face opposite corner o, ∂φ_j/∂n =
+    −Σ_c C_jc S_co / √S_oo, and the face's area is 3 |T| √S_oo."""
+    m, T = nodes.shape[:2]
+    # d[o, cell, tet, point, node]: the normal derivatives on face o of every tet, then
+    # in the tet's reduced nodes
+    g = np.sqrt(S[:, :, (0, 1, 2), (0, 1, 2)])  # (m, T, 3)
+    d = np.stack([(S[:, :, :, o].reshape(m * T, 4) @ FACE_POINT_COEFFS[o]).reshape(m, T, 3, 10)
+                  for o in (0, 1, 2)]) * (-1.0 / np.moveaxis(g, 2, 0))[..., None, None]
+    dq = np.matmul(d, Q[None])  # (3, m, T, 3, W)
+    # the points of a face sorted by the global id of their P2 node, so that the two tets
+    # of a triangle list them in the same order; two edges name a triangle
+    pk = np.moveaxis(nodes[:, :, FACE_POINT_NODES], 2, 0)  # (3, m, T, 3)
+    po = np.argsort(pk, axis=3)
+    pk = np.take_along_axis(pk, po, axis=3).astype(np.int64)
+    keys = np.moveaxis(pk[..., 0] << 32 | pk[..., 1], 0, 1).reshape(m, 3 * T)  # row o T + t
+    order = np.argsort(keys, axis=1, kind="stable")
+    A, B = order[:, 0::2], order[:, 1::2]  # (m, ntri): the rows o T + t of the two tets
+    ntri = A.shape[1]
+    R = 3 * ntri
+    cell = np.arange(m)[:, None]
+    rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * C  # (m, ntri, 3)
+    w = np.sqrt(vol[cell, A % T] * g[cell, A % T, A // T])[..., None, None]  # √(area / 3)
+    idx, val = [], []
+    for side in (A, B):  # the jump is the sum of the two tets' derivatives
+        o, t = np.divmod(side, T)
+        pts = po[o, cell, t]  # (m, ntri, 3)
+        val.append(dq[o[..., None], cell[:, :, None], t[..., None], pts] * w)  # (m, ntri, 3, W)
+        idx.append(rows[..., None] + cols[cell, t][:, :, None, :])
+    J = np.bincount(np.concatenate([i.ravel() for i in idx]), np.concatenate([v.ravel() for v in val]),
+                    minlength=m * R * C)
+    return J.reshape(m, R, C)
+
+
 def _first_occurrence(values: np.ndarray) -> np.ndarray:
     """Boolean mask of the first occurrence of every value."""
     mask = np.zeros(len(values), dtype=bool)
@@ -451,23 +446,67 @@ def _rowwise_searchsorted(sorted_rows: np.ndarray, values: np.ndarray) -> np.nda
         (np.arange(m) * N)[:, None]
 
 
-def _scatter_local(blocks: np.ndarray, local: np.ndarray, N: int) -> np.ndarray:
-    """Σ over the tets of (m, T, 10, 10) blocks at their local nodes (m, T, 10): (m, N, N)."""
-    m, T = local.shape[:2]
-    idx = (local[:, :, :, None] * N + local[:, :, None, :]).reshape(m, -1) + (np.arange(m) * (N * N))[:, None]
-    return np.bincount(idx.ravel(), blocks.reshape(-1), minlength=m * N * N).reshape(m, N, N)
+def _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup):
+    """Every tet's P2 nodes in terms of its reduced nodes.
+
+    The reduced nodes of a cell are its base nodes (vertices, edges) and its fine nodes
+    (cell point, segments): local index ``i`` for base, ``i − nmid`` for fine. A tet
+    (a, b, p_f, c) has the base nodes a, b, ab, the middle nodes p_f and the spokes at a
+    and b (rows of face f's 2D solve, on f's corners and edges) and 4 fine nodes.
+
+    Returns
+    -------
+    Q : (m, T, 10, W) the tet's node values from W = 2 k_max + 4 reduced values: face f's
+        corners and edges (padded to the cell group's largest face), then c, ac, bc, p_f c
+    cols : (m, T, W) the reduced index of every column (0 on the padding, whose columns
+        are zero)
+    k : (m, T) the degree of every tet's face
+    """
+    degree, flat = lookup
+    m, T = nodes.shape[:2]
+    k = degree[nodes[:, :, 2]]  # the degree of every tet's face
+    kmax = int(k.max())
+    W = 2 * kmax + 4
+    Q = np.zeros((m, T, 10, W))
+    coarse_ids = np.full((m, T, 2 * kmax), -1, dtype=np.int64)
+    for kk in np.unique(k):
+        _, rowsP, coarse = face_row[int(kk)]
+        ci, ti = np.nonzero(k == kk)
+        for node in (2, 5, 6):  # face point, spoke at b, spoke at a
+            fi, ri = np.divmod(flat[nodes[ci, ti, node]], kk + 1)
+            Q[ci, ti, node, :2 * kk] = rowsP[fi, ri]
+        coarse_ids[ci, ti, :2 * kk] = coarse[flat[nodes[ci, ti, 2]] // (kk + 1)]
+    ci, ti = np.indices((m, T))
+    for node in (0, 1, 4):  # a, b, ab: their place among the face's corners and edges
+        Q[ci, ti, node, np.argmax(coarse_ids == nodes[:, :, node, None], axis=2)] = 1.0
+    cols = np.zeros((m, T, W), dtype=np.int64)
+    for j, node in enumerate((3, 7, 8, 9)):
+        Q[:, :, node, 2 * kmax + j] = 1.0
+        cols[:, :, 2 * kmax + j] = local[:, :, node] - nmid
+    found = _rowwise_searchsorted(glob[:, :nb], coarse_ids.reshape(m, -1)).reshape(m, T, 2 * kmax)
+    cols[:, :, :2 * kmax] = np.where(coarse_ids >= 0, found, 0)
+    return Q, cols, k
 
 
-def _rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """The rows ``idx`` (m, r) of every cell's stack ``a`` (m, n, ...)."""
-    return np.take_along_axis(a, idx.reshape(idx.shape + (1,) * (a.ndim - 2)), axis=1)
-
-
-def _through(A: np.ndarray, Pm: np.ndarray, nb: int) -> np.ndarray:
-    """A @ Pt for stacks A (m, r, N) and Pt = [[I, 0], [Pm, 0], [0, I]] (N, nb + nfine): the
-    base columns gain the middle ones through Pm (m, nmid, nb), the fine ones stay."""
-    nmid = Pm.shape[1]
-    return np.concatenate([A[:, :, :nb] + np.matmul(A[:, :, nb:nb + nmid], Pm), A[:, :, nb + nmid:]], axis=2)
+def _reduced(blocks: list[np.ndarray], Q: np.ndarray, cols: np.ndarray, k: np.ndarray, C: int) -> list[np.ndarray]:
+    """Σ over the tets of Qᵀ B Q for each list entry's (m, T, 10, 10) tet blocks B, at the
+    reduced nodes: (m, C, C) each. Tets are taken by face degree (k (m, T)), so that the
+    columns padded to the largest face of the group cost nothing."""
+    m = Q.shape[0]
+    kmax = (Q.shape[3] - 4) // 2
+    idx, vals = [], [[] for _ in blocks]
+    for kk in np.unique(k):
+        ci, ti = np.nonzero(k == kk)
+        keep = np.r_[0:2 * kk, 2 * kmax:2 * kmax + 4]  # the face's corners and edges, the fine nodes
+        q = Q[ci, ti][:, :, keep]  # (n, 10, w)
+        c = cols[ci, ti][:, keep]
+        idx.append(((ci * C)[:, None, None] + c[:, :, None]) * C + c[:, None, :])
+        qt = np.swapaxes(q, 1, 2)
+        for v, b in zip(vals, blocks):
+            v.append(np.matmul(qt, np.matmul(b[ci, ti], q)))
+    idx = np.concatenate([i.ravel() for i in idx])
+    return [np.bincount(idx, np.concatenate([x.ravel() for x in v]), minlength=m * C * C).reshape(m, C, C)
+            for v in vals]
 
 
 def _face_row_lookup(face_row, ref, f):
