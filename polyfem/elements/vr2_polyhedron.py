@@ -57,21 +57,41 @@ def p2_tet_reference_mass() -> np.ndarray:
     return np.einsum("q,qi,qj->ij", TET_GAUSS14_W, v, v)
 
 
+FACE_CHUNK = 4096  # faces per task of the 2D solves
+
+
 def face_prolongations(mesh, method: str, linear_precision: str = "never"):
     """The 2D quadratic prolongation of every mesh face (in its stored orientation).
 
     Returns
     -------
-    points : (nf, 3) face virtual points; rows : dict degree -> (faces (m,), P (m, 3k+1, 2k))
+    points : (nf, 3) face virtual points; rows : dict degree -> (faces (m,), (P (m, 3k+1, 2k),
+    fan triangles (m, k, 3, 3), their barycentric gradients (m, k, 3, 3), areas (m, k)))
     """
     f = mesh.faces
     points = np.zeros((len(f), 3))
-    rows = {}
+    jobs = []
     for k, (faces, block) in f.groups().items():
         x = np.take(mesh.points, block, axis=0)
         w = virtual_vertex_weights(x, method)
         points[faces] = np.einsum("mk,mkd->md", w, x)
-        rows[k] = (faces, quadratic_prolongation(x, w, constrained_polygons(x, linear_precision)))
+        c = constrained_polygons(x, linear_precision)
+        jobs += [(k, slice(s, s + FACE_CHUNK), x, w, c) for s in range(0, len(faces), FACE_CHUNK)]
+
+    def solve(job):
+        k, sl, x, w, c = job
+        return quadratic_prolongation(x[sl], w[sl], c[sl])[:4]  # not the fans' K and M
+
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if workers <= 1:
+        parts = [solve(j) for j in jobs]
+    else:  # the batched products and eigensolves release the GIL
+        with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(solve, jobs))
+    rows = {}
+    for k, (faces, _) in f.groups().items():
+        mine = [p for j, p in zip(jobs, parts) if j[0] == k]
+        rows[k] = (faces, tuple(np.concatenate(a) for a in zip(*mine)))
     return points, rows
 
 
@@ -312,7 +332,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         onb[bf] = True
         out = []
         vals6 = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
-        for k, (faces, (P, tri, G, area, _, _)) in frows.items():
+        for k, (faces, (P, tri, G, area)) in frows.items():
             sel = np.flatnonzero(onb[faces])
             if not len(sel):
                 continue
