@@ -116,6 +116,19 @@ def mass(mesh, element="p1", lumped: bool = False, **params) -> sp.csr_matrix:
     return sp.diags(d, format="csr")
 
 
+def mass_product(mesh, element, v: np.ndarray, lumped: bool = False, **params) -> np.ndarray:
+    """M @ v for a DoF vector ``v`` (n,), without assembling the consistent mass where the
+    family gives its cell blocks (a load M · f needs only the product)."""
+    el = resolve(mesh, element, "mass", **params)
+    if lumped or isinstance(el, AssembledElement):
+        return mass(mesh, el, lumped=lumped) @ v
+    n = el.layout(mesh).n_dofs
+    out = np.zeros(n)
+    for b in _mass_batches(el, mesh):
+        out += np.bincount(b.dofs.ravel(), np.matmul(b.blocks, v[b.dofs][:, :, None]).ravel(), minlength=n)
+    return out
+
+
 def gradient(mesh, element="p1", **params) -> GradientOperator:
     """The gradient operator G and weights W with K = Gᵀ W G.
 

@@ -257,12 +257,16 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def field_gradients(self, mesh, U):
         """At the degree-2 points of the refined tets, from the fine-node values P u of
         every cell (never the per-DoF gradients, which would be (m, 4 T, 3, nb))."""
-        C = p2_gradient_coefficients(TET_DEGREE2_BARY, TET_EDGES)  # (4, 10, 4)
+        C2 = p2_gradient_coefficients(TET_DEGREE2_BARY, TET_EDGES).transpose(1, 0, 2).reshape(10, 16)
         for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
             m, T = vol.shape
             uf = np.matmul(Pc, U[dofs])  # (m, N, c)
             ut = uf[np.arange(m)[:, None, None], local]  # (m, T, 10, c)
-            g = np.einsum("mtdb,qjb,mtjc->mtqdc", G, C, ut, optimize=True).reshape(m, 4 * T, 3, -1)
+            c = ut.shape[3]
+            # Σ_j C[q, j, b] u_j per tet, then the barycentric gradients: two small products
+            wq = (np.swapaxes(ut, 2, 3).reshape(-1, 10) @ C2).reshape(m, T, c, 4, 4)
+            g = np.matmul(wq, np.swapaxes(G, 2, 3)[:, :, None])  # (m, T, c, 4, 3)
+            g = np.moveaxis(g, 2, 4).reshape(m, 4 * T, 3, c)
             w = np.repeat(vol / 4.0, 4, axis=1)
             pts = np.einsum("qb,mtbd->mtqd", TET_DEGREE2_BARY, x).reshape(m, 4 * T, 3)
             yield w, pts, g

@@ -16,7 +16,7 @@ import sympy
 from scipy.sparse.csgraph import connected_components
 
 from polyfem import expressions as ex
-from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, resolve
+from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.solvers import solve as solve_linear
 
@@ -150,8 +150,8 @@ class LinearProblem:
             if fi == 0:
                 continue
             if self.rhs_mode in ("lumped", "mass"):  # (lumped or consistent) mass x nodal source
-                M = mass(mesh, el, lumped=self.rhs_mode == "lumped" and el.lumped_loads)
-                b[:, i] = M @ ex.evaluate(fi, layout.positions, key="rhs")
+                b[:, i] = mass_product(mesh, el, ex.evaluate(fi, layout.positions, key="rhs"),
+                                       lumped=self.rhs_mode == "lumped" and el.lumped_loads)
             else:
                 try:
                     b[:, i] = load_vector(mesh, el, lambda pts, fi=fi: ex.evaluate(fi, pts, key="rhs"))
