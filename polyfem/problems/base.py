@@ -204,6 +204,8 @@ class LinearProblem:
         if not fb:
             return b.reshape(-1)
         exact_flux = self.fluxes(mesh) if self.exact is not None else None
+        # a facet whose DoFs are all fixed adds nothing that survives the elimination
+        open_dof = ~fixed.reshape(n, c).all(axis=1)
         for bt in fb:
             m, r = bt.weights.shape
             cent = np.einsum("mr,mrd->md", bt.weights, bt.points) / bt.weights.sum(axis=1, keepdims=True)
@@ -222,7 +224,7 @@ class LinearProblem:
                 self._add_facets(b, bt, sel, values, pts, nrm, n, part.key)
                 claimed |= sel
             if exact_flux is not None:
-                self._add_facets(b, bt, ~claimed, exact_flux, pts, nrm, n, "exact flux")
+                self._add_facets(b, bt, ~claimed & open_dof[bt.dofs].any(axis=1), exact_flux, pts, nrm, n, "exact flux")
         return b.reshape(-1)
 
     @staticmethod
