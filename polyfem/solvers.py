@@ -3,7 +3,8 @@
 - ``cholmod``: sparse Cholesky of scikit-sparse (needs Debian's libsuitesparse-dev);
 - ``amg``: conjugate gradients preconditioned by pyamg: classical Ruge–Stüben AMG for
   scalar problems, smoothed aggregation with the rigid motions for elasticity (the fast
-  choice for large 3D problems);
+  choice for large 3D problems); for quadratic elements (given their vertex space) a
+  p-multigrid cycle: Gauss-Seidel on the quadratic system, AMG on the vertex space;
 - ``superlu``: scipy's sparse LU, always available.
 
 ``auto`` picks AMG-CG for 3D systems above ``AMG_THRESHOLD_3D`` unknowns (and any system
@@ -56,8 +57,11 @@ def _superlu(A, b, tol, **kw):
     return lu.solve(b), {}
 
 
-def _amg(A, b, tol, near_null=None, maxiter=2000, **kw):
+def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     import pyamg
+
+    if coarse is not None:
+        return _p_multigrid(A, b, tol, coarse, near_null, maxiter)
 
     # forward Gauss-Seidel before and backward after the coarse correction keeps the V-cycle
     # symmetric (CG) at half the smoothing cost of symmetric sweeps on both sides, for a few
@@ -74,6 +78,39 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, **kw):
     x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=ml.aspreconditioner(), callback=lambda xk: its.append(1))
     if flag != 0:
         raise SolverError(f"AMG-CG did not converge in {maxiter} iterations (rtol {tol}); try solver.method: cholmod")
+    return x, {"iterations": len(its)}
+
+
+def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
+    """CG preconditioned by a two-level p-multigrid cycle for quadratic elements: Gauss-Seidel
+    sweeps on the quadratic system, one AMG V-cycle on the linear (vertex) space Pᵀ A P.
+    Classical AMG applied to the quadratic operators themselves converges poorly; the
+    vertex space keeps them to a few tens of iterations."""
+    import pyamg
+    from pyamg.relaxation.relaxation import gauss_seidel
+
+    P, rows = coarse
+    PT = P.T.tocsr()
+    Ac = (PT @ (A @ P)).tocsr()
+    if near_null is None:
+        ml = pyamg.ruge_stuben_solver(Ac, max_coarse=500)
+    else:  # the rigid motions at the coarse (vertex) unknowns, where P is the identity
+        ml = pyamg.smoothed_aggregation_solver(Ac, B=near_null[rows], max_coarse=500)
+
+    def cycle(r):
+        r = np.asarray(r, dtype=float).ravel()
+        x = np.zeros_like(r)
+        gauss_seidel(A, x, r, iterations=2, sweep="forward")
+        x += P @ ml.solve(PT @ (r - A @ x), maxiter=1, cycle="V", tol=1e-30)
+        gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
+        return x
+
+    its = []
+    x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=spla.LinearOperator(A.shape, cycle, dtype=float),
+                      callback=lambda xk: its.append(1))
+    if flag != 0:
+        raise SolverError(f"p-multigrid CG did not converge in {maxiter} iterations (rtol {tol}); "
+                          "try solver.method: cholmod")
     return x, {"iterations": len(its)}
 
 
@@ -110,8 +147,12 @@ def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
 
 
 def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-10, dim: int = 2, near_null=None,
-          degree: int = 1):
+          degree: int = 1, coarse=None):
     """Solve the SPD system A x = b; returns ``(x, SolveInfo)``.
+
+    ``coarse``: (P, rows) for quadratic elements, P (n, n_c) CSR the unknowns from the
+    vertex unknowns and ``rows`` (n_c,) the unknown of each vertex unknown; ``amg`` then
+    runs p-multigrid CG.
 
     Raises SolverError on a singular or indefinite matrix, a non-converged iteration or a
     non-finite result.
@@ -127,7 +168,8 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
                           "it belongs to no element (unused vertex?) or the matrix is not positive definite")
     name = choose(n, dim, method, degree)
     t = time.perf_counter()
-    x, extra = SOLVERS[name](A, b, tol, near_null=near_null)
+    kw = {"coarse": coarse} if coarse is not None and name == "amg" else {}
+    x, extra = SOLVERS[name](A, b, tol, near_null=near_null, **kw)
     info = SolveInfo(name, time.perf_counter() - t, extra.get("iterations"))
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the system is singular")

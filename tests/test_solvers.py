@@ -55,3 +55,25 @@ def test_pluggable_backend():
         assert np.allclose(x, 1) and info.method == "jacobi_test"
     finally:
         del SOLVERS["jacobi_test"]
+
+
+@pytest.mark.parametrize("element, problem", [("vr2", "poisson"), ("p2", "poisson"), ("p2", "elasticity")])
+def test_p_multigrid_for_quadratic_elements(element, problem):
+    # AMG-CG on quadratic systems goes through the vertex space (p-multigrid): it converges
+    # in tens of iterations and gives the direct solver's solution
+    import polyfem
+    from polyfem.mesh.generate import generate, tet_cube
+    from polyfem.problems import Elasticity, Poisson
+
+    if element == "vr2":
+        mesh, el = generate("voronoi_cube", 0, cells=300, seed=1), polyfem.get_element("vr", order=2)
+    else:
+        mesh, el = tet_cube(6, jitter=0.1, seed=1), polyfem.get_element("p2")
+    if problem == "poisson":
+        prob = Poisson(exact="exp(x) * sin(2*y) + z^2")
+    else:
+        prob = Elasticity(exact=["0.1*x*y", "0.05*z^2 - 0.1*x", "0.02*x*y*z"], E=1.0, nu=0.3)
+    direct = prob.solve(mesh, el, solver="cholmod" if cholmod_available() else "superlu")
+    it = prob.solve(mesh, el, solver="amg", tol=1e-11)
+    assert it.info["iterations"] < 150
+    assert np.allclose(it.u, direct.u, rtol=0, atol=1e-6 * abs(direct.u).max())  # residual 1e-11 x cond

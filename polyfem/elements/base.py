@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import linear_facet_batches
@@ -94,6 +95,21 @@ class DofLayout:
                 bedge = mesh.edge_face_counts == 1
             on[e] = bedge[self.entity[e]]
         return np.flatnonzero(on)
+
+    def vertex_interpolation(self, mesh):
+        """(n_dofs, n_vertices) CSR: every DoF's value from the vertex values of a piecewise
+        linear function (1 at its vertex, ½ and ½ at an edge's ends); None when every DoF
+        is a vertex. The coarse space of the p-multigrid preconditioner of quadratic
+        elements (:mod:`polyfem.solvers`)."""
+        e = np.flatnonzero(self.entity_dim == 1)
+        if not len(e):
+            return None
+        v = np.flatnonzero(self.entity_dim == 0)
+        ends = mesh.edges[self.entity[e]]
+        rows = np.concatenate([v, np.repeat(e, 2)])
+        cols = np.concatenate([self.entity[v], ends.ravel()])
+        vals = np.concatenate([np.ones(len(v)), np.full(2 * len(e), 0.5)])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_dofs, mesh.n_vertices))
 
     @property
     def vertex_dofs(self) -> np.ndarray:

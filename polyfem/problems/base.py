@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 import sympy
 from scipy.sparse.csgraph import connected_components
 
@@ -53,6 +54,22 @@ def _where_mask(part: BoundaryPart, points, normals=None):
     if v.dtype != bool:
         raise CaseError(f"{part.key}.where: {part.where} is not a condition (use comparisons such as 'x < 1e-9')")
     return v
+
+
+def _vertex_space(mesh, layout, c, free):
+    """(P, rows) of the free unknowns of a quadratic layout from its free vertex unknowns (the
+    coarse space of p-multigrid, :func:`polyfem.solvers.solve`); None for vertex layouts."""
+    V = layout.vertex_interpolation(mesh)
+    if V is None:
+        return None
+    if c > 1:  # unknowns interleaved by component
+        V = sp.kron(V, sp.identity(c), format="csr")
+    vdof = layout.vertex_dofs  # the DoF of every vertex
+    fine_of_coarse = (vdof[:, None] * c + np.arange(c)).ravel()
+    pos = np.full(layout.n_dofs * c, -1)
+    pos[free] = np.arange(len(free))
+    keep = np.flatnonzero(pos[fine_of_coarse] >= 0)  # vertex unknowns that are free
+    return V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]]
 
 
 class LinearProblem:
@@ -125,7 +142,7 @@ class LinearProblem:
         A = Kf[:, free]
         rhs = b[free] - Kf @ np.where(fixed, u, 0.0)  # the fixed columns by one product, not a slice
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
-                               degree=el.degree)
+                               degree=el.degree, coarse=_vertex_space(mesh, layout, c, free))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
         if shift is not None:
