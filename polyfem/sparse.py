@@ -38,6 +38,8 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     T = sum(d.shape[0] * d.shape[1] ** 2 for d in dofs_list)
     if T == 0:
         return sp.csr_matrix((n_rows, n_cols))
+    if T > SCATTER_MAX_TRIPLETS:
+        return _scatter_by_rows(dofs_list, blocks_list, n_rows, n_cols, T, idx)
     # the triplets of Kᵀ, written straight into preallocated arrays block by block, k
     # consecutive entries of one row of Kᵀ at a time, so that the counting sort below writes
     # them into one row (better locality than corner-major order)
@@ -69,6 +71,44 @@ def scatter(dofs_list, blocks_list, n_rows, n_cols=None) -> sp.csr_matrix:
     finally:
         if pooled:
             _release(scratch)
+
+
+SCATTER_MAX_TRIPLETS = 50_000_000  # above: by ranges of rows (the triplets cost 28 B each)
+
+
+def _scatter_by_rows(dofs_list, blocks_list, n_rows, n_cols, T, idx) -> sp.csr_matrix:
+    """scatter() of a large assembly, by ranges of rows: the triplets of one
+    range at a time (about SCATTER_MAX_TRIPLETS of them), so that the peak is K's own
+    arrays (twice, while the ranges are joined) plus one range's triplets."""
+    parts = max(2, -(-T // SCATTER_MAX_TRIPLETS))
+    # ranges of about equal triplet counts: the rows' triplet counts from the blocks
+    per_row = np.zeros(n_rows, dtype=np.int64)
+    for d in dofs_list:
+        per_row += np.bincount(d.ravel(), minlength=n_rows) * d.shape[1]
+    cuts = np.searchsorted(np.cumsum(per_row), np.arange(1, parts) * (T / parts))
+    edges = np.unique(np.concatenate([[0], cuts, [n_rows]]))
+    indptr, indices, data = [np.zeros(1, dtype=np.int64)], [], []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        rows, cols, vals = [], [], []
+        for dofs, blocks in zip(dofs_list, blocks_list):
+            ci, li = np.nonzero((dofs >= lo) & (dofs < hi))
+            k = dofs.shape[1]
+            rows.append(np.repeat(dofs[ci, li] - lo, k).astype(idx))
+            cols.append(dofs[ci].ravel().astype(idx))
+            vals.append(np.asarray(blocks)[ci, li, :].ravel())
+        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        # the triplets of the range's Kᵀ: (cols, rows) in a (n_cols, hi - lo) matrix
+        part = _triplets_to_csr(cols, rows, vals, n_cols, int(hi - lo), copy=True)
+        del rows, cols, vals
+        indptr.append(part.indptr[1:].astype(np.int64) + indptr[-1][-1])
+        indices.append(part.indices)
+        data.append(part.data)
+    indptr = np.concatenate(indptr)
+    ix = np.int32 if indptr[-1] < 2**31 - 1 and n_cols < 2**31 - 1 else np.int64
+    K = sp.csr_matrix((np.concatenate(data), np.concatenate(indices).astype(ix, copy=False), indptr.astype(ix)),
+                      shape=(n_rows, n_cols))
+    K.has_canonical_format = True
+    return K
 
 
 def scratch_views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:

@@ -103,3 +103,17 @@ def coo_sum(d, b, n):
     """scipy's COO sum of the blocks b (m, k, k) at the DoFs d (m, k): the oracle."""
     k = d.shape[1]
     return sp.coo_matrix((b.ravel(), (np.repeat(d.ravel(), k), np.tile(d, k).ravel())), shape=(n, n)).tocsr()
+
+
+def test_scatter_by_ranges_of_rows_equals_one_pass(monkeypatch):
+    # a large assembly goes by ranges of rows: the same canonical CSR
+    import polyfem.sparse as S
+
+    rng = np.random.default_rng(3)
+    dofs = [rng.integers(0, 400, size=(300, 6)), rng.integers(0, 400, size=(100, 9))]
+    blocks = [rng.normal(size=(300, 6, 6)), rng.normal(size=(100, 9, 9))]
+    one = S.scatter(dofs, blocks, 400)
+    monkeypatch.setattr(S, "SCATTER_MAX_TRIPLETS", 3000)
+    ranged = S.scatter(dofs, blocks, 400)
+    assert ranged.has_canonical_format and abs(ranged - one).max() < 1e-12
+    assert np.array_equal(ranged.indptr, one.indptr) and np.array_equal(ranged.indices, one.indices)
