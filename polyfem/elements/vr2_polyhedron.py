@@ -206,13 +206,11 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"],
                                                                          self.params["linear_precision"]))
 
-    def _cells(self, mesh):
-        return self._memo(mesh, "cells", self._build)
+    def _context(self, mesh):
+        """(refinement, face rows by degree, face-row lookup), once per mesh."""
+        return self._memo(mesh, "context", self._build_context)
 
-    def _build(self, mesh):
-        """Per group of cells: (cells, coarse DoFs (m, nb), the tets' local nodes (m, T, 10),
-        cell prolongation (m, N, nb), tet corners (m, T, 4, 3), barycentric gradients
-        (m, T, 3, 4), volumes (m, T))."""
+    def _build_context(self, mesh):
         fpoints, frows = self._faces(mesh)
         ref = _Refinement(mesh, fpoints)
         f = mesh.faces
@@ -223,9 +221,27 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             block = f.values[f.offsets[faces][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges], axis=1))
-        lookup = _face_row_lookup(face_row, ref, f)
-        jobs = list(_cell_groups(mesh, ref))
-        ctx = (ref, face_row, lookup)
+        return ref, face_row, _face_row_lookup(face_row, ref, f)
+
+    def _compact(self, mesh):
+        """Per chunk of cells (kept per mesh): (cells, their tets (m, T), coarse DoFs (m, nb),
+        the tets' local nodes (m, T, 10), fine rows X (m, nfine, nb), stiffness and mass
+        blocks (m, nb, nb), global node ids in local order (m, N)). The prolongation and the
+        tet geometry are rebuilt from them when asked (:meth:`_cells`): kept, they would be
+        most of the memory."""
+        return self._memo(mesh, "cells", self._build)
+
+    def _cells(self, mesh):
+        """Per chunk: (cells, dofs, local, prolongation (m, N, nb), tet corners (m, T, 4, 3),
+        barycentric gradients (m, T, 3, 4), volumes (m, T), Kb, Mb, glob)."""
+        ctx = self._context(mesh)
+        for cells, tets, dofs, local, X, Kb, Mb, glob in self._compact(mesh):
+            x, G, vol = _tet_geometry(ctx[0], tets)
+            yield cells, dofs, local, _prolongation(ctx, glob, X), x, G, vol, Kb, Mb, glob
+
+    def _build(self, mesh):
+        ctx = self._context(mesh)
+        jobs = list(_cell_groups(mesh, ctx[0]))
         # the batched matmuls, eigensolves and scatters release the GIL: chunks run on all
         # cores, with one BLAS thread each (the per-cell matrices are small)
         workers = min(len(jobs), os.cpu_count() or 1)
@@ -278,10 +294,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, cells, Kb) for cells, dofs, _, _, _, _, _, Kb, _, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, Kb) for cells, _, dofs, _, _, Kb, _, _ in self._compact(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, cells, Mb) for cells, dofs, _, _, _, _, _, _, Mb, _ in self._cells(mesh)]
+        return [BlockBatch(dofs, cells, Mb) for cells, _, dofs, _, _, _, Mb, _ in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -388,11 +404,7 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec):
     local = _rowwise_searchsorted(ulist, flat).reshape(m, T, 10)
     glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
     dofs = glob[:, :nb].copy()  # vertices (global vertex ids), then edges (nv + edge id)
-    # tet geometry
-    x = ref.corners[tets]  # (m, T, 4, 3)
-    G, vol = tet_gradients(x.reshape(m * T, 4, 3))
-    G = G.reshape(m, T, 3, 4)
-    vol = vol.reshape(m, T)
+    x, G, vol = _tet_geometry(ref, tets)
     # Dirichlet energy and mass of the cell's P2 tets, in local nodes
     S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
     Kt = (S.reshape(m * T, 16) @ TET_STIFFNESS).reshape(m, T, 10, 10) * vol[:, :, None, None]
@@ -404,12 +416,30 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec):
     Kr, Mr = _reduced([Kt, vol[:, :, None, None] * TET_MASS], Q, cols, k, C)
     JP = _jump_rows(nodes, S, vol, Q, cols, C)
     Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
-    Pm = _middle_rows(glob, nb, nmid, face_row, lookup)
     X = least_jump_rows(Er, Kr, nb)
-    Pc = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)  # (m, N, nb)
     # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X], the same for M
     IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
-    return cells, dofs, local, Pc, x, G, vol, restricted(IX, Kr, nb), restricted(IX, Mr, nb), glob
+    return (cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(IX, Kr, nb),
+            restricted(IX, Mr, nb), glob)
+
+
+def _tet_geometry(ref, tets):
+    """Corners (m, T, 4, 3), barycentric gradients (m, T, 3, 4) and volumes (m, T) of the
+    refined tets ``tets`` (m, T)."""
+    m, T = tets.shape
+    x = ref.corners[tets]
+    G, vol = tet_gradients(x.reshape(m * T, 4, 3))
+    return x, G.reshape(m, T, 3, 4), vol.reshape(m, T)
+
+
+def _prolongation(ctx, glob, X):
+    """(m, N, nb) the values of a chunk's coarse basis functions at all its local nodes:
+    identity, the face rows of the middle nodes, the fine rows X (m, nfine, nb)."""
+    _, face_row, lookup = ctx
+    m, N = glob.shape
+    nfine, nb = X.shape[1:]
+    Pm = _middle_rows(glob, nb, N - nb - nfine, face_row, lookup)
+    return np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), Pm, X], axis=1)
 
 
 def _jump_rows(nodes, S, vol, Q, cols, C):
