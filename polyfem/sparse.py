@@ -284,6 +284,31 @@ def clique_pattern(mesh, dofs_list, n: int):
     return entry.pattern
 
 
+def principal_submatrix(A: sp.csr_matrix, idx: np.ndarray) -> sp.csr_matrix:
+    """A[idx][:, idx] for CSR A with sorted indices and sorted ``idx``, in one pass over A's
+    entries: no intermediate row slice (at 10⁸ nonzeros that slice is as large as the
+    result)."""
+    A = A.tocsr()
+    n = A.shape[0]
+    ix = A.indices.dtype
+    new = np.full(n, -1, dtype=ix)
+    new[idx] = np.arange(len(idx), dtype=ix)
+    cols = new[A.indices]
+    keep_row = np.zeros(n, dtype=bool)
+    keep_row[idx] = True
+    mask = (cols >= 0) & np.repeat(keep_row, np.diff(A.indptr))
+    cnt = np.empty(len(mask) + 1, dtype=np.int64 if len(mask) >= 2**31 - 1 else ix)
+    cnt[0] = 0
+    np.cumsum(mask, out=cnt[1:])
+    per_row = cnt[A.indptr[idx + 1]] - cnt[A.indptr[idx]]
+    indptr = np.zeros(len(idx) + 1, dtype=cnt.dtype)
+    np.cumsum(per_row, out=indptr[1:])
+    del cnt
+    out = sp.csr_matrix((A.data[mask], cols[mask], indptr), shape=(len(idx), len(idx)))
+    out.has_sorted_indices = A.has_sorted_indices
+    return out
+
+
 def scale_columns(A: sp.csr_matrix, w: np.ndarray) -> sp.csr_matrix:
     """A · diag(w) for CSR A, by scaling its entries (no sparse product)."""
     A = A.tocsr(copy=True)

@@ -117,3 +117,15 @@ def test_scatter_by_ranges_of_rows_equals_one_pass(monkeypatch):
     ranged = S.scatter(dofs, blocks, 400)
     assert ranged.has_canonical_format and abs(ranged - one).max() < 1e-12
     assert np.array_equal(ranged.indptr, one.indptr) and np.array_equal(ranged.indices, one.indices)
+
+
+def test_principal_submatrix_equals_two_slices():
+    from polyfem.sparse import principal_submatrix
+
+    rng = np.random.default_rng(5)
+    A = sp.random(300, 300, density=0.05, random_state=6, format="csr")
+    A.sort_indices()
+    idx = np.sort(rng.choice(300, 170, replace=False))
+    B = principal_submatrix(A, idx)
+    assert B.shape == (170, 170) and abs(B - A[idx][:, idx]).max() == 0
+    assert np.array_equal(B.indices, A[idx][:, idx].sorted_indices().indices)

@@ -20,6 +20,7 @@ from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.solvers import solve as solve_linear
+from polyfem.sparse import principal_submatrix
 
 
 @dataclass
@@ -138,9 +139,8 @@ class LinearProblem:
         fixed, shift = self._check_constrained(K, fixed, mesh, b, el, c, layout)
         free = np.flatnonzero(~fixed)
         t1 = time.perf_counter()
-        Kf = K[free]
-        A = Kf[:, free]
-        rhs = b[free] - Kf @ np.where(fixed, u, 0.0)  # the fixed columns by one product, not a slice
+        A = principal_submatrix(K, free)
+        rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]  # the fixed columns by one product, not a slice
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
                                degree=el.degree, coarse=_vertex_space(mesh, layout, c, free))
         u[free] = x
