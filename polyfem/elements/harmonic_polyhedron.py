@@ -24,18 +24,14 @@ stacked solve per chunk of cells and no Python loop runs over cells.
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
-
-from threadpoolctl import threadpool_limits
 
 from polyfem.elements.base import Element, Param, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
 from polyfem.elements.harmonic_basis import HARMONIC_PARAMETERS, harmonic_local
 from polyfem.elements.quadrature import TET_GAUSS14_BARY as TET_BARY
 from polyfem.elements.quadrature import TET_GAUSS14_W as TET_W
+from polyfem.elements.threads import map_chunks
 from polyfem.errors import ElementError
 from polyfem.mesh.mesh import unique_rows
 
@@ -294,13 +290,7 @@ def harmonic_volume_basis(mesh, params, chunk_entries: int = 1_000_000) -> list[
         cells = np.flatnonzero(nvc == k)
         step = max(1, chunk_entries // int(nq[cells].max() * ns[cells].max() * 3))
         jobs += [(cells[s:s + step], int(k)) for s in range(0, len(cells), step)]
-    # the batched matmuls and solves release the GIL: chunks run on all cores
-    workers = min(len(jobs), os.cpu_count() or 1)
-    if workers <= 1:
-        return [_fit(fl, mesh, c, k) for c, k in jobs]
-    # one BLAS thread per worker: the per-cell matrices are small (oversubscription is slower)
-    with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
-        return list(pool.map(lambda job: _fit(fl, mesh, *job), jobs))
+    return map_chunks(lambda job: _fit(fl, mesh, *job), jobs)
 
 
 @register

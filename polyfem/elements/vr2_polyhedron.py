@@ -19,12 +19,8 @@ P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import scipy.sparse as sp
-from threadpoolctl import threadpool_limits
 
 from polyfem.elements.base import DofLayout, Element, register
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
@@ -34,6 +30,7 @@ from polyfem.elements.lagrange import (TET_EDGES, TRI_EDGES, p2_gradient_coeffic
 from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
+from polyfem.elements.threads import map_chunks
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
 from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, least_jump_rows,
                                                    quadratic_prolongation, restricted)
@@ -82,12 +79,7 @@ def face_prolongations(mesh, method: str, linear_precision: str = "never"):
         k, sl, x, w, c = job
         return quadratic_prolongation(x[sl], w[sl], c[sl])[:4]  # not the fans' K and M
 
-    workers = min(len(jobs), os.cpu_count() or 1)
-    if workers <= 1:
-        parts = [solve(j) for j in jobs]
-    else:  # the batched products and eigensolves release the GIL
-        with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
-            parts = list(pool.map(solve, jobs))
+    parts = map_chunks(solve, jobs)
     rows = {}
     for k, (faces, _) in f.groups().items():
         mine = [p for j, p in zip(jobs, parts) if j[0] == k]
@@ -241,14 +233,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _build(self, mesh):
         ctx = self._context(mesh)
-        jobs = list(_cell_groups(mesh, ctx[0]))
-        # the batched matmuls, eigensolves and scatters release the GIL: chunks run on all
-        # cores, with one BLAS thread each (the per-cell matrices are small)
-        workers = min(len(jobs), os.cpu_count() or 1)
-        if workers <= 1:
-            return [_cell_chunk(ctx, *job) for job in jobs]
-        with threadpool_limits(1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
-            return list(pool.map(lambda job: _cell_chunk(ctx, *job), jobs))
+        return map_chunks(lambda job: _cell_chunk(ctx, *job), _cell_groups(mesh, ctx[0]))
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
