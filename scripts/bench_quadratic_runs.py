@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import subprocess
 import sys
@@ -68,6 +69,9 @@ def main():
     ap.add_argument("--shared", type=Path, default=ROOT.parent / "shared")
     ap.add_argument("--meshes", nargs="*", default=["cube_hexahedron_4", "cube_voronoi_4"])
     a = ap.parse_args()
+    if a.reference_bin and not (a.reference_bin.is_file() and os.access(a.reference_bin, os.X_OK)):
+        raise SystemExit(f"--reference-bin {a.reference_bin}: not an executable file (build FrankeTest3D from "
+                         "github.com/mkazhdan/VariationalPolyShapeFunctions)")
     cubes = a.shared / "data" / "polylaplace" / "volume_meshes" / "cubes"
     print(f"{'mesh':<18} {'DoFs':>7} {'run s':>7} {'process s':>9} {'assembly':>8} {'solve':>6} "
           f"{'ref s':>7} {'ref/run':>7} {'ref/proc':>8}  rmse (polyfem, reference)")
