@@ -4,7 +4,8 @@
 - ``amg``: conjugate gradients preconditioned by pyamg: classical Ruge–Stüben AMG for
   scalar problems, smoothed aggregation with the rigid motions for elasticity (the fast
   choice for large 3D problems); for quadratic elements (given their vertex space) a
-  p-multigrid cycle: Gauss-Seidel on the quadratic system, AMG on the vertex space;
+  p-multigrid cycle: Gauss-Seidel on the quadratic system, smoothed-aggregation AMG on
+  the vertex space;
 - ``superlu``: scipy's sparse LU, always available.
 
 ``auto`` picks AMG-CG for 3D systems above ``AMG_THRESHOLD_3D`` unknowns (and any system
@@ -83,25 +84,31 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
 
 def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
     """CG preconditioned by a two-level p-multigrid cycle for quadratic elements: Gauss-Seidel
-    sweeps on the quadratic system, one AMG V-cycle on the linear (vertex) space Pᵀ A P.
-    Classical AMG applied to the quadratic operators themselves converges poorly; the
-    vertex space keeps them to a few tens of iterations."""
+    sweeps on the quadratic system, two AMG V-cycles on the linear (vertex) space Pᵀ A P.
+
+    The vertex-space operator of quadratic virtual refinement couples all vertices of a cell
+    (about 70 entries per row) and has positive off-diagonal entries (about 12 %), so
+    classical AMG coarsens it badly (its V-cycle, not the two-level method, made the
+    iteration count grow with the mesh: with an exact coarse solve the count stays at
+    20-35). Smoothed aggregation with the evolution strength measure and energy-minimizing
+    prolongation (Olson, Schroder, Tuminaro, SIAM J. Sci. Comput. 32(1), 2010) keeps it
+    close to that (docs/performance.md)."""
     import pyamg
     from pyamg.relaxation.relaxation import gauss_seidel
 
     P, rows = coarse
     PT = P.T.tocsr()
     Ac = (PT @ (A @ P)).tocsr()
-    if near_null is None:
-        ml = pyamg.ruge_stuben_solver(Ac, max_coarse=500)
-    else:  # the rigid motions at the coarse (vertex) unknowns, where P is the identity
-        ml = pyamg.smoothed_aggregation_solver(Ac, B=near_null[rows], max_coarse=500)
+    # the rigid motions at the coarse (vertex) unknowns, where P is the identity
+    B = None if near_null is None else near_null[rows]
+    ml = pyamg.smoothed_aggregation_solver(Ac, B=B, strength="evolution", smooth=("energy", {"degree": 2}),
+                                           max_coarse=500)
 
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
         x = np.zeros_like(r)
         gauss_seidel(A, x, r, iterations=2, sweep="forward")
-        x += P @ ml.solve(PT @ (r - A @ x), maxiter=1, cycle="V", tol=1e-30)
+        x += P @ ml.solve(PT @ (r - A @ x), maxiter=2, cycle="V", tol=1e-30)
         gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
         return x
 

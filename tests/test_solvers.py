@@ -57,7 +57,7 @@ def test_pluggable_backend():
         del SOLVERS["jacobi_test"]
 
 
-@pytest.mark.parametrize("element, problem", [("vr2", "poisson"), ("p2", "poisson"), ("p2", "elasticity")])
+@pytest.mark.parametrize("element, problem", [("vr2", "poisson"), ("vr2", "elasticity"), ("p2", "poisson"), ("p2", "elasticity")])
 def test_p_multigrid_for_quadratic_elements(element, problem):
     # AMG-CG on quadratic systems goes through the vertex space (p-multigrid): it converges
     # in tens of iterations and gives the direct solver's solution
@@ -75,5 +75,5 @@ def test_p_multigrid_for_quadratic_elements(element, problem):
         prob = Elasticity(exact=["0.1*x*y", "0.05*z^2 - 0.1*x", "0.02*x*y*z"], E=1.0, nu=0.3)
     direct = prob.solve(mesh, el, solver="cholmod" if cholmod_available() else "superlu")
     it = prob.solve(mesh, el, solver="amg", tol=1e-11)
-    assert it.info["iterations"] < 150
+    assert it.info["iterations"] < 50  # 10-32 on these meshes
     assert np.allclose(it.u, direct.u, rtol=0, atol=1e-6 * abs(direct.u).max())  # residual 1e-11 x cond
