@@ -21,6 +21,7 @@ from polyfem.elements.batches import BlockBatch, DiagonalBatch
 from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
 from polyfem.errors import ElementError
 from polyfem.sparse import GradientOperator, clique_pattern, gram_product, scatter
+from polyfem.suggest import hint
 
 
 def resolve(mesh, element="p1", operator: str | None = None, **params):
@@ -161,38 +162,71 @@ def gradient(mesh, element="p1", **params) -> GradientOperator:
     return GradientOperator(G, np.concatenate(w), np.concatenate(pts), np.concatenate(cells), d)
 
 
-def lame_parameters(E=None, nu=None, lmbda=None, mu=None) -> tuple[float, float]:
-    """Lamé (λ, μ) from Young's modulus and Poisson's ratio, or given directly.
+PLANES = ("strain", "stress")
+MATERIAL_KEYS = ("E", "nu", "lmbda", "mu", "plane")
 
-    λ = Eν/((1+ν)(1−2ν)), μ = E/(2(1+ν)); in 2D this is plane strain.
+
+def lame_parameters(E=None, nu=None, lmbda=None, mu=None, plane=None, dim=3) -> tuple[float, float]:
+    """Lamé (λ, μ) of the law used on a ``dim``-dimensional mesh.
+
+    λ = Eν/((1+ν)(1−2ν)), μ = E/(2(1+ν)) (or λ, μ given directly). In 2D, ``plane`` is
+    "strain" (the default: ε_zz = 0, the 3D law) or "stress" (σ_zz = 0), which is plane
+    strain with λ replaced by λ* = 2λμ/(λ + 2μ) = Eν/(1 − ν²) (e.g. Sadd, Elasticity, §7.3);
+    plane stress also allows ν = 1/2. ``plane`` on a 3D mesh is an error.
     """
+    if plane is not None and plane not in PLANES:
+        raise ElementError(f"material: plane must be 'strain' or 'stress', got {plane!r}")
+    if plane is not None and dim == 3:
+        raise ElementError(f"material: plane: {plane} applies to 2D meshes; a volume mesh uses the 3D law")
+    stress = plane == "stress" and dim == 2
     if lmbda is not None or mu is not None:
         if lmbda is None or mu is None or E is not None or nu is not None:
-            raise ElementError("give the material either as E and nu or as lmbda and mu")
-        return float(lmbda), float(mu)
+            raise ElementError("material: give either E and nu or lmbda and mu")
+        lam, mu_ = float(lmbda), float(mu)
+        if mu_ <= 0:
+            raise ElementError(f"material: the shear modulus mu must be positive, got {mu_}")
+        return (2 * lam * mu_ / (lam + 2 * mu_) if stress else lam), mu_
     if E is None or nu is None:
-        raise ElementError("elasticity needs E and nu (or lmbda and mu)")
+        raise ElementError("material: elasticity needs E and nu (or lmbda and mu)")
     E, nu = float(E), float(nu)
     if E <= 0:
-        raise ElementError(f"Young's modulus E must be positive, got {E}")
-    if not -1.0 < nu < 0.5:
-        raise ElementError(f"Poisson's ratio nu must lie in (-1, 0.5), got {nu}")
+        raise ElementError(f"material: Young's modulus E must be positive, got {E}")
+    if not -1.0 < nu < 0.5 and not (stress and nu == 0.5):
+        raise ElementError(f"material: Poisson's ratio nu must lie in (-1, 0.5), got {nu}"
+                           + ("" if stress else " (nu = 0.5 needs plane stress or a mixed formulation)"))
+    if stress:
+        return E * nu / (1 - nu**2), E / (2 * (1 + nu))
     return E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
 
 
-def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **params) -> sp.csr_matrix:
-    """Linear-elasticity stiffness (3D, or plane strain in 2D) from the element's gradients.
+def law_name(dim: int, plane=None) -> str:
+    """'plane strain', 'plane stress' or '3D': the law :func:`lame_parameters` uses."""
+    return "3D" if dim == 3 else f"plane {plane or 'strain'}"
 
-    DoFs are interleaved per node: u0x, u0y[, u0z], u1x, ... (as scikit-fem orders them).
-    The material is E and nu, or the Lamé parameters lmbda and mu.
+
+def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, plane=None, **params) -> sp.csr_matrix:
+    """Linear-elasticity stiffness ∫ σ(φi) : ε(φj) from the element's gradients.
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : element name, spec or object
+    E, nu or lmbda, mu : float
+        The material (see :func:`lame_parameters`).
+    plane : "strain" (default) or "stress"
+        The 2D law.
+    **params
+        Element parameters.
 
     Returns
     -------
-    (n·d, n·d) scipy.sparse.csr_matrix
+    (n·d, n·d) scipy.sparse.csr_matrix; DoFs are interleaved per node: u0x, u0y[, u0z],
+    u1x, ... (as scikit-fem orders them).
     """
-    lam, m_ = lame_parameters(E, nu, lmbda, mu)
+    _refuse_non_element(element, params)
     if mesh.kind == "surface":
-        raise ElementError("elasticity is defined on planar (plane strain) and volume meshes, not on surfaces")
+        raise ElementError("elasticity is defined on planar and volume meshes, not on surfaces")
+    lam, m_ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=mesh.dim)
     el = resolve(mesh, element, "elasticity", **params)
     if isinstance(el, AssembledElement):
         return el.global_elasticity(mesh, lam, m_)
@@ -202,6 +236,19 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, **param
     d = mesh.dim
     dofs = [(b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1) for b in batches]
     return scatter(dofs, [elasticity_form(b.weights, b.grad, lam, m_) for b in batches], n * d)
+
+
+def _refuse_non_element(element, params) -> None:
+    """A keyword that is neither material nor a parameter of the element: say both lists
+    (a misspelt material key must not be blamed on the element)."""
+    if not params or not isinstance(element, str):
+        return
+    known = list(get_element(element).parameters)
+    bad = [k for k in params if k not in known]
+    if bad:
+        raise ElementError(f"elasticity: unknown keyword {bad[0]!r}{hint(bad[0], list(MATERIAL_KEYS) + known)}: the "
+                           "material is E, nu (or lmbda, mu) and plane ('strain' or 'stress'); element "
+                           f"{element!r} takes {', '.join(known) or 'no parameters'}")
 
 
 def dof_positions(mesh, element="p1", **params) -> np.ndarray:

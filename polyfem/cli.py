@@ -36,7 +36,7 @@ def _cmd_run(args) -> int:
     result = run(args.case, outdir=out, progress=progress)
     if bar is not None:
         bar.close()
-    print(f"{result.name}: {case.problem}, element {case.element_name_params()[0]}, {len(result.levels)} level(s)")
+    print(result.summary())
     print(result.table())
     last = result.levels[-1] if result.levels else None
     if last is not None and last.analytic is not None:

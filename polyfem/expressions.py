@@ -20,13 +20,87 @@ from polyfem.errors import ExpressionError
 X, Y, Z = sympy.symbols("x y z", real=True)
 NX, NY, NZ = sympy.symbols("nx ny nz", real=True)
 COORDS = (X, Y, Z)
-_LOCALS = {"x": X, "y": Y, "z": Z, "nx": NX, "ny": NY, "nz": NZ, "pi": sympy.pi, "e": sympy.E}
 _TRANSFORMS = standard_transformations + (convert_xor,)
 
+# The names an expression may use besides its variables and the case's constants. Parsing
+# runs in this namespace only, not in all of sympy's: there, E is Euler's number, I the
+# imaginary unit, S, N, O, Q are sympy objects, and gamma, beta, zeta are functions; a
+# cantilever written with E, I for Young's modulus and the second moment of area would be
+# silently wrong. Every other name becomes a plain symbol, an error unless it is a constant.
+FUNCTIONS = ("sin", "cos", "tan", "cot", "sec", "csc", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+             "asinh", "acosh", "atanh", "exp", "log", "sqrt", "cbrt", "root", "Abs", "sign", "floor", "ceiling",
+             "Min", "Max", "Piecewise", "Heaviside", "erf", "erfc", "And", "Or", "Not", "Eq", "Ne")
+_GLOBALS = {"Integer": sympy.Integer, "Float": sympy.Float, "Rational": sympy.Rational, "Symbol": sympy.Symbol,
+            "Function": sympy.Function, "abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max, "ln": sympy.log,
+            "pi": sympy.pi, "e": sympy.E, "oo": sympy.oo, "True": True, "False": False,
+            **{name: getattr(sympy, name) for name in FUNCTIONS}}
+_VARIABLES = {"x": X, "y": Y, "z": Z, "nx": NX, "ny": NY, "nz": NZ}
+RESERVED = frozenset(_GLOBALS) | frozenset(_VARIABLES)
 
-def parse(expr, key: str, allow_normal: bool = False) -> sympy.Expr:
+
+def _parse_text(expr: str, key: str, local: dict) -> sympy.Expr:
+    if not expr.strip():
+        raise ExpressionError(f"{key}: empty expression")
+    try:
+        return parse_expr(expr, local_dict=dict(local), global_dict=dict(_GLOBALS), transformations=_TRANSFORMS,
+                          evaluate=True)
+    except Exception as exc:  # sympy raises SyntaxError, TokenError, TypeError, ...
+        raise ExpressionError(f"{key}: cannot parse {expr!r} ({type(exc).__name__}: {exc})") from None
+
+
+def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Expr]:
+    """Resolve a case's ``constants:`` mapping (name -> number or expression of the other
+    constants, e.g. ``{D: 12, I: "D^3/12"}``) into numbers; raises ExpressionError naming
+    the constant for an undefined name, a cycle, a reserved name or a non-numeric value."""
+    if not values:
+        return {}
+    if not isinstance(values, dict):
+        raise ExpressionError(f"{key}: a mapping of names to numbers, e.g. {{P: 1000, L: 48}}")
+    raw = {}
+    for name, v in values.items():
+        k = f"{key}.{name}"
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ExpressionError(f"{k}: a constant's name must be an identifier")
+        if name in RESERVED:
+            raise ExpressionError(f"{k}: {name!r} is a variable or function of expressions; choose another name")
+        if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+            raise ExpressionError(f"{k}: expected a number or an expression of other constants, got {v!r}")
+        raw[name] = v
+    symbols = {name: sympy.Symbol(name) for name in raw}
+    parsed = {}
+    for name, v in raw.items():
+        parsed[name] = (sympy.Float(v) if isinstance(v, float) else sympy.Integer(v) if isinstance(v, int)
+                        else _parse_text(v, f"{key}.{name}", symbols))
+        bad = sorted(str(s) for s in parsed[name].free_symbols if str(s) not in raw)
+        if bad:
+            raise ExpressionError(f"{key}.{name}: unknown symbol {bad[0]!r} in {v!r}; a constant may use numbers "
+                                  "and the other constants")
+    done: dict[str, sympy.Expr] = {}
+
+    def resolve(name, chain):
+        if name in done:
+            return done[name]
+        if name in chain:
+            raise ExpressionError(f"{key}.{name}: the constants refer to each other in a cycle "
+                                  f"({' -> '.join(chain + (name,))})")
+        e = parsed[name]
+        out = e.subs({symbols[s]: resolve(s, chain + (name,)) for s in map(str, e.free_symbols)})
+        value = sympy.nsimplify(out) if out.is_Rational else out.evalf()
+        if not value.is_number or not value.is_real:
+            raise ExpressionError(f"{key}.{name}: {raw[name]!r} is not a real number")
+        done[name] = value
+        return value
+
+    for name in raw:
+        resolve(name, ())
+    return done
+
+
+def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = None) -> sympy.Expr:
     """Parse a number or string into a sympy expression of x, y, z (and nx, ny, nz when
-    ``allow_normal``). ``key`` names the case entry in error messages."""
+    ``allow_normal``), with the resolved ``constants`` (see :func:`constants`) substituted.
+    ``key`` names the case entry in error messages."""
+    consts = constants or {}
     if isinstance(expr, bool):
         return sympy.true if expr else sympy.false
     if isinstance(expr, (int, float)):
@@ -34,12 +108,9 @@ def parse(expr, key: str, allow_normal: bool = False) -> sympy.Expr:
     if isinstance(expr, sympy.Basic):
         out = expr
     elif isinstance(expr, str):
-        if not expr.strip():
-            raise ExpressionError(f"{key}: empty expression")
-        try:
-            out = parse_expr(expr, local_dict=dict(_LOCALS), transformations=_TRANSFORMS, evaluate=True)
-        except Exception as exc:  # sympy raises SyntaxError, TokenError, TypeError, ...
-            raise ExpressionError(f"{key}: cannot parse {expr!r} ({type(exc).__name__}: {exc})") from None
+        out = _parse_text(expr, key, {**_VARIABLES, **{k: sympy.Symbol(k) for k in consts}})
+        if consts:
+            out = out.subs({sympy.Symbol(k): v for k, v in consts.items()})
     else:
         raise ExpressionError(f"{key}: expected an expression string or a number, got {type(expr).__name__}")
     allowed = {X, Y, Z} | ({NX, NY, NZ} if allow_normal else set())
@@ -47,10 +118,14 @@ def parse(expr, key: str, allow_normal: bool = False) -> sympy.Expr:
     unknown = sorted(str(s) for s in free - allowed)
     if unknown:
         names = "x, y, z" + (", nx, ny, nz" if allow_normal else "")
-        raise ExpressionError(f"{key}: unknown symbol {unknown[0]!r} in {expr!r}; expressions may use {names}")
+        raise ExpressionError(f"{key}: unknown symbol {unknown[0]!r} in {expr!r}; expressions may use {names}"
+                              + (f", the constants {', '.join(consts)}" if consts else "")
+                              + " (define others under constants:)")
     if isinstance(out, sympy.Basic) and out.atoms(sympy.core.function.AppliedUndef):
         f = sorted(str(a.func) for a in out.atoms(sympy.core.function.AppliedUndef))[0]
         raise ExpressionError(f"{key}: unknown function {f!r} in {expr!r}")
+    if isinstance(out, sympy.Expr) and out.has(sympy.I, sympy.zoo, sympy.nan):
+        raise ExpressionError(f"{key}: {expr!r} is not real-valued")
     return out
 
 

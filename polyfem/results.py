@@ -63,6 +63,15 @@ class Result:
     levels: list[LevelResult] = field(default_factory=list)
     outdir: Path | None = None
     files: list[str] = field(default_factory=list)
+    #: elasticity: the law used ("plane strain", "plane stress", "3D") and the Lamé
+    #: parameters it gives, with the material as given
+    material: dict | None = None
+
+    def summary(self) -> str:
+        """One line: name, problem (and elasticity's law), element, levels."""
+        law = f" ({self.material['law']})" if self.material else ""
+        return (f"{self.name}: {self.case.problem}{law}, element {self.case.element_name_params()[0]}, "
+                f"{len(self.levels)} level(s)")
 
     def rates(self, key: str) -> list[float | None]:
         out = [None]
@@ -86,6 +95,7 @@ class Result:
             "element": self.case.element_name_params()[0],
             "element_params": self.case.element_name_params()[1],
             "case": self.case.model_dump(mode="json", by_alias=True, exclude_none=True),
+            **({"material": self.material} if self.material else {}),
             "levels": [lv.to_dict() for lv in self.levels],
             "rates": {k: self.rates(k) for k in keys},
             "files": list(self.files),

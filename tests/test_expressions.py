@@ -46,3 +46,43 @@ def test_normals_only_where_allowed():
 def test_non_string_input():
     with pytest.raises(ExpressionError, match="expected an expression"):
         ex.parse([1, 2], "k")
+
+
+@pytest.mark.parametrize("name", ["E", "I", "S", "N", "O", "Q", "gamma", "beta", "zeta", "L"])
+def test_sympy_builtin_names_are_plain_symbols_not_constants(name):
+    # in sympy's namespace E is Euler's number and I the imaginary unit: a cantilever using
+    # them for Young's modulus and the second moment would be silently wrong
+    with pytest.raises(ExpressionError, match=f"unknown symbol {name!r}.*constants:"):
+        ex.parse(f"{name}*x + 1", "exact")
+
+
+def test_constants_are_substituted_and_may_use_each_other():
+    c = ex.constants({"E": 3e7, "D": 12, "I": "D^3/12", "P": 1000})
+    assert c["I"] == 144 and float(c["E"]) == 3e7
+    e = ex.parse("P*x^2/(6*E*I)", "exact", constants=c)
+    assert e.free_symbols == {ex.X}
+    assert np.isclose(ex.evaluate(e, np.array([[2.0, 0.0]]))[0], 1000 * 4 / (6 * 3e7 * 144))
+
+
+@pytest.mark.parametrize("values, match", [
+    ({"a": "b + 1", "b": "2*a"}, r"constants\.a: .*cycle \(a -> b -> a\)"),
+    ({"a": "c + 1"}, r"constants\.a: unknown symbol 'c'"),
+    ({"x": 1}, r"constants\.x: 'x' is a variable or function"),
+    ({"sin": 1}, r"constants\.sin: 'sin' is a variable or function"),
+    ({"a": "sqrt(-1)"}, r"constants\.a: 'sqrt\(-1\)' is not a real number"),
+    ({"a": [1, 2]}, r"constants\.a: expected a number"),
+    ({"a": "2*"}, r"constants\.a: cannot parse"),
+])
+def test_bad_constants_are_named(values, match):
+    with pytest.raises(ExpressionError, match=match):
+        ex.constants(values)
+
+
+def test_functions_and_conditions_still_parse():
+    e = ex.parse("Abs(sin(pi*x)) + exp(y) * sqrt(2) + atan2(y, x) + Max(x, 0) + log(2) + e", "k")
+    assert e.free_symbols == {ex.X, ex.Y}
+    assert ex.parse("(x < 1) & (y >= 0)", "where").free_symbols == {ex.X, ex.Y}
+    with pytest.raises(ExpressionError, match="unknown function 'foo'"):
+        ex.parse("foo(x)", "k")
+    with pytest.raises(ExpressionError, match="not real-valued"):
+        ex.parse("sqrt(-1)*x", "k")

@@ -57,12 +57,8 @@ def _parts(spec, key, ncomp_hint):
     out = []
     for i, p in enumerate(spec):
         k = f"{key}[{i}]"
-        where = None if p.where is None else ex.parse(p.where, f"{k}.where")
-        value = None
-        if p.value is not None:
-            vals = p.value if isinstance(p.value, list) else [p.value]
-            value = [ex.parse(v, f"{k}.value", allow_normal=True) for v in vals]
-        out.append(BoundaryPart(where, value, k))
+        value = None if p.value is None else (p.value if isinstance(p.value, list) else [p.value])
+        out.append(BoundaryPart(p.where, value, k))  # parsed by the problem, with the constants
     return out
 
 
@@ -74,11 +70,12 @@ def build_problem(case: Case):
     b = case.boundary
     dirichlet = b.dirichlet if isinstance(b.dirichlet, str) else _parts(b.dirichlet, "boundary.dirichlet", None)
     common = dict(dirichlet=dirichlet, neumann=_parts(b.neumann, "boundary.neumann", None),
-                  rhs_mode=case.rhs_mode, constraint=b.constraint)
+                  rhs_mode=case.rhs_mode, constraint=b.constraint, constants=case.constants)
     if case.problem == "poisson":
         return Poisson(exact=case.exact, rhs=case.rhs, surface=case.surface, **common)
     m = case.material
-    return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu, **common)
+    return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
+                      plane=m.plane, **common)
 
 
 def build_element(case: Case) -> ElementSpec:
@@ -187,6 +184,10 @@ def run(case, outdir=None, progress=None) -> Result:
         except PolyfemError as exc:
             raise type(exc)(f"{label}: {exc}") from None
         layout = element.layout(mesh)
+        if i == 0 and isinstance(problem, Elasticity):
+            lam, mu = problem.lame(mesh)
+            given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
+            result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu}
         timings = {"mesh": t_mesh, **sol.timings}
         result.levels.append(LevelResult(
             label=label, mesh=mesh, n_dofs=sol.n_dofs, h=mesh.mean_edge_length, u=sol.u,

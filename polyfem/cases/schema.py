@@ -97,9 +97,10 @@ class BoundarySpec(_Model):
 
 class MaterialSpec(_Model):
     E: float | None = Field(None, gt=0)
-    nu: float | None = Field(None, gt=-1, lt=0.5)
+    nu: float | None = Field(None, gt=-1, le=0.5)
     lmbda: float | None = Field(None, alias="lambda")
     mu: float | None = Field(None, gt=0)
+    plane: Literal["strain", "stress"] | None = None
 
     @model_validator(mode="after")
     def _pair(self):
@@ -107,6 +108,8 @@ class MaterialSpec(_Model):
         lm = self.lmbda is not None or self.mu is not None
         if en == lm or (en and (self.E is None or self.nu is None)) or (lm and (self.lmbda is None or self.mu is None)):
             raise ValueError("give either E and nu, or lambda and mu")
+        if self.nu == 0.5 and self.plane != "stress":
+            raise ValueError("nu = 0.5 (incompressible) needs plane: stress or a mixed formulation")
         return self
 
 
@@ -145,6 +148,7 @@ class Case(_Model):
     material: MaterialSpec | None = None
     solver: SolverSpec = SolverSpec()
     output: OutputSpec = OutputSpec()
+    constants: dict[str, Expr] | None = None
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
 
@@ -158,7 +162,7 @@ class Case(_Model):
     @model_validator(mode="after")
     def _consistent(self):
         if self.problem == "eigen":
-            given = [k for k in ("exact", "rhs", "body_force", "material", "surface") if getattr(self, k) is not None]
+            given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:

@@ -73,21 +73,46 @@ def _vertex_space(mesh, layout, c, free):
     return V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]]
 
 
+PROBLEM_KEYS = ("dirichlet", "neumann", "rhs_mode", "constraint", "surface")
+
+
+def _parsed_parts(parts, key, constants):
+    """Boundary parts with their ``where`` and ``value`` as sympy (strings and numbers are
+    parsed with the constants)."""
+    out = []
+    for i, p in enumerate(parts):
+        k = p.key if p.key != "boundary" else f"{key}[{i}]"
+        where = p.where if p.where is None or isinstance(p.where, sympy.Basic) else ex.parse(p.where, f"{k}.where",
+                                                                                               constants=constants)
+        value = p.value
+        if value is not None:
+            vals = value if isinstance(value, (list, tuple)) else [value]
+            value = [v if isinstance(v, sympy.Basic) else ex.parse(v, f"{k}.value", allow_normal=True, constants=constants)
+                     for v in vals]
+        out.append(BoundaryPart(where, value, k))
+    return out
+
+
 class LinearProblem:
     """Base class; subclasses define ``ncomp``, ``operator``, ``sources``, ``fluxes``."""
 
     operator_name = "stiffness"
 
     def __init__(self, exact=None, source=None, dirichlet="all", neumann=(), rhs_mode="lumped",
-                 constraint=None, surface=None):
+                 constraint=None, surface=None, constants=None):
         if rhs_mode not in ("lumped", "consistent", "mass"):
             raise CaseError(f"rhs_mode must be 'lumped', 'consistent' or 'mass', got {rhs_mode!r}")
         if constraint not in (None, "mean"):
             raise CaseError(f"constraint must be 'mean' or absent, got {constraint!r}")
+        consts = constants if constants and all(isinstance(v, sympy.Basic) for v in constants.values()) \
+            else ex.constants(constants)
+        self.constants = consts  # name -> sympy number, substituted into every expression
         self.exact = exact  # list of sympy expressions (one per component) or None
         self.source = source
+        if not isinstance(dirichlet, str):
+            dirichlet = _parsed_parts(dirichlet, "dirichlet", consts)
         self.dirichlet = dirichlet
-        self.neumann = list(neumann)
+        self.neumann = _parsed_parts(neumann, "neumann", consts)
         self.rhs_mode = rhs_mode
         self.constraint = constraint
         self.surface = surface

@@ -7,7 +7,8 @@ import sympy
 from polyfem import expressions as ex
 from polyfem.assembly import stiffness
 from polyfem.errors import CaseError
-from polyfem.problems.base import LinearProblem
+from polyfem.problems.base import PROBLEM_KEYS, LinearProblem
+from polyfem.suggest import hint
 
 
 class Poisson(LinearProblem):
@@ -23,17 +24,24 @@ class Poisson(LinearProblem):
     neumann : list of BoundaryPart (value: the flux ∂u/∂n, may use nx, ny, nz)
     rhs_mode : "lumped" (lumped mass × f at the DoFs) or "consistent" (∫ f φ)
     constraint : "mean" to solve problems without Dirichlet data (closed surfaces)
+    constants : mapping name -> number, optional
+        Names usable in every expression (:func:`polyfem.expressions.constants`).
     surface : implicit function φ (φ = 0 is the surface) for exact solutions on surface
         meshes: f = −Δ_Γ u.
     """
 
-    def __init__(self, exact=None, rhs=None, **kw):
-        exact = None if exact is None else [ex.parse(exact, "exact")]
-        source = None if rhs is None else ex.parse(rhs, "rhs")
+    def __init__(self, exact=None, rhs=None, constants=None, **kw):
+        unknown = [k for k in kw if k not in PROBLEM_KEYS]
+        if unknown:
+            raise CaseError(f"Poisson: unknown keyword {unknown[0]!r}{hint(unknown[0], PROBLEM_KEYS)}")
+        consts = ex.constants(constants)
+        exact = None if exact is None else [ex.parse(exact, "exact", constants=consts)]
+        source = None if rhs is None else ex.parse(rhs, "rhs", constants=consts)
         if exact is None and source is None:
             source = sympy.Integer(0)
         surface = kw.pop("surface", None)
-        super().__init__(exact=exact, source=source, surface=None if surface is None else ex.parse(surface, "surface"), **kw)
+        surface = None if surface is None else ex.parse(surface, "surface", constants=consts)
+        super().__init__(exact=exact, source=source, surface=surface, constants=consts, **kw)
 
     def operator(self, mesh, element):
         return stiffness(mesh, element)

@@ -59,3 +59,51 @@ def test_single_pinned_point_is_still_singular():
 def test_component_count_is_checked():
     with pytest.raises(CaseError, match="needs 2 components"):
         Elasticity(exact=["x", "y", "z"], E=1, nu=0.3).solve(triangle_square(2), "p1")
+
+
+@pytest.mark.parametrize("element", ["p1", "vr", ("vr", 2), "p2"])
+@pytest.mark.parametrize("plane", ["stress", "strain"])
+def test_uniaxial_tension_by_hand(plane, element):
+    # a plate pulled by a uniform traction T on x = 1, held at x = 0 with the lateral
+    # contraction of the law: plane stress u = (T x / E, −ν T y / E); plane strain
+    # u = (T (1 − ν²) x / E, −ν (1 + ν) T y / E). Linear fields: every element is exact.
+    import polyfem
+    from polyfem.mesh.generate import voronoi_square
+
+    E, nu, T = 200.0, 0.3, 5.0
+    ax, ay = (T / E, nu * T / E) if plane == "stress" else (T * (1 - nu**2) / E, nu * (1 + nu) * T / E)
+    mesh = irregular_triangle_square(4, seed=3) if element in ("p1", "p2") else voronoi_square(40, seed=2)
+    el = polyfem.get_element(element[0], order=element[1]) if isinstance(element, tuple) else element
+    prob = Elasticity(E=E, nu=nu, plane=plane,
+                      dirichlet=[BoundaryPart("x < 1e-9", ["0", f"-{ay}*y"])],
+                      neumann=[BoundaryPart("x > 1 - 1e-9", ["T", "0"])], constants={"T": T})
+    s = prob.solve(mesh, el)
+    want = np.column_stack([ax * s.dof_positions[:, 0], -ay * s.dof_positions[:, 1]])
+    assert np.abs(s.u - want).max() < 1e-10 * ax
+
+
+def test_plane_stress_is_plane_strain_with_reduced_lambda():
+    import polyfem
+
+    m = irregular_triangle_square(3, seed=1)
+    Ks = polyfem.elasticity(m, "p1", E=1.0, nu=0.3, plane="stress")
+    lam, mu = polyfem.lame_parameters(E=1.0, nu=0.3)
+    Ke = polyfem.elasticity(m, "p1", lmbda=2 * lam * mu / (lam + 2 * mu), mu=mu)
+    assert abs(Ks - Ke).max() < 1e-14
+    assert polyfem.lame_parameters(E=1.0, nu=0.5, plane="stress", dim=2) == pytest.approx((1 / 0.75 * 0.5, 1 / 3))
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda m: __import__("polyfem").elasticity(m, "vr", E=1.0, nu=0.3, plane_stress=True),
+     "unknown keyword 'plane_stress'.*material is E, nu .* plane"),
+    (lambda m: __import__("polyfem").elasticity(m, "p1", E=1.0, nu=0.3, plane="stres"),
+     "plane must be 'strain' or 'stress'"),
+    (lambda m: Elasticity(E=1.0, nu=0.3, plane_stress=True), "unknown keyword 'plane_stress'"),
+    (lambda m: Elasticity(E=1.0, nu=0.5), r"nu must lie in \(-1, 0.5\).*plane stress or a mixed"),
+    (lambda m: Elasticity(E=1.0, nu=0.3, plane="stress").solve(tet_cube(1), "p1"), "applies to 2D meshes"),
+])
+def test_material_errors_name_the_material(call, match):
+    from polyfem import PolyfemError
+
+    with pytest.raises(PolyfemError, match=match):
+        call(triangle_square(2))
