@@ -11,7 +11,7 @@ from typing import Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
-from polyfem.errors import CaseError
+from polyfem.errors import CaseError, MeshError
 from polyfem.mesh.generate.families import FAMILIES, OPTIONS
 from polyfem.suggest import closest, hint
 
@@ -30,6 +30,24 @@ class TetSpec(_Model):
     ratio: float = Field(0.5, gt=0, lt=1)
 
 
+class DomainSpec(_Model):
+    """``mesh.domain`` as a shape: ``box: [lo, hi]`` (square and cube families) or ``quad:
+    [p0, p1, p2, p3]`` (square families; the bilinear image of the unit square)."""
+
+    box: list[list[float]] | None = None
+    quad: list[list[float]] | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("box", "quad") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give one of box: [[x0, y0], [x1, y1]] or quad: [p0, p1, p2, p3]")
+        return self
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in ("box", "quad") if getattr(self, k) is not None}
+
+
 class _MeshSource(_Model):
     """``mesh:`` one file, a list of files (one level each), or a generated family;
     optionally tetrahedralized (the file or family is then a closed triangle surface).
@@ -38,7 +56,7 @@ class _MeshSource(_Model):
     file: str | None = None
     files: list[str] | None = None
     generate: str | None = None
-    domain: str | None = None
+    domain: str | DomainSpec | None = None
     cells: int | None = Field(None, ge=1)
     n: int | None = Field(None, ge=1)
     levels: int = Field(1, ge=1, le=12)
@@ -67,8 +85,13 @@ class _MeshSource(_Model):
             raise ValueError(f"generate: unknown family {self.generate!r}{hint(self.generate, FAMILIES)} "
                              f"(available: {', '.join(FAMILIES)})")
         fam = FAMILIES[self.generate]
-        if self.domain is not None and self.domain != fam.domain:
+        if isinstance(self.domain, str) and self.domain != fam.domain:
             raise ValueError(f"domain: family {fam.name!r} meshes the {fam.domain}, not {self.domain!r}")
+        if isinstance(self.domain, DomainSpec):
+            try:
+                fam.check_domain(self.domain.as_dict())
+            except MeshError as exc:
+                raise ValueError(str(exc)) from None
         for k in options:
             if k != "perturb" and k not in fam.options:
                 raise ValueError(f"{k}: family {fam.name!r} has no option {k!r} "
@@ -76,8 +99,11 @@ class _MeshSource(_Model):
         return self
 
     def family_options(self) -> dict:
-        """The family options given (name -> value)."""
-        return {k: getattr(self, k) for k in OPTIONS if getattr(self, k) is not None}
+        """The family options given (name -> value), and a box or quad ``domain``."""
+        out = {k: getattr(self, k) for k in OPTIONS if getattr(self, k) is not None}
+        if isinstance(self.domain, DomainSpec):
+            out["domain"] = self.domain.as_dict()
+        return out
 
 
 MeshSpec = create_model("MeshSpec", __base__=_MeshSource, __doc__=_MeshSource.__doc__,
@@ -266,6 +292,8 @@ def parse_case(data: Any, source: str | None = None) -> Case:
             else:
                 text = err["msg"].replace("Value error, ", "")
                 msg = f"{path}: {text}" + (f" (got {err.get('input')!r})" if err["type"] not in ("value_error",) and not isinstance(err.get("input"), dict) else "")
+                if text.startswith(path + "."):  # the message names a deeper key itself
+                    msg = text
             if path == "(top level)":
                 msg = msg.split(": ", 1)[1]
             if msg not in seen:

@@ -26,6 +26,18 @@ def jitter_points(points, h, amount, seed):
     return p
 
 
+def jitter_inside(points, extent, h, amount, seed):
+    """Move the points strictly inside the box [0, extent] by up to ``amount * h`` per
+    coordinate (as :func:`jitter_points` does for the unit square or cube)."""
+    if amount <= 0:
+        return points
+    ext = np.asarray(extent, dtype=float)
+    p = points.copy()
+    inner = np.all((p > 1e-12 * ext) & (p < ext * (1 - 1e-12)), axis=1)
+    p[inner] += (np.random.default_rng(seed).random((int(inner.sum()), p.shape[1])) - 0.5) * 2 * amount * h
+    return p
+
+
 def check_n(n):
     if int(n) != n or n < 1:
         raise MeshError(f"the subdivision count n must be a positive integer, got {n}")

@@ -78,16 +78,17 @@ def prism_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
     return Mesh(h.points, cells=[("wedge", np.concatenate([w1, w2]))])
 
 
-def _clipped_voronoi(seeds: np.ndarray) -> Mesh:
-    """Voronoi polyhedra of ``seeds`` (inside the unit cube) clipped to the cube: the seeds
-    are mirrored at the six sides, so the bisectors with the mirror images are the sides."""
+def _clipped_voronoi(seeds: np.ndarray, extent=(1.0, 1.0, 1.0)) -> Mesh:
+    """Voronoi polyhedra of ``seeds`` (inside the box [0, extent]) clipped to the box: the
+    seeds are mirrored at the six sides, so the bisectors with the mirror images are the sides."""
 
     cells = len(seeds)
-    allp = _mirror6(seeds)
+    ext = np.asarray(extent, dtype=float)
+    allp = _mirror6(seeds, extent=ext)
     vor = Voronoi(allp)
     own = np.asarray(vor.ridge_points)
     keep = np.flatnonzero((own < cells).any(axis=1))
-    verts = np.clip(vor.vertices, 0.0, 1.0)
+    verts = np.clip(vor.vertices, 0.0, ext)
     # coincident Voronoi vertices (cospherical seeds, e.g. a lattice) are merged
     first, inv, _ = unique_rows(np.round(verts / 1e-9).astype(np.int64))
     verts = verts[first]
@@ -146,15 +147,16 @@ def _morton_order(p: np.ndarray) -> np.ndarray:
     return np.argsort(code, kind="stable")
 
 
-def _mirror6(p, band: float | None = None):
+def _mirror6(p, band: float | None = None, extent=(1.0, 1.0, 1.0)):
     """The seeds and their mirror images at the six sides of the unit cube (seeds on a side
     are their own image: not repeated). Only seeds within ``band`` of a side are mirrored
     (default: 4 mean seed spacings), the others' cells cannot reach it."""
+    ext = np.asarray(extent, dtype=float)
     if band is None:
-        band = 4.0 * len(p) ** (-1 / 3)
+        band = 4.0 * (np.prod(ext) / len(p)) ** (1 / 3)
     out = [p]
     for ax in range(3):
-        for side in (0.0, 2.0):
+        for side in (0.0, 2.0 * ext[ax]):
             near = np.abs(p[:, ax] - side / 2) < band
             q = p[near].copy()
             q[:, ax] = side - q[:, ax]
@@ -162,24 +164,25 @@ def _mirror6(p, band: float | None = None):
     return np.concatenate(out)
 
 
-def voronoi_cube(cells: int, seed: int = 0, lloyd: int = 5) -> Mesh:
-    """Voronoi polyhedra of ``cells`` random seeds in the unit cube, clipped to it (seeds
-    mirrored at the six sides), after ``lloyd`` relaxation steps (each seed moved to the
-    mean of its clipped cell's Voronoi vertices)."""
+def voronoi_cube(cells: int, seed: int = 0, lloyd: int = 5, extent=(1.0, 1.0, 1.0)) -> Mesh:
+    """Voronoi polyhedra of ``cells`` random seeds in the unit cube (or the box [0, extent]),
+    clipped to it (seeds mirrored at the six sides), after ``lloyd`` relaxation steps (each
+    seed moved to the mean of its clipped cell's Voronoi vertices)."""
 
     if cells < 2:
         raise MeshError(f"voronoi_cube needs at least 2 cells, got {cells}")
+    ext = np.asarray(extent, dtype=float)
     rng = np.random.default_rng(seed)
-    p = rng.random((cells, 3)) * 0.96 + 0.02
+    p = (rng.random((cells, 3)) * 0.96 + 0.02) * ext
     for _ in range(lloyd):
-        vor = Voronoi(_mirror6(p))
-        verts = np.clip(vor.vertices, 0, 1)
+        vor = Voronoi(_mirror6(p, extent=ext))
+        verts = np.clip(vor.vertices, 0, ext)
         regs = [vor.regions[r] for r in vor.point_region[:cells]]
         lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=cells)
         flat = np.fromiter((v for r in regs for v in r), dtype=np.int64, count=int(lens.sum()))
         owner = np.repeat(np.arange(cells), lens)
         p = np.stack([np.bincount(owner, verts[flat, k], minlength=cells) for k in range(3)], 1) / lens[:, None]
-    return _clipped_voronoi(p[_morton_order(p)])
+    return _clipped_voronoi(p[_morton_order(p / ext.max())], ext)
 
 
 def truncated_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:

@@ -10,12 +10,15 @@ level``: one more subdivision level of a recursive construction).
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Literal
 
 from polyfem.errors import MeshError
 from polyfem.mesh.generate.ball import hex_ball, tet_ball
 from polyfem.mesh.generate.common import perturb
+from polyfem.mesh.generate.domain import bilinear, box_extent, check_domain, jitter_box, map_points, tile, tile_counts
 from polyfem.mesh.generate.cube import (hex_cube, mixed_cube, prism_cube, pyramid_cube, tet_cube, truncated_cube,
                                         truncated_octahedra_cube, voronoi_cube)
 from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
@@ -41,6 +44,9 @@ OPTIONS = {o.name: o for o in (
     Option("lloyd", int, "Lloyd relaxation steps of the Voronoi seeds", {"ge": 0}),
     Option("cap", float, "keep the faces with z > cap (a spherical cap with a boundary)"),
     Option("core", float, "relative size of the inner cube of the ball", {"gt": 0, "lt": 1}),
+    Option("pattern", Literal["union_jack", "diagonal", "crossed"],
+           "how grid squares are split: union_jack (alternating diagonals, the default), diagonal (all one "
+           "way: shows P1 locking), crossed (four triangles about the centre)"),
     Option("perturb", float, "move interior vertices randomly by up to this fraction of the mean edge length "
                              "(non-planar faces; every family)", {"ge": 0, "lt": 0.5}),
 )}
@@ -65,6 +71,11 @@ class Family:
     first: Callable[[int | None, int | None], int]
     options: tuple[str, ...] = ()
     seeded: bool = False
+    #: ``build`` accepts ``extent=`` (side ratios) and meshes that box directly; the other
+    #: square and cube families are tiled onto a box (:mod:`polyfem.mesh.generate.domain`)
+    extent: bool = False
+    #: the unit-square (cube) mesh repeats across opposite sides, so it can be tiled
+    tileable: bool = True
 
     def size_at(self, level: int, cells: int | None = None, n: int | None = None) -> int:
         s0 = self.first(cells, n)
@@ -74,8 +85,11 @@ class Family:
             return int(s0) * (8 if self.kind == "volume" else 4) ** level
         return int(s0) + level
 
-    def mesh(self, level: int = 0, cells: int | None = None, n: int | None = None, seed: int = 0, **options) -> Mesh:
-        """The mesh at ``level``; ``options`` among :attr:`options` (and ``perturb``)."""
+    def mesh(self, level: int = 0, cells: int | None = None, n: int | None = None, seed: int = 0, domain=None,
+             **options) -> Mesh:
+        """The mesh at ``level``; ``options`` among :attr:`options` (and ``perturb``);
+        ``domain`` {box: [lo, hi]} or {quad: [p0, p1, p2, p3]} maps it (see
+        :mod:`polyfem.mesh.generate.domain`)."""
         unknown = [k for k in options if k not in self.options and k != "perturb"]
         if unknown:
             raise MeshError(f"mesh family {self.name!r} has no option {unknown[0]!r}"
@@ -83,8 +97,42 @@ class Family:
         if level < 0:
             raise MeshError(f"level must be >= 0, got {level}")
         amount = options.pop("perturb", 0.0) or 0.0
-        mesh = self.build(self.size_at(level, cells, n), seed, **options)
+        size = self.size_at(level, cells, n)
+        if domain is None or isinstance(domain, str):
+            if isinstance(domain, str) and domain != self.domain:
+                raise MeshError(f"mesh.domain: family {self.name!r} meshes the {self.domain}, not {domain!r}")
+            mesh = self.build(size, seed, **options)
+        else:
+            mesh = self._mapped(size, seed, domain, options)
         return perturb(mesh, amount, seed) if amount else mesh
+
+    def check_domain(self, domain):
+        """``(kind, points)`` of a box or quad domain for this family, or a MeshError."""
+        if self.domain not in ("unit_square", "unit_cube"):
+            raise MeshError(f"mesh.domain: family {self.name!r} meshes the {self.domain.replace('_', ' ')}; box and "
+                            "quad domains apply to the square and cube families")
+        kind, pts = check_domain(domain, 2 if self.domain == "unit_square" else 3, self.name)
+        if kind == "box" and not self.extent and not self.tileable:
+            raise MeshError(f"mesh.domain.box: family {self.name!r} does not repeat across the sides of its cube, so "
+                            "it cannot be tiled onto a box (use a unit-cube domain or another family)")
+        return kind, pts
+
+    def _mapped(self, size, seed, domain, options) -> Mesh:
+        kind, pts = self.check_domain(domain)
+        if kind == "quad":
+            mesh = self.build(size, seed, **options)
+            return map_points(mesh, bilinear(mesh.points, pts))
+        ext = box_extent(pts)
+        if self.extent:
+            if self.size == "cells":  # cells of a square (cube) of the shortest side
+                size = max(2, round(size * float(np.prod(ext))))
+            mesh = self.build(size, seed, extent=ext, **options)
+            span = ext
+        else:
+            jitter = options.pop("jitter", 0.0) or 0.0
+            span = tile_counts(ext)
+            mesh = jitter_box(tile(self.build(size, seed, **options), span), span, 1.0 / size, jitter, seed)
+        return map_points(mesh, pts[0] + mesh.points * ((pts[1] - pts[0]) / span))
 
 
 def _subdivisions(per_cell: Callable[[float], float], default_cells: int):
@@ -99,17 +147,18 @@ def _sphere_level(base: int, cells_at_base: int, divisor: int):
 _FAMILIES = [
     Family("triangles", "unit_square", "planar", "structured right triangles",
            lambda n, seed, **o: triangle_square(n, seed=seed, **o), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 2), 16),
-           ("jitter",), True),
+           ("jitter", "pattern"), True, True),
     Family("irregular_triangles", "unit_square", "planar", "Delaunay triangles of jittered points",
-           lambda n, seed, **o: irregular_triangle_square(n, seed=seed), "subdivisions", _subdivisions(lambda c: math.sqrt(c / 2), 16),
-           (), True),
+           lambda n, seed, **o: irregular_triangle_square(n, seed=seed, **o), "subdivisions",
+           _subdivisions(lambda c: math.sqrt(c / 2), 16), (), True, True),
     Family("quads", "unit_square", "planar", "structured quadrilaterals",
-           lambda n, seed, **o: quad_square(n, seed=seed, **o), "subdivisions", _subdivisions(math.sqrt, 16), ("jitter",), True),
+           lambda n, seed, **o: quad_square(n, seed=seed, **o), "subdivisions", _subdivisions(math.sqrt, 16), ("jitter",), True,
+           True),
     Family("concave", "unit_square", "planar", "non-convex chevron polygons",
            lambda n, seed, **o: concave_square(n, **o), "subdivisions", _subdivisions(math.sqrt, 16), ("depth",)),
     Family("voronoi", "unit_square", "planar", "Lloyd-relaxed Voronoi polygons, clipped",
            lambda c, seed, **o: voronoi_square(c, seed=seed, **o), "cells",
-           lambda cells, n: cells if cells is not None else (n * n if n else 16), ("lloyd",), True),
+           lambda cells, n: cells if cells is not None else (n * n if n else 16), ("lloyd",), True, True),
     Family("sphere_triangles", "unit_sphere", "surface", "subdivided icosahedron (closed, or a cap)",
            lambda lv, seed, **o: triangle_sphere(lv, **o), "level", _sphere_level(0, 20, 20), ("cap",)),
     Family("sphere_quads", "unit_sphere", "surface", "cube-sphere quadrilaterals",
@@ -143,9 +192,10 @@ _FAMILIES = [
            _subdivisions(lambda c: max(1.0, (c / 2) ** (1 / 3)), 8)),
     Family("voronoi_cube", "unit_cube", "volume", "clipped Voronoi polyhedra",
            lambda c, seed, **o: voronoi_cube(c, seed=seed, **o), "cells",
-           lambda cells, n: cells if cells is not None else 27, ("lloyd",), True),
+           lambda cells, n: cells if cells is not None else (n**3 if n else 27), ("lloyd",), True, True),
     Family("mixed", "unit_cube", "volume", "tetrahedra, hexahedra, pyramids and polyhedra, conforming",
-           lambda n, seed, **o: mixed_cube(max(3, n)), "subdivisions", _subdivisions(lambda c: max(3.0, c ** (1 / 3)), 8)),
+           lambda n, seed, **o: mixed_cube(max(3, n)), "subdivisions", _subdivisions(lambda c: max(3.0, c ** (1 / 3)), 8),
+           tileable=False),
     Family("ball_hexes", "unit_ball", "volume", "cube-sphere hexahedra",
            lambda n, seed, **o: hex_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 8) ** (1 / 3), 8), ("core",)),
     Family("ball_tets", "unit_ball", "volume", "Kuhn tetrahedra mapped to the ball",
@@ -162,7 +212,7 @@ def family(name: str) -> Family:
 
 
 def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: int | None = None, seed: int = 0,
-             **options) -> Mesh:
+             domain=None, **options) -> Mesh:
     """A mesh of a generated family at a refinement level.
 
     Parameters
@@ -177,6 +227,10 @@ def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: i
         Subdivisions per side at level 0 instead of ``cells`` (structured families).
     seed : int
         Random seed (Voronoi and irregular families, jitter, perturb).
+    domain : dict, optional
+        ``{"box": [lo, hi]}`` (square and cube families; ``n`` / ``cells`` then count
+        along the shortest side) or ``{"quad": [p0, p1, p2, p3]}`` (square families: the
+        bilinear image of the unit square). See :mod:`polyfem.mesh.generate.domain`.
     **options
         Family options (:data:`OPTIONS`): those of the family, and ``perturb`` for every
         family.
@@ -185,7 +239,7 @@ def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: i
     -------
     Mesh
     """
-    return family(family_name).mesh(level, cells=cells, n=n, seed=seed, **options)
+    return family(family_name).mesh(level, cells=cells, n=n, seed=seed, domain=domain, **options)
 
 
 def family_table() -> str:

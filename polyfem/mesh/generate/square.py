@@ -9,56 +9,83 @@ import numpy as np
 from scipy.spatial import Delaunay, Voronoi
 
 from polyfem.errors import MeshError
-from polyfem.mesh.generate.common import check_n, grid_points, jitter_points
+from polyfem.mesh.generate.common import check_n, grid_points, jitter_inside
 from polyfem.mesh.mesh import Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged, unique
 
 
-def quad_square(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
-    """Unit square split into ``n x n`` quadrilaterals (interior vertices moved by up to
-    ``jitter * h``)."""
+def _rect_grid(n: int, extent):
+    """(nx, ny), the vertex index grid idx[i, j] and the points of an n-per-unit grid of the
+    rectangle [0, extent] (rounded interval counts)."""
     check_n(n)
-    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)  # idx[i, j]: x = i/n, y = j/n
-    a = idx[:-1, :-1].ravel()
-    b = idx[1:, :-1].ravel()
-    c = idx[1:, 1:].ravel()
-    d = idx[:-1, 1:].ravel()
-    pts = jitter_points(grid_points(n, 2), 1.0 / n, jitter, seed)
-    return Mesh(pts, np.stack([a, b, c, d], axis=1))
+    nx, ny = (max(1, round(n * e)) for e in extent)
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
+    xi, yi = np.meshgrid(np.linspace(0, extent[0], nx + 1), np.linspace(0, extent[1], ny + 1), indexing="ij")
+    return nx, ny, idx, np.stack([xi.ravel(), yi.ravel()], 1)
 
 
-def triangle_square(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
-    """Unit square split into ``2 n^2`` right triangles (diagonals alternate direction)."""
-    check_n(n)
-    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a = idx[:-1, :-1]
-    b = idx[1:, :-1]
-    c = idx[1:, 1:]
-    d = idx[:-1, 1:]
-    alt = ((np.add.outer(np.arange(n), np.arange(n))) % 2 == 0)
+def quad_square(n: int, jitter: float = 0.0, seed: int = 0, extent=(1.0, 1.0)) -> Mesh:
+    """Unit square (or the rectangle [0, extent]) split into ``n x n`` (``n·extent``)
+    quadrilaterals, interior vertices moved by up to ``jitter * h``."""
+    nx, ny, idx, pts = _rect_grid(n, extent)
+    a, b, c, d = (idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel())
+    return Mesh(jitter_inside(pts, extent, 1.0 / n, jitter, seed), np.stack([a, b, c, d], axis=1))
+
+
+PATTERNS = ("union_jack", "diagonal", "crossed")
+
+
+def triangle_square(n: int, jitter: float = 0.0, seed: int = 0, pattern: str = "union_jack",
+                    extent=(1.0, 1.0)) -> Mesh:
+    """Unit square (or the rectangle [0, extent]) of ``n x n`` grid squares, each split into
+    right triangles by ``pattern``:
+
+    - ``union_jack``: two triangles, the diagonals alternating like a checkerboard;
+    - ``diagonal``: two triangles, every diagonal from lower left to upper right (P1
+      elasticity on it shows volumetric locking that the symmetric patterns hide);
+    - ``crossed``: four triangles about the square's centre (criss-cross).
+    """
+    if pattern not in PATTERNS:
+        raise MeshError(f"triangles: pattern must be one of {', '.join(PATTERNS)} (or generate: "
+                        f"irregular_triangles for Delaunay triangles), got {pattern!r}")
+    nx, ny, idx, pts = _rect_grid(n, extent)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    if pattern == "crossed":
+        mid = len(pts) + np.arange(nx * ny).reshape(nx, ny)
+        centre = pts[a.ravel()] * 0.5 + pts[c.ravel()] * 0.5
+        pts = np.concatenate([pts, centre])
+        tri = np.concatenate([np.stack([p, q, mid], -1).reshape(-1, 3) for p, q in ((a, b), (b, c), (c, d), (d, a))])
+        return Mesh(jitter_inside(pts, extent, 1.0 / n, jitter, seed), tri)
+    if pattern == "diagonal":
+        alt = np.ones((nx, ny), dtype=bool)
+    else:
+        alt = (np.add.outer(np.arange(nx), np.arange(ny)) % 2 == 0)
     t1 = np.where(alt[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1)).reshape(-1, 3)
     t2 = np.where(alt[..., None], np.stack([a, c, d], -1), np.stack([b, c, d], -1)).reshape(-1, 3)
-    pts = jitter_points(grid_points(n, 2), 1.0 / n, jitter, seed)
-    return Mesh(pts, np.concatenate([t1, t2]))
+    return Mesh(jitter_inside(pts, extent, 1.0 / n, jitter, seed), np.concatenate([t1, t2]))
 
 
-def irregular_triangle_square(n: int, seed: int = 0) -> Mesh:
+def irregular_triangle_square(n: int, seed: int = 0, extent=(1.0, 1.0)) -> Mesh:
     """Delaunay triangulation of about ``(n+1)^2`` points: jittered interior grid points and
-    randomly spaced boundary points."""
+    randomly spaced boundary points (in the rectangle [0, extent]: ``n · extent`` grid
+    intervals per side, rounded)."""
 
     check_n(n)
     rng = np.random.default_rng(seed)
     h = 1.0 / n
-    t = np.linspace(0, 1, n + 1)[1:-1]
-    if n > 1:
-        xi, yi = np.meshgrid(t, t, indexing="ij")
-        inner = np.stack([xi.ravel(), yi.ravel()], 1) + (rng.random(((n - 1) ** 2, 2)) - 0.5) * 0.6 * h
-    else:
-        inner = np.zeros((0, 2))
-    s = np.sort(np.clip(t + (rng.random((4, n - 1)) - 0.5) * 0.6 * h, 1e-3, 1 - 1e-3), axis=1)
-    z, o = np.zeros(n - 1), np.ones(n - 1)
-    edges = [np.stack([s[0], z], 1), np.stack([o, s[1]], 1), np.stack([s[2], o], 1), np.stack([z, s[3]], 1)]
-    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    ext = np.asarray(extent, dtype=float)
+    nx, ny = (max(1, round(n * e)) for e in ext)
+    tx, ty = np.linspace(0, ext[0], nx + 1)[1:-1], np.linspace(0, ext[1], ny + 1)[1:-1]
+    xi, yi = np.meshgrid(tx, ty, indexing="ij")
+    inner = np.stack([xi.ravel(), yi.ravel()], 1) + (rng.random((len(tx) * len(ty), 2)) - 0.5) * 0.6 * h
+
+    def side(t, length):
+        return np.sort(np.clip(t + (rng.random(len(t)) - 0.5) * 0.6 * h, 1e-3 * length, length * (1 - 1e-3)))
+
+    sx0, sy1, sx1, sy0 = side(tx, ext[0]), side(ty, ext[1]), side(tx, ext[0]), side(ty, ext[1])
+    edges = [np.stack([sx0, 0 * sx0], 1), np.stack([0 * sy1 + ext[0], sy1], 1), np.stack([sx1, 0 * sx1 + ext[1]], 1),
+             np.stack([0 * sy0, sy0], 1)]
+    corners = np.array([[0, 0], [ext[0], 0], [ext[0], ext[1]], [0, ext[1]]])
     pts = np.concatenate([corners, *edges, inner])
     tri = Delaunay(pts).simplices
     return Mesh(pts, tri)
@@ -105,17 +132,18 @@ def concave_square(n: int, depth: float = 0.25, all_sides: bool = False) -> Mesh
     return Mesh(pts, faces)
 
 
-def _voronoi_regions(seeds):
-    """Voronoi cells of ``seeds`` clipped to the unit square (mirror trick), as a Ragged of
-    counter-clockwise loops into the returned vertex array."""
+def _voronoi_regions(seeds, extent=(1.0, 1.0)):
+    """Voronoi cells of ``seeds`` clipped to the unit square (or [0, extent]; mirror trick),
+    as a Ragged of counter-clockwise loops into the returned vertex array."""
 
     m = len(seeds)
+    a, b = float(extent[0]), float(extent[1])
     # mirror only the seeds near each side: their images bound the boundary cells
-    for band in (min(1.0, 8.0 / math.sqrt(m)), 1.0):
+    for band in (min(max(a, b), 8.0 * math.sqrt(a * b / m)), max(a, b)):
         x, y = seeds[:, 0], seeds[:, 1]
         mirrored = [seeds]
-        for near, img in ((x < band, np.stack([-x, y], 1)), (x > 1 - band, np.stack([2 - x, y], 1)),
-                          (y < band, np.stack([x, -y], 1)), (y > 1 - band, np.stack([x, 2 - y], 1))):
+        for near, img in ((x < band, np.stack([-x, y], 1)), (x > a - band, np.stack([2 * a - x, y], 1)),
+                          (y < band, np.stack([x, -y], 1)), (y > b - band, np.stack([x, 2 * b - y], 1))):
             mirrored.append(img[near])
         vor = Voronoi(np.concatenate(mirrored))
         regions = [vor.regions[r] for r in vor.point_region[:m]]
@@ -124,11 +152,14 @@ def _voronoi_regions(seeds):
             break
     else:
         raise MeshError("voronoi_square: an unbounded Voronoi region (seeds outside the square?)")
-    if np.any(vor.vertices[unique(loops.values)] < -1e-9) or np.any(vor.vertices[unique(loops.values)] > 1 + 1e-9):
+    ext = np.array([a, b])
+    used_v = vor.vertices[unique(loops.values)]
+    if np.any(used_v < -1e-9 * ext) or np.any(used_v > ext * (1 + 1e-9)):
         raise MeshError("voronoi_square: a cell left the square (seeds too close to each other?)")
-    verts = np.clip(vor.vertices, 0.0, 1.0)
+    verts = np.clip(vor.vertices, 0.0, ext)
     verts[np.abs(verts) < 1e-12] = 0.0
-    verts[np.abs(verts - 1) < 1e-12] = 1.0
+    for k in (0, 1):
+        verts[np.abs(verts[:, k] - ext[k]) < 1e-12 * ext[k], k] = ext[k]
     # merge vertices that coincide up to round-off (cocircular mirrored seeds)
     key = np.round(verts / 1e-10).astype(np.int64)
     first, inv, _ = unique_rows(key)
@@ -157,17 +188,19 @@ def _polygon_centroids(verts, loops: Ragged):
     return np.stack([cx, cy], 1)
 
 
-def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20) -> Mesh:
-    """Voronoi polygons of ``cells`` random seeds in the unit square, clipped to it, after
-    ``lloyd`` Lloyd relaxation steps (seeds moved to their cells' centroids)."""
+def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20, extent=(1.0, 1.0)) -> Mesh:
+    """Voronoi polygons of ``cells`` random seeds in the unit square (or the rectangle
+    [0, extent]), clipped to it, after ``lloyd`` Lloyd relaxation steps (seeds moved to
+    their cells' centroids)."""
     if cells < 2:
         raise MeshError(f"voronoi_square needs at least 2 cells, got {cells}")
+    ext = np.asarray(extent, dtype=float)
     rng = np.random.default_rng(seed)
-    seeds = rng.random((cells, 2)) * 0.98 + 0.01
+    seeds = (rng.random((cells, 2)) * 0.98 + 0.01) * ext
     for _ in range(lloyd):
-        verts, loops = _voronoi_regions(seeds)
-        seeds = np.clip(_polygon_centroids(verts, loops), 1e-6, 1 - 1e-6)
-    verts, loops = _voronoi_regions(seeds)
+        verts, loops = _voronoi_regions(seeds, ext)
+        seeds = np.clip(_polygon_centroids(verts, loops), 1e-6 * ext, ext * (1 - 1e-6))
+    verts, loops = _voronoi_regions(seeds, ext)
     used = unique(loops.values)
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
