@@ -69,7 +69,9 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
     symbols = {name: sympy.Symbol(name) for name in raw}
     parsed = {}
     for name, v in raw.items():
-        parsed[name] = (sympy.Float(v) if isinstance(v, float) else sympy.Integer(v) if isinstance(v, int)
+        # a decimal number is taken exactly as written (0.3 -> 3/10), so that expressions of
+        # constants simplify exactly (a manufactured solution's body force cancels to 0)
+        parsed[name] = (sympy.Rational(repr(v)) if isinstance(v, float) else sympy.Integer(v) if isinstance(v, int)
                         else _parse_text(v, f"{key}.{name}", symbols))
         bad = sorted(str(s) for s in parsed[name].free_symbols if str(s) not in raw)
         if bad:
@@ -85,7 +87,7 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
                                   f"({' -> '.join(chain + (name,))})")
         e = parsed[name]
         out = e.subs({symbols[s]: resolve(s, chain + (name,)) for s in map(str, e.free_symbols)})
-        value = sympy.nsimplify(out) if out.is_Rational else out.evalf()
+        value = out if out.is_Rational else out.evalf()
         if not value.is_number or not value.is_real:
             raise ExpressionError(f"{key}.{name}: {raw[name]!r} is not a real number")
         done[name] = value

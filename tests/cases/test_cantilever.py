@@ -1,0 +1,54 @@
+"""Timoshenko's cantilever (cases/cantilever_timoshenko.yaml): plane stress and strain tip
+deflections and the rates of linear and quadratic elements."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import polyfem
+
+CASE = Path(__file__).resolve().parents[2] / "cases" / "cantilever_timoshenko.yaml"
+TIP_STRESS, TIP_STRAIN = 8.900e-3, 8.138e-3  # uy(48, 0), Timoshenko & Goodier
+
+
+def _case(**over):
+    c = yaml.safe_load(CASE.read_text())
+    c.pop("output")
+    for k, v in over.items():
+        c[k] = v if not isinstance(v, dict) or k not in c else {**c[k], **v}
+    return c
+
+
+def _tip(level):
+    d = np.linalg.norm(level.dof_positions - [48.0, 0.0], axis=1)
+    assert d.min() < 1e-9, "the tip is a node of these meshes"
+    return level.u[d.argmin(), 1]
+
+
+@pytest.mark.parametrize("family, element, l2, h1", [
+    ("triangles", "p1", 1.7, 1.0), ("quads", "vr", 1.8, 1.0),
+    ("triangles", "p2", 3.3, 1.95), ("quads", {"name": "vr", "order": 2}, 3.3, 1.95),
+])
+def test_plane_stress_tip_and_rates(family, element, l2, h1):
+    r = polyfem.run(_case(element=element, mesh={"generate": family, "levels": 3}))
+    assert r.material["law"] == "plane stress"
+    tips = [_tip(lv) / TIP_STRESS for lv in r.levels]
+    assert r.rates("l2")[-1] > l2 and r.rates("h1")[-1] > h1
+    if "2" in str(element):  # quadratic: converged to 4 digits at 8 x 32 cells
+        assert tips[-1] == pytest.approx(1.0, abs=2e-4)
+    else:  # linear: approaches from below (too stiff in bending)
+        assert tips[0] < tips[1] < tips[2] < 1.0 and tips[-1] > 0.96
+
+
+def test_plane_strain_tip():
+    # the plane strain solution is the plane stress one with E/(1 − ν²) and ν/(1 − ν)
+    c = _case(element={"name": "vr", "order": 2}, mesh={"levels": 2},
+              constants={"P": 1000, "L": 48, "D": 12, "E0": 3.0e7, "nu0": 0.3, "I": "D^3/12",
+                         "E": "E0/(1 - nu0^2)", "nu": "nu0/(1 - nu0)"},
+              material={"E": 3.0e7, "nu": 0.3, "plane": "strain"})
+    r = polyfem.run(c)
+    assert r.material["law"] == "plane strain"
+    assert r.levels[-1].errors["l2"] < 1e-3 * np.abs(r.levels[-1].u).max()
+    assert _tip(r.levels[-1]) == pytest.approx(TIP_STRAIN, rel=5e-4)
