@@ -41,7 +41,12 @@ def test_validate_and_info(tmp_path, capsys):
 @pytest.mark.parametrize(
     "text, needle",
     [("problem: poisson\nmesh: {generate: triangles}\nelemnt: p1\n", "did you mean 'element'"),
-     ("problem: poisson\nmesh: {file: missing.obj}\n", "missing.obj")],
+     ("problem: poisson\nmesh: {file: missing.obj}\n", "missing.obj"),
+     # sympy would read E as Euler's number and I as the imaginary unit
+     ("problem: poisson\nmesh: {generate: quads}\nexact: 'E*x + I'\n", "exact: unknown symbol 'E'"),
+     ("problem: poisson\nmesh: {generate: quads}\nconstants: {a: 'b'}\nexact: 'a*x'\n", "constants.a: unknown symbol 'b'"),
+     ("problem: elasticity\nmesh: {generate: hexes}\nmaterial: {E: 1, nu: 0.3, plane: stress}\n",
+      "material.plane: stress applies to 2D meshes")],
 )
 def test_bad_input_exits_nonzero_without_traceback(tmp_path, text, needle):
     c = tmp_path / "bad.yaml"
@@ -50,6 +55,9 @@ def test_bad_input_exits_nonzero_without_traceback(tmp_path, text, needle):
                        capture_output=True, text=True)
     assert p.returncode == 2
     assert needle in p.stderr and "Traceback" not in p.stderr
+    if "missing.obj" not in text:  # validate rejects what run rejects
+        v = subprocess.run([sys.executable, "-m", "polyfem", "validate", str(c)], capture_output=True, text=True)
+        assert v.returncode == 2 and needle in v.stderr
 
 
 def test_broken_mesh_info(tmp_path):

@@ -206,6 +206,10 @@ class Case(_Model):
                 raise ValueError("rhs is for poisson; elasticity takes body_force: [fx, fy(, fz)]")
             if self.exact is not None and not isinstance(self.exact, list):
                 raise ValueError("exact: an elasticity solution is a list of components, e.g. ['0.1*x*y', '0']")
+            fam = FAMILIES.get(self.mesh.generate) if self.mesh.generate else None
+            if self.material.plane is not None and fam is not None and fam.kind == "volume":
+                raise ValueError(f"material.plane: {self.material.plane} applies to 2D meshes; family "
+                                 f"{fam.name!r} is a volume mesh (the 3D law)")
         else:
             if self.material is not None:
                 raise ValueError("material is for elasticity")

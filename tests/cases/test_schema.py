@@ -61,3 +61,16 @@ def test_eigen_case_keys():
         parse_case({"problem": "eigen", "mesh": {"generate": "sphere_hexagons"}, "exact": "x"})
     with pytest.raises(CaseError, match="n_eigen and mass are for problem eigen"):
         parse_case(case(n_eigen=3))
+
+
+@pytest.mark.parametrize("material, mesh, match", [
+    ({"E": 1, "nu": 0.3, "plane": "stress"}, {"generate": "hexes"}, "material.plane: stress applies to 2D meshes"),
+    ({"E": 1, "nu": 0.3, "plane": "stres"}, {"generate": "quads"}, "material.plane: must be 'strain' or 'stress'"),
+    ({"E": 1, "nu": 0.5}, {"generate": "quads"}, "nu = 0.5 .* needs plane: stress"),
+    ({"E": 1, "nu": 0.3, "plane_stress": True}, {"generate": "quads"}, "material.plane_stress: unknown key; did you mean 'plane'"),
+])
+def test_material_keys(material, mesh, match):
+    with pytest.raises(CaseError, match=match):
+        parse_case({"problem": "elasticity", "mesh": mesh, "material": material})
+    ok = parse_case({"problem": "elasticity", "mesh": {"generate": "quads"}, "material": {"E": 1, "nu": 0.5, "plane": "stress"}})
+    assert ok.material.plane == "stress"
