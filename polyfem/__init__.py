@@ -5,7 +5,7 @@ the discrete Laplacian is −M⁻¹K.
 """
 
 from polyfem import elements
-from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, stiffness
+from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, probe, stiffness
 from polyfem.elements import Element, available_elements, get_element, register
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, PolyfemError, SolverError
 from polyfem.mesh import Mesh, read_mesh, write_mesh
@@ -43,7 +43,7 @@ def run(case, outdir=None, progress=None) -> Result:
 
 __all__ = [
     "Mesh", "read_mesh", "write_mesh", "generators", "elements",
-    "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters",
+    "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters", "probe",
     "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult",
     "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError",
 ]

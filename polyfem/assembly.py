@@ -224,8 +224,7 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, plane=N
     u1x, ... (as scikit-fem orders them).
     """
     _refuse_non_element(element, params)
-    if mesh.kind == "surface":
-        raise ElementError("elasticity is defined on planar and volume meshes, not on surfaces")
+    _refuse_surface(mesh, "elasticity is defined on planar and volume meshes, not on surfaces")
     lam, m_ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=mesh.dim)
     el = resolve(mesh, element, "elasticity", **params)
     if isinstance(el, AssembledElement):
@@ -236,6 +235,12 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, plane=N
     d = mesh.dim
     dofs = [(b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1) for b in batches]
     return scatter(dofs, [elasticity_form(b.weights, b.grad, lam, m_) for b in batches], n * d)
+
+
+def _refuse_surface(mesh, message: str) -> None:
+    """Elasticity and point location are defined for planar and volume meshes only."""
+    if mesh.kind == "surface":
+        raise ElementError(message)
 
 
 def _refuse_non_element(element, params) -> None:
@@ -249,6 +254,93 @@ def _refuse_non_element(element, params) -> None:
         raise ElementError(f"elasticity: unknown keyword {bad[0]!r}{hint(bad[0], list(MATERIAL_KEYS) + known)}: the "
                            "material is E, nu (or lmbda, mu) and plane ('strain' or 'stress'); element "
                            f"{element!r} takes {', '.join(known) or 'no parameters'}")
+
+
+def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix, bool]:
+    """The map from DoF values to the FE function's values at ``points``.
+
+    Each point is located in the element's sample simplices
+    (:meth:`~polyfem.elements.base.Element.sample_simplices`: where the function is P1 or
+    P2) through a k-d tree of their centroids, and evaluated by the simplex's Lagrange
+    basis. A point on a face shared by several cells takes the first; conforming families
+    agree there.
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : element name, spec or object
+    points : (p, D) array_like
+
+    Returns
+    -------
+    E : (p, n_dofs) scipy.sparse.csr_matrix
+        ``E @ u`` are the values (per component for a (n, c) array).
+    exact : bool
+        False when the family has no pointwise basis and a linear reconstruction is used.
+
+    Raises
+    ------
+    ElementError for a surface mesh or a point outside the mesh (naming the point).
+    """
+    from scipy.spatial import cKDTree
+
+    _refuse_surface(mesh, "point values (probes) need a planar or volume mesh, not a surface")
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    d = mesh.dim
+    if pts.shape[1] != d:
+        raise ElementError(f"a point of a {d}D mesh has {d} coordinates, got {pts.shape[1]}")
+    el = get_element(element, mesh, **params)
+    S = el.sample_simplices(mesh)
+    corners = S.points[S.simplices[:, : d + 1]]  # (s, d+1, d)
+    tree = cKDTree(corners.mean(axis=1))
+    k = min(len(corners), 24)
+    _, cand = tree.query(pts, k=k)
+    cand = cand.reshape(len(pts), k)
+    lam = _barycentric(corners[cand], pts[:, None, :])  # (p, k, d+1)
+    tol = 1e-9
+    inside = lam.min(axis=2) >= -tol
+    found = inside.any(axis=1)
+    if not found.all():  # the nearest centroids missed it (stretched simplices): all of them
+        for i in np.flatnonzero(~found):
+            lam_all = _barycentric(corners, pts[i][None, :])
+            ok = np.flatnonzero(lam_all.min(axis=1) >= -tol)
+            if not len(ok):
+                raise ElementError(f"point {pts[i].tolist()} is outside the mesh")
+            cand[i, 0], lam[i, 0], inside[i, 0] = ok[0], lam_all[ok[0]], True
+    first = inside.argmax(axis=1)
+    simplex = cand[np.arange(len(pts)), first]
+    lam = np.clip(lam[np.arange(len(pts)), first], 0.0, 1.0)
+    lam /= lam.sum(axis=1, keepdims=True)
+    if S.degree == 1:
+        phi = lam
+    else:
+        edges = TRI6_EDGES if d == 2 else TET10_EDGES
+        phi = np.concatenate([lam * (2 * lam - 1), 4 * lam[:, edges[:, 0]] * lam[:, edges[:, 1]]], axis=1)
+    nodes = S.simplices[simplex]
+    W = sp.csr_matrix((phi.ravel(), (np.repeat(np.arange(len(pts)), nodes.shape[1]), nodes.ravel())),
+                      shape=(len(pts), len(S.points)))
+    return (W @ S.interp).tocsr(), S.exact
+
+
+def probe(mesh, element, u, points, **params) -> np.ndarray:
+    """The FE function with DoF values ``u`` ((n,) or (n, c)) at ``points`` (p, D): (p,)
+    or (p, c). See :func:`point_interpolation`."""
+    E, _ = point_interpolation(mesh, element, points, **params)
+    return E @ np.asarray(u)
+
+
+# VTK's edge order of the quadratic triangle and tetrahedron (the P2 sample simplices)
+TRI6_EDGES = np.array([(0, 1), (1, 2), (2, 0)])
+TET10_EDGES = np.array([(0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3)])
+
+
+def _barycentric(corners, x):
+    """Barycentric coordinates (..., d+1) of points x (..., d) in simplices (..., d+1, d)."""
+    T = np.swapaxes(corners[..., 1:, :] - corners[..., :1, :], -1, -2)  # (..., d, d)
+    with np.errstate(all="ignore"):
+        lam = np.linalg.solve(T, (x - corners[..., 0, :])[..., None])[..., 0]
+    lam = np.nan_to_num(lam, nan=-1.0)
+    return np.concatenate([1 - lam.sum(axis=-1, keepdims=True), lam], axis=-1)
 
 
 def dof_positions(mesh, element="p1", **params) -> np.ndarray:

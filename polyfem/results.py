@@ -35,9 +35,11 @@ class LevelResult:
     #: quadratic elements: {"points", "cell_type" ("triangle6" | "tetra10"), "cells",
     #: "point_data"}: the FE function on the simplices where it is P2 (for VTU output)
     quadratic: dict | None = None
+    #: the case's probes: name -> value (a float, or a list per component)
+    probes: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        extra = {}
+        extra = {"probes": self.probes} if self.probes else {}
         if self.eigenvalues is not None:
             extra["eigenvalues"] = [float(v) for v in self.eigenvalues]
             if self.analytic is not None:
@@ -106,12 +108,26 @@ def _fmt_rate(r):
     return "" if r is None else f"{r:.2f}"
 
 
+def _probe_columns(result) -> list[tuple[str, str, int | None]]:
+    """(column, probe name, component or None): vector probes as name_x, name_y(, name_z)."""
+    cols = []
+    first = result.levels[0].probes if result.levels else {}
+    for name, v in first.items():
+        if isinstance(v, list):
+            cols += [(f"{name}_{'xyz'[i]}", name, i) for i in range(len(v))]
+        else:
+            cols.append((name, name, None))
+    return cols
+
+
 def convergence_table(result, markdown: bool = False) -> str:
     """Level, DoFs, h, every error with its observed rate, assembly and solve seconds."""
     keys = [k for k in ERROR_KEYS if any(k in lv.errors for lv in result.levels)]
     head = ["level", "DoFs", "h"]
     for k in keys:
         head += [k, "rate"]
+    probe_cols = _probe_columns(result)
+    head += [c for c, _, _ in probe_cols]
     head += ["assembly s", "solve s"]
     rates = {k: result.rates(k) for k in keys}
     rows = []
@@ -119,6 +135,10 @@ def convergence_table(result, markdown: bool = False) -> str:
         row = [lv.label, str(lv.n_dofs), f"{lv.h:.3e}"]
         for k in keys:
             row += [f"{lv.errors[k]:.3e}", _fmt_rate(rates[k][i])]
+        for _, name, comp in probe_cols:
+            v = lv.probes.get(name)
+            v = v if comp is None or v is None else v[comp]
+            row.append("" if v is None else f"{v:.6e}")
         row += [f"{lv.timings.get('assembly', 0):.3f}", f"{lv.timings.get('solve', 0):.3f}"]
         rows.append(row)
     if markdown:

@@ -1,5 +1,6 @@
-"""The assembler's products that avoid assembling a matrix: M v, the mass norms of the L2
-error and the gradients of the H1 error equal the assembled forms, for every family."""
+"""The assembler's products that avoid assembling a matrix (M v, the mass norms of the L2
+error and the gradients of the H1 error equal the assembled forms, for every family), and
+point values (probes)."""
 
 import numpy as np
 import pytest
@@ -44,3 +45,60 @@ def test_h1_error_of_an_exact_quadratic_is_zero_and_of_a_perturbation_its_energy
     e = np.random.default_rng(1).normal(size=len(u)) * 1e-3
     K = polyfem.stiffness(mesh, el)
     assert gradient_error(mesh, el, u + e, grad) == pytest.approx(e @ K @ e, rel=1e-10)
+
+
+# -- point values (probes) -------------------------------------------------------------
+def test_probe_of_one_square_by_hand():
+    from polyfem import Mesh
+
+    m = Mesh(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]), [[0, 1, 2, 3]])
+    u = np.array([1.0, 0.0, 0.0, 0.0])
+    # vr: P1 on the fan about the virtual vertex (the centre, weights 1/4): u(centre) = 1/4,
+    # u on the edge midpoint (1/2, 0) = 1/2, and (1/4, 1/4) halves the spoke from v0 to the
+    # centre: (1 + 1/4) / 2
+    v = polyfem.probe(m, "vr", u, [[0.5, 0.5], [0.5, 0.0], [0.25, 0.25], [0.0, 0.0]])
+    assert np.allclose(v, [0.25, 0.5, 0.625, 1.0])
+
+
+@pytest.mark.parametrize("mesh, element", [
+    ("voronoi", "vr"), ("voronoi", ("vr", 2)), ("voronoi", "harmonic"), ("voronoi", "diamond"), ("voronoi", "aw11"),
+    ("triangles", "p1"), ("triangles", "p2"), ("hexes", "vr"), ("hexes", ("vr", 2)), ("hexes", "diamond"),
+    ("voronoi_cube", "vr"), ("voronoi_cube", ("vr", 2)), ("tets", "p1"), ("tets", "p2"),
+])
+def test_probes_reproduce_linear_fields(mesh, element):
+    from polyfem.assembly import point_interpolation
+    from polyfem.mesh.generate import generate
+
+    m = generate(mesh, 0, **({"cells": 40} if "voronoi" in mesh else {"n": 3}), seed=1,
+                 **({"jitter": 0.2} if mesh in ("triangles", "tets") else {}))
+    el = polyfem.get_element(element[0], order=element[1]) if isinstance(element, tuple) else element
+    x = polyfem.dof_positions(m, el)
+    pts = np.random.default_rng(3).random((30, m.dim))
+    f = lambda p: 1 + 2 * p[:, 0] - 3 * p[:, 1] + (p[:, 2] if m.dim == 3 else 0)  # noqa: E731
+    E, exact = point_interpolation(m, el, pts)
+    assert E.shape == (30, len(x))
+    assert np.abs(E @ f(x) - f(pts)).max() < 1e-10
+    assert exact == (element not in ("harmonic", "diamond", "aw11"))
+
+
+@pytest.mark.parametrize("element", ["p2", ("vr", 2)])
+def test_quadratic_probes_are_the_quadratic_function(element):
+    from polyfem.mesh.generate import generate
+
+    m = generate("irregular_triangles", 0, n=4, seed=2)
+    el = polyfem.get_element(element[0], order=element[1]) if isinstance(element, tuple) else element
+    x = polyfem.dof_positions(m, el)
+    pts = np.random.default_rng(4).random((25, 2))
+    f = lambda p: p[:, 0] ** 2 - 2 * p[:, 0] * p[:, 1] + 0.5 * p[:, 1] ** 2  # noqa: E731
+    assert np.abs(polyfem.probe(m, el, f(x), pts) - f(pts)).max() < 1e-12
+
+
+def test_probe_errors():
+    from polyfem.mesh.generate import quad_square, triangle_sphere
+
+    with pytest.raises(polyfem.ElementError, match=r"point \[1.5, 0.5\] is outside the mesh"):
+        polyfem.probe(quad_square(2), "vr", np.zeros(9), [[0.5, 0.5], [1.5, 0.5]])
+    with pytest.raises(polyfem.ElementError, match="has 2 coordinates, got 3"):
+        polyfem.probe(quad_square(2), "vr", np.zeros(9), [[0.5, 0.5, 0.0]])
+    with pytest.raises(polyfem.ElementError, match="not a surface"):
+        polyfem.probe(triangle_sphere(1), "p1", np.zeros(42), [[0.0, 0.0, 1.0]])

@@ -14,6 +14,7 @@ import yaml
 
 from polyfem import expressions as ex
 from polyfem.cases.schema import Case, parse_case
+from polyfem.assembly import point_interpolation
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize
@@ -148,6 +149,27 @@ def _quadratic_fields(problem, element, mesh, sol) -> dict | None:
     return {"points": points, "cell_type": cell_type, "cells": cells, "point_data": data}
 
 
+def _probes(case: Case, element, mesh, sol, label) -> dict:
+    """The case's probes on one level: name -> float (scalar field) or list (vector)."""
+    if not case.probes:
+        return {}
+    pts = [p.at for p in case.probes]
+    for i, x in enumerate(pts):
+        if len(x) != mesh.dim:
+            raise CaseError(f"probes[{i}].at: a point of this {mesh.dim}D mesh has {mesh.dim} coordinates, got {x}")
+    try:
+        E, exact = point_interpolation(mesh, element, np.asarray(pts, dtype=float))
+    except ElementError as exc:
+        bad = next((i for i, x in enumerate(pts) if str(list(map(float, x))) in str(exc)), None)
+        where = f"probes[{bad}] ({case.probes[bad].name})" if bad is not None else "probes"
+        raise CaseError(f"{where}: {exc}") from None
+    if not exact and label.endswith("_0"):
+        warnings.warn(f"probes: element {element.name!r} has no pointwise basis; the probes use the linear "
+                      "reconstruction on the fans about the cells' vertex means", stacklevel=3)
+    vals = E @ np.asarray(sol.u)
+    return {p.name: (vals[i].tolist() if vals.ndim == 2 else float(vals[i])) for i, p in enumerate(case.probes)}
+
+
 def run(case, outdir=None, progress=None) -> Result:
     """Run a case.
 
@@ -188,6 +210,7 @@ def run(case, outdir=None, progress=None) -> Result:
             lam, mu = problem.lame(mesh)
             given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
             result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu}
+        probes = _probes(c, element, mesh, sol, label)
         timings = {"mesh": t_mesh, **sol.timings}
         result.levels.append(LevelResult(
             label=label, mesh=mesh, n_dofs=sol.n_dofs, h=mesh.mean_edge_length, u=sol.u,
@@ -195,7 +218,8 @@ def run(case, outdir=None, progress=None) -> Result:
             solver=sol.solver, vertex_dofs=layout.vertex_dofs,
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
-            modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol)))
+            modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol),
+            probes=probes))
     if progress:
         progress(total, total, "done")
     out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())

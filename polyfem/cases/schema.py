@@ -9,6 +9,7 @@ from __future__ import annotations
 import typing
 from typing import Any, Literal, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
 from polyfem.errors import CaseError, MeshError
@@ -139,6 +140,21 @@ class MaterialSpec(_Model):
         return self
 
 
+class ProbeSpec(_Model):
+    """``probes[i]``: the FE solution at a point, reported per level."""
+
+    name: str
+    at: list[float]
+    field: Literal["solution", "displacement"] | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if not v.isidentifier():
+            raise ValueError(f"a probe's name is an identifier (letters, digits, _), got {v!r}")
+        return v
+
+
 class SolverSpec(_Model):
     method: Literal["auto", "cholmod", "amg", "superlu"] = "auto"
     tol: float = Field(1e-10, gt=0, lt=1)
@@ -175,6 +191,7 @@ class Case(_Model):
     solver: SolverSpec = SolverSpec()
     output: OutputSpec = OutputSpec()
     constants: dict[str, Expr] | None = None
+    probes: list[ProbeSpec] = []
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
 
@@ -189,6 +206,7 @@ class Case(_Model):
     def _consistent(self):
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
+            given += ["probes"] if self.probes else []
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:
@@ -199,6 +217,7 @@ class Case(_Model):
             return self
         if self.n_eigen is not None or self.mass is not None:
             raise ValueError("n_eigen and mass are for problem eigen")
+        self._check_probes()
         if self.problem == "elasticity":
             if self.material is None:
                 raise ValueError("problem elasticity needs material: {E: ..., nu: ...}")
@@ -221,11 +240,51 @@ class Case(_Model):
             raise ValueError("give exact (f is derived from it) or rhs, not both")
         return self
 
+    def _check_probes(self):
+        """Names unique, the field the problem's unknown, and (for generated meshes) the
+        point inside the domain; a file's mesh is checked when it is read."""
+        want = "displacement" if self.problem == "elasticity" else "solution"
+        fam = FAMILIES.get(self.mesh.generate) if self.mesh.generate else None
+        names = [p.name for p in self.probes]
+        for i, p in enumerate(self.probes):
+            key = f"probes[{i}]"
+            if names.index(p.name) != i:
+                raise ValueError(f"{key}.name: {p.name!r} is used twice")
+            if p.field is not None and p.field != want:
+                raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}, not {p.field!r}")
+            if fam is None or self.mesh.tetrahedralize is not None:
+                continue
+            if fam.kind == "surface":
+                raise ValueError(f"{key}: probes need a planar or volume mesh; {fam.name!r} is a surface")
+            dim = 2 if fam.kind == "planar" else 3
+            if len(p.at) != dim:
+                raise ValueError(f"{key}.at: a point of the {dim}D mesh {fam.name!r} has {dim} coordinates, "
+                                 f"got {p.at}")
+            if not _in_domain(np.asarray(p.at, dtype=float), fam, self.mesh.domain):
+                raise ValueError(f"{key}.at: {p.at} is outside the domain of the mesh")
+
     def element_name_params(self) -> tuple[str, dict]:
         if isinstance(self.element, str):
             return self.element, {}
         extra = dict(self.element.model_extra or {})
         return self.element.name, extra
+
+
+def _in_domain(x, fam, domain, tol=1e-9) -> bool:
+    """Whether x lies in a generated family's domain (unit square or cube, box, quad, ball)."""
+    if isinstance(domain, DomainSpec) and domain.box is not None:
+        lo, hi = np.asarray(domain.box, dtype=float)
+        t = tol * float(np.max(hi - lo))
+        return bool(np.all(x >= lo - t) and np.all(x <= hi + t))
+    if isinstance(domain, DomainSpec):  # a convex quad, corners counter-clockwise
+        q = np.asarray(domain.quad, dtype=float)
+        e = np.roll(q, -1, axis=0) - q
+        r = x - q
+        t = tol * float(np.ptp(q, axis=0).max()) ** 2
+        return bool(np.all(e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= -t))
+    if fam.domain == "unit_ball":
+        return float(np.linalg.norm(x)) <= 1 + tol
+    return bool(np.all(x >= -tol) and np.all(x <= 1 + tol))
 
 
 def _fields_at(model, loc) -> list[str] | None:

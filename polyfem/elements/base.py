@@ -20,6 +20,9 @@ hook                        returns
 ``local_facets(mesh)``      [FacetBatch] boundary quadrature for Neumann data (default: a
                             linear trace between vertex DoFs)
 ``dof_layout(mesh)``        :class:`DofLayout` (default: one DoF per vertex)
+``sample_simplices(mesh)``  :class:`SampleSimplices`: where the function is P1 / P2, for
+                            probes (default: the P2 plot simplices, else a linear
+                            reconstruction)
 ==========================  =============================================================
 
 Families that build global operators directly (the condensed polyhedral routes) derive
@@ -41,6 +44,7 @@ import scipy.sparse as sp
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.facets import linear_facet_batches
 from polyfem.elements.params import Param, checked_value, unknown_parameter_message
+from polyfem.elements.sampling import SampleSimplices, polygon_fans, polyhedron_fans
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
 from polyfem.sparse import elasticity_from_gradient
@@ -281,6 +285,26 @@ class Element:
         values at the points).
         """
         return None
+
+    def sample_simplices(self, mesh) -> SampleSimplices:
+        """Simplices on which the FE function is P1 or P2, for evaluation at points (probes).
+
+        Default: the P2 simplices of :meth:`plot_simplices` when there are any, else the
+        linear reconstruction on the fans about the vertex means (polygons) or about the
+        cell and face vertex means (polyhedra), flagged ``exact=False``: families with a
+        piecewise-linear refinement override it.
+
+        Returns
+        -------
+        :class:`~polyfem.elements.sampling.SampleSimplices`
+        """
+        plot = self.plot_simplices(mesh)
+        if plot is not None:
+            points, _, cells, interp = plot
+            return SampleSimplices(points, cells, 2, sp.csr_matrix(interp))
+        if mesh.kind == "volume":
+            return polyhedron_fans(mesh, self.layout(mesh))
+        return polygon_fans(mesh, self.layout(mesh))
 
     # -- cached accessors used by the assembler ------------------------------------------
     def _memo(self, mesh, what: str, build):

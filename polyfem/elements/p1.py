@@ -9,11 +9,23 @@ constant barycentric gradients; mass blocks are the exact |T|/12 (1 + δ_ij) in 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.base import Element, register
-from polyfem.elements.batches import BlockBatch, DiagonalBatch, GradientBatch, ValueBatch
+from polyfem.elements.batches import (
+    BlockBatch,
+    DiagonalBatch,
+    GradientBatch,
+    ValueBatch,
+)
 from polyfem.elements.quadrature import TET_DEGREE2_BARY, TRI_MIDPOINTS_BARY
-from polyfem.elements.simplex import mesh_tetrahedra, mesh_triangles, tet_gradients, triangle_gradients
+from polyfem.elements.sampling import SampleSimplices
+from polyfem.elements.simplex import (
+    mesh_tetrahedra,
+    mesh_triangles,
+    tet_gradients,
+    triangle_gradients,
+)
 
 
 class _Simplices:
@@ -66,6 +78,12 @@ class _P1(Element):
     def local_lumped_mass(self, mesh):
         s = self._s(mesh)
         return [DiagonalBatch(s.dofs, s.cells, np.repeat(s.size[:, None] / s.k, s.k, axis=1))]
+
+    def sample_simplices(self, mesh):
+        """The triangles or tetrahedra themselves (the DoFs are the vertices)."""
+        s = self._s(mesh)
+        n = mesh.n_vertices
+        return SampleSimplices(mesh.points, s.dofs, 1, sp.identity(n, format="csr"))
 
 
 @register

@@ -12,11 +12,13 @@ operators. Polyhedra: :mod:`polyfem.elements.vr_polyhedron`.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.base import Element, register
 from polyfem.elements.batches import BlockBatch, GradientBatch, ValueBatch
 from polyfem.elements.params import Param
 from polyfem.elements.polygon import chunks, corner_major, fan_cotan_halves, fan_gradients, prv
+from polyfem.elements.sampling import polygon_fans
 from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
 
 
@@ -102,3 +104,16 @@ class VirtualRefinementPolygon(Element):
 
     def local_stiffness(self, mesh):
         return [BlockBatch(block, rows, fan_cotan_stiffness(x, w)) for rows, block, x, w in self._groups(mesh)]
+
+    def sample_simplices(self, mesh):
+        """The fan about each virtual vertex, on which the function is P1 (exact samples)."""
+        nv, nf = mesh.n_vertices, mesh.n_faces
+        rows_, cols, vals = [], [], []
+        centres = np.zeros((nf, mesh.points.shape[1]))
+        for rows, block, x, w in self._groups(mesh):
+            rows_.append(np.repeat(rows, block.shape[1]))
+            cols.append(block.ravel())
+            vals.append(w.ravel())
+            centres[rows] = np.einsum("mk,mkd->md", w, x)
+        W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows_), np.concatenate(cols))), shape=(nf, nv))
+        return polygon_fans(mesh, self.layout(mesh), centres, W)

@@ -20,6 +20,7 @@ from polyfem.elements.forms import elasticity_form
 from polyfem.elements.params import Param
 from polyfem.elements.polyhedron import CHUNK, VolumePoints, cell_chunks, virtual_point_facet_batches, volume_virtual_points
 from polyfem.elements.quadrature import TET_DEGREE2_BARY
+from polyfem.elements.sampling import polyhedron_fans
 from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.virtual_vertex import virtual_vertex_param
 from polyfem.sparse import GradientOperator
@@ -333,6 +334,13 @@ class VirtualRefinementPolyhedron(AssembledElement):
 
     def global_stiffness(self, mesh):
         return self._operator(mesh, "stiffness")
+
+    def sample_simplices(self, mesh):
+        """The refined tetrahedra (cell point, face point, edge), on which the function is
+        P1 with the prolongation's face and cell values (exact samples)."""
+        vp = volume_virtual_points(mesh, self.method)
+        nv = mesh.n_vertices
+        return polyhedron_fans(mesh, self.layout(mesh), vp.face_points, vp.cell_points, vp.P[nv:])
 
     def global_mass(self, mesh, lumped=False):
         # lumped: the row-lumped Galerkin mass, without the consistent one

@@ -52,3 +52,34 @@ def test_plane_strain_tip():
     assert r.material["law"] == "plane strain"
     assert r.levels[-1].errors["l2"] < 1e-3 * np.abs(r.levels[-1].u).max()
     assert _tip(r.levels[-1]) == pytest.approx(TIP_STRAIN, rel=5e-4)
+
+
+def test_tip_probe_on_voronoi_cells(tmp_path):
+    import json
+
+    from polyfem.report import write_outputs
+
+    c = _case(mesh={"generate": "voronoi", "levels": 2}, probes=[{"name": "tip", "at": [48, 0]}],
+              output={"dir": str(tmp_path), "png": False, "plot": False, "vtu": False})
+    r = polyfem.run(c)
+    tip = r.levels[-1].probes["tip"]
+    assert isinstance(tip, list) and tip[1] == pytest.approx(TIP_STRESS, rel=2e-4)
+    assert "tip_y" in r.table().splitlines()[0]
+    write_outputs(r, tmp_path)
+    data = json.loads(next(tmp_path.glob("*.json")).read_text())
+    assert data["levels"][-1]["probes"]["tip"][1] == pytest.approx(tip[1]) and data["material"]["law"] == "plane stress"
+
+
+@pytest.mark.parametrize("probes, match", [
+    ([{"name": "tip", "at": [49, 0]}], r"probes\[0\].at: \[49.0, 0.0\] is outside the domain"),
+    ([{"name": "tip", "at": [48, 0, 0]}], r"probes\[0\].at: a point of the 2D mesh"),
+    ([{"name": "tip", "at": [48, 0], "field": "solution"}], r"probes\[0\].field: problem elasticity has the field"),
+    ([{"name": "a", "at": [1, 0]}, {"name": "a", "at": [2, 0]}], r"probes\[1\].name: 'a' is used twice"),
+    ([{"name": "2x", "at": [1, 0]}], "identifier"),
+])
+def test_bad_probes_are_named(probes, match):
+    from polyfem import CaseError
+    from polyfem.cases import parse_case
+
+    with pytest.raises(CaseError, match=match):
+        parse_case(_case(probes=probes))
