@@ -180,11 +180,22 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     info = SolveInfo(name, time.perf_counter() - t, extra.get("iterations"))
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the system is singular")
-    bn = np.linalg.norm(b)
-    res = np.linalg.norm(A @ x - b)
+    r = A @ x - b
+    bn, res = np.linalg.norm(b), np.linalg.norm(r)
     info.residual = float(res / bn) if bn > 0 else float(res)
-    limit = max(1e3 * tol, 1e-6) if name == "amg" else 1e-6
-    if bn > 0 and res > limit * bn:
-        raise SolverError(f"solver {name!r} left a relative residual of {res / bn:.2e}: the system is singular or "
-                          "badly conditioned")
+    if name == "amg":  # CG's tolerance is on the relative residual
+        if bn > 0 and res > max(1e3 * tol, 1e-6) * bn:
+            raise SolverError(f"solver {name!r} left a relative residual of {res / bn:.2e}: the system is singular "
+                              "or badly conditioned")
+        return x, info
+    # a direct solve is judged by its normwise backward error |r| / (|A| |x| + |b|) (Higham,
+    # Accuracy and Stability of Numerical Algorithms, §7.1): on stiff systems (nearly
+    # incompressible elasticity, quadratic elements on short edges) the relative residual
+    # of an exact-to-round-off solution is eps·|A||x|/|b|, far above eps
+    scale = abs(A).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max()
+    eta = np.abs(r).max() / scale if scale > 0 else 0.0
+    info.extra["backward_error"] = float(eta)
+    if eta > 1e-10:
+        raise SolverError(f"solver {name!r} left a backward error of {eta:.2e} (relative residual {info.residual:.2e}): "
+                          "the system is singular or badly conditioned")
     return x, info

@@ -6,7 +6,7 @@ import json
 import warnings
 from pathlib import Path
 
-from polyfem.report.plots import convergence_plot
+from polyfem.report.plots import convergence_plot, probe_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import write_level_vtu, write_quadratic_vtu
 
@@ -36,6 +36,10 @@ def write_outputs(result, outdir: Path) -> list[str]:
     if spec.plot and len(result.levels) > 1 and result.levels[0].errors:
         p = outdir / f"{result.name}_convergence.png"
         convergence_plot(result, p)
+        files.append(str(p))
+    if spec.plot and len(result.levels) > 1 and result.levels[0].probes:
+        p = outdir / f"{result.name}_probes.png"
+        probe_plot(result, p)
         files.append(str(p))
     if spec.json_:
         p = outdir / "results.json"

@@ -36,3 +36,31 @@ def convergence_plot(result, path, title: str | None = None):
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def probe_plot(result, path, title: str | None = None):
+    """Probe values against h (log h axis, finest on the right), one line per probe and
+    component: how a point value such as a tip deflection converges under refinement."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    hs = [lv.h for lv in result.levels]
+    fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
+    for name, v0 in result.levels[0].probes.items():
+        comps = range(len(v0)) if isinstance(v0, list) else [None]
+        for c in comps:
+            vals = [lv.probes[name] if c is None else lv.probes[name][c] for lv in result.levels]
+            if c is not None and max(abs(v) for v in vals) < 1e-12 * max(abs(x) for lv in result.levels for x in lv.probes[name]):
+                continue  # a component that stays zero
+            ax.semilogx(hs, vals, "o-", label=name if c is None else f"{name}_{'xyz'[c]}")
+    ax.set_xlabel("h (mean edge length)")
+    ax.set_ylabel("probe value")
+    ax.invert_xaxis()
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(title or f"{result.name}: probes")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -27,7 +27,14 @@ def test_every_case_runs_and_converges(path, tmp_path):
     r = polyfem.run(path, outdir=tmp_path)
     assert len(r.levels) >= 3
     key = "eig_rmse" if r.case.problem == "eigen" else "rmse"
-    if path.stem == "torus_tets":
+    if r.case.problem != "eigen" and r.case.exact is None:
+        # benchmarks without an exact solution (Cook's membrane): the probes converge
+        assert r.case.probes, "a case without an exact solution reports probes"
+        for name in r.levels[0].probes:
+            v = [np.ravel(lv.probes[name])[-1] for lv in r.levels]
+            steps = np.abs(np.diff(v))
+            assert np.all(steps[1:] < steps[:-1]), (name, v)
+    elif path.stem == "torus_tets":
         # fTetWild meshes differ from run to run (also with one thread): the rates over the
         # whole study, not per step. Measured: nodal RMSE 1.57-2.11 and H1 0.98-1.10 over 7
         # runs, L2 1.69-2.32 over 3 of them (P1: 2, 2, 1); an O(h) method fails all three bounds
@@ -41,7 +48,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
     if "h1" in r.levels[-1].errors:
         if path.stem != "torus_tets":
             assert r.rates("h1")[-1] == pytest.approx(float(degree), abs=0.2), r.table()
-    elif r.case.problem != "eigen":
+    elif r.case.problem != "eigen" and r.case.exact is not None:
         # no H1 error: aw11 has no basis gradients
         assert r.case.element_name_params()[0] == "aw11"
     data = json.loads((tmp_path / "results.json").read_text())
@@ -51,9 +58,11 @@ def test_every_case_runs_and_converges(path, tmp_path):
     assert len(vtus) == len(r.levels)
     assert len(list(tmp_path.glob("*_quadratic.vtu"))) == (len(r.levels) if degree == 2 else 0)
     m = meshio.read(vtus[-1])
-    assert ("mode_1" if key == "eig_rmse" else "error") in m.point_data
+    field = "error" if r.case.exact is not None else "displacement" if r.case.problem == "elasticity" else "solution"
+    assert ("mode_1" if key == "eig_rmse" else field) in m.point_data
     assert any(p.name.endswith("_solution.png") for p in tmp_path.iterdir())
-    assert any(p.name.endswith("_convergence.png") for p in tmp_path.iterdir())
+    plot = "_convergence.png" if r.levels[0].errors else "_probes.png"
+    assert any(p.name.endswith(plot) for p in tmp_path.iterdir())
 
 
 def test_yaml_text_and_dict_inputs_agree():

@@ -178,6 +178,38 @@ def _voronoi_regions(seeds, extent=(1.0, 1.0)):
     return verts, Ragged(vals[keep], off)
 
 
+def _collapse_short_edges(verts, loops: Ragged, extent, min_edge: float):
+    """Merge the end points of edges shorter than ``min_edge`` times the mean edge length:
+    to their mean, or to the side (corner) of the rectangle [0, extent] that one of them
+    lies on; the polygons drop the repeated corner."""
+    if min_edge <= 0:
+        return verts, loops
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = loops.values, loops.values[loops.next_index]
+    length = np.linalg.norm(verts[a] - verts[b], axis=1)
+    short = length < min_edge * length.mean()
+    if not short.any():
+        return verts, loops
+    n = len(verts)
+    _, label = connected_components(coo_matrix((np.ones(int(short.sum())), (a[short], b[short])), shape=(n, n)),
+                                    directed=False)
+    count = np.bincount(label, minlength=n)
+    new = np.stack([np.bincount(label, verts[:, k], minlength=n) for k in range(2)], 1) / np.maximum(count, 1)[:, None]
+    for k in range(2):  # a merged vertex stays on the side one of its points was on
+        for side in (0.0, float(extent[k])):
+            on = np.abs(verts[:, k] - side) <= 1e-12 * float(extent[k])
+            new[label[on], k] = side
+    vals = label[loops.values]
+    keep = vals != vals[loops.next_index]
+    counts = np.bincount(loops.row_of[keep], minlength=len(loops))
+    if counts.min() < 3:
+        raise MeshError("voronoi_square: collapsing short edges left a cell with fewer than 3 corners; "
+                        "lower min_edge")
+    return new, Ragged(vals[keep], np.concatenate([[0], np.cumsum(counts)]))
+
+
 def _polygon_centroids(verts, loops: Ragged):
     a = verts[loops.values]
     b = verts[loops.values[loops.next_index]]
@@ -188,10 +220,12 @@ def _polygon_centroids(verts, loops: Ragged):
     return np.stack([cx, cy], 1)
 
 
-def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20, extent=(1.0, 1.0)) -> Mesh:
+def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20, extent=(1.0, 1.0), min_edge: float = 0.02) -> Mesh:
     """Voronoi polygons of ``cells`` random seeds in the unit square (or the rectangle
     [0, extent]), clipped to it, after ``lloyd`` Lloyd relaxation steps (seeds moved to
-    their cells' centroids)."""
+    their cells' centroids); edges shorter than ``min_edge`` times the mean edge length
+    are collapsed (nearly co-circular seeds leave edges of 1e-4 h, whose quadratic edge
+    DoFs make the stiffness matrix nearly singular)."""
     if cells < 2:
         raise MeshError(f"voronoi_square needs at least 2 cells, got {cells}")
     ext = np.asarray(extent, dtype=float)
@@ -201,6 +235,7 @@ def voronoi_square(cells: int, seed: int = 0, lloyd: int = 20, extent=(1.0, 1.0)
         verts, loops = _voronoi_regions(seeds, ext)
         seeds = np.clip(_polygon_centroids(verts, loops), 1e-6 * ext, ext * (1 - 1e-6))
     verts, loops = _voronoi_regions(seeds, ext)
+    verts, loops = _collapse_short_edges(verts, loops, ext, min_edge)
     used = unique(loops.values)
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))

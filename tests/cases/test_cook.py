@@ -1,0 +1,51 @@
+"""Cook's membrane (cases/cook_membrane*.yaml): the plane-stress reference values and the
+locking contrast of linear and quadratic elements at ν = 0.4999."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+import polyfem
+
+CASES = Path(__file__).resolve().parents[2] / "cases"
+MID_STRESS = 23.96  # uy(48, 52), plane stress, E = 1, ν = 1/3, F = 1
+CORNER_STRAIN = 7.77  # uy(48, 60), plane strain, E = 250, ν = 0.4999, F = 100
+
+
+def _run(case, family, element, n, **mesh):
+    c = yaml.safe_load((CASES / f"{case}.yaml").read_text())
+    c.pop("output")
+    c["mesh"] = {**c["mesh"], "generate": family, "n": n, "levels": 1, "seed": 1, **mesh}
+    c["element"] = element
+    return polyfem.run(c).levels[0].probes
+
+
+VR2 = {"name": "vr", "order": 2}
+
+
+@pytest.mark.parametrize("family, element, rel", [("triangles", "p2", 1e-3), ("quads", VR2, 2e-3),
+                                                   ("voronoi", VR2, 2e-3)])
+def test_plane_stress_mid_edge(family, element, rel):
+    assert _run("cook_membrane", family, element, 16)["mid"][1] == pytest.approx(MID_STRESS, rel=rel)
+
+
+@pytest.mark.parametrize("family, element, mesh, lo, hi", [
+    ("triangles", "p2", {}, 0.99, 1.0), ("quads", VR2, {}, 0.985, 1.0),
+    ("triangles", "p1", {"pattern": "diagonal"}, 0.25, 0.35), ("quads", "vr", {}, 0.3, 0.4),
+])
+def test_nearly_incompressible_locking_contrast(family, element, mesh, lo, hi):
+    # 32 x 32 cells: quadratic elements within 1.5 % of the converged corner value, linear
+    # ones locked (the union-jack pattern hides part of P1's locking: the diagonal one)
+    ratio = _run("cook_membrane_incompressible", family, element, 32, **mesh)["corner"][1] / CORNER_STRAIN
+    assert lo < ratio < hi
+
+
+@pytest.mark.parametrize("family, element, mesh, lo, hi", [
+    ("triangles", "p2", {}, 0.98, 1.01), ("quads", VR2, {}, 0.98, 1.01), ("voronoi", VR2, {}, 0.98, 1.01),
+    ("triangles", "p1", {"pattern": "diagonal"}, 0.0, 0.5), ("quads", "vr", {}, 0.0, 0.5), ("voronoi", "vr", {}, 0.0, 0.5),
+])
+def test_nearly_incompressible_at_64(family, element, mesh, lo, hi):
+    # the issue's target: quadratic within 2 % of 7.77 at n = 64, linear below 50 %
+    ratio = _run("cook_membrane_incompressible", family, element, 64, **mesh)["corner"][1] / CORNER_STRAIN
+    assert lo < ratio < hi
