@@ -27,6 +27,7 @@ from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
 AMG_THRESHOLD = 2_000_000
+AMD_ONLY = 20_000
 
 
 @dataclass
@@ -43,8 +44,13 @@ def _cholmod(A, b, tol, **kw):
         from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
     except ImportError:
         raise SolverError("solver 'cholmod' needs scikit-sparse (pip install 'polyfem[cholmod]', with Debian's libsuitesparse-dev)") from None
+    # CHOLMOD's default analysis orders by AMD and, when the fill is large (3D), also by
+    # METIS and keeps the better one. Below AMD_ONLY unknowns METIS's ordering takes longer
+    # than the fill it saves (a 13 000-unknown 3D quadratic system: 0.39 s of ordering for a
+    # factorization of 0.33 s instead of 0.50 s; docs/performance.md)
+    ordering = "amd" if A.shape[0] < AMD_ONLY else "default"
     try:
-        f = cholesky(A.tocsc())
+        f = cholesky(A.tocsc(), ordering_method=ordering)
     except CholmodNotPositiveDefiniteError:
         raise SolverError("the system matrix is not positive definite (singular: are all components constrained?)") from None
     return f(b), {}
