@@ -15,7 +15,7 @@ from polyfem.results import LevelResult, Result
 __version__ = "0.1.0"
 
 
-def run(case, outdir=None, progress=None) -> Result:
+def run(case, outdir=None, progress=None, overrides=None) -> Result:
     """Run a case and write its files.
 
     Parameters
@@ -25,19 +25,23 @@ def run(case, outdir=None, progress=None) -> Result:
         Where to write results.json, one .vtu per level and PNGs; defaults to the case's
         ``output.dir`` (relative to the case file); without either, nothing is written.
     progress : callable(done, total, label), optional
+    overrides : {dotted key: value}, optional
+        Case keys to replace before validation, e.g. ``{"material.nu": 0.49}``.
 
     Returns
     -------
-    :class:`Result` (``result.files``: the written paths)
+    :class:`Result` (``result.files``: the written paths), or for a case with ``sweep:`` a
+    :class:`~polyfem.results.SweepResult` (the combined table in sweep.csv / sweep.md)
     """
     # deferred: every ``import polyfem.<module>`` runs this file first, and most of them need
     # neither the case machinery (pydantic, yaml, sympy) nor the report writers
     from polyfem.cases.runner import run as run_case
-    from polyfem.report import write_outputs
+    from polyfem.report import write_outputs, write_sweep_outputs
+    from polyfem.results import SweepResult
 
-    result = run_case(case, outdir=outdir, progress=progress)
+    result = run_case(case, outdir=outdir, progress=progress, overrides=overrides)
     if result.outdir is not None:
-        write_outputs(result, result.outdir)
+        (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
     return result
 
 

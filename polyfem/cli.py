@@ -8,16 +8,33 @@ import sys
 import warnings
 from pathlib import Path
 
+import yaml
 from tqdm import tqdm
 
 from polyfem import run
 from polyfem.cases.runner import build_element, build_problem, load_case, mesh_levels
-from polyfem.errors import PolyfemError
+from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
+from polyfem.results import SweepResult, value_label
+
+
+def _overrides(args) -> dict:
+    """``--set key=value`` options: the value is read as YAML (numbers, lists, mappings)."""
+    out = {}
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise CaseError(f"--set {item!r}: expected KEY=VALUE, e.g. --set material.nu=0.49")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise CaseError(f"--set {item!r}: the value is not valid YAML") from None
+    return out
 
 
 def _cmd_run(args) -> int:
-    case, base, source = load_case(args.case)
+    overrides = _overrides(args)
+    case, base, source = load_case(args.case, overrides)
     out = args.output
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
@@ -33,9 +50,18 @@ def _cmd_run(args) -> int:
         bar.set_description(f"solving {label}" if done < total else "writing output")
         bar.refresh()
 
-    result = run(args.case, outdir=out, progress=progress)
+    result = run(args.case, outdir=out, progress=progress, overrides=overrides)
     if bar is not None:
         bar.close()
+    if isinstance(result, SweepResult):
+        n, bad = len(result.runs), result.failed
+        print(f"{result.name}: sweep over {', '.join(result.keys)}, {n} combination(s), {n - len(bad)} solved")
+        print(result.table())
+        for r in bad:
+            combo = ", ".join(f"{k}={value_label(v)}" for k, v in r.values.items())
+            print(f"polyfem: error: sweep combination {combo}: {r.error}", file=sys.stderr)
+        print(f"\nwrote {len(result.files)} files to {out}")
+        return 1 if bad else 0
     print(result.summary())
     print(result.table())
     last = result.levels[-1] if result.levels else None
@@ -52,7 +78,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    case, base, _ = load_case(args.case)
+    case, base, _ = load_case(args.case, _overrides(args))
     build_problem(case)
     build_element(case)
     levels = mesh_levels(case, base)
@@ -86,9 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("case")
     r.add_argument("-o", "--output", type=Path, help="output folder (default: the case's output.dir)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
     r.set_defaults(func=_cmd_run)
     v = sub.add_parser("validate", help="check a YAML case without solving")
     v.add_argument("case")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help="as for run")
     v.set_defaults(func=_cmd_validate)
     i = sub.add_parser("info", help="counts, face degrees, boundary and quality of a mesh file")
     i.add_argument("mesh")

@@ -148,3 +148,105 @@ def convergence_table(result, markdown: bool = False) -> str:
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
     fmt = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
     return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
+
+
+@dataclass
+class SweepRun:
+    """One combination of a sweep: the swept ``values`` and its :class:`Result`, or the
+    ``error`` that stopped it."""
+
+    values: dict
+    result: Result | None
+    error: str | None = None
+
+
+@dataclass
+class SweepResult:
+    """All combinations of a sweep; :meth:`rows` is the combined table (one row per
+    combination and level)."""
+
+    name: str
+    keys: list[str]
+    runs: list[SweepRun] = field(default_factory=list)
+    outdir: Path | None = None
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[SweepRun]:
+        return [r for r in self.runs if r.error is not None]
+
+    def rows(self) -> list[dict]:
+        """{swept key: value label, "level", "n_dofs", "h", error keys, probe columns
+        (vector probes as name_x, ...; ``name_ratio`` against a probe's reference),
+        "error" (the message of a failed combination)}."""
+        out = []
+        errs = [k for k in ERROR_KEYS if any(k in lv.errors for r in self.runs if r.result for lv in r.result.levels)]
+        for run in self.runs:
+            head = {k: value_label(v) for k, v in run.values.items()}
+            if run.result is None:
+                out.append({**head, "error": run.error})
+                continue
+            refs = {p.name: p.reference for p in getattr(run.result.case, "probes", []) if p.reference is not None}
+            for lv in run.result.levels:
+                row = {**head, "level": lv.label, "n_dofs": lv.n_dofs, "h": lv.h}
+                row.update({k: lv.errors.get(k) for k in errs})
+                for name, v in lv.probes.items():
+                    if isinstance(v, list):
+                        row.update({f"{name}_{'xyz'[i]}": x for i, x in enumerate(v)})
+                    else:
+                        row[name] = v
+                    if name in refs:
+                        row[f"{name}_ratio"] = probe_ratio(v, refs[name])
+                out.append(row)
+        return out
+
+    def columns(self) -> list[str]:
+        cols = []
+        for row in self.rows():
+            cols += [c for c in row if c not in cols]
+        if "error" in cols:  # the failure message last
+            cols = [c for c in cols if c != "error"] + ["error"]
+        return cols
+
+    def table(self, markdown: bool = False) -> str:
+        """The combined table: plain text, or Markdown."""
+        cols, rows = self.columns(), self.rows()
+        cells = [[_fmt_cell(r.get(c)) for c in cols] for r in rows]
+        if markdown:
+            lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+            return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in cells])
+        widths = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(cols)]
+        fmt = lambda cs: "  ".join(x.rjust(w) for x, w in zip(cs, widths))  # noqa: E731
+        return "\n".join([fmt(cols), fmt(["-" * w for w in widths])] + [fmt(r) for r in cells])
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "sweep": self.keys,
+                "runs": [{"values": r.values, "error": r.error,
+                          **({"result": r.result.to_dict()} if r.result else {})} for r in self.runs],
+                "files": list(self.files)}
+
+
+def probe_ratio(value, reference) -> float:
+    """value / reference for a scalar probe; for a vector probe, the ratio of the component
+    where the reference is largest in magnitude."""
+    if isinstance(reference, list):
+        i = max(range(len(reference)), key=lambda j: abs(reference[j]))
+        return float(value[i]) / float(reference[i])
+    v = value[-1] if isinstance(value, list) else value
+    return float(v) / float(reference)
+
+
+def value_label(value) -> str:
+    """A short text for a swept value (``{name: vr, order: 2}`` -> ``vr(order=2)``)."""
+    if isinstance(value, dict) and "name" in value:
+        extra = ",".join(f"{k}={v}" for k, v in value.items() if k != "name")
+        return f"{value['name']}({extra})" if extra else str(value["name"])
+    return str(value)
+
+
+def _fmt_cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.6g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.4e}"
+    return str(v)

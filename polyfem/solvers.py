@@ -9,7 +9,8 @@
 - ``superlu``: scipy's sparse LU, always available.
 
 ``auto`` picks AMG-CG for 3D systems above ``AMG_THRESHOLD_3D`` unknowns (and any system
-above ``AMG_THRESHOLD``), else CHOLMOD when installed, else SuperLU. New backends register
+above ``AMG_THRESHOLD``), else CHOLMOD when installed, else SuperLU (AMG-CG instead for 3D
+systems above ``SUPERLU_MAX_3D`` unknowns). New backends register
 with :func:`register_solver`.
 """
 
@@ -28,6 +29,7 @@ from polyfem.suggest import hint
 AMG_THRESHOLD_3D = 30_000
 AMG_THRESHOLD = 2_000_000
 AMD_ONLY = 20_000
+SUPERLU_MAX_3D = 3_000
 
 
 @dataclass
@@ -145,9 +147,9 @@ def cholmod_available() -> bool:
 
 def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
     """The solver ``auto`` picks: AMG-CG for large systems (3D above AMG_THRESHOLD_3D
-    unknowns, else above AMG_THRESHOLD), CHOLMOD if installed, else SuperLU. Quadratic
-    elements (``degree`` 2) stay with the direct solver ten times longer: classical AMG
-    converges poorly on their operators."""
+    unknowns, else above AMG_THRESHOLD), CHOLMOD if installed, else SuperLU, but AMG-CG for
+    3D systems above SUPERLU_MAX_3D unknowns. Quadratic elements (``degree`` 2) stay with
+    the direct solver ten times longer."""
     if method != "auto":
         if method not in SOLVERS:
             raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
@@ -156,7 +158,10 @@ def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
     scale = 1 if degree <= 1 else 10
     if (dim == 3 and n > scale * AMG_THRESHOLD_3D) or n > scale * AMG_THRESHOLD:
         return "amg"
-    return "cholmod" if cholmod_available() else "superlu"
+    if cholmod_available():
+        return "cholmod"
+    # SuperLU's fill on 3D systems grows fast (3D elasticity with 13 000 unknowns: 9.6 s)
+    return "amg" if dim == 3 and n > SUPERLU_MAX_3D else "superlu"
 
 
 def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-10, dim: int = 2, near_null=None,

@@ -23,8 +23,16 @@ def test_methods_agree(method):
 
 def test_auto_prefers_amg_for_large_3d():
     assert choose(10**6, 3) == "amg"
-    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "superlu")
+    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "amg")
     assert choose(1000, 2) in ("cholmod", "superlu")
+
+
+def test_auto_never_gives_large_3d_systems_to_superlu(monkeypatch):
+    import polyfem.solvers as S
+
+    monkeypatch.setattr(S, "cholmod_available", lambda: False)
+    assert choose(13_000, 3) == "amg" and choose(13_000, 3, degree=2) == "amg"
+    assert choose(2_000, 3) == "superlu" and choose(13_000, 2) == "superlu"
 
 
 def test_unknown_method():

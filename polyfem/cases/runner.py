@@ -14,6 +14,7 @@ import yaml
 
 from polyfem import expressions as ex
 from polyfem.cases.schema import Case, parse_case
+from polyfem.cases.sweep import children, set_key
 from polyfem.assembly import point_interpolation
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
@@ -21,14 +22,30 @@ from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
-from polyfem.results import LevelResult, Result
+from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
 
-def load_case(case) -> tuple[Case, Path, str | None]:
-    """A validated case and the folder its relative paths start from."""
+def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | None]:
+    """A validated case and the folder its relative paths start from; ``overrides``
+    ({dotted key: value}, as ``--set material.nu=0.49``) are applied before validation."""
+    data, base, source = _case_data(case)
+    if isinstance(data, Case):
+        if not overrides:
+            return data, base, source
+        data = data.raw
+    if not isinstance(data, dict):
+        where = f"{source}: " if source else ""
+        raise CaseError(f"{where}a case must be a mapping of keys (problem:, mesh:, element:, ...), got {type(data).__name__}")
+    for key, value in (overrides or {}).items():
+        data = set_key(data, key, value)
+    return parse_case(data, source=source), base, source
+
+
+def _case_data(case):
+    """(mapping or Case, base folder, source path) of a path, YAML text, dict or Case."""
     if isinstance(case, Case):
         return case, Path.cwd(), None
     if isinstance(case, dict):
-        return parse_case(case), Path.cwd(), None
+        return case, Path.cwd(), None
     if isinstance(case, Path) or (isinstance(case, str) and "\n" not in case and not case.lstrip().startswith("{")
                                   and (case.endswith((".yaml", ".yml")) or Path(case).is_file())):
         path = Path(case)
@@ -38,13 +55,13 @@ def load_case(case) -> tuple[Case, Path, str | None]:
             data = yaml.safe_load(path.read_text())
         except yaml.YAMLError as exc:
             raise CaseError(f"{path}: not valid YAML ({_yaml_where(exc)})") from None
-        return parse_case(data, source=str(path)), path.resolve().parent, str(path)
+        return data, path.resolve().parent, str(path)
     if isinstance(case, str):
         try:
             data = yaml.safe_load(case)
         except yaml.YAMLError as exc:
             raise CaseError(f"case text is not valid YAML ({_yaml_where(exc)})") from None
-        return parse_case(data), Path.cwd(), None
+        return data, Path.cwd(), None
     raise CaseError(f"a case is a path, YAML text or a dict, got {type(case).__name__}")
 
 
@@ -170,8 +187,8 @@ def _probes(case: Case, element, mesh, sol, label) -> dict:
     return {p.name: (vals[i].tolist() if vals.ndim == 2 else float(vals[i])) for i, p in enumerate(case.probes)}
 
 
-def run(case, outdir=None, progress=None) -> Result:
-    """Run a case.
+def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Result | SweepResult:
+    """Run a case (or, with ``sweep:``, every combination of the swept values).
 
     Parameters
     ----------
@@ -179,15 +196,47 @@ def run(case, outdir=None, progress=None) -> Result:
     outdir : str or Path, optional
         Where the files of the result belong (see Returns).
     progress : callable(done, total, label), optional
+    overrides : {dotted key: value}, optional
+        Case keys to replace, e.g. ``{"material.nu": 0.49}``.
 
     Returns
     -------
-    Result with ``levels`` (mesh, n_dofs, h, u, dof_positions, errors, timings) and
+    Result with ``levels`` (mesh, n_dofs, h, u, dof_positions, errors, timings, probes) and
     ``outdir``: where its files belong (``outdir``, else the case's ``output.dir``
-    relative to the case file, else None). Nothing is written here.
+    relative to the case file, else None); for a sweep a :class:`SweepResult` (one
+    Result per combination, the combined table). Nothing is written here.
     """
-    c, base, source = load_case(case)
+    c, base, source = load_case(case, overrides)
     name = c.name or (Path(source).stem if source else "case")
+    out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())
+    if c.sweep:
+        result = run_sweep(c, base, name, progress)
+    else:
+        result = run_in(c, base, name, progress)
+    result.outdir = None if out is None else Path(out)
+    return result
+
+
+def run_sweep(c: Case, base: Path, name: str, progress=None) -> SweepResult:
+    """Every combination of the case's ``sweep:``; a failing one is kept with its message."""
+    data = c.raw
+    runs = []
+    kids = children(data)
+    for i, (values, child) in enumerate(kids):
+        if progress:
+            progress(i, len(kids), ", ".join(f"{k}={value_label(v)}" for k, v in values.items()))
+        try:
+            runs.append(SweepRun(values, run_in(parse_case(child), base, name)))
+        except PolyfemError as exc:
+            runs.append(SweepRun(values, None, str(exc)))
+    if progress:
+        progress(len(kids), len(kids), "done")
+    return SweepResult(name=name, keys=list(c.sweep), runs=runs)
+
+
+def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
+    """Run one validated case whose relative paths start at ``base``."""
+
     problem = build_problem(c)
     element = build_element(c)
     levels = mesh_levels(c, base)
@@ -222,6 +271,4 @@ def run(case, outdir=None, progress=None) -> Result:
             probes=probes))
     if progress:
         progress(total, total, "done")
-    out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())
-    result.outdir = None if out is None else Path(out)
     return result

@@ -6,14 +6,19 @@ Every model forbids unknown keys; a misspelt key is reported with the closest va
 
 from __future__ import annotations
 
+import copy
 import typing
 from typing import Any, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, create_model, field_validator,
+                      model_validator)
 
-from polyfem.errors import CaseError, MeshError
+from polyfem.cases.sweep import children
+from polyfem import expressions as ex
+from polyfem.errors import CaseError, ExpressionError, MeshError
 from polyfem.mesh.generate.families import FAMILIES, OPTIONS
+from polyfem.results import value_label
 from polyfem.suggest import closest, hint
 
 Expr = Union[str, float, int]
@@ -123,10 +128,13 @@ class BoundarySpec(_Model):
 
 
 class MaterialSpec(_Model):
-    E: float | None = Field(None, gt=0)
-    nu: float | None = Field(None, gt=-1, le=0.5)
-    lmbda: float | None = Field(None, alias="lambda")
-    mu: float | None = Field(None, gt=0)
+    """``material:`` numbers, or expressions of the case's ``constants`` (resolved by the
+    case, so that a sweep over a constant moves the material and the exact solution together)."""
+
+    E: float | str | None = None
+    nu: float | str | None = None
+    lmbda: float | str | None = Field(None, alias="lambda")
+    mu: float | str | None = None
     plane: Literal["strain", "stress"] | None = None
 
     @model_validator(mode="after")
@@ -135,9 +143,31 @@ class MaterialSpec(_Model):
         lm = self.lmbda is not None or self.mu is not None
         if en == lm or (en and (self.E is None or self.nu is None)) or (lm and (self.lmbda is None or self.mu is None)):
             raise ValueError("give either E and nu, or lambda and mu")
-        if self.nu == 0.5 and self.plane != "stress":
-            raise ValueError("nu = 0.5 (incompressible) needs plane: stress or a mixed formulation")
+        if not any(isinstance(v, str) for v in (self.E, self.nu, self.lmbda, self.mu)):
+            self.check_values()
         return self
+
+    def check_values(self):
+        if self.E is not None and not self.E > 0:
+            raise ValueError(f"material.E: Young's modulus must be positive, got {self.E}")
+        if self.mu is not None and not self.mu > 0:
+            raise ValueError(f"material.mu: the shear modulus must be positive, got {self.mu}")
+        if self.nu is not None and not -1 < self.nu <= 0.5:
+            raise ValueError(f"material.nu: Poisson's ratio must lie in (-1, 0.5], got {self.nu}")
+        if self.nu == 0.5 and self.plane != "stress":
+            raise ValueError("material: nu = 0.5 (incompressible) needs plane: stress or a mixed formulation")
+
+    def resolve(self, constants: dict) -> None:
+        """Replace expression values by their numbers (``constants``: resolved constants)."""
+        for key in ("E", "nu", "lmbda", "mu"):
+            v = getattr(self, key)
+            if isinstance(v, str):
+                name = "lambda" if key == "lmbda" else key
+                e = ex.parse(v, f"material.{name}", constants=constants)
+                if e.free_symbols or not e.is_number:
+                    raise ExpressionError(f"material.{name}: {v!r} must be a number (an expression of constants)")
+                setattr(self, key, float(e))
+        self.check_values()
 
 
 class ProbeSpec(_Model):
@@ -146,6 +176,23 @@ class ProbeSpec(_Model):
     name: str
     at: list[float]
     field: Literal["solution", "displacement"] | None = None
+    #: a reference value (a number or an expression of the constants, or one per
+    #: component): tables add ``name_ratio``
+    reference: float | str | list[float | str] | None = None
+
+    def resolve(self, constants: dict, key: str) -> None:
+        def num(v, k):
+            if not isinstance(v, str):
+                return float(v)
+            e = ex.parse(v, k, constants=constants)
+            if e.free_symbols or not e.is_number:
+                raise ExpressionError(f"{k}: {v!r} must be a number (an expression of constants)")
+            return float(e)
+
+        if isinstance(self.reference, list):
+            self.reference = [num(v, f"{key}.reference[{i}]") for i, v in enumerate(self.reference)]
+        elif self.reference is not None:
+            self.reference = num(self.reference, f"{key}.reference")
 
     @field_validator("name")
     @classmethod
@@ -174,7 +221,18 @@ class ElementCaseSpec(_Model):
 
 
 class Case(_Model):
-    """A case file: one problem, a mesh (or a convergence study over meshes), an element."""
+    """A case file: one problem, a mesh (or a convergence study over meshes), an element.
+
+    ``raw`` is the mapping it was validated from (expressions of constants unresolved): a
+    sweep or an override starts again from it."""
+
+    _raw: dict | None = PrivateAttr(default=None)
+
+    @property
+    def raw(self) -> dict:
+        if self._raw is not None:
+            return copy.deepcopy(self._raw)
+        return self.model_dump(by_alias=True, exclude_unset=True) | ({"sweep": self.sweep} if self.sweep else {})
 
     problem: Literal["poisson", "elasticity", "eigen"]
     name: str | None = None
@@ -192,6 +250,7 @@ class Case(_Model):
     output: OutputSpec = OutputSpec()
     constants: dict[str, Expr] | None = None
     probes: list[ProbeSpec] = []
+    sweep: dict[str, list[Any]] | None = None
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
 
@@ -221,6 +280,10 @@ class Case(_Model):
         if self.problem == "elasticity":
             if self.material is None:
                 raise ValueError("problem elasticity needs material: {E: ..., nu: ...}")
+            try:
+                self.material.resolve(ex.constants(self.constants))
+            except ExpressionError as exc:
+                raise ValueError(str(exc)) from None
             if self.rhs is not None:
                 raise ValueError("rhs is for poisson; elasticity takes body_force: [fx, fy(, fz)]")
             if self.exact is not None and not isinstance(self.exact, list):
@@ -250,6 +313,10 @@ class Case(_Model):
             key = f"probes[{i}]"
             if names.index(p.name) != i:
                 raise ValueError(f"{key}.name: {p.name!r} is used twice")
+            try:
+                p.resolve(ex.constants(self.constants), key)
+            except ExpressionError as exc:
+                raise ValueError(str(exc)) from None
             if p.field is not None and p.field != want:
                 raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}, not {p.field!r}")
             if fam is None or self.mesh.tetrahedralize is not None:
@@ -330,13 +397,38 @@ def _loc_str(loc) -> str:
     return out or "(top level)"
 
 
+def _parse_sweep(data: dict, where: str) -> Case:
+    """A case with ``sweep:``: every combination must be a valid case (errors name it)."""
+    try:
+        kids = children(data)
+    except CaseError as exc:
+        raise CaseError(where + str(exc)) from None
+    for values, child in kids:
+        try:
+            parse_case(child)
+        except CaseError as exc:
+            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            raise CaseError(f"{where}sweep combination {combo}: {exc}") from None
+    try:
+        base = parse_case({k: v for k, v in data.items() if k != "sweep"})
+    except CaseError:  # the base is completed by the swept keys (e.g. the material)
+        base = parse_case(kids[0][1])
+    base.sweep = data["sweep"]
+    base._raw = copy.deepcopy(data)
+    return base
+
+
 def parse_case(data: Any, source: str | None = None) -> Case:
     """Validate a case mapping; raises :class:`CaseError` naming the key path."""
     where = f"{source}: " if source else ""
     if not isinstance(data, dict):
         raise CaseError(f"{where}a case must be a mapping of keys (problem:, mesh:, element:, ...), got {type(data).__name__}")
+    if data.get("sweep") is not None:
+        return _parse_sweep(data, where)
     try:
-        return Case.model_validate(data)
+        case = Case.model_validate(data)
+        case._raw = copy.deepcopy(data)
+        return case
     except ValidationError as exc:
         lines = []
         seen = set()

@@ -6,7 +6,7 @@ import json
 import warnings
 from pathlib import Path
 
-from polyfem.report.plots import convergence_plot, probe_plot
+from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import write_level_vtu, write_quadratic_vtu
 
@@ -48,4 +48,35 @@ def write_outputs(result, outdir: Path) -> list[str]:
         data["files"] = files
         p.write_text(json.dumps(data, indent=2))
     result.files = files
+    return files
+
+
+def write_sweep_outputs(sweep, outdir: Path) -> list[str]:
+    """The combined table of a sweep as ``sweep.csv`` and ``sweep.md``, ``sweep.json``, and
+    per probe a plot of its value (or ratio to its reference) at the finest level against
+    the first numeric swept key. Per-combination VTU and PNG files are not written."""
+    import csv
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    cols, rows = sweep.columns(), sweep.rows()
+    p = outdir / "sweep.csv"
+    with p.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    files.append(str(p))
+    p = outdir / "sweep.md"
+    p.write_text(f"# {sweep.name}\n\n" + sweep.table(markdown=True) + "\n")
+    files.append(str(p))
+    plotted = [c for c in cols if c.endswith("_ratio")] or [
+        c for c in cols if c not in sweep.keys and c not in ("level", "n_dofs", "h", "error", "rmse", "l2", "h1", "max")]
+    for c in plotted:
+        p = outdir / f"sweep_{c}.png"
+        sweep_plot(sweep, p, c)
+        files.append(str(p))
+    p = outdir / "sweep.json"
+    files.append(str(p))
+    sweep.files = files
+    p.write_text(json.dumps(sweep.to_dict(), indent=2))
     return files

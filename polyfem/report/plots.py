@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from polyfem.results import ERROR_KEYS
+from polyfem.results import ERROR_KEYS, value_label
 
 
 def convergence_plot(result, path, title: str | None = None):
@@ -61,6 +61,40 @@ def probe_plot(result, path, title: str | None = None):
     ax.grid(True, which="both", alpha=0.3)
     ax.set_title(title or f"{result.name}: probes")
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def sweep_plot(sweep, path, column: str):
+    """``column`` (a probe or its ratio) at the finest level of every combination, against
+    the first numeric swept key, one line per value of the other keys."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xkey = next((k for k in sweep.keys if all(isinstance(r.values[k], (int, float)) for r in sweep.runs)), None)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
+    lines: dict = {}
+    for run in sweep.runs:
+        if run.result is None or not run.result.levels:
+            continue
+        rows = [r for r in sweep.rows() if all(r.get(k) == value_label(v) for k, v in run.values.items())]
+        last = rows[-1] if rows else {}
+        if last.get(column) is None:
+            continue
+        other = ", ".join(f"{k}={value_label(v)}" for k, v in run.values.items() if k != xkey) or sweep.name
+        x = run.values[xkey] if xkey else len(lines.get(other, []))
+        lines.setdefault(other, []).append((x, last[column]))
+    for other, pts in lines.items():
+        pts.sort()
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=other)
+    ax.set_xlabel(xkey or "combination")
+    ax.set_ylabel(column)
+    ax.grid(True, alpha=0.3)
+    ax.set_title(f"{sweep.name}: {column} (finest level)")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

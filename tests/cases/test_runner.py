@@ -25,6 +25,10 @@ CASE_PARAMS = [pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.stem in 
 @pytest.mark.parametrize("path", CASE_PARAMS)
 def test_every_case_runs_and_converges(path, tmp_path):
     r = polyfem.run(path, outdir=tmp_path)
+    if isinstance(r, polyfem.results.SweepResult):  # a sweep: every combination solved, one table
+        assert not r.failed and len(r.runs) > 1
+        assert (tmp_path / "sweep.csv").is_file() and all(len(run.result.levels) >= 3 for run in r.runs)
+        return
     assert len(r.levels) >= 3
     key = "eig_rmse" if r.case.problem == "eigen" else "rmse"
     if r.case.problem != "eigen" and r.case.exact is None:
