@@ -329,6 +329,49 @@ def probe(mesh, element, u, points, **params) -> np.ndarray:
     return E @ np.asarray(u)
 
 
+def cell_gradients(mesh, element, U, **params) -> tuple[np.ndarray, bool]:
+    """The mean gradient of the FE fields over every cell, from the element's sample
+    simplices (:meth:`~polyfem.elements.base.Element.sample_simplices`): the gradient at each
+    simplex's centroid (its mean: P2 gradients are linear) weighted by the simplex's size.
+
+    Parameters
+    ----------
+    U : (n,) or (n, c) DoF values
+
+    Returns
+    -------
+    G : (n_cells, d, c) the mean of ∂u_c/∂x_d over each cell (faces of a planar mesh)
+    exact : bool, False for a family sampled by a linear reconstruction
+    """
+    _refuse_surface(mesh, "cell gradients need a planar or volume mesh, not a surface")
+    el = get_element(element, mesh, **params)
+    S = el.sample_simplices(mesh)
+    if S.cells is None:
+        raise ElementError(f"element {el.name!r} does not say which cell its sample simplices belong to")
+    U = np.asarray(U, dtype=float)
+    U = U.reshape(len(U), -1)
+    d = mesh.dim
+    corners = S.points[S.simplices[:, : d + 1]]
+    T = corners[:, 1:] - corners[:, :1]  # (s, d, d): rows are edge vectors
+    size = np.abs(np.linalg.det(T))
+    inv = np.linalg.inv(T)  # columns: gradients of λ_1..λ_d
+    grad_lam = np.concatenate([-inv.sum(axis=2, keepdims=True), inv], axis=2)  # (s, d, d+1)
+    node_vals = (S.interp @ U)[S.simplices]  # (s, nodes, c)
+    if S.degree == 1:
+        g = np.einsum("sdi,sic->sdc", grad_lam, node_vals)
+    else:  # at the centroid λ = 1/(d+1): corners (4λ − 1)∇λ_i, edges 4λ (∇λ_i + ∇λ_j)
+        lam = 1.0 / (d + 1)
+        edges = TRI6_EDGES if d == 2 else TET10_EDGES
+        g = (4 * lam - 1) * np.einsum("sdi,sic->sdc", grad_lam, node_vals[:, : d + 1])
+        ge = grad_lam[:, :, edges[:, 0]] + grad_lam[:, :, edges[:, 1]]  # (s, d, e)
+        g += 4 * lam * np.einsum("sde,sec->sdc", ge, node_vals[:, d + 1:])
+    nc = mesh.n_cells if mesh.kind == "volume" else mesh.n_faces
+    vol = np.bincount(S.cells, size, minlength=nc)
+    G = np.stack([np.stack([np.bincount(S.cells, size * g[:, i, c], minlength=nc) for c in range(U.shape[1])], axis=1)
+                  for i in range(d)], axis=1)
+    return G / np.where(vol > 0, vol, 1.0)[:, None, None], S.exact
+
+
 # VTK's edge order of the quadratic triangle and tetrahedron (the P2 sample simplices)
 TRI6_EDGES = np.array([(0, 1), (1, 2), (2, 0)])
 TET10_EDGES = np.array([(0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3)])
@@ -391,6 +434,46 @@ def mass_norms(mesh, element, U: np.ndarray, **params) -> np.ndarray | None:
         u = U[b.dofs]
         out += np.einsum("mic,mij,mjc->c", u, b.blocks, u)
     return out
+
+
+def energy_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], lmbda: float, mu: float,
+                 **params) -> float | None:
+    """∫ σ(e) : ε(e) for e = u − u_h (the squared energy norm of the elasticity error) by
+    the element's gradient quadrature, or None when the family gives no basis gradients.
+
+    Parameters
+    ----------
+    U : (n, d) displacement DoF values
+    exact_gradients : d callables, (N, D) points -> (N, D) gradients of the components
+    lmbda, mu : the Lamé parameters of the law used
+    """
+    el = resolve(mesh, element, None, **params)
+    U = np.asarray(U).reshape(el.layout(mesh).n_dofs, -1)
+    d = U.shape[1]
+    total, found = 0.0, False
+    for w, p, gh in _field_gradient_rules(mesh, el, U):
+        found = True
+        m, q = w.shape
+        pts = p.reshape(m * q, -1)
+        # H[..., i, j] = ∂e_i/∂x_j
+        H = np.stack([gh[..., i] - np.asarray(exact_gradients[i](pts)).reshape(m, q, -1)[..., :d] for i in range(d)],
+                     axis=2)
+        eps = 0.5 * (H + np.swapaxes(H, 2, 3))
+        tr = np.trace(eps, axis1=2, axis2=3)
+        total += float(np.einsum("mq,mq->", w, lmbda * tr**2 + 2 * mu * np.einsum("mqij,mqij->mq", eps, eps)))
+    return total if found else None
+
+
+def _field_gradient_rules(mesh, el, U):
+    """(weights (m, q), points (m, q, D), gradients (m, q, d, c)) of the fields U (n, c): the
+    assembled gradient operator of the families that have one, else the element's rules."""
+    if isinstance(el, AssembledElement) and "gradient" in el.operators:
+        op = el.global_gradient(mesh)
+        if op.n_cols == U.shape[0]:
+            g = np.stack([op.apply(U[:, i]) for i in range(U.shape[1])], axis=-1)  # (N, d, c)
+            yield op.weights[None, :], op.points[None], g[None]
+            return
+    yield from el.field_gradients(mesh, U)
 
 
 def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], **params) -> float | None:

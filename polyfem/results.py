@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-ERROR_KEYS = ("rmse", "l2", "h1", "max", "eig_rmse", "eig_max_rel")
+ERROR_KEYS = ("rmse", "l2", "h1", "energy", "max", "eig_rmse", "eig_max_rel")
 
 
 @dataclass
@@ -37,6 +37,8 @@ class LevelResult:
     quadratic: dict | None = None
     #: the case's probes: name -> value (a float, or a list per component)
     probes: dict = field(default_factory=dict)
+    #: per-cell fields (elasticity: "stress" in Voigt order and "von_mises")
+    cell_data: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         extra = {"probes": self.probes} if self.probes else {}

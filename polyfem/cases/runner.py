@@ -260,6 +260,7 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
             result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu}
         probes = _probes(c, element, mesh, sol, label)
+        cells = problem.cell_stresses(mesh, element, sol.u) if isinstance(problem, Elasticity) else {}
         timings = {"mesh": t_mesh, **sol.timings}
         result.levels.append(LevelResult(
             label=label, mesh=mesh, n_dofs=sol.n_dofs, h=mesh.mean_edge_length, u=sol.u,
@@ -268,7 +269,7 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
             modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol),
-            probes=probes))
+            probes=probes, cell_data=cells))
     if progress:
         progress(total, total, "done")
     return result

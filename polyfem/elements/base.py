@@ -286,6 +286,10 @@ class Element:
         """
         return None
 
+    def plot_simplex_cells(self, mesh):
+        """(s,) the mesh cell of every simplex of :meth:`plot_simplices` (None: unknown)."""
+        return None
+
     def sample_simplices(self, mesh) -> SampleSimplices:
         """Simplices on which the FE function is P1 or P2, for evaluation at points (probes).
 
@@ -301,7 +305,7 @@ class Element:
         plot = self.plot_simplices(mesh)
         if plot is not None:
             points, _, cells, interp = plot
-            return SampleSimplices(points, cells, 2, sp.csr_matrix(interp))
+            return SampleSimplices(points, cells, 2, sp.csr_matrix(interp), cells=self.plot_simplex_cells(mesh))
         if mesh.kind == "volume":
             return polyhedron_fans(mesh, self.layout(mesh))
         return polygon_fans(mesh, self.layout(mesh))

@@ -83,7 +83,7 @@ class _P1(Element):
         """The triangles or tetrahedra themselves (the DoFs are the vertices)."""
         s = self._s(mesh)
         n = mesh.n_vertices
-        return SampleSimplices(mesh.points, s.dofs, 1, sp.identity(n, format="csr"))
+        return SampleSimplices(mesh.points, s.dofs, 1, sp.identity(n, format="csr"), cells=s.cells)
 
 
 @register

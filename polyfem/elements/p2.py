@@ -88,6 +88,9 @@ class _P2(Element):
     def local_facets(self, mesh):
         return quadratic_facet_batches(mesh, self.layout(mesh))
 
+    def plot_simplex_cells(self, mesh):
+        return self._s(mesh).cells
+
     def plot_simplices(self, mesh):
         s = self._s(mesh)
         layout = self.layout(mesh)

@@ -32,6 +32,8 @@ class SampleSimplices:
     degree: int
     interp: sp.csr_matrix
     exact: bool = True
+    #: (s,) the mesh cell (face of a planar mesh) of every simplex
+    cells: np.ndarray | None = None
 
 
 def _vertex_rows(mesh, layout) -> sp.csr_matrix:
@@ -57,7 +59,7 @@ def polygon_fans(mesh, layout, centres=None, centre_weights=None, exact=True) ->
     V = _vertex_rows(mesh, layout)
     tri = np.stack([nv + f.row_of, f.values, f.values[f.next_index]], axis=1)
     return SampleSimplices(np.concatenate([mesh.points, centres]), tri, 1,
-                           sp.vstack([V, sp.csr_matrix(centre_weights) @ V]).tocsr(), exact)
+                           sp.vstack([V, sp.csr_matrix(centre_weights) @ V]).tocsr(), exact, f.row_of)
 
 
 def polyhedron_fans(mesh, layout, face_points=None, cell_points=None, weights=None, exact=True) -> SampleSimplices:
@@ -77,4 +79,4 @@ def polyhedron_fans(mesh, layout, face_points=None, cell_points=None, weights=No
     tet = np.stack([nv + nf + owner[row], nv + face_of_loop[row], loops.values, loops.values[loops.next_index]], axis=1)
     V = _vertex_rows(mesh, layout)
     return SampleSimplices(np.concatenate([mesh.points, face_points, cell_points]), tet, 1,
-                           sp.vstack([V, sp.csr_matrix(weights) @ V]).tocsr(), exact)
+                           sp.vstack([V, sp.csr_matrix(weights) @ V]).tocsr(), exact, owner[row])

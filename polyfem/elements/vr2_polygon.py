@@ -109,6 +109,9 @@ class QuadraticVirtualRefinementPolygon(Element):
     def local_facets(self, mesh):
         return quadratic_facet_batches(mesh, self.layout(mesh))
 
+    def plot_simplex_cells(self, mesh):
+        return np.concatenate([np.repeat(rows, tri.shape[1]) for rows, _, _, tri, *_ in self._cells(mesh)])
+
     def plot_simplices(self, mesh):
         """The fan triangles (P2 on each): the DoFs, then every polygon's virtual vertex and
         spoke midpoints as extra points."""

@@ -289,6 +289,9 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         usable lumping)."""
         return [DiagonalBatch(b.dofs, b.cells, hrz_diagonal(b.blocks)) for b in self.mass_batches(mesh)]
 
+    def plot_simplex_cells(self, mesh):
+        return np.concatenate([np.repeat(cells, vol.shape[1]) for cells, _, _, _, _, _, vol, *_ in self._cells(mesh)])
+
     def plot_simplices(self, mesh):
         """The refined tetrahedra (P2 on each): the DoFs, then the face, spoke, cell and
         segment nodes as extra points (a face's nodes once, though two cells have them)."""

@@ -7,7 +7,7 @@ import numpy as np
 import sympy
 
 from polyfem import expressions as ex
-from polyfem.assembly import MATERIAL_KEYS, elasticity, lame_parameters, law_name
+from polyfem.assembly import MATERIAL_KEYS, cell_gradients, elasticity, energy_error, lame_parameters, law_name
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.problems.base import PROBLEM_KEYS, LinearProblem
 from polyfem.suggest import hint
@@ -87,6 +87,46 @@ class Elasticity(LinearProblem):
         nrm = (ex.NX, ex.NY, ex.NZ)
         d = mesh.dim
         return [sum(sig[i][j] * nrm[j] for j in range(d)) for i in range(d)]
+
+    def _errors(self, mesh, el, U, Uex):
+        """The linear problems' errors and ``energy``: sqrt(∫ σ(u − u_h) : ε(u − u_h))."""
+        out = super()._errors(mesh, el, U, Uex)
+        grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
+                 for gi in self.exact_gradients(mesh)]
+        total = energy_error(mesh, el, U, grads, *self.lame(mesh))
+        if total is not None:
+            out["energy"] = float(np.sqrt(max(total, 0.0)))
+        return out
+
+    def cell_stresses(self, mesh, element, U) -> dict:
+        """Cell-wise Cauchy stress of the displacement ``U`` (n, d) from its mean gradient
+        over every cell (:func:`polyfem.assembly.cell_gradients`; σ is linear in ∇u, so this
+        is the cell mean of σ) and its von Mises stress.
+
+        Returns
+        -------
+        {"stress": (n_cells, 3) [σxx, σyy, σxy] in 2D or (n_cells, 6) [σxx, σyy, σzz, σyz,
+        σxz, σxy] in 3D, "von_mises": (n_cells,)}. In plane strain σzz = λ tr ε enters the
+        von Mises stress; in plane stress σzz = 0.
+        """
+        lam, mu = self.lame(mesh)
+        G, _ = cell_gradients(mesh, element, U)  # (nc, d, c): ∂u_c/∂x_d
+        grad = np.swapaxes(G, 1, 2)  # (nc, c, d): ∂u_i/∂x_j
+        eps = 0.5 * (grad + np.swapaxes(grad, 1, 2))
+        tr = np.trace(eps, axis1=1, axis2=2)
+        d = mesh.dim
+        sig = 2 * mu * eps + lam * tr[:, None, None] * np.eye(d)
+        if d == 2:
+            szz = lam * tr if self.material["plane"] != "stress" else np.zeros_like(tr)
+            sxx, syy, sxy = sig[:, 0, 0], sig[:, 1, 1], sig[:, 0, 1]
+            syz = sxz = 0.0
+            voigt = np.stack([sxx, syy, sxy], axis=1)
+        else:
+            sxx, syy, szz = sig[:, 0, 0], sig[:, 1, 1], sig[:, 2, 2]
+            syz, sxz, sxy = sig[:, 1, 2], sig[:, 0, 2], sig[:, 0, 1]
+            voigt = np.stack([sxx, syy, szz, syz, sxz, sxy], axis=1)
+        vm = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3 * (sxy**2 + syz**2 + sxz**2))
+        return {"stress": voigt, "von_mises": vm}
 
     def near_null(self, mesh, positions, free):
         """Rigid body modes (AMG near-null space) restricted to the free DoFs."""

@@ -21,15 +21,18 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     pv.OFF_SCREEN = True
     mesh = level.mesh
     fields = level_fields(level)
-    grid = pv.from_meshio(to_meshio(mesh, point_data=fields))
+    cells = {"von_mises": level.cell_data["von_mises"]} if "von_mises" in level.cell_data else None
+    grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
     vector = "displacement" in fields
-    scalars = "displacement_magnitude" if vector else "solution"
+    scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
     if vector:
         disp = np.asarray(grid.point_data["displacement"])
         size = np.linalg.norm(np.ptp(mesh.points, axis=0))
         peak = np.abs(disp).max()
         factor = 0.15 * size / peak if peak > 0 else 1.0
         grid = grid.warp_by_vector("displacement", factor=factor)
+        # say what the picture shows: the deformation is magnified
+        title = f"{title + ': ' if title else ''}deformed x{factor:.3g}, colour: {scalars.replace('_', ' ')}"
     if mesh.kind == "volume":
         # cut away the octant in front of the camera to show the inside (whole cells kept)
         lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)

@@ -43,7 +43,7 @@ def cell_fields(mesh) -> dict:
 
 
 def write_level_vtu(path, level):
-    write_mesh(path, level.mesh, point_data=level_fields(level), cell_data=cell_fields(level.mesh))
+    write_mesh(path, level.mesh, point_data=level_fields(level), cell_data=cell_fields(level.mesh) | level.cell_data)
 
 
 def write_quadratic_vtu(path, level):

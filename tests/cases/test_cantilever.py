@@ -36,6 +36,7 @@ def test_plane_stress_tip_and_rates(family, element, l2, h1):
     assert r.material["law"] == "plane stress"
     tips = [_tip(lv) / TIP_STRESS for lv in r.levels]
     assert r.rates("l2")[-1] > l2 and r.rates("h1")[-1] > h1
+    assert r.rates("energy")[-1] > h1 - 0.1  # the energy norm converges as the H1 seminorm
     if "2" in str(element):  # quadratic: converged to 4 digits at 8 x 32 cells
         assert tips[-1] == pytest.approx(1.0, abs=2e-4)
     else:  # linear: approaches from below (too stiff in bending)

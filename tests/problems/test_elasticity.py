@@ -80,6 +80,11 @@ def test_uniaxial_tension_by_hand(plane, element):
     s = prob.solve(mesh, el)
     want = np.column_stack([ax * s.dof_positions[:, 0], -ay * s.dof_positions[:, 1]])
     assert np.abs(s.u - want).max() < 1e-10 * ax
+    # cell stresses: σ = (T, 0, 0); σzz = 0 (plane stress) or ν T (plane strain)
+    st = prob.cell_stresses(mesh, el, s.u)
+    assert np.abs(st["stress"] - [T, 0, 0]).max() < 1e-8 * T
+    vm = T if plane == "stress" else T * np.sqrt(1 - nu + nu**2)
+    assert np.allclose(st["von_mises"], vm, rtol=1e-8)
 
 
 def test_plane_stress_is_plane_strain_with_reduced_lambda():
@@ -107,3 +112,27 @@ def test_material_errors_name_the_material(call, match):
 
     with pytest.raises(PolyfemError, match=match):
         call(triangle_square(2))
+
+
+def test_cell_stresses_of_the_cantilever_match_the_exact_stress():
+    import polyfem
+    from polyfem.mesh.generate import generate
+
+    c = dict(P=1000.0, L=48.0, D=12.0, E=3e7, nu=0.3)
+    I = c["D"] ** 3 / 12
+    prob = Elasticity(exact=["-P*y/(6*E*I) * ((6*L - 3*x)*x + (2 + nu)*(y^2 - D^2/4))",
+                             "P/(6*E*I) * (3*nu*y^2*(L - x) + (4 + 5*nu)*D^2*x/4 + (3*L - x)*x^2)"],
+                      E=c["E"], nu=c["nu"], plane="stress", dirichlet=LEFT, constants={**c, "I": I})
+    m = generate("quads", 2, n=2, domain={"box": [[0, -6], [48, 6]]})
+    el = polyfem.get_element("vr", order=2)
+    s = prob.solve(m, el)
+    st = prob.cell_stresses(m, el, s.u)["stress"]
+    x, y = m.face_centroids[:, 0], m.face_centroids[:, 1]
+    # Timoshenko & Goodier: σxx = −P (L − x) y / I, σyy = 0, τxy = P (D²/4 − y²) / (2 I)
+    sxx = -c["P"] * (c["L"] - x) * y / I
+    txy = c["P"] * (c["D"] ** 2 / 4 - y**2) / (2 * I)
+    scale = np.abs(sxx).max()
+    # σxx is bilinear: its cell mean is the centroid value (up to the discretization error);
+    # τxy is quadratic in y: the mean differs from the centroid value by O(h²)
+    assert np.abs(st[:, 0] - sxx).max() < 1e-4 * scale and np.abs(st[:, 1]).max() < 1e-4 * scale
+    assert np.abs(st[:, 2] - txy).max() < 0.01 * np.abs(txy).max()
