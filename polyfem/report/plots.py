@@ -87,10 +87,17 @@ def sweep_plot(sweep, path, column: str):
         other = ", ".join(f"{k}={value_label(v)}" for k, v in run.values.items() if k != xkey) or sweep.name
         x = run.values[xkey] if xkey else len(lines.get(other, []))
         lines.setdefault(other, []).append((x, last[column]))
+    # Poisson's ratio near 1/2 (a locking study): log of 1/2 − ν, incompressible to the right
+    near_half = bool(xkey) and xkey.rsplit(".", 1)[-1].startswith("nu") and all(
+        0 <= x < 0.5 for pts in lines.values() for x, _ in pts)
     for other, pts in lines.items():
         pts.sort()
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=other)
-    ax.set_xlabel(xkey or "combination")
+        xs = [0.5 - p[0] for p in pts] if near_half else [p[0] for p in pts]
+        ax.plot(xs, [p[1] for p in pts], "o-", label=other)
+    if near_half:
+        ax.set_xscale("log")
+        ax.invert_xaxis()
+    ax.set_xlabel(f"1/2 − {xkey}" if near_half else (xkey or "combination"))
     ax.set_ylabel(column)
     ax.grid(True, alpha=0.3)
     ax.set_title(f"{sweep.name}: {column} (finest level)")
