@@ -365,7 +365,7 @@ def cell_gradients(mesh, element, U, **params) -> tuple[np.ndarray, bool]:
         g = (4 * lam - 1) * np.einsum("sdi,sic->sdc", grad_lam, node_vals[:, : d + 1])
         ge = grad_lam[:, :, edges[:, 0]] + grad_lam[:, :, edges[:, 1]]  # (s, d, e)
         g += 4 * lam * np.einsum("sde,sec->sdc", ge, node_vals[:, d + 1:])
-    nc = mesh.n_cells if mesh.kind == "volume" else mesh.n_faces
+    nc = mesh.n_cells  # cells of a volume mesh, faces of a planar one
     vol = np.bincount(S.cells, size, minlength=nc)
     G = np.stack([np.stack([np.bincount(S.cells, size * g[:, i, c], minlength=nc) for c in range(U.shape[1])], axis=1)
                   for i in range(d)], axis=1)

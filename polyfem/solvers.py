@@ -82,7 +82,9 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
         # entries per row it needs ~20 CG iterations where smoothed aggregation needs ~150
         ml = pyamg.ruge_stuben_solver(A, max_coarse=500, **smooth)
     else:  # elasticity: smoothed aggregation with the rigid motions as near-null space
-        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, **smooth)
+        # a sparse LU on the coarsest level: with six rigid modes per aggregate it can stay at
+        # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
+        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu", **smooth)
     its = []
     x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=ml.aspreconditioner(), callback=lambda xk: its.append(1))
     if flag != 0:
@@ -110,7 +112,7 @@ def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
     # the rigid motions at the coarse (vertex) unknowns, where P is the identity
     B = None if near_null is None else near_null[rows]
     ml = pyamg.smoothed_aggregation_solver(Ac, B=B, strength="evolution", smooth=("energy", {"degree": 2}),
-                                           max_coarse=500)
+                                           max_coarse=500, coarse_solver="splu")
 
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
