@@ -102,17 +102,20 @@ def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
     iteration count grow with the mesh: with an exact coarse solve the count stays at
     20-35). Smoothed aggregation with the evolution strength measure and energy-minimizing
     prolongation (Olson, Schroder, Tuminaro, SIAM J. Sci. Comput. 32(1), 2010) keeps it
-    close to that (docs/performance.md)."""
+    close to that (docs/performance.md) for scalar problems."""
     import pyamg
     from pyamg.relaxation.relaxation import gauss_seidel
 
     P, rows = coarse
     PT = P.T.tocsr()
     Ac = (PT @ (A @ P)).tocsr()
-    # the rigid motions at the coarse (vertex) unknowns, where P is the identity
-    B = None if near_null is None else near_null[rows]
-    ml = pyamg.smoothed_aggregation_solver(Ac, B=B, strength="evolution", smooth=("energy", {"degree": 2}),
-                                           max_coarse=500, coarse_solver="splu")
+    if near_null is None:
+        ml = pyamg.smoothed_aggregation_solver(Ac, strength="evolution", smooth=("energy", {"degree": 2}),
+                                               max_coarse=500, coarse_solver="splu")
+    else:  # elasticity: the rigid motions at the coarse (vertex) unknowns, where P is the identity.
+        # Plain smoothed aggregation converges as fast there (10 CG iterations on a 23 400-
+        # unknown vr order 2 system) at a tenth of the evolution/energy setup
+        ml = pyamg.smoothed_aggregation_solver(Ac, B=near_null[rows], max_coarse=500, coarse_solver="splu")
 
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
