@@ -12,7 +12,7 @@ import yaml
 from tqdm import tqdm
 
 from polyfem import run
-from polyfem.cases.runner import build_element, build_problem, load_case, mesh_levels
+from polyfem.cases.runner import build_element, build_problem, load_case, locate_probes, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.results import SweepResult, value_label
@@ -86,6 +86,13 @@ def _cmd_validate(args) -> int:
         missing = [str(base / f) for f in ([case.mesh.file] if case.mesh.file else case.mesh.files) if not (base / f).is_file()]
         if missing:
             raise PolyfemError(f"mesh: no such file {missing[0]}")
+        if case.probes:  # generated domains are checked by the schema; a file's mesh only here
+            element = build_element(case)
+            for label, load in levels:
+                try:
+                    locate_probes(case, element, load())
+                except PolyfemError as exc:
+                    raise type(exc)(f"{label}: {exc}") from None
     print(f"{args.case}: valid ({case.problem}, element {case.element_name_params()[0]}, {len(levels)} level(s))")
     return 0
 

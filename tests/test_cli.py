@@ -67,3 +67,16 @@ def test_broken_mesh_info(tmp_path):
     assert p.returncode == 2 and "bad.obj" in p.stderr and "Traceback" not in p.stderr
     p = subprocess.run([sys.executable, "-m", "polyfem", "--debug", "info", str(bad)], capture_output=True, text=True)
     assert "Traceback" in p.stderr
+
+
+def test_validate_locates_probes_in_file_meshes(tmp_path):
+    from polyfem.mesh.generate import quad_square
+
+    write_mesh(tmp_path / "q.obj", quad_square(3))
+    c = tmp_path / "p.yaml"
+    c.write_text("problem: poisson\nmesh: {file: q.obj}\nelement: vr\nexact: x\n"
+                 "probes: [{name: inside, at: [0.5, 0.5]}, {name: outside, at: [1.5, 0.5]}]\n")
+    for cmd in ("validate", "run"):
+        p = subprocess.run([sys.executable, "-m", "polyfem", cmd, str(c), *(["-q", "-o", str(tmp_path)] if cmd == "run" else [])],
+                           capture_output=True, text=True)
+        assert p.returncode == 2 and "probes[1] (outside)" in p.stderr and "outside the mesh" in p.stderr, p.stderr

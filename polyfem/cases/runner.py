@@ -166,20 +166,26 @@ def _quadratic_fields(problem, element, mesh, sol) -> dict | None:
     return {"points": points, "cell_type": cell_type, "cells": cells, "point_data": data}
 
 
-def _probes(case: Case, element, mesh, sol, label) -> dict:
-    """The case's probes on one level: name -> float (scalar field) or list (vector)."""
-    if not case.probes:
-        return {}
+def locate_probes(case: Case, element, mesh):
+    """(E, exact): the map from DoF values to the case's probe values on ``mesh`` (see
+    :func:`polyfem.assembly.point_interpolation`); CaseError naming a probe outside the mesh."""
     pts = [p.at for p in case.probes]
     for i, x in enumerate(pts):
         if len(x) != mesh.dim:
             raise CaseError(f"probes[{i}].at: a point of this {mesh.dim}D mesh has {mesh.dim} coordinates, got {x}")
     try:
-        E, exact = point_interpolation(mesh, element, np.asarray(pts, dtype=float))
+        return point_interpolation(mesh, element, np.asarray(pts, dtype=float))
     except ElementError as exc:
         bad = next((i for i, x in enumerate(pts) if str(list(map(float, x))) in str(exc)), None)
         where = f"probes[{bad}] ({case.probes[bad].name})" if bad is not None else "probes"
         raise CaseError(f"{where}: {exc}") from None
+
+
+def _probes(case: Case, element, mesh, sol, label) -> dict:
+    """The case's probes on one level: name -> float (scalar field) or list (vector)."""
+    if not case.probes:
+        return {}
+    E, exact = locate_probes(case, element, mesh)
     if not exact and label.endswith("_0"):
         warnings.warn(f"probes: element {element.name!r} has no pointwise basis; the probes use the linear "
                       "reconstruction on the fans about the cells' vertex means", stacklevel=3)
