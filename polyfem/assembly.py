@@ -290,7 +290,7 @@ def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix,
     if pts.shape[1] != d:
         raise ElementError(f"a point of a {d}D mesh has {d} coordinates, got {pts.shape[1]}")
     el = get_element(element, mesh, **params)
-    S = el.sample_simplices(mesh)
+    S = el.samples(mesh)
     corners = S.points[S.simplices[:, : d + 1]]  # (s, d+1, d)
     tree = cKDTree(corners.mean(axis=1))
     k = min(len(corners), 24)
@@ -345,7 +345,7 @@ def cell_gradients(mesh, element, U, **params) -> tuple[np.ndarray, bool]:
     """
     _refuse_surface(mesh, "cell gradients need a planar or volume mesh, not a surface")
     el = get_element(element, mesh, **params)
-    S = el.sample_simplices(mesh)
+    S = el.samples(mesh)
     if S.cells is None:
         raise ElementError(f"element {el.name!r} does not say which cell its sample simplices belong to")
     U = np.asarray(U, dtype=float)

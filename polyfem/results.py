@@ -110,16 +110,26 @@ def _fmt_rate(r):
     return "" if r is None else f"{r:.2f}"
 
 
-def _probe_columns(result) -> list[tuple[str, str, int | None]]:
-    """(column, probe name, component or None): vector probes as name_x, name_y(, name_z)."""
-    cols = []
-    first = result.levels[0].probes if result.levels else {}
-    for name, v in first.items():
+def probe_columns(probes: dict) -> dict:
+    """A level's probes as table columns: scalar probes by name, vector probes as name_x,
+    name_y(, name_z)."""
+    out = {}
+    for name, v in probes.items():
         if isinstance(v, list):
-            cols += [(f"{name}_{'xyz'[i]}", name, i) for i in range(len(v))]
+            out.update({f"{name}_{'xyz'[i]}": x for i, x in enumerate(v)})
         else:
-            cols.append((name, name, None))
-    return cols
+            out[name] = v
+    return out
+
+
+def render_table(head: list[str], rows: list[list[str]], markdown: bool = False) -> str:
+    """Rows of cell texts as Markdown, or as right-aligned plain text."""
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
+    return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
 
 
 def convergence_table(result, markdown: bool = False) -> str:
@@ -128,8 +138,8 @@ def convergence_table(result, markdown: bool = False) -> str:
     head = ["level", "DoFs", "h"]
     for k in keys:
         head += [k, "rate"]
-    probe_cols = _probe_columns(result)
-    head += [c for c, _, _ in probe_cols]
+    probe_cols = list(probe_columns(result.levels[0].probes)) if result.levels else []
+    head += probe_cols
     head += ["assembly s", "solve s"]
     rates = {k: result.rates(k) for k in keys}
     rows = []
@@ -137,19 +147,11 @@ def convergence_table(result, markdown: bool = False) -> str:
         row = [lv.label, str(lv.n_dofs), f"{lv.h:.3e}"]
         for k in keys:
             row += [f"{lv.errors[k]:.3e}", _fmt_rate(rates[k][i])]
-        for _, name, comp in probe_cols:
-            v = lv.probes.get(name)
-            v = v if comp is None or v is None else v[comp]
-            row.append("" if v is None else f"{v:.6e}")
+        flat = probe_columns(lv.probes)
+        row += ["" if flat.get(c) is None else f"{flat[c]:.6e}" for c in probe_cols]
         row += [f"{lv.timings.get('assembly', 0):.3f}", f"{lv.timings.get('solve', 0):.3f}"]
         rows.append(row)
-    if markdown:
-        lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
-        return "\n".join(lines)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
-    fmt = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
-    return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
+    return render_table(head, rows, markdown)
 
 
 @dataclass
@@ -192,13 +194,8 @@ class SweepResult:
             for lv in run.result.levels:
                 row = {**head, "level": lv.label, "n_dofs": lv.n_dofs, "h": lv.h}
                 row.update({k: lv.errors.get(k) for k in errs})
-                for name, v in lv.probes.items():
-                    if isinstance(v, list):
-                        row.update({f"{name}_{'xyz'[i]}": x for i, x in enumerate(v)})
-                    else:
-                        row[name] = v
-                    if name in refs:
-                        row[f"{name}_ratio"] = probe_ratio(v, refs[name])
+                row.update(probe_columns(lv.probes))
+                row.update({f"{name}_ratio": probe_ratio(v, refs[name]) for name, v in lv.probes.items() if name in refs})
                 out.append(row)
         return out
 
@@ -213,13 +210,7 @@ class SweepResult:
     def table(self, markdown: bool = False) -> str:
         """The combined table: plain text, or Markdown."""
         cols, rows = self.columns(), self.rows()
-        cells = [[_fmt_cell(r.get(c)) for c in cols] for r in rows]
-        if markdown:
-            lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-            return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in cells])
-        widths = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(cols)]
-        fmt = lambda cs: "  ".join(x.rjust(w) for x, w in zip(cs, widths))  # noqa: E731
-        return "\n".join([fmt(cols), fmt(["-" * w for w in widths])] + [fmt(r) for r in cells])
+        return render_table(cols, [[_fmt_cell(r.get(c)) for c in cols] for r in rows], markdown)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "sweep": self.keys,

@@ -13,9 +13,9 @@ import numpy as np
 import yaml
 
 from polyfem import expressions as ex
+from polyfem.assembly import point_interpolation
 from polyfem.cases.schema import Case, parse_case
 from polyfem.cases.sweep import children, set_key
-from polyfem.assembly import point_interpolation
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize

@@ -14,8 +14,8 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, create_model, field_validator,
                       model_validator)
 
-from polyfem.cases.sweep import children
 from polyfem import expressions as ex
+from polyfem.cases.sweep import children
 from polyfem.errors import CaseError, ExpressionError, MeshError
 from polyfem.mesh.generate.families import FAMILIES, OPTIONS
 from polyfem.results import value_label
@@ -327,7 +327,8 @@ class Case(_Model):
             if len(p.at) != dim:
                 raise ValueError(f"{key}.at: a point of the {dim}D mesh {fam.name!r} has {dim} coordinates, "
                                  f"got {p.at}")
-            if not _in_domain(np.asarray(p.at, dtype=float), fam, self.mesh.domain):
+            domain = self.mesh.domain.as_dict() if isinstance(self.mesh.domain, DomainSpec) else None
+            if not fam.contains(np.asarray(p.at, dtype=float), domain):
                 raise ValueError(f"{key}.at: {p.at} is outside the domain of the mesh")
 
     def element_name_params(self) -> tuple[str, dict]:
@@ -335,23 +336,6 @@ class Case(_Model):
             return self.element, {}
         extra = dict(self.element.model_extra or {})
         return self.element.name, extra
-
-
-def _in_domain(x, fam, domain, tol=1e-9) -> bool:
-    """Whether x lies in a generated family's domain (unit square or cube, box, quad, ball)."""
-    if isinstance(domain, DomainSpec) and domain.box is not None:
-        lo, hi = np.asarray(domain.box, dtype=float)
-        t = tol * float(np.max(hi - lo))
-        return bool(np.all(x >= lo - t) and np.all(x <= hi + t))
-    if isinstance(domain, DomainSpec):  # a convex quad, corners counter-clockwise
-        q = np.asarray(domain.quad, dtype=float)
-        e = np.roll(q, -1, axis=0) - q
-        r = x - q
-        t = tol * float(np.ptp(q, axis=0).max()) ** 2
-        return bool(np.all(e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= -t))
-    if fam.domain == "unit_ball":
-        return float(np.linalg.norm(x)) <= 1 + tol
-    return bool(np.all(x >= -tol) and np.all(x <= 1 + tol))
 
 
 def _fields_at(model, loc) -> list[str] | None:

@@ -314,6 +314,9 @@ class Element:
     def _memo(self, mesh, what: str, build):
         return cached(mesh, ("element", self.key, what), lambda: build(mesh))
 
+    def samples(self, mesh) -> SampleSimplices:
+        return self._memo(mesh, "samples", self.sample_simplices)
+
     def gradient_batches(self, mesh) -> list[GradientBatch]:
         return self._memo(mesh, "gradients", self.local_gradients)
 

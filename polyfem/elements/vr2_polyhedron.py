@@ -290,7 +290,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return [DiagonalBatch(b.dofs, b.cells, hrz_diagonal(b.blocks)) for b in self.mass_batches(mesh)]
 
     def plot_simplex_cells(self, mesh):
-        return np.concatenate([np.repeat(cells, vol.shape[1]) for cells, _, _, _, _, _, vol, *_ in self._cells(mesh)])
+        # from the cached chunks: the tets per cell, without rebuilding the prolongation
+        return np.concatenate([np.repeat(cells, tets.shape[1]) for cells, tets, *_ in self._compact(mesh)])
 
     def plot_simplices(self, mesh):
         """The refined tetrahedra (P2 on each): the DoFs, then the face, spoke, cell and

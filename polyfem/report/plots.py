@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from polyfem.results import ERROR_KEYS, value_label
+from polyfem.results import ERROR_KEYS, probe_columns, value_label
 
 
 def convergence_plot(result, path, title: str | None = None):
@@ -48,13 +48,13 @@ def probe_plot(result, path, title: str | None = None):
 
     hs = [lv.h for lv in result.levels]
     fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
-    for name, v0 in result.levels[0].probes.items():
-        comps = range(len(v0)) if isinstance(v0, list) else [None]
-        for c in comps:
-            vals = [lv.probes[name] if c is None else lv.probes[name][c] for lv in result.levels]
-            if c is not None and max(abs(v) for v in vals) < 1e-12 * max(abs(x) for lv in result.levels for x in lv.probes[name]):
-                continue  # a component that stays zero
-            ax.semilogx(hs, vals, "o-", label=name if c is None else f"{name}_{'xyz'[c]}")
+    columns = [probe_columns(lv.probes) for lv in result.levels]
+    scale = max((abs(v) for cols in columns for v in cols.values()), default=0.0)
+    for col in columns[0]:
+        vals = [cols[col] for cols in columns]
+        if scale > 0 and max(abs(v) for v in vals) <= 1e-12 * scale:
+            continue  # a component that stays zero
+        ax.semilogx(hs, vals, "o-", label=col)
     ax.set_xlabel("h (mean edge length)")
     ax.set_ylabel("probe value")
     ax.invert_xaxis()
@@ -77,11 +77,12 @@ def sweep_plot(sweep, path, column: str):
     xkey = next((k for k in sweep.keys if all(isinstance(r.values[k], (int, float)) for r in sweep.runs)), None)
     fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=110)
     lines: dict = {}
+    rows = sweep.rows()
     for run in sweep.runs:
         if run.result is None or not run.result.levels:
             continue
-        rows = [r for r in sweep.rows() if all(r.get(k) == value_label(v) for k, v in run.values.items())]
-        last = rows[-1] if rows else {}
+        mine = [r for r in rows if all(r.get(k) == value_label(v) for k, v in run.values.items())]
+        last = mine[-1] if mine else {}
         if last.get(column) is None:
             continue
         other = ", ".join(f"{k}={value_label(v)}" for k, v in run.values.items() if k != xkey) or sweep.name

@@ -56,6 +56,20 @@ def check_domain(domain, dim: int, family: str) -> tuple[str, np.ndarray]:
     return kind, pts
 
 
+def contains(domain: dict, x: np.ndarray, tol: float = 1e-9) -> bool:
+    """Whether the point x lies in a ``{box: [lo, hi]}`` or (convex, counter-clockwise)
+    ``{quad: corners}`` domain, up to ``tol`` times its size."""
+    if "box" in domain:
+        lo, hi = np.asarray(domain["box"], dtype=float)
+        t = tol * float(np.max(hi - lo))
+        return bool(np.all(x >= lo - t) and np.all(x <= hi + t))
+    q = np.asarray(domain["quad"], dtype=float)
+    e = np.roll(q, -1, axis=0) - q
+    r = x - q
+    t = tol * float(np.ptp(q, axis=0).max()) ** 2
+    return bool(np.all(e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= -t))
+
+
 def bilinear(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """The image of unit-square points under the bilinear map with corners p0 (0, 0),
     p1 (1, 0), p2 (1, 1), p3 (0, 1)."""

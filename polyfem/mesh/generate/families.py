@@ -18,7 +18,8 @@ from typing import Callable, Literal
 from polyfem.errors import MeshError
 from polyfem.mesh.generate.ball import hex_ball, tet_ball
 from polyfem.mesh.generate.common import perturb
-from polyfem.mesh.generate.domain import bilinear, box_extent, check_domain, jitter_box, map_points, tile, tile_counts
+from polyfem.mesh.generate.domain import (bilinear, box_extent, check_domain, contains, jitter_box, map_points, tile,
+                                          tile_counts)
 from polyfem.mesh.generate.cube import (hex_cube, mixed_cube, prism_cube, pyramid_cube, tet_cube, truncated_cube,
                                         truncated_octahedra_cube, voronoi_cube)
 from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
@@ -116,6 +117,14 @@ class Family:
             raise MeshError(f"mesh.domain.box: family {self.name!r} does not repeat across the sides of its cube, so "
                             "it cannot be tiled onto a box (use a unit-cube domain or another family)")
         return kind, pts
+
+    def contains(self, x: np.ndarray, domain=None, tol: float = 1e-9) -> bool:
+        """Whether the point x lies in this family's domain, or in a box or quad ``domain``."""
+        if domain is not None:
+            return contains(domain, x, tol)
+        if self.domain == "unit_ball":
+            return float(np.linalg.norm(x)) <= 1 + tol
+        return bool(np.all(x >= -tol) and np.all(x <= 1 + tol))
 
     def _mapped(self, size, seed, domain, options) -> Mesh:
         kind, pts = self.check_domain(domain)
