@@ -66,12 +66,15 @@ def _superlu(A, b, tol, **kw):
     return lu.solve(b), {}
 
 
-def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
+def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
+    """The AMG preconditioner of the SPD matrix ``A`` that ``amg`` uses: classical
+    (Ruge–Stüben) AMG for scalar problems, smoothed aggregation with the rigid motions
+    ``near_null`` for elasticity, and with ``coarse`` = (P, rows) the p-multigrid cycle of
+    quadratic elements. The cycle is symmetric (a CG or MINRES preconditioner)."""
     import pyamg
 
     if coarse is not None:
-        return _p_multigrid(A, b, tol, coarse, near_null, maxiter)
-
+        return _p_multigrid(A, coarse, near_null)
     # forward Gauss-Seidel before and backward after the coarse correction keeps the V-cycle
     # symmetric (CG) at half the smoothing cost of symmetric sweeps on both sides, for a few
     # more iterations (docs/performance.md)
@@ -85,16 +88,22 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
         # a sparse LU on the coarsest level: with six rigid modes per aggregate it can stay at
         # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
         ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu", **smooth)
+    return ml.aspreconditioner()
+
+
+def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
+    M = amg_preconditioner(A, near_null, coarse)
+    what = "p-multigrid CG" if coarse is not None else "AMG-CG"
     its = []
-    x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=ml.aspreconditioner(), callback=lambda xk: its.append(1))
+    x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=M, callback=lambda xk: its.append(1))
     if flag != 0:
-        raise SolverError(f"AMG-CG did not converge in {maxiter} iterations (rtol {tol}); try solver.method: cholmod")
+        raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}); try solver.method: cholmod")
     return x, {"iterations": len(its)}
 
 
-def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
-    """CG preconditioned by a two-level p-multigrid cycle for quadratic elements: Gauss-Seidel
-    sweeps on the quadratic system, two AMG V-cycles on the linear (vertex) space Pᵀ A P.
+def _p_multigrid(A, coarse, near_null):
+    """A two-level p-multigrid cycle for quadratic elements: Gauss-Seidel sweeps on the
+    quadratic system, two AMG V-cycles on the linear (vertex) space Pᵀ A P.
 
     The vertex-space operator of quadratic virtual refinement couples all vertices of a cell
     (about 70 entries per row) and has positive off-diagonal entries (about 12 %), so
@@ -125,13 +134,7 @@ def _p_multigrid(A, b, tol, coarse, near_null, maxiter):
         gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
         return x
 
-    its = []
-    x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=spla.LinearOperator(A.shape, cycle, dtype=float),
-                      callback=lambda xk: its.append(1))
-    if flag != 0:
-        raise SolverError(f"p-multigrid CG did not converge in {maxiter} iterations (rtol {tol}); "
-                          "try solver.method: cholmod")
-    return x, {"iterations": len(its)}
+    return spla.LinearOperator(A.shape, cycle, dtype=float)
 
 
 SOLVERS = {"cholmod": _cholmod, "amg": _amg, "superlu": _superlu}
@@ -215,3 +218,108 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
         raise SolverError(f"solver {name!r} left a backward error of {eta:.2e} (relative residual {info.residual:.2e}): "
                           "the system is singular or badly conditioned")
     return x, info
+
+
+#: ``auto`` solves a saddle-point system by one sparse LU up to this many unknowns (2D, 3D)
+SADDLE_DIRECT_MAX = {2: 400_000, 3: SUPERLU_MAX_3D}
+
+
+def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None) -> str:
+    """The method :func:`solve_saddle` uses: SuperLU for small systems, then MINRES with
+    the CHOLMOD factor of the displacement block when installed (below the AMG sizes of
+    :func:`choose`), else MINRES with its AMG cycle."""
+    if method != "auto":
+        if method not in SOLVERS:
+            raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
+                              f"(available: auto, {', '.join(SOLVERS)})")
+        return method
+    if n <= SADDLE_DIRECT_MAX[3 if dim == 3 else 2]:
+        return "superlu"
+    return choose(n_u or n, dim, "auto", degree=2) if cholmod_available() else "amg"
+
+
+def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float = 1e-10, dim: int = 2,
+                 near_null=None, coarse=None, maxiter: int = 5000):
+    """Solve the symmetric saddle-point system of a mixed formulation
+
+        [A   Bᵀ] [u]   [f]
+        [B  −C ] [p] = [g],
+
+    A (n_u, n_u) SPD, B (n_p, n_u), C (n_p, n_p) symmetric positive semi-definite (zero for an
+    incompressible material). Returns ``((u, p), SolveInfo)``.
+
+    - ``superlu``: one sparse LU of the whole matrix (partial pivoting handles the zero
+      block), judged by its normwise backward error;
+    - ``cholmod`` and ``amg``: MINRES (Paige & Saunders 1975) with the block-diagonal
+      preconditioner diag(Â⁻¹, D⁻¹): Â the CHOLMOD factor of A or the AMG cycle of A
+      (:func:`amg_preconditioner`, with ``near_null`` and ``coarse``), D =
+      ``schur_diagonal`` (n_p,), a diagonal spectrally equivalent to the Schur complement
+      B A⁻¹ Bᵀ + C: for u–p elasticity (1/(2μ) + 1/λ) times the pressure mass diagonal
+      (Silvester & Wathen 1994, SIAM J. Numer. Anal. 31(5); Elman, Silvester & Wathen,
+      Finite Elements and Fast Iterative Solvers, 2014, §4.2). The iteration count is
+      bounded independently of the mesh and of λ for a stable pair.
+
+    ``auto``: :func:`choose_saddle`. Raises SolverError on a singular system or an iteration
+    that does not converge.
+    """
+    A, B = sp.csr_matrix(A), sp.csr_matrix(B)
+    C = sp.csr_matrix(C) if C is not None else sp.csr_matrix(B.shape[:1] * 2)
+    nu_, np_ = A.shape[0], B.shape[0]
+    name = choose_saddle(nu_ + np_, dim, method, nu_)
+    K = sp.bmat([[A, B.T], [B, -C]], format="csr")
+    rhs = np.concatenate([f, g])
+    t = time.perf_counter()
+    info = SolveInfo(name)
+    if name == "superlu":
+        try:
+            x = spla.splu(K.tocsc()).solve(rhs)
+        except RuntimeError as exc:
+            raise SolverError(f"the saddle-point system is singular ({exc}): is the pressure fixed only up to a "
+                              "constant, or the displacement up to a rigid motion?") from None
+    else:
+        if name == "cholmod":
+            try:
+                from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+            except ImportError:
+                raise SolverError("solver 'cholmod' needs scikit-sparse (pip install 'polyfem[cholmod]', with "
+                                  "Debian's libsuitesparse-dev)") from None
+            try:
+                factor = cholesky(A.tocsc(), ordering_method="amd" if nu_ < AMD_ONLY else "default")
+            except CholmodNotPositiveDefiniteError:
+                raise SolverError("the displacement block is not positive definite (a rigid motion is free)") from None
+            solve_a = factor
+        elif name == "amg":
+            Ma = amg_preconditioner(A, near_null, coarse)
+            solve_a = Ma.matvec
+        else:
+            raise SolverError(f"solver {name!r} does not solve saddle-point systems (use auto, superlu, cholmod or amg)")
+        d = np.asarray(schur_diagonal, dtype=float)
+        if d.shape != (np_,) or not np.all(d > 0):
+            raise SolverError("the pressure block of the preconditioner needs a positive diagonal")
+
+        def prec(r):
+            r = np.asarray(r).ravel()
+            return np.concatenate([solve_a(r[:nu_]), r[nu_:] / d])
+
+        its = []
+        x, flag = spla.minres(K, rhs, rtol=tol, maxiter=maxiter, M=spla.LinearOperator(K.shape, prec, dtype=float),
+                              callback=lambda xk: its.append(1))
+        info.iterations = len(its)
+        if flag != 0:
+            raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
+                              "try solver.method: superlu")
+    info.seconds = time.perf_counter() - t
+    if not np.all(np.isfinite(x)):
+        raise SolverError(f"solver {name!r} returned non-finite values: the saddle-point system is singular")
+    r = K @ x - rhs
+    bn, res = np.linalg.norm(rhs), np.linalg.norm(r)
+    info.residual = float(res / bn) if bn > 0 else float(res)
+    scale = abs(K).sum(axis=1).max() * np.abs(x).max() + np.abs(rhs).max()
+    eta = np.abs(r).max() / scale if scale > 0 else 0.0
+    info.extra["backward_error"] = float(eta)
+    limit = 1e-10 if name == "superlu" else max(1e3 * tol, 1e-6)
+    if (eta if name == "superlu" else info.residual) > limit:
+        raise SolverError(f"solver {name!r} left a {'backward error' if name == 'superlu' else 'relative residual'} of "
+                          f"{eta if name == 'superlu' else info.residual:.2e} on the saddle-point system: it is "
+                          "singular or badly conditioned")
+    return (x[:nu_], x[nu_:]), info

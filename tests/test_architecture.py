@@ -18,7 +18,7 @@ LAYERS = [
     ["polyfem.mesh"],
     ["polyfem.sparse"],
     ["polyfem.elements"],
-    ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions"],
+    ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.mixed"],
     ["polyfem.problems"],
     ["polyfem.results"],
     ["polyfem.cases"],

@@ -93,7 +93,7 @@ def build_problem(case: Case):
         return Poisson(exact=case.exact, rhs=case.rhs, surface=case.surface, **common)
     m = case.material
     return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
-                      plane=m.plane, **common)
+                      plane=m.plane, formulation=case.formulation, **common)
 
 
 def build_element(case: Case) -> ElementSpec:
@@ -264,9 +264,11 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
         if i == 0 and isinstance(problem, Elasticity):
             lam, mu = problem.lame(mesh)
             given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
-            result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu}
+            result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu,
+                               "formulation": problem.formulation}
         probes = _probes(c, element, mesh, sol, label)
-        cells = problem.cell_stresses(mesh, element, sol.u) if isinstance(problem, Elasticity) else {}
+        cells = problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure")) \
+            if isinstance(problem, Elasticity) else {}
         timings = {"mesh": t_mesh, **sol.timings}
         result.levels.append(LevelResult(
             label=label, mesh=mesh, n_dofs=sol.n_dofs, h=mesh.mean_edge_length, u=sol.u,

@@ -154,8 +154,6 @@ class MaterialSpec(_Model):
             raise ValueError(f"material.mu: the shear modulus must be positive, got {self.mu}")
         if self.nu is not None and not -1 < self.nu <= 0.5:
             raise ValueError(f"material.nu: Poisson's ratio must lie in (-1, 0.5], got {self.nu}")
-        if self.nu == 0.5 and self.plane != "stress":
-            raise ValueError("material: nu = 0.5 (incompressible) needs plane: stress or a mixed formulation")
 
     def resolve(self, constants: dict) -> None:
         """Replace expression values by their numbers (``constants``: resolved constants)."""
@@ -246,6 +244,7 @@ class Case(_Model):
     surface: str | None = None
     boundary: BoundarySpec = BoundarySpec()
     material: MaterialSpec | None = None
+    formulation: Literal["displacement", "mixed"] = "displacement"
     solver: SolverSpec = SolverSpec()
     output: OutputSpec = OutputSpec()
     constants: dict[str, Expr] | None = None
@@ -266,6 +265,7 @@ class Case(_Model):
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             given += ["probes"] if self.probes else []
+            given += ["formulation"] if "formulation" in self.model_fields_set else []
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:
@@ -284,6 +284,12 @@ class Case(_Model):
                 self.material.resolve(ex.constants(self.constants))
             except ExpressionError as exc:
                 raise ValueError(str(exc)) from None
+            if self.material.nu == 0.5 and self.material.plane != "stress" and self.formulation != "mixed":
+                raise ValueError("material: nu = 0.5 (incompressible) needs plane: stress or formulation: mixed")
+            if self.material.nu == 0.5 and self.formulation == "mixed" and self.exact is not None \
+                    and self.material.plane != "stress":
+                raise ValueError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible "
+                                 "solution is not derived from it; use nu < 0.5 or give body_force instead of exact")
             if self.rhs is not None:
                 raise ValueError("rhs is for poisson; elasticity takes body_force: [fx, fy(, fz)]")
             if self.exact is not None and not isinstance(self.exact, list):
@@ -295,6 +301,8 @@ class Case(_Model):
         else:
             if self.material is not None:
                 raise ValueError("material is for elasticity")
+            if "formulation" in self.model_fields_set:
+                raise ValueError("formulation is for elasticity (displacement or mixed u-p)")
             if self.body_force is not None:
                 raise ValueError("body_force is for elasticity; poisson takes rhs")
             if isinstance(self.exact, list):

@@ -274,6 +274,12 @@ class Element:
         """Where the DoFs live (default: one per mesh vertex, in vertex order)."""
         return DofLayout.vertices(mesh)
 
+    def pressure_pair(self) -> tuple[str, dict] | None:
+        """Quadratic families: the linear element (name, parameters) whose function is the
+        pressure of this family's inf-sup stable displacement–pressure pair
+        (:mod:`polyfem.mixed`); None for a family without one."""
+        return None
+
     def plot_simplices(self, mesh):
         """Quadratic families: the simplices on which the FE function is P2, for output.
 

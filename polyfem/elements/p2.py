@@ -60,6 +60,10 @@ class _P2(Element):
     def dof_layout(self, mesh) -> DofLayout:
         return DofLayout.vertices_and_edges(mesh)
 
+    def pressure_pair(self):
+        """Taylor–Hood P2–P1."""
+        return "p1", {}
+
     def local_gradients(self, mesh):
         s = self._s(mesh)
         r = len(s.stiff_rule)

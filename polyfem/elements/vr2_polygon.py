@@ -56,6 +56,10 @@ class QuadraticVirtualRefinementPolygon(Element):
     def dof_layout(self, mesh) -> DofLayout:
         return DofLayout.vertices_and_edges(mesh)
 
+    def pressure_pair(self):
+        """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
+        return "vr", {"order": 1, "virtual_vertex": self.params["virtual_vertex"]}
+
     def _cells(self, mesh):
         """Per face degree: (rows, coarse DoFs (m, 2k), P, triangles, G, areas, Kfan, Mfan)."""
         def build(mesh):

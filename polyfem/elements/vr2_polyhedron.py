@@ -194,6 +194,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def dof_layout(self, mesh) -> DofLayout:
         return DofLayout.vertices_and_edges(mesh)
 
+    def pressure_pair(self):
+        """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
+        return "vr", {"order": 1, "virtual_vertex": self.params["virtual_vertex"]}
+
     def _faces(self, mesh):
         return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"],
                                                                          self.params["linear_precision"]))

@@ -57,7 +57,7 @@ def _where_mask(part: BoundaryPart, points, normals=None):
     return v
 
 
-def _vertex_space(mesh, layout, c, free):
+def vertex_space(mesh, layout, c, free):
     """(P, rows) of the free unknowns of a quadratic layout from its free vertex unknowns (the
     coarse space of p-multigrid, :func:`polyfem.solvers.solve`); None for vertex layouts."""
     V = layout.vertex_interpolation(mesh)
@@ -167,7 +167,7 @@ class LinearProblem:
         A = principal_submatrix(K, free)
         rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]  # the fixed columns by one product, not a slice
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
-                               degree=el.degree, coarse=_vertex_space(mesh, layout, c, free))
+                               degree=el.degree, coarse=vertex_space(mesh, layout, c, free))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
         if shift is not None:

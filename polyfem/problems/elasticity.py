@@ -3,14 +3,23 @@ with λ* = 2λμ/(λ + 2μ))."""
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
 import sympy
 
 from polyfem import expressions as ex
-from polyfem.assembly import MATERIAL_KEYS, cell_gradients, elasticity, energy_error, lame_parameters, law_name
+from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, energy_error, lame_parameters, law_name,
+                              resolve)
 from polyfem.errors import CaseError, ElementError, SolverError
-from polyfem.problems.base import PROBLEM_KEYS, LinearProblem
+from polyfem.mixed import cell_means, divergence, pressure_mass, pressure_space
+from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space
+from polyfem.solvers import solve_saddle
+from polyfem.sparse import principal_submatrix
 from polyfem.suggest import hint
+
+FORMULATIONS = ("displacement", "mixed")
 
 
 class Elasticity(LinearProblem):
@@ -25,20 +34,32 @@ class Elasticity(LinearProblem):
     plane : "strain" (default) or "stress": the 2D law (:func:`polyfem.lame_parameters`)
     constants : mapping name -> number, optional
         Names usable in every expression (:func:`polyfem.expressions.constants`).
+    formulation : "displacement" (default) or "mixed"
+        "mixed": displacement u and pressure p = λ div u as unknowns (u–p), with the
+        quadratic element's stable pair (:mod:`polyfem.mixed`): free of volumetric locking
+        and valid at ν = 1/2 (λ = inf). The pressure is ``solution.info["pressure"]``.
     dirichlet, neumann, rhs_mode : as for :class:`~polyfem.problems.poisson.Poisson`;
         Neumann values are traction vectors (may use nx, ny, nz).
     """
 
     def __init__(self, exact=None, body_force=None, E=None, nu=None, lmbda=None, mu=None, plane=None,
-                 constants=None, **kw):
+                 constants=None, formulation=None, **kw):
         unknown = [k for k in kw if k not in PROBLEM_KEYS]
         if unknown:
-            raise CaseError(f"Elasticity: unknown keyword {unknown[0]!r}{hint(unknown[0], MATERIAL_KEYS + PROBLEM_KEYS)}"
+            keys = MATERIAL_KEYS + PROBLEM_KEYS + ("formulation",)
+            raise CaseError(f"Elasticity: unknown keyword {unknown[0]!r}{hint(unknown[0], keys)}"
                             " (the material is E, nu or lmbda, mu and plane='strain' | 'stress')")
-        try:
-            lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2)  # checks the values; the law needs the mesh
+        if formulation not in (None,) + FORMULATIONS:
+            raise CaseError(f"formulation must be 'displacement' or 'mixed', got {formulation!r}"
+                            f"{hint(str(formulation), FORMULATIONS)}")
+        self.formulation = formulation or "displacement"
+        try:  # checks the values; the law needs the mesh
+            lam, _ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)
         except ElementError as exc:
             raise CaseError(str(exc)) from None
+        if math.isinf(lam) and exact is not None and plane != "stress":
+            raise CaseError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible solution "
+                            "is not derived from it; use nu < 0.5 or give body_force instead of exact")
         self.material = dict(E=E, nu=nu, lmbda=lmbda, mu=mu, plane=plane)
         consts = ex.constants(constants)
         ex_ = None if exact is None else [ex.parse(e, f"exact[{i}]", constants=consts)
@@ -47,10 +68,15 @@ class Elasticity(LinearProblem):
                                               for i, e in enumerate(_as_list(body_force, "body_force"))]
         super().__init__(exact=ex_, source=bf, constants=consts, **kw)
 
+    @property
+    def mixed(self) -> bool:
+        return self.formulation == "mixed"
+
     def lame(self, mesh) -> tuple[float, float]:
-        """(λ, μ) of the law used on ``mesh`` (plane strain or stress in 2D, 3D)."""
+        """(λ, μ) of the law used on ``mesh`` (plane strain or stress in 2D, 3D); λ = inf for
+        an incompressible material (ν = 1/2, mixed formulation)."""
         try:
-            return lame_parameters(**self.material, dim=mesh.dim)
+            return lame_parameters(**self.material, dim=mesh.dim, incompressible=self.mixed)
         except ElementError as exc:
             raise CaseError(str(exc)) from None
 
@@ -98,10 +124,94 @@ class Elasticity(LinearProblem):
             out["energy"] = float(np.sqrt(max(total, 0.0)))
         return out
 
-    def cell_stresses(self, mesh, element, U) -> dict:
+    # -- the mixed (u–p) formulation --------------------------------------------------------
+    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
+        if not self.mixed:
+            return super().solve(mesh, element, solver=solver, tol=tol)
+        return self._solve_mixed(mesh, resolve(mesh, element), solver, tol)
+
+    def _solve_mixed(self, mesh, el, solver, tol) -> Solution:
+        """Find (u, p) with 2μ (ε(u), ε(v)) + (p, div v) = ℓ(v) and (div u, q) − (p, q)/λ = 0
+        for all (v, q) (e.g. Boffi, Brezzi & Fortin 2013, §8.12; Hughes, The Finite Element
+        Method, §4.3), so that σ = 2μ ε(u) + p I. At λ = inf the pressure block vanishes and
+        p is fixed up to a constant when the whole boundary is clamped: it is then pinned at
+        one DoF and shifted to zero mean."""
+        self._check_dim(mesh)
+        lam, mu = self.lame(mesh)
+        inv_lam = 0.0 if math.isinf(lam) else 1.0 / lam
+        c = mesh.dim
+        timings = {}
+        t0 = time.perf_counter()
+        try:
+            P = pressure_space(mesh, el)
+        except ElementError as exc:
+            raise CaseError(str(exc)) from None
+        A = elasticity(mesh, el, lmbda=0.0, mu=mu)  # the deviatoric part 2μ ε : ε
+        B = divergence(mesh, el, P)
+        Mp = pressure_mass(mesh, el, P)
+        layout = el.layout(mesh)
+        n, pos = layout.n_dofs, layout.positions
+        b = self._load(mesh, el, layout, c)
+        timings["assembly"] = time.perf_counter() - t0
+        fixed, ufix = self._dirichlet(mesh, layout, c)
+        b = b + self._neumann(mesh, el, layout, c, fixed)
+        u = np.zeros(n * c)
+        u[fixed] = ufix[fixed]
+        fixed, _ = self._check_constrained(A, fixed, mesh, b, el, c, layout)
+        free = np.flatnonzero(~fixed)
+        t1 = time.perf_counter()
+        ud = np.where(fixed, u, 0.0)
+        Af = principal_submatrix(A, free)
+        f = b[free] - (A @ ud)[free]
+        Bf = B[:, free].tocsr()
+        g = -(B @ ud)
+        C = (Mp * inv_lam).tocsr()
+        keep = np.arange(P.n)
+        m1 = np.asarray(Mp.sum(axis=1)).ravel()
+        pinned = inv_lam == 0.0 and self._pressure_free_constant(Bf)
+        if pinned:
+            # the constant pressure is in the kernel: the boundary data must keep the volume
+            flux = g.sum()
+            if abs(flux) > 1e-9 * max(np.abs(g).sum(), 1e-300) and abs(flux) > 1e-12 * m1.sum():
+                raise SolverError(f"the prescribed displacements change the volume of the incompressible body "
+                                  f"(∫ u·n = {-flux:.3g} over the boundary): no solution with nu = 0.5")
+            keep = keep[1:]
+            Bf, C, g = Bf[keep], C[keep][:, keep], g[keep]
+        schur = (0.5 / mu + inv_lam) * Mp.diagonal()[keep]
+        (x, p), info = solve_saddle(Af, Bf, C, f, g, schur, method=solver, tol=tol, dim=mesh.tdim,
+                                    near_null=self.near_null(mesh, pos, free), coarse=vertex_space(mesh, layout, c, free))
+        u[free] = x
+        pressure = np.zeros(P.n)
+        pressure[keep] = p
+        if pinned:
+            pressure -= (m1 @ pressure) / m1.sum()
+        timings["solve"] = time.perf_counter() - t1
+        U = u.reshape(n, c)
+        sol = Solution(U, n * c + P.n, pos, timings=timings, solver=f"{info.method} (u-p)", n_dirichlet=int(fixed.sum()),
+                       info={"iterations": info.iterations, "residual": info.residual, "pressure": pressure,
+                             "pressure_space": P, "pressure_dofs": P.n})
+        if self.exact is not None:
+            sol.exact = self._nodal_exact(pos, c)
+            sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c))
+            p_exact = lam * sum(ex.gradient(self.exact[i], c)[i] for i in range(c))
+            e = pressure - ex.evaluate(p_exact, P.positions, key="exact pressure")
+            sol.errors["pressure_l2"] = float(np.sqrt(max(e @ (Mp @ e), 0.0)))
+        return sol
+
+    @staticmethod
+    def _pressure_free_constant(Bf) -> bool:
+        """Whether a constant pressure does no work on the free displacements (∫ div v = 0 for
+        every free v: the whole boundary is clamped)."""
+        col = np.asarray(abs(Bf).sum(axis=0)).ravel()
+        w = np.abs(np.asarray(Bf.sum(axis=0)).ravel())
+        return bool(np.all(w <= 1e-10 * np.maximum(col, 1e-300)))
+
+    def cell_stresses(self, mesh, element, U, pressure=None) -> dict:
         """Cell-wise Cauchy stress of the displacement ``U`` (n, d) from its mean gradient
         over every cell (:func:`polyfem.assembly.cell_gradients`; σ is linear in ∇u, so this
-        is the cell mean of σ) and its von Mises stress.
+        is the cell mean of σ) and its von Mises stress. With the mixed formulation's
+        ``pressure`` (:attr:`Solution.info`), σ = 2μ ε(u) + p I with the cell mean of p, and
+        the result has ``pressure`` too.
 
         Returns
         -------
@@ -115,9 +225,14 @@ class Elasticity(LinearProblem):
         eps = 0.5 * (grad + np.swapaxes(grad, 1, 2))
         tr = np.trace(eps, axis1=1, axis2=2)
         d = mesh.dim
-        sig = 2 * mu * eps + lam * tr[:, None, None] * np.eye(d)
+        if pressure is not None:
+            el = resolve(mesh, element)
+            pm = cell_means(mesh, el, pressure_space(mesh, el), pressure)
+        else:
+            pm = lam * tr
+        sig = 2 * mu * eps + pm[:, None, None] * np.eye(d)
         if d == 2:
-            szz = lam * tr if self.material["plane"] != "stress" else np.zeros_like(tr)
+            szz = pm if self.material["plane"] != "stress" else np.zeros_like(tr)
             sxx, syy, sxy = sig[:, 0, 0], sig[:, 1, 1], sig[:, 0, 1]
             syz = sxz = 0.0
             voigt = np.stack([sxx, syy, sxy], axis=1)
@@ -126,7 +241,10 @@ class Elasticity(LinearProblem):
             syz, sxz, sxy = sig[:, 1, 2], sig[:, 0, 2], sig[:, 0, 1]
             voigt = np.stack([sxx, syy, szz, syz, sxz, sxy], axis=1)
         vm = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3 * (sxy**2 + syz**2 + sxz**2))
-        return {"stress": voigt, "von_mises": vm}
+        out = {"stress": voigt, "von_mises": vm}
+        if pressure is not None:
+            out["pressure"] = pm
+        return out
 
     def near_null(self, mesh, positions, free):
         """Rigid body modes (AMG near-null space) restricted to the free DoFs."""

@@ -1,0 +1,248 @@
+"""The displacement–pressure (u–p) pair of mixed elasticity: the pressure space of a
+quadratic family, the divergence and pressure-mass matrices, the discrete inf-sup constant.
+
+The pair is quadratic displacement, continuous linear pressure (Taylor–Hood; Taylor & Hood
+1973, Comput. Fluids 1; Boffi, Brezzi & Fortin, Mixed Finite Element Methods, 2013, §8.8):
+P2–P1 on triangles and tetrahedra, and on polygons and polyhedra ``vr`` order 2 with the
+pressure of ``vr`` order 1 (Bunge et al. 2020, 2022). The pressure is taken piecewise
+linear on the simplices where the displacement is P2 (the element's sample simplices):
+
+- on triangles and tetrahedra these are the cells: the pressure is P1;
+- on polygons, and on polyhedra whose refinements agree (hexahedra), the linear and the
+  quadratic refinement share their virtual points: the pressure is ``vr`` order 1;
+- where the quadratic refinement's cell point differs from the linear one's (polyhedra in
+  general), the pressure is the P1 interpolant of the ``vr`` order 1 function on the
+  quadratic refinement: its values at the refinement's corners are those of ``vr`` order 1.
+
+Either way the pressure is continuous, reproduces linear fields and is linear on every
+displacement simplex, so ∫ q div v and ∫ p q are integrated exactly. Its stability on
+polygons and polyhedra is not proven: :func:`inf_sup_constant` measures it
+(docs/locking.md reports it per mesh family under refinement).
+
+Index order: pressure DoFs are the pressure element's DoFs (the mesh vertices);
+displacement DoFs are interleaved per node (u0x, u0y[, u0z], u1x, ...).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import factorial
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, stiffness
+from polyfem.elements.base import Element, get_element
+from polyfem.errors import ElementError
+from polyfem.sparse import principal_submatrix
+
+
+@dataclass
+class PressureSpace:
+    """The pressure of a u–p pair on one mesh.
+
+    ``element``: the linear element whose DoFs are the pressure's; ``n`` its DoF count;
+    ``positions`` (n, D) their points; ``corner_values`` (P, n) CSR: the pressure at the
+    nodes of the displacement's sample simplices (zero rows at nodes that are no simplex
+    corner); ``nested``: the pressure is the linear element's own function (its simplices
+    agree with the displacement's)."""
+
+    element: Element
+    n: int
+    positions: np.ndarray
+    corner_values: sp.csr_matrix
+    nested: bool
+
+
+def pressure_element(mesh, element) -> Element:
+    """The linear element of the pair of a quadratic ``element`` on ``mesh``.
+
+    Raises
+    ------
+    ElementError for a family without an order-2 pair (naming the elements that have one).
+    """
+    el = get_element(element, mesh)
+    pair = el.pressure_pair()
+    if pair is None:
+        raise ElementError(f"formulation: mixed needs a quadratic displacement with a linear pressure pair; element "
+                           f"{el.name!r}{' (order 1)' if el.degree == 1 else ''} has no order-2 pair: use p2 on "
+                           "triangles and tetrahedra or {name: vr, order: 2} on polygons and polyhedra")
+    name, params = pair
+    return get_element(name, mesh, **params)
+
+
+def pressure_space(mesh, element, pressure=None) -> PressureSpace:
+    """The pressure space of ``element``'s pair (or of the linear element ``pressure``).
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : the displacement element (name, spec or object)
+    pressure : a linear element, optional
+        Instead of the element's pair (e.g. P1–P1, to show an unstable pair).
+    """
+    el = get_element(element, mesh)
+    lin = pressure_element(mesh, el) if pressure is None else get_element(pressure, mesh)
+    S = el.samples(mesh)
+    if not S.exact:
+        raise ElementError(f"element {el.name!r} has no piecewise-polynomial basis to pair a pressure with")
+    d = mesh.dim
+    corners = S.simplices[:, : d + 1]
+    nodes = np.unique(corners)
+    E, exact = point_interpolation(mesh, lin, S.points[nodes])
+    if not exact or lin.degree != 1:
+        raise ElementError(f"element {lin.name!r} is not a linear element with a pointwise basis: it cannot be a pressure")
+    E = E.tocoo()
+    R = sp.csr_matrix((E.data, (nodes[E.row], E.col)), shape=(len(S.points), E.shape[1]))
+    # nested when the pressure is linear on every displacement simplex: its value at the
+    # simplex centroids is the mean of the corner values
+    cent = S.points[corners].mean(axis=1)
+    Ec, _ = point_interpolation(mesh, lin, cent)
+    probe = np.random.default_rng(0).standard_normal(R.shape[1])
+    mean = (R @ probe)[corners].mean(axis=1)
+    nested = bool(np.allclose(Ec @ probe, mean, rtol=0, atol=1e-8 * max(1.0, np.abs(probe).max())))
+    lay = lin.layout(mesh)
+    return PressureSpace(lin, lay.n_dofs, lay.positions, R, nested)
+
+
+def _simplex_geometry(S, d):
+    corners = S.points[S.simplices[:, : d + 1]]
+    T = corners[:, 1:] - corners[:, :1]
+    vol = np.abs(np.linalg.det(T)) / factorial(d)
+    inv = np.linalg.inv(T)
+    grad_lam = np.concatenate([-inv.sum(axis=2, keepdims=True), inv], axis=2)  # (s, d, d+1)
+    return vol, grad_lam
+
+
+def _p1_mass(vol, d):
+    """(s, d+1, d+1) ∫ λa λb = vol (1 + δab) / ((d+1)(d+2))."""
+    base = (np.ones((d + 1, d + 1)) + np.eye(d + 1)) / ((d + 1) * (d + 2))
+    return vol[:, None, None] * base
+
+
+def _node_gradients_at_corners(grad_lam, degree, d):
+    """(s, nodes, d+1, d): the gradient of every node's basis function at every corner (the
+    gradients are linear (P2) or constant (P1) on the simplex)."""
+    s = len(grad_lam)
+    gl = np.swapaxes(grad_lam, 1, 2)  # (s, d+1, d): ∇λ_i
+    eye = np.eye(d + 1)
+    if degree == 1:
+        return np.broadcast_to(gl[:, :, None, :], (s, d + 1, d + 1, d))
+    # corner i: ∇(λi(2λi − 1)) = (4λi − 1)∇λi; edge (i, j): ∇(4 λi λj) = 4(λi ∇λj + λj ∇λi)
+    g_corner = (4 * eye - 1)[None, :, :, None] * gl[:, :, None, :]
+    edges = TRI6_EDGES if d == 2 else TET10_EDGES
+    i, j = edges[:, 0], edges[:, 1]
+    g_edge = 4 * (eye[i][None, :, :, None] * gl[:, j][:, :, None, :] + eye[j][None, :, :, None] * gl[:, i][:, :, None, :])
+    return np.concatenate([g_corner, g_edge], axis=1)
+
+
+def divergence(mesh, element, pressure: PressureSpace | None = None) -> sp.csr_matrix:
+    """B_ij = ∫ q_i div φ_j of the displacement ``element`` and its pair's pressure.
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : the displacement element
+    pressure : PressureSpace, optional (default: :func:`pressure_space` of the element)
+
+    Returns
+    -------
+    (n_p, n·d) scipy.sparse.csr_matrix; displacement DoFs interleaved per node. For a
+    displacement u, B u are the moments of div u against the pressure basis.
+    """
+    el = get_element(element, mesh)
+    P = pressure if pressure is not None else pressure_space(mesh, el)
+    S = el.samples(mesh)
+    d = mesh.dim
+    vol, grad_lam = _simplex_geometry(S, d)
+    g = _node_gradients_at_corners(grad_lam, S.degree, d)  # (s, k, d+1, d)
+    # ∫ λa ∂φ_k/∂x_c = Σ_b M1[a, b] ∂φ_k/∂x_c (x_b): the divergence is linear on the simplex
+    blocks = np.einsum("sab,skbc->sakc", _p1_mass(vol, d), g)  # (s, d+1, k, d)
+    s, k = S.simplices.shape
+    rows = np.broadcast_to(S.simplices[:, : d + 1, None, None], blocks.shape)
+    cols = np.broadcast_to(S.simplices[:, None, :, None] * d + np.arange(d), blocks.shape)
+    npts = len(S.points)
+    Bf = sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(npts, npts * d))
+    Iu = sp.kron(S.interp, sp.identity(d), format="csr")
+    return (P.corner_values.T @ (Bf @ Iu)).tocsr()
+
+
+def pressure_mass(mesh, element, pressure: PressureSpace | None = None) -> sp.csr_matrix:
+    """(n_p, n_p) CSR M_ij = ∫ q_i q_j of the pair's pressure (exact on the simplices)."""
+    el = get_element(element, mesh)
+    P = pressure if pressure is not None else pressure_space(mesh, el)
+    S = el.samples(mesh)
+    d = mesh.dim
+    vol, _ = _simplex_geometry(S, d)
+    c = S.simplices[:, : d + 1]
+    rows = np.broadcast_to(c[:, :, None], (len(c), d + 1, d + 1))
+    cols = np.broadcast_to(c[:, None, :], (len(c), d + 1, d + 1))
+    npts = len(S.points)
+    Mf = sp.csr_matrix((_p1_mass(vol, d).ravel(), (rows.ravel(), cols.ravel())), shape=(npts, npts))
+    R = P.corner_values
+    return (R.T @ Mf @ R).tocsr()
+
+
+def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000) -> float:
+    """The discrete inf-sup constant β_h of the pair on ``mesh`` with the displacement
+    clamped on the whole boundary (velocities in H¹₀, pressures of zero mean):
+
+        β_h² = min_q (qᵀ B A⁻¹ Bᵀ q) / (qᵀ M q),  qᵀ M 1 = 0,
+
+    A the vector Laplacian (the H¹ seminorm) of the displacement element, B
+    :func:`divergence`, M :func:`pressure_mass` (Boffi, Brezzi & Fortin 2013, §3.4.3). A
+    stable pair keeps β_h bounded away from zero under refinement; an unstable one (P1–P1)
+    has β_h → 0 or spurious pressure modes (β_h ≈ 0).
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : the displacement element
+    pressure : a linear element, optional (default: the element's pair)
+    max_pressure_dofs : int
+        The Schur complement is formed densely (one displacement solve per pressure DoF).
+
+    Returns
+    -------
+    float β_h
+    """
+    el = get_element(element, mesh)
+    P = pressure_space(mesh, el, pressure)
+    if P.n > max_pressure_dofs:
+        raise ElementError(f"inf_sup_constant: {P.n} pressure DoFs exceed max_pressure_dofs={max_pressure_dofs} "
+                           "(the Schur complement is dense); use a coarser mesh or raise the limit")
+    B = divergence(mesh, el, P)
+    M = pressure_mass(mesh, el, P).toarray()
+    K = stiffness(mesh, el)
+    d = mesh.dim
+    lay = el.layout(mesh)
+    free = np.setdiff1d(np.arange(lay.n_dofs), lay.boundary_dofs(mesh))
+    lu = spla.splu(principal_submatrix(K, free).tocsc())
+    S = np.zeros((P.n, P.n))
+    for c in range(d):  # the vector Laplacian is d copies of the scalar one
+        Bc = B[:, free * d + c].toarray()  # (n_p, n_free)
+        S += Bc @ lu.solve(np.ascontiguousarray(Bc.T))
+    S = 0.5 * (S + S.T)
+    # constants are in the kernel (∫ div v = 0 for v in H¹₀): move them to the top of the
+    # spectrum, leaving the others (M-orthogonal to them) in place
+    m1 = M @ np.ones(P.n)
+    S += np.trace(S) * np.outer(m1, m1) / m1.sum()
+    lam = sla.eigh(S, M, eigvals_only=True, subset_by_index=[0, 0])[0]
+    return float(np.sqrt(max(lam, 0.0)))
+
+
+def cell_means(mesh, element, pressure: PressureSpace, p: np.ndarray) -> np.ndarray:
+    """(n_cells,) the mean of the pressure with DoF values ``p`` over every cell (faces of a
+    planar mesh): exact, from its corner values on the displacement's sample simplices."""
+    el = get_element(element, mesh)
+    S = el.samples(mesh)
+    if S.cells is None:
+        raise ElementError(f"element {el.name!r} does not say which cell its sample simplices belong to")
+    d = mesh.dim
+    vol, _ = _simplex_geometry(S, d)
+    mean = (pressure.corner_values @ np.asarray(p, dtype=float))[S.simplices[:, : d + 1]].mean(axis=1)
+    nc = mesh.n_cells
+    total = np.bincount(S.cells, vol, minlength=nc)
+    return np.bincount(S.cells, vol * mean, minlength=nc) / np.where(total > 0, total, 1.0)
