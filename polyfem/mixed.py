@@ -34,7 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, stiffness
-from polyfem.elements.base import Element, get_element
+from polyfem.elements.base import Element, element_classes, get_element
 from polyfem.errors import ElementError
 from polyfem.sparse import principal_submatrix
 
@@ -66,11 +66,37 @@ def pressure_element(mesh, element) -> Element:
     el = get_element(element, mesh)
     pair = el.pressure_pair()
     if pair is None:
-        raise ElementError(f"formulation: mixed needs a quadratic displacement with a linear pressure pair; element "
-                           f"{el.name!r}{' (order 1)' if el.degree == 1 else ''} has no order-2 pair: use p2 on "
-                           "triangles and tetrahedra or {name: vr, order: 2} on polygons and polyhedra")
+        raise ElementError(_no_pair(el.name, el.degree))
     name, params = pair
     return get_element(name, mesh, **params)
+
+
+def _no_pair(name: str, degree: int) -> str:
+    return (f"formulation: mixed needs a quadratic displacement with a linear pressure pair; element {name!r}"
+            f"{' (linear)' if degree == 1 else ''} has no order-2 pair: use p2 on triangles and tetrahedra or "
+            "{name: vr, order: 2} on polygons and polyhedra")
+
+
+def check_pair(name: str, params: dict, kinds=None) -> None:
+    """Refuse an element (name and Python parameters) without a u–p pair on the mesh
+    ``kinds`` (default: any), before a mesh exists (case validation).
+
+    Raises
+    ------
+    ElementError naming the element and the elements that have a pair.
+    """
+    degree = 1
+    for cls in element_classes(name):
+        if kinds is not None and not set(cls.kinds) & set(kinds):
+            continue
+        try:
+            el = cls.variant(params)(**params)
+        except ElementError:
+            continue
+        if el.pressure_pair() is not None:
+            return
+        degree = el.degree
+    raise ElementError(_no_pair(name, degree))
 
 
 def pressure_space(mesh, element, pressure=None) -> PressureSpace:

@@ -73,7 +73,10 @@ class Result:
 
     def summary(self) -> str:
         """One line: name, problem (and elasticity's law), element, levels."""
-        law = f" ({self.material['law']})" if self.material else ""
+        law = ""
+        if self.material:
+            mixed = ", mixed u-p" if self.material.get("formulation") == "mixed" else ""
+            law = f" ({self.material['law']}{mixed})"
         return (f"{self.name}: {self.case.problem}{law}, element {self.case.element_name_params()[0]}, "
                 f"{len(self.levels)} level(s)")
 

@@ -314,12 +314,14 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
     r = K @ x - rhs
     bn, res = np.linalg.norm(rhs), np.linalg.norm(r)
     info.residual = float(res / bn) if bn > 0 else float(res)
-    scale = abs(K).sum(axis=1).max() * np.abs(x).max() + np.abs(rhs).max()
-    eta = np.abs(r).max() / scale if scale > 0 else 0.0
-    info.extra["backward_error"] = float(eta)
-    limit = 1e-10 if name == "superlu" else max(1e3 * tol, 1e-6)
-    if (eta if name == "superlu" else info.residual) > limit:
-        raise SolverError(f"solver {name!r} left a {'backward error' if name == 'superlu' else 'relative residual'} of "
-                          f"{eta if name == 'superlu' else info.residual:.2e} on the saddle-point system: it is "
-                          "singular or badly conditioned")
+    if name == "superlu":
+        scale = abs(K).sum(axis=1).max() * np.abs(x).max() + np.abs(rhs).max()
+        err, limit, what = (np.abs(r).max() / scale if scale > 0 else 0.0), 1e-10, "backward error"
+        info.extra["backward_error"] = float(err)
+    else:  # MINRES minimizes the residual in the preconditioner's norm: the blocks' units differ
+        pr, pb = r @ prec(r), rhs @ prec(rhs)
+        err, limit, what = (np.sqrt(pr / pb) if pb > 0 else np.sqrt(pr)), max(1e3 * tol, 1e-6), "preconditioned residual"
+    if err > limit:
+        raise SolverError(f"solver {name!r} left a {what} of {err:.2e} on the saddle-point system: it is singular or "
+                          "badly conditioned")
     return (x[:nu_], x[nu_:]), info

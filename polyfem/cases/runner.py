@@ -264,7 +264,8 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
         if i == 0 and isinstance(problem, Elasticity):
             lam, mu = problem.lame(mesh)
             given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
-            result.material = {"law": problem.law(mesh), **given, "lambda": lam, "mu": mu,
+            # JSON has no infinity: an incompressible material (nu = 0.5) has lambda null
+            result.material = {"law": problem.law(mesh), **given, "lambda": lam if np.isfinite(lam) else None, "mu": mu,
                                "formulation": problem.formulation}
         probes = _probes(c, element, mesh, sol, label)
         cells = problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure")) \

@@ -16,8 +16,10 @@ from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
 
 from polyfem import expressions as ex
 from polyfem.cases.sweep import children
-from polyfem.errors import CaseError, ExpressionError, MeshError
+from polyfem.elements.base import get_element
+from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError
 from polyfem.mesh.generate.families import FAMILIES, OPTIONS
+from polyfem.mixed import check_pair
 from polyfem.results import value_label
 from polyfem.suggest import closest, hint
 
@@ -295,6 +297,8 @@ class Case(_Model):
             if self.exact is not None and not isinstance(self.exact, list):
                 raise ValueError("exact: an elasticity solution is a list of components, e.g. ['0.1*x*y', '0']")
             fam = FAMILIES.get(self.mesh.generate) if self.mesh.generate else None
+            if self.formulation == "mixed":
+                self._check_pair(fam)
             if self.material.plane is not None and fam is not None and fam.kind == "volume":
                 raise ValueError(f"material.plane: {self.material.plane} applies to 2D meshes; family "
                                  f"{fam.name!r} is a volume mesh (the 3D law)")
@@ -310,6 +314,17 @@ class Case(_Model):
         if self.exact is not None and self.rhs is not None:
             raise ValueError("give exact (f is derived from it) or rhs, not both")
         return self
+
+    def _check_pair(self, fam):
+        """formulation: mixed needs an element with a u–p pair on the mesh's kind."""
+        name, params = self.element_name_params()
+        try:
+            spec = get_element(name)
+            alias = {p.yaml: k for k, p in spec.parameters.items() if p.yaml}
+            check_pair(name, {alias.get(k, k): v for k, v in params.items()},
+                       None if fam is None or self.mesh.tetrahedralize is not None else (fam.kind,))
+        except ElementError as exc:
+            raise ValueError(f"element: {exc}") from None
 
     def _check_probes(self):
         """Names unique, the field the problem's unknown, and (for generated meshes) the

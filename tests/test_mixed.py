@@ -1,0 +1,133 @@
+"""The u–p pair (polyfem.mixed): hand-checked single cells, exactness on linear fields,
+the pressure mass, the discrete inf-sup constant under refinement, refused elements."""
+
+import numpy as np
+import pytest
+
+import polyfem
+from polyfem import mixed
+from polyfem.errors import ElementError
+from polyfem.mesh.generate import generate
+
+VR2 = {"name": "vr", "order": 2}
+
+
+def _el(mesh, spec):
+    return polyfem.get_element(spec, mesh) if isinstance(spec, str) else polyfem.get_element(spec["name"], mesh, order=2)
+
+
+def test_single_triangle_by_hand():
+    """One P2 triangle (0,0), (1,0), (0,1): the P1 pressure mass is area/12 [[2,1,1],...];
+    ∫ q_i div φ for the displacement u = (x, 0) (div u = 1) is ∫ q_i = area/3."""
+    m = polyfem.Mesh(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), [[0, 1, 2]])
+    M = mixed.pressure_mass(m, "p2").toarray()
+    assert np.allclose(M, (np.ones((3, 3)) + np.eye(3)) / 24)
+    B = mixed.divergence(m, "p2")
+    pos = polyfem.dof_positions(m, "p2")
+    u = np.stack([pos[:, 0], 0 * pos[:, 0]], axis=1).ravel()
+    assert np.allclose(B @ u, np.full(3, 1 / 6))
+    # u = (x², 0): div u = 2x = 2 λ_1, and ∫ λ_i λ_1 = area (1 + δ_i1) / 12
+    u2 = np.stack([pos[:, 0] ** 2, 0 * pos[:, 0]], axis=1).ravel()
+    assert np.allclose(B @ u2, [1 / 12, 1 / 6, 1 / 12])
+
+
+FAMILIES_2D = [("triangles", "p2"), ("irregular_triangles", "p2"), ("quads", VR2), ("voronoi", VR2), ("concave", VR2)]
+FAMILIES_3D = [("tets", "p2"), ("hexes", VR2), ("voronoi_cube", VR2)]
+
+
+@pytest.mark.parametrize("fam,spec", FAMILIES_2D + FAMILIES_3D)
+def test_divergence_and_mass_are_exact_on_linear_fields(fam, spec):
+    """B u = tr(G) M 1 for u = G x (div u = tr G), and 1ᵀ M 1 is the domain's measure."""
+    m = generate(fam, 0)
+    el = _el(m, spec)
+    P = mixed.pressure_space(m, el)
+    B, M = mixed.divergence(m, el, P), mixed.pressure_mass(m, el, P)
+    G = np.random.default_rng(3).standard_normal((m.dim, m.dim))
+    u = (polyfem.dof_positions(m, el) @ G.T).ravel()
+    assert np.allclose(B @ u, np.trace(G) * (M @ np.ones(P.n)), atol=1e-11)
+    assert np.isclose(M.sum(), 1.0)
+    assert abs(M - M.T).max() < 1e-14
+    assert np.linalg.eigvalsh(M.toarray()).min() > 0
+    # the pressure reproduces linear fields: its values at the corners are the field's
+    S = el.samples(m)
+    corners = np.unique(S.simplices[:, : m.dim + 1])
+    q = P.positions @ G[0]
+    assert np.allclose((P.corner_values @ q)[corners], S.points[corners] @ G[0])
+
+
+def test_pressures_nest_where_the_refinements_agree():
+    """The pair's pressure is the linear element's own function on polygons and hexahedra
+    (shared virtual points); on Voronoi polyhedra the quadratic refinement's cell point
+    differs, and the pressure is the linear function's P1 interpolant there."""
+    for fam, nested in (("quads", True), ("voronoi", True), ("hexes", True), ("tets", True), ("voronoi_cube", False)):
+        m = generate(fam, 0)
+        el = _el(m, "p2" if fam == "tets" else VR2)
+        assert mixed.pressure_space(m, el).nested is nested, fam
+
+
+def test_constant_pressure_does_no_work_on_clamped_displacements():
+    """Σ_i B_ij = ∫ div φ_j = ∫_∂Ω φ_j · n: zero for every interior displacement DoF."""
+    m = generate("voronoi", 1)
+    el = _el(m, VR2)
+    B = mixed.divergence(m, el)
+    lay = el.layout(m)
+    interior = np.setdiff1d(np.arange(lay.n_dofs), lay.boundary_dofs(m))
+    cols = (interior[:, None] * 2 + np.arange(2)).ravel()
+    assert np.abs(np.asarray(B.sum(axis=0)).ravel()[cols]).max() < 1e-13
+
+
+@pytest.mark.parametrize("element", ["p1", "vr", "diamond", "harmonic", "aw11"])
+def test_elements_without_a_pair_are_refused(element):
+    m = generate("triangles" if element == "p1" else "voronoi", 0)
+    with pytest.raises(ElementError, match="no order-2 pair"):
+        mixed.pressure_space(m, element)
+    with pytest.raises(ElementError, match="no order-2 pair"):
+        mixed.check_pair(element, {}, ("planar",))
+
+
+# the discrete inf-sup constant of the fully clamped unit square / cube: measured values,
+# pinned so that a change of the pair or of B shows (docs/locking.md has the table)
+INF_SUP_2D = {
+    "triangles": (0.368, 0.446, 0.442),
+    "quads": (0.207, 0.246, 0.247),
+    "voronoi": (0.262, 0.265, 0.281),
+    "concave": (0.089, 0.096, 0.097),
+}
+
+
+@pytest.mark.parametrize("fam", list(INF_SUP_2D))
+def test_inf_sup_constant_stays_bounded_in_2d(fam):
+    spec = "p2" if fam == "triangles" else VR2
+    beta = [mixed.inf_sup_constant(m, _el(m, spec)) for m in (generate(fam, lv) for lv in range(3))]
+    assert np.allclose(beta, INF_SUP_2D[fam], atol=2e-3)
+    assert min(beta) > 0.05 and beta[-1] >= 0.9 * beta[-2]
+
+
+def test_p1_p1_is_unstable_and_the_constant_shows_it():
+    """Equal-order P1–P1 has spurious pressure modes (β_h = 0): the measure detects them."""
+    for lv in range(3):
+        m = generate("triangles", lv, pattern="diagonal")
+        assert mixed.inf_sup_constant(m, "p1", pressure="p1") < 1e-6
+        assert mixed.inf_sup_constant(m, "p2") > 0.35
+
+
+def test_inf_sup_constant_in_3d():
+    """Taylor–Hood on Kuhn tetrahedra stays near 0.2; vr order 2 – vr order 1 on hexahedra
+    has seven pressure modes at the cube's corners (a cell with seven clamped vertices) with
+    small eigenvalues that do not shrink under refinement; the rest of its spectrum is ≈ 0.16."""
+    tets = [mixed.inf_sup_constant(m, "p2") for m in (generate("tets", lv) for lv in (1, 2))]
+    assert np.allclose(tets, (0.173, 0.219), atol=2e-3)
+    hexes = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate("hexes", lv) for lv in (1, 2))]
+    assert np.allclose(hexes, (0.0027, 0.0031), atol=2e-4)
+
+
+@pytest.mark.slow
+def test_inf_sup_constant_on_voronoi_polyhedra():
+    beta = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate("voronoi_cube", lv) for lv in (0, 1))]
+    assert np.allclose(beta, (0.0588, 0.0840), atol=2e-3)
+
+
+def test_inf_sup_refuses_large_meshes():
+    m = generate("voronoi", 1)
+    with pytest.raises(ElementError, match="max_pressure_dofs"):
+        mixed.inf_sup_constant(m, _el(m, VR2), max_pressure_dofs=10)
