@@ -198,17 +198,19 @@ def tangential_gradient(u: sympy.Expr, phi: sympy.Expr) -> list[sympy.Expr]:
     return [gu[i] - du_dn * n[i] for i in range(3)]
 
 
-def strain_stress(u: list[sympy.Expr], lmbda: float, mu: float):
-    """Symbolic strain and stress tensors of a displacement (plane strain in 2D)."""
+def strain_stress(u: list[sympy.Expr], lmbda: float, mu: float, pressure: sympy.Expr | None = None):
+    """Symbolic strain and stress tensors of a displacement (plane strain in 2D): σ = λ tr ε I
+    + 2μ ε, or with a ``pressure`` (mixed formulation) σ = 2μ ε + p I."""
     d = len(u)
     eps = [[(sympy.diff(u[i], COORDS[j]) + sympy.diff(u[j], COORDS[i])) / 2 for j in range(d)] for i in range(d)]
-    tr = sum(eps[i][i] for i in range(d))
-    sig = [[lmbda * tr * (1 if i == j else 0) + 2 * mu * eps[i][j] for j in range(d)] for i in range(d)]
+    vol = lmbda * sum(eps[i][i] for i in range(d)) if pressure is None else pressure
+    sig = [[vol * (1 if i == j else 0) + 2 * mu * eps[i][j] for j in range(d)] for i in range(d)]
     return eps, sig
 
 
-def body_force(u: list[sympy.Expr], lmbda: float, mu: float) -> list[sympy.Expr]:
-    """f = −div σ(u), the body force of a manufactured displacement."""
-    _, sig = strain_stress(u, lmbda, mu)
+def body_force(u: list[sympy.Expr], lmbda: float, mu: float, pressure: sympy.Expr | None = None) -> list[sympy.Expr]:
+    """f = −div σ(u) (σ with the ``pressure`` as in :func:`strain_stress`), the body force of a
+    manufactured displacement."""
+    _, sig = strain_stress(u, lmbda, mu, pressure)
     d = len(u)
     return [-sum(sympy.diff(sig[i][j], COORDS[j]) for j in range(d)) for i in range(d)]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-ERROR_KEYS = ("rmse", "l2", "h1", "energy", "max", "eig_rmse", "eig_max_rel")
+ERROR_KEYS = ("rmse", "l2", "h1", "energy", "max", "pressure_l2", "eig_rmse", "eig_max_rel")
 
 
 @dataclass

@@ -93,7 +93,8 @@ def build_problem(case: Case):
         return Poisson(exact=case.exact, rhs=case.rhs, surface=case.surface, **common)
     m = case.material
     return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
-                      plane=m.plane, formulation=case.formulation, **common)
+                      plane=m.plane, formulation=case.formulation,
+                      exact_pressure=case.exact_pressure, **common)
 
 
 def build_element(case: Case) -> ElementSpec:

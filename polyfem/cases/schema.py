@@ -247,6 +247,7 @@ class Case(_Model):
     boundary: BoundarySpec = BoundarySpec()
     material: MaterialSpec | None = None
     formulation: Literal["displacement", "mixed"] = "displacement"
+    exact_pressure: Expr | None = None
     solver: SolverSpec = SolverSpec()
     output: OutputSpec = OutputSpec()
     constants: dict[str, Expr] | None = None
@@ -267,7 +268,7 @@ class Case(_Model):
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             given += ["probes"] if self.probes else []
-            given += ["formulation"] if "formulation" in self.model_fields_set else []
+            given += [k for k in ("formulation", "exact_pressure") if k in self.model_fields_set]
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:
@@ -289,9 +290,12 @@ class Case(_Model):
             if self.material.nu == 0.5 and self.material.plane != "stress" and self.formulation != "mixed":
                 raise ValueError("material: nu = 0.5 (incompressible) needs plane: stress or formulation: mixed")
             if self.material.nu == 0.5 and self.formulation == "mixed" and self.exact is not None \
-                    and self.material.plane != "stress":
+                    and self.material.plane != "stress" and self.exact_pressure is None:
                 raise ValueError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible "
-                                 "solution is not derived from it; use nu < 0.5 or give body_force instead of exact")
+                                 "solution is not derived from it; give exact_pressure, use nu < 0.5, or body_force "
+                                 "instead of exact")
+            if self.exact_pressure is not None and (self.formulation != "mixed" or self.exact is None):
+                raise ValueError("exact_pressure: goes with formulation: mixed and an exact displacement")
             if self.rhs is not None:
                 raise ValueError("rhs is for poisson; elasticity takes body_force: [fx, fy(, fz)]")
             if self.exact is not None and not isinstance(self.exact, list):
@@ -305,8 +309,9 @@ class Case(_Model):
         else:
             if self.material is not None:
                 raise ValueError("material is for elasticity")
-            if "formulation" in self.model_fields_set:
-                raise ValueError("formulation is for elasticity (displacement or mixed u-p)")
+            for key in ("formulation", "exact_pressure"):
+                if key in self.model_fields_set:
+                    raise ValueError(f"{key} is for elasticity (formulation: mixed)")
             if self.body_force is not None:
                 raise ValueError("body_force is for elasticity; poisson takes rhs")
             if isinstance(self.exact, list):

@@ -38,12 +38,15 @@ class Elasticity(LinearProblem):
         "mixed": displacement u and pressure p = λ div u as unknowns (u–p), with the
         quadratic element's stable pair (:mod:`polyfem.mixed`): free of volumetric locking
         and valid at ν = 1/2 (λ = inf). The pressure is ``solution.info["pressure"]``.
+    exact_pressure : expression, optional (mixed)
+        The pressure p = λ div u of ``exact``; needed at ν = 1/2, where it cannot be derived
+        (σ = 2μ ε(u) + p I gives the body force and tractions).
     dirichlet, neumann, rhs_mode : as for :class:`~polyfem.problems.poisson.Poisson`;
         Neumann values are traction vectors (may use nx, ny, nz).
     """
 
     def __init__(self, exact=None, body_force=None, E=None, nu=None, lmbda=None, mu=None, plane=None,
-                 constants=None, formulation=None, **kw):
+                 constants=None, formulation=None, exact_pressure=None, **kw):
         unknown = [k for k in kw if k not in PROBLEM_KEYS]
         if unknown:
             keys = MATERIAL_KEYS + PROBLEM_KEYS + ("formulation",)
@@ -57,9 +60,11 @@ class Elasticity(LinearProblem):
             lam, _ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)
         except ElementError as exc:
             raise CaseError(str(exc)) from None
-        if math.isinf(lam) and exact is not None and plane != "stress":
+        if exact_pressure is not None and (not self.mixed or exact is None):
+            raise CaseError("exact_pressure: goes with formulation: mixed and an exact displacement")
+        if math.isinf(lam) and exact is not None and exact_pressure is None and plane != "stress":
             raise CaseError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible solution "
-                            "is not derived from it; use nu < 0.5 or give body_force instead of exact")
+                            "is not derived from it; give exact_pressure, use nu < 0.5, or body_force instead of exact")
         self.material = dict(E=E, nu=nu, lmbda=lmbda, mu=mu, plane=plane)
         consts = ex.constants(constants)
         ex_ = None if exact is None else [ex.parse(e, f"exact[{i}]", constants=consts)
@@ -67,6 +72,8 @@ class Elasticity(LinearProblem):
         bf = None if body_force is None else [ex.parse(e, f"body_force[{i}]", constants=consts)
                                               for i, e in enumerate(_as_list(body_force, "body_force"))]
         super().__init__(exact=ex_, source=bf, constants=consts, **kw)
+        self.exact_pressure = None if exact_pressure is None else ex.parse(exact_pressure, "exact_pressure",
+                                                                           constants=consts)
 
     @property
     def mixed(self) -> bool:
@@ -103,13 +110,23 @@ class Elasticity(LinearProblem):
 
     def sources(self, mesh):
         if self.exact is not None:
-            return ex.body_force(self.exact, *self.lame(mesh))
+            return ex.body_force(self.exact, *self.lame(mesh), pressure=self.exact_pressure)
         if self.source is not None:
             return self.source
         return [sympy.Integer(0)] * mesh.dim
 
+    def pressure_of_exact(self, mesh):
+        """The exact pressure: ``exact_pressure``, else λ div u of the exact displacement
+        (None without an exact solution or at λ = inf without ``exact_pressure``)."""
+        if self.exact_pressure is not None:
+            return self.exact_pressure
+        lam, _ = self.lame(mesh)
+        if self.exact is None or math.isinf(lam):
+            return None
+        return lam * sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(mesh.dim))
+
     def fluxes(self, mesh):
-        _, sig = ex.strain_stress(self.exact, *self.lame(mesh))
+        _, sig = ex.strain_stress(self.exact, *self.lame(mesh), pressure=self.exact_pressure)
         nrm = (ex.NX, ex.NY, ex.NZ)
         d = mesh.dim
         return [sum(sig[i][j] * nrm[j] for j in range(d)) for i in range(d)]
@@ -117,6 +134,8 @@ class Elasticity(LinearProblem):
     def _errors(self, mesh, el, U, Uex):
         """The linear problems' errors and ``energy``: sqrt(∫ σ(u − u_h) : ε(u − u_h))."""
         out = super()._errors(mesh, el, U, Uex)
+        if math.isinf(self.lame(mesh)[0]):  # the energy σ : ε needs λ div u; at ν = 1/2 see pressure_l2
+            return out
         grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
                  for gi in self.exact_gradients(mesh)]
         total = energy_error(mesh, el, U, grads, *self.lame(mesh))
@@ -137,6 +156,7 @@ class Elasticity(LinearProblem):
         p is fixed up to a constant when the whole boundary is clamped: it is then pinned at
         one DoF and shifted to zero mean."""
         self._check_dim(mesh)
+        self._check_exact_pressure(mesh, mesh.points)
         lam, mu = self.lame(mesh)
         inv_lam = 0.0 if math.isinf(lam) else 1.0 / lam
         c = mesh.dim
@@ -193,10 +213,23 @@ class Elasticity(LinearProblem):
         if self.exact is not None:
             sol.exact = self._nodal_exact(pos, c)
             sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c))
-            p_exact = lam * sum(ex.gradient(self.exact[i], c)[i] for i in range(c))
-            e = pressure - ex.evaluate(p_exact, P.positions, key="exact pressure")
+            e = pressure - ex.evaluate(self.pressure_of_exact(mesh), P.positions, key="exact_pressure")
             sol.errors["pressure_l2"] = float(np.sqrt(max(e @ (Mp @ e), 0.0)))
         return sol
+
+    def _check_exact_pressure(self, mesh, positions):
+        """A given exact pressure must be λ div u where λ is finite (else the manufactured
+        problem has no solution of this formulation)."""
+        lam, _ = self.lame(mesh)
+        if self.exact_pressure is None or math.isinf(lam):
+            return
+        div = sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(mesh.dim))
+        a = ex.evaluate(self.exact_pressure, positions, key="exact_pressure")
+        b = lam * ex.evaluate(div, positions, key="exact")
+        if np.abs(a - b).max() > 1e-8 * max(np.abs(b).max(), np.abs(a).max(), 1e-300):
+            i = int(np.argmax(np.abs(a - b)))
+            raise CaseError(f"exact_pressure: {a[i]:.6g} at {np.round(positions[i], 6).tolist()} differs from "
+                            f"lambda div u = {b[i]:.6g} of the exact displacement (lambda = {lam:.6g})")
 
     @staticmethod
     def _pressure_free_constant(Bf) -> bool:

@@ -104,7 +104,7 @@ def test_plane_stress_is_plane_strain_with_reduced_lambda():
     (lambda m: __import__("polyfem").elasticity(m, "p1", E=1.0, nu=0.3, plane="stres"),
      "plane must be 'strain' or 'stress'"),
     (lambda m: Elasticity(E=1.0, nu=0.3, plane_stress=True), "unknown keyword 'plane_stress'"),
-    (lambda m: Elasticity(E=1.0, nu=0.5), r"nu must lie in \(-1, 0.5\).*plane stress or a mixed"),
+    (lambda m: Elasticity(E=1.0, nu=0.5), r"nu must lie in \(-1, 0.5\).*plane stress or formulation: mixed"),
     (lambda m: Elasticity(E=1.0, nu=0.3, plane="stress").solve(tet_cube(1), "p1"), "applies to 2D meshes"),
 ])
 def test_material_errors_name_the_material(call, match):

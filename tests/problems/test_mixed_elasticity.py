@@ -1,0 +1,165 @@
+"""formulation: mixed (u–p): convergence on manufactured solutions, robustness in λ,
+ν = 1/2, agreement of the saddle-point solvers, refused inputs."""
+
+import numpy as np
+import pytest
+
+import polyfem
+from polyfem.cases.schema import parse_case
+from polyfem.errors import CaseError, SolverError
+from polyfem.mesh.generate import generate
+from polyfem.mixed import divergence, pressure_mass
+from polyfem.problems import BoundaryPart, Elasticity
+
+VR2 = {"name": "vr", "order": 2}
+# a divergence-free displacement (the curl of ψ = sin²(πx) sin²(πy)/π) vanishing on the boundary:
+# its pressure λ div u is 0, so the mixed error must not depend on λ
+SOLENOIDAL = ["2*sin(pi*x)**2*sin(pi*y)*cos(pi*y)", "-2*sin(pi*x)*cos(pi*x)*sin(pi*y)**2"]
+
+
+def _case(fam, element, nu, exact, levels=4, **kw):
+    return {"problem": "elasticity", "formulation": kw.pop("formulation", "mixed"), "mesh": {"generate": fam, "levels": levels},
+            "element": element, "material": {"E": 1, "nu": nu}, "exact": exact, "rhs_mode": "consistent", **kw}
+
+
+@pytest.mark.parametrize("fam,element", [("triangles", "p2"), ("voronoi", VR2), ("quads", VR2)])
+def test_errors_do_not_depend_on_lambda(fam, element):
+    """The volumetric locking test: with a solenoidal solution the mixed errors at ν = 0.4999
+    stay those at ν = 0.3 (within 35 % on the coarsest mesh, 10 % on the finest), where the
+    displacement formulation of linear vr loses a factor 275 at the finest level; the rates
+    are the quadratic ones (L2 3, H1 2)."""
+    r3 = polyfem.run(_case(fam, element, 0.3, SOLENOIDAL))
+    r5 = polyfem.run(_case(fam, element, 0.4999, SOLENOIDAL))
+    ratios = [b.errors["l2"] / a.errors["l2"] for a, b in zip(r3.levels, r5.levels)]
+    assert max(ratios) < 1.35 and ratios[-1] < 1.1
+    assert all(b.errors["h1"] == pytest.approx(a.errors["h1"], rel=0.03) for a, b in zip(r3.levels, r5.levels))
+    assert r5.rates("l2")[-1] > 2.7 and r5.rates("h1")[-1] > 1.8
+
+
+def test_the_displacement_formulation_of_linear_vr_locks():
+    """The contrast of the test above: linear vr's L2 error at ν = 0.4999 is far above ν = 0.3's."""
+    case = _case("voronoi", "vr", 0.3, SOLENOIDAL, levels=3, formulation="displacement")
+    r3 = polyfem.run(case)
+    r5 = polyfem.run({**case, "material": {"E": 1, "nu": 0.4999}})
+    assert r5.levels[-1].errors["l2"] > 30 * r3.levels[-1].errors["l2"]
+
+
+def test_pressure_converges_on_a_compressible_solution():
+    """u not divergence-free, ν = 0.3: p_h → λ div u at rate 2 (nodal, P1), u at rates 3 / 2."""
+    r = polyfem.run(_case("triangles", "p2", 0.3, ["sin(x)*cos(2*y)", "x*y*y"]))
+    assert r.rates("pressure_l2")[-1] > 1.8
+    assert r.rates("l2")[-1] > 2.7 and r.rates("h1")[-1] > 1.8
+    assert r.material["formulation"] == "mixed"
+
+
+def test_mixed_and_displacement_agree_for_a_compressible_material():
+    """At ν = 0.3 both formulations converge to the same tip deflection of the cantilever."""
+    m = generate("quads", 0, n=8, domain={"box": [[0, -1], [8, 1]]})
+    el = polyfem.get_element("vr", m, order=2)
+    bc = dict(dirichlet=[BoundaryPart("x < 1e-9", [0, 0])], neumann=[BoundaryPart("x > 8 - 1e-9", [0, -1e-3])])
+    a = Elasticity(E=1, nu=0.3, **bc).solve(m, el)
+    b = Elasticity(E=1, nu=0.3, formulation="mixed", **bc).solve(m, el)
+    tip = np.argmin(np.linalg.norm(a.dof_positions - [8, 0], axis=1))
+    assert b.u[tip, 1] == pytest.approx(a.u[tip, 1], rel=2e-3)
+    assert b.n_dofs == a.n_dofs + m.n_vertices  # displacement and pressure unknowns
+
+
+def _clamped_square(nu, solver="auto"):
+    m = generate("voronoi", 1)
+    prob = Elasticity(E=1, nu=nu, formulation="mixed", body_force=["sin(3*y)", "x*x"])
+    return m, prob.solve(m, polyfem.get_element("vr", m, order=2), solver=solver)
+
+
+def test_incompressible_limit_is_continuous_and_the_pressure_has_zero_mean():
+    """ν = 1/2 exactly (λ = inf): the clamped square's pressure is fixed up to a constant,
+    pinned and shifted to zero mean; u is the limit of the ν → 1/2 solutions."""
+    m, s5 = _clamped_square(0.5)
+    _, s4 = _clamped_square(0.5 - 1e-9)
+    assert np.abs(s5.u - s4.u).max() < 1e-6 * np.abs(s5.u).max()
+    p = s5.info["pressure"]
+    assert abs(p.mean()) < 0.2 * np.abs(p).max()
+    P = s5.info["pressure_space"]
+    M = pressure_mass(m, polyfem.get_element("vr", m, order=2), P)
+    assert abs(np.ones(P.n) @ (M @ p)) < 1e-10 * np.abs(p).max()
+    # the discrete divergence vanishes: B u = 0 (incompressible)
+    B = divergence(m, polyfem.get_element("vr", m, order=2), P)
+    assert np.abs(B @ s5.u.ravel()).max() < 1e-10 * np.abs(s5.u).max()
+
+
+@pytest.mark.parametrize("solver", ["superlu", "cholmod", "amg"])
+def test_saddle_point_solvers_agree(solver):
+    if solver == "cholmod":
+        pytest.importorskip("sksparse.cholmod")
+    _, ref = _clamped_square(0.4999, "superlu")
+    _, s = _clamped_square(0.4999, solver)
+    assert np.abs(s.u - ref.u).max() < 1e-6 * np.abs(ref.u).max()
+    assert np.abs(s.info["pressure"] - ref.info["pressure"]).max() < 1e-5 * np.abs(ref.info["pressure"]).max()
+    if solver != "superlu":  # MINRES with the block preconditioner
+        assert s.info["iterations"] < 150
+
+
+def test_minres_iterations_do_not_grow_with_lambda_or_the_mesh():
+    """Block-diagonal preconditioning with the scaled pressure mass: the MINRES count is
+    bounded in ν and in h for the stable pair."""
+    its = {}
+    for n in (8, 16):
+        m = generate("quads", 0, n=n, domain={"quad": [[0, 0], [48, 44], [48, 60], [0, 44]]})
+        el = polyfem.get_element("vr", m, order=2)
+        for nu in (0.3, 0.5):
+            prob = Elasticity(E=250, nu=nu, formulation="mixed", dirichlet=[BoundaryPart("x < 1e-9", [0, 0])],
+                              neumann=[BoundaryPart("x > 48 - 1e-9", [0, 100 / 16])])
+            its[n, nu] = prob.solve(m, el, solver="amg").info["iterations"]
+    assert max(its.values()) < 150
+    assert its[16, 0.5] < 1.5 * its[8, 0.5]
+
+
+def test_3d_mixed_on_hexahedra_and_tetrahedra():
+    """A clamped 3D bar under a shear load at ν = 1/2: vr order 2 on hexahedra and P2 on
+    tetrahedra agree to a few per cent, and both solvers give the same answer."""
+    tips = {}
+    for fam, el in (("hexes", VR2), ("tets", "p2")):
+        m = generate(fam, 0, n=3, domain={"box": [[0, 0, 0], [1, 1, 4]]})
+        e = polyfem.get_element(el, m) if isinstance(el, str) else polyfem.get_element("vr", m, order=2)
+        prob = Elasticity(E=1, nu=0.5, formulation="mixed", dirichlet=[BoundaryPart("z < 1e-9", [0, 0, 0])],
+                          neumann=[BoundaryPart("z > 4 - 1e-9", [0, 0.01, 0])])
+        a = prob.solve(m, e, solver="superlu")
+        b = prob.solve(m, e, solver="amg")
+        assert np.abs(a.u - b.u).max() < 1e-6 * np.abs(a.u).max()
+        tips[fam] = a.u[:, 1].max()
+    assert tips["hexes"] == pytest.approx(tips["tets"], rel=0.05)
+
+
+def test_volume_changing_boundary_data_at_nu_one_half_is_refused():
+    m = generate("quads", 1)
+    prob = Elasticity(E=1, nu=0.5, formulation="mixed", dirichlet=[BoundaryPart(None, ["0.1*x", "0"])])
+    with pytest.raises(SolverError, match="change the volume"):
+        prob.solve(m, polyfem.get_element("vr", m, order=2))
+
+
+def test_refused_inputs():
+    with pytest.raises(CaseError, match="formulation must be"):
+        Elasticity(E=1, nu=0.3, formulation="mixd")
+    with pytest.raises(CaseError, match="pressure of an incompressible"):
+        Elasticity(E=1, nu=0.5, formulation="mixed", exact=["x", "0"])
+    with pytest.raises(CaseError, match="nu = 0.5 needs plane stress or formulation: mixed"):
+        Elasticity(E=1, nu=0.5)
+    m = generate("voronoi", 0)
+    with pytest.raises(CaseError, match="no order-2 pair"):
+        Elasticity(E=1, nu=0.3, formulation="mixed").solve(m, "vr")
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"element": "vr"}, "element 'vr' \\(linear\\) has no order-2 pair"),
+    ({"element": "diamond"}, "element 'diamond' \\(linear\\) has no order-2 pair"),
+    ({"formulation": "mixd"}, "formulation: must be 'displacement' or 'mixed'"),
+    ({"exact": ["x", "0"]}, "pressure of an incompressible"),
+    ({"problem": "poisson", "material": None, "exact": "x"}, "formulation is for elasticity"),
+])
+def test_yaml_errors_name_the_key(change, message):
+    case = {"problem": "elasticity", "formulation": "mixed", "mesh": {"generate": "voronoi", "levels": 1},
+            "element": VR2, "material": {"E": 1, "nu": 0.5}}
+    case.update(change)
+    case = {k: v for k, v in case.items() if v is not None}
+    from polyfem.cases.schema import parse_case
+    with pytest.raises(CaseError, match=message):
+        parse_case(case)
