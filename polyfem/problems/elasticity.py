@@ -131,14 +131,20 @@ class Elasticity(LinearProblem):
         d = mesh.dim
         return [sum(sig[i][j] * nrm[j] for j in range(d)) for i in range(d)]
 
-    def _errors(self, mesh, el, U, Uex):
-        """The linear problems' errors and ``energy``: sqrt(∫ σ(u − u_h) : ε(u − u_h))."""
+    def _errors(self, mesh, el, U, Uex, pressure_error=None):
+        """The linear problems' errors and ``energy``: sqrt(∫ σ(u − u_h) : ε(u − u_h)); for the
+        mixed formulation (``pressure_error`` = ‖p − p_h‖²) the energy of the u–p form,
+        sqrt(∫ 2μ ε(u − u_h) : ε(u − u_h) + ‖p − p_h‖² / λ), which stays bounded as λ → inf."""
         out = super()._errors(mesh, el, U, Uex)
-        if math.isinf(self.lame(mesh)[0]):  # the energy σ : ε needs λ div u; at ν = 1/2 see pressure_l2
-            return out
         grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
                  for gi in self.exact_gradients(mesh)]
-        total = energy_error(mesh, el, U, grads, *self.lame(mesh))
+        lam, mu = self.lame(mesh)
+        if pressure_error is None:
+            total = energy_error(mesh, el, U, grads, lam, mu)
+        else:
+            total = energy_error(mesh, el, U, grads, 0.0, mu)
+            if total is not None and not math.isinf(lam):
+                total += pressure_error / lam
         if total is not None:
             out["energy"] = float(np.sqrt(max(total, 0.0)))
         return out
@@ -212,9 +218,10 @@ class Elasticity(LinearProblem):
                              "pressure_space": P, "pressure_dofs": P.n})
         if self.exact is not None:
             sol.exact = self._nodal_exact(pos, c)
-            sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c))
             e = pressure - ex.evaluate(self.pressure_of_exact(mesh), P.positions, key="exact_pressure")
-            sol.errors["pressure_l2"] = float(np.sqrt(max(e @ (Mp @ e), 0.0)))
+            ep = max(float(e @ (Mp @ e)), 0.0)
+            sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c), pressure_error=ep)
+            sol.errors["pressure_l2"] = float(np.sqrt(ep))
         return sol
 
     def _check_exact_pressure(self, mesh, positions):

@@ -84,3 +84,20 @@ def test_bad_probes_are_named(probes, match):
 
     with pytest.raises(CaseError, match=match):
         parse_case(_case(probes=probes))
+
+
+def test_mixed_nu_sweep_up_to_one_half():
+    """cases/cantilever_nu_sweep_mixed.yaml: the u–p formulation's tip ratio is 1 to 1e-4 for
+    ν from 0.3 to 1/2 exactly on quads, Voronoi cells and triangles, and its energy error
+    does not grow as ν → 1/2."""
+    c = yaml.safe_load((CASE.parent / "cantilever_nu_sweep_mixed.yaml").read_text())
+    c.pop("output")  # nothing written
+    sweep = polyfem.run(c)
+    assert all(r.error is None for r in sweep.runs) and len(sweep.runs) == 15
+    energy = {}
+    for r in sweep.runs:
+        lv = r.result.levels[-1]
+        assert lv.probes["tip"][1] / r.result.case.probes[0].reference[1] == pytest.approx(1.0, abs=1e-4)
+        energy.setdefault(r.values["mesh.generate"], []).append(lv.errors["energy"])
+    for fam, e in energy.items():
+        assert max(e) < 1.5 * min(e), fam

@@ -49,3 +49,22 @@ def test_nearly_incompressible_at_64(family, element, mesh, lo, hi):
     # the issue's target: quadratic within 2 % of 7.77 at n = 64, linear below 50 %
     ratio = _run("cook_membrane_incompressible", family, element, 64, **mesh)["corner"][1] / CORNER_STRAIN
     assert lo < ratio < hi
+
+
+def test_mixed_formulation_case():
+    """cases/cook_membrane_mixed.yaml: u–p with vr order 2 (P2 on triangles) and the linear
+    pressure, at ν = 0.4999 and ν = 1/2 exactly: within 1 % of 7.77 at n = 32 on triangles,
+    quads and Voronoi cells, approaching from below; ν = 1/2 within 0.05 % of ν = 0.4999."""
+    c = yaml.safe_load((CASES / "cook_membrane_mixed.yaml").read_text())
+    c.pop("output")  # nothing written
+    sweep = polyfem.run(c)
+    assert all(r.error is None for r in sweep.runs) and len(sweep.runs) == 6
+    last = {}
+    for r in sweep.runs:
+        corner = [lv.probes["corner"][1] for lv in r.result.levels]
+        assert r.result.levels[-1].label.endswith("_3")  # n = 4, 8, 16, 32
+        assert 0.99 * CORNER_STRAIN < corner[-1] < CORNER_STRAIN
+        assert all(b > a for a, b in zip(corner[:-1], corner[1:]))
+        last[r.values["mesh.generate"], r.values["material.nu"]] = corner[-1]
+    for fam in ("triangles", "quads", "voronoi"):
+        assert last[fam, 0.5] == pytest.approx(last[fam, 0.4999], rel=5e-4)
