@@ -1,0 +1,56 @@
+"""The discrete inf-sup constant β_h of the mixed formulation's displacement–pressure pairs
+on every mesh family under refinement (the unit square / cube, displacement clamped on the
+whole boundary, pressures of zero mean; :func:`polyfem.mixed.inf_sup_constant`), and of the
+unstable equal-order P1–P1 pair for contrast.
+
+    python scripts/inf_sup.py [--levels 3] [--max-pressure-dofs 3000]
+
+Prints a Markdown table (docs/locking.md): one row per family and pair, one column per level
+(pressure DoFs in brackets). A stable pair keeps β_h bounded away from zero as h → 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import polyfem
+from polyfem import mixed
+from polyfem.mesh.generate import generate
+
+VR2 = ("vr", {"order": 2})
+ROWS = [
+    ("triangles", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
+    ("triangles", ("p1", {}), "p1", "P1–P1 (unstable)"),
+    ("irregular_triangles", ("p2", {}), None, "P2–P1"),
+    ("quads", VR2, None, "vr 2 – vr 1"),
+    ("voronoi", VR2, None, "vr 2 – vr 1"),
+    ("concave", VR2, None, "vr 2 – vr 1"),
+    ("tets", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
+    ("hexes", VR2, None, "vr 2 – vr 1"),
+    ("voronoi_cube", VR2, None, "vr 2 – vr 1"),
+]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--levels", type=int, default=3)
+    ap.add_argument("--max-pressure-dofs", type=int, default=3000)
+    args = ap.parse_args()
+    print("| family | pair | " + " | ".join(f"level {lv}" for lv in range(args.levels)) + " |")
+    print("| --- | --- |" + " ---: |" * args.levels)
+    for fam, (name, params), pressure, label in ROWS:
+        cells = []
+        for lv in range(args.levels):
+            m = generate(fam, lv)
+            el = polyfem.get_element(name, m, **params)
+            P = mixed.pressure_space(m, el, pressure)
+            if P.n > args.max_pressure_dofs:
+                cells.append("—")
+                continue
+            beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs)
+            cells.append(f"{beta:.4f} ({P.n})")
+        print(f"| {fam} | {label} | " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
