@@ -286,8 +286,6 @@ def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix,
     ------
     ElementError for a surface mesh or a point outside the mesh (naming the point).
     """
-    from scipy.spatial import cKDTree
-
     _refuse_surface(mesh, "point values (probes) need a planar or volume mesh, not a surface")
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     d = mesh.dim
@@ -295,6 +293,15 @@ def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix,
         raise ElementError(f"a point of a {d}D mesh has {d} coordinates, got {pts.shape[1]}")
     el = get_element(element, mesh, **params)
     S = el.samples(mesh)
+    return sample_interpolation(S, pts, d), S.exact
+
+
+def sample_interpolation(S, pts: np.ndarray, d: int) -> sp.csr_matrix:
+    """(p, n_dofs) CSR: the values at the points ``pts`` (p, d) of the function that is P1 or
+    P2 on the sample simplices ``S`` (:class:`~polyfem.elements.sampling.SampleSimplices`),
+    located through a k-d tree of the simplex centroids (see :func:`point_interpolation`)."""
+    from scipy.spatial import cKDTree
+
     corners = S.points[S.simplices[:, : d + 1]]  # (s, d+1, d)
     tree = cKDTree(corners.mean(axis=1))
     k = min(len(corners), 24)
@@ -320,10 +327,10 @@ def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix,
     else:
         edges = TRI6_EDGES if d == 2 else TET10_EDGES
         phi = np.concatenate([lam * (2 * lam - 1), 4 * lam[:, edges[:, 0]] * lam[:, edges[:, 1]]], axis=1)
-    nodes = S.simplices[simplex]
+    nodes = S.simplices[simplex][:, : phi.shape[1]]
     W = sp.csr_matrix((phi.ravel(), (np.repeat(np.arange(len(pts)), nodes.shape[1]), nodes.ravel())),
                       shape=(len(pts), len(S.points)))
-    return (W @ S.interp).tocsr(), S.exact
+    return (W @ S.interp).tocsr()
 
 
 def probe(mesh, element, u, points, **params) -> np.ndarray:

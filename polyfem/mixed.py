@@ -33,8 +33,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, stiffness
+from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, sample_interpolation, stiffness
 from polyfem.elements.base import Element, element_classes, get_element
+from polyfem.elements.sampling import SampleSimplices
 from polyfem.errors import ElementError
 from polyfem.sparse import principal_submatrix
 
@@ -257,6 +258,23 @@ def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000
     S += np.trace(S) * np.outer(m1, m1) / m1.sum()
     lam = sla.eigh(S, M, eigvals_only=True, subset_by_index=[0, 0])[0]
     return float(np.sqrt(max(lam, 0.0)))
+
+
+def pressure_samples(mesh, element, pressure: PressureSpace) -> SampleSimplices:
+    """The simplices on which the pair's pressure is P1 (the displacement's sample
+    simplices, their corners), with the pressure's values there from its DoFs."""
+    S = get_element(element, mesh).samples(mesh)
+    return SampleSimplices(S.points, np.ascontiguousarray(S.simplices[:, : mesh.dim + 1]), 1,
+                           pressure.corner_values, True, S.cells)
+
+
+def pressure_interpolation(mesh, element, pressure: PressureSpace, points) -> sp.csr_matrix:
+    """(p, n_p) CSR: the pressure's values at ``points`` (p, D) from its DoF values (probes);
+    ElementError naming a point outside the mesh."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    if pts.shape[1] != mesh.dim:
+        raise ElementError(f"a point of a {mesh.dim}D mesh has {mesh.dim} coordinates, got {pts.shape[1]}")
+    return sample_interpolation(pressure_samples(mesh, element, pressure), pts, mesh.dim)
 
 
 def cell_means(mesh, element, pressure: PressureSpace, p: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
+from polyfem.mixed import pressure_interpolation
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
@@ -191,7 +192,13 @@ def _probes(case: Case, element, mesh, sol, label) -> dict:
         warnings.warn(f"probes: element {element.name!r} has no pointwise basis; the probes use the linear "
                       "reconstruction on the fans about the cells' vertex means", stacklevel=3)
     vals = E @ np.asarray(sol.u)
-    return {p.name: (vals[i].tolist() if vals.ndim == 2 else float(vals[i])) for i, p in enumerate(case.probes)}
+    out = {p.name: (vals[i].tolist() if vals.ndim == 2 else float(vals[i])) for i, p in enumerate(case.probes)}
+    on_p = [i for i, p in enumerate(case.probes) if p.field == "pressure"]
+    if on_p:  # the mixed formulation's pressure, P1 on the displacement's simplices
+        Ep = pressure_interpolation(mesh, element, sol.info["pressure_space"], [case.probes[i].at for i in on_p])
+        for i, v in zip(on_p, Ep @ sol.info["pressure"]):
+            out[case.probes[i].name] = float(v)
+    return out
 
 
 def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Result | SweepResult:

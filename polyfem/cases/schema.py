@@ -175,7 +175,7 @@ class ProbeSpec(_Model):
 
     name: str
     at: list[float]
-    field: Literal["solution", "displacement"] | None = None
+    field: Literal["solution", "displacement", "pressure"] | None = None
     #: a reference value (a number or an expression of the constants, or one per
     #: component): tables add ``name_ratio``
     reference: float | str | list[float | str] | None = None
@@ -345,8 +345,13 @@ class Case(_Model):
                 p.resolve(ex.constants(self.constants), key)
             except ExpressionError as exc:
                 raise ValueError(str(exc)) from None
-            if p.field is not None and p.field != want:
-                raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}, not {p.field!r}")
+            if p.field == "pressure" and self.problem == "elasticity":
+                if self.formulation != "mixed":
+                    raise ValueError(f"{key}.field: pressure is a field of formulation: mixed")
+            elif p.field is not None and p.field != want:
+                raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}"
+                                 + (" (and 'pressure' with formulation: mixed)" if self.problem == "elasticity" else "")
+                                 + f", not {p.field!r}")
             if fam is None or self.mesh.tetrahedralize is not None:
                 continue
             if fam.kind == "surface":

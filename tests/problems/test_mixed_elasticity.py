@@ -1,8 +1,11 @@
 """formulation: mixed (u–p): convergence on manufactured solutions, robustness in λ,
 ν = 1/2, agreement of the saddle-point solvers, refused inputs."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 import polyfem
 from polyfem.cases.schema import parse_case
@@ -12,6 +15,7 @@ from polyfem.mixed import divergence, pressure_mass
 from polyfem.problems import BoundaryPart, Elasticity
 
 VR2 = {"name": "vr", "order": 2}
+CASES = Path(__file__).resolve().parents[2] / "cases"
 # a divergence-free displacement (the curl of ψ = sin²(πx) sin²(πy)/π) vanishing on the boundary:
 # its pressure λ div u is 0, so the mixed error must not depend on λ
 SOLENOIDAL = ["2*sin(pi*x)**2*sin(pi*y)*cos(pi*y)", "-2*sin(pi*x)*cos(pi*x)*sin(pi*y)**2"]
@@ -163,3 +167,21 @@ def test_yaml_errors_name_the_key(change, message):
     from polyfem.cases.schema import parse_case
     with pytest.raises(CaseError, match=message):
         parse_case(case)
+
+
+def test_pressure_probe_on_the_incompressible_cantilever():
+    """probes with field: pressure read the pressure (P1 on the displacement's simplices):
+    p = ν σxx = −ν P (L − x) y / I = −375 at (12, 3) for ν = 1/2."""
+    c = yaml.safe_load((CASES / "cantilever_nu_sweep_mixed.yaml").read_text())
+    for k in ("sweep", "output"):
+        c.pop(k)
+    c["constants"]["nu0"] = 0.5
+    c["mesh"]["generate"] = "voronoi"
+    c["probes"].append({"name": "p", "at": [12, 3], "field": "pressure"})
+    r = polyfem.run(c)
+    assert r.levels[-1].probes["p"] == pytest.approx(-375.0, rel=1e-3)
+    assert isinstance(r.levels[-1].probes["tip"], list)
+    assert r.rates("pressure_l2")[-1] > 1.8
+    with pytest.raises(CaseError, match="pressure is a field of formulation: mixed"):
+        parse_case({**c, "formulation": "displacement", "exact_pressure": None,
+                    "constants": {**c["constants"], "nu0": 0.3}})
