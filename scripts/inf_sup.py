@@ -42,13 +42,12 @@ def main():
         cells = []
         for lv in range(args.levels):
             m = generate(fam, lv)
-            el = polyfem.get_element(name, m, **params)
-            P = mixed.pressure_space(m, el, pressure)
-            if P.n > args.max_pressure_dofs:
+            if m.n_vertices > args.max_pressure_dofs:  # the pressure DoFs are the vertices
                 cells.append("—")
                 continue
+            el = polyfem.get_element(name, m, **params)
             beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs)
-            cells.append(f"{beta:.4f} ({P.n})")
+            cells.append(f"{beta:.4f} ({m.n_vertices})")
         print(f"| {fam} | {label} | " + " | ".join(cells) + " |", flush=True)
 
 
