@@ -37,6 +37,7 @@ from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, sampl
 from polyfem.elements.base import Element, element_classes, get_element
 from polyfem.elements.sampling import SampleSimplices
 from polyfem.errors import ElementError
+from polyfem.mesh.cache import cached
 from polyfem.sparse import principal_submatrix
 
 
@@ -109,9 +110,17 @@ def pressure_space(mesh, element, pressure=None) -> PressureSpace:
     element : the displacement element (name, spec or object)
     pressure : a linear element, optional
         Instead of the element's pair (e.g. P1–P1, to show an unstable pair).
+
+    Returns
+    -------
+    :class:`PressureSpace`, computed once per mesh and pair.
     """
     el = get_element(element, mesh)
     lin = pressure_element(mesh, el) if pressure is None else get_element(pressure, mesh)
+    return cached(mesh, ("pressure_space", el.key, lin.key), lambda: _pressure_space(mesh, el, lin))
+
+
+def _pressure_space(mesh, el, lin) -> PressureSpace:
     S = el.samples(mesh)
     if not S.exact:
         raise ElementError(f"element {el.name!r} has no piecewise-polynomial basis to pair a pressure with")
