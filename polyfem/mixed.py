@@ -286,6 +286,20 @@ def pressure_interpolation(mesh, element, pressure: PressureSpace, points) -> sp
     return sample_interpolation(pressure_samples(mesh, element, pressure), pts, mesh.dim)
 
 
+def sample_node_values(mesh, element, pressure: PressureSpace, p: np.ndarray) -> np.ndarray:
+    """(P,) the pressure with DoF values ``p`` at every node of the displacement's sample
+    simplices (corners, and the P2 nodes on their edges: the mean of the edge's corners),
+    e.g. for the quadratic VTU output."""
+    S = get_element(element, mesh).samples(mesh)
+    d = mesh.dim
+    vals = pressure.corner_values @ np.asarray(p, dtype=float)
+    if S.degree == 2:
+        edges = TRI6_EDGES if d == 2 else TET10_EDGES
+        c = S.simplices
+        vals[c[:, d + 1:]] = 0.5 * (vals[c[:, edges[:, 0]]] + vals[c[:, edges[:, 1]]])
+    return vals
+
+
 def cell_means(mesh, element, pressure: PressureSpace, p: np.ndarray) -> np.ndarray:
     """(n_cells,) the mean of the pressure with DoF values ``p`` over every cell (faces of a
     planar mesh): exact, from its corner values on the displacement's sample simplices."""

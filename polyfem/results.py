@@ -39,6 +39,8 @@ class LevelResult:
     probes: dict = field(default_factory=dict)
     #: per-cell fields (elasticity: "stress" in Voigt order and "von_mises")
     cell_data: dict = field(default_factory=dict)
+    #: formulation: mixed: the pressure at the mesh vertices (its DoFs)
+    pressure: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         extra = {"probes": self.probes} if self.probes else {}

@@ -20,7 +20,7 @@ from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
-from polyfem.mixed import pressure_interpolation
+from polyfem.mixed import pressure_interpolation, sample_node_values
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
@@ -161,11 +161,19 @@ def _quadratic_fields(problem, element, mesh, sol) -> dict | None:
     else:
         u = interp @ np.asarray(sol.u)
         data["solution"] = u
+        if "pressure" in sol.info and len(points) == len(get_element(element, mesh).samples(mesh).points):
+            data["pressure"] = sample_node_values(mesh, element, sol.info["pressure_space"], sol.info["pressure"])
         if getattr(problem, "exact", None) is not None:
             exact = np.stack([ex.evaluate(e, points, key="exact") for e in problem.exact], axis=1)
             exact = exact[:, 0] if u.ndim == 1 else exact
             data["exact"], data["error"] = exact, u - exact
     return {"points": points, "cell_type": cell_type, "cells": cells, "point_data": data}
+
+
+def _vertex_pressure(sol, mesh):
+    """The mixed formulation's pressure at the vertices (its DoFs are the vertices), or None."""
+    p = sol.info.get("pressure")
+    return p if p is not None and len(p) == mesh.n_vertices else None
 
 
 def locate_probes(case: Case, element, mesh):
@@ -286,7 +294,7 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
             modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol),
-            probes=probes, cell_data=cells))
+            probes=probes, cell_data=cells, pressure=_vertex_pressure(sol, mesh)))
     if progress:
         progress(total, total, "done")
     return result

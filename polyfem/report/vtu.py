@@ -26,6 +26,8 @@ def level_fields(level) -> dict:
             pd["exact"] = level.exact[vd]
             pd["error"] = u[vd] - level.exact[vd]
     else:
+        if level.pressure is not None:
+            pd["pressure"] = level.pressure
         pd["displacement"] = u[vd]
         pd["displacement_magnitude"] = np.linalg.norm(u[vd], axis=1)
         if level.exact is not None:

@@ -185,3 +185,26 @@ def test_pressure_probe_on_the_incompressible_cantilever():
     with pytest.raises(CaseError, match="pressure is a field of formulation: mixed"):
         parse_case({**c, "formulation": "displacement", "exact_pressure": None,
                     "constants": {**c["constants"], "nu0": 0.3}})
+
+
+def test_outputs_carry_the_pressure(tmp_path):
+    """VTU: the pressure at the vertices and on the quadratic simplices, its cell mean with
+    the stresses; results.json: the formulation, λ null at ν = 1/2."""
+    import json
+
+    import meshio
+
+    c = yaml.safe_load((CASES / "cook_membrane_mixed.yaml").read_text())
+    for k in ("sweep", "output"):
+        c.pop(k)
+    c["mesh"]["levels"] = 1
+    r = polyfem.run(c, outdir=tmp_path)
+    lv = r.levels[0]
+    m = meshio.read(tmp_path / f"{r.name}_level0_{lv.label}.vtu")
+    assert np.allclose(m.point_data["pressure"], lv.pressure)
+    assert "pressure" in m.cell_data and "von_mises" in m.cell_data
+    q = meshio.read(tmp_path / f"{r.name}_level0_{lv.label}_quadratic.vtu")
+    assert q.point_data["pressure"].shape == (len(q.points),)
+    assert abs(q.point_data["pressure"]).max() == pytest.approx(abs(lv.pressure).max(), rel=1e-12)
+    mat = json.loads((tmp_path / "results.json").read_text())["material"]
+    assert mat["formulation"] == "mixed" and mat["lambda"] is None
