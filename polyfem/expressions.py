@@ -135,7 +135,8 @@ def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = N
 def _compiled(expr: sympy.Expr):
     """The numpy function of ``expr`` (x, y, z, nx, ny, nz): compiled once per expression,
     as the error norms evaluate the same expressions on every batch."""
-    return sympy.lambdify((X, Y, Z, NX, NY, NZ), expr, modules="numpy")
+    # without the generated docstring: it prints the whole expression a second time
+    return sympy.lambdify((X, Y, Z, NX, NY, NZ), expr, modules="numpy", docstring_limit=0)
 
 
 def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = None, key: str = "expression") -> np.ndarray:
