@@ -89,15 +89,25 @@ def sweep_plot(sweep, path, column: str):
         x = run.values[xkey] if xkey else len(lines.get(other, []))
         lines.setdefault(other, []).append((x, last[column]))
     # Poisson's ratio near 1/2 (a locking study): log of 1/2 − ν, incompressible to the right
+    # (ν = 1/2 itself, with the mixed formulation, at 0 of a linear stretch about 0)
     near_half = bool(xkey) and xkey.rsplit(".", 1)[-1].startswith("nu") and all(
-        0 <= x < 0.5 for pts in lines.values() for x, _ in pts)
+        0 <= x <= 0.5 for pts in lines.values() for x, _ in pts)
+    gaps = [0.5 - x for pts in lines.values() for x, _ in pts if x < 0.5]
     for other, pts in lines.items():
         pts.sort()
         xs = [0.5 - p[0] for p in pts] if near_half else [p[0] for p in pts]
         ax.plot(xs, [p[1] for p in pts], "o-", label=other)
-    if near_half:
-        ax.set_xscale("log")
+    if near_half and gaps:
+        if len(gaps) < sum(len(p) for p in lines.values()):
+            ax.set_xscale("symlog", linthresh=min(gaps), linscale=0.5)
+            ticks = sorted(set(gaps)) + [0.0]
+            ax.set_xticks(ticks, [f"{t:g}" for t in ticks[:-1]] + ["0"])
+        else:
+            ax.set_xscale("log")
         ax.invert_xaxis()
+    values = [y for pts in lines.values() for _, y in pts]
+    if column.endswith("_ratio") and values:  # a ratio to its reference: 1 and a margin in view
+        ax.set_ylim(min(min(values), 0.98) - 0.01, max(max(values), 1.02) + 0.01)
     ax.set_xlabel(f"1/2 − {xkey}" if near_half else (xkey or "combination"))
     ax.set_ylabel(column)
     ax.grid(True, alpha=0.3)
