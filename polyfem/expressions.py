@@ -132,7 +132,7 @@ def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = N
 
 
 @functools.lru_cache(maxsize=512)
-def _compiled(expr: sympy.Expr):
+def compiled(expr: sympy.Expr):
     """The numpy function of ``expr`` (x, y, z, nx, ny, nz): compiled once per expression,
     as the error norms evaluate the same expressions on every batch."""
     # without the generated docstring: it prints the whole expression a second time
@@ -146,7 +146,7 @@ def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = 
     nrm = [normals[:, i] if normals is not None and i < normals.shape[1] else np.zeros(n) for i in range(3)]
     if isinstance(expr, sympy.logic.boolalg.BooleanAtom):
         return np.full(n, bool(expr))
-    f = _compiled(expr)
+    f = compiled(expr)
     with np.errstate(all="ignore"):
         try:
             v = f(*cols, *nrm)

@@ -74,6 +74,10 @@ class Elasticity(LinearProblem):
         super().__init__(exact=ex_, source=bf, constants=consts, **kw)
         self.exact_pressure = None if exact_pressure is None else ex.parse(exact_pressure, "exact_pressure",
                                                                            constants=consts)
+        if self.exact_pressure is not None:  # before a mesh exists (validate): a cloud about the origin
+            d = len(self.exact)
+            pts = np.random.default_rng(0).uniform(-1.0, 1.0, (64, d)) * np.logspace(-1, 2, 64)[:, None]
+            self._check_exact_pressure(d, pts, skip_undefined=True)
 
     @property
     def mixed(self) -> bool:
@@ -162,7 +166,7 @@ class Elasticity(LinearProblem):
         p is fixed up to a constant when the whole boundary is clamped: it is then pinned at
         one DoF and shifted to zero mean."""
         self._check_dim(mesh)
-        self._check_exact_pressure(mesh, mesh.points)
+        self._check_exact_pressure(mesh.dim, mesh.points)
         lam, mu = self.lame(mesh)
         inv_lam = 0.0 if math.isinf(lam) else 1.0 / lam
         c = mesh.dim
@@ -224,15 +228,29 @@ class Elasticity(LinearProblem):
             sol.errors["pressure_l2"] = float(np.sqrt(ep))
         return sol
 
-    def _check_exact_pressure(self, mesh, positions):
+    def _check_exact_pressure(self, dim, positions, skip_undefined=False):
         """A given exact pressure must be λ div u where λ is finite (else the manufactured
-        problem has no solution of this formulation)."""
-        lam, _ = self.lame(mesh)
+        problem has no solution of this formulation); ``skip_undefined``: points where an
+        expression is not finite are left out (a cloud that may leave the domain)."""
+        try:
+            lam, _ = lame_parameters(**self.material, dim=dim, incompressible=self.mixed)
+        except ElementError as exc:
+            raise CaseError(str(exc)) from None
         if self.exact_pressure is None or math.isinf(lam):
             return
-        div = sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(mesh.dim))
-        a = ex.evaluate(self.exact_pressure, positions, key="exact_pressure")
-        b = lam * ex.evaluate(div, positions, key="exact")
+        div = sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(dim))
+        if skip_undefined:
+            cols = [positions[:, i] if i < dim else np.zeros(len(positions)) for i in range(3)] + [0.0] * 3
+            with np.errstate(all="ignore"):
+                a = np.broadcast_to(np.asarray(ex.compiled(self.exact_pressure)(*cols), dtype=float), (len(positions),))
+                b = lam * np.broadcast_to(np.asarray(ex.compiled(div)(*cols), dtype=float), (len(positions),))
+            ok = np.isfinite(a) & np.isfinite(b)
+            if not ok.any():
+                return
+            positions, a, b = positions[ok], a[ok], b[ok]
+        else:
+            a = ex.evaluate(self.exact_pressure, positions, key="exact_pressure")
+            b = lam * ex.evaluate(div, positions, key="exact")
         if np.abs(a - b).max() > 1e-8 * max(np.abs(b).max(), np.abs(a).max(), 1e-300):
             i = int(np.argmax(np.abs(a - b)))
             raise CaseError(f"exact_pressure: {a[i]:.6g} at {np.round(positions[i], 6).tolist()} differs from "

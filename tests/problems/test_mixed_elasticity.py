@@ -145,6 +145,10 @@ def test_refused_inputs():
         Elasticity(E=1, nu=0.3, formulation="mixd")
     with pytest.raises(CaseError, match="pressure of an incompressible"):
         Elasticity(E=1, nu=0.5, formulation="mixed", exact=["x", "0"])
+    with pytest.raises(CaseError, match="differs from lambda div u"):
+        Elasticity(E=1, nu=0.3, formulation="mixed", exact=["x*x", "0"], exact_pressure="0")
+    with pytest.raises(CaseError, match="exact_pressure: goes with formulation: mixed"):
+        Elasticity(E=1, nu=0.3, exact=["x*x", "0"], exact_pressure="0")
     with pytest.raises(CaseError, match="nu = 0.5 needs plane stress or formulation: mixed"):
         Elasticity(E=1, nu=0.5)
     m = generate("voronoi", 0)
