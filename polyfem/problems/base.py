@@ -157,12 +157,7 @@ class LinearProblem:
         b = self._load(mesh, el, layout, c)
         timings["assembly"] = time.perf_counter() - t0
 
-        fixed, ufix = self._dirichlet(mesh, layout, c)
-        b = b + self._neumann(mesh, el, layout, c, fixed)
-        u = np.zeros(n * c)
-        u[fixed] = ufix[fixed]
-        fixed, shift = self._check_constrained(K, fixed, mesh, b, el, c, layout)
-        free = np.flatnonzero(~fixed)
+        b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
         t1 = time.perf_counter()
         A = principal_submatrix(K, free)
         rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]  # the fixed columns by one product, not a slice
@@ -179,6 +174,19 @@ class LinearProblem:
             sol.exact = self._nodal_exact(pos, c)
             sol.errors = self._errors(mesh, el, u.reshape(n, c), sol.exact.reshape(n, c))
         return sol
+
+    def _constrain(self, mesh, el, layout, c, K, b):
+        """The boundary conditions of the operator ``K`` and load ``b``: the Neumann load
+        added, the Dirichlet values set, every piece checked to be constrained.
+
+        Returns (b, u with the Dirichlet values, fixed mask, shift (the mean constraint's
+        correction, or None), free DoF indices)."""
+        fixed, ufix = self._dirichlet(mesh, layout, c)
+        b = b + self._neumann(mesh, el, layout, c, fixed)
+        u = np.zeros(layout.n_dofs * c)
+        u[fixed] = ufix[fixed]
+        fixed, shift = self._check_constrained(K, fixed, mesh, b, el, c, layout)
+        return b, u, fixed, shift, np.flatnonzero(~fixed)
 
     def _nodal_exact(self, pos, c):
         vals = np.stack([ex.evaluate(e, pos, key="exact") for e in self.exact], axis=1)

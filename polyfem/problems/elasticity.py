@@ -183,12 +183,7 @@ class Elasticity(LinearProblem):
         n, pos = layout.n_dofs, layout.positions
         b = self._load(mesh, el, layout, c)
         timings["assembly"] = time.perf_counter() - t0
-        fixed, ufix = self._dirichlet(mesh, layout, c)
-        b = b + self._neumann(mesh, el, layout, c, fixed)
-        u = np.zeros(n * c)
-        u[fixed] = ufix[fixed]
-        fixed, _ = self._check_constrained(A, fixed, mesh, b, el, c, layout)
-        free = np.flatnonzero(~fixed)
+        b, u, fixed, _, free = self._constrain(mesh, el, layout, c, A, b)
         t1 = time.perf_counter()
         ud = np.where(fixed, u, 0.0)
         Af = principal_submatrix(A, free)
