@@ -253,6 +253,7 @@ class Case(_Model):
     constants: dict[str, Expr] | None = None
     probes: list[ProbeSpec] = []
     sweep: dict[str, list[Any]] | None = None
+    sweep_exclude: list[dict[str, Any]] | None = None
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
 
@@ -265,6 +266,8 @@ class Case(_Model):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.sweep_exclude is not None and not self.sweep:
+            raise ValueError("sweep_exclude: goes with sweep")
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             given += ["probes"] if self.probes else []
@@ -294,8 +297,8 @@ class Case(_Model):
                 raise ValueError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible "
                                  "solution is not derived from it; give exact_pressure, use nu < 0.5, or body_force "
                                  "instead of exact")
-            if self.exact_pressure is not None and (self.formulation != "mixed" or self.exact is None):
-                raise ValueError("exact_pressure: goes with formulation: mixed and an exact displacement")
+            if self.exact_pressure is not None and self.exact is None:
+                raise ValueError("exact_pressure: goes with an exact displacement (its pressure)")
             if self.rhs is not None:
                 raise ValueError("rhs is for poisson; elasticity takes body_force: [fx, fy(, fz)]")
             if self.exact is not None and not isinstance(self.exact, list):
@@ -427,10 +430,11 @@ def _parse_sweep(data: dict, where: str) -> Case:
             combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
             raise CaseError(f"{where}sweep combination {combo}: {exc}") from None
     try:
-        base = parse_case({k: v for k, v in data.items() if k != "sweep"})
+        base = parse_case({k: v for k, v in data.items() if k not in ("sweep", "sweep_exclude")})
     except CaseError:  # the base is completed by the swept keys (e.g. the material)
         base = parse_case(kids[0][1])
     base.sweep = data["sweep"]
+    base.sweep_exclude = data.get("sweep_exclude")
     base._raw = copy.deepcopy(data)
     return base
 

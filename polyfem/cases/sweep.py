@@ -3,6 +3,10 @@ the swept values (dotted case keys such as ``material.nu`` or ``mesh.generate``,
 ``element``), every combination a full case with its levels, gathered into one
 :class:`~polyfem.results.SweepResult` (the table of every combination and level).
 
+``sweep_exclude: [{key: value, ...}, ...]`` drops the combinations that match every key of
+an entry (e.g. ``{formulation: displacement, material.nu: 0.5}``): each entry's keys must be
+swept and its values among the swept ones.
+
 The runner (:func:`polyfem.cases.runner.run_sweep`) runs them; a combination that fails (a
 solver error, an element that does not support the mesh) is recorded with its message and
 the others complete.
@@ -14,7 +18,10 @@ import copy
 import itertools
 from typing import Any
 
+import numpy as np
+
 from polyfem.errors import CaseError
+from polyfem.suggest import hint
 
 
 def set_key(data: dict, key: str, value: Any) -> dict:
@@ -50,11 +57,41 @@ def combinations(sweep: dict) -> list[dict]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*(sweep[k] for k in keys))]
 
 
+def excluded(sweep: dict, exclude) -> list[dict]:
+    """The combinations of ``sweep`` without those that ``exclude`` (a list of partial
+    combinations) matches; CaseError for an entry with an unswept key or a value that is not
+    swept, or when nothing is left."""
+    combos = combinations(sweep)
+    if exclude is None:
+        return combos
+    if not isinstance(exclude, list):
+        raise CaseError("sweep_exclude: a list of {swept key: value} mappings, e.g. "
+                        "[{formulation: displacement, material.nu: 0.5}]")
+    drop = np.zeros(len(combos), dtype=bool)
+    for i, entry in enumerate(exclude):
+        if not isinstance(entry, dict) or not entry:
+            raise CaseError(f"sweep_exclude[{i}]: a mapping of swept keys to values, got {entry!r}")
+        for key, value in entry.items():
+            if key not in sweep:
+                raise CaseError(f"sweep_exclude[{i}].{key}: not a swept key{hint(key, list(sweep))} "
+                                f"(swept: {', '.join(sweep)})")
+            if value not in sweep[key]:
+                raise CaseError(f"sweep_exclude[{i}].{key}: {value!r} is not one of the swept values {sweep[key]!r}")
+        match = np.array([all(c[k] == v for k, v in entry.items()) for c in combos])
+        drop |= match
+    if drop.all():
+        raise CaseError("sweep_exclude: excludes every combination")
+    return [c for c, d in zip(combos, drop) if not d]
+
+
 def children(data: dict) -> list[tuple[dict, dict]]:
-    """(values, case mapping) of every combination of ``data['sweep']``."""
-    base = {k: v for k, v in data.items() if k != "sweep"}
+    """(values, case mapping) of every combination of ``data['sweep']`` that
+    ``data['sweep_exclude']`` does not drop."""
+    base = {k: v for k, v in data.items() if k not in ("sweep", "sweep_exclude")}
+    if "sweep_exclude" in data and not data.get("sweep"):
+        raise CaseError("sweep_exclude: goes with sweep")
     out = []
-    for values in combinations(data["sweep"]):
+    for values in excluded(data["sweep"], data.get("sweep_exclude")):
         child = base
         for key, value in values.items():
             child = set_key(child, key, value)

@@ -38,9 +38,10 @@ class Elasticity(LinearProblem):
         "mixed": displacement u and pressure p = λ div u as unknowns (u–p), with the
         quadratic element's stable pair (:mod:`polyfem.mixed`): free of volumetric locking
         and valid at ν = 1/2 (λ = inf). The pressure is ``solution.info["pressure"]``.
-    exact_pressure : expression, optional (mixed)
-        The pressure p = λ div u of ``exact``; needed at ν = 1/2, where it cannot be derived
-        (σ = 2μ ε(u) + p I gives the body force and tractions).
+    exact_pressure : expression, optional
+        The pressure p = λ div u of ``exact`` (checked against it where λ is finite); needed
+        by the mixed formulation at ν = 1/2, where it cannot be derived (σ = 2μ ε(u) + p I
+        gives the body force and tractions).
     dirichlet, neumann, rhs_mode : as for :class:`~polyfem.problems.poisson.Poisson`;
         Neumann values are traction vectors (may use nx, ny, nz).
     """
@@ -60,8 +61,8 @@ class Elasticity(LinearProblem):
             lam, _ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)
         except ElementError as exc:
             raise CaseError(str(exc)) from None
-        if exact_pressure is not None and (not self.mixed or exact is None):
-            raise CaseError("exact_pressure: goes with formulation: mixed and an exact displacement")
+        if exact_pressure is not None and exact is None:
+            raise CaseError("exact_pressure: goes with an exact displacement (its pressure)")
         if math.isinf(lam) and exact is not None and exact_pressure is None and plane != "stress":
             raise CaseError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible solution "
                             "is not derived from it; give exact_pressure, use nu < 0.5, or body_force instead of exact")
@@ -156,6 +157,7 @@ class Elasticity(LinearProblem):
     # -- the mixed (u–p) formulation --------------------------------------------------------
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
         if not self.mixed:
+            self._check_exact_pressure(mesh.dim, mesh.points)
             return super().solve(mesh, element, solver=solver, tol=tol)
         return self._solve_mixed(mesh, resolve(mesh, element), solver, tol)
 

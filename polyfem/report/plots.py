@@ -85,7 +85,8 @@ def sweep_plot(sweep, path, column: str):
         last = mine[-1] if mine else {}
         if last.get(column) is None:
             continue
-        other = ", ".join(f"{k}={value_label(v)}" for k, v in run.values.items() if k != xkey) or sweep.name
+        # the values only (the keys are the legend's title)
+        other = ", ".join(value_label(v) for k, v in run.values.items() if k != xkey) or sweep.name
         x = run.values[xkey] if xkey else len(lines.get(other, []))
         lines.setdefault(other, []).append((x, last[column]))
     # Poisson's ratio near 1/2 (a locking study): log of 1/2 − ν, incompressible to the right
@@ -112,7 +113,12 @@ def sweep_plot(sweep, path, column: str):
     ax.set_ylabel(column)
     ax.grid(True, alpha=0.3)
     ax.set_title(f"{sweep.name}: {column} (finest level)")
-    ax.legend(fontsize=7)
+    title = ", ".join(k for k in sweep.keys if k != xkey) or None
+    if len(lines) > 4:  # many lines: the legend beside the axes, where it hides none of them
+        fig.set_size_inches(9.0, 4.5)
+        ax.legend(fontsize=7, title=title, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    else:
+        ax.legend(fontsize=7, title=title, title_fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -86,18 +86,28 @@ def test_bad_probes_are_named(probes, match):
         parse_case(_case(probes=probes))
 
 
-def test_mixed_nu_sweep_up_to_one_half():
-    """cases/cantilever_nu_sweep_mixed.yaml: the u–p formulation's tip ratio is 1 to 1e-4 for
-    ν from 0.3 to 1/2 exactly on quads, Voronoi cells and triangles, and its energy error
-    does not grow as ν → 1/2."""
-    c = yaml.safe_load((CASE.parent / "cantilever_nu_sweep_mixed.yaml").read_text())
+def test_nu_sweep_with_both_formulations_up_to_one_half():
+    """cases/cantilever_nu_sweep.yaml, one case: the displacement formulation of vr and
+    diamond locks as ν → 1/2, vr order 2 does not, and the u–p formulation's tip ratio is 1
+    to 1e-4 for ν from 0.3 to 1/2 exactly, its energy error not growing as ν → 1/2;
+    sweep_exclude drops the combinations that do not exist."""
+    c = yaml.safe_load((CASE.parent / "cantilever_nu_sweep.yaml").read_text())
     c.pop("output")  # nothing written
     sweep = polyfem.run(c)
-    assert all(r.error is None for r in sweep.runs) and len(sweep.runs) == 15
-    energy = {}
+    assert not sweep.failed and len(sweep.runs) == 34
+    tip, energy = {}, {}
     for r in sweep.runs:
         lv = r.result.levels[-1]
-        assert lv.probes["tip"][1] / r.result.case.probes[0].reference[1] == pytest.approx(1.0, abs=1e-4)
-        energy.setdefault(r.values["mesh.generate"], []).append(lv.errors["energy"])
-    for fam, e in energy.items():
-        assert max(e) < 1.5 * min(e), fam
+        v = r.values
+        key = (str(v["element"]), v["mesh.generate"], v["formulation"])
+        tip[key + (v["constants.nu0"],)] = lv.probes["tip"][1] / r.result.case.probes[0].reference[1]
+        if v["formulation"] == "mixed":
+            energy.setdefault(key, []).append(lv.errors["energy"])
+    for (el, fam, form, nu), ratio in tip.items():
+        if form == "mixed" or "order" in el:
+            assert ratio == pytest.approx(1.0, abs=1e-4), (el, fam, form, nu)
+    assert tip[("vr", "quads", "displacement", 0.4999)] == pytest.approx(0.261, abs=2e-3)
+    assert tip[("diamond", "voronoi", "displacement", 0.4999)] == pytest.approx(0.692, abs=2e-3)
+    assert {nu for (_, _, form, nu) in tip if form == "mixed"} == {0.3, 0.49, 0.499, 0.4999, 0.5}
+    for key, e in energy.items():
+        assert max(e) < 1.5 * min(e), key

@@ -11,7 +11,7 @@ import yaml
 
 import polyfem
 from polyfem import CaseError
-from polyfem.cases.sweep import combinations, set_key
+from polyfem.cases.sweep import children, combinations, set_key
 from polyfem.results import SweepResult
 
 CASES = Path(__file__).resolve().parents[2] / "cases"
@@ -20,6 +20,7 @@ CASES = Path(__file__).resolve().parents[2] / "cases"
 def _sweep_case(**sweep):
     c = yaml.safe_load((CASES / "cantilever_nu_sweep.yaml").read_text())
     c.pop("output")
+    c.pop("sweep_exclude")
     c["mesh"]["levels"] = 2
     c["sweep"] = sweep
     return c
@@ -64,6 +65,29 @@ def test_failed_combination_is_kept_with_its_keys():
 def test_bad_sweeps_name_the_combination(sweep, match):
     with pytest.raises(CaseError, match=match):
         polyfem.cases.parse_case(_sweep_case(**sweep))
+
+
+def test_sweep_exclude_drops_combinations_and_names_bad_entries():
+    c = _sweep_case(**{"constants.nu0": [0.3, 0.5], "formulation": ["displacement", "mixed"],
+                       "element": [{"name": "vr", "order": 2}]})
+    with pytest.raises(CaseError, match=r"constants.nu0=0.5, formulation=displacement[\s\S]*nu = 0.5"):
+        polyfem.cases.parse_case(c)  # ν = 1/2 exists only for the mixed formulation
+    c["sweep_exclude"] = [{"formulation": "displacement", "constants.nu0": 0.5}]
+    case = polyfem.cases.parse_case(c)
+    assert [v for v, _ in children(case.raw)] == [
+        {"constants.nu0": 0.3, "formulation": "displacement", "element": {"name": "vr", "order": 2}},
+        {"constants.nu0": 0.3, "formulation": "mixed", "element": {"name": "vr", "order": 2}},
+        {"constants.nu0": 0.5, "formulation": "mixed", "element": {"name": "vr", "order": 2}}]
+    for bad, match in (([{"formulaton": "mixed"}], r"sweep_exclude\[0\].formulaton: not a swept key; did you mean "
+                                                    "'formulation'"),
+                       ([{"formulation": "mixd"}], r"sweep_exclude\[0\].formulation: 'mixd' is not one of"),
+                       ({"formulation": "mixed"}, "sweep_exclude: a list"),
+                       ([{"constants.nu0": 0.3}, {"constants.nu0": 0.5}], "excludes every combination")):
+        with pytest.raises(CaseError, match=match):
+            polyfem.cases.parse_case({**c, "sweep_exclude": bad})
+    no_sweep = {k: v for k, v in c.items() if k != "sweep"}
+    with pytest.raises(CaseError, match="sweep_exclude: goes with sweep"):
+        polyfem.cases.parse_case(no_sweep)
 
 
 def test_cli_set_overrides_and_validate(tmp_path):

@@ -147,8 +147,8 @@ def test_refused_inputs():
         Elasticity(E=1, nu=0.5, formulation="mixed", exact=["x", "0"])
     with pytest.raises(CaseError, match="differs from lambda div u"):
         Elasticity(E=1, nu=0.3, formulation="mixed", exact=["x*x", "0"], exact_pressure="0")
-    with pytest.raises(CaseError, match="exact_pressure: goes with formulation: mixed"):
-        Elasticity(E=1, nu=0.3, exact=["x*x", "0"], exact_pressure="0")
+    with pytest.raises(CaseError, match="exact_pressure: goes with an exact displacement"):
+        Elasticity(E=1, nu=0.3, body_force=["x*x", "0"], exact_pressure="0")
     with pytest.raises(CaseError, match="nu = 0.5 needs plane stress or formulation: mixed"):
         Elasticity(E=1, nu=0.5)
     m = generate("voronoi", 0)
@@ -176,9 +176,10 @@ def test_yaml_errors_name_the_key(change, message):
 def test_pressure_probe_on_the_incompressible_cantilever():
     """probes with field: pressure read the pressure (P1 on the displacement's simplices):
     p = ν σxx = −ν P (L − x) y / I = −375 at (12, 3) for ν = 1/2."""
-    c = yaml.safe_load((CASES / "cantilever_nu_sweep_mixed.yaml").read_text())
-    for k in ("sweep", "output"):
+    c = yaml.safe_load((CASES / "cantilever_nu_sweep.yaml").read_text())
+    for k in ("sweep", "sweep_exclude", "output"):
         c.pop(k)
+    c.update(formulation="mixed", element=VR2)
     c["constants"]["nu0"] = 0.5
     c["mesh"]["generate"] = "voronoi"
     c["probes"].append({"name": "p", "at": [12, 3], "field": "pressure"})
