@@ -68,3 +68,16 @@ def test_mixed_formulation_case():
         last[r.values["mesh.generate"], r.values["material.nu"]] = corner[-1]
     for fam in ("triangles", "quads", "voronoi"):
         assert last[fam, 0.5] == pytest.approx(last[fam, 0.4999], rel=5e-4)
+
+
+@pytest.mark.parametrize("pattern", ["union_jack", "diagonal"])
+def test_mixed_taylor_hood_p2_p1(pattern):
+    """The same with the element p2 (Taylor–Hood P2–P1) on both triangle patterns, ν = 1/2."""
+    c = yaml.safe_load((CASES / "cook_membrane_mixed.yaml").read_text())
+    for k in ("sweep", "output"):
+        c.pop(k)
+    c["mesh"] = {**c["mesh"], "generate": "triangles", "n": 32, "levels": 1, "pattern": pattern}
+    c["element"] = "p2"
+    lv = polyfem.run(c).levels[0]
+    assert 0.99 * CORNER_STRAIN < lv.probes["corner"][1] < CORNER_STRAIN
+    assert "(u-p)" in lv.solver
