@@ -220,8 +220,10 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     return x, info
 
 
-#: ``auto`` solves a saddle-point system by one sparse LU up to this many unknowns (2D, 3D)
-SADDLE_DIRECT_MAX = {2: 400_000, 3: SUPERLU_MAX_3D}
+#: ``auto`` solves a saddle-point system by one sparse LU up to this many unknowns (2D, 3D):
+#: beyond, SuperLU's fill on the indefinite system outgrows MINRES (a 49 000-unknown 2D vr
+#: order 2 system: 13 s against 3-4 s; 12 000 unknowns of Voronoi polyhedra: 23 s against 4 s)
+SADDLE_DIRECT_MAX = {2: 10_000, 3: SUPERLU_MAX_3D}
 
 
 def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None) -> str:
@@ -235,7 +237,7 @@ def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None
         return method
     if n <= SADDLE_DIRECT_MAX[3 if dim == 3 else 2]:
         return "superlu"
-    return choose(n_u or n, dim, "auto", degree=2) if cholmod_available() else "amg"
+    return "cholmod" if choose(n_u or n, dim, "auto", degree=2) == "cholmod" else "amg"
 
 
 def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float = 1e-10, dim: int = 2,
