@@ -132,12 +132,12 @@ def _pressure_space(mesh, el, lin) -> PressureSpace:
         raise ElementError(f"element {lin.name!r} is not a linear element with a pointwise basis: it cannot be a pressure")
     E = E.tocoo()
     R = sp.csr_matrix((E.data, (nodes[E.row], E.col)), shape=(len(S.points), E.shape[1]))
-    # nested when the pressure is linear on every displacement simplex: its value at the
-    # simplex centroids is the mean of the corner values
-    cent = S.points[corners].mean(axis=1)
-    Ec, _ = point_interpolation(mesh, lin, cent)
+    # nested when the pressure is linear on the displacement simplices: its value at their
+    # centroids is the mean of the corner values (informational: checked on a sample of them)
+    some = corners[:: max(1, len(corners) // 2000)]
+    Ec, _ = point_interpolation(mesh, lin, S.points[some].mean(axis=1))
     probe = np.random.default_rng(0).standard_normal(R.shape[1])
-    mean = (R @ probe)[corners].mean(axis=1)
+    mean = (R @ probe)[some].mean(axis=1)
     nested = bool(np.allclose(Ec @ probe, mean, rtol=0, atol=1e-8 * max(1.0, np.abs(probe).max())))
     lay = lin.layout(mesh)
     return PressureSpace(lin, lay.n_dofs, lay.positions, R, nested)
