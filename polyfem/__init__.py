@@ -4,7 +4,7 @@ Sign convention: ``stiffness`` is symmetric positive semi-definite, K_ij = ∫ �
 the discrete Laplacian is −M⁻¹K.
 """
 
-from polyfem import elements
+from polyfem import elements, mixed
 from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, probe, stiffness
 from polyfem.elements import Element, available_elements, get_element, register
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, PolyfemError, SolverError
@@ -46,7 +46,7 @@ def run(case, outdir=None, progress=None, overrides=None) -> Result:
 
 
 __all__ = [
-    "Mesh", "read_mesh", "write_mesh", "generators", "elements",
+    "Mesh", "read_mesh", "write_mesh", "generators", "elements", "mixed",
     "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters", "probe",
     "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult",
     "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError",
