@@ -222,6 +222,11 @@ def pressure_mass(mesh, element, pressure: PressureSpace | None = None) -> sp.cs
 
 
 def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000) -> float:
+    """The discrete inf-sup constant β_h: the smallest of :func:`inf_sup_spectrum`."""
+    return float(inf_sup_spectrum(mesh, element, pressure, 1, max_pressure_dofs)[0])
+
+
+def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs: int = 6000) -> np.ndarray:
     """The discrete inf-sup constant β_h of the pair on ``mesh`` with the displacement
     clamped on the whole boundary (velocities in H¹₀, pressures of zero mean):
 
@@ -237,12 +242,16 @@ def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000
     mesh : Mesh (planar or volume)
     element : the displacement element
     pressure : a linear element, optional (default: the element's pair)
+    k : int
+        How many of the smallest values to return (spurious or weak pressure modes show as
+        several small ones).
     max_pressure_dofs : int
         The Schur complement is formed densely (one displacement solve per pressure DoF).
 
     Returns
     -------
-    float β_h
+    (k,) the k smallest values β (square roots of the eigenvalues), ascending; the first is
+    β_h
     """
     el = get_element(element, mesh)
     P = pressure_space(mesh, el, pressure)
@@ -265,8 +274,9 @@ def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000
     # spectrum, leaving the others (M-orthogonal to them) in place
     m1 = M @ np.ones(P.n)
     S += np.trace(S) * np.outer(m1, m1) / m1.sum()
-    lam = sla.eigh(S, M, eigvals_only=True, subset_by_index=[0, 0])[0]
-    return float(np.sqrt(max(lam, 0.0)))
+    k = min(k, P.n - 1)
+    lam = sla.eigh(S, M, eigvals_only=True, subset_by_index=[0, k - 1])
+    return np.sqrt(np.maximum(lam, 0.0))
 
 
 def pressure_samples(mesh, element, pressure: PressureSpace) -> SampleSimplices:

@@ -26,7 +26,14 @@ ROWS = [
     ("voronoi", VR2, None, "vr 2 – vr 1"),
     ("concave", VR2, None, "vr 2 – vr 1"),
     ("tets", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
+    ("ball_tets", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
     ("hexes", VR2, None, "vr 2 – vr 1"),
+    ("ball_hexes", VR2, None, "vr 2 – vr 1"),
+    ("pyramids", VR2, None, "vr 2 – vr 1"),
+    ("prisms", VR2, None, "vr 2 – vr 1"),
+    ("mixed", VR2, None, "vr 2 – vr 1"),
+    ("truncated", VR2, None, "vr 2 – vr 1"),
+    ("truncated_octahedra", VR2, None, "vr 2 – vr 1"),
     ("voronoi_cube", VR2, None, "vr 2 – vr 1"),
 ]
 

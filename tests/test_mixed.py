@@ -113,7 +113,7 @@ def test_p1_p1_is_unstable_and_the_constant_shows_it():
 
 def test_inf_sup_constant_in_3d():
     """Taylor–Hood on Kuhn tetrahedra stays near 0.2; vr order 2 – vr order 1 on hexahedra
-    has seven pressure modes at the cube's corners (a cell with seven clamped vertices) with
+    has eight pressure modes at the cube's corners (a cell with seven clamped vertices) with
     small eigenvalues that do not shrink under refinement; the rest of its spectrum is ≈ 0.16."""
     tets = [mixed.inf_sup_constant(m, "p2") for m in (generate("tets", lv) for lv in (1, 2))]
     assert np.allclose(tets, (0.173, 0.219), atol=2e-3)
@@ -131,3 +131,17 @@ def test_inf_sup_refuses_large_meshes():
     m = generate("voronoi", 1)
     with pytest.raises(ElementError, match="max_pressure_dofs"):
         mixed.inf_sup_constant(m, _el(m, VR2), max_pressure_dofs=10)
+
+
+def test_inf_sup_on_the_other_volume_families():
+    """Pyramids and the mixed mesh stay bounded; truncated cubes have exactly eight zero
+    pressure modes, at the cube's corners (corner cells with every vertex clamped), and the
+    rest of the spectrum bounded — the pinned description of docs/locking.md."""
+    for fam, beta in (("pyramids", (0.3091, 0.3450)), ("prisms", (0.0316, 0.0330))):
+        got = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate(fam, lv) for lv in (1, 2))]
+        assert np.allclose(got, beta, atol=2e-3), fam
+    m = generate("truncated", 1)
+    beta = mixed.inf_sup_spectrum(m, _el(m, VR2), k=10)
+    assert beta[7] < 1e-6 < 0.03 < beta[8]  # eight zero modes, then the bounded rest
+    hexes = mixed.inf_sup_spectrum(generate("hexes", 1), _el(generate("hexes", 1), VR2), k=10)
+    assert hexes[7] < 0.04 and hexes[8] > 0.15  # eight weak corner modes, one per corner
