@@ -166,7 +166,7 @@ class Elasticity(LinearProblem):
         for all (v, q) (e.g. Boffi, Brezzi & Fortin 2013, §8.12; Hughes, The Finite Element
         Method, §4.3), so that σ = 2μ ε(u) + p I. At λ = inf the pressure block vanishes and
         p is fixed up to a constant when the whole boundary is clamped: it is then pinned at
-        one DoF and shifted to zero mean."""
+        one DoF and shifted to zero mean (to the exact pressure's mean when there is one)."""
         self._check_dim(mesh)
         self._check_exact_pressure(mesh.dim, mesh.points)
         lam, mu = self.lame(mesh)
@@ -210,8 +210,11 @@ class Elasticity(LinearProblem):
         u[free] = x
         pressure = np.zeros(P.n)
         pressure[keep] = p
-        if pinned:
-            pressure -= (m1 @ pressure) / m1.sum()
+        p_exact = self.pressure_of_exact(mesh)
+        p_nodal = None if p_exact is None else ex.evaluate(p_exact, P.positions, key="exact_pressure")
+        if pinned:  # the mean of the exact pressure, else zero
+            want = 0.0 if p_nodal is None else (m1 @ p_nodal) / m1.sum()
+            pressure += want - (m1 @ pressure) / m1.sum()
         timings["solve"] = time.perf_counter() - t1
         U = u.reshape(n, c)
         sol = Solution(U, n * c + P.n, pos, timings=timings, solver=f"{info.method} (u-p)", n_dirichlet=int(fixed.sum()),
@@ -219,7 +222,7 @@ class Elasticity(LinearProblem):
                              "pressure_space": P, "pressure_dofs": P.n})
         if self.exact is not None:
             sol.exact = self._nodal_exact(pos, c)
-            e = pressure - ex.evaluate(self.pressure_of_exact(mesh), P.positions, key="exact_pressure")
+            e = pressure - p_nodal
             ep = max(float(e @ (Mp @ e)), 0.0)
             sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c), pressure_error=ep)
             sol.errors["pressure_l2"] = float(np.sqrt(ep))
@@ -257,9 +260,11 @@ class Elasticity(LinearProblem):
     def _pressure_free_constant(Bf) -> bool:
         """Whether a constant pressure does no work on the free displacements (∫ div v = 0 for
         every free v: the whole boundary is clamped)."""
+        # against the largest column: a column of round-off (a DoF whose divergence moments
+        # vanish by symmetry) has a sum as large as its own size
         col = np.asarray(abs(Bf).sum(axis=0)).ravel()
         w = np.abs(np.asarray(Bf.sum(axis=0)).ravel())
-        return bool(np.all(w <= 1e-10 * np.maximum(col, 1e-300)))
+        return bool(len(w) == 0 or np.all(w <= 1e-10 * max(col.max(), 1e-300)))
 
     def cell_stresses(self, mesh, element, U, pressure=None) -> dict:
         """Cell-wise Cauchy stress of the displacement ``U`` (n, d) from its mean gradient

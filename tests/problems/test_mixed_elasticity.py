@@ -213,3 +213,13 @@ def test_outputs_carry_the_pressure(tmp_path):
     assert abs(q.point_data["pressure"]).max() == pytest.approx(abs(lv.pressure).max(), rel=1e-12)
     mat = json.loads((tmp_path / "results.json").read_text())["material"]
     assert mat["formulation"] == "mixed" and mat["lambda"] is None
+
+
+def test_clamped_incompressible_manufactured_solution():
+    """ν = 1/2, the whole boundary clamped: a solenoidal u with the pressure p = x + y (mean
+    1): p_h is shifted to the exact mean, so pressure_l2 converges (rate about 2)."""
+    case = _case("triangles", "p2", 0.5, SOLENOIDAL, levels=3, exact_pressure="x + y")
+    r = polyfem.run(case)
+    assert r.rates("pressure_l2")[-1] > 1.7
+    assert r.rates("h1")[-1] > 1.8
+    assert r.levels[-1].errors["pressure_l2"] < 0.02
