@@ -276,8 +276,10 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
         try:
             x = spla.splu(K.tocsc()).solve(rhs)
         except RuntimeError as exc:
-            raise SolverError(f"the saddle-point system is singular ({exc}): is the pressure fixed only up to a "
-                              "constant, or the displacement up to a rigid motion?") from None
+            raise SolverError(f"the saddle-point system is singular ({exc}): the pressure has spurious modes (the pair "
+                              "is not inf-sup stable on this mesh, e.g. a corner cell with every vertex clamped, "
+                              "docs/locking.md) or a rigid motion is free; MINRES (solver.method: cholmod or amg) "
+                              "solves a consistent singular system") from None
     else:
         if name == "cholmod":
             try:

@@ -223,3 +223,18 @@ def test_clamped_incompressible_manufactured_solution():
     assert r.rates("pressure_l2")[-1] > 1.7
     assert r.rates("h1")[-1] > 1.8
     assert r.levels[-1].errors["pressure_l2"] < 0.02
+
+
+def test_spurious_corner_modes_of_truncated_cubes():
+    """Truncated cubes, clamped, ν = 1/2: the pair has eight zero pressure modes (docs/
+    locking.md). SuperLU refuses the singular system, naming the cause; MINRES solves the
+    consistent system: a gravity-like load is carried by the pressure alone (u = 0, p = z +
+    const, here ±1/2)."""
+    m = generate("truncated", 1)
+    el = polyfem.get_element("vr", m, order=2)
+    prob = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["0", "0", "-1"])
+    with pytest.raises(SolverError, match="spurious modes"):
+        prob.solve(m, el, solver="superlu")
+    s = prob.solve(m, el, solver="amg")
+    assert np.abs(s.u).max() < 1e-8
+    assert np.abs(s.info["pressure"]).max() == pytest.approx(0.5, rel=1e-6)
