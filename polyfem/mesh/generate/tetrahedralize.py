@@ -77,7 +77,10 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
             t = _peel_flat_tets(v, np.asarray(t, dtype=np.int64))
             target = kw.get("edge_length_abs") or 0.0
             if target and np.linalg.norm(v[t[:, 0]] - v[t[:, 1]], axis=1).mean() < 0.6 * target and attempt < 3:
-                continue  # fTetWild here now and then over-refines far below the target: retry
+                # fTetWild here now and then over-refines far below the target, and repeats it
+                # for the same input: retry with the size nudged
+                kw["edge_length_abs"] *= 0.97
+                continue
             break
         except MeshError:
             if attempt == 3:
