@@ -362,11 +362,7 @@ def cell_gradients(mesh, element, U, **params) -> tuple[np.ndarray, bool]:
     U = np.asarray(U, dtype=float)
     U = U.reshape(len(U), -1)
     d = mesh.dim
-    corners = S.points[S.simplices[:, : d + 1]]
-    T = corners[:, 1:] - corners[:, :1]  # (s, d, d): rows are edge vectors
-    size = np.abs(np.linalg.det(T))
-    inv = np.linalg.inv(T)  # columns: gradients of λ_1..λ_d
-    grad_lam = np.concatenate([-inv.sum(axis=2, keepdims=True), inv], axis=2)  # (s, d, d+1)
+    size, grad_lam = simplex_geometry(S, d)
     node_vals = (S.interp @ U)[S.simplices]  # (s, nodes, c)
     if S.degree == 1:
         g = np.einsum("sdi,sic->sdc", grad_lam, node_vals)
@@ -381,6 +377,16 @@ def cell_gradients(mesh, element, U, **params) -> tuple[np.ndarray, bool]:
     G = np.stack([np.stack([np.bincount(S.cells, size * g[:, i, c], minlength=nc) for c in range(U.shape[1])], axis=1)
                   for i in range(d)], axis=1)
     return G / np.where(vol > 0, vol, 1.0)[:, None, None], S.exact
+
+
+def simplex_geometry(S, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """(vol (s,), grad_lam (s, d, d+1)): the size of every sample simplex of ``S`` and the
+    gradients of its barycentric coordinates (column i: ∇λ_i)."""
+    corners = S.points[S.simplices[:, : d + 1]]
+    T = corners[:, 1:] - corners[:, :1]  # (s, d, d): rows are edge vectors
+    inv = np.linalg.inv(T)  # columns: gradients of λ_1..λ_d
+    grad_lam = np.concatenate([-inv.sum(axis=2, keepdims=True), inv], axis=2)
+    return np.abs(np.linalg.det(T)) / (2 if d == 2 else 6), grad_lam
 
 
 # VTK's edge order of the quadratic triangle and tetrahedron (the P2 sample simplices)

@@ -26,14 +26,14 @@ displacement DoFs are interleaved per node (u0x, u0y[, u0z], u1x, ...).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import factorial
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from polyfem.assembly import TET10_EDGES, TRI6_EDGES, point_interpolation, sample_interpolation, stiffness
+from polyfem.assembly import (TET10_EDGES, TRI6_EDGES, point_interpolation, sample_interpolation, simplex_geometry,
+                              stiffness)
 from polyfem.elements.base import Element, element_classes, get_element
 from polyfem.elements.sampling import SampleSimplices
 from polyfem.errors import ElementError
@@ -143,15 +143,6 @@ def _pressure_space(mesh, el, lin) -> PressureSpace:
     return PressureSpace(lin, lay.n_dofs, lay.positions, R, nested)
 
 
-def _simplex_geometry(S, d):
-    corners = S.points[S.simplices[:, : d + 1]]
-    T = corners[:, 1:] - corners[:, :1]
-    vol = np.abs(np.linalg.det(T)) / factorial(d)
-    inv = np.linalg.inv(T)
-    grad_lam = np.concatenate([-inv.sum(axis=2, keepdims=True), inv], axis=2)  # (s, d, d+1)
-    return vol, grad_lam
-
-
 def _p1_mass(vol, d):
     """(s, d+1, d+1) ∫ λa λb = vol (1 + δab) / ((d+1)(d+2))."""
     base = (np.ones((d + 1, d + 1)) + np.eye(d + 1)) / ((d + 1) * (d + 2))
@@ -192,7 +183,7 @@ def divergence(mesh, element, pressure: PressureSpace | None = None) -> sp.csr_m
     P = pressure if pressure is not None else pressure_space(mesh, el)
     S = el.samples(mesh)
     d = mesh.dim
-    vol, grad_lam = _simplex_geometry(S, d)
+    vol, grad_lam = simplex_geometry(S, d)
     g = _node_gradients_at_corners(grad_lam, S.degree, d)  # (s, k, d+1, d)
     # ∫ λa ∂φ_k/∂x_c = Σ_b M1[a, b] ∂φ_k/∂x_c (x_b): the divergence is linear on the simplex
     blocks = np.einsum("sab,skbc->sakc", _p1_mass(vol, d), g)  # (s, d+1, k, d)
@@ -211,7 +202,7 @@ def pressure_mass(mesh, element, pressure: PressureSpace | None = None) -> sp.cs
     P = pressure if pressure is not None else pressure_space(mesh, el)
     S = el.samples(mesh)
     d = mesh.dim
-    vol, _ = _simplex_geometry(S, d)
+    vol, _ = simplex_geometry(S, d)
     c = S.simplices[:, : d + 1]
     rows = np.broadcast_to(c[:, :, None], (len(c), d + 1, d + 1))
     cols = np.broadcast_to(c[:, None, :], (len(c), d + 1, d + 1))
@@ -318,7 +309,7 @@ def cell_means(mesh, element, pressure: PressureSpace, p: np.ndarray) -> np.ndar
     if S.cells is None:
         raise ElementError(f"element {el.name!r} does not say which cell its sample simplices belong to")
     d = mesh.dim
-    vol, _ = _simplex_geometry(S, d)
+    vol, _ = simplex_geometry(S, d)
     mean = (pressure.corner_values @ np.asarray(p, dtype=float))[S.simplices[:, : d + 1]].mean(axis=1)
     nc = mesh.n_cells
     total = np.bincount(S.cells, vol, minlength=nc)

@@ -128,7 +128,10 @@ class Elasticity(LinearProblem):
         lam, _ = self.lame(mesh)
         if self.exact is None or math.isinf(lam):
             return None
-        return lam * sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(mesh.dim))
+        return lam * self._exact_divergence(mesh.dim)
+
+    def _exact_divergence(self, dim):
+        return sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(dim))
 
     def fluxes(self, mesh):
         _, sig = ex.strain_stress(self.exact, *self.lame(mesh), pressure=self.exact_pressure)
@@ -238,7 +241,7 @@ class Elasticity(LinearProblem):
             raise CaseError(str(exc)) from None
         if self.exact_pressure is None or math.isinf(lam):
             return
-        div = sum(sympy.diff(self.exact[i], ex.COORDS[i]) for i in range(dim))
+        div = self._exact_divergence(dim)
         if skip_undefined:
             cols = [positions[:, i] if i < dim else np.zeros(len(positions)) for i in range(3)] + [0.0] * 3
             with np.errstate(all="ignore"):
