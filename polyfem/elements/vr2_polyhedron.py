@@ -229,9 +229,18 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _cells(self, mesh):
         """Per chunk: (cells, dofs, local, prolongation (m, N, nb), tet corners (m, T, 4, 3),
-        barycentric gradients (m, T, 3, 4), volumes (m, T), Kb, Mb, glob)."""
+        barycentric gradients (m, T, 3, 4), volumes (m, T), Kb, Mb, glob). Kept per mesh
+        when they take at most EXPANDED_CACHE_BYTES (a run's errors, outputs and probes
+        then do not rebuild them), else rebuilt chunk by chunk on every call."""
+        chunks = self._compact(mesh)
+        size = sum(g.size * (X.shape[2] + 1) + t.size * 25 for _, t, _, _, X, _, _, g in chunks) * 8
+        if size <= EXPANDED_CACHE_BYTES:
+            return self._memo(mesh, "expanded", lambda mesh: list(self._expand(mesh, chunks)))
+        return self._expand(mesh, chunks)
+
+    def _expand(self, mesh, chunks):
         ctx = self._context(mesh)
-        for cells, tets, dofs, local, X, Kb, Mb, glob in self._compact(mesh):
+        for cells, tets, dofs, local, X, Kb, Mb, glob in chunks:
             x, G, vol = _tet_geometry(ctx[0], tets)
             yield cells, dofs, local, _prolongation(ctx, glob, X), x, G, vol, Kb, Mb, glob
 
@@ -366,6 +375,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return out
 
 
+# the expanded chunks (prolongations, tet geometry) of a mesh are kept up to this size
+EXPANDED_CACHE_BYTES = 256 * 2**20
 TET_MASS = p2_tet_reference_mass()
 TET_STIFFNESS = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
 
@@ -464,17 +475,19 @@ def _jump_rows(nodes, S, vol, Q, cols, C):
     ntri = A.shape[1]
     R = 3 * ntri
     cell = np.arange(m)[:, None]
-    rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * C  # (m, ntri, 3)
+    rows = (cell[:, :, None] * R + 3 * np.arange(ntri)[None, :, None] + np.arange(3)) * (C + 1)  # (m, ntri, 3)
     w = np.sqrt(vol[cell, A % T] * g[cell, A % T, A // T])[..., None, None]  # √(area / 3)
-    idx, val = [], []
-    for side in (A, B):  # the jump is the sum of the two tets' derivatives
+    # the jump is the sum of the two tets' derivatives; within one side every (row,
+    # column) is written once, so each side is an assignment (no accumulating scatter),
+    # with the padding columns sent to a dummy column C
+    cpad = np.where(cols < 0, C, cols)
+    J = np.zeros((2, m * R * (C + 1)))
+    for s, side in enumerate((A, B)):
         o, t = np.divmod(side, T)
         pts = po[o, cell, t]  # (m, ntri, 3)
-        val.append(dq[o[..., None], cell[:, :, None], t[..., None], pts] * w)  # (m, ntri, 3, W)
-        idx.append(rows[..., None] + cols[cell, t][:, :, None, :])
-    J = np.bincount(np.concatenate([i.ravel() for i in idx]), np.concatenate([v.ravel() for v in val]),
-                    minlength=m * R * C)
-    return J.reshape(m, R, C)
+        J[s, rows[..., None] + cpad[cell, t][:, :, None, :]] = \
+            dq[o[..., None], cell[:, :, None], t[..., None], pts] * w  # (m, ntri, 3, W)
+    return (J[0] + J[1]).reshape(m, R, C + 1)[:, :, :C]
 
 
 def _first_occurrence(values: np.ndarray) -> np.ndarray:
@@ -505,7 +518,7 @@ def _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup):
     -------
     Q : (m, T, 10, W) the tet's node values from W = 2 k_max + 4 reduced values: face f's
         corners and edges (padded to the cell group's largest face), then c, ac, bc, p_f c
-    cols : (m, T, W) the reduced index of every column (0 on the padding, whose columns
+    cols : (m, T, W) the reduced index of every column (−1 on the padding, whose columns
         are zero)
     k : (m, T) the degree of every tet's face
     """
@@ -531,29 +544,45 @@ def _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup):
         Q[:, :, node, 2 * kmax + j] = 1.0
         cols[:, :, 2 * kmax + j] = local[:, :, node] - nmid
     found = _rowwise_searchsorted(glob[:, :nb], coarse_ids.reshape(m, -1)).reshape(m, T, 2 * kmax)
-    cols[:, :, :2 * kmax] = np.where(coarse_ids >= 0, found, 0)
+    cols[:, :, :2 * kmax] = np.where(coarse_ids >= 0, found, -1)
     return Q, cols, k
 
 
 def _reduced(blocks: list[np.ndarray], Q: np.ndarray, cols: np.ndarray, k: np.ndarray, C: int) -> list[np.ndarray]:
     """Σ over the tets of Qᵀ B Q for each list entry's (m, T, 10, 10) tet blocks B, at the
     reduced nodes: (m, C, C) each. Tets are taken by face degree (k (m, T)), so that the
-    columns padded to the largest face of the group cost nothing."""
+    columns padded to the largest face of the group cost nothing. Only the upper triangle
+    of every tet's block is summed (half its diagonal), into A with Σ = A + Aᵀ."""
     m = Q.shape[0]
     kmax = (Q.shape[3] - 4) // 2
+    degrees = np.unique(k)
     idx, vals = [], [[] for _ in blocks]
-    for kk in np.unique(k):
-        ci, ti = np.nonzero(k == kk)
+    for kk in degrees:
         keep = np.r_[0:2 * kk, 2 * kmax:2 * kmax + 4]  # the face's corners and edges, the fine nodes
-        q = Q[ci, ti][:, :, keep]  # (n, 10, w)
-        c = cols[ci, ti][:, keep]
-        idx.append(((ci * C)[:, None, None] + c[:, :, None]) * C + c[:, None, :])
+        if len(degrees) == 1:  # every tet of the chunk: views, no gathers
+            ci = np.repeat(np.arange(m), Q.shape[1])
+            q, c = Q.reshape(-1, 10, Q.shape[3]), cols.reshape(-1, cols.shape[2])
+            if kk != kmax:
+                q, c = q[:, :, keep], c[:, keep]
+            bs = [b.reshape(-1, 10, 10) for b in blocks]
+        else:
+            ci, ti = np.nonzero(k == kk)
+            q, c = Q[ci, ti][:, :, keep], cols[ci, ti][:, keep]
+            bs = [b[ci, ti] for b in blocks]
+        iu, ju = np.triu_indices(q.shape[2])
+        c = np.maximum(c, 0)  # the padding's values are zero: any column will do
+        idx.append(((ci * C)[:, None] + c[:, iu]) * C + c[:, ju])
+        half = np.where(iu == ju, 0.5, 1.0)
         qt = np.swapaxes(q, 1, 2)
-        for v, b in zip(vals, blocks):
-            v.append(np.matmul(qt, np.matmul(b[ci, ti], q)))
-    idx = np.concatenate([i.ravel() for i in idx])
-    return [np.bincount(idx, np.concatenate([x.ravel() for x in v]), minlength=m * C * C).reshape(m, C, C)
-            for v in vals]
+        for v, b in zip(vals, bs):
+            v.append(np.matmul(qt, np.matmul(b, q))[:, iu, ju] * half)
+    idx = idx[0].ravel() if len(idx) == 1 else np.concatenate([i.ravel() for i in idx])
+    out = []
+    for v in vals:
+        A = np.bincount(idx, v[0].ravel() if len(v) == 1 else np.concatenate([x.ravel() for x in v]),
+                        minlength=m * C * C).reshape(m, C, C)
+        out.append(A + np.swapaxes(A, 1, 2))
+    return out
 
 
 def _face_row_lookup(face_row, ref, f):
