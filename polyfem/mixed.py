@@ -19,6 +19,18 @@ displacement simplex, so ∫ q div v and ∫ p q are integrated exactly. Its sta
 polygons and polyhedra is not proven: :func:`inf_sup_constant` measures it
 (docs/locking.md reports it per mesh family under refinement).
 
+Cell bubbles (:func:`cell_bubbles`): where the displacement's refinement has nodes inside a
+cell (the virtual vertex of a polygon, the cell point of a polyhedron and the midpoints of
+their spokes), the displacement is enriched with one vector bubble per cell, the P2
+function of the refinement that is 1 at those nodes and 0 on the cell's boundary. A cell
+whose vertices are all (or all but one) clamped leaves the pressure at a corner of the
+domain uncontrolled by the displacement's DoFs (a spurious or weak pressure mode); the
+bubble adds the control inside the cell, as the bubble of the MINI element does (Arnold,
+Brezzi & Fortin 1984, Calcolo 21). The bubbles are condensed cell by cell
+(:func:`condense_bubbles`): the system keeps the unknowns and the sparsity of the pair, and
+gains a pressure block B_b A_bb⁻¹ B_bᵀ. Taylor–Hood on triangles and tetrahedra has no
+interior node, hence no bubble.
+
 Index order: pressure DoFs are the pressure element's DoFs (the mesh vertices);
 displacement DoFs are interleaved per node (u0x, u0y[, u0z], u1x, ...).
 """
@@ -35,6 +47,8 @@ import scipy.sparse.linalg as spla
 from polyfem.assembly import (TET10_EDGES, TRI6_EDGES, point_interpolation, sample_interpolation, simplex_geometry,
                               stiffness)
 from polyfem.elements.base import Element, element_classes, get_element
+from polyfem.elements.lagrange import p2_values
+from polyfem.elements.quadrature import TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W
 from polyfem.elements.sampling import SampleSimplices
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
@@ -212,12 +226,197 @@ def pressure_mass(mesh, element, pressure: PressureSpace | None = None) -> sp.cs
     return (R.T @ Mf @ R).tocsr()
 
 
-def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000) -> float:
+@dataclass
+class Bubbles:
+    """The cell bubbles of a displacement element on one mesh (see the module docstring).
+
+    ``cells`` (nb,) the cell of every bubble; ``of_simplex`` (s,) the bubble of every sample
+    simplex's cell, −1 where the cell has none; ``node_values`` (s, k) the bubble's values
+    at each simplex's nodes (1 at the cell's interior nodes, else 0); ``corner_gradients``
+    (s, d+1, d) its gradient at each simplex's corners (it is P2 on the simplex, so its
+    gradient is linear there); ``vol`` (s,) and ``node_gradients`` (s, k, d+1, d) the
+    simplices' sizes and the P2 basis gradients at their corners."""
+
+    cells: np.ndarray
+    of_simplex: np.ndarray
+    node_values: np.ndarray
+    corner_gradients: np.ndarray
+    vol: np.ndarray
+    node_gradients: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+
+def uses_bubbles(mesh, bubbles: bool | None) -> bool:
+    """Whether a pair is enriched with cell bubbles: ``bubbles``, or by default on volume
+    meshes (where the pair alone has spurious or weak corner modes), not on planar ones
+    (where it is stable, and the bubbles cost displacement accuracy: docs/locking.md)."""
+    return mesh.tdim == 3 if bubbles is None else bool(bubbles)
+
+
+def cell_bubbles(mesh, element) -> Bubbles:
+    """The cell bubbles of the displacement ``element`` on ``mesh``: one per cell whose
+    sample simplices have a node off the cell's boundary (the boundary of the union of the
+    cell's simplices: the facets that only one of them has). Computed once per mesh.
+
+    Returns
+    -------
+    :class:`Bubbles` (none on P2 triangles and tetrahedra, whose simplices are the cells)
+    """
+    el = get_element(element, mesh)
+    return cached(mesh, ("cell_bubbles", el.key), lambda: _cell_bubbles(mesh, el))
+
+
+def _cell_bubbles(mesh, el) -> Bubbles:
+    S = el.samples(mesh)
+    d = mesh.dim
+    if S.degree != 2 or S.cells is None:
+        raise ElementError(f"element {el.name!r} has no quadratic sample simplices per cell to place a bubble on")
+    simp = S.simplices
+    s, k = simp.shape
+    edges = TRI6_EDGES if d == 2 else TET10_EDGES
+    # the facet opposite corner o: its corners, then the nodes of the edges without o
+    facets = [[c for c in range(d + 1) if c != o] + [d + 1 + q for q, e in enumerate(edges) if o not in e]
+              for o in range(d + 1)]
+    F = np.stack([simp[:, f] for f in facets], axis=1)  # (s, d+1, facet nodes)
+    cell_of = np.repeat(S.cells, d + 1)
+    key = np.concatenate([cell_of[:, None], np.sort(F[:, :, :d].reshape(-1, d), axis=1)], axis=1)
+    _, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    boundary = F.reshape(s * (d + 1), -1)[count[inv.ravel()] == 1]  # nodes of the cells' boundary facets
+    npts = len(S.points)
+    on_boundary = np.zeros(npts, dtype=bool)
+    on_boundary[boundary.ravel()] = True
+    # a node interior to one cell is on no facet of any cell's boundary
+    interior = ~on_boundary[simp]  # (s, k)
+    has = interior.any(axis=1)
+    cells = np.unique(S.cells[has])
+    of_simplex = np.full(s, -1, dtype=np.int64)
+    inside = np.isin(S.cells, cells)
+    of_simplex[inside] = np.searchsorted(cells, S.cells[inside])
+    vol, grad_lam = simplex_geometry(S, d)
+    g = _node_gradients_at_corners(grad_lam, 2, d)  # (s, k, d+1, d)
+    values = (interior & (of_simplex >= 0)[:, None]).astype(float)
+    gb = np.einsum("sk,skac->sac", values, g)
+    return Bubbles(cells, of_simplex, values, gb, vol, g)
+
+
+def bubble_blocks(mesh, element, bubbles: Bubbles, pressure: PressureSpace, mu: float | None = None):
+    """The couplings of the cell bubbles with the displacement and the pressure.
+
+    Parameters
+    ----------
+    bubbles : :func:`cell_bubbles` of ``element``
+    pressure : the pair's :class:`PressureSpace`
+    mu : float, optional
+        The form: the deviatoric elasticity 2μ (ε(u), ε(v)) (of the mixed formulation, whose
+        λ only enters the pressure block) for a given μ; else the vector Laplacian (∇u, ∇v)
+        (of :func:`inf_sup_spectrum`).
+
+    Returns
+    -------
+    A_ub : (n·d, nb·d) CSR, the form between the displacement DoFs (interleaved) and the
+        bubbles (bubble j, component c at column j·d + c)
+    A_bb : (nb, d, d) each bubble's own block
+    B_b : (n_p, nb·d) CSR, ∫ q div(b e_c)
+    """
+    el = get_element(element, mesh)
+    S = el.samples(mesh)
+    d = mesh.dim
+    bb = bubbles
+    sel = np.flatnonzero(bb.of_simplex >= 0)
+    M1 = _p1_mass(bb.vol[sel], d)
+    g, gb, j = bb.node_gradients[sel], bb.corner_gradients[sel], bb.of_simplex[sel]
+    # ∫ ∇φ·∇b and ∫ ∂_c φ ∂_e b are exact from the corner values (both gradients linear)
+    dots = np.einsum("sab,skac,sbc->sk", M1, g, gb)
+    eye = np.eye(d)
+    if mu is None:
+        blk = dots[:, :, None, None] * eye
+        own = np.einsum("sab,sac,sbc->s", M1, gb, gb)[:, None, None] * eye
+    else:
+        cross = np.einsum("sab,skae,sbc->skce", M1, g, gb)  # (s, k, c, e): ∫ ∂_e φ_k ∂_c b
+        blk = mu * (dots[:, :, None, None] * eye + cross)  # rows φ_k e_c, columns b e_e
+        gg = np.einsum("sab,sac,sbe->sce", M1, gb, gb)
+        own = mu * (np.trace(gg, axis1=1, axis2=2)[:, None, None] * eye + gg)
+    npts, nb = len(S.points), bb.n
+    rows = np.broadcast_to((S.simplices[sel] * d)[:, :, None, None] + np.arange(d)[:, None], blk.shape)
+    cols = np.broadcast_to((j * d)[:, None, None, None] + np.arange(d), blk.shape)
+    Af = sp.csr_matrix((blk.ravel(), (rows.ravel(), cols.ravel())), shape=(npts * d, nb * d))
+    A_ub = (sp.kron(S.interp, sp.identity(d), format="csr").T @ Af).tocsr()
+    A_bb = np.zeros((nb, d, d))
+    np.add.at(A_bb, j, own)
+    # ∫ λ_a ∂_c b = Σ_b M1[a, b] ∂_c b(x_b)
+    div = np.einsum("sab,sbc->sac", M1, gb)  # (s, d+1, d)
+    rows = np.broadcast_to(S.simplices[sel, : d + 1, None], div.shape)
+    cols = np.broadcast_to((j * d)[:, None, None] + np.arange(d), div.shape)
+    Bf = sp.csr_matrix((div.ravel(), (rows.ravel(), cols.ravel())), shape=(npts, nb * d))
+    return A_ub, A_bb, (pressure.corner_values.T @ Bf).tocsr()
+
+
+def bubble_load(mesh, element, bubbles: Bubbles, f) -> np.ndarray:
+    """(nb·d,) ∫ f · b e_c of every bubble and component, for a body force ``f``: (N, D)
+    points -> (N, d) values (the bubbles vanish on the cells' boundaries: tractions do not
+    load them). A degree-4 rule on the sample simplices (14 points on tetrahedra, 6 on
+    triangles)."""
+    el = get_element(element, mesh)
+    S = el.samples(mesh)
+    d = mesh.dim
+    bb = bubbles
+    sel = np.flatnonzero(bb.of_simplex >= 0)
+    bary, w = (TRI_GAUSS6_BARY, TRI_GAUSS6_W) if d == 2 else (TET_GAUSS14_BARY, TET_GAUSS14_W)
+    phi = p2_values(bary, TRI6_EDGES if d == 2 else TET10_EDGES)  # (r, k) in the samples' node order
+    corners = S.points[S.simplices[sel, : d + 1]]  # (s, d+1, D)
+    pts = np.einsum("qa,sad->sqd", bary, corners)
+    vals = np.asarray(f(pts.reshape(-1, pts.shape[2]))).reshape(len(sel), len(w), -1)[:, :, :d]
+    b = bb.node_values[sel] @ phi.T  # (s, r) the bubble at the points
+    per = np.einsum("s,q,sq,sqc->sc", bb.vol[sel], w, b, vals)
+    out = np.zeros((bb.n, d))
+    np.add.at(out, bb.of_simplex[sel], per)
+    return out.ravel()
+
+
+@dataclass
+class Condensed:
+    """The u–p system with the cell bubbles eliminated: A − A_ub A_bb⁻¹ A_bu, B − B_b A_bb⁻¹
+    A_bu, C + B_b A_bb⁻¹ B_bᵀ, the loads f − A_ub A_bb⁻¹ f_b and −B_b A_bb⁻¹ f_b."""
+
+    A: sp.csr_matrix
+    B: sp.csr_matrix
+    C: sp.csr_matrix
+    f: np.ndarray
+    g: np.ndarray
+    A_ub: sp.csr_matrix
+    B_b: sp.csr_matrix
+    A_bb_inv: sp.csr_matrix
+    f_b: np.ndarray
+
+    def bubbles(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(nb·d,) the bubble coefficients of the solution (u, p)."""
+        return self.A_bb_inv @ (self.f_b - self.A_ub.T @ u - self.B_b.T @ p)
+
+
+def condense_bubbles(A, B, C, f, A_ub, A_bb, B_b, f_b) -> Condensed:
+    """Eliminate the bubbles from [A A_ub Bᵀ; A_bu A_bb B_bᵀ; B B_b −C] (symmetric); each
+    bubble couples only to its own cell's DoFs, so the products keep the sparsity of A, B
+    and the pressure mass. Returns :class:`Condensed`."""
+    nb, d, _ = A_bb.shape
+    inv = np.linalg.inv(A_bb)
+    r = np.repeat(np.arange(nb * d).reshape(nb, d), d, axis=1).ravel()
+    c = np.tile(np.arange(nb * d).reshape(nb, d), (1, d)).ravel()
+    Ainv = sp.csr_matrix((inv.ravel(), (r, c)), shape=(nb * d, nb * d))
+    W, V = A_ub @ Ainv, B_b @ Ainv
+    return Condensed((A - W @ A_ub.T).tocsr(), (B - V @ A_ub.T).tocsr(), (C + V @ B_b.T).tocsr(), f - W @ f_b,
+                     -(V @ f_b), A_ub, B_b, Ainv, f_b)
+
+
+def inf_sup_constant(mesh, element, pressure=None, max_pressure_dofs: int = 6000, bubbles: bool | None = None) -> float:
     """The discrete inf-sup constant β_h: the smallest of :func:`inf_sup_spectrum`."""
-    return float(inf_sup_spectrum(mesh, element, pressure, 1, max_pressure_dofs)[0])
+    return float(inf_sup_spectrum(mesh, element, pressure, 1, max_pressure_dofs, bubbles)[0])
 
 
-def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs: int = 6000) -> np.ndarray:
+def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs: int = 6000,
+                     bubbles: bool | None = None) -> np.ndarray:
     """The discrete inf-sup constant β_h of the pair on ``mesh`` with the displacement
     clamped on the whole boundary (velocities in H¹₀, pressures of zero mean):
 
@@ -226,7 +425,9 @@ def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs
     A the vector Laplacian (the H¹ seminorm) of the displacement element, B
     :func:`divergence`, M :func:`pressure_mass` (Boffi, Brezzi & Fortin 2013, §3.4.3). A
     stable pair keeps β_h bounded away from zero under refinement; an unstable one (P1–P1)
-    has β_h → 0 or spurious pressure modes (β_h ≈ 0).
+    has β_h → 0 or spurious pressure modes (β_h ≈ 0). With ``bubbles`` the displacement
+    includes the :func:`cell_bubbles` (as the mixed formulation's does), condensed: the
+    Schur complement is B' A'⁻¹ B'ᵀ + B_b A_bb⁻¹ B_bᵀ.
 
     Parameters
     ----------
@@ -238,6 +439,9 @@ def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs
         several small ones).
     max_pressure_dofs : int
         The Schur complement is formed densely (one displacement solve per pressure DoF).
+    bubbles : bool, optional
+        Enrich the displacement with the cell bubbles (where the element has them); by
+        default as the mixed formulation does (:func:`uses_bubbles`: on volume meshes).
 
     Returns
     -------
@@ -251,15 +455,20 @@ def inf_sup_spectrum(mesh, element, pressure=None, k: int = 1, max_pressure_dofs
                            "(the Schur complement is dense); use a coarser mesh or raise the limit")
     B = divergence(mesh, el, P)
     M = pressure_mass(mesh, el, P).toarray()
-    K = stiffness(mesh, el)
     d = mesh.dim
+    A = sp.kron(stiffness(mesh, el), sp.identity(d), format="csr")  # the vector Laplacian, interleaved
+    C = sp.csr_matrix((P.n, P.n))
+    bb = cell_bubbles(mesh, el) if uses_bubbles(mesh, bubbles) and el.samples(mesh).degree == 2 else None
+    if bb is not None and bb.n:
+        A_ub, A_bb, B_b = bubble_blocks(mesh, el, bb, P)
+        red = condense_bubbles(A, B, C, np.zeros(A.shape[0]), A_ub, A_bb, B_b, np.zeros(bb.n * d))
+        A, B, C = red.A, red.B, red.C
     lay = el.layout(mesh)
-    free = np.setdiff1d(np.arange(lay.n_dofs), lay.boundary_dofs(mesh))
-    lu = spla.splu(principal_submatrix(K, free).tocsc())
-    S = np.zeros((P.n, P.n))
-    for c in range(d):  # the vector Laplacian is d copies of the scalar one
-        Bc = B[:, free * d + c].toarray()  # (n_p, n_free)
-        S += Bc @ lu.solve(np.ascontiguousarray(Bc.T))
+    free_nodes = np.setdiff1d(np.arange(lay.n_dofs), lay.boundary_dofs(mesh))
+    free = (free_nodes[:, None] * d + np.arange(d)).ravel()
+    lu = spla.splu(principal_submatrix(A, free).tocsc())
+    Bc = B[:, free].toarray()  # (n_p, n_free)
+    S = Bc @ lu.solve(np.ascontiguousarray(Bc.T)) + C.toarray()
     S = 0.5 * (S + S.T)
     # constants are in the kernel (∫ div v = 0 for v in H¹₀): move them to the top of the
     # spectrum, leaving the others (M-orthogonal to them) in place

@@ -240,6 +240,56 @@ def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None
     return "cholmod" if choose(n_u or n, dim, "auto", degree=2) == "cholmod" else "amg"
 
 
+MINRES_RESTARTS = 4  # MINRES runs on the true residual at most this often
+
+
+def preconditioned_minres(K, b: np.ndarray, prec, rtol: float, maxiter: int) -> tuple[np.ndarray, int, bool]:
+    """MINRES for a symmetric (indefinite) K with a symmetric positive definite
+    preconditioner ``prec`` (r -> P r), stopped when the residual in the P-norm has dropped
+    by ``rtol`` (Elman, Silvester & Wathen, Finite Elements and Fast Iterative Solvers,
+    2014, Algorithm 4.1; Paige & Saunders 1975). scipy's ``minres`` stops instead on
+    ‖r‖_P / (‖K‖ ‖x‖₂), which mixes the P-norm with the Euclidean norm of x: with a
+    pressure far larger than the displacement it stops before the residual is small.
+
+    Returns
+    -------
+    x, iterations, converged
+    """
+    n = len(b)
+    x = np.zeros(n)
+    v_old, v = np.zeros(n), np.asarray(b, dtype=float).copy()
+    z = prec(v)
+    gamma = np.sqrt(max(float(v @ z), 0.0))
+    if gamma == 0.0:
+        return x, 0, True
+    eta, beta1, gamma_old = gamma, gamma, 1.0
+    c_old = c = 1.0
+    s_old = s = 0.0
+    w_old, w = np.zeros(n), np.zeros(n)
+    for it in range(1, maxiter + 1):
+        z = z / gamma
+        Az = K @ z
+        delta = float(Az @ z)
+        v_new = Az - (delta / gamma) * v - (gamma / gamma_old) * v_old
+        z_new = prec(v_new)
+        gamma_new = np.sqrt(max(float(v_new @ z_new), 0.0))
+        a0 = c * delta - c_old * s * gamma
+        a1 = np.hypot(a0, gamma_new)
+        a2 = s * delta + c_old * c * gamma
+        a3 = s_old * gamma
+        c_new, s_new = a0 / a1, gamma_new / a1
+        w_new = (z - a3 * w_old - a2 * w) / a1
+        x += c_new * eta * w_new
+        eta = -s_new * eta
+        if abs(eta) <= rtol * beta1 or gamma_new == 0.0:
+            return x, it, True
+        v_old, v, z = v, v_new, z_new
+        gamma_old, gamma = gamma, gamma_new
+        c_old, c, s_old, s = c, c_new, s, s_new
+        w_old, w = w, w_new
+    return x, maxiter, False
+
+
 def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float = 1e-10, dim: int = 2,
                  near_null=None, coarse=None, maxiter: int = 5000):
     """Solve the symmetric saddle-point system of a mixed formulation
@@ -305,13 +355,23 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
             r = np.asarray(r).ravel()
             return np.concatenate([solve_a(r[:nu_]), r[nu_:] / d])
 
-        its = []
-        x, flag = spla.minres(K, rhs, rtol=tol, maxiter=maxiter, M=spla.LinearOperator(K.shape, prec, dtype=float),
-                              callback=lambda xk: its.append(1))
-        info.iterations = len(its)
-        if flag != 0:
-            raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
-                              "try solver.method: superlu")
+        pb = rhs @ prec(rhs)
+        x = np.zeros(len(rhs))
+        info.iterations = 0
+        # the recurrence's residual drifts from the true one on badly scaled systems (a
+        # pressure 10³× the displacement near ν = 1/2): restart on the true residual
+        # (iterative refinement) until that one meets the tolerance
+        for _ in range(MINRES_RESTARTS):
+            r = rhs - K @ x
+            pr = r @ prec(r)
+            if pb <= 0 or np.sqrt(max(pr, 0.0) / pb) <= tol:
+                break
+            dx, its, ok = preconditioned_minres(K, r, prec, tol * np.sqrt(pb / pr), maxiter)
+            x = x + dx
+            info.iterations += its
+            if not ok:
+                raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
+                                  "try solver.method: superlu")
     info.seconds = time.perf_counter() - t
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the saddle-point system is singular")

@@ -20,7 +20,7 @@ from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
-from polyfem.mixed import pressure_interpolation, sample_node_values
+from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
@@ -95,7 +95,7 @@ def build_problem(case: Case):
     m = case.material
     return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
                       plane=m.plane, formulation=case.formulation,
-                      exact_pressure=case.exact_pressure, **common)
+                      exact_pressure=case.exact_pressure, bubbles=case.bubbles, **common)
 
 
 def build_element(case: Case) -> ElementSpec:
@@ -282,7 +282,8 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
             # JSON has no infinity: an incompressible material (nu = 0.5) has lambda null
             result.material = {"law": problem.law(mesh), **given, "lambda": lam if np.isfinite(lam) else None, "mu": mu,
-                               "formulation": problem.formulation}
+                               "formulation": problem.formulation,
+                               **({"bubbles": uses_bubbles(mesh, problem.bubbles)} if problem.mixed else {})}
         probes = _probes(c, element, mesh, sol, label)
         cells = problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure")) \
             if isinstance(problem, Elasticity) else {}

@@ -248,6 +248,7 @@ class Case(_Model):
     material: MaterialSpec | None = None
     formulation: Literal["displacement", "mixed"] = "displacement"
     exact_pressure: Expr | None = None
+    bubbles: bool | None = None
     solver: SolverSpec = SolverSpec()
     output: OutputSpec = OutputSpec()
     constants: dict[str, Expr] | None = None
@@ -271,7 +272,7 @@ class Case(_Model):
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             given += ["probes"] if self.probes else []
-            given += [k for k in ("formulation", "exact_pressure") if k in self.model_fields_set]
+            given += [k for k in ("formulation", "exact_pressure", "bubbles") if k in self.model_fields_set]
             if given:
                 raise ValueError(f"{given[0]} does not apply to problem eigen (it takes n_eigen and mass)")
             if "boundary" in self.model_fields_set:
@@ -306,13 +307,16 @@ class Case(_Model):
             fam = FAMILIES.get(self.mesh.generate) if self.mesh.generate else None
             if self.formulation == "mixed":
                 self._check_pair(fam)
+            elif self.bubbles is not None:
+                raise ValueError("bubbles: enrich the displacement of formulation: mixed (not of the displacement "
+                                 "formulation)")
             if self.material.plane is not None and fam is not None and fam.kind == "volume":
                 raise ValueError(f"material.plane: {self.material.plane} applies to 2D meshes; family "
                                  f"{fam.name!r} is a volume mesh (the 3D law)")
         else:
             if self.material is not None:
                 raise ValueError("material is for elasticity")
-            for key in ("formulation", "exact_pressure"):
+            for key in ("formulation", "exact_pressure", "bubbles"):
                 if key in self.model_fields_set:
                     raise ValueError(f"{key} is for elasticity (formulation: mixed)")
             if self.body_force is not None:

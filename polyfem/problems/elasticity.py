@@ -13,7 +13,8 @@ from polyfem import expressions as ex
 from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, energy_error, lame_parameters, law_name,
                               resolve)
 from polyfem.errors import CaseError, ElementError, SolverError
-from polyfem.mixed import cell_means, divergence, pressure_mass, pressure_space
+from polyfem.mixed import (bubble_blocks, bubble_load, cell_bubbles, cell_means, condense_bubbles, divergence,
+                           pressure_mass, pressure_space, uses_bubbles)
 from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space
 from polyfem.solvers import solve_saddle
 from polyfem.sparse import principal_submatrix
@@ -42,21 +43,35 @@ class Elasticity(LinearProblem):
         The pressure p = λ div u of ``exact`` (checked against it where λ is finite); needed
         by the mixed formulation at ν = 1/2, where it cannot be derived (σ = 2μ ε(u) + p I
         gives the body force and tractions).
+    bubbles : bool, optional
+        With the mixed formulation: enrich the displacement with the cell bubbles of
+        :func:`polyfem.mixed.cell_bubbles` (polygons and polyhedra; condensed cell by
+        cell), which make the pair stable where cells have all or all but one vertex
+        clamped. Default: on volume meshes, where the pair without them has spurious or
+        weak pressure modes (docs/locking.md), off on planar ones, where it is stable and
+        the bubbles cost displacement accuracy. The outputs are the quadratic element's
+        part of the displacement (the bubbles vanish at its DoFs);
+        ``solution.info["bubbles"]`` holds their coefficients (n_bubbles, d).
     dirichlet, neumann, rhs_mode : as for :class:`~polyfem.problems.poisson.Poisson`;
         Neumann values are traction vectors (may use nx, ny, nz).
     """
 
     def __init__(self, exact=None, body_force=None, E=None, nu=None, lmbda=None, mu=None, plane=None,
-                 constants=None, formulation=None, exact_pressure=None, **kw):
+                 constants=None, formulation=None, exact_pressure=None, bubbles=None, **kw):
         unknown = [k for k in kw if k not in PROBLEM_KEYS]
         if unknown:
-            keys = MATERIAL_KEYS + PROBLEM_KEYS + ("formulation",)
+            keys = MATERIAL_KEYS + PROBLEM_KEYS + ("formulation", "bubbles")
             raise CaseError(f"Elasticity: unknown keyword {unknown[0]!r}{hint(unknown[0], keys)}"
                             " (the material is E, nu or lmbda, mu and plane='strain' | 'stress')")
         if formulation not in (None,) + FORMULATIONS:
             raise CaseError(f"formulation must be 'displacement' or 'mixed', got {formulation!r}"
                             f"{hint(str(formulation), FORMULATIONS)}")
         self.formulation = formulation or "displacement"
+        if bubbles is not None and self.formulation != "mixed":
+            raise CaseError("bubbles: enrich the displacement of formulation: mixed (not of the displacement formulation)")
+        if bubbles not in (None, True, False):
+            raise CaseError(f"bubbles must be true or false, got {bubbles!r}")
+        self.bubbles = bubbles
         try:  # checks the values; the law needs the mesh
             lam, _ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)
         except ElementError as exc:
@@ -184,9 +199,14 @@ class Elasticity(LinearProblem):
         A = elasticity(mesh, el, lmbda=0.0, mu=mu)  # the deviatoric part 2μ ε : ε
         B = divergence(mesh, el, P)
         Mp = pressure_mass(mesh, el, P)
+        C = (Mp * inv_lam).tocsr()
         layout = el.layout(mesh)
         n, pos = layout.n_dofs, layout.positions
         b = self._load(mesh, el, layout, c)
+        g0 = np.zeros(P.n)
+        red = self._condensed_bubbles(mesh, el, P, mu, A, B, C, b)
+        if red is not None:
+            A, B, C, b, g0 = red.A, red.B, red.C, red.f, red.g
         timings["assembly"] = time.perf_counter() - t0
         b, u, fixed, _, free = self._constrain(mesh, el, layout, c, A, b)
         t1 = time.perf_counter()
@@ -194,8 +214,7 @@ class Elasticity(LinearProblem):
         Af = principal_submatrix(A, free)
         f = b[free] - (A @ ud)[free]
         Bf = B[:, free].tocsr()
-        g = -(B @ ud)
-        C = (Mp * inv_lam).tocsr()
+        g = g0 - B @ ud
         keep = np.arange(P.n)
         m1 = np.asarray(Mp.sum(axis=1)).ravel()
         pinned = inv_lam == 0.0 and self._pressure_free_constant(Bf)
@@ -218,11 +237,12 @@ class Elasticity(LinearProblem):
         if pinned:  # the mean of the exact pressure, else zero
             want = 0.0 if p_nodal is None else (m1 @ p_nodal) / m1.sum()
             pressure += want - (m1 @ pressure) / m1.sum()
+        bubble_values = np.zeros(0) if red is None else red.bubbles(u, pressure)
         timings["solve"] = time.perf_counter() - t1
         U = u.reshape(n, c)
         sol = Solution(U, n * c + P.n, pos, timings=timings, solver=f"{info.method} (u-p)", n_dirichlet=int(fixed.sum()),
                        info={"iterations": info.iterations, "residual": info.residual, "pressure": pressure,
-                             "pressure_space": P, "pressure_dofs": P.n})
+                             "pressure_space": P, "pressure_dofs": P.n, "bubbles": bubble_values.reshape(-1, c)})
         if self.exact is not None:
             sol.exact = self._nodal_exact(pos, c)
             e = pressure - p_nodal
@@ -230,6 +250,23 @@ class Elasticity(LinearProblem):
             sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c), pressure_error=ep)
             sol.errors["pressure_l2"] = float(np.sqrt(ep))
         return sol
+
+    def _condensed_bubbles(self, mesh, el, P, mu, A, B, C, b):
+        """The system with the element's cell bubbles condensed (:mod:`polyfem.mixed`), or
+        None without bubbles (Taylor–Hood, or ``bubbles=False``)."""
+        if not self.mixed or not uses_bubbles(mesh, self.bubbles) or el.samples(mesh).degree != 2:
+            return None
+        bb = cell_bubbles(mesh, el)
+        if bb.n == 0:
+            return None
+        A_ub, A_bb, B_b = bubble_blocks(mesh, el, bb, P, mu=mu)
+        sources = self.sources(mesh)
+        if all(fi == 0 for fi in sources):
+            f_b = np.zeros(bb.n * mesh.dim)
+        else:
+            f_b = bubble_load(mesh, el, bb, lambda pts: np.stack([ex.evaluate(fi, pts, key="body_force")
+                                                                  for fi in sources], axis=1))
+        return condense_bubbles(A, B, C, b, A_ub, A_bb, B_b, f_b)
 
     def _check_exact_pressure(self, dim, positions, skip_undefined=False):
         """A given exact pressure must be λ div u where λ is finite (else the manufactured
