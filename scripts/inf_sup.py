@@ -1,7 +1,8 @@
 """The discrete inf-sup constant β_h of the mixed formulation's displacement–pressure pairs
 on every mesh family under refinement (the unit square / cube, displacement clamped on the
-whole boundary, pressures of zero mean; :func:`polyfem.mixed.inf_sup_constant`), and of the
-unstable equal-order P1–P1 pair for contrast.
+whole boundary, pressures of zero mean; :func:`polyfem.mixed.inf_sup_constant`), with and
+without the cell bubbles of the displacement (the mixed formulation's default on volume
+meshes), and of the unstable equal-order P1–P1 pair for contrast.
 
     python scripts/inf_sup.py [--levels 3] [--max-pressure-dofs 3000]
 
@@ -18,24 +19,20 @@ from polyfem import mixed
 from polyfem.mesh.generate import generate
 
 VR2 = ("vr", {"order": 2})
+# (family, displacement element, pressure (None: the pair's), bubbles, label)
 ROWS = [
-    ("triangles", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
-    ("triangles", ("p1", {}), "p1", "P1–P1 (unstable)"),
-    ("irregular_triangles", ("p2", {}), None, "P2–P1"),
-    ("quads", VR2, None, "vr 2 – vr 1"),
-    ("voronoi", VR2, None, "vr 2 – vr 1"),
-    ("concave", VR2, None, "vr 2 – vr 1"),
-    ("tets", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
-    ("ball_tets", ("p2", {}), None, "P2–P1 (Taylor–Hood)"),
-    ("hexes", VR2, None, "vr 2 – vr 1"),
-    ("ball_hexes", VR2, None, "vr 2 – vr 1"),
-    ("pyramids", VR2, None, "vr 2 – vr 1"),
-    ("prisms", VR2, None, "vr 2 – vr 1"),
-    ("mixed", VR2, None, "vr 2 – vr 1"),
-    ("truncated", VR2, None, "vr 2 – vr 1"),
-    ("truncated_octahedra", VR2, None, "vr 2 – vr 1"),
-    ("voronoi_cube", VR2, None, "vr 2 – vr 1"),
+    ("triangles", ("p2", {}), None, False, "P2–P1 (Taylor–Hood)"),
+    ("triangles", ("p1", {}), "p1", False, "P1–P1 (unstable)"),
+    ("irregular_triangles", ("p2", {}), None, False, "P2–P1"),
+    ("quads", VR2, None, False, "vr 2 – vr 1"),
+    ("quads", VR2, None, True, "vr 2 + bubbles – vr 1"),
+    ("voronoi", VR2, None, False, "vr 2 – vr 1"),
+    ("concave", VR2, None, False, "vr 2 – vr 1"),
+    ("tets", ("p2", {}), None, False, "P2–P1 (Taylor–Hood)"),
+    ("ball_tets", ("p2", {}), None, False, "P2–P1 (Taylor–Hood)"),
 ]
+for _fam in ("hexes", "ball_hexes", "pyramids", "prisms", "mixed", "truncated", "truncated_octahedra", "voronoi_cube"):
+    ROWS += [(_fam, VR2, None, False, "vr 2 – vr 1"), (_fam, VR2, None, True, "vr 2 + bubbles – vr 1")]
 
 
 def main():
@@ -45,7 +42,7 @@ def main():
     args = ap.parse_args()
     print("| family | pair | " + " | ".join(f"level {lv}" for lv in range(args.levels)) + " |")
     print("| --- | --- |" + " ---: |" * args.levels)
-    for fam, (name, params), pressure, label in ROWS:
+    for fam, (name, params), pressure, bubbles, label in ROWS:
         cells = []
         for lv in range(args.levels):
             m = generate(fam, lv)
@@ -53,7 +50,7 @@ def main():
                 cells.append("—")
                 continue
             el = polyfem.get_element(name, m, **params)
-            beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs)
+            beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs, bubbles=bubbles)
             cells.append(f"{beta:.4f} ({m.n_vertices})")
         print(f"| {fam} | {label} | " + " | ".join(cells) + " |", flush=True)
 

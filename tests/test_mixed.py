@@ -3,6 +3,8 @@ the pressure mass, the discrete inf-sup constant under refinement, refused eleme
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 import polyfem
 from polyfem import mixed
@@ -114,17 +116,24 @@ def test_p1_p1_is_unstable_and_the_constant_shows_it():
 def test_inf_sup_constant_in_3d():
     """Taylor–Hood on Kuhn tetrahedra stays near 0.2; vr order 2 – vr order 1 on hexahedra
     has eight pressure modes at the cube's corners (a cell with seven clamped vertices) with
-    small eigenvalues that do not shrink under refinement; the rest of its spectrum is ≈ 0.16."""
+    small eigenvalues that do not shrink under refinement; the rest of its spectrum is ≈ 0.16.
+    The cell bubbles (the default on volume meshes) lift those modes into the rest."""
     tets = [mixed.inf_sup_constant(m, "p2") for m in (generate("tets", lv) for lv in (1, 2))]
     assert np.allclose(tets, (0.173, 0.219), atol=2e-3)
-    hexes = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate("hexes", lv) for lv in (1, 2))]
-    assert np.allclose(hexes, (0.0027, 0.0031), atol=2e-4)
+    meshes = [generate("hexes", lv) for lv in (1, 2)]
+    plain = [mixed.inf_sup_constant(m, _el(m, VR2), bubbles=False) for m in meshes]
+    assert np.allclose(plain, (0.0027, 0.0031), atol=2e-4)
+    enriched = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in meshes]
+    assert np.allclose(enriched, (0.1368, 0.1524), atol=2e-3)
 
 
 @pytest.mark.slow
 def test_inf_sup_constant_on_voronoi_polyhedra():
-    beta = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate("voronoi_cube", lv) for lv in (0, 1))]
-    assert np.allclose(beta, (0.0588, 0.0840), atol=2e-3)
+    meshes = [generate("voronoi_cube", lv) for lv in (0, 1)]
+    plain = [mixed.inf_sup_constant(m, _el(m, VR2), bubbles=False) for m in meshes]
+    assert np.allclose(plain, (0.0588, 0.0840), atol=2e-3)
+    enriched = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in meshes]
+    assert enriched[0] == pytest.approx(0.1868, abs=2e-3) and min(enriched) > 0.15
 
 
 def test_inf_sup_refuses_large_meshes():
@@ -134,14 +143,73 @@ def test_inf_sup_refuses_large_meshes():
 
 
 def test_inf_sup_on_the_other_volume_families():
-    """Pyramids and the mixed mesh stay bounded; truncated cubes have exactly eight zero
-    pressure modes, at the cube's corners (corner cells with every vertex clamped), and the
-    rest of the spectrum bounded — the pinned description of docs/locking.md."""
+    """Without bubbles: pyramids stay bounded, prisms are weak; truncated cubes have exactly
+    eight zero pressure modes, at the cube's corners (corner cells with every vertex
+    clamped), and the rest of the spectrum bounded. With the cell bubbles every family is
+    bounded well away from zero — the pinned description of docs/locking.md."""
     for fam, beta in (("pyramids", (0.3091, 0.3450)), ("prisms", (0.0316, 0.0330))):
-        got = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate(fam, lv) for lv in (1, 2))]
+        got = [mixed.inf_sup_constant(m, _el(m, VR2), bubbles=False) for m in (generate(fam, lv) for lv in (1, 2))]
         assert np.allclose(got, beta, atol=2e-3), fam
     m = generate("truncated", 1)
-    beta = mixed.inf_sup_spectrum(m, _el(m, VR2), k=10)
+    beta = mixed.inf_sup_spectrum(m, _el(m, VR2), k=10, bubbles=False)
     assert beta[7] < 1e-6 < 0.03 < beta[8]  # eight zero modes, then the bounded rest
-    hexes = mixed.inf_sup_spectrum(generate("hexes", 1), _el(generate("hexes", 1), VR2), k=10)
+    hexes = mixed.inf_sup_spectrum(generate("hexes", 1), _el(generate("hexes", 1), VR2), k=10, bubbles=False)
     assert hexes[7] < 0.04 and hexes[8] > 0.15  # eight weak corner modes, one per corner
+    for fam, lowest in (("truncated", 0.23), ("prisms", 0.24), ("pyramids", 0.30)):
+        got = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in (generate(fam, lv) for lv in (1, 2))]
+        assert min(got) > lowest and got[1] > 0.9 * got[0], (fam, got)
+
+
+def test_bubble_of_the_unit_square_by_hand():
+    """vr order 2 on the unit square: the virtual vertex is the centre, the bubble is
+    λ_c (3 − 2 λ_c) on the four fan triangles (λ_c the centre's hat, |∇λ_c| = 2, area ¼):
+    ∫ b = 4 · ¼ · ⅔ = ⅔, ∫ |∇b|² = 4 · 4 · ¼ · 11/3 = 44/3; the deviatoric elasticity with
+    μ = 1 gives 44/3 + 22/3 = 22 per component; ∫ x div(b e_x) = −∫ b = −⅔; a linear
+    displacement does not couple to it (∫ ∇x · ∇b = 0)."""
+    m = polyfem.Mesh(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]), [[0, 1, 2, 3]])
+    el = polyfem.get_element("vr", m, order=2)
+    bb = mixed.cell_bubbles(m, el)
+    P = mixed.pressure_space(m, el)
+    assert bb.n == 1 and list(bb.cells) == [0]
+    A_ub, A_bb, B_b = mixed.bubble_blocks(m, el, bb, P)
+    assert np.allclose(A_bb[0], 44 / 3 * np.eye(2))
+    _, A_el, _ = mixed.bubble_blocks(m, el, bb, P, mu=1.0)
+    assert np.allclose(A_el[0], 22 * np.eye(2))
+    one_x = lambda p: np.stack([np.ones(len(p)), np.zeros(len(p))], axis=1)  # noqa: E731
+    assert np.allclose(mixed.bubble_load(m, el, bb, one_x), [2 / 3, 0])
+    assert np.allclose(P.positions[:, 0] @ B_b, [-2 / 3, 0]) and np.allclose(np.ones(P.n) @ B_b, 0)
+    pos = polyfem.dof_positions(m, el)
+    u = np.stack([pos[:, 0], 0 * pos[:, 0]], axis=1).ravel()
+    assert np.allclose(u @ A_ub, 0, atol=1e-12)
+
+
+def test_no_bubbles_on_simplices():
+    """Taylor–Hood's simplices are the cells: no interior node, no bubble, the same β."""
+    m = generate("tets", 1)
+    assert mixed.cell_bubbles(m, "p2").n == 0
+    assert mixed.inf_sup_constant(m, "p2") == pytest.approx(mixed.inf_sup_constant(m, "p2", bubbles=False))
+
+
+def test_condensed_bubbles_equal_the_enriched_system():
+    """Eliminating the bubbles cell by cell gives the solution of the whole enriched
+    system [A A_ub Bᵀ; A_bu A_bb B_bᵀ; B B_b −C] (one truncated cube, every unknown free)."""
+    m = generate("truncated", 0)
+    el = polyfem.get_element("vr", m, order=2)
+    P = mixed.pressure_space(m, el)
+    bb = mixed.cell_bubbles(m, el)
+    A = polyfem.elasticity(m, el, lmbda=0.0, mu=1.0) + 1e-2 * sp.identity(3 * el.layout(m).n_dofs)  # no rigid modes
+    B = mixed.divergence(m, el, P)
+    C = 0.1 * mixed.pressure_mass(m, el, P)
+    A_ub, A_bb, B_b = mixed.bubble_blocks(m, el, bb, P, mu=1.0)
+    rng = np.random.default_rng(3)
+    f, fb, g = rng.standard_normal(A.shape[0]), rng.standard_normal(bb.n * 3), rng.standard_normal(P.n)
+    Abb = sp.block_diag(list(A_bb))
+    K = sp.bmat([[A, A_ub, B.T], [A_ub.T, Abb, B_b.T], [B, B_b, -C]], format="csc")
+    whole = spla.spsolve(K, np.concatenate([f, fb, g]))
+    red = mixed.condense_bubbles(A, B, C, f, A_ub, A_bb, B_b, fb)
+    Kc = sp.bmat([[red.A, red.B.T], [red.B, -red.C]], format="csc")
+    x = spla.spsolve(Kc, np.concatenate([red.f, red.g + g]))
+    u, p = x[: A.shape[0]], x[A.shape[0]:]
+    n = A.shape[0]
+    assert np.allclose(u, whole[:n]) and np.allclose(p, whole[n + 3 * bb.n:])
+    assert np.allclose(red.bubbles(u, p), whole[n:n + 3 * bb.n])

@@ -11,6 +11,7 @@ import polyfem
 from polyfem.cases.schema import parse_case
 from polyfem.errors import CaseError, SolverError
 from polyfem.mesh.generate import generate
+from polyfem import mixed
 from polyfem.mixed import divergence, pressure_mass
 from polyfem.problems import BoundaryPart, Elasticity
 
@@ -162,6 +163,8 @@ def test_refused_inputs():
     ({"formulation": "mixd"}, "formulation: must be 'displacement' or 'mixed'"),
     ({"exact": ["x", "0"]}, "pressure of an incompressible"),
     ({"problem": "poisson", "material": None, "exact": "x"}, "formulation is for elasticity"),
+    ({"formulation": "displacement", "bubbles": True, "material": {"E": 1, "nu": 0.3}}, "bubbles: enrich"),
+    ({"bubbles": "often"}, "bubbles"),
 ])
 def test_yaml_errors_name_the_key(change, message):
     case = {"problem": "elasticity", "formulation": "mixed", "mesh": {"generate": "voronoi", "levels": 1},
@@ -213,6 +216,7 @@ def test_outputs_carry_the_pressure(tmp_path):
     assert abs(q.point_data["pressure"]).max() == pytest.approx(abs(lv.pressure).max(), rel=1e-12)
     mat = json.loads((tmp_path / "results.json").read_text())["material"]
     assert mat["formulation"] == "mixed" and mat["lambda"] is None
+    assert mat["bubbles"] is False  # a planar mesh: the default leaves them out
 
 
 def test_clamped_incompressible_manufactured_solution():
@@ -226,15 +230,55 @@ def test_clamped_incompressible_manufactured_solution():
 
 
 def test_spurious_corner_modes_of_truncated_cubes():
-    """Truncated cubes, clamped, ν = 1/2: the pair has eight zero pressure modes (docs/
-    locking.md). SuperLU refuses the singular system, naming the cause; MINRES solves the
-    consistent system: a gravity-like load is carried by the pressure alone (u = 0, p = z +
-    const, here ±1/2)."""
+    """Truncated cubes, clamped, ν = 1/2: without bubbles the pair has eight zero pressure
+    modes (docs/locking.md). SuperLU refuses the singular system, naming the cause; MINRES
+    solves the consistent system: a gravity-like load is carried by the pressure alone
+    (u = 0, p = z + const, here ±1/2). With the cell bubbles (the default on volume meshes)
+    the system is regular and SuperLU gives the same answer."""
     m = generate("truncated", 1)
     el = polyfem.get_element("vr", m, order=2)
-    prob = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["0", "0", "-1"])
+    plain = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["0", "0", "-1"], bubbles=False)
     with pytest.raises(SolverError, match="spurious modes"):
-        prob.solve(m, el, solver="superlu")
-    s = prob.solve(m, el, solver="amg")
+        plain.solve(m, el, solver="superlu")
+    s = plain.solve(m, el, solver="amg")
     assert np.abs(s.u).max() < 1e-8
     assert np.abs(s.info["pressure"]).max() == pytest.approx(0.5, rel=1e-6)
+    enriched = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["0", "0", "-1"])
+    s = enriched.solve(m, el, solver="superlu")
+    assert np.abs(s.u).max() < 1e-12 and np.abs(s.info["bubbles"]).max() < 1e-12
+    assert s.info["bubbles"].shape == (mixed.cell_bubbles(m, el).n, 3)
+    assert np.abs(s.info["pressure"]).max() == pytest.approx(0.5, rel=1e-9)
+
+
+def test_bubbles_agree_across_solvers_and_lower_the_iterations():
+    """A clamped hexahedral cube under a body force at ν = 1/2: with and without bubbles,
+    SuperLU and MINRES agree; the bubbles remove the weak corner modes, and MINRES needs
+    fewer iterations."""
+    m = generate("hexes", 1)
+    el = polyfem.get_element("vr", m, order=2)
+    its = {}
+    for bub in (False, True):
+        prob = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["sin(3*y)", "x*z", "-1"], bubbles=bub)
+        a, b = prob.solve(m, el, solver="superlu"), prob.solve(m, el, solver="amg")
+        assert np.abs(a.u - b.u).max() < 1e-7 * np.abs(a.u).max()
+        its[bub] = b.info["iterations"]
+    assert its[True] < its[False]
+
+
+def test_minres_reaches_the_tolerance_near_incompressibility():
+    """A manufactured solution at ν = 0.4999 makes the pressure 10³× the displacement;
+    MINRES must still reach its tolerance on the true residual (scipy's stopping test, which
+    divides by ‖x‖₂, stops it early there) and agree with the direct solve."""
+    m = generate("voronoi", 2)
+    el = polyfem.get_element("vr", m, order=2)
+    prob = Elasticity(E=1, nu=0.4999, formulation="mixed", exact=["sin(2*x)*y*(1-y)", "cos(x)*y"])
+    a, b = prob.solve(m, el, solver="superlu"), prob.solve(m, el, solver="amg")
+    assert np.abs(a.u - b.u).max() < 1e-6 * np.abs(a.u).max()
+    assert np.abs(a.info["pressure"] - b.info["pressure"]).max() < 1e-6 * np.abs(a.info["pressure"]).max()
+
+
+def test_bubbles_keyword_is_checked():
+    with pytest.raises(CaseError, match="formulation: mixed"):
+        Elasticity(E=1, nu=0.3, bubbles=True)
+    with pytest.raises(CaseError, match="true or false"):
+        Elasticity(E=1, nu=0.3, formulation="mixed", bubbles="yes")
