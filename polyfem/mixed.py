@@ -231,18 +231,12 @@ class Bubbles:
     """The cell bubbles of a displacement element on one mesh (see the module docstring).
 
     ``cells`` (nb,) the cell of every bubble; ``of_simplex`` (s,) the bubble of every sample
-    simplex's cell, −1 where the cell has none; ``node_values`` (s, k) the bubble's values
-    at each simplex's nodes (1 at the cell's interior nodes, else 0); ``corner_gradients``
-    (s, d+1, d) its gradient at each simplex's corners (it is P2 on the simplex, so its
-    gradient is linear there); ``vol`` (s,) and ``node_gradients`` (s, k, d+1, d) the
-    simplices' sizes and the P2 basis gradients at their corners."""
+    simplex's cell, −1 where the cell has none; ``interior`` (s, k) bool: the simplices'
+    nodes where the bubble is 1 (the cell's interior nodes; 0 at the others)."""
 
     cells: np.ndarray
     of_simplex: np.ndarray
-    node_values: np.ndarray
-    corner_gradients: np.ndarray
-    vol: np.ndarray
-    node_gradients: np.ndarray
+    interior: np.ndarray
 
     @property
     def n(self) -> int:
@@ -295,11 +289,19 @@ def _cell_bubbles(mesh, el) -> Bubbles:
     of_simplex = np.full(s, -1, dtype=np.int64)
     inside = np.isin(S.cells, cells)
     of_simplex[inside] = np.searchsorted(cells, S.cells[inside])
-    vol, grad_lam = simplex_geometry(S, d)
-    g = _node_gradients_at_corners(grad_lam, 2, d)  # (s, k, d+1, d)
-    values = (interior & (of_simplex >= 0)[:, None]).astype(float)
-    gb = np.einsum("sk,skac->sac", values, g)
-    return Bubbles(cells, of_simplex, values, gb, vol, g)
+    return Bubbles(cells, of_simplex, interior & inside[:, None])
+
+
+def _bubble_geometry(S, bb: Bubbles, d: int):
+    """For the sample simplices of cells with a bubble: their indices, sizes, the P2 basis
+    gradients at their corners (sel, k, d+1, d) and the bubble's (sel, d+1, d) (the
+    gradients are linear on a simplex, so the corner values integrate them exactly)."""
+    sel = np.flatnonzero(bb.of_simplex >= 0)
+    Ssel = SampleSimplices(S.points, S.simplices[sel], S.degree, S.interp, S.exact, S.cells[sel])
+    vol, grad_lam = simplex_geometry(Ssel, d)
+    g = _node_gradients_at_corners(grad_lam, 2, d)
+    gb = np.einsum("sk,skac->sac", bb.interior[sel].astype(float), g)
+    return sel, vol, g, gb
 
 
 def bubble_blocks(mesh, element, bubbles: Bubbles, pressure: PressureSpace, mu: float | None = None):
@@ -325,9 +327,9 @@ def bubble_blocks(mesh, element, bubbles: Bubbles, pressure: PressureSpace, mu: 
     S = el.samples(mesh)
     d = mesh.dim
     bb = bubbles
-    sel = np.flatnonzero(bb.of_simplex >= 0)
-    M1 = _p1_mass(bb.vol[sel], d)
-    g, gb, j = bb.node_gradients[sel], bb.corner_gradients[sel], bb.of_simplex[sel]
+    sel, vol, g, gb = _bubble_geometry(S, bb, d)
+    M1 = _p1_mass(vol, d)
+    j = bb.of_simplex[sel]
     # ∫ ∇φ·∇b and ∫ ∂_c φ ∂_e b are exact from the corner values (both gradients linear)
     dots = np.einsum("sab,skac,sbc->sk", M1, g, gb)
     eye = np.eye(d)
@@ -364,13 +366,14 @@ def bubble_load(mesh, element, bubbles: Bubbles, f) -> np.ndarray:
     d = mesh.dim
     bb = bubbles
     sel = np.flatnonzero(bb.of_simplex >= 0)
+    vol, _ = simplex_geometry(SampleSimplices(S.points, S.simplices[sel], S.degree, S.interp), d)
     bary, w = (TRI_GAUSS6_BARY, TRI_GAUSS6_W) if d == 2 else (TET_GAUSS14_BARY, TET_GAUSS14_W)
     phi = p2_values(bary, TRI6_EDGES if d == 2 else TET10_EDGES)  # (r, k) in the samples' node order
     corners = S.points[S.simplices[sel, : d + 1]]  # (s, d+1, D)
     pts = np.einsum("qa,sad->sqd", bary, corners)
     vals = np.asarray(f(pts.reshape(-1, pts.shape[2]))).reshape(len(sel), len(w), -1)[:, :, :d]
-    b = bb.node_values[sel] @ phi.T  # (s, r) the bubble at the points
-    per = np.einsum("s,q,sq,sqc->sc", bb.vol[sel], w, b, vals)
+    b = bb.interior[sel].astype(float) @ phi.T  # (s, r) the bubble at the points
+    per = np.einsum("s,q,sq,sqc->sc", vol, w, b, vals)
     out = np.zeros((bb.n, d))
     np.add.at(out, bb.of_simplex[sel], per)
     return out.ravel()

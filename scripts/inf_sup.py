@@ -13,9 +13,11 @@ Prints a Markdown table (docs/locking.md): one row per family and pair, one colu
 from __future__ import annotations
 
 import argparse
+import sys
 
 import polyfem
 from polyfem import mixed
+from polyfem.errors import MeshError
 from polyfem.mesh.generate import generate
 
 VR2 = ("vr", {"order": 2})
@@ -45,7 +47,12 @@ def main():
     for fam, (name, params), pressure, bubbles, label in ROWS:
         cells = []
         for lv in range(args.levels):
-            m = generate(fam, lv)
+            try:
+                m = generate(fam, lv)
+            except MeshError as exc:  # a family that does not reach this level
+                cells.append("—")
+                print(f"{fam} level {lv}: {exc}", file=sys.stderr)
+                continue
             if m.n_vertices > args.max_pressure_dofs:  # the pressure DoFs are the vertices
                 cells.append("—")
                 continue
