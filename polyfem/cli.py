@@ -12,7 +12,7 @@ import yaml
 from tqdm import tqdm
 
 from polyfem import run
-from polyfem.cases.runner import build_element, build_problem, load_case, locate_probes, mesh_levels
+from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.results import SweepResult, value_label
@@ -79,21 +79,10 @@ def _cmd_run(args) -> int:
 
 def _cmd_validate(args) -> int:
     case, base, _ = load_case(args.case, _overrides(args))
-    build_problem(case)
-    build_element(case)
-    levels = mesh_levels(case, base)
-    if case.mesh.file or case.mesh.files:
-        missing = [str(base / f) for f in ([case.mesh.file] if case.mesh.file else case.mesh.files) if not (base / f).is_file()]
-        if missing:
-            raise PolyfemError(f"mesh: no such file {missing[0]}")
-        if case.probes:  # generated domains are checked by the schema; a file's mesh only here
-            element = build_element(case)
-            for label, load in levels:
-                try:
-                    locate_probes(case, element, load())
-                except PolyfemError as exc:
-                    raise type(exc)(f"{label}: {exc}") from None
-    print(f"{args.case}: valid ({case.problem}, element {case.element_name_params()[0]}, {len(levels)} level(s))")
+    checked = check_case(args.case, _overrides(args))
+    print(f"{args.case}: valid ({case.problem}, element {case.element_name_params()[0]}, "
+          f"{len(mesh_levels(case, base))} level(s); checked {', '.join(checked[:4])}"
+          f"{' ...' if len(checked) > 4 else ''})")
     return 0
 
 
@@ -107,7 +96,7 @@ def _cmd_info(args) -> int:
     for k, v in info.items():
         if isinstance(v, float):
             v = f"{v:.6g}"
-        print(f"  {k:22s} {v}")
+        print(f"  {k:24s} {v}")
     return 0
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
 from polyfem.suggest import hint
@@ -355,23 +356,27 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
             r = np.asarray(r).ravel()
             return np.concatenate([solve_a(r[:nu_]), r[nu_:] / d])
 
-        pb = rhs @ prec(rhs)
         x = np.zeros(len(rhs))
         info.iterations = 0
-        # the recurrence's residual drifts from the true one on badly scaled systems (a
-        # pressure 10³× the displacement near ν = 1/2): restart on the true residual
-        # (iterative refinement) until that one meets the tolerance
-        for _ in range(MINRES_RESTARTS):
-            r = rhs - K @ x
-            pr = r @ prec(r)
-            if pb <= 0 or np.sqrt(max(pr, 0.0) / pb) <= tol:
-                break
-            dx, its, ok = preconditioned_minres(K, r, prec, tol * np.sqrt(pb / pr), maxiter)
-            x = x + dx
-            info.iterations += its
-            if not ok:
-                raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
-                                  "try solver.method: superlu")
+        # one BLAS thread in the iteration: its products are vector-sized, and the BLAS
+        # threads that spin after each dot product stall the factor's OpenMP threads (a
+        # CHOLMOD solve then takes 10-30x its single-thread time)
+        with threadpool_limits(1):
+            pb = rhs @ prec(rhs)
+            # the recurrence's residual drifts from the true one on badly scaled systems (a
+            # pressure 10³× the displacement near ν = 1/2): restart on the true residual
+            # (iterative refinement) until that one meets the tolerance
+            for _ in range(MINRES_RESTARTS):
+                r = rhs - K @ x
+                pr = r @ prec(r)
+                if pb <= 0 or np.sqrt(max(pr, 0.0) / pb) <= tol:
+                    break
+                dx, its, ok = preconditioned_minres(K, r, prec, tol * np.sqrt(pb / pr), maxiter)
+                x = x + dx
+                info.iterations += its
+                if not ok:
+                    raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
+                                      "try solver.method: superlu")
     info.seconds = time.perf_counter() - t
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the saddle-point system is singular")
@@ -383,7 +388,8 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
         err, limit, what = (np.abs(r).max() / scale if scale > 0 else 0.0), 1e-10, "backward error"
         info.extra["backward_error"] = float(err)
     else:  # MINRES minimizes the residual in the preconditioner's norm: the blocks' units differ
-        pr, pb = r @ prec(r), rhs @ prec(rhs)
+        with threadpool_limits(1):
+            pr, pb = r @ prec(r), rhs @ prec(rhs)
         err, limit, what = (np.sqrt(pr / pb) if pb > 0 else np.sqrt(pr)), max(1e3 * tol, 1e-6), "preconditioned residual"
     if err > limit:
         raise SolverError(f"solver {name!r} left a {what} of {err:.2e} on the saddle-point system: it is singular or "

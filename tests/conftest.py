@@ -19,3 +19,14 @@ def polylaplace():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+MODELS = SHARED / "data" / "models"
+
+
+@pytest.fixture
+def models():
+    """The real surface models beside the project (skip when ../shared is absent)."""
+    if not MODELS.is_dir():
+        pytest.skip("../shared/data/models is not available")
+    return MODELS

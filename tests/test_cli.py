@@ -80,3 +80,43 @@ def test_validate_locates_probes_in_file_meshes(tmp_path):
         p = subprocess.run([sys.executable, "-m", "polyfem", cmd, str(c), *(["-q", "-o", str(tmp_path)] if cmd == "run" else [])],
                            capture_output=True, text=True)
         assert p.returncode == 2 and "probes[1] (outside)" in p.stderr and "outside the mesh" in p.stderr, p.stderr
+
+
+def _broken_corpus(tmp_path):
+    """(name, case text) of the broken inputs that `validate` once called valid, with the
+    files they need (issue: validate must reject whatever run rejects)."""
+    from polyfem.mesh.generate import generate
+
+    write_mesh(tmp_path / "sphere.obj", generate("sphere_triangles", 0))
+    write_mesh(tmp_path / "cube.vtu", hex_cube(2))
+    (tmp_path / "truncated.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4")
+    (tmp_path / "range.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n")
+    (tmp_path / "empty.obj").write_text("")
+    return [
+        ("truncated OBJ", "problem: poisson\nmesh: {file: truncated.obj}\nexact: x\n", "truncated.obj:6"),
+        ("OBJ index out of range", "problem: poisson\nmesh: {file: range.obj}\nexact: x\n", "range.obj:4: vertex index 7"),
+        ("empty OBJ", "problem: poisson\nmesh: {file: empty.obj}\nexact: x\n", "the file has no faces"),
+        ("elasticity on a surface", "problem: elasticity\nmesh: {file: sphere.obj}\nmaterial: {E: 1, nu: 0.3}\n"
+         "boundary: {dirichlet: none, constraint: mean}\nbody_force: [x, 0, 0]\n", "not a surface"),
+        ("elasticity with aw11", "problem: elasticity\nmesh: {generate: quads}\nelement: aw11\n"
+         "material: {E: 1, nu: 0.3}\nexact: [x, 0]\n", "aw11"),
+        ("aw11 on a volume", "problem: poisson\nmesh: {file: cube.vtu}\nelement: aw11\nexact: x\n", "aw11"),
+        ("diamond trace on a volume", "problem: poisson\nmesh: {file: cube.vtu}\n"
+         "element: {name: diamond, virtual_vertex: trace}\nexact: x\n", "trace"),
+        ("exact on a sphere without surface", "problem: poisson\nmesh: {file: sphere.obj}\nexact: x*y\n"
+         "boundary: {dirichlet: none, constraint: mean}\n", "surface"),
+    ]
+
+
+def test_validate_agrees_with_run_on_broken_inputs(tmp_path):
+    for name, text, needle in _broken_corpus(tmp_path):
+        c = tmp_path / "case.yaml"
+        c.write_text(text)
+        r = subprocess.run([sys.executable, "-m", "polyfem", "run", str(c), "-q", "-o", str(tmp_path / "o")],
+                           capture_output=True, text=True)
+        v = subprocess.run([sys.executable, "-m", "polyfem", "validate", str(c)], capture_output=True, text=True)
+        assert r.returncode == 2 and v.returncode == 2, (name, r.stderr, v.stderr)
+        assert "Traceback" not in r.stderr + v.stderr, name
+        assert needle in r.stderr and needle in v.stderr, (name, r.stderr, v.stderr)
+        last = lambda s: s.strip().splitlines()[-1]  # noqa: E731 the error line (warnings come before)
+        assert last(r.stderr) == last(v.stderr), name

@@ -13,7 +13,7 @@ import numpy as np
 import yaml
 
 from polyfem import expressions as ex
-from polyfem.assembly import point_interpolation
+from polyfem.assembly import point_interpolation, resolve
 from polyfem.cases.schema import Case, parse_case
 from polyfem.cases.sweep import children, set_key
 from polyfem.elements.base import ElementSpec, get_element
@@ -237,6 +237,61 @@ def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Resu
         result = run_in(c, base, name, progress)
     result.outdir = None if out is None else Path(out)
     return result
+
+
+def check_case(case, overrides: dict | None = None) -> list[str]:
+    """``polyfem validate``: everything ``run`` checks, without solving. Every mesh file of
+    every level is read and validated and the element resolved on it; on the first level
+    (the only one of a generated family, and of each sweep combination) the problem is
+    assembled and constrained (:meth:`~polyfem.problems.base.LinearProblem.check`) and the
+    probes located.
+
+    Returns
+    -------
+    The labels of the checked levels (for the message)
+
+    Raises
+    ------
+    PolyfemError naming the level (and the sweep combination) and the key, as ``run`` would
+    """
+    c, base, _ = load_case(case, overrides)
+    if c.sweep:
+        checked = []
+        for values, child in children(c.raw):
+            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            try:
+                checked += _check_one(parse_case(child), base)
+            except PolyfemError as exc:
+                raise type(exc)(f"sweep combination {combo}: {exc}") from None
+        return checked
+    return _check_one(c, base)
+
+
+def _check_one(c: Case, base: Path) -> list[str]:
+    problem = build_problem(c)
+    element = build_element(c)
+    files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
+    missing = [str(base / f) for f in files if not (base / f).is_file()]
+    if missing:
+        raise CaseError(f"mesh: no such file {missing[0]}")
+    levels = mesh_levels(c, base)
+    checked = []
+    for i, (label, load) in enumerate(levels):
+        if i > 0 and not files or i > 0 and c.mesh.tetrahedralize is not None:
+            break  # generated (and tetrahedralized) levels differ in size only
+        mesh = load()  # a file's errors name the file (as in run)
+        try:
+            if i == 0:
+                _warn_lumped(c, get_element(element, mesh))
+                problem.check(mesh, element)
+            else:
+                resolve(mesh, element)
+            if c.probes:
+                locate_probes(c, element, mesh)
+        except PolyfemError as exc:
+            raise type(exc)(f"{label}: {exc}") from None
+        checked.append(label)
+    return checked
 
 
 def run_sweep(c: Case, base: Path, name: str, progress=None) -> SweepResult:

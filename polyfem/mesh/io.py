@@ -1,12 +1,16 @@
-"""Reading and writing meshes: meshio formats plus OpenVolumeMesh (OVM) ASCII.
+"""Reading and writing meshes: meshio formats plus OpenVolumeMesh (OVM) ASCII, OFF and OBJ.
 
-meshio covers OBJ, OFF, VTK, VTU (polygon and VTK_POLYHEDRON cells), Gmsh MSH and more;
-the polyhedral benchmark meshes of polyLaplace are OVM ASCII, read here.
+meshio covers VTK, VTU (polygon and VTK_POLYHEDRON cells), Gmsh MSH and more; the polyhedral
+benchmark meshes of polyLaplace are OVM ASCII, read here; OFF (any face degree) and OBJ
+(texture coordinates, normals, groups, materials, faces written ``f a/b/c``) are read here
+too, naming the file and line of every malformed statement.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import warnings
 from pathlib import Path
 
 import meshio
@@ -44,14 +48,32 @@ def read_mesh(path) -> Mesh:
     if path.suffix.lower() == ".ovm":
         return read_ovm(path)
     if path.suffix.lower() == ".off":
-        return read_off(path)
-    try:
-        m = meshio.read(src)
-    except meshio.ReadError as exc:
-        raise MeshError(f"{src}: meshio cannot read it ({exc})") from None
-    except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
-        raise MeshError(f"{src}: not a valid mesh file ({type(exc).__name__}: {exc})") from None
-    return from_meshio(m, source=src)
+        mesh = read_off(path)
+        _note_non_manifold(mesh)
+        return mesh
+    if path.suffix.lower() == ".obj":
+        mesh = read_obj(path)
+    else:
+        try:
+            m = meshio.read(src)
+        except meshio.ReadError as exc:
+            raise MeshError(f"{src}: meshio cannot read it ({exc})") from None
+        except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
+            raise MeshError(f"{src}: not a valid mesh file ({type(exc).__name__}: {exc})") from None
+        mesh = from_meshio(m, source=src)
+    _note_non_manifold(mesh)
+    return mesh
+
+
+def _note_non_manifold(mesh: Mesh) -> None:
+    """Warn about pinched vertices of a polygon mesh read from a file (the families are
+    assembled face by face and accept them; geometry processing on such a surface usually
+    wants to know)."""
+    nm = mesh.non_manifold_vertices
+    if len(nm):
+        warnings.warn(f"{mesh.source}: {len(nm)} non-manifold vertex{'es' if len(nm) > 1 else ''} (first: vertex "
+                      f"{int(nm[0])}, where two sheets of the surface touch); `polyfem info` lists them",
+                      stacklevel=3)
 
 
 def from_meshio(m, source: str | None = None) -> Mesh:
@@ -197,6 +219,150 @@ def read_off(path) -> Mesh:
     return Mesh(pts.reshape(-1, 3), faces, source=src)
 
 
+# OBJ statements that carry no polygon-mesh data: grouping, smoothing, materials, lines
+# and points (Wavefront OBJ specification, "Grouping" and "Display/render attributes")
+_OBJ_IGNORED = {"g", "o", "s", "usemtl", "mtllib", "l", "p", "vp", "mg", "lod", "bevel", "c_interp", "d_interp",
+                "usemap", "maplib", "shadow_obj", "trace_obj"}
+
+
+def _obj_index(tok: str, n: int, what: str, where: str) -> int:
+    """A 1-based (or negative, relative) OBJ index into ``n`` entries, 0-based."""
+    try:
+        i = int(tok)
+    except ValueError:
+        raise MeshError(f"{where}: {what} index {tok!r} is not an integer") from None
+    if i == 0 or i > n or i < -n:
+        plural = "vertices" if what == "vertex" else what + "s"
+        raise MeshError(f"{where}: {what} index {i} is out of range (the file has {n} {plural} before this line; "
+                        "OBJ counts from 1, negative indices count back)")
+    return i - 1 if i > 0 else n + i
+
+
+def read_obj(path) -> Mesh:
+    """Read a Wavefront OBJ polygon mesh.
+
+    Vertices (``v x y z``; a fourth value and vertex colours are ignored), faces of any
+    degree (``f a``, ``f a/b``, ``f a//c``, ``f a/b/c``, negative indices relative to the
+    end), texture coordinates (``vt``) and normals (``vn``); groups, smoothing groups,
+    materials, lines and points are skipped. Texture coordinates are kept as the point data
+    ``obj:vt`` when every vertex has a single one, otherwise dropped with a warning (a seam
+    gives a vertex several). Vertices that no face uses are dropped with a warning, and the
+    file's 0-based vertex numbers kept as the point data ``source_vertex``.
+
+    Raises
+    ------
+    MeshError naming the file, the line and the defect (a bad number, an index out of
+    range, a face with fewer than 3 vertices, an unknown statement, no faces).
+    """
+    src = str(path)
+    try:
+        text = Path(path).read_text(errors="strict")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MeshError(f"{src}: cannot read OBJ file ({exc})") from None
+    pts, vts, faces, face_vt, face_line = [], [], [], [], []
+    n_vn = 0
+    for ln, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        if line.endswith("\\"):  # a continued statement is not used by polygon meshes
+            raise MeshError(f"{src}:{ln}: line continuations are not supported")
+        key, *args = line.split()
+        where = f"{src}:{ln}"
+        if key == "v":
+            if len(args) < 3:
+                raise MeshError(f"{where}: a vertex needs 3 coordinates, got {len(args)} ({raw.strip()!r})")
+            try:
+                pts.append([float(a) for a in args[:3]])
+            except ValueError:
+                raise MeshError(f"{where}: a vertex coordinate is not a number ({raw.strip()!r})") from None
+        elif key == "vt":
+            try:
+                vts.append([float(a) for a in args[:2]] + [0.0] * (2 - len(args[:2])))
+            except ValueError:
+                raise MeshError(f"{where}: a texture coordinate is not a number ({raw.strip()!r})") from None
+        elif key == "vn":
+            n_vn += 1
+        elif key == "f":
+            if len(args) < 3:
+                raise MeshError(f"{where}: a face needs at least 3 vertices, got {len(args)} ({raw.strip()!r})")
+            vs, ts = [], []
+            for a in args:
+                parts = a.split("/")
+                if len(parts) > 3 or parts[0] == "":
+                    raise MeshError(f"{where}: {a!r} is not a face vertex (v, v/vt, v//vn or v/vt/vn)")
+                vs.append(_obj_index(parts[0], len(pts), "vertex", where))
+                ts.append(_obj_index(parts[1], len(vts), "texture coordinate", where)
+                          if len(parts) > 1 and parts[1] != "" else -1)
+            faces.append(vs)
+            face_vt.append(ts)
+            face_line.append(ln)
+        elif key in _OBJ_IGNORED:
+            continue
+        else:
+            raise MeshError(f"{where}: unsupported OBJ statement {key!r} (polyfem reads v, vt, vn and f; "
+                            f"free-form geometry is not a polygon mesh)")
+    if not faces:
+        raise MeshError(f"{src}: the file has no faces ({len(pts)} vertices)")
+    points = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+    loops = Ragged.from_rows(faces)
+    point_data = {}
+    tv = np.array([t for ts in face_vt for t in ts], dtype=np.int64)
+    if len(vts) and np.all(tv >= 0):
+        # one texture coordinate per vertex, or none kept
+        pairs = np.unique(np.stack([loops.values, tv], axis=1), axis=0)  # (vertex, vt) used together
+        consistent = len(pairs) == len(np.unique(pairs[:, 0]))
+        if consistent:
+            uv = np.zeros((len(points), 2))
+            uv[pairs[:, 0]] = np.asarray(vts)[pairs[:, 1]]
+            point_data["obj:vt"] = uv
+        else:
+            warnings.warn(f"{src}: texture coordinates dropped: some vertices have several (seams); polyfem keeps "
+                          "them only when each vertex has one", stacklevel=2)
+    used = np.zeros(len(points), dtype=bool)
+    used[loops.values] = True
+    if not used.all():
+        keep = np.flatnonzero(used)
+        renumber = np.full(len(points), -1, dtype=np.int64)
+        renumber[keep] = np.arange(len(keep))
+        dropped = len(points) - len(keep)
+        warnings.warn(f"{src}: dropped {dropped} vert{'ex' if dropped == 1 else 'ices'} that no face uses (first: vertex "
+                      f"{int(np.flatnonzero(~used)[0]) + 1} of the file); the file's numbers are the point data "
+                      "'source_vertex'", stacklevel=2)
+        loops = Ragged(renumber[loops.values], loops.offsets)
+        points = points[keep]
+        point_data = {k: v[keep] for k, v in point_data.items()}
+        point_data["source_vertex"] = keep
+    try:
+        mesh = Mesh(points, loops, source=src)
+    except MeshError as exc:
+        raise _with_obj_line(exc, src, face_line, point_data.get("source_vertex", np.arange(len(points)))) from None
+    mesh.point_data.update(point_data)
+    return mesh
+
+
+def _with_obj_line(exc: MeshError, src: str, face_line: list[int], file_vertex: np.ndarray) -> MeshError:
+    """The mesh validation's message in the file's terms: the line of the first face it
+    names, the faces' lines, and vertex numbers as the file's (1-based, before unused
+    vertices were dropped)."""
+    msg = str(exc)
+    faces = [int(i) for m in re.finditer(r"\bfaces? \[?([\d, ]+)\]?", msg) for i in re.findall(r"\d+", m.group(1))]
+    faces = [i for i in faces if i < len(face_line)]
+
+    def vertex(m):
+        ids = [int(i) for i in re.findall(r"\d+", m.group(2))]
+        named = [str(int(file_vertex[i]) + 1) if i < len(file_vertex) else str(i) for i in ids]
+        return f"{m.group(1)} {' and '.join(named)} of the file"
+
+    msg = re.sub(r"\b(vertex|vertices) (\d+(?: and \d+)?)", vertex, msg)
+    if faces:
+        lines = sorted({face_line[i] for i in faces})
+        msg = msg.replace(f"{src}: ", f"{src}:{face_line[faces[0]]}: ", 1)
+        if len(lines) > 1:
+            msg += f" (lines {', '.join(map(str, lines))})"
+    return MeshError(msg)
+
+
 def write_off(path, mesh: Mesh):
     """Write a polygon mesh as OFF (any face degree)."""
     pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
@@ -259,7 +425,7 @@ def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
         runs = [(a, b) for _, a, b in _split_bounds(blocks)]
         cd[name] = [vals[a:b] for a, b in runs]
     pd = {}
-    for name, vals in (point_data or {}).items():
+    for name, vals in {**mesh.point_data, **(point_data or {})}.items():
         vals = np.asarray(vals, dtype=float)
         if len(vals) != mesh.n_vertices:
             raise MeshError(f"point_data[{name!r}] has {len(vals)} rows, the mesh has {mesh.n_vertices} vertices")

@@ -130,6 +130,9 @@ class Mesh:
 
     def __init__(self, points, faces=None, cells=None, *, source: str | None = None):
         self.source = source
+        #: per-vertex arrays that came with the file (e.g. ``obj:vt``, ``source_vertex``);
+        #: written with the mesh
+        self.point_data: dict[str, np.ndarray] = {}
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] not in (2, 3):
             raise self._error(f"points must be an (n, 2) or (n, 3) array, got shape {pts.shape}")
@@ -210,6 +213,28 @@ class Mesh:
             if len(dup):
                 i = rows[dup[0]]
                 raise self._error(f"{self._name(what, i, owner)} repeats a vertex: {loops[i].tolist()}")
+        self._check_coincident(loops, what, owner)
+
+    def _check_coincident(self, loops: Ragged, what: str, owner=None):
+        """Distinct vertices of one face at the same point (a zero-length edge, or a face
+        pinched at a point) make every family's cell matrices singular: refused, naming the
+        face. "The same point": closer than 1e-12 of the face's longest edge."""
+        for k, (rows, block) in loops.groups().items():
+            for lo in range(0, len(rows), max(1, 4_000_000 // (k * k))):  # bounded pairwise arrays
+                x = self.points[block[lo:lo + max(1, 4_000_000 // (k * k))]]  # (m, k, D)
+                d = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=3)  # (m, k, k)
+                scale = np.linalg.norm(x - np.roll(x, -1, axis=1), axis=2).max(axis=1)
+                d[:, np.arange(k), np.arange(k)] = np.inf
+                close = d <= 1e-12 * scale[:, None, None]
+                hit = np.flatnonzero(close.any(axis=(1, 2)))
+                if len(hit):
+                    j = hit[0]
+                    a, b = np.argwhere(close[j])[0]
+                    i = rows[lo + j]
+                    kind = "has a zero-length edge" if (b - a) % k in (1, k - 1) else "is pinched at a point"
+                    raise self._error(f"{self._name(what, i, owner)} {kind}: vertices {int(block[lo + j, a])} and "
+                                      f"{int(block[lo + j, b])} are at the same point {x[j, a].tolist()} (merge them "
+                                      "or remove the face)")
 
     @staticmethod
     def _name(what, i, owner):
@@ -280,6 +305,36 @@ class Mesh:
         s = np.bincount(inv, (a < b).astype(np.int64), minlength=len(counts))
         if np.any((counts == 2) & (s != 1)):
             raise self._error("the surface is not orientable (for example a Moebius strip); polyfem needs orientable surfaces")
+
+    @cached_property
+    def non_manifold_vertices(self) -> np.ndarray:
+        """Vertices of a polygon mesh whose faces do not form a single fan (a pinched vertex:
+        two sheets touching at a point); empty for volume meshes. Its faces, connected
+        through the edges at the vertex, fall into several groups.
+
+        Returns
+        -------
+        (k,) vertex indices, ascending
+        """
+        if self.kind == "volume":
+            return np.zeros(0, dtype=np.int64)
+        f = self.faces
+        a, b = self._halfedges()
+        nxt = f.next_index  # the corner at b of the half-edge a -> b
+        _, inv, counts = unique_rows(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+        order = np.argsort(inv, kind="stable")
+        inner = np.flatnonzero(counts == 2)
+        starts = np.concatenate([[0], np.cumsum(counts)])[inner]
+        h0, h1 = order[starts], order[starts + 1]  # the two half-edges of an interior edge, opposite
+        # at a = a[h0]: corner h0 and the corner of h1's end; at b[h0]: h0's end and corner h1
+        i = np.concatenate([h0, nxt[h0]])
+        j = np.concatenate([nxt[h1], h1])
+        n = len(a)
+        g = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        _, labels = connected_components(g, directed=False)
+        fans = np.unique(np.stack([a, labels], axis=1), axis=0)[:, 0]  # one row per (vertex, fan)
+        many = np.bincount(fans, minlength=len(self.points)) > 1
+        return np.flatnonzero(many)
 
     def _orientation_flips(self, inv, counts):
         """Faces to flip so that the two faces at every interior edge agree (BFS per component)."""

@@ -56,6 +56,14 @@ def quality_summary(mesh) -> dict:
     else:
         out["boundary_edges"] = int(len(mesh.boundary_edges))
         out["area"] = float(mesh.face_areas.sum())
+        nm = mesh.non_manifold_vertices
+        out["non_manifold_vertices"] = int(len(nm))
+        if len(nm):
+            out["non_manifold_vertex_ids"] = nm[:20].tolist()  # the first 20
+        # V − E + F, and the genus when the surface is closed, connected and manifold
+        out["euler_characteristic"] = int(mesh.n_vertices - mesh.n_edges + mesh.n_faces)
+    for name, vals in mesh.point_data.items():
+        out[f"point_data.{name}"] = list(np.shape(vals))
     deg, cnt = np.unique(mesh.faces.lengths, return_counts=True)
     out["face_degrees"] = {int(d): int(c) for d, c in zip(deg, cnt)}
     out["boundary_vertices"] = int(len(mesh.boundary_vertices))

@@ -145,7 +145,14 @@ class LinearProblem:
         """Raise when the Dirichlet DoFs leave a null mode of the operator free (hook)."""
 
     # -- the solve ------------------------------------------------------------------------
-    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
+    def check(self, mesh, element) -> None:
+        """Everything :meth:`solve` checks, without the linear solve: the element on the
+        mesh, the operator and load assembled, the boundary conditions applied and every
+        piece of the system constrained (``polyfem validate`` runs it on a case's first
+        level). Raises what :meth:`solve` would raise before solving."""
+        self.solve(mesh, element, dry=True)
+
+    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         el = resolve(mesh, element)
         c = self.ncomp_of(mesh)
         timings = {}
@@ -158,6 +165,8 @@ class LinearProblem:
         timings["assembly"] = time.perf_counter() - t0
 
         b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
+        if dry:
+            return None
         t1 = time.perf_counter()
         A = principal_submatrix(K, free)
         rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]  # the fixed columns by one product, not a slice

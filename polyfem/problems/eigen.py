@@ -113,7 +113,11 @@ class Eigen:
         self.analytic = analytic
         self.dirichlet = bool(dirichlet)
 
-    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
+    def check(self, mesh, element) -> None:
+        """Everything :meth:`solve` checks, without the eigensolve (``polyfem validate``)."""
+        self.solve(mesh, element, dry=True)
+
+    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         el = resolve(mesh, element)
         t0 = time.perf_counter()
         K = stiffness(mesh, el)
@@ -139,6 +143,8 @@ class Eigen:
         k = min(self.n_eigen, n - 1)
         if k < 1:
             raise SolverError("the mesh has too few DoFs for an eigenproblem")
+        if dry:
+            return None
         # shift-invert just below zero: K is singular on closed surfaces
         shift = -1e-3 * abs(K.diagonal()).mean() / abs(M.diagonal()).mean()
         # a few more than asked, and a generous Krylov space: eigenvalues of the sphere come in

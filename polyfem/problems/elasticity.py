@@ -173,13 +173,13 @@ class Elasticity(LinearProblem):
         return out
 
     # -- the mixed (u–p) formulation --------------------------------------------------------
-    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10) -> Solution:
+    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         if not self.mixed:
             self._check_exact_pressure(mesh.dim, mesh.points)
-            return super().solve(mesh, element, solver=solver, tol=tol)
-        return self._solve_mixed(mesh, resolve(mesh, element), solver, tol)
+            return super().solve(mesh, element, solver=solver, tol=tol, dry=dry)
+        return self._solve_mixed(mesh, resolve(mesh, element), solver, tol, dry)
 
-    def _solve_mixed(self, mesh, el, solver, tol) -> Solution:
+    def _solve_mixed(self, mesh, el, solver, tol, dry=False) -> Solution | None:
         """Find (u, p) with 2μ (ε(u), ε(v)) + (p, div v) = ℓ(v) and (div u, q) − (p, q)/λ = 0
         for all (v, q) (e.g. Boffi, Brezzi & Fortin 2013, §8.12; Hughes, The Finite Element
         Method, §4.3), so that σ = 2μ ε(u) + p I. At λ = inf the pressure block vanishes and
@@ -209,6 +209,8 @@ class Elasticity(LinearProblem):
             A, B, C, b, g0 = red.A, red.B, red.C, red.f, red.g
         timings["assembly"] = time.perf_counter() - t0
         b, u, fixed, _, free = self._constrain(mesh, el, layout, c, A, b)
+        if dry:
+            return None
         t1 = time.perf_counter()
         ud = np.where(fixed, u, 0.0)
         Af = principal_submatrix(A, free)

@@ -173,3 +173,112 @@ def test_polyhedra_of_mixed_vertex_counts_keep_their_cell_data(tmp_path):
     assert np.allclose(np.concatenate(r.cell_data["volume"]), vol[ids])
     nverts = [len(np.unique(np.concatenate(c))) for blk in r.cells for c in blk.data]
     assert np.array_equal(nverts, m.cell_vertices.lengths[ids])
+
+
+SQUARE_OBJ = """# two triangles with texture coordinates and normals
+mtllib square.mtl
+o square
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 0 1
+g top
+usemtl paper
+s off
+f 1/1/1 2/2/1 3/3/1
+f -4/-4/1 -2/-2/1 -1/-1/1
+"""
+
+
+def test_obj_with_texture_coordinates_normals_groups(tmp_path):
+    p = tmp_path / "square.obj"
+    p.write_text(SQUARE_OBJ)
+    m = read_mesh(p)
+    assert m.kind == "planar" and m.n_faces == 2 and m.faces.values.tolist() == [0, 1, 2, 0, 2, 3]
+    assert np.allclose(m.point_data["obj:vt"], [[0, 0], [1, 0], [1, 1], [0, 1]])
+    out = tmp_path / "square.vtu"
+    write_mesh(out, m)
+    assert np.allclose(meshio.read(out).point_data["obj:vt"][:, :2], m.point_data["obj:vt"])
+    p.write_text(SQUARE_OBJ.replace("f 1/1/1 2/2/1", "f 1//1 2//1").replace("/-4/1", "//1").replace("/-2/1", "//1")
+                 .replace("/-1/1", "//1").replace("3/3/1", "3//1"))
+    assert read_mesh(p).n_faces == 2
+
+
+def test_obj_seams_drop_the_texture_coordinates_with_a_warning(tmp_path):
+    p = tmp_path / "seam.obj"
+    p.write_text(SQUARE_OBJ.replace("f -4/-4/1", "f -4/-3/1"))  # vertex 1 with two texture coordinates
+    with pytest.warns(UserWarning, match="seam.obj: texture coordinates dropped"):
+        m = read_mesh(p)
+    assert "obj:vt" not in m.point_data
+
+
+def test_obj_unreferenced_vertices_are_dropped_and_numbered(tmp_path):
+    p = tmp_path / "extra.obj"
+    p.write_text("v 9 9 9\nv 0 0 0\nv 1 0 0\nv 8 8 8\nv 0 1 0\nf 2 3 5\n")
+    with pytest.warns(UserWarning, match=r"extra.obj: dropped 2 vertices that no face uses \(first: vertex 1"):
+        m = read_mesh(p)
+    assert m.n_vertices == 3 and m.point_data["source_vertex"].tolist() == [1, 2, 4]
+    assert np.allclose(m.points, [[0, 0], [1, 0], [0, 1]])
+
+
+@pytest.mark.parametrize("text,match", [
+    ("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", r"bad.obj:2: a vertex needs 3 coordinates"),
+    ("v 0 0 0\nv 1 0 x\nv 0 1 0\nf 1 2 3\n", r"bad.obj:2: a vertex coordinate is not a number"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", r"bad.obj:4: vertex index 9 is out of range \(the file has 3"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", r"bad.obj:4: vertex index 0 is out of range"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", r"bad.obj:4: a face needs at least 3 vertices, got 2"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 a\n", r"bad.obj:4: vertex index 'a' is not an integer"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/5 2/1 3/1\nvt 0 0\n", r"bad.obj:4: texture coordinate index 5 is out of range"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\ncstype bspline\nf 1 2 3\n", r"bad.obj:4: unsupported OBJ statement 'cstype'"),
+    ("# nothing\n", r"bad.obj: the file has no faces \(0 vertices\)"),
+    ("", r"bad.obj: the file has no faces"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf 2 4", r"bad.obj:7: a face needs at least 3 vertices"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 1 2 3\n", r"bad.obj:5: faces \[0, 1\] overlap.*\(lines 5, 6\)"),
+    ("v 0 0 0\nv 1 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 4\n", r"bad.obj:5: face 0 has a zero-length edge: vertices 2 and 3 of the file"),
+])
+def test_broken_obj_files_name_the_line(tmp_path, text, match):
+    p = tmp_path / "bad.obj"
+    p.write_text(text)
+    with pytest.raises(MeshError, match=match):
+        read_mesh(p)
+
+
+def test_faces_with_coincident_vertices_are_refused():
+    with pytest.raises(MeshError, match=r"face 0 has a zero-length edge: vertices 1 and 2 are at the same point"):
+        Mesh(np.array([[0, 0], [1, 0], [1, 0], [1.5, 1], [0, 1.0]]), [[0, 1, 2, 3, 4]])
+    with pytest.raises(MeshError, match=r"face 0 is pinched at a point: vertices 2 and 5"):
+        Mesh(np.array([[0, 0], [2, 0], [1, 1], [2, 2], [0, 2], [1, 1.0]]), [[0, 1, 2, 3, 4, 5]])
+    # merely close vertices (1e-6 of the face) are legal
+    Mesh(np.array([[0, 0], [1, 0], [1, 1e-6], [1.5, 1], [0, 1.0]]), [[0, 1, 2, 3, 4]])
+
+
+def test_non_manifold_vertices():
+    """Two triangles that share only vertex 0 (a bowtie): vertex 0 has two fans."""
+    m = Mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 1.0]]), [[0, 1, 2], [0, 3, 4]])
+    assert m.non_manifold_vertices.tolist() == [0]
+    assert m.info()["non_manifold_vertices"] == 1 and m.info()["non_manifold_vertex_ids"] == [0]
+    assert len(triangle_sphere(2).non_manifold_vertices) == 0
+    assert len(voronoi_square(4).non_manifold_vertices) == 0
+
+
+def test_real_models_read(models):
+    """The shared models: Spot's OBJ files (faces `f a/b`, texture seams), the scanned
+    bunny's unused vertices, the cow's pinched vertex."""
+    for name, n_faces in (("spot_triangulated", 5856), ("spot_quadrangulated", 2928), ("spot_control_mesh", 180)):
+        with pytest.warns(UserWarning, match="texture coordinates dropped"):
+            m = read_mesh(models / f"{name}.obj")
+        assert m.n_vertices == {"spot_control_mesh": 188}.get(name, 2930) and m.n_faces == n_faces
+        assert len(m.non_manifold_vertices) == 0
+    with pytest.warns(UserWarning, match="dropped 1113 vertices"):
+        bunny = read_mesh(models / "stanford-bunny.obj")
+    assert bunny.n_vertices == 34834 and len(bunny.point_data["source_vertex"]) == 34834
+    assert len(bunny.boundary_edges) == 223
+    with pytest.warns(UserWarning, match="1 non-manifold vertex"):
+        cow = read_mesh(models / "cow.obj")
+    assert cow.non_manifold_vertices.tolist() == [253]
+    assert cow.info()["euler_characteristic"] == 1
