@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
-from polyfem import run
+from polyfem import __version__, run
 from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
@@ -102,7 +102,8 @@ def _cmd_info(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="polyfem", description="Discrete Laplacians and FEM on polygonal and polyhedral meshes.")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    p.add_argument("--version", action="version", version=f"polyfem {__version__}")
+    p.add_argument("--debug", action="store_true", help="show the full traceback of an error (anywhere on the line)")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a YAML case: table, results.json, VTU, PNG")
     r.add_argument("case")
@@ -124,9 +125,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.debug:
-        return args.func(args)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # before or after the subcommand
+    args = parser.parse_args([a for a in argv if a != "--debug"])
+    if debug:
+        try:
+            return args.func(args)
+        except PolyfemError as exc:
+            # the one-line errors are raised "from None": show the whole chain here
+            e = exc
+            while e is not None:
+                e.__suppress_context__ = False
+                e = e.__cause__ or e.__context__
+            raise
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")

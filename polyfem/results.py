@@ -72,6 +72,8 @@ class Result:
     #: elasticity: the law used ("plane strain", "plane stress", "3D") and the Lamé
     #: parameters it gives, with the material as given
     material: dict | None = None
+    #: the run's warnings, once each (also printed), e.g. data that are all zero
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
         """One line: name, problem (and elasticity's law), element, levels."""
@@ -107,6 +109,7 @@ class Result:
             **({"material": self.material} if self.material else {}),
             "levels": [lv.to_dict() for lv in self.levels],
             "rates": {k: self.rates(k) for k in keys},
+            "warnings": list(self.warnings),
             "files": list(self.files),
         }
 

@@ -120,3 +120,24 @@ def test_validate_agrees_with_run_on_broken_inputs(tmp_path):
         assert needle in r.stderr and needle in v.stderr, (name, r.stderr, v.stderr)
         last = lambda s: s.strip().splitlines()[-1]  # noqa: E731 the error line (warnings come before)
         assert last(r.stderr) == last(v.stderr), name
+
+
+def test_version_and_debug_anywhere(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and capsys.readouterr().out.startswith("polyfem 0.")
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
+    p = subprocess.run([sys.executable, "-m", "polyfem", "info", str(bad), "--debug"], capture_output=True, text=True)
+    assert "Traceback" in p.stderr and "bad.obj:3: vertex index 3 is out of range" in p.stderr
+
+
+def test_all_zero_data_warns_in_run_validate_and_results(tmp_path):
+    c = tmp_path / "zero.yaml"
+    c.write_text("problem: poisson\nmesh: {generate: triangles, levels: 2}\n")
+    for cmd in ("validate", "run"):
+        p = subprocess.run([sys.executable, "-m", "polyfem", cmd, str(c), *(["-q", "-o", str(tmp_path / "o")] if cmd == "run" else [])],
+                           capture_output=True, text=True)
+        assert p.returncode == 0 and p.stderr.count("data are all zero") == 1, (cmd, p.stderr)
+    data = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert len(data["warnings"]) == 1 and "the solution is u = 0" in data["warnings"][0]

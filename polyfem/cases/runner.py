@@ -312,7 +312,22 @@ def run_sweep(c: Case, base: Path, name: str, progress=None) -> SweepResult:
 
 
 def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
-    """Run one validated case whose relative paths start at ``base``."""
+    """Run one validated case whose relative paths start at ``base``; its warnings are
+    kept in ``result.warnings`` (once each) and passed on."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = _run_levels(c, base, name, progress)
+    seen = []
+    for w in caught:
+        msg = str(w.message)
+        if msg not in seen:
+            seen.append(msg)
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    result.warnings = seen
+    return result
+
+
+def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
 
     problem = build_problem(c)
     element = build_element(c)

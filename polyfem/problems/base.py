@@ -9,6 +9,7 @@ the exact solution when there is one. DoFs of vector problems are interleaved pe
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,14 @@ class BoundaryPart:
     where: object = None
     value: list | None = None
     key: str = "boundary"
+
+
+def warn_zero_data(b, u, fixed) -> None:
+    """A problem without a source, a load or a non-zero boundary value has u = 0: say so
+    (a case that forgot its ``exact`` or ``rhs`` runs, and would print a table of zeros)."""
+    if not np.any(b) and not np.any(u[fixed]):
+        warnings.warn("the problem's data are all zero (no exact solution, source, load or non-zero boundary value): "
+                      "the solution is u = 0", stacklevel=3)
 
 
 @dataclass
@@ -165,6 +174,7 @@ class LinearProblem:
         timings["assembly"] = time.perf_counter() - t0
 
         b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
+        warn_zero_data(b, u, fixed)
         if dry:
             return None
         t1 = time.perf_counter()

@@ -15,7 +15,7 @@ from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, energy_
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.mixed import (bubble_blocks, bubble_load, cell_bubbles, cell_means, condense_bubbles, divergence,
                            pressure_mass, pressure_space, uses_bubbles)
-from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space
+from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space, warn_zero_data
 from polyfem.solvers import solve_saddle
 from polyfem.sparse import principal_submatrix
 from polyfem.suggest import hint
@@ -209,6 +209,7 @@ class Elasticity(LinearProblem):
             A, B, C, b, g0 = red.A, red.B, red.C, red.f, red.g
         timings["assembly"] = time.perf_counter() - t0
         b, u, fixed, _, free = self._constrain(mesh, el, layout, c, A, b)
+        warn_zero_data(b, u, fixed)
         if dry:
             return None
         t1 = time.perf_counter()
