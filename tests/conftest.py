@@ -8,12 +8,17 @@ SHARED = ROOT.parent / "shared"
 POLYLAPLACE = SHARED / "data" / "polylaplace"
 
 
+def _shared(path: Path) -> Path:
+    """A folder of ../shared beside the project; the test is skipped when it is absent."""
+    if not path.is_dir():
+        pytest.skip(f"../shared/{path.relative_to(SHARED)} is not available")
+    return path
+
+
 @pytest.fixture
 def polylaplace():
     """The benchmark meshes beside the project (skip when ../shared is absent)."""
-    if not POLYLAPLACE.is_dir():
-        pytest.skip("../shared/data/polylaplace is not available")
-    return POLYLAPLACE
+    return _shared(POLYLAPLACE)
 
 
 @pytest.fixture
@@ -27,6 +32,4 @@ MODELS = SHARED / "data" / "models"
 @pytest.fixture
 def models():
     """The real surface models beside the project (skip when ../shared is absent)."""
-    if not MODELS.is_dir():
-        pytest.skip("../shared/data/models is not available")
-    return MODELS
+    return _shared(MODELS)
