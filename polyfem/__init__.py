@@ -15,7 +15,7 @@ from polyfem.results import LevelResult, Result
 __version__ = "0.1.0"
 
 
-def run(case, outdir=None, progress=None, overrides=None) -> Result:
+def run(case, outdir=None, progress=None, overrides=None, write: bool = True) -> Result:
     """Run a case and write its files.
 
     Parameters
@@ -24,6 +24,9 @@ def run(case, outdir=None, progress=None, overrides=None) -> Result:
     outdir : str or Path, optional
         Where to write results.json, one .vtu per level and PNGs; defaults to the case's
         ``output.dir`` (relative to the case file); without either, nothing is written.
+    write : bool
+        False: write nothing (``result.outdir`` still says where the files would go); the
+        levels give their fields as ``result.levels[i].to_meshio()`` / ``.to_pyvista()``.
     progress : callable(done, total, label), optional
     overrides : {dotted key: value}, optional
         Case keys to replace before validation, e.g. ``{"material.nu": 0.49}``.
@@ -40,7 +43,7 @@ def run(case, outdir=None, progress=None, overrides=None) -> Result:
     from polyfem.results import SweepResult
 
     result = run_case(case, outdir=outdir, progress=progress, overrides=overrides)
-    if result.outdir is not None:
+    if write and result.outdir is not None:
         (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
     return result
 

@@ -10,6 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
+from polyfem.mesh.io import to_meshio
+
+# VTK cell type numbers of the volume cells (the ``cell_type`` cell data)
+VTK_TYPES = {"tetra": 10, "hexahedron": 12, "wedge": 13, "pyramid": 14, "polyhedron": 42}
+
 ERROR_KEYS = ("rmse", "l2", "h1", "energy", "max", "pressure_l2", "eig_rmse", "eig_max_rel")
 
 
@@ -41,6 +46,56 @@ class LevelResult:
     cell_data: dict = field(default_factory=dict)
     #: formulation: mixed: the pressure at the mesh vertices (its DoFs)
     pressure: np.ndarray | None = None
+
+    def point_fields(self) -> dict:
+        """The level's fields at the mesh vertices (the DoFs that sit there): ``solution``
+        (scalar problems) or ``displacement`` and its magnitude, ``exact`` and ``error``
+        with an exact solution, ``pressure`` (mixed formulation), ``mode_i`` (eigen)."""
+        vd = self.vertex_dofs
+        u = np.asarray(self.u)
+        pd = {}
+        if self.modes is not None:
+            for i in range(min(self.modes.shape[1], 12)):
+                pd[f"mode_{i}"] = self.modes[vd, i]
+            pd["solution"] = self.modes[vd, min(1, self.modes.shape[1] - 1)]
+            return pd
+        if u.ndim == 1:
+            pd["solution"] = u[vd]
+            if self.exact is not None:
+                pd["exact"] = self.exact[vd]
+                pd["error"] = u[vd] - self.exact[vd]
+        else:
+            if self.pressure is not None:
+                pd["pressure"] = self.pressure
+            pd["displacement"] = u[vd]
+            pd["displacement_magnitude"] = np.linalg.norm(u[vd], axis=1)
+            if self.exact is not None:
+                pd["exact"] = self.exact[vd]
+                pd["error"] = u[vd] - self.exact[vd]
+                pd["error_magnitude"] = np.linalg.norm(pd["error"], axis=1)
+        return pd
+
+    def cell_fields(self) -> dict:
+        """Per cell (face of a polygon mesh): size, degree or VTK type and face count, and
+        the level's cell data (elasticity: ``stress``, ``von_mises``, ``pressure``)."""
+        mesh = self.mesh
+        if mesh.kind == "volume":
+            base = {"cell_type": np.array([VTK_TYPES[t] for t in mesh.cell_types], dtype=np.int32),
+                    "volume": mesh.cell_volumes, "faces": mesh.cells.lengths.astype(np.int32)}
+        else:
+            base = {"area": mesh.face_areas, "degree": mesh.faces.lengths.astype(np.int32)}
+        return base | self.cell_data
+
+    def to_meshio(self):
+        """The level as a ``meshio.Mesh``: its mesh with :meth:`point_fields` and
+        :meth:`cell_fields` (what its VTU file holds)."""
+        return to_meshio(self.mesh, point_data=self.point_fields(), cell_data=self.cell_fields())
+
+    def to_pyvista(self):
+        """The level as a pyvista ``UnstructuredGrid`` (through :meth:`to_meshio`)."""
+        import pyvista as pv  # optional at import time: reading results needs no VTK
+
+        return pv.from_meshio(self.to_meshio())
 
     def to_dict(self) -> dict:
         extra = {"probes": self.probes} if self.probes else {}

@@ -7,7 +7,6 @@ import os
 import numpy as np
 
 from polyfem.mesh.io import to_meshio
-from polyfem.report.vtu import level_fields
 
 
 def solution_png(level, path, title: str | None = None, window=(1000, 800)):
@@ -20,7 +19,7 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
 
     pv.OFF_SCREEN = True
     mesh = level.mesh
-    fields = level_fields(level)
+    fields = level.point_fields()
     cells = {"von_mises": level.cell_data["von_mises"]} if "von_mises" in level.cell_data else None
     grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
     vector = "displacement" in fields
