@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from polyfem.mesh.io import to_meshio
+from polyfem.mesh.io import MESHIO_WEDGE, to_meshio
 
 # VTK cell type numbers of the volume cells (the ``cell_type`` cell data)
 VTK_TYPES = {"tetra": 10, "hexahedron": 12, "wedge": 13, "pyramid": 14, "polyhedron": 42}
@@ -92,10 +92,15 @@ class LevelResult:
         return to_meshio(self.mesh, point_data=self.point_fields(), cell_data=self.cell_fields())
 
     def to_pyvista(self):
-        """The level as a pyvista ``UnstructuredGrid`` (through :meth:`to_meshio`)."""
+        """The level as a pyvista ``UnstructuredGrid`` (through :meth:`to_meshio`; wedges
+        in VTK's vertex order, which pyvista's ``from_meshio`` does not convert to)."""
         import pyvista as pv  # optional at import time: reading results needs no VTK
 
-        return pv.from_meshio(self.to_meshio())
+        m = self.to_meshio()
+        for block in m.cells:
+            if block.type == "wedge":
+                block.data = block.data[:, MESHIO_WEDGE]
+        return pv.from_meshio(m)
 
     def to_dict(self) -> dict:
         extra = {"probes": self.probes} if self.probes else {}

@@ -33,3 +33,14 @@ def test_elasticity_level_fields_carry_the_stresses():
     assert m.point_data["displacement"].shape == (r.levels[0].mesh.n_vertices, 3)
     vm = np.concatenate(m.cell_data["von_mises"])
     assert np.all(vm > 0) and len(vm) == r.levels[0].mesh.n_faces
+
+
+def test_pyvista_volumes_of_native_cells_are_positive():
+    """Wedges are the one linear cell whose vertex order meshio and VTK disagree on."""
+    pv = pytest.importorskip("pyvista")
+    for fam in ("prisms", "hexes", "pyramids"):
+        r = polyfem.run({"problem": "poisson", "mesh": {"generate": fam, "levels": 1}, "element": "vr", "exact": "x"},
+                        write=False)
+        g = r.levels[0].to_pyvista()
+        assert isinstance(g, pv.UnstructuredGrid)
+        assert np.allclose(g.compute_cell_sizes()["Volume"], r.levels[0].mesh.cell_volumes), fam

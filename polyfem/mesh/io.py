@@ -76,8 +76,24 @@ def _note_non_manifold(mesh: Mesh) -> None:
                       stacklevel=3)
 
 
+def _written_order(m, used: list[int]) -> np.ndarray | None:
+    """The polyfem cell index of every cell of the blocks ``used`` when the file has
+    polyfem's ``cell`` array (see :func:`to_meshio`) and it is a permutation, else None."""
+    ids = m.cell_data.get("cell")
+    if ids is None:
+        return None
+    try:
+        ids = np.concatenate([np.asarray(ids[i]).ravel() for i in used]).astype(np.int64)
+    except (IndexError, ValueError):
+        return None
+    if len(ids) and np.array_equal(np.sort(ids), np.arange(len(ids))):
+        return ids
+    return None
+
+
 def from_meshio(m, source: str | None = None) -> Mesh:
-    """Convert a ``meshio.Mesh`` (volume cells take precedence over polygons)."""
+    """Convert a ``meshio.Mesh`` (volume cells take precedence over polygons); a file
+    written by polyfem gets its cell order back from its ``cell`` array."""
     blocks = [(c.type, c.data) for c in m.cells]
     vol = [(t, d) for t, d in blocks if t in _VOL or t.startswith("polyhedron")]
     poly = [(t, d) for t, d in blocks if t in _POLY2D or t.startswith("polygon")]
@@ -85,8 +101,12 @@ def from_meshio(m, source: str | None = None) -> Mesh:
     if other and not vol:
         raise MeshError(f"{source}: unsupported cell types {other}; polyfem reads polygons and 3D cells")
     points = np.asarray(m.points, dtype=np.float64)
+    kinds = [c.type for c in m.cells]
     if vol:
-        if all(t in _VOL for t, _ in vol):
+        order = _written_order(m, [i for i, t in enumerate(kinds) if t in _VOL or t.startswith("polyhedron")])
+        if all(t in _VOL for t, _ in vol) and (order is None or len(vol) == 1):
+            if order is not None:  # one block: reorder its rows
+                vol = [(vol[0][0], np.asarray(vol[0][1])[np.argsort(order)])]
             return Mesh(points, cells=[(t, np.asarray(d)) for t, d in vol], source=source)
         cells = []
         for t, d in vol:
@@ -95,6 +115,10 @@ def from_meshio(m, source: str | None = None) -> Mesh:
             else:
                 for row in np.asarray(d):
                     cells.append([[int(row[j]) for j in f] for f in CELL_FACES[t]])
+        if order is not None:
+            back = np.empty(len(cells), dtype=object)
+            back[order] = cells
+            cells = list(back)
         return Mesh(points, cells=cells, source=source)
     if not poly:
         raise MeshError(f"{source}: the file has no polygons or volume cells")
@@ -104,6 +128,12 @@ def from_meshio(m, source: str | None = None) -> Mesh:
             faces.extend(d.tolist())
         else:
             faces.extend([list(map(int, f)) for f in d])
+    order = _written_order(m, [i for i, t in enumerate(kinds) if t in _POLY2D or t.startswith("polygon")])
+    if order is not None:
+        back = [None] * len(faces)
+        for i, f in zip(order, faces):
+            back[i] = f
+        faces = back
     return Mesh(points, faces, source=source)
 
 
@@ -363,6 +393,20 @@ def _with_obj_line(exc: MeshError, src: str, face_line: list[int], file_vertex: 
     return MeshError(msg)
 
 
+def write_obj(path, mesh: Mesh):
+    """Write a polygon mesh as OBJ (any face degree, the face order kept; texture
+    coordinates ``obj:vt`` when the mesh has them)."""
+    pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+    lines = ["# written by polyfem"] + ["v " + " ".join(repr(float(c)) for c in p) for p in pts]
+    uv = mesh.point_data.get("obj:vt")
+    if uv is not None:
+        lines += ["vt " + " ".join(repr(float(c)) for c in t[:2]) for t in np.asarray(uv)]
+        lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f.tolist()) for f in mesh.faces]
+    else:
+        lines += ["f " + " ".join(str(i + 1) for i in f.tolist()) for f in mesh.faces]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
 def write_off(path, mesh: Mesh):
     """Write a polygon mesh as OFF (any face degree)."""
     pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
@@ -383,46 +427,63 @@ def _runs(keys):
     return [(keys[a], int(a), int(b)) for a, b in zip(starts, stops)]
 
 
+# meshio orders a wedge's vertices as Gmsh does (the first triangle's normal pointing into
+# the cell, VTK's pointing out) and permutes them when it writes VTK files (meshio
+# _vtk_common.meshio_to_vtk_order); the permutation is its own inverse
+MESHIO_WEDGE = np.array([0, 2, 1, 3, 5, 4])
+# the order of the blocks of a volume mesh: VTK's linear cells, then general polyhedra
+_VTK_ORDER = ("tetra", "pyramid", "wedge", "hexahedron", "polyhedron")
+
+
 def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
     """A ``meshio.Mesh`` of ``mesh`` with ``cell_data`` rows (one per cell) attached.
 
-    Polygons and tetrahedra keep the cell order; general polyhedra are grouped by vertex
-    count (the cell data follow them; a ``cell`` array holds the polyfem cell index)."""
+    Cells are grouped by type: polygons by degree (``triangle``, ``quad``, ``polygon``);
+    volume cells as VTK's tetrahedra, pyramids, wedges and hexahedra — or, when the mesh
+    has general polyhedra (meshio's VTU writer cannot mix them with other types), all as
+    VTK_POLYHEDRON blocks by vertex count (meshio regroups them that way when it reads).
+    Within a group the cell order is kept; when the grouping reorders the cells, the cell
+    data follow and a ``cell`` array holds the polyfem cell index (``read_mesh`` restores
+    the order from it)."""
     pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
     blocks = []
     if mesh.kind == "volume":
-        tets = mesh.tets
-        if tets is not None:
-            blocks = [("tetra", tets)]
-        else:
-            loops, owner = mesh.cell_face_loops
-            nv = mesh.cell_vertices.lengths
-            # VTK_POLYHEDRON blocks by vertex count, in increasing count: meshio's reader
-            # regroups polyhedra that way, so this keeps its cell data aligned
-            order = np.argsort(nv, kind="stable")
-            for k, a, b in _runs(nv[order]):
-                cells = []
-                for c in order[a:b]:
-                    lo, hi = mesh.cells.offsets[c], mesh.cells.offsets[c + 1]
-                    cells.append([loops[j] for j in range(lo, hi)])
-                blocks.append((f"polyhedron{int(k)}", cells))
+        types = mesh.cell_types
+        if (types == "polyhedron").any():  # meshio's VTU writer cannot mix VTK_POLYHEDRON with other types
+            types = np.full(len(types), "polyhedron")
+        rank = np.array([_VTK_ORDER.index(t) for t in types])
+        nv = mesh.cell_vertices.lengths
+        order = np.lexsort((np.where(types == "polyhedron", nv, 0), rank))
+        loops, _ = mesh.cell_face_loops
+        for t in _VTK_ORDER[:-1]:
+            cells = order[types[order] == t]
+            if len(cells):
+                conn = mesh.vtk_connectivity(cells, t)
+                blocks.append((t, conn[:, MESHIO_WEDGE] if t == "wedge" else conn))
+        poly = order[types[order] == "polyhedron"]
+        for k, a, b in _runs(nv[poly]):
+            cells = []
+            for c in poly[a:b]:
+                lo, hi = mesh.cells.offsets[c], mesh.cells.offsets[c + 1]
+                cells.append([loops[j] for j in range(lo, hi)])
+            blocks.append((f"polyhedron{int(k)}", cells))
     else:
         f = mesh.faces
-        for k, a, b in _runs(f.lengths):
-            arr = f.values[f.offsets[a] : f.offsets[b]].reshape(b - a, int(k))
-            name = {3: "triangle", 4: "quad"}.get(int(k), "polygon")
-            blocks.append((name, arr))
+        order = np.argsort(f.lengths, kind="stable")
+        for k, a, b in _runs(f.lengths[order]):
+            rows = order[a:b]
+            arr = f.values[f.offsets[rows][:, None] + np.arange(int(k))]
+            blocks.append(({3: "triangle", 4: "quad"}.get(int(k), "polygon"), arr))
     cd = {}
-    perm = order if mesh.kind == "volume" and mesh.tets is None else np.arange(mesh.n_cells)
     cell_data = dict(cell_data or {})
-    if mesh.kind == "volume" and mesh.tets is None:
+    if not np.array_equal(order, np.arange(mesh.n_cells)):
         cell_data.setdefault("cell", np.arange(mesh.n_cells))
+    runs = [(a, b) for _, a, b in _split_bounds(blocks)]
     for name, vals in cell_data.items():
         vals = np.asarray(vals)
         if len(vals) != mesh.n_cells:
             raise MeshError(f"cell_data[{name!r}] has {len(vals)} rows, the mesh has {mesh.n_cells} cells")
-        vals = vals[perm]
-        runs = [(a, b) for _, a, b in _split_bounds(blocks)]
+        vals = vals[order]
         cd[name] = [vals[a:b] for a, b in runs]
     pd = {}
     for name, vals in {**mesh.point_data, **(point_data or {})}.items():
@@ -459,10 +520,10 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
     path = Path(path)
     if path.parent and not path.parent.exists():
         os.makedirs(path.parent, exist_ok=True)
-    if path.suffix.lower() == ".off":
+    if path.suffix.lower() in (".off", ".obj"):
         if mesh.kind == "volume":
-            raise MeshError(f"{path}: OFF holds polygon meshes; write volume meshes as .vtu")
-        return write_off(path, mesh)
+            raise MeshError(f"{path}: {path.suffix[1:].upper()} holds polygon meshes; write volume meshes as .vtu")
+        return (write_off if path.suffix.lower() == ".off" else write_obj)(path, mesh)
     m = to_meshio(mesh, point_data, cell_data)
     try:
         meshio.write(str(path), m)

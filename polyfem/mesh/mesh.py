@@ -687,6 +687,41 @@ class Mesh:
                 out[cand[ok & (nv == want)]] = name
         return out.astype(str)
 
+    def vtk_connectivity(self, cells: np.ndarray, ctype: str) -> np.ndarray:
+        """(len(cells), n) the vertices of cells of one standard type in VTK's order
+        (``tetra`` 4, ``pyramid`` 5, ``wedge`` 6, ``hexahedron`` 8; VTK's linear cell
+        types): a base face ordered so that its right-hand normal points into the cell, then
+        the apex (tetra, pyramid) or, per base vertex, the vertex across its edge off the
+        base (wedge, hexahedron)."""
+        self._need_volume("vtk_connectivity")
+        cells = np.asarray(cells, dtype=np.int64)
+        loops, owner = self.cell_face_loops
+        nb = {"tetra": 3, "pyramid": 4, "wedge": 3, "hexahedron": 4}[ctype]
+        m = len(cells)
+        local = np.full(self.n_cells, -1, dtype=np.int64)
+        local[cells] = np.arange(m)
+        # the base: the cell's first face with nb vertices, reversed (the loops are outward)
+        cand = np.flatnonzero((local[owner] >= 0) & (loops.lengths == nb))
+        first = cand[np.unique(local[owner[cand]], return_index=True)[1]]  # one loop per cell, by local index
+        base = loops.values[loops.offsets[first][:, None] + np.arange(nb)][:, ::-1]
+        a, b = loops.values, loops.values[loops.next_index]
+        ec = local[owner[loops.row_of]]
+        sel = ec >= 0
+        a, b, ec = a[sel], b[sel], ec[sel]
+        a_in = (base[ec] == a[:, None]).any(axis=1)
+        b_in = (base[ec] == b[:, None]).any(axis=1)
+        if ctype in ("tetra", "pyramid"):
+            apex = np.empty(m, dtype=np.int64)
+            apex[ec[~b_in]] = b[~b_in]
+            return np.column_stack([base, apex])
+        out = np.empty((m, 2 * nb), dtype=np.int64)
+        out[:, :nb] = base
+        up = a_in & ~b_in  # the edges that leave the base
+        for i in range(nb):
+            hit = up & (a == base[ec, i])
+            out[ec[hit], nb + i] = b[hit]
+        return out
+
     @cached_property
     def tets(self) -> np.ndarray | None:
         """(m, 4) positively oriented tetrahedra if every cell is a tetrahedron, else None."""

@@ -282,3 +282,39 @@ def test_real_models_read(models):
         cow = read_mesh(models / "cow.obj")
     assert cow.non_manifold_vertices.tolist() == [253]
     assert cow.info()["euler_characteristic"] == 1
+
+
+def test_vtu_groups_polygons_by_degree_and_keeps_the_order(tmp_path):
+    m = voronoi_square(200, seed=2)
+    write_mesh(tmp_path / "v.vtu", m, cell_data={"id": np.arange(m.n_faces)})
+    r = meshio.read(tmp_path / "v.vtu")
+    degrees = np.unique(m.faces.lengths)
+    assert len(r.cells) == len(degrees)  # one block per degree
+    assert [b.data.shape[1] for b in r.cells] == degrees.tolist()
+    assert np.array_equal(np.concatenate(r.cell_data["id"]), np.concatenate(r.cell_data["cell"]))
+    _same_polygons(m, read_mesh(tmp_path / "v.vtu"))
+
+
+def test_vtu_writes_native_cells_of_mixed_meshes(tmp_path):
+    """Tetrahedra, pyramids and hexahedra in one mesh: VTK's own cell types, positively
+    oriented (VTK's volumes equal polyfem's), the cell order restored on reading."""
+    from polyfem.mesh.generate import generate
+
+    g = generate("mixed", 1)  # its tetrahedra, pyramids and hexahedra (without its general polyhedra)
+    loops, _ = g.cell_face_loops
+    keep = np.flatnonzero(g.cell_types != "polyhedron")
+    m = Mesh(g.points, cells=[[loops[j].tolist() for j in range(g.cells.offsets[c], g.cells.offsets[c + 1])]
+                              for c in keep])
+    write_mesh(tmp_path / "mixed.vtu", m, cell_data={"volume": m.cell_volumes})
+    r = meshio.read(tmp_path / "mixed.vtu")
+    assert sorted(b.type for b in r.cells) == ["hexahedron", "pyramid", "tetra"]
+    ids = np.concatenate(r.cell_data["cell"]).astype(int)
+    pv = pytest.importorskip("pyvista")
+    vtk_volume = pv.from_meshio(r).compute_cell_sizes()["Volume"]
+    assert np.allclose(vtk_volume, m.cell_volumes[ids])
+    back = read_mesh(tmp_path / "mixed.vtu")
+    assert np.allclose(back.cell_volumes, m.cell_volumes) and list(back.cell_types) == list(m.cell_types)
+    for fam in ("prisms", "pyramids", "ball_hexes"):
+        g = generate(fam, 1)
+        write_mesh(tmp_path / f"{fam}.vtu", g)
+        assert np.allclose(pv.read(tmp_path / f"{fam}.vtu").compute_cell_sizes()["Volume"], g.cell_volumes), fam
