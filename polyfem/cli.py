@@ -86,7 +86,30 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_info_case(args) -> int:
+    """``polyfem info CASE.yaml``: the meshes of every level (built, as ``run`` would)."""
+    case, base, _ = load_case(args.mesh)
+    levels = mesh_levels(case, base)
+    rows = []
+    for label, load in levels:
+        mesh = load()
+        rows.append({"level": label, **mesh.info()})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    sweep = f"; sweep over {', '.join(case.sweep)}" if case.sweep else ""
+    print(f"{args.mesh}: {case.problem}, element {case.element_name_params()[0]}, {len(levels)} level(s){sweep}")
+    for r in rows:
+        cells = r.get("cells", r["faces"])
+        shape = f"cell types {r['cell_types']}" if "cell_types" in r else f"face degrees {r['face_degrees']}"
+        print(f"  {r['level']:<24} {r['kind']:<8} {r['vertices']:>9} vertices {cells:>9} cells  {shape}  "
+              f"mean edge {r['edge_length_mean']:.4g}")
+    return 0
+
+
 def _cmd_info(args) -> int:
+    if Path(args.mesh).suffix.lower() in (".yaml", ".yml"):
+        return _cmd_info_case(args)
     mesh = read_mesh(args.mesh)
     info = mesh.info()
     if args.json:
@@ -116,8 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("case")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="as for run")
     v.set_defaults(func=_cmd_validate)
-    i = sub.add_parser("info", help="counts, face degrees, boundary and quality of a mesh file")
-    i.add_argument("mesh")
+    i = sub.add_parser("info", help="counts, face degrees, boundary and quality of a mesh file, or the meshes of a case")
+    i.add_argument("mesh", help="a mesh file, or a YAML case (its meshes, level by level)")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=_cmd_info)
     return p

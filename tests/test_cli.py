@@ -141,3 +141,18 @@ def test_all_zero_data_warns_in_run_validate_and_results(tmp_path):
         assert p.returncode == 0 and p.stderr.count("data are all zero") == 1, (cmd, p.stderr)
     data = json.loads((tmp_path / "o" / "results.json").read_text())
     assert len(data["warnings"]) == 1 and "the solution is u = 0" in data["warnings"][0]
+
+
+def test_info_on_a_case_and_the_generator_name_hint(tmp_path, capsys):
+    c = tmp_path / "tiny.yaml"
+    c.write_text(CASE)
+    assert main(["info", str(c)]) == 0
+    out = capsys.readouterr().out
+    assert "3 level(s)" in out and out.count("triangles_") == 3 and "face degrees {3:" in out
+    assert main(["info", "--json", str(c)]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert len(rows) == 3 and all(r["level"].startswith("triangles_") and r["vertices"] > 0 for r in rows)
+    assert rows[0]["vertices"] < rows[1]["vertices"] < rows[2]["vertices"]
+    c.write_text("problem: poisson\nmesh: {generate: voronoi_square}\nexact: x\n")
+    assert main(["validate", str(c)]) == 2
+    assert "voronoi_square is the Python generator of family 'voronoi'" in capsys.readouterr().err

@@ -18,10 +18,10 @@ from polyfem import expressions as ex
 from polyfem.cases.sweep import children
 from polyfem.elements.base import get_element
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError
-from polyfem.mesh.generate.families import FAMILIES, OPTIONS
+from polyfem.mesh.generate.families import FAMILIES, OPTIONS, family_hint
 from polyfem.mixed import check_pair
 from polyfem.results import value_label
-from polyfem.suggest import closest, hint
+from polyfem.suggest import closest
 
 Expr = Union[str, float, int]
 
@@ -90,7 +90,7 @@ class _MeshSource(_Model):
                 raise ValueError(f"{extra[0]} only applies to generated meshes (mesh.generate)")
             return self
         if self.generate not in FAMILIES:
-            raise ValueError(f"generate: unknown family {self.generate!r}{hint(self.generate, FAMILIES)} "
+            raise ValueError(f"generate: unknown family {self.generate!r}{family_hint(self.generate)} "
                              f"(available: {', '.join(FAMILIES)})")
         fam = FAMILIES[self.generate]
         if isinstance(self.domain, str) and self.domain != fam.domain:

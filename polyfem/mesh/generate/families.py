@@ -213,10 +213,31 @@ _FAMILIES = [
 FAMILIES: dict[str, Family] = {f.name: f for f in _FAMILIES}
 
 
+# the Python generator behind each family (a name users bring from the Python API)
+GENERATOR_FAMILIES = {
+    "triangle_square": "triangles", "irregular_triangle_square": "irregular_triangles", "quad_square": "quads",
+    "concave_square": "concave", "voronoi_square": "voronoi", "triangle_sphere": "sphere_triangles",
+    "quad_sphere": "sphere_quads", "concave_sphere": "sphere_concave", "hex_sphere": "sphere_hexagons",
+    "voronoi_sphere": "sphere_voronoi", "torus_surface": "torus", "tet_cube": "tets", "hex_cube": "hexes",
+    "pyramid_cube": "pyramids", "prism_cube": "prisms", "truncated_cube": "truncated",
+    "truncated_octahedra_cube": "truncated_octahedra", "mixed_cube": "mixed", "hex_ball": "ball_hexes",
+    "tet_ball": "ball_tets",
+}
+
+
+def family_hint(name: str) -> str:
+    """"; did you mean ..." for an unknown family name: the family of a Python generator's
+    name (``voronoi_square`` -> ``voronoi``), else the closest family names."""
+    if name in GENERATOR_FAMILIES:
+        return f"; {name} is the Python generator of family {GENERATOR_FAMILIES[name]!r}: use generate: " \
+               f"{GENERATOR_FAMILIES[name]}"
+    return hint(name, FAMILIES)
+
+
 def family(name: str) -> Family:
     """The :class:`Family` of ``name``, or a MeshError with the closest names."""
     if name not in FAMILIES:
-        raise MeshError(f"unknown mesh family {name!r}{hint(name, FAMILIES)} (available: {', '.join(FAMILIES)})")
+        raise MeshError(f"unknown mesh family {name!r}{family_hint(name)} (available: {', '.join(FAMILIES)})")
     return FAMILIES[name]
 
 
