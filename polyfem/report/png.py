@@ -9,6 +9,20 @@ import numpy as np
 from polyfem.mesh.io import to_meshio
 
 
+def colour_range(v: np.ndarray) -> list[float] | None:
+    """The colour range rounded outward to three significant digits of its larger end, so
+    that a range symmetric up to round-off labels its middle 0, not 1.67e-16."""
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    scale = max(abs(lo), abs(hi))
+    if scale == 0 or hi - lo <= 1e-12 * scale:
+        return None
+    q = 10.0 ** (np.floor(np.log10(scale)) - 2)
+    return [np.floor(lo / q) * q, np.ceil(hi / q) * q]
+
+
 def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     """A picture of a level's solution: planar meshes from above, surfaces in perspective,
     volumes clipped to show the inside; elasticity warped by the displacement."""
@@ -24,6 +38,12 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
     vector = "displacement" in fields
     scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
+    if level.modes is not None:
+        # the first non-constant mode, said so: index and eigenvalue
+        k = min(1, level.modes.shape[1] - 1)
+        scalars = f"mode_{k}"
+        lam = f", eigenvalue {level.eigenvalues[k]:.6g}" if level.eigenvalues is not None else ""
+        title = f"{title + ': ' if title else ''}eigenmode {k}{lam}"
     if vector:
         disp = np.asarray(grid.point_data["displacement"])
         size = np.linalg.norm(np.ptp(mesh.points, axis=0))
@@ -40,12 +60,18 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     p = pv.Plotter(off_screen=True, window_size=window)
     p.set_background("white")
     show_edges = mesh.n_cells <= (30000 if mesh.kind == "volume" else 6000)
+    # the colour bar in its own strip on the right, three significant digits (a field that
+    # is constant to round-off would otherwise show labels like 1.50e-15)
+    bar = {"title": scalars.replace("_", " "), "color": "black", "vertical": True, "position_x": 0.88,
+           "position_y": 0.15, "height": 0.7, "width": 0.05, "fmt": "%.3g"}
     p.add_mesh(grid, scalars=scalars, cmap="viridis", show_edges=show_edges, edge_color="#333333",
-               line_width=0.4, scalar_bar_args={"title": scalars, "color": "black"})
+               line_width=0.4, scalar_bar_args=bar, clim=colour_range(np.asarray(grid[scalars])))
     if mesh.kind == "planar":
         p.view_xy()
     else:
         p.view_isometric()
+    # leave the strip of the colour bar free
+    p.camera.zoom(0.72 if mesh.kind != "planar" else 0.85)
     if title:
         p.add_text(title, font_size=10, color="black")
     p.screenshot(str(path))

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import polyfem
+from polyfem.report.png import colour_range
 from polyfem.report.tables import convergence_table
 
 
@@ -57,3 +58,11 @@ def test_quadratic_fields_are_written_on_their_p2_simplices(tmp_path, mesh, elem
     # a quadratic solution is in every space: exact at every node of the P2 simplices
     assert abs(m.point_data["error"]).max() < 1e-9
     assert abs(m.point_data["solution"] - m.point_data["exact"]).max() < 1e-9
+
+
+def test_colour_range_labels_a_symmetric_middle_zero():
+    lo, hi = colour_range(np.array([-0.48876543, 0.1, 0.48876544]))
+    assert (lo, hi) == pytest.approx((-0.489, 0.489)) and (lo + hi) / 2 == 0.0
+    assert colour_range(np.array([1.0, 1.0])) is None
+    lo, hi = colour_range(np.array([3.0, 271.3]))
+    assert lo <= 3.0 and hi >= 271.3 and hi == pytest.approx(272.0)
