@@ -32,10 +32,33 @@ def _overrides(args) -> dict:
     return out
 
 
+def _each_case(fn):
+    """Run ``fn(args)`` for every case given (``args.case`` set to each); with several, a
+    failing case is reported and the others still run; the exit code is the worst one."""
+    def each(args) -> int:
+        if len(args.cases) == 1:
+            args.case = args.cases[0]
+            return fn(args)
+        worst = 0
+        for case in args.cases:
+            args.case = case
+            try:
+                worst = max(worst, fn(args))
+            except PolyfemError as exc:
+                if args.debug:
+                    raise
+                print(f"polyfem: error: {exc}", file=sys.stderr)
+                worst = 2
+        return worst
+    return each
+
+
 def _cmd_run(args) -> int:
     overrides = _overrides(args)
     case, base, source = load_case(args.case, overrides)
     out = args.output
+    if out is not None and len(args.cases) > 1:  # one folder per case
+        out = out / (case.name or Path(args.case).stem)
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
     bar = None
@@ -128,17 +151,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"polyfem {__version__}")
     p.add_argument("--debug", action="store_true", help="show the full traceback of an error (anywhere on the line)")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a YAML case: table, results.json, VTU, PNG")
-    r.add_argument("case")
-    r.add_argument("-o", "--output", type=Path, help="output folder (default: the case's output.dir)")
+    r = sub.add_parser("run", help="run YAML cases: table, results.json, VTU, PNG")
+    r.add_argument("cases", nargs="+", metavar="CASE")
+    r.add_argument("-o", "--output", type=Path, help="output folder (default: the case's output.dir; with several "
+                                                     "cases, one subfolder each)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
-    r.set_defaults(func=_cmd_run)
-    v = sub.add_parser("validate", help="check a YAML case without solving")
-    v.add_argument("case")
+    r.set_defaults(func=_each_case(_cmd_run))
+    v = sub.add_parser("validate", help="check YAML cases without solving")
+    v.add_argument("cases", nargs="+", metavar="CASE")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="as for run")
-    v.set_defaults(func=_cmd_validate)
+    v.set_defaults(func=_each_case(_cmd_validate))
     i = sub.add_parser("info", help="counts, face degrees, boundary and quality of a mesh file, or the meshes of a case")
     i.add_argument("mesh", help="a mesh file, or a YAML case (its meshes, level by level)")
     i.add_argument("--json", action="store_true")
@@ -151,6 +175,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv  # before or after the subcommand
     args = parser.parse_args([a for a in argv if a != "--debug"])
+    args.debug = debug
     if debug:
         try:
             return args.func(args)

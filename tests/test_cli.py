@@ -156,3 +156,17 @@ def test_info_on_a_case_and_the_generator_name_hint(tmp_path, capsys):
     c.write_text("problem: poisson\nmesh: {generate: voronoi_square}\nexact: x\n")
     assert main(["validate", str(c)]) == 2
     assert "voronoi_square is the Python generator of family 'voronoi'" in capsys.readouterr().err
+
+
+def test_several_cases_in_one_call(tmp_path, capsys):
+    a, b, bad = tmp_path / "a.yaml", tmp_path / "b.yaml", tmp_path / "bad.yaml"
+    a.write_text(CASE)
+    b.write_text(CASE.replace("name: tiny", "name: other").replace("levels: 3", "levels: 2"))
+    bad.write_text("problem: poisson\nmesh: {generate: triangles}\nelemnt: p1\n")
+    assert main(["validate", str(a), str(b)]) == 0
+    assert main(["run", str(a), str(b), "-q", "-o", str(tmp_path / "o")]) == 0
+    assert (tmp_path / "o" / "tiny" / "results.json").is_file() and (tmp_path / "o" / "other" / "results.json").is_file()
+    capsys.readouterr()
+    assert main(["validate", str(a), str(bad), str(b)]) == 2  # the bad one reported, the others checked
+    cap = capsys.readouterr()
+    assert "did you mean 'element'" in cap.err and cap.out.count("valid") == 2

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import write_level_vtu, write_quadratic_vtu
+from polyfem.report.vtu import write_level_vtu, write_pvd, write_quadratic_vtu
 
 
 def write_outputs(result, outdir: Path) -> list[str]:
@@ -18,14 +18,20 @@ def write_outputs(result, outdir: Path) -> list[str]:
     outdir.mkdir(parents=True, exist_ok=True)
     files = []
     if spec.vtu:
+        levels = []
         for i, lv in enumerate(result.levels):
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
             write_level_vtu(p, lv)
             files.append(str(p))
+            levels.append(p.name)
             if lv.quadratic is not None:
                 p = outdir / f"{result.name}_level{i}_{lv.label}_quadratic.vtu"
                 write_quadratic_vtu(p, lv)
                 files.append(str(p))
+        if levels:
+            p = outdir / f"{result.name}.pvd"
+            write_pvd(p, levels)
+            files.append(str(p))
     if spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:

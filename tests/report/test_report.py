@@ -66,3 +66,17 @@ def test_colour_range_labels_a_symmetric_middle_zero():
     assert colour_range(np.array([1.0, 1.0])) is None
     lo, hi = colour_range(np.array([3.0, 271.3]))
     assert lo <= 3.0 and hi >= 271.3 and hi == pytest.approx(272.0)
+
+
+def test_levels_are_collected_in_a_pvd(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    r = polyfem.run({"problem": "poisson", "name": "st", "mesh": {"generate": "quads", "levels": 3}, "element": "vr",
+                     "exact": "x*y", "output": {"png": False}}, outdir=tmp_path)
+    root = ET.parse(tmp_path / "st.pvd").getroot()
+    files = [d.get("file") for d in root.iter("DataSet")]
+    assert len(files) == 3 and all((tmp_path / f).is_file() for f in files)
+    assert [int(d.get("timestep")) for d in root.iter("DataSet")] == [0, 1, 2]
+    assert str(tmp_path / "st.pvd") in r.files
+    pv = pytest.importorskip("pyvista")
+    assert pv.get_reader(str(tmp_path / "st.pvd")).number_time_points == 3
