@@ -34,7 +34,14 @@ def resolve(mesh, element="p1", operator: str | None = None, **params):
 
 def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
     """scatter() of per-batch blocks; through the mesh's clique pattern of these DoF blocks
-    once it exists."""
+    once it exists. Non-finite cell blocks (a degenerate cell) are refused, naming the cell."""
+    for b, blocks in zip(batches, blocks_list):
+        bad = ~np.isfinite(np.asarray(blocks).reshape(len(blocks), -1)).all(axis=1)
+        if bad.any():
+            c = int(np.asarray(b.cells)[np.flatnonzero(bad)[0]])
+            what = "cell" if mesh.kind == "volume" else "face"
+            raise ElementError(f"the matrix of {what} {c} is not finite ({int(bad.sum())} such {what}s): the {what} is "
+                               "degenerate (remove it, or merge its near-coincident vertices)")
     pat = clique_pattern(mesh, [b.dofs for b in batches], n)
     if pat is not None:
         return pat.assemble(blocks_list)

@@ -45,6 +45,7 @@ from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, Grad
 from polyfem.elements.facets import linear_facet_batches
 from polyfem.elements.params import Param, checked_value, unknown_parameter_message
 from polyfem.elements.sampling import SampleSimplices, polygon_fans, polyhedron_fans
+from polyfem.mesh.quality import degenerate_cell_note
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
 from polyfem.sparse import elasticity_from_gradient
@@ -318,7 +319,18 @@ class Element:
 
     # -- cached accessors used by the assembler ------------------------------------------
     def _memo(self, mesh, what: str, build):
-        return cached(mesh, ("element", self.key, what), lambda: build(mesh))
+        return cached(mesh, ("element", self.key, what), lambda: self._guarded(mesh, what, build))
+
+    def _guarded(self, mesh, what: str, build):
+        """``build(mesh)``, with numpy's failures on degenerate cells (a singular local
+        system, an eigensolver that does not converge) as one ElementError naming the
+        element and the mesh's thinnest cell."""
+        try:
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                return build(mesh)
+        except np.linalg.LinAlgError as exc:
+            raise ElementError(f"element {self.name!r}: its {what} cannot be computed on this mesh (numpy: {exc}); "
+                               f"{degenerate_cell_note(mesh)}: remove or repair degenerate cells") from None
 
     def samples(self, mesh) -> SampleSimplices:
         return self._memo(mesh, "samples", self.sample_simplices)

@@ -36,6 +36,33 @@ def face_convexity(mesh) -> np.ndarray:
     return bad == 0
 
 
+def cell_thinness(mesh) -> np.ndarray:
+    """(n_cells,) size over diameter^d of every cell (faces of a polygon mesh): area / diameter²
+    or volume / diameter³, with the diameter the longest vertex distance; near 0 for slivers."""
+    if mesh.kind == "volume":
+        loops = mesh.cell_vertices
+        size = mesh.cell_volumes
+        power = 3
+    else:
+        loops = mesh.faces
+        size = mesh.face_areas
+        power = 2
+    diam = np.zeros(len(loops))
+    for k, (rows, block) in loops.groups().items():
+        x = mesh.points[block]  # (m, k, D)
+        d = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=3).max(axis=(1, 2))
+        diam[rows] = d
+    return size / np.where(diam > 0, diam, 1.0) ** power
+
+
+def degenerate_cell_note(mesh) -> str:
+    """"the thinnest cell is ..." for an error about a cell matrix that failed."""
+    t = cell_thinness(mesh)
+    i = int(np.argmin(t))
+    what = "cell" if mesh.kind == "volume" else "face"
+    return f"the mesh's thinnest {what} is {what} {i} (size / diameter^{3 if mesh.kind == 'volume' else 2} = {t[i]:.3g})"
+
+
 def quality_summary(mesh) -> dict:
     """Counts, degrees, boundary and quality figures of a mesh as a JSON-friendly dict."""
     out = {

@@ -1,0 +1,79 @@
+"""Cells at the edge of validity: every family either gives finite, symmetric cell matrices
+with the constants in the kernel of K, or raises an ElementError (naming the element and the
+cell) — never a raw numpy exception (hypothesis fuzz over slivers and many-sided polygons)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import polyfem
+from polyfem.errors import ElementError, MeshError
+
+FAMILIES = ["vr", "diamond", "harmonic", "aw11", "degoes20", ("vr", 2)]
+
+
+def _element(spec, mesh):
+    if isinstance(spec, tuple):
+        return polyfem.get_element(spec[0], mesh, order=spec[1])
+    return polyfem.get_element(spec, mesh)
+
+
+def _check(mesh, spec):
+    try:
+        el = _element(spec, mesh)
+        K = polyfem.stiffness(mesh, el)
+        M = polyfem.mass(mesh, el)
+    except ElementError as exc:
+        assert "element" in str(exc) or "face" in str(exc)
+        return "refused"
+    for A in (K, M):
+        assert np.all(np.isfinite(A.data))
+        assert abs(A - A.T).max() <= 1e-8 * abs(A).max()
+    if spec != "harmonic":  # harmonic's null property is a known open limit: the test below
+        assert np.abs(K @ np.ones(K.shape[0])).max() <= 1e-6 * abs(K).max()
+    return "ok"
+
+
+@settings(max_examples=25, deadline=None)
+@given(thin=st.integers(0, 9), skew=st.floats(-0.5, 0.5), spec=st.sampled_from(FAMILIES))
+def test_slivers(thin, skew, spec):
+    h = 10.0 ** -thin
+    pts = np.array([[0, 0], [1, 0], [1 + skew * h, h], [skew * h, h]])
+    _check(polyfem.Mesh(pts, [[0, 1, 2, 3]]), spec)
+
+
+@settings(max_examples=15, deadline=None)
+@given(k=st.integers(3, 120), star=st.floats(0.0, 0.6), seed=st.integers(0, 100),
+       spec=st.sampled_from(FAMILIES))
+def test_star_polygons_of_many_sides(k, star, seed, spec):
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0, 2 * np.pi, k)) if k > 3 else np.array([0, 2, 4.0])
+    if np.any(np.diff(np.r_[t, t[0] + 2 * np.pi]) < 1e-6):
+        return
+    r = 1.0 - star * rng.uniform(0, 1, k)
+    pts = np.c_[r * np.cos(t), r * np.sin(t)]
+    try:
+        mesh = polyfem.Mesh(pts, [list(range(k))])
+    except MeshError:
+        return  # refused by validation, naming the face: also a clear answer
+    _check(mesh, spec)
+
+
+def test_the_named_cases():
+    """A 1e-9-thin quad (harmonic's local system is singular there, vr order 2's eigensolve
+    does not converge): one ElementError naming the element and the thinnest face."""
+    m = polyfem.Mesh(np.array([[0, 0], [1, 0], [1, 1e-9], [0, 1e-9]]), [[0, 1, 2, 3]])
+    for spec in ("harmonic", ("vr", 2)):
+        with pytest.raises(ElementError, match=r"thinnest face is face 0 \(size / diameter\^2 = 1e-09\)"):
+            polyfem.stiffness(m, _element(spec, m))
+    assert _check(m, "vr") == "ok" and _check(m, "diamond") == "ok"
+
+
+@pytest.mark.xfail(strict=True, reason="harmonic's default kernels and probes leave K·1 at 1e-6..5e-4 of K on "
+                                       "polygons of many sides (open: the harmonic precision item of the front-end issue)")
+def test_harmonic_keeps_the_constants_in_its_kernel_on_many_sided_polygons():
+    t = np.linspace(0, 2 * np.pi, 201)[:-1]
+    m = polyfem.Mesh(np.c_[np.cos(t), np.sin(t)], [list(range(200))])
+    K = polyfem.stiffness(m, "harmonic")
+    assert np.abs(K @ np.ones(K.shape[0])).max() <= 1e-10 * abs(K).max()
