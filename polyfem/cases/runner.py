@@ -271,9 +271,6 @@ def _check_one(c: Case, base: Path) -> list[str]:
     problem = build_problem(c)
     element = build_element(c)
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
-    missing = [str(base / f) for f in files if not (base / f).is_file()]
-    if missing:
-        raise CaseError(f"mesh: no such file {missing[0]}")
     levels = mesh_levels(c, base)
     checked = []
     for i, (label, load) in enumerate(levels):

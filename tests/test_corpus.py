@@ -1,0 +1,177 @@
+"""The reliability corpus: broken inputs of every kind — mesh files of each format with a
+defect, YAML cases with each kind of mistake, command-line misuse. Each must end in a
+one-line message and exit code 2 (no traceback), and `validate` must give `run`'s message."""
+
+import pytest
+
+from polyfem.cli import main
+from polyfem.mesh.generate import generate, hex_cube
+from polyfem.mesh.io import write_mesh
+
+GOOD = "problem: poisson\nmesh: {generate: triangles, n: 2, levels: 1}\nexact: x*y\n"
+
+# (name, case text, files to write {name: text}, needle of the message)
+MESH_FILES = [
+    ("obj short vertex", "f.obj", "v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "f.obj:2: a vertex needs 3 coordinates"),
+    ("obj bad number", "f.obj", "v 0 0 0\nv 1 0 q\nv 0 1 0\nf 1 2 3\n", "f.obj:2: a vertex coordinate is not a number"),
+    ("obj index range", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "f.obj:4: vertex index 4 is out of range"),
+    ("obj index zero", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "f.obj:4: vertex index 0"),
+    ("obj short face", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "f.obj:4: a face needs at least 3 vertices"),
+    ("obj truncated", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4", "f.obj:6:"),
+    ("obj bad token", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n", "f.obj:4: vertex index 'x'"),
+    ("obj bad vt index", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n", "texture coordinate index 2"),
+    ("obj freeform", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\ncurv 0 1 1 2\nf 1 2 3\n", "unsupported OBJ statement 'curv'"),
+    ("obj empty", "f.obj", "", "the file has no faces"),
+    ("obj only comments", "f.obj", "# nothing here\n\n", "the file has no faces"),
+    ("obj repeated vertex", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2\n", "repeats a vertex"),
+    ("obj zero area", "f.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "zero area"),
+    ("obj zero-length edge", "f.obj", "v 0 0 0\nv 1 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 4\n", "zero-length edge"),
+    ("obj overlap", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 3\n", "overlap"),
+    ("obj non-manifold edge", "f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+     "non-manifold edge"),
+    ("obj non-finite", "f.obj", "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n", "non-finite coordinate"),
+    ("off header", "f.off", "OOF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "not an OFF file"),
+    ("off counts", "f.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "header announces 4 vertices"),
+    ("off short face", "f.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n", "announces 4 vertices but lists 3"),
+    ("off bad number", "f.off", "OFF\n3 1 0\n0 0 0\n1 x 0\n0 1 0\n3 0 1 2\n", "malformed OFF data"),
+    ("off index range", "f.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "refers to vertex 7"),
+    ("vtu junk", "f.vtu", "<not xml", "f.vtu"),
+    ("vtk junk", "f.vtk", "# vtk DataFile Version 2.0\ngarbage\n", "f.vtk"),
+    ("msh junk", "f.msh", "$MeshFormat\nbroken\n", "f.msh"),
+    ("ovm header", "f.ovm", "NOT OVM\n", "f.ovm"),
+    ("ovm truncated", "f.ovm", "OVM ASCII\nVertices\n2\n0 0 0\n", "f.ovm"),
+    ("unknown extension", "f.xyz123", "1 2 3", "f.xyz123"),
+]
+
+CASES = [
+    ("unknown key", "problem: poisson\nmesh: {generate: triangles}\nelemnt: p1\n", "did you mean 'element'"),
+    ("two unknown keys", "problem: poisson\nmesh: {generate: triangles, levls: 1}\nexakt: x\n", "did you mean 'levels'"),
+    ("unknown problem", "problem: poison\nmesh: {generate: triangles}\n", "problem"),
+    ("unknown family", "problem: poisson\nmesh: {generate: triangls}\n", "did you mean 'triangles'"),
+    ("generator name", "problem: poisson\nmesh: {generate: hex_cube}\n", "family 'hexes'"),
+    ("unknown element", "problem: poisson\nmesh: {generate: triangles}\nelement: vrr\nexact: x\n", "vrr"),
+    ("unknown element parameter", "problem: poisson\nmesh: {generate: voronoi}\nelement: {name: vr, lamda: 1}\nexact: x\n",
+     "lamda"),
+    ("bad order", "problem: poisson\nmesh: {generate: voronoi}\nelement: {name: vr, order: 3}\nexact: x\n", "order"),
+    ("order 2 aw11", "problem: poisson\nmesh: {generate: voronoi}\nelement: {name: aw11, order: 2}\nexact: x\n", "order"),
+    ("p1 on quads", "problem: poisson\nmesh: {generate: quads, levels: 1}\nexact: x\n", "needs a triangle mesh"),
+    ("levels zero", "problem: poisson\nmesh: {generate: triangles, levels: 0}\n", "levels"),
+    ("negative n", "problem: poisson\nmesh: {generate: triangles, n: -2}\n", "n"),
+    ("unknown option", "problem: poisson\nmesh: {generate: triangles, lloyd: 2}\nexact: x\n", "lloyd"),
+    ("bad pattern", "problem: poisson\nmesh: {generate: triangles, pattern: zigzag}\nexact: x\n", "pattern"),
+    ("file and generate", "problem: poisson\nmesh: {generate: triangles, file: a.obj}\n", "mesh"),
+    ("missing file", "problem: poisson\nmesh: {file: missing.obj}\nexact: x\n", "missing.obj"),
+    ("euler E", "problem: poisson\nmesh: {generate: quads}\nelement: vr\nexact: 'E*x'\n", "unknown symbol 'E'"),
+    ("imaginary I", "problem: poisson\nmesh: {generate: quads}\nelement: vr\nexact: 'x + I'\n", "unknown symbol 'I'"),
+    ("bad expression", "problem: poisson\nmesh: {generate: triangles}\nexact: 'x +* y'\n", "exact"),
+    ("unknown function", "problem: poisson\nmesh: {generate: triangles}\nexact: 'foo(x)'\n", "foo"),
+    ("exact and rhs", "problem: poisson\nmesh: {generate: triangles}\nexact: x\nrhs: '1'\n", "not both"),
+    ("elasticity exact scalar", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nmaterial: {E: 1, nu: 0.3}\n"
+     "exact: x\n", "list of components"),
+    ("elasticity no material", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nexact: [x, 0]\n", "material"),
+    ("nu too large", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nmaterial: {E: 1, nu: 0.6}\nexact: [x, 0]\n",
+     "nu"),
+    ("unknown plane", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nmaterial: {E: 1, nu: 0.3, plane: flat}\n"
+     "exact: [x, 0]\n", "plane"),
+    ("plane on 3D", "problem: elasticity\nmesh: {generate: hexes}\nelement: vr\nmaterial: {E: 1, nu: 0.3, plane: stress}\n",
+     "applies to 2D meshes"),
+    ("components", "problem: elasticity\nmesh: {generate: quads, levels: 1}\nelement: vr\nmaterial: {E: 1, nu: 0.3}\n"
+     "exact: [x, 0, 0]\n", "components"),
+    ("mixed with linear", "problem: elasticity\nformulation: mixed\nmesh: {generate: quads}\nelement: vr\n"
+     "material: {E: 1, nu: 0.3}\nexact: [x, 0]\n", "no order-2 pair"),
+    ("bubbles without mixed", "problem: elasticity\nbubbles: true\nmesh: {generate: quads}\nelement: vr\n"
+     "material: {E: 1, nu: 0.3}\nexact: [x, 0]\n", "bubbles"),
+    ("rhs in elasticity", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nmaterial: {E: 1, nu: 0.3}\n"
+     "rhs: '1'\n", "body_force"),
+    ("material in poisson", "problem: poisson\nmesh: {generate: triangles}\nmaterial: {E: 1, nu: 0.3}\nexact: x\n",
+     "material is for elasticity"),
+    ("eigen with exact", "problem: eigen\nmesh: {generate: sphere_triangles}\nexact: x\n", "does not apply to problem eigen"),
+    ("where selects nothing", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
+     "boundary: {dirichlet: [{where: 'x > 5'}]}\n", "selects no boundary"),
+    ("probe outside", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
+     "probes: [{name: out, at: [2, 2]}]\n", "outside"),
+    ("probe pressure", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
+     "probes: [{name: p, at: [0.5, 0.5], field: pressure}]\n", "pressure"),
+    ("sweep key of another problem", GOOD + "sweep: {material.mu: [1, 2]}\n", "material"),
+    ("sweep over a misspelt key", GOOD + "sweep: {mesh.levls: [1, 2]}\n", "levls"),
+    ("sweep exclude alone", GOOD + "sweep_exclude: [{element: p1}]\n", "sweep_exclude"),
+    ("bad solver", GOOD + "solver: {method: lu}\n", "method"),
+    ("bad tol", GOOD + "solver: {tol: 2}\n", "tol"),
+    ("not a mapping", "- just\n- a list\n", "mapping"),
+    ("yaml syntax", "problem: poisson\nmesh: {generate: triangles\n", "yaml"),
+    ("closed surface dirichlet", "problem: poisson\nmesh: {generate: sphere_triangles, levels: 1}\nsurface: "
+     "'x^2+y^2+z^2-1'\nexact: x\n", "no boundary"),
+]
+
+
+def _error(err: str) -> str:
+    """The error of a command's stderr: from its "polyfem: error:" line on (warnings before)."""
+    lines = err.strip().splitlines()
+    first = next((i for i, ln in enumerate(lines) if ln.startswith("polyfem: error:")), len(lines))
+    return "\n".join(lines[first:])
+
+
+def _same_outcome(capsys, case):
+    a = main(["validate", str(case)])
+    va = _error(capsys.readouterr().err)
+    b = main(["run", str(case), "-q", "-o", str(case.parent / "out")])
+    rb = _error(capsys.readouterr().err)
+    return a, b, va, rb
+
+
+@pytest.mark.parametrize("name,fname,text,needle", MESH_FILES, ids=[m[0] for m in MESH_FILES])
+def test_broken_mesh_files(tmp_path, capsys, name, fname, text, needle):
+    (tmp_path / fname).write_text(text)
+    assert main(["info", str(tmp_path / fname)]) == 2
+    err = capsys.readouterr().err
+    errors = [ln for ln in err.splitlines() if ln.startswith("polyfem: error:")]
+    assert len(errors) == 1 and needle.lower() in errors[0].lower() and "Traceback" not in err, err
+    case = tmp_path / "case.yaml"
+    case.write_text(f"problem: poisson\nmesh: {{file: {fname}}}\nelement: vr\nexact: x\n")
+    a, b, va, rb = _same_outcome(capsys, case)
+    assert a == b == 2 and va == rb and needle.lower() in rb.lower(), (va, rb)
+
+
+@pytest.mark.parametrize("name,text,needle", CASES, ids=[c[0] for c in CASES])
+def test_broken_cases(tmp_path, capsys, name, text, needle):
+    case = tmp_path / "case.yaml"
+    case.write_text(text)
+    a, b, va, rb = _same_outcome(capsys, case)
+    assert a == 2 and b == 2, (name, va, rb)
+    assert needle.lower() in rb.lower() and va == rb, (name, va, rb)
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["run"], "the following arguments are required"),
+    (["frobnicate"], "invalid choice"),
+    (["run", "case.yaml", "--set", "nokey"], "expected KEY=VALUE"),
+    (["run", "case.yaml", "--set", "mesh.n=[1,"], "not valid YAML"),
+    (["run", "case.yaml", "--set", "mesh.levls=2"], "levls"),
+    (["info"], "the following arguments are required"),
+])
+def test_command_line_misuse(tmp_path, capsys, monkeypatch, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "case.yaml").write_text(GOOD)
+    try:
+        code = main(argv)
+    except SystemExit as e:  # argparse's usage errors
+        code = e.code
+    assert code == 2 and needle in capsys.readouterr().err
+
+
+def test_the_corpus_is_large():
+    assert len(MESH_FILES) + len(CASES) + 6 >= 60
+
+
+def test_volume_files_with_defects(tmp_path, capsys):
+    """A volume mesh whose cell is not closed, and elasticity with aw11 on a volume file."""
+    write_mesh(tmp_path / "cube.vtu", hex_cube(2))
+    case = tmp_path / "case.yaml"
+    case.write_text("problem: poisson\nmesh: {file: cube.vtu}\nelement: aw11\nexact: x\n")
+    a, b, va, rb = _same_outcome(capsys, case)
+    assert a == b == 2 and va == rb and "aw11" in rb
+    write_mesh(tmp_path / "s.obj", generate("sphere_triangles", 0))
+    case.write_text("problem: elasticity\nmesh: {file: s.obj}\nelement: vr\nmaterial: {E: 1, nu: 0.3}\n"
+                    "boundary: {dirichlet: none, constraint: mean}\nbody_force: [x, 0, 0]\n")
+    a, b, va, rb = _same_outcome(capsys, case)
+    assert a == b == 2 and va == rb and "surface" in rb
