@@ -39,9 +39,8 @@ def _scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
         bad = ~np.isfinite(np.asarray(blocks).reshape(len(blocks), -1)).all(axis=1)
         if bad.any():
             c = int(np.asarray(b.cells)[np.flatnonzero(bad)[0]])
-            what = "cell" if mesh.kind == "volume" else "face"
-            raise ElementError(f"the matrix of {what} {c} is not finite ({int(bad.sum())} such {what}s): the {what} is "
-                               "degenerate (remove it, or merge its near-coincident vertices)")
+            raise ElementError(f"the matrix of cell {c} (the face of a polygon mesh) is not finite ({int(bad.sum())} "
+                               "such cells): the cell is degenerate (remove it, or merge its near-coincident vertices)")
     pat = clique_pattern(mesh, [b.dofs for b in batches], n)
     if pat is not None:
         return pat.assemble(blocks_list)
