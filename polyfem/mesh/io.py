@@ -289,6 +289,9 @@ def read_obj(path) -> Mesh:
         text = Path(path).read_text(errors="strict")
     except (OSError, UnicodeDecodeError) as exc:
         raise MeshError(f"{src}: cannot read OBJ file ({exc})") from None
+    fast = _obj_fast(text)
+    if fast is not None:
+        return _obj_mesh(src, *fast)
     pts, vts, faces, face_vt, face_line = [], [], [], [], []
     n_vn = 0
     for ln, raw in enumerate(text.splitlines(), start=1):
@@ -335,12 +338,74 @@ def read_obj(path) -> Mesh:
     if not faces:
         raise MeshError(f"{src}: the file has no faces ({len(pts)} vertices)")
     points = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
-    loops = Ragged.from_rows(faces)
-    point_data = {}
     tv = np.array([t for ts in face_vt for t in ts], dtype=np.int64)
+    return _obj_mesh(src, points, Ragged.from_rows(faces), np.asarray(vts, dtype=np.float64).reshape(-1, 2), tv,
+                     face_line)
+
+
+_OBJ_CORNER = re.compile(r"(\S+?)(?:/(\S*?))?(?:/\S*)?(?=\s|$)")
+
+
+def _obj_fast(text: str):
+    """The common OBJ file parsed with array operations: (points, faces, texture
+    coordinates, each face corner's texture coordinate (−1: none), each face's line), or None
+    for anything unusual (then the line-by-line reader runs and names the defect)."""
+    try:
+        if "\\" in text:
+            return None
+        lines = text.splitlines()
+        if "#" in text:
+            lines = [ln.split("#", 1)[0] for ln in lines]
+        v, vt, f, fl = [], [], [], []
+        for i, ln in enumerate(lines, start=1):
+            if ln.startswith("v "):
+                v.append(ln[2:])
+            elif ln.startswith("f "):
+                f.append(ln[2:])
+                fl.append(i)
+            elif ln.startswith("vt "):
+                vt.append(ln[3:])
+            elif ln.startswith("vn ") or not ln.strip() or ln.split(None, 1)[0] in _OBJ_IGNORED:
+                continue
+            else:
+                return None
+        if not f:
+            return None
+        points = np.array(" ".join(v).split(), dtype=np.float64)
+        if points.size != 3 * len(v):
+            return None
+        uv = np.array(" ".join(vt).split(), dtype=np.float64)
+        if uv.size != 2 * len(vt):
+            return None
+        lengths = np.fromiter((len(ln.split()) for ln in f), dtype=np.int64, count=len(f))
+        ftext = " ".join(f)
+        if "/" in ftext:
+            if re.search(r"/[^\s/]*/[^\s/]*/", ftext):  # a corner with more than three parts
+                return None
+            pairs = _OBJ_CORNER.findall(ftext)  # (vertex, texture coordinate or "")
+            if len(pairs) != lengths.sum():
+                return None
+            vi = np.array([a for a, _ in pairs], dtype=np.int64)
+            ti = np.array([b or "0" for _, b in pairs], dtype=np.int64)
+        else:
+            vi = np.array(ftext.split(), dtype=np.int64)
+            ti = np.zeros(len(vi), dtype=np.int64)
+        nv, nt = len(v), len(vt)
+        if lengths.min() < 3 or np.any(vi < 1) or np.any(vi > nv) or np.any(ti < 0) or np.any(ti > nt):
+            return None  # negative (relative) indices and defects: the careful reader
+        offsets = np.concatenate([[0], np.cumsum(lengths)])
+        return points.reshape(-1, 3), Ragged(vi - 1, offsets), uv.reshape(-1, 2), ti - 1, fl
+    except (ValueError, IndexError):
+        return None
+
+
+def _obj_mesh(src, points, loops, vts, tv, face_line) -> Mesh:
+    """The Mesh of parsed OBJ data (texture coordinates, unused vertices; see read_obj)."""
+    point_data = {}
     if len(vts) and np.all(tv >= 0):
         # one texture coordinate per vertex, or none kept
-        pairs = np.unique(np.stack([loops.values, tv], axis=1), axis=0)  # (vertex, vt) used together
+        code = np.unique(loops.values.astype(np.int64) * len(vts) + tv)  # (vertex, vt) used together
+        pairs = np.stack([code // len(vts), code % len(vts)], axis=1)
         consistent = len(pairs) == len(np.unique(pairs[:, 0]))
         if consistent:
             uv = np.zeros((len(points), 2))

@@ -332,8 +332,8 @@ class Mesh:
         n = len(a)
         g = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
         _, labels = connected_components(g, directed=False)
-        fans = np.unique(np.stack([a, labels], axis=1), axis=0)[:, 0]  # one row per (vertex, fan)
-        many = np.bincount(fans, minlength=len(self.points)) > 1
+        pairs = np.unique(a.astype(np.int64) * (int(labels.max()) + 1) + labels)  # one per (vertex, fan)
+        many = np.bincount(pairs // (int(labels.max()) + 1), minlength=len(self.points)) > 1
         return np.flatnonzero(many)
 
     def _orientation_flips(self, inv, counts):

@@ -318,3 +318,17 @@ def test_vtu_writes_native_cells_of_mixed_meshes(tmp_path):
         g = generate(fam, 1)
         write_mesh(tmp_path / f"{fam}.vtu", g)
         assert np.allclose(pv.read(tmp_path / f"{fam}.vtu").compute_cell_sizes()["Volume"], g.cell_volumes), fam
+
+
+def test_obj_fast_and_careful_readers_agree(tmp_path):
+    """A plain file takes the array parser, one with a relative index the line-by-line one:
+    the same mesh and texture coordinates either way."""
+    plain = SQUARE_OBJ.replace("f -4/-4/1 -2/-2/1 -1/-1/1", "f 1/1/1 3/3/1 4/4/1")
+    (tmp_path / "a.obj").write_text(plain)
+    (tmp_path / "b.obj").write_text(SQUARE_OBJ)
+    a, b = read_mesh(tmp_path / "a.obj"), read_mesh(tmp_path / "b.obj")
+    _same_polygons(a, b)
+    assert np.allclose(a.point_data["obj:vt"], b.point_data["obj:vt"])
+    m = voronoi_square(50, seed=3)
+    write_mesh(tmp_path / "v.obj", m)
+    _same_polygons(m, read_mesh(tmp_path / "v.obj"))
