@@ -87,6 +87,10 @@ def _cmd_run(args) -> int:
         return 1 if bad else 0
     print(result.summary())
     print(result.table())
+    if getattr(args, "verbose", False):
+        for lv in result.levels:
+            times = ", ".join(f"{k} {v:.3g} s" for k, v in lv.timings.items())
+            print(f"  {lv.label}: solver {lv.solver or '-'}; {times}")
     last = result.levels[-1] if result.levels else None
     if last is not None and last.analytic is not None:
         what = ("unit ball, Dirichlet: squared spherical Bessel zeros" if last.analytic_kind == "ball"
@@ -150,12 +154,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="polyfem", description="Discrete Laplacians and FEM on polygonal and polyhedral meshes.")
     p.add_argument("--version", action="version", version=f"polyfem {__version__}")
     p.add_argument("--debug", action="store_true", help="show the full traceback of an error (anywhere on the line)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar (anywhere on the line)")
+    p.add_argument("-v", "--verbose", action="store_true", help="the solver and timings of every level; where warnings "
+                                                                "come from")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run YAML cases: table, results.json, VTU, PNG")
     r.add_argument("cases", nargs="+", metavar="CASE")
     r.add_argument("-o", "--output", type=Path, help="output folder (default: the case's output.dir; with several "
                                                      "cases, one subfolder each)")
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
     r.set_defaults(func=_each_case(_cmd_run))
@@ -173,9 +179,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv  # before or after the subcommand
-    args = parser.parse_args([a for a in argv if a != "--debug"])
-    args.debug = debug
+    # the global options, before or after the subcommand
+    debug = "--debug" in argv
+    quiet = any(a in ("-q", "--quiet") for a in argv)
+    verbose = any(a in ("-v", "--verbose") for a in argv)
+    if quiet and verbose:
+        parser.error("-q and -v exclude each other")
+    args = parser.parse_args([a for a in argv if a not in ("--debug", "-q", "--quiet", "-v", "--verbose")])
+    args.debug, args.quiet, args.verbose = debug, quiet, verbose
     if debug:
         try:
             return args.func(args)
@@ -189,8 +200,9 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
-            # one line per warning, as the errors
-            warnings.showwarning = lambda msg, *a, **k: print(f"polyfem: warning: {msg}", file=sys.stderr)
+            # one line per warning, as the errors (with -v: where it was raised)
+            warnings.showwarning = (lambda msg, cat, fn, ln, *a, **k: print(
+                f"polyfem: warning: {msg}" + (f" [{cat.__name__}, {fn}:{ln}]" if verbose else ""), file=sys.stderr))
             return args.func(args)
     except PolyfemError as exc:
         print(f"polyfem: error: {exc}", file=sys.stderr)

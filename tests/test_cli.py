@@ -170,3 +170,16 @@ def test_several_cases_in_one_call(tmp_path, capsys):
     assert main(["validate", str(a), str(bad), str(b)]) == 2  # the bad one reported, the others checked
     cap = capsys.readouterr()
     assert "did you mean 'element'" in cap.err and cap.out.count("valid") == 2
+
+
+def test_quiet_and_verbose_anywhere(tmp_path, capsys):
+    c = tmp_path / "zero.yaml"
+    c.write_text("problem: poisson\nmesh: {generate: triangles, levels: 1}\n")  # warns: all data zero
+    assert main(["-q", "run", str(c), "-o", str(tmp_path / "o")]) == 0  # -q before the subcommand too
+    assert "data are all zero" in capsys.readouterr().err
+    assert json.loads((tmp_path / "o" / "results.json").read_text())["warnings"]
+    assert main(["run", str(c), "-o", str(tmp_path / "o"), "--verbose"]) == 0
+    cap = capsys.readouterr()
+    assert "triangles_0: solver" in cap.out and "UserWarning" in cap.err
+    with pytest.raises(SystemExit):
+        main(["-q", "-v", "run", str(c)])
