@@ -274,7 +274,7 @@ def _check_one(c: Case, base: Path) -> list[str]:
     levels = mesh_levels(c, base)
     checked = []
     for i, (label, load) in enumerate(levels):
-        if i > 0 and not files or i > 0 and c.mesh.tetrahedralize is not None:
+        if i > 0 and (not files or c.mesh.tetrahedralize is not None):
             break  # generated (and tetrahedralized) levels differ in size only
         mesh = load()  # a file's errors name the file (as in run)
         try:
