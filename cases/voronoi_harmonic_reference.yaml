@@ -7,7 +7,7 @@
 name: voronoi_harmonic_reference
 problem: poisson
 mesh: {generate: voronoi, cells: 100, levels: 3, seed: 1}
-element: {name: harmonic, kernels: 20, probes: 80, offset: 0.001, quadrature: area_fan}
+element: {name: harmonic, kernels: 20, probes: 80, offset: 0.001, quadrature: area_fan, consistent: false}
 exact: "3/4*exp(-((9*x-2)^2 + (9*y-2)^2)/4) + 3/4*exp(-(9*x+1)^2/49 - (9*y+1)/10) + 1/2*exp(-((9*x-7)^2 + (9*y-3)^2)/4) - 1/5*exp(-(9*x-4)^2 - (9*y-7)^2)"
 rhs_mode: lumped
 boundary: {dirichlet: all}

@@ -48,7 +48,7 @@ _POINTS = {"SqAreaMin": "area", "TraceMin": "trace", "Centroid": "centroid"}
 # 1e-3 outside (polygon radius 1), one six-point rule per triangle of the area-point fan.
 # Its coarse quadrature is part of the published errors (the converged basis of our default
 # parameters is 4-10 % below them at levels 3-4), so the 2D tables run with these settings.
-HARMONIC_2D_REFERENCE = {"kernels": 20, "probes": 80, "offset": 1e-3, "quadrature": "area_fan"}
+HARMONIC_2D_REFERENCE = {"kernels": 20, "probes": 80, "offset": 1e-3, "quadrature": "area_fan", "consistent": False}
 
 
 def method_element(method: str, kind: str = "franke"):

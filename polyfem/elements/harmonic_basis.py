@@ -19,10 +19,12 @@ import numpy as np
 
 from polyfem.elements.params import Param
 from polyfem.elements.polygon import area_minimizer_weights, polygon_frame
-from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W, subdivided_rule
+from polyfem.elements.quadrature import TRI_S6_BARY, TRI_S6_W, graded_rule
 from polyfem.elements.trace import trace_minimizer_weights
+from polyfem.errors import ElementError
 
 QUADRATURES = ("subdivided", "area_fan")
+EDGE_OFFSET = 0.5  # sources at most one edge length off their edge (see harmonic_local)
 CHUNK_ENTRIES = 300_000  # work arrays of a few MB stay in cache (faster than large chunks)
 
 
@@ -90,9 +92,88 @@ def quadrature_triangles(P: np.ndarray, x3: np.ndarray, centre: str = "mean"):
     return tris
 
 
+def reproduce_linear(coef: np.ndarray, corners: np.ndarray, ns: int) -> np.ndarray:
+    """Make a fitted basis reproduce linear functions exactly.
+
+    ``coef`` (m, ns + D + 1, k): per cell, the coefficients of the basis function of each
+    of its k corners in the ansatz Σ_j c_j G(x, s_j) + a·x + b (ns source columns, then
+    the D linear columns, then the constant one); ``corners`` (m, k, D) in the fit's
+    coordinates. In exact arithmetic the least-squares fit maps the hat data of a linear
+    function u onto u's own polynomial part (those data are matched with no source part),
+    so Σ_i φ_i = 1 and Σ_i x_i φ_i = x. The small dense solves lose that to round-off
+    amplified by the condition of the source columns (relative 1e-6..1e-3 on polygons of
+    many sides). The minimal change, in each cell's corner space, that restores both
+    identities to round-off: C ← C − (C V − T)(VᵀV)⁻¹Vᵀ with V = [corners, 1] and T the
+    coefficients of x, y(, z) and 1.
+    """
+    m, n, k = coef.shape
+    d = corners.shape[2]
+    V = np.concatenate([corners, np.ones((m, k, 1))], axis=2)  # (m, k, D + 1)
+    T = np.zeros((n, d + 1))
+    T[ns + np.arange(d + 1), np.arange(d + 1)] = 1.0
+    R = coef @ V - T
+    return coef - R @ np.linalg.solve(np.transpose(V, (0, 2, 1)) @ V, np.transpose(V, (0, 2, 1)))
+
+
+def correct_gradients(grad: np.ndarray, weights: np.ndarray, exact: np.ndarray) -> np.ndarray:
+    """Gradient correction for linear consistency (Talischi, Pereira, Paulino, Menezes &
+    Carvalho 2015, "Gradient correction for polygonal and polyhedral finite elements",
+    Sec. 3): add to every basis gradient the constant that makes its quadrature integral
+    equal to ∮ φ_i n, the boundary integral of its (shared, conforming) trace.
+
+    The quadrature of the fitted, non-polynomial basis is not exact, so ∫ ∇φ_i misses
+    ∮ φ_i n by the quadrature error, and the linear patch test fails by that much. After
+    the correction, K u = 0 at interior vertices for every linear u (the boundary terms of
+    neighbouring cells cancel), while Σ_i ∇φ_i = 0 and Σ_i x_i ∇φ_iᵀ = I still hold
+    pointwise (the exact integrals satisfy the same identities as the quadrature ones).
+
+    ``grad`` (m, q, D, k), ``weights`` (m, q), ``exact`` (m, D, k): returns the corrected
+    gradients (m, q, D, k).
+    """
+    vol = weights.sum(axis=1)
+    miss = exact - np.einsum("mq,mqdk->mdk", weights, grad)
+    return grad + (miss / vol[:, None, None])[:, None]
+
+
+def grading_levels(P: np.ndarray) -> int:
+    """Strips of :func:`graded_rule` for the fan triangles of polygons ``P`` (m, k, 2):
+    none while their mean height is at most twice their mean base (2 |P| k / perimeter²;
+    polygons of up to about twelve sides), then one more per doubling. The basis of an edge
+    varies on the scale of the edge near it; a uniform rule on the thin fan triangles of a
+    polygon of many sides misses that layer (the stiffness of a regular 50-gon is then
+    24 % off, of a 200-gon 84 %)."""
+    k = P.shape[1]
+    e = np.roll(P, -1, axis=1) - P
+    perimeter = np.linalg.norm(e, axis=2).sum(axis=1)
+    area = 0.5 * np.abs(_cross2(P, np.roll(P, -1, axis=1)).sum(axis=1))
+    aspect = float((2.0 * area * k / perimeter**2).max())
+    return int(np.ceil(np.log2(aspect / 2.0))) if aspect > 2.0 else 0
+
+
+MAX_DEGREE = 256  # the per-point basis of one k-gon holds ~10³ k² numbers (4 GB at k = 1000)
+
+
+def check_degree(faces, what: str = "face"):
+    """ElementError naming the first polygon of more than MAX_DEGREE sides."""
+    big = np.flatnonzero(faces.lengths > MAX_DEGREE)
+    if len(big):
+        raise ElementError(f"element 'harmonic': {what} {big[0]} has {faces.lengths[big[0]]} corners; the harmonic "
+                           f"basis is built for polygons of at most {MAX_DEGREE} (split it, or use vr, diamond, aw11 "
+                           "or degoes20)")
+
+
 def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, subdiv: int, dim: int,
-                   quadrature: str = "subdivided"):
+                   quadrature: str = "subdivided", correct: bool = True, graded: bool = True):
     """Basis values and gradients at quadrature points of polygons ``x`` (m, k, D).
+
+    ``correct``: exact linear reproduction (:func:`reproduce_linear`) and the gradient
+    correction of :func:`correct_gradients` (exact linear patch test); off, the plain
+    fitted basis of the reference code. Sources sit ``offset`` (polygon radius = 1) off
+    their edge, but at most ``EDGE_OFFSET`` edge lengths: on polygons of many sides a
+    fixed offset puts the sources of neighbouring edges much closer to each other than to
+    the boundary, and the fit loses both its accuracy and its conditioning. ``graded``:
+    the subdivided rule graded towards the edges on polygons of many sides
+    (:func:`grading_levels`); off, 6 s² points per fan triangle whatever the shape.
 
     Returns points (m, q, D), weights (m, q), values (m, q, k) and gradients (m, q, D, k).
     """
@@ -107,7 +188,8 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     out_n = np.stack([e[..., 1], -e[..., 0]], axis=2) / np.linalg.norm(e, axis=2, keepdims=True)
     tk = (np.arange(n_kernels) + 0.5) / n_kernels
     kern = (A0[:, :, None] * (1 - tk)[None, None, :, None] + B0[:, :, None] * tk[None, None, :, None]
-            + offset * out_n[:, :, None]).reshape(m, k * n_kernels, 2)
+            + np.minimum(offset, EDGE_OFFSET * np.linalg.norm(e, axis=2))[:, :, None, None] * out_n[:, :, None]
+            ).reshape(m, k * n_kernels, 2)
     tp = np.arange(n_probes) / n_probes
     probes = (A0[:, :, None] * (1 - tp)[None, None, :, None] + B0[:, :, None] * tp[None, None, :, None]).reshape(m, -1, 2)
     hat = np.zeros((k, n_probes, k))
@@ -133,24 +215,42 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     # normal equations (as the reference code): small dense systems, one per polygon
     AtA = np.einsum("mpi,mpj->mij", A, A, optimize=True)
     coef = np.linalg.solve(AtA, np.einsum("mpi,pk->mik", A, hat, optimize=True))  # (m, NK + 3, k)
+    nk = k * n_kernels
+    if correct:
+        coef = reproduce_linear(coef, P, nk)
 
     if quadrature == "area_fan":
         tris = quadrature_triangles(P, X, centre="area")  # (m, k, 3, 2)
         bary, wq = TRI_S6_BARY, TRI_S6_W
     else:
         tris = quadrature_triangles(P, X)
-        bary, wq = subdivided_rule(subdiv)
+        bary, wq = graded_rule(subdiv, grading_levels(P) if graded else 0)
     qp = np.einsum("qc,mtcd->mtqd", bary, tris).reshape(m, -1, 2)
     tarea = 0.5 * _cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
     weights = (tarea[:, :, None] * wq[None, None, :]).reshape(m, -1) * scale[:, None] ** 2
-    nk = k * n_kernels
-    W, L = inv_r2_log(qp)
     C = coef[:, :nk]
-    vals = L @ C + np.einsum("mqd,mdk->mqk", qp, coef[:, nk:nk + 2]) + coef[:, None, nk + 2]
-    # ∇ log|p − s| = (p − s)/|p − s|²
-    WC = W @ C  # (m, q, k)
-    WCs = W @ (C[:, :, None, :] * kern[:, :, :, None]).reshape(m, nk, 2 * k)  # (m, q, 2k)
-    g2 = qp[..., None] * WC[:, :, None, :] - WCs.reshape(m, -1, 2, k) + coef[:, None, nk:nk + 2, :]
+    Cs = (C[:, :, None, :] * kern[:, :, :, None]).reshape(m, nk, 2 * k)
+    vals = np.empty((m, qp.shape[1], k))
+    g2 = np.empty((m, qp.shape[1], 2, k))
+    step = max(1, CHUNK_ENTRIES // (m * nk))  # points per block: (m, block, sources) stays small
+    for s in range(0, qp.shape[1], step):
+        q = qp[:, s:s + step]
+        W, L = inv_r2_log(q)
+        vals[:, s:s + step] = L @ C + np.einsum("mqd,mdk->mqk", q, coef[:, nk:nk + 2]) + coef[:, None, nk + 2]
+        # ∇ log|p − s| = (p − s)/|p − s|²
+        WC = W @ C  # (m, q, k)
+        WCs = W @ Cs  # (m, q, 2k)
+        g2[:, s:s + step] = q[..., None] * WC[:, :, None, :] - WCs.reshape(m, -1, 2, k) + coef[:, None, nk:nk + 2, :]
+    if correct:
+        # ∮ φ_i n ds of the hat traces: half the outward edge normals (times length) of the two
+        # edges at corner i, for a counter-clockwise polygon
+        N = np.stack([e[..., 1], -e[..., 0]], axis=2)
+        exact = 0.5 * np.transpose(N + np.roll(N, 1, axis=1), (0, 2, 1))  # (m, 2, k)
+        g2 = correct_gradients(g2, weights / scale[:, None] ** 2, exact)
+    if not (np.isfinite(g2).all() and np.isfinite(vals).all()):
+        # a singular fit that numpy's solve let through (cells thinner than round-off):
+        # the element reports it, naming the thinnest cell
+        raise np.linalg.LinAlgError("the fitted basis is not finite")
     # back to the ambient frame
     frame = np.stack([t1, t2], axis=1)  # (m, 2, 3)
     grad = np.einsum("mqek,med->mqdk", g2, frame) / scale[:, None, None, None]
@@ -161,5 +261,8 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
 HARMONIC_PARAMETERS = {
     "kernels": Param(int, 4, "fundamental solutions per edge"),
     "probes": Param(int, 16, "least-squares samples per edge"),
-    "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1)", minimum=1e-12),
+    "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1; at most half "
+                    "the edge's length)", minimum=1e-12),
+    "consistent": Param(bool, True, "exact linear reproduction and gradient correction (Talischi et al. 2015): "
+                        "the linear patch test holds to round-off; false: the reference code's plain basis"),
 }

@@ -26,7 +26,7 @@ import numpy as np
 
 from polyfem.elements.base import Element, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
-from polyfem.elements.harmonic_basis import CHUNK_ENTRIES, HARMONIC_PARAMETERS, QUADRATURES, harmonic_local
+from polyfem.elements.harmonic_basis import CHUNK_ENTRIES, HARMONIC_PARAMETERS, QUADRATURES, check_degree, harmonic_local
 from polyfem.elements.params import Param
 
 
@@ -48,6 +48,7 @@ class HarmonicPolygon(Element):
     def _local(self, mesh):
         """[(dofs, cells, points, weights, values, grad)] per chunk of polygons of one degree."""
         p = self.params
+        check_degree(mesh.faces)
         out = []
         for k, (rows, block) in mesh.faces.groups().items():
             # bound the (polygons x points x sources) work arrays: cache-sized chunks
@@ -56,7 +57,8 @@ class HarmonicPolygon(Element):
             for s in range(0, len(rows), chunk):
                 r, b = rows[s:s + chunk], block[s:s + chunk]
                 pts, w, vals, grad = harmonic_local(np.take(mesh.points, b, axis=0), int(p["kernels"]), int(p["probes"]),
-                                                    p["offset"], int(p["subdivisions"]), mesh.dim, p["quadrature"])
+                                                    p["offset"], int(p["subdivisions"]), mesh.dim, p["quadrature"],
+                                                    bool(p["consistent"]))
                 out.append((b, r, pts, w, vals, grad))
         return out
 

@@ -28,7 +28,8 @@ import numpy as np
 
 from polyfem.elements.base import Element, Param, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
-from polyfem.elements.harmonic_basis import HARMONIC_PARAMETERS, harmonic_local
+from polyfem.elements.harmonic_basis import (HARMONIC_PARAMETERS, check_degree, correct_gradients, harmonic_local,
+                                             reproduce_linear)
 from polyfem.elements.quadrature import TET_GAUSS14_BARY as TET_BARY
 from polyfem.elements.quadrature import TET_GAUSS14_W as TET_W
 from polyfem.elements.threads import map_chunks
@@ -41,10 +42,13 @@ RIDGE = 1e-7  # relative Tikhonov weight on the (unit-norm scaled) source column
 def _face_samples(mesh, params):
     """Face basis values at the quadrature points of every mesh face (2D harmonic method).
 
-    Returns ``spts`` (S, 3) sample points, ``soff`` (nf+1,) sample offsets per face, and the
+    Returns ``spts`` (S, 3) sample points, ``soff`` (nf+1,) sample offsets per face, the
     values as flat entries: ``eoff`` (nf+1,) per face, ``evert`` global vertex, ``eval``
-    value, ``esamp`` global sample index (face-major, then sample, then corner)."""
+    value, ``esamp`` global sample index (face-major, then sample, then corner), and
+    ``share`` (len(faces.values),): ∫_f φ_i / |f| of every face corner, in the order of
+    ``mesh.faces.values``."""
     faces = mesh.faces
+    check_degree(faces)
     q_of = 6 * faces.lengths  # one degree-4 triangle rule per fan triangle (no subdivision)
     soff = np.concatenate([[0], np.cumsum(q_of)])
     e_of = q_of * faces.lengths
@@ -53,13 +57,15 @@ def _face_samples(mesh, params):
     evert = np.zeros(eoff[-1], dtype=np.int64)
     evalue = np.zeros(eoff[-1])
     esamp = np.zeros(eoff[-1], dtype=np.int64)
+    share = np.zeros(len(faces.values))
     for k, (rows, block) in faces.groups().items():
         q = 6 * k
         chunk = max(1, 200_000 // (q * k * int(params["kernels"]) + 1))
         for s in range(0, len(rows), chunk):
             r, b = rows[s:s + chunk], block[s:s + chunk]
-            _, _, vals, _ = harmonic_local(np.take(mesh.points, b, axis=0), int(params["kernels"]), int(params["probes"]),
-                                           params["offset"], 1, 3)
+            _, w, vals, _ = harmonic_local(np.take(mesh.points, b, axis=0), int(params["kernels"]), int(params["probes"]),
+                                           params["offset"], 1, 3, correct=bool(params["consistent"]), graded=False)
+            share[faces.offsets[r][:, None] + np.arange(k)] = np.einsum("mq,mqk->mk", w, vals) / w.sum(1)[:, None]
             # the sample where the face basis interpolates the corners: Σ φ_i x_i (it is the
             # quadrature point lifted off the best-fit plane of a non-planar face), so that
             # linear functions are matched exactly
@@ -70,7 +76,44 @@ def _face_samples(mesh, params):
             evalue[eidx] = vals
             evert[eidx] = np.broadcast_to(b[:, None, :], vals.shape)
             esamp[eidx] = np.broadcast_to(sidx[:, :, None], vals.shape)
-    return spts, soff, eoff, evert, evalue, esamp
+    return spts, soff, eoff, evert, evalue, esamp, share
+
+
+def _boundary_integrals(mesh, loops, lrow, a, b, fmean, share):
+    """∮ φ_i n dA of every corner of every outward cell-face loop: (len(loops.values), 3).
+
+    Each face contributes its vector area (over the fan about its vertex mean, the surface
+    the cell's quadrature tetrahedra close) times the share ∫_f φ_i / |f| of its 2D basis.
+    On a non-planar face those shares do not place the first moment ∮ x ⊗ n of the fan
+    exactly, so the minimal change per face that restores Σ_i G_i = ∮ n and
+    Σ_i x_i ⊗ G_i = ∮ x ⊗ n follows; then every cell satisfies Σ_i g_i = 0 and
+    Σ_i x_i ⊗ g_i = |cell| I, as the corrected gradients need (Talischi et al. 2015), and the
+    two cells of a face get opposite contributions (they cancel at interior vertices)."""
+    X = mesh.points
+    nl = len(loops)
+    rel_a, rel_b = X[a] - fmean[lrow], X[b] - fmean[lrow]
+    Nt = 0.5 * np.cross(rel_a, rel_b)  # fan triangles (mean, a, b)
+    N = np.stack([np.bincount(lrow, Nt[:, d], minlength=nl) for d in range(3)], 1)
+    mom = ((rel_a + rel_b) / 3.0)[:, :, None] * Nt[:, None, :]  # Σ_t (centroid − mean) ⊗ N_t
+    M = np.stack([np.bincount(lrow, mom[:, i, j], minlength=nl) for i in range(3) for j in range(3)], 1).reshape(nl, 3, 3)
+    faces = mesh.faces
+    nv = mesh.n_vertices
+    fkey = np.repeat(np.arange(len(faces)), faces.lengths) * nv + faces.values
+    order = np.argsort(fkey)
+    face_id = mesh.cells.values
+    at = order[np.searchsorted(fkey, face_id[lrow] * nv + a, sorter=order)]
+    G = N[lrow] * share[at][:, None]
+    for k, (rows, _) in loops.groups().items():
+        ent = loops.offsets[rows][:, None] + np.arange(k)  # (n, k) flat entries
+        Y = rel_a[ent]
+        rad = np.linalg.norm(Y, axis=2).max(axis=1)
+        Wt = np.concatenate([np.ones((len(rows), 1, k)), np.transpose(Y, (0, 2, 1)) / rad[:, None, None]], axis=1)
+        Gl = G[ent]
+        R = np.concatenate([N[rows][:, None] - Gl.sum(1, keepdims=True),
+                            (M[rows] - np.einsum("nkd,nke->nde", Y, Gl)) / rad[:, None, None]], axis=1)  # (n, 4, 3)
+        # planar faces: Wt has rank 3 and R vanishes to round-off in the dropped direction
+        G[ent] = Gl + np.linalg.pinv(Wt, rcond=1e-10) @ R
+    return G
 
 
 def _pad(rows: np.ndarray, m: int):
@@ -102,7 +145,7 @@ class _Flat:
         # the faces are sampled densely by their quadrature points: a quarter of the 2D edge
         # probes suffices along the edges
         nke, npe, off = int(params["kernels"]), max(2, int(params["probes"]) // 4), float(params["cell_offset"])
-        spts, soff, eoff, evert, evalue, esamp = _face_samples(mesh, params)
+        spts, soff, eoff, evert, evalue, esamp, share = _face_samples(mesh, params)
         loops, owner = mesh.cell_face_loops  # outward loops, cell-major
         a = loops.values
         b = a[loops.next_index]
@@ -169,6 +212,11 @@ class _Flat:
         self.q_cell = np.repeat(hcell, len(TET_W))
         self.q_pts = np.einsum("qc,hcd->hqd", TET_BARY, tet).reshape(-1, 3)
         self.q_w = (vol[:, None] * TET_W[None]).reshape(-1)
+        self.consistent = bool(params["consistent"])
+        if self.consistent:  # ∮ φ_i n of every cell corner, for the gradient correction
+            G = _boundary_integrals(mesh, loops, lrow, a, b, fmean, share)
+            at = np.searchsorted(self.keys, hcell * nv + a)
+            self.g = np.stack([np.bincount(at, G[:, d], minlength=len(self.keys)) for d in range(3)], 1)
         self.own_pf = _Owned(self.pf_cell, nc)
         self.scratch = np.zeros(len(self.pf_cell), dtype=np.int64)
         self.own_ef = _Owned(lcell[e_loop], nc)
@@ -258,6 +306,8 @@ def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int):
     B = np.concatenate([B, np.zeros((m, ns, k))], axis=1)
     Qm, Rm = np.linalg.qr(A)
     coef = np.linalg.solve(Rm, np.transpose(Qm, (0, 2, 1)) @ B) / cn[..., None]  # (m, ns + 4, k)
+    if fl.consistent:
+        coef = reproduce_linear(coef, Pv, ns)
     # quadrature points
     qi, qr, qpos, Q, qmask = padded(fl.own_q, fl.q_pts)
     W = np.zeros(qmask.shape)
@@ -273,6 +323,11 @@ def _fit(fl: _Flat, mesh, cells: np.ndarray, k: int):
     ICs = ir3 @ (C[:, :, None, :] * S[:, :, :, None]).reshape(m, ns, 3 * k)  # (m, q, 3k)
     grad = ICs.reshape(m, -1, 3, k) - Q[..., None] * IC[:, :, None, :] + lin[:, None]
     grad /= R[:, None, None, None]
+    if fl.consistent:
+        g = fl.g[cv.offsets[cells][:, None] + np.arange(k)]  # (m, k, 3)
+        grad = correct_gradients(grad, W, np.transpose(g, (0, 2, 1)))
+    if not (np.isfinite(grad).all() and np.isfinite(vals).all()):
+        raise np.linalg.LinAlgError("the fitted basis is not finite")  # reported by the element
     pts = c0[:, None] + R[:, None, None] * Q
     return dofs, cells, pts, W, vals, grad
 

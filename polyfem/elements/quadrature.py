@@ -51,6 +51,39 @@ def subdivided_rule(s: int):
     return np.concatenate(pts), np.concatenate(wts)
 
 
+def graded_rule(s: int, levels: int):
+    """:func:`subdivided_rule` graded towards the edge (1, 2) of the triangle (0, 1, 2).
+
+    The triangle is cut into strips parallel to that edge at the fractions
+    t = ½, ¾, …, 1 − 2^-levels of the way from corner 0 (a triangle, then ``levels``
+    trapezoids of two triangles each), and every piece carries the s²-subdivided rule. For
+    the thin fan triangles of a polygon of many sides (base b, height H ≫ b) the last strip
+    is about as wide as the base, so functions that vary on the scale of b near the base
+    (harmonic bases of short edges) are resolved. ``levels = 0`` is the plain rule.
+
+    Returns
+    -------
+    bary : (6 s² (2 levels + 1), 3) barycentric points; weights : (same,) summing to 1
+    """
+    b0, w0 = subdivided_rule(s)
+    if levels <= 0:
+        return b0, w0
+    t = np.concatenate([[0.0], 1.0 - 0.5 ** np.arange(1, levels + 1), [1.0]])
+
+    def side(tt, corner):  # barycentric point at fraction tt from corner 0 towards corner
+        p = np.array([1.0 - tt, 0.0, 0.0])
+        p[corner] = tt
+        return p
+
+    pieces = [np.array([[1.0, 0, 0], side(t[1], 1), side(t[1], 2)])]
+    for lo, hi in zip(t[1:-1], t[2:]):
+        a1, b1, a2, b2 = side(lo, 1), side(lo, 2), side(hi, 1), side(hi, 2)
+        pieces += [np.array([a1, a2, b2]), np.array([a1, b2, b1])]
+    bary = np.concatenate([b0 @ V for V in pieces])
+    w = np.concatenate([w0 * abs(np.linalg.det(V)) for V in pieces])
+    return bary, w
+
+
 def _tet14():
     """Positive 14-point degree-5 rule on the tetrahedron."""
     a1, a2, b3 = 0.3108859192633006, 0.0927352503108912, 0.0455037041256496

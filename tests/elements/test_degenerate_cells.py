@@ -30,8 +30,7 @@ def _check(mesh, spec):
     for A in (K, M):
         assert np.all(np.isfinite(A.data))
         assert abs(A - A.T).max() <= 1e-8 * abs(A).max()
-    if spec != "harmonic":  # harmonic's null property is a known open limit: the test below
-        assert np.abs(K @ np.ones(K.shape[0])).max() <= 1e-6 * abs(K).max()
+    assert np.abs(K @ np.ones(K.shape[0])).max() <= 1e-6 * abs(K).max()
     return "ok"
 
 
@@ -70,10 +69,22 @@ def test_the_named_cases():
     assert _check(m, "vr") == "ok" and _check(m, "diamond") == "ok"
 
 
-@pytest.mark.xfail(strict=True, reason="harmonic's default kernels and probes leave K·1 at 1e-6..5e-4 of K on "
-                                       "polygons of many sides (open: the harmonic precision item of the front-end issue)")
-def test_harmonic_keeps_the_constants_in_its_kernel_on_many_sided_polygons():
-    t = np.linspace(0, 2 * np.pi, 201)[:-1]
-    m = polyfem.Mesh(np.c_[np.cos(t), np.sin(t)], [list(range(200))])
-    K = polyfem.stiffness(m, "harmonic")
-    assert np.abs(K @ np.ones(K.shape[0])).max() <= 1e-10 * abs(K).max()
+@pytest.mark.parametrize("k", [200, pytest.param(1000, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("spec", FAMILIES)
+def test_regular_polygons_of_many_sides(k, spec):
+    """Constants in the kernel of K to round-off, K symmetric and semi-definite, on one
+    regular k-gon (harmonic: its sources stay within half an edge of the boundary, so the
+    fit keeps its conditioning; see harmonic_basis.EDGE_OFFSET)."""
+    t = np.linspace(0, 2 * np.pi, k + 1)[:-1]
+    m = polyfem.Mesh(np.c_[np.cos(t), np.sin(t)], [list(range(k))])
+    if spec == "harmonic" and k > 256:  # its per-point basis would take gigabytes
+        with pytest.raises(ElementError, match=f"face 0 has {k} corners; the harmonic basis is built for polygons of "
+                                               "at most 256"):
+            polyfem.stiffness(m, spec)
+        return
+    K = polyfem.stiffness(m, _element(spec, m))
+    n = K.shape[0]
+    assert np.abs(K @ np.ones(n)).max() <= 1e-10 * abs(K).max()
+    assert abs(K - K.T).max() <= 1e-12 * abs(K).max()
+    ev = np.linalg.eigvalsh(K.toarray())
+    assert ev[0] >= -1e-12 * ev[-1] and ev[1] > 1e-12 * ev[-1]  # kernel: the constants only

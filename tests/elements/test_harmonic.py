@@ -92,3 +92,103 @@ def test_area_fan_is_refused_on_volume_meshes():
 
     with pytest.raises(ElementError, match="quadrature: area_fan"):
         polyfem.stiffness(hex_cube(2), "harmonic", quadrature="area_fan")
+
+
+def test_reproduce_linear_restores_both_identities():
+    from polyfem.elements.harmonic_basis import reproduce_linear
+
+    rng = np.random.default_rng(3)
+    m, k, ns = 4, 6, 10
+    corners = rng.normal(size=(m, k, 2))
+    coef = rng.normal(size=(m, ns + 3, k))
+    out = reproduce_linear(coef, corners, ns)
+    V = np.concatenate([corners, np.ones((m, k, 1))], axis=2)
+    T = np.zeros((ns + 3, 3))
+    T[ns:, :] = np.eye(3)
+    assert np.allclose(out @ V, T, atol=1e-12)
+    # the change is orthogonal to the corner polynomials: data already exact stay unchanged
+    exact = coef - (coef @ V - T) @ np.linalg.pinv(V)
+    assert np.allclose(reproduce_linear(exact, corners, ns), exact, atol=1e-12)
+
+
+def test_gradient_correction_sets_the_integrals_and_keeps_the_identities():
+    from polyfem.elements.harmonic_basis import correct_gradients
+
+    # unit square, a basis whose gradients are the bilinear ones plus noise that keeps the
+    # pointwise identities (Σ ∇φ_i = 0, Σ x_i ∇φ_iᵀ = I); the exact ∮ φ_i n are ±½ per side
+    X = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    rng = np.random.default_rng(1)
+    q = rng.uniform(size=(7, 2))
+    w = np.full(7, 1 / 7)
+    gx = np.array([[-(1 - y), 1 - y, y, -y] for x, y in q])
+    gy = np.array([[-(1 - x), -x, x, 1 - x] for x, y in q])
+    grad = np.stack([gx, gy], axis=1)[None]  # (1, q, 2, 4)
+    noise = rng.normal(size=(1, 7, 2, 4))
+    V = np.c_[X, np.ones(4)]
+    noise -= noise @ V @ np.linalg.pinv(V)  # keep the identities
+    exact = 0.5 * np.array([[-1, 1, 1, -1], [-1, -1, 1, 1.0]])[None]
+    out = correct_gradients(grad + noise, w[None], exact)
+    assert np.allclose(np.einsum("mq,mqdk->mdk", w[None], out), exact, atol=1e-13)
+    assert np.allclose(out.sum(-1), 0, atol=1e-13)
+    assert np.allclose(np.einsum("mqdk,ke->mqde", out, X), np.eye(2), atol=1e-13)
+
+
+def _star_patch(k, seed, nonconvex, **params):
+    from test_polygon_elements import star_polygon_mesh
+    import scipy.sparse.linalg as spla
+
+    m = polyfem.Mesh(*star_polygon_mesh(k, seed, nonconvex))
+    el = polyfem.get_element("harmonic", m, **params)
+    K = polyfem.stiffness(m, el).tocsr()
+    lay = el.layout(m)
+    b = lay.boundary_dofs(m)
+    inner = np.setdiff1d(np.arange(lay.n_dofs), b)
+    u = lay.positions[:, :2] @ np.array([0.3, -0.8]) + 0.2
+    ui = spla.spsolve(K[inner][:, inner].tocsc(), -K[inner][:, b] @ u[b])
+    return abs(ui - u[inner]).max() / abs(u).max()
+
+
+@pytest.mark.parametrize("k", [5, 6, 8, 10, 12])
+@pytest.mark.parametrize("nonconvex", [False, True])
+def test_linear_patch_test_holds_to_round_off_on_star_polygons(k, nonconvex):
+    """The linear patch test on a k-gon inside a ring of quads (every corner interior),
+    with harmonic's default parameters, both quadratures."""
+    for seed in range(3):
+        assert _star_patch(k, seed, nonconvex and k >= 6) < 1e-10
+        assert _star_patch(k, seed, nonconvex and k >= 6, quadrature="area_fan") < 1e-10
+
+
+def test_the_plain_fit_fails_the_patch_test():
+    """consistent: false is the reference code's basis: the patch test then fails by the
+    fit and quadrature error (measured 2e-4..6e-4 on these polygons)."""
+    assert _star_patch(8, 0, False, consistent=False) > 1e-5
+
+
+@pytest.mark.parametrize("levels", [0, 1, 3])
+def test_graded_rule_is_degree_four_with_unit_weight(levels):
+    from math import factorial
+
+    from polyfem.elements.quadrature import graded_rule
+
+    bary, w = graded_rule(2, levels)
+    assert len(w) == 24 * (2 * levels + 1) and np.all(w > 0) and w.sum() == pytest.approx(1.0, abs=1e-14)
+    # ∫ λ^a over the unit-area triangle = 2 a! b! c! / (a+b+c+2)!
+    for e in [(4, 0, 0), (0, 2, 2), (1, 1, 2), (0, 0, 4), (2, 1, 0)]:
+        exact = 2 * np.prod([factorial(x) for x in e]) / factorial(sum(e) + 2)
+        assert (w * np.prod(bary ** np.array(e), axis=1)).sum() == pytest.approx(exact, rel=1e-12)
+    if levels:  # graded: the last strip reaches within 2^-levels of the base (1, 2)
+        assert bary[:, 0].min() < 0.5 ** levels
+
+
+def test_many_sided_polygons_are_integrated_to_the_quadrature_limit():
+    """On a regular 50-gon the fan triangles are 8× higher than wide; the graded rule keeps
+    harmonic's stiffness at 2 subdivisions within 1 % of that at 6 (uniform: 24 % off)."""
+    t = np.linspace(0, 2 * np.pi, 51)[:-1]
+    P = np.c_[np.cos(t), np.sin(t)]
+    K = []
+    for s in (2, 6):
+        _, w, _, g = harmonic_local(P[None], 4, 16, 0.25, s, 2)
+        K.append(np.einsum("mq,mqdi,mqdj->ij", w, g, g))
+    assert abs(K[0] - K[1]).max() < 1e-2 * abs(K[1]).max()
+    _, w, _, g = harmonic_local(P[None], 4, 16, 0.25, 2, 2, graded=False)
+    assert abs(np.einsum("mq,mqdi,mqdj->ij", w, g, g) - K[1]).max() > 0.1 * abs(K[1]).max()

@@ -144,3 +144,28 @@ def test_course_harmonic_rows_use_an_exact_basis(polylaplace):
     m = polyfem.read_mesh(polylaplace / "volume_meshes" / "cubes" / "cube_hexahedron_2.ovm")
     ours = Poisson(exact=FRANKE_3D, rhs_mode="mass").solve(m, "harmonic").errors["rmse"]
     assert ours == pytest.approx(1.9799e-2, rel=2e-3)  # scikit-fem Q1, consistent mass x nodal f
+
+
+def _patch(m, **params):
+    import scipy.sparse.linalg as spla
+
+    el = polyfem.get_element("harmonic", m, **params)
+    K = polyfem.stiffness(m, el).tocsr()
+    lay = el.layout(m)
+    b = lay.boundary_dofs(m)
+    inner = np.setdiff1d(np.arange(lay.n_dofs), b)
+    u = lay.positions @ np.array([0.3, -0.8, 0.5]) + 0.1
+    ui = spla.spsolve(K[inner][:, inner].tocsc(), -K[inner][:, b] @ u[b])
+    return abs(ui - u[inner]).max() / abs(u).max()
+
+
+@pytest.mark.parametrize("mesh", ["hex_0.1", "hex_0.25", "voronoi", "truncated"])
+def test_linear_patch_test_holds_to_round_off(mesh):
+    """Jittered hexahedra (non-planar faces), Voronoi polyhedra and truncated cubes: the
+    exact linear reproduction and the gradient correction (with the face-moment fix on
+    non-planar faces) give the patch test to round-off; the plain fit misses it by 1e-4."""
+    m = {"hex_0.1": lambda: perturb(hex_cube(3), 0.1, seed=1), "hex_0.25": lambda: perturb(hex_cube(3), 0.25, seed=1),
+         "voronoi": lambda: voronoi_cube(30, seed=2), "truncated": lambda: truncated_cube(2)}[mesh]()
+    assert _patch(m) < 1e-10
+    if mesh == "hex_0.25":
+        assert _patch(m, consistent=False) > 1e-5

@@ -58,13 +58,10 @@ def assert_properties(mesh, el, params, planar=True):
         inner = np.setdiff1d(np.arange(n), layout.boundary_dofs(mesh))
         for a in ([1.0, 0.0], [0.3, -0.8]):
             u = pos[:, :2] @ np.array(a)
-            # harmonic: up to the MFS fit and quadrature error (measured: 1e-3 subdivided; the
-            # reference code's single six-point rule per fan triangle, area_fan: 1e-2 on stars)
-            tol = (3e-2 if params.get("quadrature") == "area_fan" else 1e-2) if el == "harmonic" else 1e-9
-            assert np.all(abs((K @ u)[inner]) <= tol * scale), "linear precision"
+            assert np.all(abs((K @ u)[inner]) <= 1e-9 * scale), "linear precision"
     M = polyfem.mass(mesh, el, lumped=True, **params)
     if planar:  # non-planar polygons: each family has its own notion of area
-        assert M.sum() == pytest.approx(mesh.face_areas.sum(), rel=1e-6 if el != "harmonic" else 1e-3)
+        assert M.sum() == pytest.approx(mesh.face_areas.sum(), rel=1e-6)
     assert abs(M - M.T).max() <= 1e-14 * abs(M).max()
     return K
 
@@ -201,7 +198,7 @@ def test_elasticity_patch_test(el):
     mesh = voronoi_square(40, seed=5, lloyd=5)
     s = Elasticity(exact=["0.01*x + 0.02*y", "-0.03*x + 0.01*y"], E=1, nu=0.3,
                    dirichlet=[BoundaryPart(ex.parse("x < 0.2", "w"))]).solve(mesh, el)
-    assert s.errors["max"] < (1e-4 if el == "harmonic" else 1e-10)
+    assert s.errors["max"] < 1e-10
 
 
 def _literal_aw11(x, lam):
