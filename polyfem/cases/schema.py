@@ -208,11 +208,24 @@ class SolverSpec(_Model):
 
 
 class OutputSpec(_Model):
+    """``output:``. ``format``: the mesh files of the levels — ``vtu`` (one VTU per level
+    and a ``.pvd`` collection), ``xdmf`` (one ``.xdmf`` temporal collection of the levels
+    with one HDF5 file), ``none``. ``vtu: false`` is the older spelling of ``format: none``."""
+
     dir: str | None = None
-    vtu: bool = True
+    format: Literal["vtu", "xdmf", "none"] = "vtu"
+    vtu: bool | None = None
     png: bool = True
     plot: bool = True
     json_: bool = Field(True, alias="json")
+
+    @model_validator(mode="after")
+    def _vtu_alias(self):
+        if self.vtu is False:
+            if "format" in self.model_fields_set and self.format != "none":
+                raise ValueError(f"vtu: false contradicts format: {self.format} (give only format)")
+            self.format = "none"
+        return self
 
 
 class ElementCaseSpec(_Model):

@@ -1,4 +1,4 @@
-"""Reports: convergence tables, results.json, VTU per level, PNG pictures and plots."""
+"""Reports: convergence tables, results.json, VTU per level (or one XDMF collection), PNG pictures and plots."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import write_level_vtu, write_pvd, write_quadratic_vtu
+from polyfem.report.xdmf import write_xdmf
 
 
 def write_outputs(result, outdir: Path) -> list[str]:
@@ -17,7 +18,9 @@ def write_outputs(result, outdir: Path) -> list[str]:
     spec = result.case.output
     outdir.mkdir(parents=True, exist_ok=True)
     files = []
-    if spec.vtu:
+    if spec.format == "xdmf" and result.levels:
+        files += write_xdmf(outdir / f"{result.name}.xdmf", result.levels)
+    if spec.format == "vtu":
         levels = []
         for i, lv in enumerate(result.levels):
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
