@@ -99,6 +99,11 @@ CASES = [
     ("bad tol", GOOD + "solver: {tol: 2}\n", "tol"),
     ("not a mapping", "- just\n- a list\n", "mapping"),
     ("yaml syntax", "problem: poisson\nmesh: {generate: triangles\n", "yaml"),
+    ("two misspelt keys and an element parameter", "problem: poisson\nmesh: {generate: triangles, levls: 2}\n"
+     "element: {name: vr, virtual_vertx: area}\nexactt: x\n", "virtual_vertx"),
+    ("element, expressions and a where at once", "problem: poisson\nmesh: {generate: triangles}\n"
+     "element: {name: vr, virtual_vertx: area}\nexact: 'x*y +'\nboundary: {dirichlet: [{where: 'x <'}]}\n",
+     "3 problems"),
     ("closed surface dirichlet", "problem: poisson\nmesh: {generate: sphere_triangles, levels: 1}\nsurface: "
      "'x^2+y^2+z^2-1'\nexact: x\n", "no boundary"),
 ]
@@ -175,3 +180,25 @@ def test_volume_files_with_defects(tmp_path, capsys):
                     "boundary: {dirichlet: none, constraint: mean}\nbody_force: [x, 0, 0]\n")
     a, b, va, rb = _same_outcome(capsys, case)
     assert a == b == 2 and va == rb and "surface" in rb
+
+
+def test_all_static_problems_are_reported_at_once(tmp_path, capsys):
+    """Schema errors and the element's parameters in one message; then the element, every
+    expression and every boundary condition in one message, each with its key path."""
+    case = tmp_path / "case.yaml"
+    case.write_text("problem: poisson\nmesh: {generate: triangles, levls: 2}\nelement: {name: vr, virtual_vertx: area}\n"
+                    "exactt: x\nsolver: {method: cholmodd}\n")
+    assert main(["validate", str(case)]) == 2
+    err = _error(capsys.readouterr().err)
+    for needle in ("mesh.levls: unknown key", "exactt: unknown key", "solver.method: must be",
+                   "element: element 'vr' has no parameter 'virtual_vertx'"):
+        assert needle in err, err
+    case.write_text("problem: elasticity\nmesh: {generate: triangles}\nelement: {name: vr, virtual_vertx: area}\n"
+                    "material: {E: 1, nu: 0.3}\nexact: ['x +', 'y']\nboundary: {dirichlet: [{where: 'x <'}], "
+                    "neumann: [{where: 'x > 0.9', value: ['nx *', 0]}]}\n")
+    assert main(["validate", str(case)]) == 2
+    err = _error(capsys.readouterr().err)
+    assert "4 problems:" in err
+    for needle in ("element: element 'vr'", "exact[0]: cannot parse", "boundary.dirichlet[0].where: cannot parse",
+                   "boundary.neumann[0].value: cannot parse"):
+        assert needle in err, err

@@ -38,7 +38,87 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
         raise CaseError(f"{where}a case must be a mapping of keys (problem:, mesh:, element:, ...), got {type(data).__name__}")
     for key, value in (overrides or {}).items():
         data = set_key(data, key, value)
-    return parse_case(data, source=source), base, source
+    try:
+        c = parse_case(data, source=source)
+    except CaseError as exc:
+        # the element is checked beside the schema, so that one message lists both
+        raw = data.get("element")
+        name, params = (raw, {}) if isinstance(raw, str) else (
+            (raw.get("name"), {k: v for k, v in raw.items() if k != "name"}) if isinstance(raw, dict) else (None, {}))
+        extra = _element_problem(name, params) if isinstance(name, str) and "element" not in str(exc) else None
+        if extra is None:
+            raise
+        raise CaseError(f"{exc}\n  {extra}") from None
+    if not c.sweep:  # a sweep's combinations are checked one by one
+        problems = case_problems(c)
+        if len(problems) == 1:
+            raise CaseError((f"{source}: " if source else "") + problems[0])
+        if problems:
+            raise CaseError((f"{source}: " if source else "") + f"{len(problems)} problems:\n  " + "\n  ".join(problems))
+    return c, base, source
+
+
+def _element_problem(name: str, params: dict) -> str | None:
+    try:
+        alias = {spec.yaml: key for key, spec in get_element(name).parameters.items() if spec.yaml}
+        get_element(name, **{alias.get(k, k): v for k, v in params.items()})
+    except ElementError as exc:
+        return f"element: {exc}"
+    return None
+
+
+def _expressions(c: Case):
+    """(key, expression, allow_normal) of every expression of a case, keyed as the problems
+    key them."""
+    def listed(key, value):
+        if value is None:
+            return []
+        if isinstance(value, list):
+            return [(f"{key}[{i}]", v, False) for i, v in enumerate(value)]
+        return [(key, value, False)]
+
+    out = listed("exact", getattr(c, "exact", None)) + listed("rhs", getattr(c, "rhs", None))
+    out += listed("body_force", getattr(c, "body_force", None)) + listed("surface", getattr(c, "surface", None))
+    out += listed("exact_pressure", getattr(c, "exact_pressure", None))
+    b = c.boundary
+    for side in ("dirichlet", "neumann"):
+        parts = getattr(b, side)
+        if isinstance(parts, str):
+            continue
+        for i, p in enumerate(parts):
+            k = f"boundary.{side}[{i}]"
+            if p.where is not None:
+                out.append((f"{k}.where", p.where, False))
+            vals = [] if p.value is None else (p.value if isinstance(p.value, list) else [p.value])
+            out += [(f"{k}.value", v, True) for v in vals]
+    return out
+
+
+def case_problems(c: Case) -> list[str]:
+    """Everything wrong with a case that needs no mesh, all at once: the element and its
+    parameters, the constants and every expression; then the problem's own checks (which
+    stop at the first). ``run`` and ``validate`` both start here."""
+    out = []
+    name, params = c.element_name_params()
+    if (msg := _element_problem(name, params)) is not None:
+        out.append(msg)
+    try:
+        consts = ex.constants(c.constants)
+    except PolyfemError as exc:
+        out.append(str(exc))
+        consts = None
+    if consts is not None:
+        for key, expr, normal in _expressions(c):
+            try:
+                ex.parse(expr, key, allow_normal=normal, constants=consts)
+            except PolyfemError as exc:
+                out.append(str(exc))
+    if not out:
+        try:
+            build_problem(c)
+        except PolyfemError as exc:
+            out.append(str(exc))
+    return out
 
 
 def _case_data(case):
