@@ -15,6 +15,8 @@ returns too (the pairing of the reference code).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from polyfem.elements.base import Element, register
@@ -95,9 +97,19 @@ def _diamond_group(mesh, edges, F1i, F2i, fa, fb, ka, kb, w, P3, T3, h0, h1, ful
         t1 = np.stack([np.zeros(m), 0.5 * L], 1)
     # ĝ·(0, L) = δ_F, ĝ·(t2 − t1) = δ_T, solved in the frame (e1, e2)
     dt = t2 - t1
-    det = -L * dt[:, 0]
+    # a folded diamond whose T_g projects onto the line through T_f parallel to the edge
+    # (two faces at the angle where that happens) has no gradient in this frame: as in the
+    # reference code (DiamondLaplace_2D.cpp, |denom| < 1e-8) it gets none, with a warning;
+    # a merely thin diamond (both points near the edge) keeps its gradient
+    flat = np.abs(dt[:, 0]) <= 1e-8 * (np.abs(t1[:, 0]) + np.abs(t2[:, 0]))  # thin (not folded) diamonds pass
+    if flat.any():
+        warnings.warn(f"diamond: {int(flat.sum())} diamond(s) fold onto their edge's direction (first: edge "
+                      f"{int(edges[np.flatnonzero(flat)[0]])}); they get no gradient, as in the reference code")
+    det = np.where(flat, 1.0, -L * dt[:, 0])
     cF = np.stack([dt[:, 1], -dt[:, 0]], 1) / det[:, None]
     cT = np.stack([-L, np.zeros(m)], 1) / det[:, None]
+    cF[flat] = 0.0
+    cT[flat] = 0.0
     dim = mesh.dim
     cF3 = (cF[:, :1] * e1 + cF[:, 1:] * e2)[:, :dim]
     cT3 = (cT[:, :1] * e1 + cT[:, 1:] * e2)[:, :dim]

@@ -88,3 +88,34 @@ def test_regular_polygons_of_many_sides(k, spec):
     assert abs(K - K.T).max() <= 1e-12 * abs(K).max()
     ev = np.linalg.eigvalsh(K.toarray())
     assert ev[0] >= -1e-12 * ev[-1] and ev[1] > 1e-12 * ev[-1]  # kernel: the constants only
+
+
+@pytest.mark.parametrize("spec", FAMILIES + ["p1"])
+def test_a_pinched_vertex_is_a_legal_vertex(spec):
+    """Two fans that touch at one vertex (a non-manifold vertex, as on the cow model): every
+    family is assembled face by face, so the operators stay symmetric with the constants in
+    their kernel; no family needs a manifold, and none refuses it."""
+    t = np.linspace(0, 2 * np.pi, 5)[:-1] + [0, 0.1, -0.2, 0.05]
+    ring = np.c_[np.cos(t), np.sin(t), np.zeros(4)]
+    pts = np.vstack([[0, 0, 0], ring + [0, 0, 1.3], ring - [0, 0, 0.8], [[0, 0, 1], [0, 0, -1]]])
+    # two pyramids' side fans (apex 0 shared), closed by a quad each: two closed sheets
+    tris = [[0, 1 + i, 1 + (i + 1) % 4] for i in range(4)] + [[0, 5 + (i + 1) % 4, 5 + i] for i in range(4)]
+    quads = [[4, 3, 2, 1], [5, 6, 7, 8]]
+    if spec == "p1":
+        quads = [[4, 3, 2], [4, 2, 1], [5, 6, 7], [5, 7, 8]]
+    m = polyfem.Mesh(pts[:9], tris + quads)
+    assert m.non_manifold_vertices.tolist() == [0]
+    assert _check(m, spec) == "ok"
+
+
+def test_a_diamond_folded_onto_its_edge_gets_no_gradient_with_a_warning():
+    """A square pyramid of height 1 over a unit ring: the base centre projects, in the plane
+    of a side face, exactly onto the side centroid's line parallel to the base edge. The
+    diamond has no gradient in that frame (the reference code zeroes it): a warning, and the
+    operator stays finite with the constants in its kernel."""
+    t = np.linspace(0, 2 * np.pi, 5)[:-1]
+    pts = np.vstack([[0, 0, 0], np.c_[np.cos(t), np.sin(t), -np.ones(4)]])
+    m = polyfem.Mesh(pts, [[0, 1 + (i + 1) % 4, 1 + i] for i in range(4)] + [[1, 2, 3, 4]])
+    with pytest.warns(UserWarning, match=r"diamond: \d diamond\(s\) fold onto their edge's direction"):
+        K = polyfem.stiffness(m, "diamond")
+    assert np.all(np.isfinite(K.data)) and np.abs(K @ np.ones(K.shape[0])).max() <= 1e-12 * abs(K).max()
