@@ -225,7 +225,7 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     else:
         tris = quadrature_triangles(P, X)
         bary, wq = graded_rule(subdiv, grading_levels(P) if graded else 0)
-    qp = np.einsum("qc,mtcd->mtqd", bary, tris).reshape(m, -1, 2)
+    qp = np.matmul(bary, tris).reshape(m, -1, 2)  # (Q, 3) @ (m, t, 3, 2)
     tarea = 0.5 * _cross2(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
     weights = (tarea[:, :, None] * wq[None, None, :]).reshape(m, -1) * scale[:, None] ** 2
     C = coef[:, :nk]
@@ -236,7 +236,7 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
     for s in range(0, qp.shape[1], step):
         q = qp[:, s:s + step]
         W, L = inv_r2_log(q)
-        vals[:, s:s + step] = L @ C + np.einsum("mqd,mdk->mqk", q, coef[:, nk:nk + 2]) + coef[:, None, nk + 2]
+        vals[:, s:s + step] = L @ C + q @ coef[:, nk:nk + 2] + coef[:, None, nk + 2]
         # ∇ log|p − s| = (p − s)/|p − s|²
         WC = W @ C  # (m, q, k)
         WCs = W @ Cs  # (m, q, 2k)
@@ -252,10 +252,11 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
         # the element reports it, naming the thinnest cell
         raise np.linalg.LinAlgError("the fitted basis is not finite")
     # back to the ambient frame
-    frame = np.stack([t1, t2], axis=1)  # (m, 2, 3)
-    grad = np.einsum("mqek,med->mqdk", g2, frame) / scale[:, None, None, None]
-    pts = c3[:, None] + scale[:, None, None] * np.einsum("mqe,med->mqd", qp, frame)
-    return pts[..., :dim], weights, vals, grad[:, :, :dim]
+    frame = (np.stack([t1, t2], axis=1) / scale[:, None, None])[:, :, :dim]  # (m, 2, D), per unit length
+    # g2 (m, q, 2, k) -> (m, q, D, k): two broadcast products (faster than einsum here)
+    grad = g2[:, :, :1] * frame[:, None, 0, :, None] + g2[:, :, 1:] * frame[:, None, 1, :, None]
+    pts = c3[:, None, :dim] + np.matmul(qp, frame * (scale**2)[:, None, None])
+    return pts, weights, vals, grad
 
 
 HARMONIC_PARAMETERS = {

@@ -7,6 +7,8 @@ of points,).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 # degree 2, the three edge midpoints of a triangle (weights 1/3 each)
@@ -51,6 +53,7 @@ def subdivided_rule(s: int):
     return np.concatenate(pts), np.concatenate(wts)
 
 
+@functools.lru_cache(maxsize=64)
 def graded_rule(s: int, levels: int):
     """:func:`subdivided_rule` graded towards the edge (1, 2) of the triangle (0, 1, 2).
 
@@ -67,7 +70,7 @@ def graded_rule(s: int, levels: int):
     """
     b0, w0 = subdivided_rule(s)
     if levels <= 0:
-        return b0, w0
+        return b0, w0  # (cached: read-only use)
     t = np.concatenate([[0.0], 1.0 - 0.5 ** np.arange(1, levels + 1), [1.0]])
 
     def side(tt, corner):  # barycentric point at fraction tt from corner 0 towards corner
