@@ -20,7 +20,7 @@ LAYERS = [
     ["polyfem.elements"],
     ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.mixed"],
     ["polyfem.problems"],
-    ["polyfem.results"],
+    ["polyfem.results", "polyfem.geometry"],
     ["polyfem.cases"],
     ["polyfem.report", "polyfem.benchmarks"],
     ["polyfem.cli", "polyfem.__main__", "polyfem"],

@@ -15,27 +15,38 @@ degoes20    :class:`DeGoes20`                 —
 vr          :class:`VirtualRefinementPolygon` :class:`VirtualRefinementPolyhedron`
 diamond     :class:`DiamondPolygon`           :class:`DiamondPolyhedron`
 harmonic    :class:`HarmonicPolygon`          :class:`HarmonicPolyhedron`
+graph       :class:`GraphLaplacian`           :class:`GraphLaplacian`
+belkin      :class:`BelkinLaplacian`          —
+tufted      :class:`TuftedLaplacian`          —
+idt         :class:`IntrinsicDelaunayLaplacian` —
 ==========  ================================  =====================================
+
+graph, belkin, tufted and idt are Laplace–Beltrami discretizations of geometry processing
+(stiffness and mass, no gradient); :func:`point_cloud_laplacian` needs no mesh.
 """
 
 from polyfem.elements.aw11 import AW11
+from polyfem.elements.belkin import BelkinLaplacian
 from polyfem.elements.base import (MESH_KINDS, OPERATORS, REGISTRY, AssembledElement, DofLayout, Element, ElementSpec,
                                    Param, available_elements, element_classes, get_element, kinds_of, register)
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.degoes20 import DeGoes20
 from polyfem.elements.diamond_polygon import DiamondPolygon
 from polyfem.elements.diamond_polyhedron import DiamondPolyhedron
+from polyfem.elements.graph import GraphLaplacian
 from polyfem.elements.harmonic_polygon import HarmonicPolygon
 from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
+from polyfem.elements.idt import IntrinsicDelaunayLaplacian
 from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
 from polyfem.elements.p2 import P2Tetrahedra, P2Triangles
+from polyfem.elements.tufted import TuftedLaplacian, point_cloud_laplacian
 from polyfem.elements.vr2_polygon import QuadraticVirtualRefinementPolygon
 from polyfem.elements.vr2_polyhedron import QuadraticVirtualRefinementPolyhedron
 from polyfem.elements.vr_polygon import VirtualRefinementPolygon
 from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
 
 __all__ = [
-    "AW11", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
+    "AW11", "BelkinLaplacian", "GraphLaplacian", "IntrinsicDelaunayLaplacian", "TuftedLaplacian", "point_cloud_laplacian", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
     "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron", "QuadraticVirtualRefinementPolygon", "QuadraticVirtualRefinementPolyhedron",
     "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
     "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",

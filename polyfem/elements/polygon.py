@@ -288,3 +288,12 @@ def ambient(v3: np.ndarray, dim: int) -> np.ndarray:
 def diagonal_polygon_mass(area: np.ndarray, k: int) -> np.ndarray:
     """(m, k) the diagonal polygon mass of AW11/dGBD20: each corner gets |a_f| / k."""
     return np.repeat(area[:, None] / k, k, axis=1)
+
+
+def corner_fans(mesh) -> np.ndarray:
+    """(t, 3) triangles of every face's fan about its first corner."""
+    out = []
+    for k, (_, block) in mesh.faces.groups().items():
+        j = np.arange(1, k - 1)
+        out.append(np.stack([np.repeat(block[:, 0], k - 2), block[:, j].ravel(), block[:, j + 1].ravel()], axis=1))
+    return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)

@@ -1,0 +1,87 @@
+"""The mesh Laplacian of Belkin, Sun & Wang 2008, *Discrete Laplace operator on meshed
+surfaces* (SoCG), Eq. (1):
+
+    L_t u(p) = 1 / (4π t²) Σ_f (A_f / 3) Σ_{v ∈ f} exp(−|p − v|² / 4t) (u(v) − u(p)),
+
+a heat-kernel average over all the surface. Collecting the face terms per vertex,
+(A_f / 3) summed over the faces of v is the vertex area A_v, so L_t = −M⁻¹K with M the
+diagonal of vertex areas and the symmetric K_pv = −A_p A_v G_t(p, v), K_pp = −Σ_v K_pv,
+G_t = exp(−|p − v|² / 4t) / (4π t²). The operator weights A_v G_t(p, v) are not symmetric
+(this K is: the mass is factored out); K is semi-definite (a weighted graph Laplacian with
+positive weights) and not local. It converges pointwise as t → 0 with t ≫ h² (Belkin et al.,
+Thm. 3.1).
+
+The kernel is dense in principle; it is cut at |p − v| ≤ ``cutoff`` · √t, where it is
+below exp(−cutoff²/4) (2e-3 at the default 5), and the pairs come from a KD-tree
+(scipy.spatial.cKDTree): O(n log n) and sparse. ``t``: 0 (default) takes t = h² from the
+mean edge length h.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from polyfem.elements.base import AssembledElement, register
+from polyfem.elements.params import Param
+from polyfem.elements.polygon import polygon_areas
+from polyfem.errors import ElementError
+
+
+def vertex_areas(mesh) -> np.ndarray:
+    """(n,) a third of the area of every triangle of each face's fan, per corner; a
+    polygon's area split equally among its corners."""
+    n = mesh.n_vertices
+    out = np.zeros(n)
+    for k, (rows, block) in mesh.faces.groups().items():
+        a = polygon_areas(np.take(mesh.points, block, axis=0))
+        out += np.bincount(block.ravel(), np.repeat(a / k, k), minlength=n)
+    return out
+
+
+@register
+class BelkinLaplacian(AssembledElement):
+    """Belkin–Sun–Wang mesh Laplacian (heat kernel over the surface): stiffness and mass."""
+
+    name = "belkin"
+    kinds = ("planar", "surface")
+    operators = ("stiffness", "mass")
+    parameters = {
+        "t": Param(float, 0.0, "heat-kernel time (0: the squared mean edge length)", minimum=0.0),
+        "cutoff": Param(float, 5.0, "kernel support radius in units of sqrt(t)", minimum=1.0),
+    }
+    paper = "Belkin, Sun & Wang 2008, Discrete Laplace operator on meshed surfaces"
+
+    def time(self, mesh) -> float:
+        t = float(self.params["t"])
+        return t if t > 0 else float(mesh.mean_edge_length) ** 2
+
+    def _parts(self, mesh):
+        def build(mesh):
+            t = self.time(mesh)
+            A = vertex_areas(mesh)
+            X = mesh.points
+            r = float(self.params["cutoff"]) * np.sqrt(t)
+            n_est = len(X) * (np.pi * r**2 / max(A.mean(), 1e-300))
+            if n_est > 5e8:
+                raise ElementError(f"element 'belkin': t = {t:.3g} couples about {n_est:.2g} vertex pairs; "
+                                   "give a smaller t (or cutoff)")
+            pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
+            i, j = pairs[:, 0], pairs[:, 1]
+            d2 = ((X[i] - X[j]) ** 2).sum(axis=1)
+            w = A[i] * A[j] * np.exp(-d2 / (4 * t)) / (4 * np.pi * t**2)
+            n = len(X)
+            off = sp.coo_matrix((np.r_[-w, -w], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
+            K = (off - sp.diags(np.asarray(off.sum(axis=1)).ravel())).tocsr()
+            return K, sp.diags(A, format="csr")
+        return self._memo(mesh, "belkin", build)
+
+    def global_stiffness(self, mesh):
+        return self._parts(mesh)[0]
+
+    def global_mass(self, mesh, lumped: bool = False):
+        return self._parts(mesh)[1]
+
+    def global_gradient(self, mesh):
+        raise ElementError("element 'belkin' has no gradient (a point-sampled operator): use p1, vr, diamond or harmonic")
