@@ -141,6 +141,28 @@ def _p_multigrid(A, coarse, near_null):
 SOLVERS = {"cholmod": _cholmod, "amg": _amg, "superlu": _superlu}
 
 
+def factorized(A: sp.spmatrix):
+    """A solver of A x = b factorized once, for many right-hand sides (geometry processing:
+    each handle move, each geodesic query is a back-substitution): CHOLMOD's Cholesky when
+    installed and A is symmetric positive definite, else SuperLU. Returns ``solve(b)`` for b (n,)
+    or (n, c). Raises SolverError on a singular A."""
+    A = A.tocsc()
+    # CHOLMOD reads one triangle only: a non-symmetric A (mean value, uniform weights) goes to LU
+    symmetric = abs(A - A.T).max() <= 1e-14 * abs(A).max() if A.nnz else True
+    if symmetric and cholmod_available():
+        from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+
+        try:
+            return cholesky(A, ordering_method="amd" if A.shape[0] < AMD_ONLY else "default")
+        except CholmodNotPositiveDefiniteError:
+            pass  # not definite (a non-symmetric or indefinite operator): LU below
+    try:
+        lu = spla.splu(A)
+    except RuntimeError as exc:
+        raise SolverError(f"the system matrix is singular ({exc})") from None
+    return lu.solve
+
+
 def register_solver(name: str, fn):
     """Add a backend ``fn(A, b, tol, **kw) -> (x, info_dict)``."""
     SOLVERS[name] = fn

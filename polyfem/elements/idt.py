@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from polyfem.elements.base import AssembledElement, register
 from polyfem.elements.polygon import corner_fans
+from polyfem.elements.simplex import triangle_gradients
 from polyfem.errors import ElementError
 
 MAX_ROUNDS = 10_000
@@ -69,6 +70,28 @@ class IntrinsicTriangulation:
         a, b, c = L[:, 0], L[:, 1], L[:, 2]
         s = 0.5 * (a + b + c)
         return np.sqrt(np.maximum(s * (s - a) * (s - b) * (s - c), 0.0))
+
+    def layout(self) -> np.ndarray:
+        """(nt, 3, 2) every triangle laid out in the plane from its lengths (corner 0 at the
+        origin, corner 1 on the x axis)."""
+        L = self.length.reshape(-1, 3)
+        l01, l12, l20 = L[:, 0], L[:, 1], L[:, 2]
+        x2 = (l01**2 + l20**2 - l12**2) / (2 * l01)
+        y2 = np.sqrt(np.maximum(l20**2 - x2**2, 0.0))
+        out = np.zeros((len(L), 3, 2))
+        out[:, 1, 0] = l01
+        out[:, 2, 0], out[:, 2, 1] = x2, y2
+        return out
+
+    def gradient(self, n: int):
+        """The P1 gradient on the intrinsic triangles, each in its own planar frame:
+        (G (2 nt, n) CSR, weights (nt,) areas) with K = Gᵀ diag(w ⊗ 1₂) G."""
+        grad, area = triangle_gradients(self.layout())  # (nt, 2, 3)
+        nt = len(area)
+        rows = (2 * np.arange(nt)[:, None, None] + np.arange(2)[None, :, None]) + np.zeros((1, 1, 3), dtype=np.int64)
+        cols = np.broadcast_to(self.tris[:, None, :], grad.shape)
+        G = sp.coo_matrix((grad.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * nt, n)).tocsr()
+        return G, area
 
     def flip_to_delaunay(self) -> int:
         """Lawson flips in rounds until every interior edge is Delaunay; returns the flips."""

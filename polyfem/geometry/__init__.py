@@ -1,13 +1,31 @@
-"""Geometry processing on polyfem's operators: the Laplacians that have no weak form
-(uniform / umbrella, mean value) and the property table of every discretization.
+"""Geometry processing on polyfem's operators (any Laplacian: the elements, and the
+uniform and mean value weights that have no weak form).
+
+- :func:`laplacian`, :func:`uniform_laplacian`, :func:`mean_value_laplacian`;
+- :func:`operator_properties`, :func:`property_table`: SYM, LOC, LIN, POS, PSD measured;
+- :func:`mean_curvature`, :func:`mean_curvature_normal`, :func:`gaussian_curvature`;
+- :func:`smooth`: implicit fairing and mean-curvature flow;
+- :func:`heat_geodesics`, :class:`HeatGeodesics`: the heat method;
+- :func:`parameterize`, :func:`fold_overs`: harmonic (Tutte, Floater, cotan) maps of disks;
+- :func:`eigenfunctions`, :func:`heat_kernel_signature`: manifold harmonics;
+- :class:`LaplacianEditor`: Laplacian editing, optionally as-rigid-as-possible.
 
 The sign convention is the package's: ``stiffness`` is positive semi-definite and the
-Laplacian is L = −M⁻¹K, so L x ≈ Δ x (≈ −2 H n on a surface). :func:`laplacian` returns L
-for any operator, also the non-symmetric ones that are not elements.
+Laplacian is L = −M⁻¹K, so L x ≈ Δx = −2 H n on a surface.
 """
 
+from polyfem.geometry.curvature import gaussian_curvature, mean_curvature, mean_curvature_normal, vertex_normals
+from polyfem.geometry.editing import LaplacianEditor
+from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
-from polyfem.geometry.properties import PROPERTY_KEYS, operator_properties, property_table
+from polyfem.geometry.parameterization import boundary_loop, fold_overs, parameterize
+from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
+from polyfem.geometry.smoothing import smooth
+from polyfem.geometry.spectral import eigenfunctions, heat_kernel_signature
 
-__all__ = ["OPERATOR_NAMES", "PROPERTY_KEYS", "laplacian", "mean_value_laplacian", "operator_properties",
-           "property_table", "uniform_laplacian"]
+__all__ = [
+    "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "convergence_rate",
+    "eigenfunctions", "fold_overs", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
+    "mean_curvature", "mean_curvature_normal", "mean_value_laplacian", "operator_properties", "parameterize",
+    "property_table", "smooth", "uniform_laplacian", "vertex_normals",
+]

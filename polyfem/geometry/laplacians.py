@@ -11,6 +11,7 @@ import scipy.sparse as sp
 from polyfem.assembly import mass, stiffness
 from polyfem.elements import get_element
 from polyfem.errors import ElementError
+from polyfem.solvers import factorized
 
 OPERATOR_NAMES = ("uniform", "mean_value")  # besides the elements (p1 alias: cotan)
 
@@ -101,3 +102,17 @@ def laplacian(mesh, element="p1", lumped: bool = True, **params) -> sp.csr_matri
     if (d <= 0).any():
         raise ElementError(f"element {el.name!r}: vertex {np.flatnonzero(d <= 0)[0]} has no mass (drop unused vertices)")
     return (-sp.diags(1.0 / d) @ K).tocsr()
+
+
+def weak_pair(mesh, element="p1", **params):
+    """(K, solve_mass) of an element: its stiffness and a function b -> M⁻¹ b with its
+    lumped mass (diagonal), or its consistent mass (factorized) where the lumped one is not
+    diagonal. ``"cotan"`` is ``p1``."""
+    el = get_element("p1" if element == "cotan" else element, mesh, **params)
+    K = stiffness(mesh, el)
+    M = mass(mesh, el, lumped=True)
+    d = M.diagonal()
+    if abs(M - sp.diags(d)).max() == 0 and (d > 0).all():
+        inv = 1.0 / d
+        return K, (lambda b: inv[:, None] * b if np.ndim(b) == 2 else inv * b)
+    return K, factorized(mass(mesh, el))

@@ -1,0 +1,55 @@
+"""Implicit fairing and mean-curvature flow (Desbrun, Meyer, Schröder & Barr 1999,
+*Implicit fairing of irregular meshes using diffusion and curvature flow*, Sec. 2–4):
+each step solves (M + t K) x' = M x, with K and M of the current positions (the flow) or
+of the input (``flow=False``: one linear diffusion)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.assembly import mass, stiffness
+from polyfem.elements import get_element
+from polyfem.errors import ElementError
+from polyfem.mesh import Mesh
+from polyfem.solvers import factorized
+
+
+def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_boundary: bool = True, **params) -> Mesh:
+    """Smooth a surface (or planar) mesh by ``steps`` implicit steps of time ``t``.
+
+    Parameters
+    ----------
+    t : step (units of length²; t ≈ h² smooths at the scale of the edges)
+    element : "cotan" (p1) or any element with stiffness and mass
+    flow : rebuild K and M on the new positions every step (mean-curvature flow)
+    fix_boundary : keep boundary vertices in place
+
+    Returns
+    -------
+    a new Mesh with the same faces
+    """
+    if not (isinstance(t, (int, float)) and np.isfinite(t) and t > 0):
+        raise ElementError(f"smooth: t must be a positive number, got {t!r}")
+    if not (isinstance(steps, (int, np.integer)) and steps >= 1):
+        raise ElementError(f"smooth: steps must be a positive integer, got {steps!r}")
+    name = "p1" if element == "cotan" else element
+    X = np.array(mesh.points, dtype=float)
+    f = mesh.faces
+    k = f.lengths
+    faces = (f.values.reshape(-1, int(k[0])).copy() if k.min() == k.max()
+             else [f.values[a:b].tolist() for a, b in zip(f.offsets[:-1], f.offsets[1:])])
+    current = mesh
+    fixed = np.flatnonzero(mesh.is_boundary_vertex) if fix_boundary else np.zeros(0, dtype=np.int64)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), fixed)
+    solve = None
+    for _ in range(int(steps)):
+        if solve is None or flow:
+            el = get_element(name, current, **params)
+            K, M = stiffness(current, el), mass(current, el, lumped=True)
+            A = (M + t * K).tocsr()
+            solve = factorized(A[free][:, free])
+            Mf, Afix = M[free], A[free][:, fixed]
+        rhs = Mf @ X - Afix @ X[fixed]
+        X[free] = solve(rhs)
+        current = Mesh(X.copy(), faces)  # the mesh freezes its points
+    return current
