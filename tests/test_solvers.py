@@ -4,7 +4,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from polyfem import SolverError
-from polyfem.solvers import SOLVERS, choose, cholmod_available, preconditioned_minres, register_solver, solve
+from polyfem.solvers import (SOLVERS, choose, cholmod_available, factorized, preconditioned_minres, register_solver,
+                             solve)
 
 
 def laplace_1d(n):
@@ -109,3 +110,15 @@ def test_preconditioned_minres_on_a_badly_scaled_saddle_point_system():
     assert ok and its > 1
     assert np.sqrt((r @ prec(r)) / (b @ prec(b))) < 1e-10
     assert np.allclose(x, x_true, rtol=0, atol=1e-6 * np.abs(x_true).max())
+
+
+def test_factorized_solves_non_symmetric_systems_by_lu():
+    """CHOLMOD reads one triangle of A: a non-symmetric operator (mean value weights) must
+    go to LU, or the solution is silently wrong."""
+    rng = np.random.default_rng(0)
+    A = sp.random(60, 60, density=0.1, random_state=1) + 10 * sp.identity(60)
+    b = rng.normal(size=60)
+    assert np.allclose(A @ factorized(A)(b), b, atol=1e-12)
+    S = (A + A.T).tocsr()
+    assert np.allclose(S @ factorized(S)(b), b, atol=1e-12)
+    assert np.allclose(S @ factorized(S)(np.c_[b, 2 * b]), np.c_[b, 2 * b], atol=1e-12)

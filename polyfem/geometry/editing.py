@@ -116,8 +116,8 @@ class LaplacianEditor:
         n, d = self.X.shape
         e0 = self.X[i] - self.X[j]
         e1 = Y[i] - Y[j]
-        S = np.zeros((n, d, d))
-        np.add.at(S, i, w[:, None, None] * e0[:, :, None] * e1[:, None, :])
+        outer = (w[:, None, None] * e0[:, :, None] * e1[:, None, :]).reshape(len(i), d * d)
+        S = np.stack([np.bincount(i, outer[:, c], minlength=n) for c in range(d * d)], 1).reshape(n, d, d)
         U, _, Vt = np.linalg.svd(S)
         R = np.einsum("nji,nkj->nik", Vt, U)  # V Uᵀ
         flip = np.linalg.det(R) < 0
@@ -125,6 +125,5 @@ class LaplacianEditor:
             U[flip, :, -1] *= -1
             R[flip] = np.einsum("nji,nkj->nik", Vt[flip], U[flip])
         b = 0.5 * w[:, None] * np.einsum("nij,nj->ni", R[i] + R[j], e0)
-        out = np.zeros((n, d))
-        np.add.at(out, i, b)
+        out = np.stack([np.bincount(i, b[:, c], minlength=n) for c in range(d)], 1)
         return -out  # the global step solves (−K) x = b with L = −K

@@ -8,6 +8,7 @@ import scipy.sparse as sp
 
 import polyfem
 from polyfem.elements.idt import IntrinsicTriangulation
+from polyfem.elements.polygon import corner_fans
 from polyfem.mesh.generate import generate, perturb
 
 
@@ -42,8 +43,6 @@ def test_every_interior_edge_is_delaunay_and_weights_are_nonnegative():
 @pytest.mark.parametrize("name", ["spot_triangulated.obj", "spot_quadrangulated.obj"])
 def test_equals_the_tufted_laplacian_on_closed_surfaces(models, name):
     robust_laplacian = pytest.importorskip("robust_laplacian")
-    from polyfem.elements.polygon import corner_fans
-
     m = polyfem.read_mesh(models / name)
     K, M = polyfem.stiffness(m, "idt"), polyfem.mass(m, "idt", lumped=True)
     Kr, Mr = robust_laplacian.mesh_laplacian(np.ascontiguousarray(m.points), corner_fans(m), mollify_factor=0.0)

@@ -3,6 +3,7 @@ and L = −M⁻¹K of the elements."""
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import polyfem
 from polyfem.geometry import laplacian, mean_value_laplacian, uniform_laplacian
@@ -43,16 +44,10 @@ def test_element_laplacian_is_minus_m_inverse_k():
     m = generate("sphere_triangles", 2)
     L = laplacian(m, "cotan")
     K, M = polyfem.stiffness(m, "p1"), polyfem.mass(m, "p1", lumped=True)
-    assert abs(L + sp_inv(M) @ K).max() < 1e-12 * abs(L).max()
+    assert abs(L + sp.diags(1 / M.diagonal()) @ K).max() < 1e-12 * abs(L).max()
     # Δ x = −2 H n on the unit sphere: L x ≈ −2 x (in the mean; cotan's pointwise error stays
     # at 0.3 at the twelve valence-5 vertices of the icosphere)
     err = np.linalg.norm(L @ m.points + 2 * m.points, axis=1)
     assert np.median(err) < 0.03 and err.max() < 0.35
     with pytest.raises(polyfem.ElementError, match="not diagonal"):
         laplacian(m, "diamond")
-
-
-def sp_inv(M):
-    import scipy.sparse as sp
-
-    return sp.diags(1 / M.diagonal())
