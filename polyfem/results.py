@@ -46,6 +46,9 @@ class LevelResult:
     cell_data: dict = field(default_factory=dict)
     #: formulation: mixed: the pressure at the mesh vertices (its DoFs)
     pressure: np.ndarray | None = None
+    #: geometry problems: the name of the vertex field u ("distance", "mean_curvature",
+    #: "displacement", "uv")
+    field: str | None = None
 
     def point_fields(self) -> dict:
         """The level's fields at the mesh vertices (the DoFs that sit there): ``solution``
@@ -54,6 +57,15 @@ class LevelResult:
         vd = self.vertex_dofs
         u = np.asarray(self.u)
         pd = {}
+        if self.field is not None:
+            pd[self.field] = u
+            if u.ndim == 2 and self.field == "displacement":
+                pd["displacement_magnitude"] = np.linalg.norm(u, axis=1)
+            if self.field == "uv":
+                pd["u_coordinate"], pd["v_coordinate"] = u[:, 0], u[:, 1]
+            if self.exact is not None:
+                pd["exact"], pd["error"] = self.exact, u - self.exact
+            return pd
         if self.modes is not None:
             for i in range(min(self.modes.shape[1], 12)):
                 pd[f"mode_{i}"] = self.modes[vd, i]

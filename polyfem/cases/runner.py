@@ -14,7 +14,8 @@ import yaml
 
 from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
-from polyfem.cases.schema import Case, parse_case
+from polyfem import geometry as geo
+from polyfem.cases.schema import GEOMETRY_PROBLEMS, Case, parse_case
 from polyfem.cases.sweep import children, set_key
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
@@ -100,7 +101,12 @@ def case_problems(c: Case) -> list[str]:
     stop at the first). ``run`` and ``validate`` both start here."""
     out = []
     name, params = c.element_name_params()
-    if (msg := _element_problem(name, params)) is not None:
+    if c.problem in GEOMETRY_PROBLEMS:
+        try:
+            geometry_element(c)
+        except PolyfemError as exc:
+            out.append(str(exc))
+    elif (msg := _element_problem(name, params)) is not None:
         out.append(msg)
     try:
         consts = ex.constants(c.constants)
@@ -113,7 +119,7 @@ def case_problems(c: Case) -> list[str]:
                 ex.parse(expr, key, allow_normal=normal, constants=consts)
             except PolyfemError as exc:
                 out.append(str(exc))
-    if not out:
+    if not out and c.problem not in GEOMETRY_PROBLEMS:
         try:
             build_problem(c)
         except PolyfemError as exc:
@@ -348,6 +354,20 @@ def check_case(case, overrides: dict | None = None) -> list[str]:
 
 
 def _check_one(c: Case, base: Path) -> list[str]:
+    if c.problem in GEOMETRY_PROBLEMS:  # validate = the first level's field (cheap), every file read
+        element = geometry_element(c)
+        checked = []
+        for i, (label, load) in enumerate(mesh_levels(c, base)):
+            if i > 0 and not (c.mesh.files and c.mesh.tetrahedralize is None):
+                break
+            mesh = load()
+            if i == 0:
+                try:
+                    geometry_level(c, mesh, element)
+                except PolyfemError as exc:
+                    raise type(exc)(f"{label}: {exc}") from None
+            checked.append(label)
+        return checked
     problem = build_problem(c)
     element = build_element(c)
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
@@ -393,7 +413,7 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
     kept in ``result.warnings`` (once each) and passed on."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = _run_levels(c, base, name, progress)
+        result = (_run_geometry_levels if c.problem in GEOMETRY_PROBLEMS else _run_levels)(c, base, name, progress)
     seen = []
     for w in caught:
         msg = str(w.message)
@@ -402,6 +422,100 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     result.warnings = seen
     return result
+
+
+def _vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
+    """Vertex indices of a geometry key: a condition in x, y, z or a list of indices."""
+    if isinstance(spec, list):
+        v = np.unique(np.asarray(spec, dtype=np.int64))
+        if len(v) and (v.min() < 0 or v.max() >= mesh.n_vertices):
+            raise CaseError(f"{key}: vertex indices must be in [0, {mesh.n_vertices - 1}]")
+    else:
+        cond = ex.evaluate(ex.parse(spec, key, constants=consts), mesh.points, key=key)
+        if cond.dtype != bool:
+            raise CaseError(f"{key}: {spec!r} is not a condition (use comparisons such as 'z > 0.9')")
+        v = np.flatnonzero(cond)
+    if len(v) == 0:
+        raise CaseError(f"{key}: selects no vertex (check {spec!r})")
+    return v
+
+
+def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.ndarray | None]:
+    """One level of a geometry problem: (field (n,) or (n, d), its name, probes, exact)."""
+    g, consts = c.geometry, ex.constants(c.constants)
+    probes = {}
+    if c.problem == "geodesics":
+        u, name = geo.heat_geodesics(mesh, _vertex_set(mesh, g.sources, "geometry.sources", consts), element, t=g.t), \
+            "distance"
+    elif c.problem == "curvature":
+        u = geo.mean_curvature(mesh, element) if g.kind == "mean" else geo.gaussian_curvature(mesh)
+        name = f"{g.kind}_curvature"
+    elif c.problem == "smoothing":
+        u, name = geo.smooth(mesh, g.t, element, steps=g.steps, flow=g.flow).points - mesh.points, "displacement"
+    elif c.problem == "editing":
+        anchors = _vertex_set(mesh, g.anchors, "geometry.anchors", consts)
+        handles = _vertex_set(mesh, g.handles, "geometry.handles", consts)
+        if len(g.move) != mesh.dim:
+            raise CaseError(f"geometry.move: the mesh is {mesh.dim}D, the translation has {len(g.move)} components")
+        ed = geo.LaplacianEditor(mesh, np.setdiff1d(anchors, handles), handles, element, weights=g.weights,
+                                 rotations=g.rotations)
+        u, name = ed.deform(mesh.points[handles] + np.asarray(g.move)) - mesh.points, "displacement"
+    else:
+        u, name = geo.parameterize(mesh, element, boundary=g.boundary), "uv"
+        probes["fold_overs"] = float(geo.fold_overs(mesh, u))
+    exact = None
+    if c.exact is not None:
+        exact = ex.evaluate(ex.parse(c.exact, "exact", constants=consts), mesh.points, key="exact")
+    return u, name, probes, exact
+
+
+def _run_geometry_levels(c: Case, base: Path, name: str, progress=None) -> Result:
+    """The levels of a geometry problem: the field per vertex, its nodal errors against
+    ``exact`` (rmse, max), VTU/PNG output as for the other problems."""
+    element = geometry_element(c)
+    levels = mesh_levels(c, base)
+    result = Result(case=c, name=name)
+    for i, (label, load) in enumerate(levels):
+        if progress:
+            progress(i, len(levels), label)
+        t0 = time.perf_counter()
+        mesh = load()
+        t_mesh = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        try:
+            u, field_name, probes, exact = geometry_level(c, mesh, element)
+        except PolyfemError as exc:
+            raise type(exc)(f"{label}: {exc}") from None
+        errors = {}
+        if exact is not None:
+            e = u - exact
+            errors = {"rmse": float(np.sqrt(np.mean(e**2))), "max": float(np.abs(e).max())}
+        result.levels.append(LevelResult(
+            label=label, mesh=mesh, n_dofs=mesh.n_vertices, h=mesh.mean_edge_length, u=u,
+            dof_positions=mesh.points, errors=errors, timings={"mesh": t_mesh, "solve": time.perf_counter() - t0},
+            exact=exact, vertex_dofs=np.arange(mesh.n_vertices), probes=probes, field=field_name))
+    if progress:
+        progress(len(levels), len(levels), "done")
+    return result
+
+
+def geometry_element(c: Case):
+    """The element of a geometry problem: an element spec, or the name of an operator
+    without a weak form (uniform, mean_value; "cotan" is p1)."""
+    name, params = c.element_name_params()
+    if name in geo.OPERATOR_NAMES:
+        if params:
+            raise CaseError(f"element: {name} has no parameters")
+        if c.problem not in ("editing", "parameterization"):
+            raise CaseError(f"element: {name} has no weak form; problem {c.problem} needs an element (cotan/p1, "
+                            "idt, vr, diamond, ...)")
+        return name
+    if name == "cotan":
+        name = "p1"
+    try:
+        return get_element(name, **params)
+    except ElementError as exc:
+        raise CaseError(f"element: {exc}") from None
 
 
 def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:

@@ -228,6 +228,26 @@ class OutputSpec(_Model):
         return self
 
 
+GEOMETRY_PROBLEMS = ("geodesics", "curvature", "smoothing", "editing", "parameterization")
+
+
+class GeometrySpec(_Model):
+    """``geometry:`` of the geometry-processing problems (polyfem.geometry). Vertex sets are
+    conditions in x, y, z (``where``-style expressions) or lists of vertex indices."""
+
+    sources: str | list[int] | None = None  # geodesics
+    t: float | None = Field(None, gt=0)  # geodesics (heat time; default h²), smoothing (step)
+    steps: int = Field(1, ge=1)  # smoothing
+    flow: bool = True  # smoothing: mean-curvature flow (operators rebuilt every step)
+    kind: Literal["mean", "gaussian"] = "mean"  # curvature
+    anchors: str | list[int] | None = None  # editing
+    handles: str | list[int] | None = None  # editing
+    move: list[float] | None = None  # editing: the handles' translation
+    rotations: Literal["none", "arap"] = "none"  # editing
+    weights: float | None = Field(None, gt=0)  # editing: soft constraints (None: hard)
+    boundary: Literal["circle", "square"] = "circle"  # parameterization
+
+
 class ElementCaseSpec(_Model):
     model_config = ConfigDict(extra="allow", populate_by_name=True)
     name: str
@@ -247,7 +267,8 @@ class Case(_Model):
             return copy.deepcopy(self._raw)
         return self.model_dump(by_alias=True, exclude_unset=True) | ({"sweep": self.sweep} if self.sweep else {})
 
-    problem: Literal["poisson", "elasticity", "eigen"]
+    problem: Literal["poisson", "elasticity", "eigen", "geodesics", "curvature", "smoothing", "editing",
+                     "parameterization"]
     name: str | None = None
     description: str | None = None
     mesh: MeshSpec
@@ -270,6 +291,7 @@ class Case(_Model):
     sweep_exclude: list[dict[str, Any]] | None = None
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
+    geometry: GeometrySpec | None = None
 
     @field_validator("element", mode="before")
     @classmethod
@@ -282,6 +304,10 @@ class Case(_Model):
     def _consistent(self):
         if self.sweep_exclude is not None and not self.sweep:
             raise ValueError("sweep_exclude: goes with sweep")
+        if self.problem in GEOMETRY_PROBLEMS:
+            return self._check_geometry()
+        if self.geometry is not None:
+            raise ValueError(f"geometry: is for the problems {', '.join(GEOMETRY_PROBLEMS)}, not {self.problem}")
         if self.problem == "eigen":
             given = [k for k in ("exact", "rhs", "body_force", "material", "surface", "constants") if getattr(self, k) is not None]
             given += ["probes"] if self.probes else []
@@ -383,6 +409,26 @@ class Case(_Model):
             domain = self.mesh.domain.as_dict() if isinstance(self.mesh.domain, DomainSpec) else None
             if not fam.contains(np.asarray(p.at, dtype=float), domain):
                 raise ValueError(f"{key}.at: {p.at} is outside the domain of the mesh")
+
+    def _check_geometry(self):
+        g = self.geometry or GeometrySpec()
+        self.geometry = g
+        fe = [k for k in ("rhs", "body_force", "material", "exact_pressure", "bubbles", "n_eigen", "mass", "surface")
+              if getattr(self, k) is not None] + [k for k in ("boundary", "formulation", "rhs_mode")
+                                                  if k in self.model_fields_set]
+        fe += ["probes"] if self.probes else []
+        if fe:
+            raise ValueError(f"{fe[0]} does not apply to problem {self.problem} (its parameters go under geometry:)")
+        need = {"geodesics": ["sources"], "editing": ["anchors", "handles", "move"], "smoothing": ["t"]}
+        for key in need.get(self.problem, []):
+            if getattr(g, key) is None:
+                raise ValueError(f"geometry.{key}: problem {self.problem} needs it")
+        if self.problem == "editing" and len(g.move) not in (2, 3):
+            raise ValueError(f"geometry.move: a translation of 2 or 3 components, got {g.move}")
+        if self.exact is not None and (isinstance(self.exact, list) or self.problem not in ("geodesics", "curvature")):
+            raise ValueError("exact: for geodesics and curvature, one expression of x, y, z (the exact distance or "
+                             "curvature)")
+        return self
 
     def element_name_params(self) -> tuple[str, dict]:
         if isinstance(self.element, str):

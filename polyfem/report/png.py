@@ -38,6 +38,8 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
     vector = "displacement" in fields
     scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
+    if level.field is not None and not vector:  # geometry problems: their named field
+        scalars = "u_coordinate" if level.field == "uv" else level.field
     if level.modes is not None:
         # the first non-constant mode, said so: index and eigenvalue
         k = min(1, level.modes.shape[1] - 1)
@@ -49,6 +51,8 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         size = np.linalg.norm(np.ptp(mesh.points, axis=0))
         peak = np.abs(disp).max()
         factor = 0.15 * size / peak if peak > 0 else 1.0
+        if level.field == "displacement":  # editing, smoothing: the result itself, unmagnified
+            factor = 1.0
         grid = grid.warp_by_vector("displacement", factor=factor)
         # say what the picture shows: the deformation is magnified
         title = f"{title + ': ' if title else ''}deformed x{factor:.3g}, colour: {scalars.replace('_', ' ')}"

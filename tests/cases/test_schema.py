@@ -16,7 +16,7 @@ def case(**kw):
     "data, match",
     [
         ({**BASE, "elemnt": "p1"}, r"elemnt: unknown key; did you mean 'element'\?"),
-        (case(problem="poison"), r"problem: must be 'poisson', 'elasticity' or 'eigen', got 'poison'"),
+        (case(problem="poison"), r"problem: must be 'poisson', 'elasticity', 'eigen', 'geodesics', .* or 'parameterization', got 'poison'"),
         (case(mesh={"fil": "a.obj"}), r"mesh.fil: unknown key; did you mean 'file'\?"),
         (case(mesh={"file": "a.obj", "generate": "quads"}), "exactly one of file, files or generate"),
         (case(mesh={"generate": "quads", "levls": 3}), r"mesh.levls: unknown key; did you mean 'levels'\?"),

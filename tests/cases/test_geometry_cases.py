@@ -1,0 +1,70 @@
+"""The geometry-processing problems from YAML (cases/geometry/): each case runs and gives
+what its method must; validate refuses what run refuses."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polyfem
+from polyfem import CaseError
+from polyfem.cases.runner import check_case
+
+CASES = Path(__file__).resolve().parents[2] / "cases" / "geometry"
+
+
+def test_geodesics_converge_to_the_great_circle_distance(tmp_path):
+    r = polyfem.run(CASES / "sphere_geodesics.yaml", outdir=tmp_path)
+    assert len(r.levels) == 4 and r.rates("rmse")[-1] > 0.8 and r.levels[-1].errors["rmse"] < 0.03
+    assert (tmp_path / "sphere_geodesics_solution.png").is_file()
+    lv = r.levels[-1].to_meshio()
+    assert {"distance", "exact", "error"} <= set(lv.point_data)
+
+
+def test_mean_curvature_of_the_sphere(tmp_path):
+    r = polyfem.run(CASES / "sphere_curvature.yaml", write=False)
+    e = [lv.errors["rmse"] for lv in r.levels]
+    assert all(b < a for a, b in zip(e, e[1:])) and e[-1] < 0.01
+
+
+def test_smoothing_and_editing_write_displacements(tmp_path):
+    r = polyfem.run(CASES / "sphere_smoothing.yaml", write=False)
+    lv = r.levels[0]
+    X = lv.mesh.points
+    r0, r1 = np.linalg.norm(X, axis=1), np.linalg.norm(X + lv.u, axis=1)
+    assert r1.std() < 0.7 * r0.std()
+    r = polyfem.run(CASES / "sphere_editing.yaml", write=False)
+    lv = r.levels[0]
+    X = lv.mesh.points
+    assert np.abs(lv.u[X[:, 2] < -0.5]).max() < 1e-12  # anchors stay
+    assert np.allclose(lv.u[X[:, 2] > 0.8], [0, 0, 0.3], atol=1e-12)  # handles move
+    assert "displacement" in lv.point_fields()
+
+
+def test_parameterization_has_no_fold_overs():
+    r = polyfem.run(CASES / "cap_parameterization.yaml", write=False)
+    assert all(lv.probes["fold_overs"] == 0 for lv in r.levels)
+    uv = r.levels[-1].u
+    assert np.allclose(np.linalg.norm(uv[r.levels[-1].mesh.is_boundary_vertex], axis=1), 1)
+
+
+@pytest.mark.parametrize("case, needle", [
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}}, "geometry.sources: problem geodesics needs it"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": "z > 2"}},
+     "geometry.sources: selects no vertex"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "element": "uniform",
+      "geometry": {"sources": [0]}}, "uniform has no weak form"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "element": "graph",
+      "geometry": {"sources": [0]}}, "has no gradient"),
+    ({"problem": "editing", "mesh": {"generate": "sphere_triangles"}, "geometry": {"anchors": "z < 0", "handles": "z > 0.5"}},
+     "geometry.move: problem editing needs it"),
+    ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "rhs": "1"}, "rhs does not apply"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"}}, "no boundary"),
+    ({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "geometry": {"t": 1}}, "geometry: is for"),
+])
+def test_validate_refuses_what_run_refuses(case, needle):
+    with pytest.raises(polyfem.PolyfemError, match=needle):
+        check_case(case)
+    with pytest.raises(polyfem.PolyfemError, match=needle):
+        polyfem.run(case, write=False)
+    assert issubclass(CaseError, polyfem.PolyfemError)
