@@ -407,6 +407,32 @@ class AssembledElement(Element):
         return np.einsum("nc,nc->c", U, M @ U)
 
 
+class OperatorElement(AssembledElement):
+    """A Laplace–Beltrami discretization given as a pair (K, M) without a basis (graph,
+    belkin, tufted, idt): stiffness and mass, no gradient. Implement :meth:`operator_pair`."""
+
+    operators = ("stiffness", "mass")
+    #: why there is no gradient, for the error message
+    no_gradient = "it has no basis"
+
+    def operator_pair(self, mesh):  # pragma: no cover - abstract
+        """(K, M) CSR."""
+        raise NotImplementedError
+
+    def pair(self, mesh):
+        return self._memo(mesh, "pair", self.operator_pair)
+
+    def global_stiffness(self, mesh):
+        return self.pair(mesh)[0]
+
+    def global_mass(self, mesh, lumped: bool = False):
+        return self.pair(mesh)[1]
+
+    def global_gradient(self, mesh):
+        raise ElementError(f"element {self.name!r} has no gradient ({self.no_gradient}): use p1, vr, diamond or "
+                           "harmonic")
+
+
 # -- registry: user-facing name -> {mesh kind: class} ------------------------------------
 REGISTRY: dict[str, dict[str, type[Element]]] = {}
 

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from polyfem.elements.base import AssembledElement, register
+from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.params import Param
 from polyfem.elements.polygon import polygon_areas
 from polyfem.errors import ElementError
@@ -41,12 +41,12 @@ def vertex_areas(mesh) -> np.ndarray:
 
 
 @register
-class BelkinLaplacian(AssembledElement):
+class BelkinLaplacian(OperatorElement):
     """Belkin–Sun–Wang mesh Laplacian (heat kernel over the surface): stiffness and mass."""
 
     name = "belkin"
     kinds = ("planar", "surface")
-    operators = ("stiffness", "mass")
+    no_gradient = "a point-sampled operator"
     parameters = {
         "t": Param(float, 0.0, "heat-kernel time (0: the squared mean edge length)", minimum=0.0),
         "cutoff": Param(float, 5.0, "kernel support radius in units of sqrt(t)", minimum=1.0),
@@ -57,31 +57,20 @@ class BelkinLaplacian(AssembledElement):
         t = float(self.params["t"])
         return t if t > 0 else float(mesh.mean_edge_length) ** 2
 
-    def _parts(self, mesh):
-        def build(mesh):
-            t = self.time(mesh)
-            A = vertex_areas(mesh)
-            X = mesh.points
-            r = float(self.params["cutoff"]) * np.sqrt(t)
-            n_est = len(X) * (np.pi * r**2 / max(A.mean(), 1e-300))
-            if n_est > 5e8:
-                raise ElementError(f"element 'belkin': t = {t:.3g} couples about {n_est:.2g} vertex pairs; "
-                                   "give a smaller t (or cutoff)")
-            pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
-            i, j = pairs[:, 0], pairs[:, 1]
-            d2 = ((X[i] - X[j]) ** 2).sum(axis=1)
-            w = A[i] * A[j] * np.exp(-d2 / (4 * t)) / (4 * np.pi * t**2)
-            n = len(X)
-            off = sp.coo_matrix((np.r_[-w, -w], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
-            K = (off - sp.diags(np.asarray(off.sum(axis=1)).ravel())).tocsr()
-            return K, sp.diags(A, format="csr")
-        return self._memo(mesh, "belkin", build)
-
-    def global_stiffness(self, mesh):
-        return self._parts(mesh)[0]
-
-    def global_mass(self, mesh, lumped: bool = False):
-        return self._parts(mesh)[1]
-
-    def global_gradient(self, mesh):
-        raise ElementError("element 'belkin' has no gradient (a point-sampled operator): use p1, vr, diamond or harmonic")
+    def operator_pair(self, mesh):
+        t = self.time(mesh)
+        A = vertex_areas(mesh)
+        X = mesh.points
+        r = float(self.params["cutoff"]) * np.sqrt(t)
+        n_est = len(X) * (np.pi * r**2 / max(A.mean(), 1e-300))
+        if n_est > 5e8:
+            raise ElementError(f"element 'belkin': t = {t:.3g} couples about {n_est:.2g} vertex pairs; "
+                               "give a smaller t (or cutoff)")
+        pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
+        i, j = pairs[:, 0], pairs[:, 1]
+        d2 = ((X[i] - X[j]) ** 2).sum(axis=1)
+        w = A[i] * A[j] * np.exp(-d2 / (4 * t)) / (4 * np.pi * t**2)
+        n = len(X)
+        off = sp.coo_matrix((np.r_[-w, -w], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
+        K = (off - sp.diags(np.asarray(off.sum(axis=1)).ravel())).tocsr()
+        return K, sp.diags(A, format="csr")

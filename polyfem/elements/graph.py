@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.elements.base import AssembledElement, register
+from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.params import Param
 from polyfem.errors import ElementError
 
@@ -37,37 +37,27 @@ def adjacency(mesh) -> sp.csr_matrix:
 
 
 @register
-class GraphLaplacian(AssembledElement):
+class GraphLaplacian(OperatorElement):
     """Combinatorial Laplacian of the edge graph: stiffness and mass (no gradient)."""
 
     name = "graph"
     kinds = ("planar", "surface", "volume")
-    operators = ("stiffness", "mass")
+    no_gradient = "a combinatorial operator"
     parameters = {"normalization": Param(str, "none", "none (D − A) | random_walk (mass D) | symmetric "
                                          "(I − D^-1/2 A D^-1/2)", choices=NORMALIZATIONS)}
     paper = "Tutte 1963; Wardetzky, Mathur, Kälberer & Grinspun 2007 (the combinatorial Laplacian)"
 
-    def _parts(self, mesh):
-        def build(mesh):
-            A = adjacency(mesh)
-            d = np.asarray(A.sum(axis=1)).ravel()
-            isolated = np.flatnonzero(d == 0)
-            if len(isolated) and self.params["normalization"] != "none":
-                raise ElementError(f"element 'graph': vertex {isolated[0]} has no edge; the {self.params['normalization']} "
-                                   "normalization divides by the degree (drop unused vertices)")
-            return A, d
-        return self._memo(mesh, "graph", build)
-
-    def global_stiffness(self, mesh):
-        A, d = self._parts(mesh)
-        if self.params["normalization"] == "symmetric":
+    def operator_pair(self, mesh):
+        A = adjacency(mesh)
+        d = np.asarray(A.sum(axis=1)).ravel()
+        norm = self.params["normalization"]
+        isolated = np.flatnonzero(d == 0)
+        if len(isolated) and norm != "none":
+            raise ElementError(f"element 'graph': vertex {isolated[0]} has no edge; the {norm} normalization divides "
+                               "by the degree (drop unused vertices)")
+        if norm == "symmetric":
             s = sp.diags(1.0 / np.sqrt(d))
-            return (sp.identity(len(d), format="csr") - s @ A @ s).tocsr()
-        return (sp.diags(d) - A).tocsr()
-
-    def global_mass(self, mesh, lumped: bool = False):
-        A, d = self._parts(mesh)
-        return sp.diags(d if self.params["normalization"] == "random_walk" else np.ones(len(d)), format="csr")
-
-    def global_gradient(self, mesh):
-        raise ElementError("element 'graph' has no gradient (a combinatorial operator): use p1, vr, diamond or harmonic")
+            K = (sp.identity(len(d), format="csr") - s @ A @ s).tocsr()
+        else:
+            K = (sp.diags(d) - A).tocsr()
+        return K, sp.diags(d if norm == "random_walk" else np.ones(len(d)), format="csr")

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.elements.base import AssembledElement, register
+from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.polygon import corner_fans
 from polyfem.elements.simplex import triangle_gradients
 from polyfem.errors import ElementError
@@ -158,12 +158,12 @@ class IntrinsicTriangulation:
 
 
 @register
-class IntrinsicDelaunayLaplacian(AssembledElement):
+class IntrinsicDelaunayLaplacian(OperatorElement):
     """Cotan Laplacian on the intrinsic Delaunay triangulation: stiffness and mass."""
 
     name = "idt"
     kinds = ("planar", "surface")
-    operators = ("stiffness", "mass")
+    no_gradient = "on the input mesh: its triangles are intrinsic"
     paper = "Bobenko & Springborn 2007; Fisher, Springborn, Schröder & Bobenko 2007 (intrinsic Delaunay)"
 
     def triangulation(self, mesh) -> IntrinsicTriangulation:
@@ -172,6 +172,9 @@ class IntrinsicDelaunayLaplacian(AssembledElement):
             it.flip_to_delaunay()
             return it
         return self._memo(mesh, "idt", build)
+
+    def operator_pair(self, mesh):
+        return self.global_stiffness(mesh), self.global_mass(mesh, lumped=True)
 
     def global_stiffness(self, mesh):
         it = self.triangulation(mesh)
@@ -192,7 +195,3 @@ class IntrinsicDelaunayLaplacian(AssembledElement):
         c = np.tile(it.tris, (1, 3)).ravel()
         v = (A[:, None] / 12.0 * (np.ones((3, 3)) + np.eye(3)).ravel()[None]).ravel()
         return sp.coo_matrix((v, (r, c)), shape=(n, n)).tocsr()
-
-    def global_gradient(self, mesh):
-        raise ElementError("element 'idt' has no gradient on the input mesh (its triangles are intrinsic): "
-                           "use p1, vr, diamond or harmonic")

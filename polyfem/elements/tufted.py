@@ -15,45 +15,34 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.elements.base import AssembledElement, register
+from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.params import Param
 from polyfem.elements.polygon import corner_fans
 from polyfem.errors import ElementError
 
 
 @register
-class TuftedLaplacian(AssembledElement):
+class TuftedLaplacian(OperatorElement):
     """Sharp & Crane's tufted (intrinsic Delaunay) Laplacian: stiffness and lumped mass."""
 
     name = "tufted"
     kinds = ("planar", "surface")
-    operators = ("stiffness", "mass")
+    no_gradient = "an intrinsic operator"
     parameters = {"mollify": Param(float, 1e-5, "intrinsic mollification, a factor of the mean edge length",
                                    minimum=0.0)}
     paper = "Sharp & Crane 2020, A Laplacian for nonmanifold triangle meshes (robust_laplacian)"
 
-    def _parts(self, mesh):
-        def build(mesh):
-            try:
-                import robust_laplacian
-            except ImportError:
-                raise ElementError("element 'tufted' needs the robust_laplacian package (pip install "
-                                   "robust_laplacian)") from None
-            X = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
-            K, M = robust_laplacian.mesh_laplacian(np.ascontiguousarray(X, dtype=np.float64),
-                                                   np.ascontiguousarray(corner_fans(mesh), dtype=np.int64),
-                                                   mollify_factor=float(self.params["mollify"]))
-            return sp.csr_matrix(K), sp.csr_matrix(M)
-        return self._memo(mesh, "tufted", build)
-
-    def global_stiffness(self, mesh):
-        return self._parts(mesh)[0]
-
-    def global_mass(self, mesh, lumped: bool = False):
-        return self._parts(mesh)[1]
-
-    def global_gradient(self, mesh):
-        raise ElementError("element 'tufted' has no gradient (an intrinsic operator): use p1, vr, diamond or harmonic")
+    def operator_pair(self, mesh):
+        try:
+            import robust_laplacian
+        except ImportError:
+            raise ElementError("element 'tufted' needs the robust_laplacian package (pip install "
+                               "robust_laplacian)") from None
+        X = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+        K, M = robust_laplacian.mesh_laplacian(np.ascontiguousarray(X, dtype=np.float64),
+                                               np.ascontiguousarray(corner_fans(mesh), dtype=np.int64),
+                                               mollify_factor=float(self.params["mollify"]))
+        return sp.csr_matrix(K), sp.csr_matrix(M)
 
 
 def point_cloud_laplacian(points, n_neighbors: int = 30, mollify: float = 1e-5):
