@@ -202,3 +202,19 @@ def test_all_static_problems_are_reported_at_once(tmp_path, capsys):
     for needle in ("element: element 'vr'", "exact[0]: cannot parse", "boundary.dirichlet[0].where: cannot parse",
                    "boundary.neumann[0].value: cannot parse"):
         assert needle in err, err
+
+
+def test_problems_of_several_levels_are_reported_at_once(tmp_path, capsys):
+    """validate goes on after a level's problem: a condition that selects nothing on the
+    first file and a broken second file, in one message (run stops at the first)."""
+    write_mesh(tmp_path / "good.obj", generate("irregular_triangles", 1))
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 9\n")
+    case = tmp_path / "case.yaml"
+    case.write_text("problem: poisson\nmesh: {files: [good.obj, bad.obj]}\nelement: p1\nexact: x*y\n"
+                    "boundary: {dirichlet: [{where: 'x < -1'}]}\n")
+    assert main(["validate", str(case)]) == 2
+    err = _error(capsys.readouterr().err)
+    assert "2 problems:" in err and "good: boundary.dirichlet[0]: selects no boundary DoF" in err
+    assert "bad.obj:3: vertex index 9 is out of range" in err
+    assert main(["run", str(case), "-q", "-o", str(tmp_path / "out")]) == 2
+    assert "selects no boundary DoF" in _error(capsys.readouterr().err)

@@ -373,21 +373,29 @@ def _check_one(c: Case, base: Path) -> list[str]:
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
     levels = mesh_levels(c, base)
     checked = []
+    problems: list[PolyfemError] = []  # every level's problems, all reported (run stops at the first)
     for i, (label, load) in enumerate(levels):
         if i > 0 and (not files or c.mesh.tetrahedralize is not None):
             break  # generated (and tetrahedralized) levels differ in size only
-        mesh = load()  # a file's errors name the file (as in run)
         try:
-            if i == 0:
-                _warn_lumped(c, get_element(element, mesh))
-                problem.check(mesh, element)
-            else:
-                resolve(mesh, element)
-            if c.probes:
-                locate_probes(c, element, mesh)
+            mesh = load()  # a file's errors name the file (as in run)
         except PolyfemError as exc:
-            raise type(exc)(f"{label}: {exc}") from None
+            problems.append(exc)
+            continue
+        steps = [lambda: (_warn_lumped(c, get_element(element, mesh)), problem.check(mesh, element))] if i == 0 \
+            else [lambda: resolve(mesh, element)]
+        if c.probes:
+            steps.append(lambda: locate_probes(c, element, mesh))
+        for step in steps:
+            try:
+                step()
+            except PolyfemError as exc:
+                problems.append(type(exc)(f"{label}: {exc}"))
         checked.append(label)
+    if len(problems) == 1:
+        raise problems[0]
+    if problems:
+        raise CaseError(f"{len(problems)} problems:\n  " + "\n  ".join(str(p) for p in problems))
     return checked
 
 
