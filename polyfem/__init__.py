@@ -6,7 +6,8 @@ the discrete Laplacian is −M⁻¹K.
 
 from polyfem import elements, mixed
 from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, probe, stiffness
-from polyfem.elements import Element, available_elements, get_element, point_cloud_laplacian, register
+from polyfem.elements import (Element, available_elements, get_element, point_cloud_laplacian, register,
+                               tufted_laplacian)
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, PolyfemError, SolverError
 from polyfem.mesh import Mesh, read_mesh, write_mesh
 from polyfem.mesh import generate as generators
@@ -51,6 +52,6 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True) ->
 __all__ = [
     "Mesh", "read_mesh", "write_mesh", "generators", "elements", "mixed",
     "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters", "probe",
-    "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult", "point_cloud_laplacian",
+    "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult", "point_cloud_laplacian", "tufted_laplacian",
     "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError",
 ]

@@ -39,14 +39,14 @@ from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
 from polyfem.elements.idt import IntrinsicDelaunayLaplacian
 from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
 from polyfem.elements.p2 import P2Tetrahedra, P2Triangles
-from polyfem.elements.tufted import TuftedLaplacian, point_cloud_laplacian
+from polyfem.elements.tufted import TuftedLaplacian, point_cloud_laplacian, tufted_laplacian
 from polyfem.elements.vr2_polygon import QuadraticVirtualRefinementPolygon
 from polyfem.elements.vr2_polyhedron import QuadraticVirtualRefinementPolyhedron
 from polyfem.elements.vr_polygon import VirtualRefinementPolygon
 from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
 
 __all__ = [
-    "AW11", "BelkinLaplacian", "GraphLaplacian", "IntrinsicDelaunayLaplacian", "TuftedLaplacian", "point_cloud_laplacian", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
+    "AW11", "BelkinLaplacian", "GraphLaplacian", "IntrinsicDelaunayLaplacian", "TuftedLaplacian", "point_cloud_laplacian", "tufted_laplacian", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
     "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron", "QuadraticVirtualRefinementPolygon", "QuadraticVirtualRefinementPolyhedron",
     "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
     "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",

@@ -73,3 +73,39 @@ def point_cloud_laplacian(points, n_neighbors: int = 30, mollify: float = 1e-5):
     K, M = robust_laplacian.point_cloud_laplacian(np.ascontiguousarray(P), mollify_factor=float(mollify),
                                                   n_neighbors=int(n_neighbors))
     return sp.csr_matrix(K), sp.csr_matrix(M)
+
+
+def tufted_laplacian(points, faces, mollify: float = 1e-5):
+    """Sharp & Crane's tufted Laplacian of a triangle soup that :class:`polyfem.Mesh` would
+    refuse: non-manifold edges and vertices, inconsistent orientation (robust_laplacian).
+
+    Parameters
+    ----------
+    points : (n, 3) array
+    faces : (m, 3) vertex indices (polygons: fan-triangulate them first)
+
+    Returns
+    -------
+    K : (n, n) CSR, symmetric positive semi-definite; M : (n, n) CSR diagonal (lumped)
+    """
+    try:
+        import robust_laplacian
+    except ImportError:
+        raise ElementError("tufted_laplacian needs the robust_laplacian package (pip install robust_laplacian)") from None
+    P = np.asarray(points, dtype=np.float64)
+    F = np.asarray(faces)
+    if P.ndim != 2 or P.shape[1] not in (2, 3) or not np.isfinite(P).all():
+        raise ElementError(f"tufted_laplacian: points must be a finite (n, 3) array, got shape {P.shape}")
+    if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
+        raise ElementError(f"tufted_laplacian: faces must be an (m, 3) integer array of triangles, got {F.shape}")
+    bad = np.flatnonzero((F < 0).any(axis=1) | (F >= len(P)).any(axis=1))
+    if len(bad):
+        raise ElementError(f"tufted_laplacian: face {bad[0]} has a vertex index outside [0, {len(P) - 1}]")
+    rep = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2]))
+    if len(rep):
+        raise ElementError(f"tufted_laplacian: face {rep[0]} repeats a vertex")
+    if P.shape[1] == 2:
+        P = np.column_stack([P, np.zeros(len(P))])
+    K, M = robust_laplacian.mesh_laplacian(np.ascontiguousarray(P), np.ascontiguousarray(F, dtype=np.int64),
+                                           mollify_factor=float(mollify))
+    return sp.csr_matrix(K), sp.csr_matrix(M)

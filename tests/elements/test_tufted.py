@@ -32,3 +32,20 @@ def test_point_cloud_laplacian():
         polyfem.point_cloud_laplacian(P, n_neighbors=1000)
     with pytest.raises(polyfem.ElementError, match="finite"):
         polyfem.point_cloud_laplacian(np.full((5, 3), np.nan))
+
+
+def test_tufted_laplacian_of_a_non_manifold_soup():
+    """Three triangles on one edge (refused by polyfem.Mesh) and a pinched vertex: the tufted
+    Laplacian is still symmetric, semi-definite, with the constants in its kernel."""
+    P = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1], [2, 1, 1], [2, -1, 1.0]])
+    F = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [1, 5, 6]])
+    with pytest.raises(polyfem.MeshError, match="non-manifold edge"):
+        polyfem.Mesh(P, F)
+    K, M = polyfem.tufted_laplacian(P, F)
+    ev = np.linalg.eigvalsh(K.toarray())
+    assert abs(K - K.T).max() < 1e-14 and ev[0] > -1e-12 and abs(K @ np.ones(7)).max() < 1e-12
+    assert np.all(M.diagonal() > 0)
+    with pytest.raises(polyfem.ElementError, match="face 1 has a vertex index outside"):
+        polyfem.tufted_laplacian(P, [[0, 1, 2], [0, 1, 9]])
+    with pytest.raises(polyfem.ElementError, match="face 0 repeats a vertex"):
+        polyfem.tufted_laplacian(P, [[0, 0, 2]])
