@@ -68,8 +68,23 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     # is constant to round-off would otherwise show labels like 1.50e-15)
     bar = {"title": scalars.replace("_", " "), "color": "black", "vertical": True, "position_x": 0.88,
            "position_y": 0.15, "height": 0.7, "width": 0.05, "fmt": "%.3g"}
-    p.add_mesh(grid, scalars=scalars, cmap="viridis", show_edges=show_edges, edge_color="#333333",
-               line_width=0.4, scalar_bar_args=bar, clim=colour_range(np.asarray(grid[scalars])))
+    if level.field == "uv":
+        # a parameterization: a checkerboard of the parameter domain (8 × 8 squares of the
+        # unit circle's box), sampled per face at the centroid of its corners' uv
+        f = mesh.faces
+        uv = np.asarray(level.u)
+        c = np.stack([np.bincount(f.row_of, uv[f.values, d], minlength=len(f)) for d in range(2)], 1) / f.lengths[:, None]
+        grid.cell_data["checkerboard"] = ((np.floor(4 * c[:, 0]) + np.floor(4 * c[:, 1])) % 2)[_cell_order(grid)]
+        scalars, bar["title"] = "checkerboard", "checkerboard of (u, v)"
+        p.add_mesh(grid, scalars=scalars, cmap=["#f0f0f0", "#3b4cc0"], show_edges=show_edges, edge_color="#333333",
+                   line_width=0.4, show_scalar_bar=False)
+    else:
+        p.add_mesh(grid, scalars=scalars, cmap="viridis", show_edges=show_edges, edge_color="#333333",
+                   line_width=0.4, scalar_bar_args=bar, clim=colour_range(np.asarray(grid[scalars])))
+    if level.field == "distance":  # geodesic distance: isolines
+        lines = grid.contour(isosurfaces=12, scalars="distance")
+        if lines.n_points:
+            p.add_mesh(lines, color="white", line_width=2)
     if mesh.kind == "planar":
         p.view_xy()
     else:
@@ -80,3 +95,11 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         p.add_text(title, font_size=10, color="black")
     p.screenshot(str(path))
     p.close()
+
+
+def _cell_order(grid) -> np.ndarray:
+    """Mesh cell index of every cell of a grid made by to_meshio (its ``cell`` array, when
+    the grouping by type reordered them)."""
+    if "cell" in grid.cell_data:
+        return np.asarray(grid.cell_data["cell"])
+    return np.arange(grid.n_cells)

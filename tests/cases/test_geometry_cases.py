@@ -41,8 +41,9 @@ def test_smoothing_and_editing_write_displacements(tmp_path):
     assert "displacement" in lv.point_fields()
 
 
-def test_parameterization_has_no_fold_overs():
-    r = polyfem.run(CASES / "cap_parameterization.yaml", write=False)
+def test_parameterization_has_no_fold_overs(tmp_path):
+    r = polyfem.run(CASES / "cap_parameterization.yaml", outdir=tmp_path)
+    assert (tmp_path / "cap_parameterization_solution.png").stat().st_size > 5000  # the checkerboard
     assert all(lv.probes["fold_overs"] == 0 for lv in r.levels)
     uv = r.levels[-1].u
     assert np.allclose(np.linalg.norm(uv[r.levels[-1].mesh.is_boundary_vertex], axis=1), 1)
