@@ -19,6 +19,7 @@ import scipy.sparse as sp
 
 from polyfem.assembly import stiffness
 from polyfem.errors import ElementError
+from polyfem.geometry.geodesics import heat_geodesics
 from polyfem.geometry.laplacians import laplacian
 from polyfem.solvers import factorized
 
@@ -38,19 +39,24 @@ class LaplacianEditor:
     mesh : surface (or planar) Mesh
     anchors, handles : vertex index sets (disjoint)
     element : "cotan" (p1), "uniform", "mean_value" or any element with a diagonal lumped mass
-    weights : None (hard constraints), a number, or one weight per constraint vertex
-        (anchors first, then handles, each sorted), e.g. growing with the geodesic distance
-        from the handle; scaled by the median |L_ii| so that 1 balances the two terms
+    weights : None (hard constraints), a number, one weight per constraint vertex (anchors
+        first, then handles, each sorted), or "geodesic": 1 + d / max d with d the heat-method
+        distance from the handles (anchors far from the handle hold harder); scaled by the
+        median |L_ii| so that 1 balances the two terms
     rotations : "none" (linear Laplacian editing) or "arap"
+    roi : optional region of interest (vertex set): every vertex outside it is an anchor too
     """
 
     def __init__(self, mesh, anchors, handles, element="cotan", weights=None, rotations: str = "none",
-                 iterations: int = 10):
+                 iterations: int = 10, roi=None):
         if rotations not in ("none", "arap"):
             raise ElementError(f"LaplacianEditor: rotations must be 'none' or 'arap', got {rotations!r}")
         self.mesh = mesh
         self.anchors = _vertex_set(mesh, anchors, "anchors")
         self.handles = _vertex_set(mesh, handles, "handles")
+        if roi is not None:
+            outside = np.setdiff1d(np.arange(mesh.n_vertices), _vertex_set(mesh, roi, "roi"))
+            self.anchors = np.union1d(self.anchors, np.setdiff1d(outside, self.handles))
         if np.intersect1d(self.anchors, self.handles).size:
             raise ElementError("LaplacianEditor: a vertex cannot be both an anchor and a handle")
         if len(self.anchors) + len(self.handles) == 0:
@@ -75,6 +81,12 @@ class LaplacianEditor:
             self._solve = factorized((self._LfT @ Lf).tocsc())
             self._w2 = None
         else:
+            if isinstance(weights, str):
+                if weights != "geodesic" or not len(self.handles):
+                    raise ElementError(f"LaplacianEditor: weights must be a number, one per constraint or 'geodesic' "
+                                       f"(with handles), got {weights!r}")
+                d = heat_geodesics(mesh, self.handles)
+                weights = 1.0 + d[self.c] / max(d.max(), 1e-300)
             w = np.broadcast_to(np.asarray(weights, dtype=float), (len(self.c),)).copy()
             if not (np.isfinite(w).all() and (w > 0).all()):
                 raise ElementError("LaplacianEditor: weights must be positive numbers (one, or one per constraint)")

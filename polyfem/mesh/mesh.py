@@ -287,7 +287,8 @@ class Mesh:
         if len(over):
             e = key[first[over[0]]]
             owners = np.unique(self.faces.row_of[inv == over[0]]).tolist()
-            raise self._error(f"non-manifold edge ({e[0]}, {e[1]}) is shared by faces {owners}")
+            raise self._error(f"non-manifold edge ({e[0]}, {e[1]}) is shared by faces {owners} (the tufted Laplacian "
+                              "takes such triangle soups: polyfem.tufted_laplacian(points, faces))")
         fwd = (a < b).astype(np.int64)
         s = np.bincount(inv, fwd, minlength=len(counts))
         bad = (counts == 2) & (s != 1)

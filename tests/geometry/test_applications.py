@@ -120,3 +120,24 @@ def test_laplacian_editing(element, weights, rotations):
     assert abs(Y[handles] - X[handles] - shift).max() <= max(tol, 1e-12)
     with pytest.raises(polyfem.ElementError, match="both an anchor and a handle"):
         LaplacianEditor(m, [0, 1], [1])
+
+
+def test_editing_with_geodesic_weights_and_a_region_of_interest():
+    m = generate("sphere_triangles", 3)
+    X = m.points
+    handles = np.flatnonzero(X[:, 2] > 0.8)
+    roi = np.flatnonzero(X[:, 2] > 0.0)
+    ed = LaplacianEditor(m, [], handles, roi=roi, weights="geodesic")
+    assert len(ed.anchors) == m.n_vertices - len(roi)
+    Y = ed.deform(X[handles] + [0, 0, 0.2])
+    assert abs(Y[X[:, 2] < -0.1] - X[X[:, 2] < -0.1]).max() < 1e-2  # outside the region: (softly) fixed
+    assert abs(ed.deform(X[handles]) - X).max() < 1e-9
+    with pytest.raises(polyfem.ElementError, match="weights must be"):
+        LaplacianEditor(m, [0], handles, weights="far")
+
+
+@pytest.mark.parametrize("element", ["degoes20", "vr", "diamond", "harmonic"])
+def test_heat_geodesics_with_polygon_elements_on_quads(element):
+    m = generate("sphere_quads", 3)
+    exact = np.arccos(np.clip(m.points @ m.points[0], -1, 1))
+    assert np.mean(np.abs(heat_geodesics(m, [0], element) - exact)) / np.pi < 0.025
