@@ -297,3 +297,15 @@ def corner_fans(mesh) -> np.ndarray:
         j = np.arange(1, k - 1)
         out.append(np.stack([np.repeat(block[:, 0], k - 2), block[:, j].ravel(), block[:, j + 1].ravel()], axis=1))
     return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
+
+
+def corner_angles(mesh):
+    """Every face corner: (a, b, p, angle) with a the corner's vertex, b the next and p the
+    previous vertex of its face, and the angle at a between the edges (a, b) and (a, p),
+    aligned with ``mesh.faces.values``."""
+    f = mesh.faces
+    X = mesh.points
+    a, b, p = f.values, f.values[f.next_index], f.values[f.prev_index]
+    u, v = X[b] - X[a], X[p] - X[a]
+    cos = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+    return a, b, p, np.arccos(np.clip(cos, -1.0, 1.0))

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.elements.belkin import vertex_areas
+from polyfem.elements.polygon import corner_angles
 from polyfem.errors import MeshError
 from polyfem.geometry.laplacians import weak_pair
 
@@ -48,13 +49,7 @@ def gaussian_curvature(mesh, integrated: bool = False) -> np.ndarray:
     vertex, π − Σ at a boundary vertex, divided by the vertex area (a 1/k share of each
     face's area), or the defect itself with ``integrated=True`` (Σ = 2π χ, Gauss–Bonnet)."""
     _surface(mesh, "Gaussian curvature")
-    f = mesh.faces
-    X = mesh.points
-    a = f.values
-    b = f.values[f.next_index]
-    prev = f.values[np.argsort(f.next_index)]
-    u, v = X[b] - X[a], X[prev] - X[a]
-    cos = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
-    angles = np.bincount(a, np.arccos(np.clip(cos, -1, 1)), minlength=mesh.n_vertices)
+    a, _, _, angle = corner_angles(mesh)
+    angles = np.bincount(a, angle, minlength=mesh.n_vertices)
     defect = np.where(mesh.is_boundary_vertex, np.pi, 2 * np.pi) - angles
     return defect if integrated else defect / vertex_areas(mesh)

@@ -10,6 +10,8 @@ import scipy.sparse as sp
 
 from polyfem.assembly import mass, stiffness
 from polyfem.elements import get_element
+from polyfem.elements.graph import adjacency
+from polyfem.elements.polygon import corner_angles
 from polyfem.errors import ElementError
 from polyfem.solvers import factorized
 
@@ -30,9 +32,7 @@ def uniform_laplacian(mesh) -> sp.csr_matrix:
     (n, n) CSR, not symmetric on irregular meshes; rows sum to zero. A vertex without edges
     is refused.
     """
-    e = mesh.edges
-    n = mesh.n_vertices
-    A = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
+    A = adjacency(mesh)
     d = np.asarray(A.sum(axis=1)).ravel()
     if (d == 0).any():
         raise ElementError(f"uniform Laplacian: vertex {np.flatnonzero(d == 0)[0]} has no edge (drop unused vertices)")
@@ -54,16 +54,10 @@ def mean_value_laplacian(mesh) -> sp.csr_matrix:
     -------
     (n, n) CSR; rows sum to zero.
     """
-    f = mesh.faces
+    a, b, prev, angle = corner_angles(mesh)
     X = mesh.points
-    a = f.values  # every half-edge a -> b of a face, and the corner before a
-    b = f.values[f.next_index]
-    prev = f.values[np.argsort(f.next_index)]  # the vertex whose next is a
-    u = X[b] - X[a]
-    v = X[prev] - X[a]
-    lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
-    cos = np.clip(np.einsum("ij,ij->i", u, v) / (lu * lv), -1.0, 1.0)
-    half = np.tan(0.5 * np.arccos(cos))  # tan of half the corner angle at a
+    lu, lv = np.linalg.norm(X[b] - X[a], axis=1), np.linalg.norm(X[prev] - X[a], axis=1)
+    half = np.tan(0.5 * angle)  # tan of half the corner angle at a
     # the corner at a lies along the edges (a, b) and (a, prev): one half-angle to each
     n = mesh.n_vertices
     rows = np.r_[a, a]

@@ -24,24 +24,24 @@ def boundary_loop(mesh) -> np.ndarray:
     if len(e) == 0:
         raise MeshError("parameterize: the mesh has no boundary (a closed surface): cut it open first")
     f = mesh.faces
-    # boundary edges in the faces' direction: a -> b with no face along b -> a
+    # boundary half-edges: a -> b with no face along b -> a
     a, b = f.values, f.values[f.next_index]
     n = mesh.n_vertices
-    key = set((a * n + b).tolist())
-    nxt = {}
-    for x, y in zip(a.tolist(), b.tolist()):
-        if y * n + x not in key:
-            if x in nxt:
-                raise MeshError(f"parameterize: boundary vertex {x} is pinched (two boundary edges leave it)")
-            nxt[x] = y
-    start = next(iter(nxt))
-    loop = [start]
-    while nxt[loop[-1]] != start:
-        loop.append(nxt[loop[-1]])
-        if len(loop) > len(nxt):
+    bd = ~np.isin(a * n + b, b * n + a)
+    a, b = a[bd], b[bd]
+    twice = np.flatnonzero(np.bincount(a, minlength=n) > 1)
+    if len(twice):
+        raise MeshError(f"parameterize: boundary vertex {twice[0]} is pinched (two boundary edges leave it)")
+    nxt = np.full(n, -1)
+    nxt[a] = b
+    loop = [int(a[0])]
+    for _ in range(len(a)):  # walk the first loop (its length, not the mesh's)
+        v = int(nxt[loop[-1]])
+        if v == loop[0]:
             break
-    if len(loop) != len(nxt):
-        raise MeshError(f"parameterize: the boundary has several loops ({len(nxt)} boundary edges, the first loop "
+        loop.append(v)
+    if len(loop) != len(a):
+        raise MeshError(f"parameterize: the boundary has several loops ({len(a)} boundary edges, the first loop "
                         f"{len(loop)}): the mesh is not a disk (fill or cut the other holes)")
     return np.array(loop)
 

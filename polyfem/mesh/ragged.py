@@ -91,6 +91,13 @@ class Ragged:
         idx[last] = self.offsets[:-1]
         return idx
 
+    @cached_property
+    def prev_index(self) -> np.ndarray:
+        """(N,) flat index of the cyclically previous entry in the same row."""
+        idx = np.arange(len(self.values)) - 1
+        idx[self.offsets[:-1]] = self.offsets[1:] - 1
+        return idx
+
     def groups(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """``{k: (rows, block)}``: indices of the rows of length ``k`` and their (m, k) values
         (computed once; the arrays are read-only)."""
