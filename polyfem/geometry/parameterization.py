@@ -20,6 +20,8 @@ from polyfem.solvers import factorized
 def boundary_loop(mesh) -> np.ndarray:
     """The vertices of the mesh's single boundary loop, in order (MeshError unless the
     boundary is one loop: a disk)."""
+    if mesh.kind == "volume":
+        raise MeshError("parameterize: a disk-like surface or planar mesh is parameterized, got a volume mesh")
     e = mesh.boundary_edges
     if len(e) == 0:
         raise MeshError("parameterize: the mesh has no boundary (a closed surface): cut it open first")

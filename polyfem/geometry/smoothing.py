@@ -28,6 +28,8 @@ def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_
     -------
     a new Mesh with the same faces
     """
+    if mesh.kind == "volume":
+        raise ElementError("smooth: a surface or planar mesh is smoothed (got a volume mesh; smooth its boundary surface)")
     if not (isinstance(t, (int, float)) and np.isfinite(t) and t > 0):
         raise ElementError(f"smooth: t must be a positive number, got {t!r}")
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):

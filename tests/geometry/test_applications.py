@@ -141,3 +141,13 @@ def test_heat_geodesics_with_polygon_elements_on_quads(element):
     m = generate("sphere_quads", 3)
     exact = np.arccos(np.clip(m.points @ m.points[0], -1, 1))
     assert np.mean(np.abs(heat_geodesics(m, [0], element) - exact)) / np.pi < 0.025
+
+
+def test_volume_meshes_are_refused_by_smoothing_and_parameterization():
+    cube = polyfem.generators.hex_cube(2)
+    with pytest.raises(polyfem.ElementError, match="smooth: a surface or planar mesh"):
+        smooth(cube, t=0.1)
+    with pytest.raises(polyfem.MeshError, match="parameterize: a disk-like surface"):
+        parameterize(cube)
+    with pytest.raises(polyfem.MeshError, match="mean curvature needs a surface mesh"):
+        mean_curvature(cube)
