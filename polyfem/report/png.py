@@ -23,68 +23,25 @@ def colour_range(v: np.ndarray) -> list[float] | None:
     return [np.floor(lo / q) * q, np.ceil(hi / q) * q]
 
 
-def solution_png(level, path, title: str | None = None, window=(1000, 800)):
-    """A picture of a level's solution: planar meshes from above, surfaces in perspective,
-    volumes clipped to show the inside; elasticity warped by the displacement."""
+def _pyvista():
     if not os.environ.get("DISPLAY"):
         # no X server: render through EGL directly (VTK's X window would warn, then fall back)
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     import pyvista as pv
 
     pv.OFF_SCREEN = True
-    mesh = level.mesh
-    fields = level.point_fields()
-    cells = {"von_mises": level.cell_data["von_mises"]} if "von_mises" in level.cell_data else None
-    grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
-    vector = "displacement" in fields
-    scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
-    if level.field is not None and not vector:  # geometry problems: their named field
-        scalars = "u_coordinate" if level.field == "uv" else level.field
-    if level.modes is not None:
-        # the first non-constant mode, said so: index and eigenvalue
-        k = min(1, level.modes.shape[1] - 1)
-        scalars = f"mode_{k}"
-        lam = f", eigenvalue {level.eigenvalues[k]:.6g}" if level.eigenvalues is not None else ""
-        title = f"{title + ': ' if title else ''}eigenmode {k}{lam}"
-    if vector:
-        disp = np.asarray(grid.point_data["displacement"])
-        size = np.linalg.norm(np.ptp(mesh.points, axis=0))
-        peak = np.abs(disp).max()
-        factor = 0.15 * size / peak if peak > 0 else 1.0
-        if level.field == "displacement":  # editing, smoothing: the result itself, unmagnified
-            factor = 1.0
-        grid = grid.warp_by_vector("displacement", factor=factor)
-        # say what the picture shows: the deformation is magnified
-        title = f"{title + ': ' if title else ''}deformed x{factor:.3g}, colour: {scalars.replace('_', ' ')}"
-    if mesh.kind == "volume":
-        # cut away the octant in front of the camera to show the inside (whole cells kept)
-        lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
-        c = (lo + hi) / 2
-        grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
-    p = pv.Plotter(off_screen=True, window_size=window)
-    p.set_background("white")
-    show_edges = mesh.n_cells <= (30000 if mesh.kind == "volume" else 6000)
-    # the colour bar in its own strip on the right, three significant digits (a field that
-    # is constant to round-off would otherwise show labels like 1.50e-15)
-    bar = {"title": scalars.replace("_", " "), "color": "black", "vertical": True, "position_x": 0.88,
-           "position_y": 0.15, "height": 0.7, "width": 0.05, "fmt": "%.3g"}
-    if level.field == "uv":
-        # a parameterization: a checkerboard of the parameter domain (8 × 8 squares of the
-        # unit circle's box), sampled per face at the centroid of its corners' uv
-        f = mesh.faces
-        uv = np.asarray(level.u)
-        c = np.stack([np.bincount(f.row_of, uv[f.values, d], minlength=len(f)) for d in range(2)], 1) / f.lengths[:, None]
-        grid.cell_data["checkerboard"] = ((np.floor(4 * c[:, 0]) + np.floor(4 * c[:, 1])) % 2)[_cell_order(grid)]
-        scalars, bar["title"] = "checkerboard", "checkerboard of (u, v)"
-        p.add_mesh(grid, scalars=scalars, cmap=["#f0f0f0", "#3b4cc0"], show_edges=show_edges, edge_color="#333333",
-                   line_width=0.4, show_scalar_bar=False)
-    else:
-        p.add_mesh(grid, scalars=scalars, cmap="viridis", show_edges=show_edges, edge_color="#333333",
-                   line_width=0.4, scalar_bar_args=bar, clim=colour_range(np.asarray(grid[scalars])))
-    if level.field == "distance":  # geodesic distance: isolines
-        lines = grid.contour(isosurfaces=12, scalars="distance")
-        if lines.n_points:
-            p.add_mesh(lines, color="white", line_width=2)
+    return pv
+
+
+def _bar(title: str) -> dict:
+    """A vertical colour bar in its own strip on the right, three significant digits (a
+    field constant to round-off would otherwise show labels like 1.50e-15); a title of
+    several words on several lines, so that it fits the strip."""
+    return {"title": title.replace("_", " ").replace(" ", "\n"), "color": "black", "vertical": True,
+            "position_x": 0.86, "position_y": 0.15, "height": 0.65, "width": 0.05, "fmt": "%.3g"}
+
+
+def _frame(p, mesh, title: str | None):
     if mesh.kind == "planar":
         p.view_xy()
     else:
@@ -93,6 +50,115 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     p.camera.zoom(0.72 if mesh.kind != "planar" else 0.85)
     if title:
         p.add_text(title, font_size=10, color="black")
+
+
+def shown_modes(level, most: int = 6) -> list[int]:
+    """The eigenmodes a picture shows: up to ``most``, from the first one with a non-zero
+    eigenvalue (a closed surface's constant mode 0 is left out; a Dirichlet problem's
+    mode 0 is shown)."""
+    n = level.modes.shape[1]
+    lam = np.abs(np.asarray(level.eigenvalues, dtype=float)) if level.eigenvalues is not None else None
+    first = 0
+    if lam is not None and len(lam) > 1 and lam[0] <= 1e-8 * lam.max():
+        first = 1
+    elif lam is None:
+        first = min(1, n - 1)
+    return list(range(first, min(n, first + most)))
+
+
+def solution_png(level, path, title: str | None = None, window=(1000, 800)):
+    """A picture of a level's solution: planar meshes from above, surfaces in perspective,
+    volumes clipped to show the inside; elasticity warped by the displacement. Eigenmodes
+    side by side (up to six); editing and smoothing as a before/after pair."""
+    pv = _pyvista()
+    mesh = level.mesh
+    fields = level.point_fields()
+    cells = {"von_mises": level.cell_data["von_mises"]} if "von_mises" in level.cell_data else None
+    grid = pv.from_meshio(to_meshio(mesh, point_data=fields, cell_data=cells))
+    show_edges = mesh.n_cells <= (30000 if mesh.kind == "volume" else 6000)
+    edges = {"show_edges": show_edges, "edge_color": "#333333", "line_width": 0.4}
+    if level.modes is not None:
+        return _modes_png(pv, level, grid, path, title, edges)
+    vector = "displacement" in fields
+    scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
+    if level.field is not None and not vector:  # geometry problems: their named field
+        scalars = "u_coordinate" if level.field == "uv" else level.field
+    before = None
+    if vector:
+        disp = np.asarray(grid.point_data["displacement"])
+        size = np.linalg.norm(np.ptp(mesh.points, axis=0))
+        peak = np.abs(disp).max()
+        factor = 0.15 * size / peak if peak > 0 else 1.0
+        if level.field == "displacement":  # editing, smoothing: the result itself, unmagnified, beside the input
+            factor, before = 1.0, grid.copy()
+        grid = grid.warp_by_vector("displacement", factor=factor)
+        # say what the picture shows: the deformation is magnified
+        what = "after" if before is not None else f"deformed x{factor:.3g}"
+        head = f"{title}: " if title else ""
+        title = f"{head}{what}, colour: {scalars.replace('_', ' ')}"
+    if mesh.kind == "volume":
+        # cut away the octant in front of the camera to show the inside (whole cells kept)
+        lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+        c = (lo + hi) / 2
+        grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
+    if before is not None:
+        p = pv.Plotter(off_screen=True, window_size=(int(1.6 * window[0]), window[1]), shape=(1, 2))
+        p.set_background("white")
+        p.subplot(0, 0)
+        p.add_mesh(before, color="#d9d9d9", **edges)
+        _frame(p, mesh, f"{head}before")
+        p.subplot(0, 1)
+    else:
+        p = pv.Plotter(off_screen=True, window_size=window)
+        p.set_background("white")
+    bar = _bar(scalars)
+    if level.field == "uv":
+        # a parameterization: a checkerboard of the parameter domain (8 × 8 squares of the
+        # unit circle's box), sampled per face at the centroid of its corners' uv
+        f = mesh.faces
+        uv = np.asarray(level.u)
+        c = np.stack([np.bincount(f.row_of, uv[f.values, d], minlength=len(f)) for d in range(2)], 1) / f.lengths[:, None]
+        grid.cell_data["checkerboard"] = ((np.floor(4 * c[:, 0]) + np.floor(4 * c[:, 1])) % 2)[_cell_order(grid)]
+        scalars = "checkerboard"
+        p.add_mesh(grid, scalars=scalars, cmap=["#f0f0f0", "#3b4cc0"], show_scalar_bar=False, **edges)
+    else:
+        p.add_mesh(grid, scalars=scalars, cmap="viridis", scalar_bar_args=bar,
+                   clim=colour_range(np.asarray(grid[scalars])), **edges)
+    if level.field == "distance":  # geodesic distance: isolines
+        lines = grid.contour(isosurfaces=12, scalars="distance")
+        if lines.n_points:
+            p.add_mesh(lines, color="white", line_width=2)
+    _frame(p, mesh, title)
+    if before is not None:
+        p.link_views()
+    p.screenshot(str(path))
+    p.close()
+
+
+def _modes_png(pv, level, grid, path, title, edges):
+    """Eigenmodes side by side, each in a diverging map symmetric about 0 (a mode's sign is
+    arbitrary), labelled with its index and eigenvalue."""
+    mesh = level.mesh
+    if mesh.kind == "volume":
+        lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+        c = (lo + hi) / 2
+        grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
+    shown = shown_modes(level)
+    cols = min(3, len(shown))
+    rows = -(-len(shown) // cols)
+    p = pv.Plotter(off_screen=True, window_size=(480 * cols, 440 * rows), shape=(rows, cols), border=False)
+    p.set_background("white")
+    for i, k in enumerate(shown):
+        p.subplot(i // cols, i % cols)
+        v = np.asarray(grid[f"mode_{k}"])
+        peak = float(np.abs(v).max()) or 1.0
+        p.add_mesh(grid.copy(), scalars=f"mode_{k}", cmap="coolwarm", clim=[-peak, peak], show_scalar_bar=False,
+                   **edges)
+        lam = f", eigenvalue {level.eigenvalues[k]:.6g}" if level.eigenvalues is not None else ""
+        head = f"{title}\n" if title and i == 0 else ""
+        _frame(p, mesh, f"{head}mode {k}{lam}")
+        p.camera.zoom(1.25)  # no colour bar strip here
+    p.link_views()
     p.screenshot(str(path))
     p.close()
 

@@ -80,3 +80,33 @@ def test_levels_are_collected_in_a_pvd(tmp_path):
     assert str(tmp_path / "st.pvd") in r.files
     pv = pytest.importorskip("pyvista")
     assert pv.get_reader(str(tmp_path / "st.pvd")).number_time_points == 3
+
+
+def _png_size(path):
+    import struct
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    return struct.unpack(">II", head[16:24])  # width, height from the IHDR chunk
+
+
+def test_eigenmodes_are_shown_side_by_side(tmp_path):
+    """A closed surface: the constant mode 0 left out, six modes on a 3 × 2 grid; a Dirichlet
+    problem shows its mode 0."""
+    from polyfem.report.png import shown_modes
+
+    r = polyfem.run({"problem": "eigen", "mesh": {"generate": "sphere_triangles", "levels": 1, "start_level": 2},
+                     "n_eigen": 8, "output": {"plot": False}}, outdir=tmp_path)
+    lv = r.levels[-1]
+    assert shown_modes(lv) == [1, 2, 3, 4, 5, 6]
+    assert _png_size(next(tmp_path.glob("*_solution.png"))) == (3 * 480, 2 * 440)
+    lv.eigenvalues = [9.9, 20.2, 20.2]
+    lv.modes = lv.modes[:, :3]
+    assert shown_modes(lv) == [0, 1, 2]
+
+
+def test_editing_is_shown_before_and_after(tmp_path):
+    polyfem.run({"problem": "editing", "mesh": {"generate": "sphere_triangles", "levels": 1, "start_level": 1},
+                 "element": "cotan", "geometry": {"anchors": "z < -0.5", "handles": "z > 0.8", "move": [0, 0, 0.3]},
+                 "output": {"plot": False}}, outdir=tmp_path)
+    w, h = _png_size(next(tmp_path.glob("*_solution.png")))
+    assert (w, h) == (1600, 800)
