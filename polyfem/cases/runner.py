@@ -448,8 +448,10 @@ def _vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
     return v
 
 
-def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.ndarray | None]:
-    """One level of a geometry problem: (field (n,) or (n, d), its name, probes, exact)."""
+def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.ndarray | None, object]:
+    """One level of a geometry problem: (field (n,) or (n, d), its name, probes, exact, the
+    mesh it lives on: the input, or the disk cut out of it by ``geometry.patch`` /
+    ``fill_holes``)."""
     g, consts = c.geometry, ex.constants(c.constants)
     probes = {}
     if c.problem == "geodesics":
@@ -469,12 +471,19 @@ def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.nd
                                  rotations=g.rotations)
         u, name = ed.deform(mesh.points[handles] + np.asarray(g.move)) - mesh.points, "displacement"
     else:
+        if g.patch is not None:
+            if g.patch.source >= mesh.n_vertices:
+                raise CaseError(f"geometry.patch.source: vertex {g.patch.source} is not in the mesh "
+                                f"({mesh.n_vertices} vertices)")
+            mesh = geo.geodesic_disk(mesh, g.patch.source, g.patch.radius)[0]
+        if g.fill_holes:
+            mesh = geo.fill_holes(mesh)
         u, name = geo.parameterize(mesh, element, boundary=g.boundary), "uv"
         probes["fold_overs"] = float(geo.fold_overs(mesh, u))
     exact = None
     if c.exact is not None:
         exact = ex.evaluate(ex.parse(c.exact, "exact", constants=consts), mesh.points, key="exact")
-    return u, name, probes, exact
+    return u, name, probes, exact, mesh
 
 
 def _run_geometry_levels(c: Case, base: Path, name: str, progress=None) -> Result:
@@ -491,7 +500,7 @@ def _run_geometry_levels(c: Case, base: Path, name: str, progress=None) -> Resul
         t_mesh = time.perf_counter() - t0
         t0 = time.perf_counter()
         try:
-            u, field_name, probes, exact = geometry_level(c, mesh, element)
+            u, field_name, probes, exact, mesh = geometry_level(c, mesh, element)
         except PolyfemError as exc:
             raise type(exc)(f"{label}: {exc}") from None
         errors = {}

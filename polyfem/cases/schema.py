@@ -231,6 +231,13 @@ class OutputSpec(_Model):
 GEOMETRY_PROBLEMS = ("geodesics", "curvature", "smoothing", "editing", "parameterization")
 
 
+class PatchSpec(_Model):
+    """``geometry.patch:`` the geodesic ball of ``radius`` around vertex ``source``."""
+
+    source: int = Field(ge=0)
+    radius: float = Field(gt=0)
+
+
 class GeometrySpec(_Model):
     """``geometry:`` of the geometry-processing problems (polyfem.geometry). Vertex sets are
     conditions in x, y, z (``where``-style expressions) or lists of vertex indices."""
@@ -246,6 +253,8 @@ class GeometrySpec(_Model):
     rotations: Literal["none", "arap"] = "none"  # editing
     weights: float | None = Field(None, gt=0)  # editing: soft constraints (None: hard)
     boundary: Literal["circle", "square"] = "circle"  # parameterization
+    fill_holes: bool = False  # parameterization: close every boundary loop but the longest
+    patch: PatchSpec | None = None  # parameterization: a geodesic disk cut out of a closed surface
 
 
 class ElementCaseSpec(_Model):

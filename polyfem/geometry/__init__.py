@@ -7,6 +7,8 @@ uniform and mean value weights that have no weak form).
 - :func:`smooth`: implicit fairing and mean-curvature flow;
 - :func:`heat_geodesics`, :class:`HeatGeodesics`: the heat method;
 - :func:`parameterize`, :func:`fold_overs`: harmonic (Tutte, Floater, cotan) maps of disks;
+- :func:`boundary_loops`, :func:`fill_holes`, :func:`disk_patch`, :func:`geodesic_disk`,
+  :func:`submesh`: disks cut out of surfaces (a geodesic ball, a scan with its holes filled);
 - :func:`eigenfunctions`, :func:`heat_kernel_signature`: manifold harmonics;
 - :class:`LaplacianEditor`: Laplacian editing, optionally as-rigid-as-possible.
 
@@ -19,13 +21,15 @@ from polyfem.geometry.editing import LaplacianEditor
 from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
 from polyfem.geometry.parameterization import boundary_loop, fold_overs, parameterize
+from polyfem.geometry.patches import boundary_loops, disk_patch, face_components, fill_holes, geodesic_disk, submesh
 from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
 from polyfem.geometry.smoothing import smooth
 from polyfem.geometry.spectral import eigenfunctions, heat_kernel_signature
 
 __all__ = [
-    "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "convergence_rate",
-    "eigenfunctions", "fold_overs", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
+    "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "boundary_loops",
+    "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
+    "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
     "mean_curvature", "mean_curvature_normal", "mean_value_laplacian", "operator_properties", "parameterize",
     "property_table", "smooth", "uniform_laplacian", "vertex_normals",
 ]

@@ -30,9 +30,9 @@ class HeatGeodesics:
         else:
             try:
                 go = gradient(mesh, el)
-            except ElementError:
-                raise ElementError(f"heat_geodesics: element {el.name!r} has no gradient; use p1, idt, vr, diamond, "
-                                   "harmonic or degoes20") from None
+            except ElementError as exc:
+                raise ElementError(f"heat_geodesics: {exc} (the heat method needs a gradient: p1, idt, vr, diamond, "
+                                   "harmonic or degoes20)") from None
             self.G, w, self.dim = go.G, go.weights, go.dim
         if self.G.shape[1] != n:
             raise ElementError(f"heat_geodesics: element {el.name!r} has DoFs besides the vertices; use a vertex element")

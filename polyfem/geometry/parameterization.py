@@ -12,6 +12,7 @@ import numpy as np
 
 from polyfem.errors import MeshError
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian
+from polyfem.geometry.patches import boundary_loops
 from polyfem.assembly import stiffness
 from polyfem.elements import get_element
 from polyfem.solvers import factorized
@@ -22,30 +23,18 @@ def boundary_loop(mesh) -> np.ndarray:
     boundary is one loop: a disk)."""
     if mesh.kind == "volume":
         raise MeshError("parameterize: a disk-like surface or planar mesh is parameterized, got a volume mesh")
-    e = mesh.boundary_edges
-    if len(e) == 0:
-        raise MeshError("parameterize: the mesh has no boundary (a closed surface): cut it open first")
-    f = mesh.faces
-    # boundary half-edges: a -> b with no face along b -> a
-    a, b = f.values, f.values[f.next_index]
-    n = mesh.n_vertices
-    bd = ~np.isin(a * n + b, b * n + a)
-    a, b = a[bd], b[bd]
-    twice = np.flatnonzero(np.bincount(a, minlength=n) > 1)
-    if len(twice):
-        raise MeshError(f"parameterize: boundary vertex {twice[0]} is pinched (two boundary edges leave it)")
-    nxt = np.full(n, -1)
-    nxt[a] = b
-    loop = [int(a[0])]
-    for _ in range(len(a)):  # walk the first loop (its length, not the mesh's)
-        v = int(nxt[loop[-1]])
-        if v == loop[0]:
-            break
-        loop.append(v)
-    if len(loop) != len(a):
-        raise MeshError(f"parameterize: the boundary has several loops ({len(a)} boundary edges, the first loop "
-                        f"{len(loop)}): the mesh is not a disk (fill or cut the other holes)")
-    return np.array(loop)
+    try:
+        loops = boundary_loops(mesh)
+    except MeshError as exc:
+        raise MeshError(f"parameterize: {str(exc).removeprefix('boundary loops: ')}") from None
+    if not loops:
+        raise MeshError("parameterize: the mesh has no boundary (a closed surface): cut it open first "
+                        "(geometry.patch: in a case, polyfem.geometry.geodesic_disk in Python)")
+    if len(loops) > 1:
+        raise MeshError(f"parameterize: the boundary has {len(loops)} loops (of {', '.join(str(len(lp)) for lp in loops[:4])}"
+                        f"{', ...' if len(loops) > 4 else ''} edges): the mesh is not a disk; fill the other holes "
+                        "(geometry.fill_holes: true in a case, polyfem.geometry.fill_holes in Python)")
+    return loops[0]
 
 
 def parameterize(mesh, element="p1", boundary: str = "circle") -> np.ndarray:

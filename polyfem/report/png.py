@@ -41,13 +41,19 @@ def _bar(title: str) -> dict:
             "position_x": 0.86, "position_y": 0.15, "height": 0.65, "width": 0.05, "fmt": "%.3g"}
 
 
-def _frame(p, mesh, title: str | None):
+def _frame(p, mesh, title: str | None, bar: bool = True):
+    n = mesh.face_vector_areas.sum(axis=0) if mesh.kind == "surface" else None
     if mesh.kind == "planar":
         p.view_xy()
+    elif n is not None and np.linalg.norm(n) > 0.3 * mesh.face_areas.sum():
+        # an open patch (a cap, a disk cut out for parameterization): seen from the side its
+        # faces turn to on average, not edge-on
+        up = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 * np.linalg.norm(n) else [0, 1.0, 0])
+        p.view_vector(n, viewup=up)
     else:
         p.view_isometric()
     # leave the strip of the colour bar free
-    p.camera.zoom(0.72 if mesh.kind != "planar" else 0.85)
+    p.camera.zoom((0.72 if mesh.kind != "planar" else 0.85) if bar else 1.0)
     if title:
         p.add_text(title, font_size=10, color="black")
 
@@ -128,7 +134,7 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         lines = grid.contour(isosurfaces=12, scalars="distance")
         if lines.n_points:
             p.add_mesh(lines, color="white", line_width=2)
-    _frame(p, mesh, title)
+    _frame(p, mesh, title, bar=level.field != "uv")
     if before is not None:
         p.link_views()
     p.screenshot(str(path))
@@ -156,8 +162,7 @@ def _modes_png(pv, level, grid, path, title, edges):
                    **edges)
         lam = f", eigenvalue {level.eigenvalues[k]:.6g}" if level.eigenvalues is not None else ""
         head = f"{title}\n" if title and i == 0 else ""
-        _frame(p, mesh, f"{head}mode {k}{lam}")
-        p.camera.zoom(1.25)  # no colour bar strip here
+        _frame(p, mesh, f"{head}mode {k}{lam}", bar=False)
     p.link_views()
     p.screenshot(str(path))
     p.close()

@@ -49,6 +49,21 @@ def test_parameterization_has_no_fold_overs(tmp_path):
     assert np.allclose(np.linalg.norm(uv[r.levels[-1].mesh.is_boundary_vertex], axis=1), 1)
 
 
+def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models):
+    r = polyfem.run(CASES / "sphere_geodesic_cap.yaml", outdir=tmp_path)
+    for lv in r.levels:
+        assert lv.probes["fold_overs"] == 0 and len(lv.mesh.boundary_edges) > 0  # a cap: it has a boundary
+        assert lv.u.shape == (lv.mesh.n_vertices, 2)  # on the cap, not on the sphere
+    bunny = {"problem": "parameterization", "mesh": {"file": str(models / "stanford-bunny.obj")},
+             "element": "mean_value", "geometry": {"fill_holes": True}}
+    with pytest.warns(UserWarning, match="dropped 1113 vertices"):
+        r = polyfem.run(bunny, write=False)
+    assert r.levels[0].probes["fold_overs"] == 0 and r.levels[0].mesh.n_faces == 69451 + 143
+    bunny["geometry"] = {}
+    with pytest.raises(polyfem.MeshError, match="5 loops.*geometry.fill_holes: true"):
+        polyfem.run(bunny, write=False)
+
+
 @pytest.mark.parametrize("case, needle", [
     ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}}, "geometry.sources: problem geodesics needs it"),
     ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": "z > 2"}},
@@ -56,12 +71,18 @@ def test_parameterization_has_no_fold_overs(tmp_path):
     ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "element": "uniform",
       "geometry": {"sources": [0]}}, "uniform has no weak form"),
     ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "element": "graph",
-      "geometry": {"sources": [0]}}, "has no gradient"),
+      "geometry": {"sources": [0]}}, "needs a gradient"),
     ({"problem": "editing", "mesh": {"generate": "sphere_triangles"}, "geometry": {"anchors": "z < 0", "handles": "z > 0.5"}},
      "geometry.move: problem editing needs it"),
     ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "rhs": "1"}, "rhs does not apply"),
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"}}, "no boundary"),
     ({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "geometry": {"t": 1}}, "geometry: is for"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"patch": {"source": 10**6, "radius": 1}}}, "geometry.patch.source: vertex 1000000 is not in the mesh"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"patch": {"source": 0, "radius": 10}}}, "closed surface"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"patch": {"source": 0}}}, "geometry.patch.radius"),
 ])
 def test_validate_refuses_what_run_refuses(case, needle):
     with pytest.raises(polyfem.PolyfemError, match=needle):

@@ -71,7 +71,7 @@ def test_heat_geodesics_on_the_sphere_converge(element):
 def test_heat_geodesics_refuse_bad_sources_and_gradient_free_elements():
     with pytest.raises(polyfem.ElementError, match="sources must be vertex indices"):
         heat_geodesics(SPHERE, [SPHERE.n_vertices])
-    with pytest.raises(polyfem.ElementError, match="has no gradient"):
+    with pytest.raises(polyfem.ElementError, match="needs a gradient"):
         heat_geodesics(SPHERE, [0], "graph")
 
 

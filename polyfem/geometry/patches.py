@@ -1,0 +1,167 @@
+"""Disk-like patches of surfaces, for parameterization: the boundary loops of a mesh, holes
+filled by fans, a patch cut out by faces (a geodesic ball, a condition), the sub-mesh with
+its vertex map.
+
+A scanned model such as the Stanford bunny is a sphere with holes; filling all holes but one
+makes it a disk that a harmonic map can flatten (the filled faces are parameterized too and
+can be dropped afterwards by their index, ``mesh.n_faces`` onwards).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from polyfem.errors import MeshError
+from polyfem.geometry.geodesics import heat_geodesics
+from polyfem.mesh import Mesh, Ragged
+
+
+def _boundary_halfedges(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The boundary half-edges a → b of a polygon mesh (faces oriented consistently: no face
+    has the half-edge b → a)."""
+    f = mesh.faces
+    a, b = f.values, f.values[f.next_index]
+    n = mesh.n_vertices
+    bd = ~np.isin(a * n + b, b * n + a)
+    return a[bd], b[bd]
+
+
+def boundary_loops(mesh) -> list[np.ndarray]:
+    """Every boundary loop of a surface or planar mesh, each as its vertices in the order of
+    the faces' orientation (the mesh on the left), longest loop first.
+
+    Raises MeshError on a volume mesh and on a pinched boundary vertex (two boundary edges
+    leave it), where the loops are not defined."""
+    if mesh.kind == "volume":
+        raise MeshError("boundary loops: a surface or planar mesh is needed, got a volume mesh")
+    a, b = _boundary_halfedges(mesh)
+    if len(a) == 0:
+        return []
+    n = mesh.n_vertices
+    twice = np.flatnonzero(np.bincount(a, minlength=n) > 1)
+    if len(twice):
+        raise MeshError(f"boundary loops: boundary vertex {twice[0]} is pinched (two boundary edges leave it)")
+    # local numbering of the boundary vertices; nxt along the loop
+    verts = a
+    local = np.full(n, -1)
+    local[verts] = np.arange(len(verts))
+    nxt = local[b]
+    # label each loop by its smallest local index: pointer jumping, log2(length) rounds
+    label, jump = np.arange(len(verts)), nxt.copy()
+    for _ in range(int(np.ceil(np.log2(len(verts) + 1))) + 1):
+        label = np.minimum(label, label[jump])
+        jump = jump[jump]
+    # the position in its loop: steps from the loop's root, by list ranking on the cut cycle
+    root = label == np.arange(len(verts))
+    succ = np.where(root[nxt], -1, nxt)  # cut each cycle before its root
+    dist = (succ >= 0).astype(np.int64)
+    ptr = succ.copy()
+    for _ in range(int(np.ceil(np.log2(len(verts) + 1))) + 1):
+        live = ptr >= 0
+        dist[live] += dist[ptr[live]]
+        ptr[live] = ptr[ptr[live]]
+    order = np.lexsort((-dist, label))  # along each loop: farthest from its end first
+    lab = label[order]
+    cuts = np.flatnonzero(np.diff(lab)) + 1
+    loops = [verts[o] for o in np.split(order, cuts)]
+    return sorted(loops, key=len, reverse=True)
+
+
+def fill_holes(mesh, keep: int | None = 0) -> Mesh:
+    """The mesh with its holes closed: each boundary loop but loop ``keep`` (an index into
+    :func:`boundary_loops`, longest first; None fills them all) gets a vertex at its
+    centroid and a fan of triangles, oriented as the mesh.
+
+    The result's first vertices and faces are the input's; new vertices and faces follow.
+    Its ``point_data["filled"]`` is 1 at the new vertices."""
+    loops = boundary_loops(mesh)
+    fill = [lp for i, lp in enumerate(loops) if keep is None or i != keep]
+    n = mesh.n_vertices
+    if not fill:
+        return mesh
+    rows = [mesh.faces.values]
+    offsets = [mesh.faces.offsets]
+    centres, tris = [], []
+    for i, lp in enumerate(fill):
+        c = n + i
+        centres.append(mesh.points[lp].mean(axis=0))
+        # a boundary half-edge a -> b has the mesh on its left: the fan takes b -> a
+        tris.append(np.c_[np.roll(lp, -1), lp, np.full(len(lp), c)])
+    tris = np.concatenate(tris)
+    values = np.concatenate([rows[0], tris.ravel()])
+    offsets = np.concatenate([offsets[0], offsets[0][-1] + 3 * np.arange(1, len(tris) + 1)])
+    out = Mesh(np.vstack([mesh.points, np.array(centres)]), Ragged(values, offsets), source=mesh.source)
+    out.point_data["filled"] = np.r_[np.zeros(n), np.ones(len(fill))]
+    return out
+
+
+def submesh(mesh, faces) -> tuple[Mesh, np.ndarray]:
+    """The faces ``faces`` (indices or a boolean mask) of a surface or planar mesh as a mesh
+    of their own: (sub-mesh, vertices) with ``vertices[i]`` the input vertex of the sub-mesh's
+    vertex i."""
+    if mesh.kind == "volume":
+        raise MeshError("submesh: a surface or planar mesh is needed, got a volume mesh")
+    faces = np.asarray(faces)
+    if faces.dtype == bool:
+        faces = np.flatnonzero(faces)
+    if len(faces) == 0:
+        raise MeshError("submesh: no face selected")
+    f = mesh.faces
+    take = np.isin(f.row_of, faces)
+    used = np.unique(f.values[take])
+    local = np.full(mesh.n_vertices, -1)
+    local[used] = np.arange(len(used))
+    lengths = f.lengths[np.sort(faces)]
+    sub = Mesh(mesh.points[used], Ragged(local[f.values[take]], np.r_[0, np.cumsum(lengths)]), source=mesh.source)
+    return sub, used
+
+
+def face_components(mesh) -> np.ndarray:
+    """The connected component of every face (faces joined through shared edges)."""
+    fe = mesh.face_edges  # (nnz,) edge of every face corner, as mesh.faces
+    f = mesh.faces
+    inc = sp.coo_matrix((np.ones(len(fe)), (f.row_of, fe)), shape=(len(f), mesh.n_edges)).tocsr()
+    _, comp = connected_components(inc @ inc.T, directed=False)
+    return comp
+
+
+def disk_patch(mesh, inside: np.ndarray, seed: int) -> tuple[Mesh, np.ndarray]:
+    """A disk cut out of a surface: the faces all of whose vertices are ``inside`` (a boolean
+    per vertex, e.g. a geodesic ball), the component holding vertex ``seed``, the holes in it
+    filled (its longest boundary loop stays). Returns (patch, vertices) as :func:`submesh`;
+    filled vertices map to −1.
+
+    Raises MeshError when the patch is empty or has no boundary (``inside`` is everything)."""
+    inside = np.asarray(inside, dtype=bool)
+    if inside.shape != (mesh.n_vertices,):
+        raise MeshError(f"disk_patch: inside needs one flag per vertex ({mesh.n_vertices}), got {inside.shape}")
+    f = mesh.faces
+    full = np.bincount(f.row_of, ~inside[f.values], minlength=len(f)) == 0
+    if not full.any():
+        raise MeshError("disk_patch: no face has all its vertices inside")
+    sub, used = submesh(mesh, full)
+    comp = face_components(sub)
+    local = np.flatnonzero(used == seed)
+    if len(local) == 0:
+        raise MeshError(f"disk_patch: the seed vertex {seed} is on no face inside the patch")
+    fs = sub.faces
+    c = comp[fs.row_of[np.flatnonzero(fs.values == local[0])[0]]]
+    sub2, used2 = submesh(sub, comp == c)
+    loops = boundary_loops(sub2)
+    if not loops:
+        raise MeshError("disk_patch: the patch is a closed surface (every vertex is inside): choose a smaller one")
+    filled = fill_holes(sub2, keep=0)
+    return filled, np.r_[used[used2], np.full(filled.n_vertices - sub2.n_vertices, -1)]
+
+
+def geodesic_disk(mesh, source: int, radius: float, element=None) -> tuple[Mesh, np.ndarray]:
+    """The geodesic ball of ``radius`` around vertex ``source`` (heat-method distance, with
+    ``element``: default p1 on triangles, vr on other polygons) as a disk: :func:`disk_patch`."""
+    if not 0 <= source < mesh.n_vertices:
+        raise MeshError(f"geodesic_disk: source must be a vertex index in [0, {mesh.n_vertices - 1}], got {source}")
+    if element is None:
+        element = "p1" if (mesh.faces.lengths == 3).all() else "vr"
+    d = heat_geodesics(mesh, [source], element)
+    return disk_patch(mesh, d <= radius, source)
