@@ -218,6 +218,15 @@ class OutputSpec(_Model):
     png: bool = True
     plot: bool = True
     json_: bool = Field(True, alias="json")
+    view: list[float] | None = None  # png: the direction from the model towards the camera
+    up: list[float] | None = None  # png: the direction that is up in the picture
+
+    @field_validator("view", "up")
+    @classmethod
+    def _direction(cls, v):
+        if v is not None and (len(v) != 3 or not any(v)):
+            raise ValueError(f"a non-zero direction of 3 components, got {v}")
+        return v
 
     @model_validator(mode="after")
     def _vtu_alias(self):

@@ -38,7 +38,8 @@ def write_outputs(result, outdir: Path) -> list[str]:
     if spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:
-            solution_png(result.levels[-1], p, title=f"{result.name}: {result.levels[-1].label}")
+            solution_png(result.levels[-1], p, title=f"{result.name}: {result.levels[-1].label}", view=spec.view,
+                         up=spec.up)
             files.append(str(p))
         except Exception as exc:  # rendering needs OpenGL; the numbers do not
             warnings.warn(f"could not render {p} ({type(exc).__name__}: {exc})")

@@ -41,9 +41,11 @@ def _bar(title: str) -> dict:
             "position_x": 0.86, "position_y": 0.15, "height": 0.65, "width": 0.05, "fmt": "%.3g"}
 
 
-def _frame(p, mesh, title: str | None, bar: bool = True):
+def _frame(p, mesh, title: str | None, bar: bool = True, view=None, up=None):
     n = mesh.face_vector_areas.sum(axis=0) if mesh.kind == "surface" else None
-    if mesh.kind == "planar":
+    if view is not None:
+        p.view_vector(view, viewup=up)
+    elif mesh.kind == "planar":
         p.view_xy()
     elif n is not None and np.linalg.norm(n) > 0.3 * mesh.face_areas.sum():
         # an open patch (a cap, a disk cut out for parameterization): seen from the side its
@@ -52,6 +54,8 @@ def _frame(p, mesh, title: str | None, bar: bool = True):
         p.view_vector(n, viewup=up)
     else:
         p.view_isometric()
+        if up is not None:
+            p.set_viewup(up)
     # leave the strip of the colour bar free
     p.camera.zoom((0.72 if mesh.kind != "planar" else 0.85) if bar else 1.0)
     if title:
@@ -72,10 +76,12 @@ def shown_modes(level, most: int = 6) -> list[int]:
     return list(range(first, min(n, first + most)))
 
 
-def solution_png(level, path, title: str | None = None, window=(1000, 800)):
+def solution_png(level, path, title: str | None = None, window=(1000, 800), view=None, up=None):
     """A picture of a level's solution: planar meshes from above, surfaces in perspective,
     volumes clipped to show the inside; elasticity warped by the displacement. Eigenmodes
-    side by side (up to six); editing and smoothing as a before/after pair."""
+    side by side (up to six); editing and smoothing as a before/after pair. ``view``: the
+    direction towards the camera (default isometric; an open patch from its mean normal),
+    ``up``: the picture's up direction."""
     pv = _pyvista()
     mesh = level.mesh
     fields = level.point_fields()
@@ -84,7 +90,7 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
     show_edges = mesh.n_cells <= (30000 if mesh.kind == "volume" else 6000)
     edges = {"show_edges": show_edges, "edge_color": "#333333", "line_width": 0.4}
     if level.modes is not None:
-        return _modes_png(pv, level, grid, path, title, edges)
+        return _modes_png(pv, level, grid, path, title, edges, view, up)
     vector = "displacement" in fields
     scalars = ("von_mises" if cells else "displacement_magnitude") if vector else "solution"
     if level.field is not None and not vector:  # geometry problems: their named field
@@ -107,13 +113,14 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
         c = (lo + hi) / 2
         grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
-    if before is not None:
+    if before is not None or level.field == "uv":
         p = pv.Plotter(off_screen=True, window_size=(int(1.6 * window[0]), window[1]), shape=(1, 2))
         p.set_background("white")
         p.subplot(0, 0)
-        p.add_mesh(before, color="#d9d9d9", **edges)
-        _frame(p, mesh, f"{head}before")
-        p.subplot(0, 1)
+        if before is not None:
+            p.add_mesh(before, color="#d9d9d9", **edges)
+            _frame(p, mesh, f"{head}before", view=view, up=up)
+            p.subplot(0, 1)
     else:
         p = pv.Plotter(off_screen=True, window_size=window)
         p.set_background("white")
@@ -126,7 +133,27 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         c = np.stack([np.bincount(f.row_of, uv[f.values, d], minlength=len(f)) for d in range(2)], 1) / f.lengths[:, None]
         grid.cell_data["checkerboard"] = ((np.floor(4 * c[:, 0]) + np.floor(4 * c[:, 1])) % 2)[_cell_order(grid)]
         scalars = "checkerboard"
-        p.add_mesh(grid, scalars=scalars, cmap=["#f0f0f0", "#3b4cc0"], show_scalar_bar=False, **edges)
+        board = {"scalars": scalars, "cmap": ["#f0f0f0", "#3b4cc0"], "show_scalar_bar": False}
+        p.add_mesh(grid, **board, **edges)
+        # beside it the map itself: the mesh laid out in the (u, v) plane, coloured by the
+        # area distortion log10((|f_uv| / Σ|f_uv|) / (|f| / Σ|f|)) of every face
+        p.subplot(0, 1)
+        flat = grid.copy()
+        flat.points = np.c_[uv, np.zeros(len(uv))]
+        nxt = uv[f.values[f.next_index]]
+        a_uv = np.abs(np.bincount(f.row_of, uv[f.values, 0] * nxt[:, 1] - uv[f.values, 1] * nxt[:, 0], minlength=len(f)))
+        a_3d = mesh.face_areas
+        ratio = np.log10(np.maximum(a_uv / a_uv.sum(), 1e-300) / (a_3d / a_3d.sum()))
+        flat.cell_data["distortion"] = ratio[_cell_order(grid)]
+        top = max(float(np.quantile(np.abs(ratio), 0.98)), 1e-3)  # the colour range of 98 % of the faces
+        p.add_mesh(flat, scalars="distortion", cmap="coolwarm", clim=[-top, top],
+                   scalar_bar_args=_bar("log10 area ratio"), show_edges=mesh.n_cells <= 6000, edge_color="#333333",
+                   line_width=0.3)
+        p.view_xy()
+        p.camera.zoom(0.8)
+        fold = f", {int(level.probes['fold_overs'])} fold-overs" if "fold_overs" in level.probes else ""
+        p.add_text(f"the (u, v) plane{fold}", font_size=10, color="black")
+        p.subplot(0, 0)
     else:
         p.add_mesh(grid, scalars=scalars, cmap="viridis", scalar_bar_args=bar,
                    clim=colour_range(np.asarray(grid[scalars])), **edges)
@@ -134,14 +161,14 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800)):
         lines = grid.contour(isosurfaces=12, scalars="distance")
         if lines.n_points:
             p.add_mesh(lines, color="white", line_width=2)
-    _frame(p, mesh, title, bar=level.field != "uv")
+    _frame(p, mesh, title, bar=level.field != "uv", view=view, up=up)
     if before is not None:
         p.link_views()
     p.screenshot(str(path))
     p.close()
 
 
-def _modes_png(pv, level, grid, path, title, edges):
+def _modes_png(pv, level, grid, path, title, edges, view=None, up=None):
     """Eigenmodes side by side, each in a diverging map symmetric about 0 (a mode's sign is
     arbitrary), labelled with its index and eigenvalue."""
     mesh = level.mesh
@@ -162,7 +189,7 @@ def _modes_png(pv, level, grid, path, title, edges):
                    **edges)
         lam = f", eigenvalue {level.eigenvalues[k]:.6g}" if level.eigenvalues is not None else ""
         head = f"{title}\n" if title and i == 0 else ""
-        _frame(p, mesh, f"{head}mode {k}{lam}", bar=False)
+        _frame(p, mesh, f"{head}mode {k}{lam}", bar=False, view=view, up=up)
     p.link_views()
     p.screenshot(str(path))
     p.close()

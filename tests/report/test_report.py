@@ -110,3 +110,17 @@ def test_editing_is_shown_before_and_after(tmp_path):
                  "output": {"plot": False}}, outdir=tmp_path)
     w, h = _png_size(next(tmp_path.glob("*_solution.png")))
     assert (w, h) == (1600, 800)
+
+
+def test_parameterization_is_shown_on_the_surface_and_in_the_plane(tmp_path):
+    polyfem.run({"problem": "parameterization", "mesh": {"generate": "sphere_triangles", "levels": 1, "start_level": 2},
+                 "element": "cotan", "geometry": {"patch": {"source": 0, "radius": 1.0}},
+                 "output": {"plot": False, "view": [0, 0, 1], "up": [0, 1, 0]}}, outdir=tmp_path)
+    assert _png_size(next(tmp_path.glob("*_solution.png"))) == (1600, 800)
+
+
+@pytest.mark.parametrize("key, value", [("view", [0, 0]), ("up", [0, 0, 0])])
+def test_picture_directions_are_checked(key, value):
+    with pytest.raises(polyfem.CaseError, match=f"output.{key}.*non-zero direction of 3 components"):
+        polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "output": {key: value}},
+                    write=False)
