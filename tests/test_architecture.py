@@ -127,7 +127,7 @@ def test_the_assembler_names_no_family_and_no_mesh_kind_route():
 
 GEOMETRY = {"batches", "forms", "params", "quadrature", "simplex", "lagrange", "polygon", "trace", "virtual_vertex", "facets",
             "polyhedron", "harmonic_basis", "quadratic_refinement",
-            "threads", "sampling"}
+            "threads", "sampling", "idt_refine"}
 
 
 @pytest.mark.parametrize("name", sorted(n for n in ALL if n.startswith("polyfem.elements.")))

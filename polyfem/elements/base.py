@@ -67,6 +67,9 @@ class DofLayout:
     positions: np.ndarray
     entity_dim: np.ndarray
     entity: np.ndarray
+    #: (n_dofs, n_vertices) the linear interpolation of each DoF from the mesh vertices, when
+    #: it is not the default (vertices; edge midpoints); ``entity_dim`` 2: a DoF inside a face
+    interpolation: sp.csr_matrix | None = None
 
     @classmethod
     def vertices(cls, mesh) -> "DofLayout":
@@ -106,6 +109,8 @@ class DofLayout:
         linear function (1 at its vertex, ½ and ½ at an edge's ends); None when every DoF
         is a vertex. The coarse space of the p-multigrid preconditioner of quadratic
         elements (:mod:`polyfem.solvers`)."""
+        if self.interpolation is not None:
+            return self.interpolation
         e = np.flatnonzero(self.entity_dim == 1)
         if not len(e):
             return None

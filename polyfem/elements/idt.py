@@ -12,6 +12,12 @@ two of which share a triangle (the most violating first), all at once on arrays 
 half-edges, until none is left. The triangulation is then connected through ``twin``
 half-edges only (an intrinsic triangulation may join two vertices by several edges).
 
+With ``refine: true`` the intrinsic Delaunay triangulation is then refined (Sharp,
+Soliman & Crane 2019, :mod:`polyfem.elements.idt_refine`) until its angles are at least
+``min_angle``: the inserted vertices are DoFs of their own (after the mesh vertices), each
+at a traced point of the surface, with its host face (or boundary edge) and its linear
+interpolation from the mesh vertices.
+
 K_ij = −½ Σ cot of the angles opposite the intrinsic edges ij: symmetric, semi-definite,
 with non-negative weights, linearly precise on planar meshes; not local (an intrinsic edge
 may join vertices with no common face). The mass comes from the intrinsic triangles: the
@@ -23,8 +29,14 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.elements.base import OperatorElement, register
-from polyfem.elements.polygon import corner_fans
+import warnings
+
+from polyfem.elements.base import DofLayout, OperatorElement, register
+from polyfem.elements.batches import FacetBatch
+from polyfem.elements.facets import linear_facet_batches
+from polyfem.elements.idt_refine import refine_intrinsic
+from polyfem.elements.params import Param
+from polyfem.elements.polygon import corner_fan_faces, corner_fans
 from polyfem.elements.simplex import triangle_gradients
 from polyfem.errors import ElementError
 
@@ -159,26 +171,95 @@ class IntrinsicTriangulation:
 
 @register
 class IntrinsicDelaunayLaplacian(OperatorElement):
-    """Cotan Laplacian on the intrinsic Delaunay triangulation: stiffness and mass."""
+    """Cotan Laplacian on the intrinsic Delaunay triangulation: stiffness and mass, on the
+    mesh vertices, or with ``refine`` on the vertices of its Delaunay refinement."""
 
     name = "idt"
     kinds = ("planar", "surface")
     no_gradient = "on the input mesh: its triangles are intrinsic"
     paper = "Bobenko & Springborn 2007; Fisher, Springborn, Schröder & Bobenko 2007 (intrinsic Delaunay)"
+    parameters = {
+        "refine": Param(bool, False, "intrinsic Delaunay refinement (Sharp, Soliman & Crane 2019): new vertices "
+                        "are DoFs"),
+        "min_angle": Param(float, 25.0, "refine: the smallest angle wanted, in degrees (Chew's refinement ends for "
+                           "at most 30)", minimum=1.0, maximum=30.0),
+        "max_insertions": Param(int, None, "refine: at most this many new vertices (default: ten times the mesh's)"),
+    }
 
     def triangulation(self, mesh) -> IntrinsicTriangulation:
-        def build(mesh):
-            it = IntrinsicTriangulation.of_mesh(mesh)
+        """The intrinsic Delaunay triangulation (refined with ``refine``) over the DoFs."""
+        return self._memo(mesh, "idt", self._build)[0]
+
+    def refinement(self, mesh):
+        """The :class:`~polyfem.elements.idt_refine.Refined` data (None without ``refine``)."""
+        return self._memo(mesh, "idt", self._build)[1]
+
+    def _build(self, mesh):
+        it = IntrinsicTriangulation.of_mesh(mesh)
+        if not self.params["refine"]:
             it.flip_to_delaunay()
-            return it
-        return self._memo(mesh, "idt", build)
+            return it, None
+        angle = float(self.params["min_angle"])
+        cap = self.params["max_insertions"] or 10 * mesh.n_vertices
+        r = refine_intrinsic(it.tris, it.length, it.twin, mesh.n_vertices, angle, cap)
+        if r.limited:
+            warnings.warn(f"element 'idt': refinement stopped at max_insertions = {cap} new vertices with triangles "
+                          f"below {angle:g} degrees left", stacklevel=4)
+        return IntrinsicTriangulation(r.tris, r.length, r.twin), r
+
+    def dof_layout(self, mesh) -> DofLayout:
+        r = self.refinement(mesh)
+        if r is None:
+            return DofLayout.vertices(mesh)
+        fans = corner_fans(mesh)
+        corners = fans[r.host]  # (k, 3) mesh vertices of each new vertex's host triangle
+        pos = np.einsum("ij,ijk->ik", r.bary, mesh.points[corners])
+        nv, k = mesh.n_vertices, len(r.host)
+        entity = corner_fan_faces(mesh)[r.host]
+        if r.on_boundary.any():
+            # a boundary vertex lies on the host's boundary edge: the corners with weight
+            b = np.flatnonzero(r.on_boundary)
+            keep = np.argsort(r.bary[b], axis=1)[:, 1:]
+            ends = np.take_along_axis(corners[b], keep, axis=1)
+            entity[b] = mesh.edge_index(ends[:, 0], ends[:, 1])
+        rows = np.r_[np.arange(nv), np.repeat(nv + np.arange(k), 3)]
+        cols = np.r_[np.arange(nv), corners.ravel()]
+        vals = np.r_[np.ones(nv), r.bary.ravel()]
+        weights = sp.csr_matrix((vals, (rows, cols)), shape=(nv + k, nv))
+        return DofLayout(nv + k, np.vstack([mesh.points, pos]),
+                         np.r_[np.zeros(nv, dtype=np.int64), np.where(r.on_boundary, 1, 2)],
+                         np.r_[np.arange(nv), entity], interpolation=weights)
+
+    def local_facets(self, mesh) -> list[FacetBatch]:
+        """Neumann facets: refined, the boundary edges' pieces between their DoFs (each on
+        its mesh boundary edge, with that edge's face and outward normal)."""
+        r = self.refinement(mesh)
+        if r is None:
+            return super().local_facets(mesh)
+        whole = linear_facet_batches(mesh, DofLayout.vertices(mesh))
+        if not whole:
+            return []
+        B = whole[0]
+        row_of_edge = np.full(mesh.n_edges, -1)
+        row_of_edge[mesh.edge_index(B.dofs[:, 0], B.dofs[:, 1])] = np.arange(B.m)
+        layout = self.layout(mesh)
+        nv = mesh.n_vertices
+        bh = np.flatnonzero(r.twin < 0)
+        a, b = r.tris.ravel()[bh], r.tris[:, [1, 2, 0]].ravel()[bh]
+        edge = np.where(a >= nv, layout.entity[a], np.where(b >= nv, layout.entity[b], mesh.edge_index(a, b)))
+        rows = row_of_edge[edge]
+        X = layout.positions
+        pts = X[a][:, None, :] * B.values[0, None, :, 0, None] + X[b][:, None, :] * B.values[0, None, :, 1, None]
+        length = np.linalg.norm(X[b] - X[a], axis=1)
+        return [FacetBatch(np.stack([a, b], 1), B.cells[rows], values=B.values[rows], points=pts,
+                           weights=np.repeat(length[:, None] / 2, 2, axis=1), normals=B.normals[rows])]
 
     def operator_pair(self, mesh):
         return self.global_stiffness(mesh), self.global_mass(mesh, lumped=True)
 
     def global_stiffness(self, mesh):
         it = self.triangulation(mesh)
-        n = mesh.n_vertices
+        n = self.layout(mesh).n_dofs
         a = it.tris.ravel()
         b = it.tris[:, [1, 2, 0]].ravel()
         w = 0.5 * it.cotangents()  # per half-edge: half the cot opposite it
@@ -187,7 +268,7 @@ class IntrinsicDelaunayLaplacian(OperatorElement):
 
     def global_mass(self, mesh, lumped: bool = False):
         it = self.triangulation(mesh)
-        n = mesh.n_vertices
+        n = self.layout(mesh).n_dofs
         A = it.areas()
         if lumped:
             return sp.diags(np.bincount(it.tris.ravel(), np.repeat(A / 3.0, 3), minlength=n), format="csr")

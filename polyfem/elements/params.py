@@ -22,11 +22,14 @@ class Param:
     yaml: str | None = None
     choices: tuple | None = None
     minimum: float | None = None  # for numbers: the smallest value allowed
+    maximum: float | None = None  # for numbers: the largest value allowed
 
 
 def checked_value(label: str, key: str, spec: Param, value):
     """A parameter value converted to its type, or a one-line ElementError naming the
-    element (``label``) and the parameter."""
+    element (``label``) and the parameter. A parameter whose default is None may stay None."""
+    if value is None and spec.default is None:
+        return None
     if spec.choices is not None and value not in spec.choices:
         raise ElementError(f"element {label}: {key} must be one of {list(spec.choices)}, got {value!r}")
     if spec.kind is int:
@@ -38,8 +41,10 @@ def checked_value(label: str, key: str, spec: Param, value):
             value = float(value)
         except (TypeError, ValueError):
             raise ElementError(f"element {label}: {key} must be a number, got {value!r}") from None
-        if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum):
-            bound = f" >= {spec.minimum:g}" if spec.minimum is not None else ""
+        if not np.isfinite(value) or (spec.minimum is not None and value < spec.minimum) or (
+                spec.maximum is not None and value > spec.maximum):
+            bound = (f" >= {spec.minimum:g}" if spec.minimum is not None else "") + (
+                f"{' and' if spec.minimum is not None else ''} <= {spec.maximum:g}" if spec.maximum is not None else "")
             raise ElementError(f"element {label}: {key} must be a finite number{bound}, got {value!r}")
     return value
 

@@ -299,6 +299,12 @@ def corner_fans(mesh) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
 
 
+def corner_fan_faces(mesh) -> np.ndarray:
+    """(t,) the face of every triangle of :func:`corner_fans`, in its order."""
+    out = [np.repeat(rows, k - 2) for k, (rows, _) in mesh.faces.groups().items()]
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+
+
 def corner_angles(mesh):
     """Every face corner: (a, b, p, angle) with a the corner's vertex, b the next and p the
     previous vertex of its face, and the angle at a between the edges (a, b) and (a, p),

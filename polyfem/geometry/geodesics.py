@@ -25,6 +25,9 @@ class HeatGeodesics:
         el = get_element(name, mesh, **params)
         n = mesh.n_vertices
         if isinstance(el, IntrinsicDelaunayLaplacian):
+            # refined: the inserted vertices are unknowns too; distances are returned at
+            # the mesh vertices (``distance(..., all_dofs=True)``: at every one)
+            n = el.layout(mesh).n_dofs
             self.G, w = el.triangulation(mesh).gradient(n)
             self.dim = 2
         else:
@@ -43,15 +46,18 @@ class HeatGeodesics:
         if not self.t > 0:
             raise ElementError(f"heat_geodesics: t must be positive, got {t!r}")
         self.n = n
+        self.n_vertices = mesh.n_vertices
         self.heat = factorized((M + self.t * K).tocsc())
         self.K = K.tocsr()
         self._poisson = {}
 
-    def distance(self, sources) -> np.ndarray:
-        """(n,) distance from the vertex set ``sources`` (zero at the nearest source)."""
+    def distance(self, sources, all_dofs: bool = False) -> np.ndarray:
+        """(n,) distance per mesh vertex from the vertex set ``sources`` (zero at the nearest
+        source); ``all_dofs``: at every DoF (a refined ``idt``'s inserted vertices follow)."""
         src = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
-        if len(src) == 0 or src.min() < 0 or src.max() >= self.n:
-            raise ElementError(f"heat_geodesics: sources must be vertex indices in [0, {self.n - 1}], got {sources!r}")
+        if len(src) == 0 or src.min() < 0 or src.max() >= self.n_vertices:
+            raise ElementError(f"heat_geodesics: sources must be vertex indices in [0, {self.n_vertices - 1}], "
+                               f"got {sources!r}")
         delta = np.zeros(self.n)
         delta[src] = 1.0
         u = self.heat(delta)
@@ -66,7 +72,8 @@ class HeatGeodesics:
         free, solve = self._poisson[pin]
         phi = np.zeros(self.n)
         phi[free] = solve(b[free])
-        return phi - phi[src].min()
+        d = phi - phi[src].min()
+        return d if all_dofs else d[:self.n_vertices]
 
 
 def heat_geodesics(mesh, sources, element="p1", t: float | None = None, **params) -> np.ndarray:

@@ -70,6 +70,18 @@ def mean_value_laplacian(mesh) -> sp.csr_matrix:
     return _with_diagonal(sp.diags(1.0 / s) @ W)
 
 
+def vertex_element(mesh, element, what: str, **params):
+    """The element ``element`` (``"cotan"`` is p1) on ``mesh``, refused unless its DoFs are
+    the mesh vertices (a refined ``idt`` has more): ``what`` names the caller."""
+    el = get_element("p1" if element == "cotan" else element, mesh, **params)
+    n = el.layout(mesh).n_dofs
+    if n != mesh.n_vertices:
+        raise ElementError(f"{what}: element {el.name!r} has {n - mesh.n_vertices} DoFs besides the mesh vertices "
+                           f"(idt with refine: true); this needs an operator on the vertices: refine: false (heat "
+                           f"geodesics and the Poisson and eigen problems take the refined one)")
+    return el
+
+
 def laplacian(mesh, element="p1", lumped: bool = True, **params) -> sp.csr_matrix:
     """The Laplacian L (L u ≈ Δu) of ``element``: ``"uniform"``, ``"mean_value"`` or any
     polyfem element (``"cotan"`` is ``p1``), then L = −M⁻¹K with its lumped mass (the
@@ -84,9 +96,7 @@ def laplacian(mesh, element="p1", lumped: bool = True, **params) -> sp.csr_matri
         return uniform_laplacian(mesh)
     if element == "mean_value":
         return mean_value_laplacian(mesh)
-    if element == "cotan":
-        element = "p1"
-    el = get_element(element, mesh, **params)
+    el = vertex_element(mesh, element, "laplacian", **params)
     K = stiffness(mesh, el)
     M = mass(mesh, el, lumped=lumped)
     if abs(M - sp.diags(M.diagonal())).max() > 0:
@@ -102,7 +112,7 @@ def weak_pair(mesh, element="p1", **params):
     """(K, solve_mass) of an element: its stiffness and a function b -> M⁻¹ b with its
     lumped mass (diagonal), or its consistent mass (factorized) where the lumped one is not
     diagonal. ``"cotan"`` is ``p1``."""
-    el = get_element("p1" if element == "cotan" else element, mesh, **params)
+    el = vertex_element(mesh, element, "weak_pair", **params)
     K = stiffness(mesh, el)
     M = mass(mesh, el, lumped=True)
     d = M.diagonal()

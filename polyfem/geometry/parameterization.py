@@ -11,10 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian
+from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, vertex_element
 from polyfem.geometry.patches import boundary_loops
 from polyfem.assembly import stiffness
-from polyfem.elements import get_element
 from polyfem.solvers import factorized
 
 
@@ -59,8 +58,8 @@ def parameterize(mesh, element="p1", boundary: str = "circle") -> np.ndarray:
         side, r = np.floor(q).astype(int) % 4, q - np.floor(q)
         corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
         uvb = corners[side] * (1 - r[:, None]) + corners[(side + 1) % 4] * r[:, None]
-    A = laplacian(mesh, element) if element in OPERATOR_NAMES else stiffness(mesh, get_element(
-        "p1" if element == "cotan" else element, mesh))
+    A = laplacian(mesh, element) if element in OPERATOR_NAMES else stiffness(mesh, vertex_element(
+        mesh, element, "parameterize"))
     A = A.tocsr()
     n = mesh.n_vertices
     inner = np.setdiff1d(np.arange(n), loop)

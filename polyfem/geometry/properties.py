@@ -25,7 +25,7 @@ from polyfem import expressions as ex
 from polyfem.assembly import mass, stiffness
 from polyfem.elements import get_element
 from polyfem.errors import PolyfemError
-from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian
+from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, vertex_element
 from polyfem.problems import Poisson
 
 PROPERTY_KEYS = ("SYM", "LOC", "LIN", "POS", "PSD")
@@ -70,7 +70,7 @@ def operator_properties(mesh, element="p1", **params) -> dict:
     """
     weak = element not in OPERATOR_NAMES
     if weak:
-        el = get_element("p1" if element == "cotan" else element, mesh, **params)
+        el = vertex_element(mesh, element, "operator_properties", **params)
         A = stiffness(mesh, el).tocsr()
         sign = -1.0  # off-diagonal weights of K are −w_ij
     else:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.assembly import mass, stiffness
-from polyfem.elements import get_element
+from polyfem.geometry.laplacians import vertex_element
 from polyfem.errors import ElementError
 from polyfem.mesh import Mesh
 from polyfem.solvers import factorized
@@ -46,7 +46,7 @@ def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_
     solve = None
     for _ in range(int(steps)):
         if solve is None or flow:
-            el = get_element(name, current, **params)
+            el = vertex_element(current, name, "smooth", **params)
             K, M = stiffness(current, el), mass(current, el, lumped=True)
             A = (M + t * K).tocsr()
             solve = factorized(A[free][:, free])

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from polyfem.assembly import mass, stiffness
-from polyfem.elements import get_element
+from polyfem.geometry.laplacians import vertex_element
 from polyfem.errors import ElementError
 
 
@@ -21,7 +21,7 @@ def eigenfunctions(mesh, k: int, element="p1", lumped: bool = True, **params):
     eigenvalues (k,) ascending (the first 0 on a closed or Neumann surface), eigenfunctions
     (n, k), M-orthonormal.
     """
-    el = get_element("p1" if element == "cotan" else element, mesh, **params)
+    el = vertex_element(mesh, element, "eigenfunctions", **params)
     K, M = stiffness(mesh, el), mass(mesh, el, lumped=lumped)
     n = K.shape[0]
     if not (isinstance(k, (int, np.integer)) and 1 <= k < n - 1):
