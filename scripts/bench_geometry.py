@@ -11,7 +11,9 @@ Prints, on the same meshes and with the same measures:
    MeshHeatMethodDistanceSolver (its default: the intrinsic Delaunay "robust" Laplacian) and
    igl.heat_geodesics;
 3. the effect of slivers: the same sphere with random edges split at 1 % of their length
-   (the surface unchanged, the triangulation full of slivers), cotan against idt;
+   (the surface unchanged, the triangulation full of slivers), and with its vertices moved
+   tangentially (obtuse triangles): cotan against idt, refined idt (25° and 30°, its DoFs
+   and build time) and potpourri3d;
 4. times: operator build (cotan vs igl.cotmatrix, idt vs robust_laplacian) and one geodesic
    query after the factorization, on the bunny (69 k triangles) and on a sphere of
    20·4^level triangles (level 8: 1.3 M); Laplacian editing on the bunny: factorization and
@@ -70,6 +72,27 @@ def split_edges(mesh, fraction, at=0.01, seed=0):
         drop[t1] = drop[t2] = True
         k += 1
     return polyfem.Mesh(np.vstack(newX), np.vstack([T[~drop], np.array(newT)]))
+
+
+def refined(m, error=True) -> str:
+    """Refined idt at 25° and 30° on m: new DoFs, smallest angle, build time (s), geodesic error."""
+    out = []
+    for angle in (25.0, 30.0):
+        fresh = polyfem.Mesh(m.points, m.faces)
+        t = time.perf_counter()
+        el = polyfem.get_element("idt", fresh, refine=True, min_angle=angle)
+        polyfem.stiffness(fresh, el)
+        dt = time.perf_counter() - t
+        it = el.triangulation(fresh)
+        L = it.length.reshape(-1, 3)
+        l0, l1, l2 = L.T
+        cos = np.stack([(l0**2 + l2**2 - l1**2) / (2 * l0 * l2), (l0**2 + l1**2 - l2**2) / (2 * l0 * l1),
+                        (l1**2 + l2**2 - l0**2) / (2 * l1 * l2)], 1)
+        smallest = np.degrees(np.arccos(np.clip(cos, -1, 1))).min()
+        err = f", error {mean_error(fresh, HeatGeodesics(fresh, el).distance([0])):.2e}" if error else ""
+        out.append(f"refined {angle:g}°: +{el.layout(fresh).n_dofs - fresh.n_vertices} DoFs, smallest angle "
+                   f"{smallest:.1f}° ({el.refinement(fresh).skipped} skipped), {dt:.2f} s{err}")
+    return "; ".join(out)
 
 
 def mean_error(mesh, d, src=0):
@@ -137,6 +160,9 @@ def main():
         V, F = np.ascontiguousarray(m.points), np.ascontiguousarray(m.faces.values.reshape(-1, 3))
         e["potpourri3d"] = mean_error(m, pp3d.MeshHeatMethodDistanceSolver(V, F).compute_distance(0))
         print(f"  {amount:.2f} h ({negative} negative cotan weights): " + ", ".join(f"{k} {v:.2e}" for k, v in e.items()))
+        print("    " + refined(m))
+    if "bunny" in meshes:
+        print(f"  bunny: {refined(meshes['bunny'], error=False)}")
     print("4. times (s, best of --repeat)")
     big = generate("sphere_triangles", a.level)
     timed = dict(meshes)

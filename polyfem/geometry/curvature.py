@@ -33,7 +33,7 @@ def mean_curvature_normal(mesh, element="p1", **params) -> np.ndarray:
     """(n, 3) H n = −½ Δx = ½ M⁻¹ K x with the element's stiffness and lumped mass (its
     consistent mass where the lumped one is not diagonal)."""
     _surface(mesh, "mean curvature")
-    K, solve_mass = weak_pair(mesh, element, **params)
+    K, solve_mass = weak_pair(mesh, element, "mean_curvature", **params)
     return 0.5 * solve_mass(K @ mesh.points)
 
 

@@ -108,11 +108,11 @@ def laplacian(mesh, element="p1", lumped: bool = True, **params) -> sp.csr_matri
     return (-sp.diags(1.0 / d) @ K).tocsr()
 
 
-def weak_pair(mesh, element="p1", **params):
+def weak_pair(mesh, element="p1", what: str = "weak_pair", **params):
     """(K, solve_mass) of an element: its stiffness and a function b -> M⁻¹ b with its
     lumped mass (diagonal), or its consistent mass (factorized) where the lumped one is not
     diagonal. ``"cotan"`` is ``p1``."""
-    el = vertex_element(mesh, element, "weak_pair", **params)
+    el = vertex_element(mesh, element, what, **params)
     K = stiffness(mesh, el)
     M = mass(mesh, el, lumped=True)
     d = M.diagonal()

@@ -90,3 +90,17 @@ def test_validate_refuses_what_run_refuses(case, needle):
     with pytest.raises(polyfem.PolyfemError, match=needle):
         polyfem.run(case, write=False)
     assert issubclass(CaseError, polyfem.PolyfemError)
+
+
+def test_refined_idt_from_yaml(tmp_path):
+    """Geodesics take the refined iDT (distances at the mesh vertices); curvature, which
+    needs an operator on the vertices, is refused by run and validate alike."""
+    case = {"problem": "geodesics", "mesh": {"generate": "sphere_triangles", "levels": 1, "start_level": 2,
+                                             "perturb": 0.3},
+            "element": {"name": "idt", "refine": True}, "geometry": {"sources": [0]}}
+    r = polyfem.run(case, write=False)
+    assert r.levels[0].u.shape == (r.levels[0].mesh.n_vertices,) and r.levels[0].u[0] == 0
+    case = {**case, "problem": "curvature", "geometry": {}}
+    for call in (check_case, lambda c: polyfem.run(c, write=False)):
+        with pytest.raises(polyfem.ElementError, match="mean_curvature: element 'idt' has .* DoFs besides"):
+            call(case)
