@@ -160,10 +160,8 @@ class SignpostRefinement:
         self.bary: list[list[float]] = []
         self.bnd: list[bool] = []
         self.touched: set[int] = set()  # triangles changed by the last insertion
-        self.bface = [-1] * len(self.V)  # boundary half-edges: their input triangle
-        for h, g in enumerate(self.tw):
-            if g < 0:
-                self.bface[h] = self._input_boundary_face(h)
+        # boundary half-edges: their input triangle (the start is the input itself)
+        self.bface = [h // 3 if g < 0 else -1 for h, g in enumerate(self.tw)]
 
     # -- the input surface -------------------------------------------------------------
     def _input_frames(self, T, L, twin, n):
@@ -210,22 +208,6 @@ class SignpostRefinement:
         self.ring_start = np.r_[0, np.cumsum(counts)].tolist()
         self.ring_h = h[order].tolist()
         self.ring_phi = val[order].tolist()
-
-    def _input_boundary_face(self, h) -> int:
-        """The input triangle of an intrinsic boundary half-edge (it is an input boundary
-        edge before any split)."""
-        a, b = self.V[h], self.V[3 * (h // 3) + (h + 1) % 3]
-        return self._in_boundary_of.get((a, b), -1)
-
-    @property
-    def _in_boundary_of(self):
-        if not hasattr(self, "_bmap"):
-            self._bmap = {}
-            for g, tw in enumerate(self.in_twin):
-                if tw < 0:
-                    t, s = divmod(g, 3)
-                    self._bmap[(self.in_tris[t][s], self.in_tris[t][(s + 1) % 3])] = t
-        return self._bmap
 
     # -- geometry of the intrinsic triangles --------------------------------------------
     def corners(self, t):

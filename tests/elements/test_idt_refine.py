@@ -183,3 +183,29 @@ def test_validate_refuses_a_bad_refinement_parameter():
     for call in (check_case, lambda c: polyfem.run(c, write=False)):
         with pytest.raises(polyfem.PolyfemError, match="min_angle"):
             call(case)
+
+
+def test_one_split_by_hand():
+    """A 4 × 1 rectangle split along its diagonal: both triangles' circumcentre is the
+    diagonal's midpoint (2, 0.5), which lies in the diametral circle of a long side, so the
+    one step splits that side at its midpoint; the refined operator is then the cotan
+    Laplacian of the Delaunay triangulation of the five points. (A triangle whose small
+    angle sits at a corner of angle sum below 60° is left alone: no insertion mends it.)"""
+    from scipy.spatial import Delaunay
+
+    X = np.array([[0.0, 0], [4, 0], [4, 1], [0, 1]])
+    m = polyfem.Mesh(X, [[0, 1, 2], [0, 2, 3]])
+    el = polyfem.get_element("idt", m, refine=True)
+    lay = el.layout(m)
+    assert _angles(el.refinement(m).length).min() > 26  # one split is enough: atan(1/2) = 26.6°
+    new = lay.positions[4]
+    assert lay.n_dofs == 5 and lay.entity_dim[4] == 1
+    assert np.allclose(new, [2, 0]) or np.allclose(new, [2, 1])
+    assert sorted(m.edges[lay.entity[4]].tolist()) == ([0, 1] if new[1] == 0 else [2, 3])
+    P = lay.positions
+    dt = polyfem.Mesh(P, Delaunay(P).simplices)
+    assert abs(polyfem.stiffness(m, el) - polyfem.stiffness(dt, "p1")).max() < 1e-14
+    for lumped in (False, True):
+        assert abs(polyfem.mass(m, el, lumped=lumped) - polyfem.mass(dt, "p1", lumped=lumped)).max() < 1e-15
+    tri = polyfem.Mesh(np.array([[-1.0, 0], [1, 0], [0, 0.3]]), [[0, 1, 2]])
+    assert polyfem.get_element("idt", tri, refine=True).layout(tri).n_dofs == 3  # 17° corners: left alone
