@@ -1,12 +1,12 @@
 """Build time of every Laplace–Beltrami operator from 10⁴ to 10⁶ vertices (unit spheres of
 levels 5–8: 10 242 to 655 362 vertices), to check that each is O(n) or O(n log n).
 
-    python scripts/bench_geometry_scaling.py [--max-level 8] [--belkin-max-level 7]
+    python scripts/bench_geometry_scaling.py [--max-level 8] [--belkin-max-level 8]
 
 Prints seconds per build (on a freshly validated mesh, best of two) and microseconds per
-vertex; a per-vertex time that stays flat (or grows like log n) is the claim. belkin stops
-a level earlier by default: its default kernel (radius 5h) keeps about 200 neighbours per
-vertex, 10⁸ pairs at level 8.
+vertex; a per-vertex time that stays flat (or grows like log n) is the claim. belkin's
+default kernel (radius 5h) keeps about 200 neighbours per vertex: 6·10⁷ entries and a peak
+of about 3.4 GB at level 8 (``--belkin-max-level 7`` leaves that out).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ OPERATORS = ["p1", "graph", "idt", "tufted", "belkin", "vr", "diamond", "uniform
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--max-level", type=int, default=8)
-    ap.add_argument("--belkin-max-level", type=int, default=7)
+    ap.add_argument("--belkin-max-level", type=int, default=8)
     a = ap.parse_args()
     warnings.simplefilter("ignore")
     levels = list(range(5, a.max_level + 1))
