@@ -220,7 +220,9 @@ def convergence_table(result, markdown: bool = False) -> str:
         head += [k, "rate"]
     probe_cols = list(probe_columns(result.levels[0].probes)) if result.levels else []
     head += probe_cols
-    head += ["assembly s", "solve s"]
+    # the timings the levels have (geometry problems have no assembly of their own)
+    times = [t for t in ("assembly", "solve") if any(t in lv.timings for lv in result.levels)]
+    head += [f"{t} s" for t in times]
     rates = {k: result.rates(k) for k in keys}
     rows = []
     for i, lv in enumerate(result.levels):
@@ -229,7 +231,7 @@ def convergence_table(result, markdown: bool = False) -> str:
             row += [f"{lv.errors[k]:.3e}", _fmt_rate(rates[k][i])]
         flat = probe_columns(lv.probes)
         row += ["" if flat.get(c) is None else f"{flat[c]:.6e}" for c in probe_cols]
-        row += [f"{lv.timings.get('assembly', 0):.3f}", f"{lv.timings.get('solve', 0):.3f}"]
+        row += [f"{lv.timings.get(t, 0):.3f}" for t in times]
         rows.append(row)
     return render_table(head, rows, markdown)
 

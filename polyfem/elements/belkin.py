@@ -25,19 +25,8 @@ from scipy.spatial import cKDTree
 
 from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.params import Param
-from polyfem.elements.polygon import polygon_areas
+from polyfem.elements.polygon import vertex_areas
 from polyfem.errors import ElementError
-
-
-def vertex_areas(mesh) -> np.ndarray:
-    """(n,) a third of the area of every triangle of each face's fan, per corner; a
-    polygon's area split equally among its corners."""
-    n = mesh.n_vertices
-    out = np.zeros(n)
-    for k, (rows, block) in mesh.faces.groups().items():
-        a = polygon_areas(np.take(mesh.points, block, axis=0))
-        out += np.bincount(block.ravel(), np.repeat(a / k, k), minlength=n)
-    return out
 
 
 @register

@@ -299,6 +299,17 @@ def corner_fans(mesh) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
 
 
+def vertex_areas(mesh) -> np.ndarray:
+    """(n,) a third of the area of every triangle of each face's fan, per corner; a
+    polygon's area split equally among its corners."""
+    n = mesh.n_vertices
+    out = np.zeros(n)
+    for k, (rows, block) in mesh.faces.groups().items():
+        a = polygon_areas(np.take(mesh.points, block, axis=0))
+        out += np.bincount(block.ravel(), np.repeat(a / k, k), minlength=n)
+    return out
+
+
 def corner_fan_faces(mesh) -> np.ndarray:
     """(t,) the face of every triangle of :func:`corner_fans`, in its order."""
     out = [np.repeat(rows, k - 2) for k, (rows, _) in mesh.faces.groups().items()]

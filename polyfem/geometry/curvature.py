@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyfem.elements.belkin import vertex_areas
+from polyfem.elements.polygon import vertex_areas
 from polyfem.elements.polygon import corner_angles
 from polyfem.errors import MeshError
 from polyfem.geometry.laplacians import weak_pair

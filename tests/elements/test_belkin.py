@@ -5,7 +5,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 import polyfem
-from polyfem.elements.belkin import vertex_areas
+from polyfem.elements.polygon import vertex_areas
 from polyfem.mesh.generate import generate
 
 

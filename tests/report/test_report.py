@@ -124,3 +124,12 @@ def test_picture_directions_are_checked(key, value):
     with pytest.raises(polyfem.CaseError, match=f"output.{key}.*non-zero direction of 3 components"):
         polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "output": {key: value}},
                     write=False)
+
+
+def test_tables_show_only_the_timings_a_problem_has():
+    r = polyfem.run({"problem": "curvature", "mesh": {"generate": "sphere_triangles", "levels": 1}, "element": "cotan"},
+                    write=False)
+    head = r.table().splitlines()[0].split()
+    assert "assembly" not in head and "solve" in head
+    r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1}, "exact": "x"}, write=False)
+    assert r.table().splitlines()[0].split()[-4:] == ["assembly", "s", "solve", "s"]
