@@ -240,6 +240,16 @@ class OutputSpec(_Model):
 GEOMETRY_PROBLEMS = ("geodesics", "curvature", "smoothing", "editing", "parameterization")
 
 
+#: the ``geometry:`` keys of each geometry problem
+GEOMETRY_KEYS = {
+    "geodesics": ("sources", "t"),
+    "curvature": ("kind",),
+    "smoothing": ("t", "steps", "flow"),
+    "editing": ("anchors", "handles", "move", "rotations", "weights"),
+    "parameterization": ("boundary", "fill_holes", "patch"),
+}
+
+
 class PatchSpec(_Model):
     """``geometry.patch:`` the geodesic ball of ``radius`` around vertex ``source``."""
 
@@ -437,6 +447,11 @@ class Case(_Model):
         fe += ["probes"] if self.probes else []
         if fe:
             raise ValueError(f"{fe[0]} does not apply to problem {self.problem} (its parameters go under geometry:)")
+        allowed = GEOMETRY_KEYS[self.problem]
+        stray = [k for k in GeometrySpec.model_fields if k in g.model_fields_set and k not in allowed]
+        if stray:
+            raise ValueError(f"geometry.{stray[0]} does not apply to problem {self.problem} (its keys: "
+                             f"{', '.join(allowed)})")
         need = {"geodesics": ["sources"], "editing": ["anchors", "handles", "move"], "smoothing": ["t"]}
         for key in need.get(self.problem, []):
             if getattr(g, key) is None:

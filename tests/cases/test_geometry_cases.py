@@ -83,6 +83,10 @@ def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models
       "geometry": {"patch": {"source": 0, "radius": 10}}}, "closed surface"),
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
       "geometry": {"patch": {"source": 0}}}, "geometry.patch.radius"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": [0], "fill_holes": True}},
+     r"geometry.fill_holes does not apply to problem geodesics \(its keys: sources, t\)"),
+    ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "geometry": {"steps": 2}},
+     "geometry.steps does not apply to problem curvature"),
 ])
 def test_validate_refuses_what_run_refuses(case, needle):
     with pytest.raises(polyfem.PolyfemError, match=needle):
