@@ -16,7 +16,8 @@ from polyfem.results import LevelResult, Result
 __version__ = "0.1.0"
 
 
-def run(case, outdir=None, progress=None, overrides=None, write: bool = True) -> Result:
+def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jobs: int | None = None,
+        executor: str | None = None) -> Result:
     """Run a case and write its files.
 
     Parameters
@@ -31,6 +32,11 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True) ->
     progress : callable(done, total, label), optional
     overrides : {dotted key: value}, optional
         Case keys to replace before validation, e.g. ``{"material.nu": 0.49}``.
+    jobs : int, optional
+        A sweep's combinations on this many local worker processes.
+    executor : str, optional
+        ``"local"`` (default) or ``"dask:HOST:PORT"``: a sweep's combinations as tasks of a
+        Dask cluster (``pip install -e ".[dask]"``).
 
     Returns
     -------
@@ -43,7 +49,7 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True) ->
     from polyfem.report import write_outputs, write_sweep_outputs
     from polyfem.results import SweepResult
 
-    result = run_case(case, outdir=outdir, progress=progress, overrides=overrides)
+    result = run_case(case, outdir=outdir, progress=progress, overrides=overrides, jobs=jobs, executor=executor)
     if write and result.outdir is not None:
         (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
     return result

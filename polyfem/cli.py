@@ -73,7 +73,8 @@ def _cmd_run(args) -> int:
         bar.set_description(f"solving {label}" if done < total else "writing output")
         bar.refresh()
 
-    result = run(args.case, outdir=out, progress=progress, overrides=overrides)
+    result = run(args.case, outdir=out, progress=progress, overrides=overrides, jobs=args.jobs,
+                 executor=args.executor)
     if bar is not None:
         bar.close()
     if isinstance(result, SweepResult):
@@ -164,6 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                      "cases, one subfolder each)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
+    r.add_argument("-j", "--jobs", type=int, metavar="N", help="run a sweep's combinations on N local processes")
+    r.add_argument("--executor", metavar="local|dask:HOST:PORT",
+                   help="where a sweep's combinations run: here (local, with --jobs) or as tasks of a Dask scheduler")
     r.set_defaults(func=_each_case(_cmd_run))
     v = sub.add_parser("validate", help="check YAML cases without solving")
     v.add_argument("cases", nargs="+", metavar="CASE")

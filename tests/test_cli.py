@@ -183,3 +183,16 @@ def test_quiet_and_verbose_anywhere(tmp_path, capsys):
     assert "triangles_0: solver" in cap.out and "UserWarning" in cap.err
     with pytest.raises(SystemExit):
         main(["-q", "-v", "run", str(c)])
+
+
+def test_run_a_sweep_on_two_processes(tmp_path, capsys):
+    c = tmp_path / "sweep.yaml"
+    c.write_text(CASE + "sweep: {element: [p1, vr, {name: vr, virtual_vertex: nowhere}]}\n")
+    assert main(["run", str(c), "-o", str(tmp_path / "o"), "-q", "--jobs", "2"]) == 1  # one combination fails
+    captured = capsys.readouterr()
+    assert "3 combination(s), 2 solved" in captured.out
+    assert "sweep combination element=" in captured.err and "virtual_vertex" in captured.err
+    assert (tmp_path / "o" / "sweep.csv").read_text().count("\n") >= 2 * 3
+    p = subprocess.run([sys.executable, "-m", "polyfem", "run", str(c), "-q", "--executor", "dask:x"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "is not dask:HOST:PORT" in p.stderr and "Traceback" not in p.stderr

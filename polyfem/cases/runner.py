@@ -16,6 +16,7 @@ from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
 from polyfem import geometry as geo
 from polyfem.cases.schema import GEOMETRY_PROBLEMS, Case, parse_case
+from polyfem.cases.executors import ExecutorSpec, parse_executor, run_tasks
 from polyfem.cases.sweep import children, set_key
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
@@ -295,7 +296,8 @@ def _probes(case: Case, element, mesh, sol, label) -> dict:
     return out
 
 
-def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Result | SweepResult:
+def run(case, outdir=None, progress=None, overrides: dict | None = None, jobs: int | None = None,
+        executor: str | None = None) -> Result | SweepResult:
     """Run a case (or, with ``sweep:``, every combination of the swept values).
 
     Parameters
@@ -306,6 +308,9 @@ def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Resu
     progress : callable(done, total, label), optional
     overrides : {dotted key: value}, optional
         Case keys to replace, e.g. ``{"material.nu": 0.49}``.
+    jobs, executor : where a sweep's combinations run: ``jobs`` local worker processes
+        (default 1: in this process), or ``executor="dask:HOST:PORT"``, a Dask scheduler
+        (:mod:`polyfem.cases.executors`); refused for a case without ``sweep:``.
 
     Returns
     -------
@@ -314,11 +319,15 @@ def run(case, outdir=None, progress=None, overrides: dict | None = None) -> Resu
     relative to the case file, else None); for a sweep a :class:`SweepResult` (one
     Result per combination, the combined table). Nothing is written here.
     """
+    spec = parse_executor(executor, jobs)
     c, base, source = load_case(case, overrides)
     name = c.name or (Path(source).stem if source else "case")
     out = outdir if outdir is not None else (None if c.output.dir is None else (base / c.output.dir).resolve())
+    if spec.kind != "serial" and not c.sweep:
+        raise CaseError("jobs / executor: the case has no sweep: (its levels depend on one another); they run the "
+                        "combinations of a sweep")
     if c.sweep:
-        result = run_sweep(c, base, name, progress)
+        result = run_sweep(c, base, name, progress, spec)
     else:
         result = run_in(c, base, name, progress)
     result.outdir = None if out is None else Path(out)
@@ -399,18 +408,29 @@ def _check_one(c: Case, base: Path) -> list[str]:
     return checked
 
 
-def run_sweep(c: Case, base: Path, name: str, progress=None) -> SweepResult:
-    """Every combination of the case's ``sweep:``; a failing one is kept with its message."""
-    data = c.raw
-    runs = []
-    kids = children(data)
-    for i, (values, child) in enumerate(kids):
+def sweep_task(child: dict, base: str, name: str) -> Result:
+    """One sweep combination, as a task of an executor (a module-level function, so that
+    worker processes and Dask workers can import it)."""
+    return run_in(parse_case(child), Path(base), name)
+
+
+def run_sweep(c: Case, base: Path, name: str, progress=None, executor: ExecutorSpec | None = None) -> SweepResult:
+    """Every combination of the case's ``sweep:``, on ``executor`` (default: in this
+    process); a failing one is kept with its message, the others complete."""
+    kids = children(c.raw)
+    spec = executor or ExecutorSpec("serial")
+    finished = []
+
+    def done(i):
+        finished.append(i)
         if progress:
-            progress(i, len(kids), ", ".join(f"{k}={value_label(v)}" for k, v in values.items()))
-        try:
-            runs.append(SweepRun(values, run_in(parse_case(child), base, name)))
-        except PolyfemError as exc:
-            runs.append(SweepRun(values, None, str(exc)))
+            values = kids[i][0]
+            progress(len(finished), len(kids), ", ".join(f"{k}={value_label(v)}" for k, v in values.items()))
+
+    if progress:
+        progress(0, len(kids), f"{len(kids)} combinations on {spec.describe()}")
+    outcomes = run_tasks(sweep_task, [(child, str(base), name) for _, child in kids], spec, done)
+    runs = [SweepRun(values, result, error) for (values, _), (result, error) in zip(kids, outcomes)]
     if progress:
         progress(len(kids), len(kids), "done")
     return SweepResult(name=name, keys=list(c.sweep), runs=runs)
