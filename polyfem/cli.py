@@ -15,6 +15,7 @@ from polyfem import __version__, run
 from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
+from polyfem.problems.distributed import world_rank
 from polyfem.results import SweepResult, value_label
 
 
@@ -61,6 +62,9 @@ def _cmd_run(args) -> int:
         out = out / (case.name or Path(args.case).stem)
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
+    if world_rank() != 0:  # under mpirun every rank computes, rank 0 reports and writes
+        run(args.case, outdir=out, overrides=overrides, jobs=args.jobs, executor=args.executor)
+        return 0
     bar = None
     if not args.quiet:
         bar = tqdm(total=None, desc="polyfem", unit="level", file=sys.stderr, leave=False, disable=None)

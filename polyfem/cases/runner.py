@@ -24,6 +24,7 @@ from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
+from polyfem.problems import distributed
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
 
@@ -379,6 +380,8 @@ def _check_one(c: Case, base: Path) -> list[str]:
         return checked
     problem = build_problem(c)
     element = build_element(c)
+    if c.solver.method == "petsc":
+        distributed.petsc()  # the extra is installed
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
     levels = mesh_levels(c, base)
     checked = []
@@ -571,7 +574,11 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
         try:
             if i == 0:
                 _warn_lumped(c, get_element(element, mesh))
-            sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)
+            if c.solver.method == "petsc":
+                sol = distributed.solve(problem, mesh, element, distributed.PetscSettings(
+                    c.solver.ksp, c.solver.pc, c.solver.petsc_options or "", c.solver.tol))
+            else:
+                sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)
         except PolyfemError as exc:
             raise type(exc)(f"{label}: {exc}") from None
         layout = element.layout(mesh)

@@ -203,8 +203,22 @@ class ProbeSpec(_Model):
 
 
 class SolverSpec(_Model):
-    method: Literal["auto", "cholmod", "amg", "superlu"] = "auto"
+    """``solver:``. ``petsc``: distributed assembly and solve (``mpirun -n N polyfem run``)
+    with the Krylov method ``ksp`` and preconditioner ``pc``, or any PETSc options in
+    ``petsc_options`` (e.g. ``"-ksp_type cg -pc_type hypre"``)."""
+
+    method: Literal["auto", "cholmod", "amg", "superlu", "petsc"] = "auto"
     tol: float = Field(1e-10, gt=0, lt=1)
+    ksp: str = "cg"
+    pc: str = "gamg"
+    petsc_options: str | None = None
+
+    @model_validator(mode="after")
+    def _petsc_keys(self):
+        given = [k for k in ("ksp", "pc", "petsc_options") if k in self.model_fields_set]
+        if given and self.method != "petsc":
+            raise ValueError(f"{given[0]}: applies to method: petsc, not {self.method}")
+        return self
 
 
 class OutputSpec(_Model):
@@ -332,6 +346,10 @@ class Case(_Model):
     def _consistent(self):
         if self.sweep_exclude is not None and not self.sweep:
             raise ValueError("sweep_exclude: goes with sweep")
+        if self.solver.method == "petsc" and (self.problem not in ("poisson", "elasticity")
+                                              or self.formulation == "mixed"):
+            what = "formulation: mixed" if self.formulation == "mixed" else f"problem {self.problem}"
+            raise ValueError(f"solver.method: petsc solves poisson and elasticity (displacement), not {what}")
         if self.problem in GEOMETRY_PROBLEMS:
             return self._check_geometry()
         if self.geometry is not None:

@@ -161,19 +161,36 @@ class LinearProblem:
         level). Raises what :meth:`solve` would raise before solving."""
         self.solve(mesh, element, dry=True)
 
+    def system(self, mesh, el):
+        """The system before the solve: (K, b with the Neumann load, u with the Dirichlet
+        values, fixed mask, shift (the mean constraint's correction, or None), free DoFs),
+        unknowns interleaved by component. On a part of a mesh (a rank's cells and their
+        halo) the rows of DoFs whose cells are all in the part are those of the whole mesh."""
+        c = self.ncomp_of(mesh)
+        K = self.operator(mesh, el)
+        layout = el.layout(mesh)
+        b = self._load(mesh, el, layout, c)
+        b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
+        return K, b, u, fixed, shift, free
+
+    def errors(self, mesh, el, U: np.ndarray) -> tuple[np.ndarray, dict]:
+        """(nodal exact values, errors) of a solution U (n, c) or (n,) against ``exact``."""
+        layout = el.layout(mesh)
+        c = self.ncomp_of(mesh)
+        n = layout.n_dofs
+        exact = self._nodal_exact(layout.positions, c)
+        return exact, self._errors(mesh, el, np.asarray(U).reshape(n, c), exact.reshape(n, c))
+
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         el = resolve(mesh, element)
         c = self.ncomp_of(mesh)
         timings = {}
         t0 = time.perf_counter()
-        K = self.operator(mesh, el)
         layout = el.layout(mesh)
         n = layout.n_dofs
         pos = layout.positions
-        b = self._load(mesh, el, layout, c)
+        K, b, u, fixed, shift, free = self.system(mesh, el)
         timings["assembly"] = time.perf_counter() - t0
-
-        b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
         warn_zero_data(b, u, fixed)
         if dry:
             return None
@@ -190,8 +207,7 @@ class LinearProblem:
         sol = Solution(U, n * c, pos, timings=timings, solver=info.method, n_dirichlet=int(fixed.sum()),
                        info={"iterations": info.iterations, "residual": info.residual})
         if self.exact is not None:
-            sol.exact = self._nodal_exact(pos, c)
-            sol.errors = self._errors(mesh, el, u.reshape(n, c), sol.exact.reshape(n, c))
+            sol.exact, sol.errors = self.errors(mesh, el, u)
         return sol
 
     def _constrain(self, mesh, el, layout, c, K, b):

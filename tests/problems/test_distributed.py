@@ -1,0 +1,143 @@
+"""Distributed assembly (polyfem/problems/distributed.py, polyfem/mesh/partition.py): the
+Morton partition, the cell sub-mesh, and the claim the design rests on — a rank's rows,
+assembled on its halo, are the rows of the whole mesh — for cell-local elements and for
+diamond, whose diamonds cross cells. With petsc4py: one rank in this process and two ranks
+under mpirun give the serial solution."""
+
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import polyfem
+from polyfem.assembly import resolve
+from polyfem.elements.base import ElementSpec
+from polyfem.mesh.generate import generate
+from polyfem.mesh.partition import cell_submesh, morton_keys, sfc_partition
+from polyfem.problems import Elasticity, Poisson
+from polyfem.problems.distributed import _dof_map, dof_owners, halo
+
+
+def test_morton_keys_and_balanced_parts():
+    pts = np.array([[0.0, 0], [1, 0], [0, 1], [1, 1]])
+    assert list(np.argsort(morton_keys(pts))) == [0, 1, 2, 3]  # the Z order
+    m = generate("voronoi_cube", 1)
+    part = sfc_partition(m, 3)
+    assert sorted(np.bincount(part)) in ([m.n_cells // 3] * 3, sorted(np.bincount(part)))
+    assert np.ptp(np.bincount(part)) <= 1
+    with pytest.raises(polyfem.MeshError, match="4 parts of 3 cells"):
+        sfc_partition(polyfem.Mesh(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [2, 0]]), [[0, 1, 2], [0, 2, 3], [1, 4, 2]]), 4)
+
+
+@pytest.mark.parametrize("family", ["triangles", "voronoi_cube", "mixed"])
+def test_cell_submesh_of_everything_is_the_mesh(family):
+    m = generate(family, 1)
+    sub, vmap = cell_submesh(m, np.ones(m.n_cells, bool))
+    assert sub.n_cells == m.n_cells and np.array_equal(vmap, np.arange(m.n_vertices))
+    assert abs(polyfem.stiffness(sub, "vr") - polyfem.stiffness(m, "vr")).max() < 1e-14
+
+
+@pytest.mark.parametrize("family, element", [("triangles", "p1"), ("voronoi", "vr"), ("voronoi", "diamond"),
+                                             ("voronoi_cube", "vr"), ("voronoi_cube", "diamond"), ("mixed", "diamond"),
+                                             ("hexes", {"name": "vr", "order": 2}), ("tets", "p2")])
+def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
+    m = generate(family, 1 if family != "triangles" else 3)
+    name, params = (element, {}) if isinstance(element, str) else (element["name"], {"order": element["order"]})
+    element = ElementSpec(name, **params)
+    el = resolve(m, element)
+    layout = el.layout(m)
+    for problem in (Poisson(exact="x*y + 1"),) + ((Elasticity(exact=["x*y", "y", "z*x"][:m.dim],
+                                                              E=1.0, nu=0.3),) if m.dim == 3 else ()):
+        K, b, *_ = problem.system(m, el)
+        c = problem.ncomp_of(m)
+        part = sfc_partition(m, 3)
+        owner = dof_owners(m, layout, part)
+        for rank in range(3):
+            mine = np.flatnonzero(owner == rank)
+            verts = layout.entity[mine][layout.entity_dim[mine] == 0]
+            e = mine[layout.entity_dim[mine] == 1]
+            if len(e):
+                verts = np.union1d(verts, m.edges[layout.entity[e]].ravel())
+            sub, vmap = cell_submesh(m, halo(m, verts))
+            sel = resolve(sub, element)
+            Ks, bs, *_ = problem.system(sub, sel)
+            g = _dof_map(m, layout, sub, sel.layout(sub), vmap)
+            s = np.flatnonzero(np.isin(g, mine))
+            rows_s = (s[:, None] * c + np.arange(c)).ravel()
+            rows_g = (g[s][:, None] * c + np.arange(c)).ravel()
+            cols = (np.repeat(g, c) * c + np.tile(np.arange(c), len(g)))
+            Kr = sp.csr_matrix(Ks)[rows_s].tocoo()
+            mapped = sp.csr_matrix((Kr.data, (rows_g[Kr.row], cols[Kr.col])), shape=K.shape)
+            ref = sp.csr_matrix(K)[rows_g]
+            assert abs(mapped[rows_g] - ref).max() <= 1e-12 * abs(K).max()
+            assert np.allclose(bs[rows_s], b[rows_g], rtol=1e-12, atol=1e-14 * np.abs(b).max())
+
+
+needs_petsc = pytest.mark.skipif(importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None,
+                                 reason="the mpi extra (petsc4py, mpi4py) is not installed")
+
+CASES = {
+    "poisson_vr_voronoi_cube": {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 1},
+                                "element": "vr", "exact": "sin(x)*exp(y)*z"},
+    "elasticity_vr_hexes": {"problem": "elasticity", "mesh": {"generate": "hexes", "levels": 1, "start_level": 1},
+                            "element": "vr", "material": {"E": 1.0, "nu": 0.3}, "exact": ["x*y*z", "y*y", "z*x"]},
+    "poisson_diamond_mixed": {"problem": "poisson", "mesh": {"generate": "mixed", "levels": 1},
+                              "element": "diamond", "exact": "x*x + y*z"},
+}
+
+
+@needs_petsc
+@pytest.mark.parametrize("name", list(CASES))
+def test_one_rank_gives_the_serial_solution(name):
+    case = CASES[name]
+    serial = polyfem.run(case, write=False)
+    par = polyfem.run({**case, "solver": {"method": "petsc", "tol": 1e-12}}, write=False)
+    u, v = serial.levels[0].u, par.levels[0].u
+    assert np.abs(u - v).max() <= 1e-8 * np.abs(u).max()
+    assert par.levels[0].solver.startswith("petsc cg/gamg on 1 rank")
+    assert np.isclose(par.levels[0].errors["l2"], serial.levels[0].errors["l2"], rtol=1e-6)
+
+
+@needs_petsc
+def test_petsc_options_and_a_bad_preconditioner():
+    case = {**CASES["poisson_vr_voronoi_cube"], "solver": {"method": "petsc", "petsc_options": "-ksp_type gmres "
+                                                                                                "-pc_type jacobi"}}
+    r = polyfem.run(case, write=False)
+    assert "gmres/jacobi" in r.levels[0].solver
+    case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
+    with pytest.raises(Exception, match="nosuchpc|Unknown"):
+        polyfem.run(case, write=False)
+
+
+@needs_petsc
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+@pytest.mark.parametrize("name", list(CASES))
+def test_two_ranks_give_the_serial_solution(tmp_path, name):
+    import yaml
+
+    case = {**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-12},
+            "output": {"png": False, "plot": False}}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(case))
+    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1", "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
+                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.count("wrote") == 1  # rank 0 reports
+    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert "on 2 ranks" in data["levels"][0]["solver"]
+    serial = polyfem.run({k: v for k, v in CASES[name].items()}, write=False)
+    import meshio
+
+    vtu = next((tmp_path / "out").glob("*.vtu"))
+    field = "displacement" if CASES[name]["problem"] == "elasticity" else "solution"
+    u = meshio.read(vtu).point_data[field]
+    ref = serial.levels[0].u
+    ref = ref[serial.levels[0].vertex_dofs] if ref.ndim == 1 else ref[serial.levels[0].vertex_dofs]
+    assert np.abs(np.asarray(u).reshape(ref.shape) - ref).max() <= 1e-8 * np.abs(ref).max()
