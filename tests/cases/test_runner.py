@@ -1,3 +1,4 @@
+import importlib.util
 import json
 from pathlib import Path
 
@@ -19,7 +20,12 @@ def test_there_are_cases():
 
 # fTetWild's run time varies from seconds to minutes here: the torus case runs with -m slow
 SLOW_CASES = {"torus_tets"}
-CASE_PARAMS = [pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.stem in SLOW_CASES else []) for p in CASES]
+# cases solved on PETSc: with the mpi extra (python -m pytest -m mpi)
+MPI_CASES = {p.stem for p in CASES if "method: petsc" in p.read_text()}
+_NO_PETSC = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
+CASE_PARAMS = [pytest.param(p, id=p.stem, marks=([pytest.mark.slow] if p.stem in SLOW_CASES else []) + (
+    [pytest.mark.mpi, pytest.mark.skipif(_NO_PETSC, reason="the mpi extra is not installed")]
+    if p.stem in MPI_CASES else [])) for p in CASES]
 
 
 @pytest.mark.parametrize("path", CASE_PARAMS)

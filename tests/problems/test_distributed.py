@@ -79,8 +79,12 @@ def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
             assert np.allclose(bs[rows_s], b[rows_g], rtol=1e-12, atol=1e-14 * np.abs(b).max())
 
 
-needs_petsc = pytest.mark.skipif(importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None,
-                                 reason="the mpi extra (petsc4py, mpi4py) is not installed")
+_missing = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
+
+
+def needs_petsc(test):
+    """The mpi marker (``python -m pytest -m mpi``), skipped without the mpi extra."""
+    return pytest.mark.mpi(pytest.mark.skipif(_missing, reason="the mpi extra (petsc4py, mpi4py) is not installed")(test))
 
 CASES = {
     "poisson_vr_voronoi_cube": {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 1},

@@ -1,0 +1,11 @@
+# Poisson with virtual refinement on Voronoi polyhedra, assembled and solved on PETSc
+# (GAMG-CG, tolerance on the true residual): mpirun -n 2 polyfem run this file. Every rank
+# assembles the rows of its own DoFs from its part of the cells (and their halo) with the
+# same element code as the serial path.
+name: poisson_voronoi_petsc
+problem: poisson
+mesh: {generate: voronoi_cube, levels: 3}
+element: vr
+exact: "sin(x)*exp(y)*z"
+solver: {method: petsc, ksp: cg, pc: gamg, tol: 1.0e-10}
+output: {dir: ../out/poisson_voronoi_petsc}
