@@ -108,9 +108,10 @@ def main():
                         continue
                     rows = [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
                     worst = {k: max(r[k] for r in rows) for k in ("assembly", "solve", "total", "peak_mib")}
+                    peaks = ", ".join("%.0f" % r["peak_mib"] for r in sorted(rows, key=lambda r: r["rank"]))
                     print(f"  {n} rank(s), GAMG-CG: assembly {worst['assembly']:.2f} s, solve {worst['solve']:.2f} s "
                           f"({rows[0]['iterations']} iterations; serial/this: {s['total'] / worst['total']:.2f}); peak "
-                          f"{', '.join(f'{r['peak_mib']:.0f}' for r in sorted(rows, key=lambda r: r['rank']))} MiB per "
+                          f"{peaks} MiB per "
                           f"rank; l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)
                 if family == "voronoi_cube" and lv == levels[-1]:
                     stats = interface_stats(mesh)
