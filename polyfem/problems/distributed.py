@@ -156,7 +156,7 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
         near = None
     if Kr.shape[0] != nloc:
         raise SolverError(f"rank {rank}: {Kr.shape[0]} rows assembled for {nloc} owned unknowns (halo too small)")
-    A = PETSc.Mat().createAIJ(size=((nloc, N), (nloc, N)), csr=(Kr.indptr.astype(PETSc.IntType),
+    A = PETSc.Mat().createAIJ(size=((nloc, N), (nloc, N)), bsize=c, csr=(Kr.indptr.astype(PETSc.IntType),
                               Kr.indices.astype(PETSc.IntType), Kr.data), comm=comm)
     A.assemble()
     bvec = A.createVecLeft()
@@ -186,8 +186,14 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     t1 = time.perf_counter()
     ksp = PETSc.KSP().create(comm)
     ksp.setOperators(A)
-    ksp.setType(settings.ksp)
-    ksp.getPC().setType(settings.pc)
+    try:
+        ksp.setType(settings.ksp)
+    except PETSc.Error:
+        raise SolverError(f"solver.ksp: PETSc has no Krylov method {settings.ksp!r} (e.g. cg, gmres, minres)") from None
+    try:
+        ksp.getPC().setType(settings.pc)
+    except PETSc.Error:
+        raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
     if settings.options:
@@ -205,7 +211,11 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
         ksp.setFromOptions()
     ksp.setInitialGuessNonzero(False)
     sol = x.duplicate()
-    ksp.solve(bvec, sol)
+    try:
+        ksp.solve(bvec, sol)
+    except PETSc.Error as exc:
+        raise SolverError(f"PETSc {ksp.getType()}/{ksp.getPC().getType()} failed ({exc}); check "
+                          "solver.petsc_options") from None
     reason = ksp.getConvergedReason()
     its = ksp.getIterationNumber()
     if reason < 0:

@@ -115,7 +115,7 @@ def test_petsc_options_and_a_bad_preconditioner():
     r = polyfem.run(case, write=False)
     assert "gmres/jacobi" in r.levels[0].solver
     case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
-    with pytest.raises(Exception, match="nosuchpc|Unknown"):
+    with pytest.raises(polyfem.SolverError, match="solver.pc: PETSc has no preconditioner 'nosuchpc'"):
         polyfem.run(case, write=False)
 
 
