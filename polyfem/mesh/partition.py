@@ -39,11 +39,14 @@ def morton_keys(points: np.ndarray) -> np.ndarray:
 
 def sfc_partition(mesh, parts: int) -> np.ndarray:
     """(n_cells,) the part of every cell (faces of polygon meshes): ``parts`` runs of the
-    Morton order of the cell centroids, of sizes differing by at most one."""
+    Morton order of the cells' vertex means, of sizes differing by at most one."""
     n = mesh.n_cells
     if parts < 1 or parts > n:
         raise MeshError(f"partition: {parts} parts of {n} cells (need 1 ≤ parts ≤ cells)")
-    order = np.argsort(morton_keys(np.asarray(mesh.cell_centroids)), kind="stable")
+    cv = mesh.cell_vertices  # the vertex mean of each cell: as good a key as the centroid, and cheap
+    centre = np.stack([np.bincount(cv.row_of, mesh.points[cv.values, d], minlength=n) for d in range(mesh.dim)], 1)
+    centre /= cv.lengths[:, None]
+    order = np.argsort(morton_keys(centre), kind="stable")
     part = np.empty(n, dtype=np.int64)
     part[order] = np.arange(n) * parts // n
     return part

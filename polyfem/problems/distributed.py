@@ -130,7 +130,8 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     nloc = int(counts[rank]) * c
     N = n * c
     if len(cells):
-        sub, vmap = cell_submesh(mesh, cells)
+        # one part (or a halo of every cell): the mesh itself, not a copy to validate again
+        sub, vmap = (mesh, np.arange(mesh.n_vertices)) if len(cells) == mesh.n_cells else cell_submesh(mesh, cells)
         sel = resolve(sub, element)
         K, b, u, fixed, shift, _ = problem.system(sub, sel)
         if shift is not None:
@@ -196,19 +197,32 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
         raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
+    inserted = []
     if settings.options:
+        # under a prefix of this solve's own, removed afterwards: PETSc's options database
+        # is global, and an option left there would change every later solve
+        prefix = "polyfem_"
+        ksp.setOptionsPrefix(prefix)
         opts = PETSc.Options()
         words = shlex.split(settings.options)
         i = 0
         while i < len(words):
-            key = words[i].lstrip("-")
-            if i + 1 < len(words) and not words[i + 1].startswith("-"):
-                opts[key] = words[i + 1]
-                i += 2
-            else:
-                opts[key] = None
-                i += 1
-        ksp.setFromOptions()
+            if not words[i].startswith("-"):
+                raise SolverError(f"solver.petsc_options: {words[i]!r} is not an option (options start with -, "
+                                  "e.g. \"-ksp_type cg -pc_type gamg\")")
+            key = prefix + words[i].lstrip("-")
+            value = words[i + 1] if i + 1 < len(words) and not words[i + 1].startswith("-") else None
+            opts[key] = value
+            inserted.append(key)
+            i += 2 if value is not None else 1
+        try:
+            ksp.setFromOptions()
+        except PETSc.Error as exc:
+            for key in inserted:
+                opts.delValue(key)
+            first = str(exc).strip().splitlines()[0]
+            raise SolverError(f"solver.petsc_options: PETSc refused {settings.options!r} ({first}); a type that "
+                              "this PETSc was not built with?") from None
     ksp.setInitialGuessNonzero(False)
     sol = x.duplicate()
     try:
@@ -216,6 +230,8 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     except PETSc.Error as exc:
         raise SolverError(f"PETSc {ksp.getType()}/{ksp.getPC().getType()} failed ({exc}); check "
                           "solver.petsc_options") from None
+    for key in inserted:
+        PETSc.Options().delValue(key)
     reason = ksp.getConvergedReason()
     its = ksp.getIterationNumber()
     if reason < 0:

@@ -114,6 +114,14 @@ def test_petsc_options_and_a_bad_preconditioner():
                                                                                                 "-pc_type jacobi"}}
     r = polyfem.run(case, write=False)
     assert "gmres/jacobi" in r.levels[0].solver
+    case["solver"] = {"method": "petsc", "petsc_options": "-pc_type nosuchpc"}
+    with pytest.raises(polyfem.SolverError, match="solver.petsc_options: PETSc refused '-pc_type nosuchpc'"):
+        polyfem.run(case, write=False)
+    case["solver"] = {"method": "petsc", "petsc_options": "pc_type gamg"}
+    with pytest.raises(polyfem.SolverError, match="'pc_type' is not an option"):
+        polyfem.run(case, write=False)
+    ok = polyfem.run({**case, "solver": {"method": "petsc"}}, write=False)  # nothing left in PETSc's options
+    assert "cg/gamg" in ok.levels[0].solver
     case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
     with pytest.raises(polyfem.SolverError, match="solver.pc: PETSc has no preconditioner 'nosuchpc'"):
         polyfem.run(case, write=False)
