@@ -16,6 +16,7 @@ from scipy.sparse.csgraph import connected_components
 from polyfem.errors import MeshError
 from polyfem.geometry.geodesics import heat_geodesics
 from polyfem.mesh import Mesh, Ragged
+from polyfem.mesh.partition import cell_submesh
 
 
 def _boundary_halfedges(mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -100,22 +101,13 @@ def fill_holes(mesh, keep: int | None = 0) -> Mesh:
 def submesh(mesh, faces) -> tuple[Mesh, np.ndarray]:
     """The faces ``faces`` (indices or a boolean mask) of a surface or planar mesh as a mesh
     of their own: (sub-mesh, vertices) with ``vertices[i]`` the input vertex of the sub-mesh's
-    vertex i."""
+    vertex i (:func:`polyfem.mesh.partition.cell_submesh`)."""
     if mesh.kind == "volume":
         raise MeshError("submesh: a surface or planar mesh is needed, got a volume mesh")
     faces = np.asarray(faces)
-    if faces.dtype == bool:
-        faces = np.flatnonzero(faces)
-    if len(faces) == 0:
+    if (faces.dtype == bool and not faces.any()) or faces.size == 0:
         raise MeshError("submesh: no face selected")
-    f = mesh.faces
-    take = np.isin(f.row_of, faces)
-    used = np.unique(f.values[take])
-    local = np.full(mesh.n_vertices, -1)
-    local[used] = np.arange(len(used))
-    lengths = f.lengths[np.sort(faces)]
-    sub = Mesh(mesh.points[used], Ragged(local[f.values[take]], np.r_[0, np.cumsum(lengths)]), source=mesh.source)
-    return sub, used
+    return cell_submesh(mesh, faces)
 
 
 def face_components(mesh) -> np.ndarray:
