@@ -138,7 +138,7 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
             raise SolverError("solver.method: petsc needs Dirichlet conditions (a mean-value constraint is not "
                               "distributed)")
         sub_layout = sel.layout(sub)
-        g = _dof_map(mesh, layout, sub, sub_layout, vmap)
+        g = dof_map(mesh, layout, sub, sub_layout, vmap)
         # the sub unknowns of this rank's rows, in the order of the global numbering
         sub_dofs = np.flatnonzero(np.isin(g, mine))
         sub_dofs = sub_dofs[np.argsort(new[g[sub_dofs]])]
@@ -256,7 +256,7 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     return out
 
 
-def _dof_map(mesh, layout, sub, sub_layout, vmap) -> np.ndarray:
+def dof_map(mesh, layout, sub, sub_layout, vmap) -> np.ndarray:
     """The global DoF of every DoF of a halo mesh ``sub`` (vertices through ``vmap``, edge
     DoFs through the global edge of their end vertices)."""
     vdof = np.full(mesh.n_vertices, -1)

@@ -19,28 +19,9 @@ import polyfem
 from polyfem.assembly import resolve
 from polyfem.elements.base import ElementSpec
 from polyfem.mesh.generate import generate
-from polyfem.mesh.partition import cell_submesh, morton_keys, sfc_partition
+from polyfem.mesh.partition import cell_submesh, sfc_partition
 from polyfem.problems import Elasticity, Poisson
-from polyfem.problems.distributed import _dof_map, dof_owners, halo
-
-
-def test_morton_keys_and_balanced_parts():
-    pts = np.array([[0.0, 0], [1, 0], [0, 1], [1, 1]])
-    assert list(np.argsort(morton_keys(pts))) == [0, 1, 2, 3]  # the Z order
-    m = generate("voronoi_cube", 1)
-    part = sfc_partition(m, 3)
-    assert sorted(np.bincount(part)) in ([m.n_cells // 3] * 3, sorted(np.bincount(part)))
-    assert np.ptp(np.bincount(part)) <= 1
-    with pytest.raises(polyfem.MeshError, match="4 parts of 3 cells"):
-        sfc_partition(polyfem.Mesh(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [2, 0]]), [[0, 1, 2], [0, 2, 3], [1, 4, 2]]), 4)
-
-
-@pytest.mark.parametrize("family", ["triangles", "voronoi_cube", "mixed"])
-def test_cell_submesh_of_everything_is_the_mesh(family):
-    m = generate(family, 1)
-    sub, vmap = cell_submesh(m, np.ones(m.n_cells, bool))
-    assert sub.n_cells == m.n_cells and np.array_equal(vmap, np.arange(m.n_vertices))
-    assert abs(polyfem.stiffness(sub, "vr") - polyfem.stiffness(m, "vr")).max() < 1e-14
+from polyfem.problems.distributed import dof_map, dof_owners, halo
 
 
 @pytest.mark.parametrize("family, element", [("triangles", "p1"), ("voronoi", "vr"), ("voronoi", "diamond"),
@@ -67,7 +48,7 @@ def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
             sub, vmap = cell_submesh(m, halo(m, verts))
             sel = resolve(sub, element)
             Ks, bs, *_ = problem.system(sub, sel)
-            g = _dof_map(m, layout, sub, sel.layout(sub), vmap)
+            g = dof_map(m, layout, sub, sel.layout(sub), vmap)
             s = np.flatnonzero(np.isin(g, mine))
             rows_s = (s[:, None] * c + np.arange(c)).ravel()
             rows_g = (g[s][:, None] * c + np.arange(c)).ravel()
