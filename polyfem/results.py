@@ -49,6 +49,8 @@ class LevelResult:
     #: geometry problems: the name of the vertex field u ("distance", "mean_curvature",
     #: "displacement", "uv")
     field: str | None = None
+    #: MPI ranks of a distributed solve (solver.method: petsc)
+    ranks: int = 1
 
     def point_fields(self) -> dict:
         """The level's fields at the mesh vertices (the DoFs that sit there): ``solution``

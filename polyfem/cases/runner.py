@@ -600,7 +600,7 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
             modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol),
-            probes=probes, cell_data=cells, pressure=_vertex_pressure(sol, mesh)))
+            probes=probes, cell_data=cells, pressure=_vertex_pressure(sol, mesh), ranks=sol.info.get("ranks", 1)))
     if progress:
         progress(total, total, "done")
     return result

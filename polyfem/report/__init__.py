@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import write_level_vtu, write_pvd, write_quadratic_vtu
+from polyfem.report.vtu import write_level_vtu, write_pieces, write_pvd, write_quadratic_vtu
 from polyfem.report.xdmf import write_xdmf
 
 
@@ -27,6 +27,8 @@ def write_outputs(result, outdir: Path) -> list[str]:
             write_level_vtu(p, lv)
             files.append(str(p))
             levels.append(p.name)
+            if lv.ranks > 1:  # a distributed solve: its pieces per rank as well, with a .pvtu index
+                files += write_pieces(p.with_suffix(".pvtu"), lv, lv.ranks)
             if lv.quadratic is not None:
                 p = outdir / f"{result.name}_level{i}_{lv.label}_quadratic.vtu"
                 write_quadratic_vtu(p, lv)

@@ -128,9 +128,29 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     serial = polyfem.run({k: v for k, v in CASES[name].items()}, write=False)
     import meshio
 
-    vtu = next((tmp_path / "out").glob("*.vtu"))
+    vtu = next(p for p in (tmp_path / "out").glob("*.vtu") if "_rank" not in p.name)
     field = "displacement" if CASES[name]["problem"] == "elasticity" else "solution"
     u = meshio.read(vtu).point_data[field]
     ref = serial.levels[0].u
     ref = ref[serial.levels[0].vertex_dofs] if ref.ndim == 1 else ref[serial.levels[0].vertex_dofs]
     assert np.abs(np.asarray(u).reshape(ref.shape) - ref).max() <= 1e-8 * np.abs(ref).max()
+    # one piece per rank and the .pvtu index, read back as one mesh by VTK's own reader
+    from vtkmodules.vtkIOXML import vtkXMLPUnstructuredGridReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    pvtu = next((tmp_path / "out").glob("*.pvtu"))
+    assert len(list((tmp_path / "out").glob(pvtu.stem + "_rank*.vtu"))) == 2
+    reader = vtkXMLPUnstructuredGridReader()
+    reader.SetFileName(str(pvtu))
+    reader.Update()
+    grid = reader.GetOutput()
+    mesh = serial.levels[0].mesh
+    assert grid.GetNumberOfCells() == mesh.n_cells
+    pts = vtk_to_numpy(grid.GetPoints().GetData())
+    vals = vtk_to_numpy(grid.GetPointData().GetArray(field))
+    # interface vertices appear in both pieces: every point carries the value of its vertex
+    from scipy.spatial import cKDTree
+
+    d, idx = cKDTree(mesh.points).query(pts)
+    assert d.max() < 1e-12
+    assert np.abs(vals.reshape(len(pts), -1) - ref.reshape(mesh.n_vertices, -1)[idx]).max() <= 1e-8 * np.abs(ref).max()
