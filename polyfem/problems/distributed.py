@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem.assembly import resolve
-from polyfem.errors import CaseError, SolverError
+from polyfem.errors import CaseError, ElementError, MeshError, PolyfemError, SolverError
 from polyfem.mesh.partition import cell_submesh, sfc_partition
 from polyfem.problems.base import Solution
 
@@ -129,34 +129,17 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     start = int(counts[:rank].sum()) * c
     nloc = int(counts[rank]) * c
     N = n * c
-    if len(cells):
-        # one part (or a halo of every cell): the mesh itself, not a copy to validate again
-        sub, vmap = (mesh, np.arange(mesh.n_vertices)) if len(cells) == mesh.n_cells else cell_submesh(mesh, cells)
-        sel = resolve(sub, element)
-        K, b, u, fixed, shift, _ = problem.system(sub, sel)
-        if shift is not None:
-            raise SolverError("solver.method: petsc needs Dirichlet conditions (a mean-value constraint is not "
-                              "distributed)")
-        sub_layout = sel.layout(sub)
-        g = dof_map(mesh, layout, sub, sub_layout, vmap)
-        # the sub unknowns of this rank's rows, in the order of the global numbering
-        sub_dofs = np.flatnonzero(np.isin(g, mine))
-        sub_dofs = sub_dofs[np.argsort(new[g[sub_dofs]])]
-        rows = (sub_dofs[:, None] * c + np.arange(c)[None, :]).ravel()
-        Kr = sp.csr_matrix(K)[rows]
-        col_new = new[g[Kr.indices // c]] * c + Kr.indices % c
-        Kr = sp.csr_matrix((Kr.data, col_new, Kr.indptr), shape=(len(rows), N))
-        Kr.sort_indices()
-        b_loc, u_loc, fix_loc = b[rows], u[rows], fixed[rows]
-        near = problem.near_null(sub, sub_layout.positions, np.arange(sub_layout.n_dofs * c))
-        near = None if near is None else np.asarray(near)[rows]
-    else:
-        Kr = sp.csr_matrix((0, N))
-        b_loc = u_loc = np.zeros(0)
-        fix_loc = np.zeros(0, dtype=bool)
-        near = None
-    if Kr.shape[0] != nloc:
-        raise SolverError(f"rank {rank}: {Kr.shape[0]} rows assembled for {nloc} owned unknowns (halo too small)")
+    try:  # the local part; an error on one rank is raised on every rank (no rank waits forever)
+        Kr, b_loc, u_loc, fix_loc, near = _local_rows(problem, mesh, element, layout, cells, mine, new, c, N)
+        if Kr.shape[0] != nloc:
+            raise SolverError(f"rank {rank}: {Kr.shape[0]} rows assembled for {nloc} owned unknowns (halo too small)")
+        failure = None
+    except PolyfemError as exc:
+        failure = (type(exc).__name__, str(exc))
+    failures = [f for f in comm.allgather(failure) if f is not None]
+    if failures:
+        kind, msg = failures[0]
+        raise {"CaseError": CaseError, "ElementError": ElementError, "MeshError": MeshError}.get(kind, SolverError)(msg)
     A = PETSc.Mat().createAIJ(size=((nloc, N), (nloc, N)), bsize=c, csr=(Kr.indptr.astype(PETSc.IntType),
                               Kr.indices.astype(PETSc.IntType), Kr.data), comm=comm)
     A.assemble()
@@ -254,6 +237,32 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     if problem.exact is not None:
         out.exact, out.errors = problem.errors(mesh, el, U)
     return out
+
+
+def _local_rows(problem, mesh, element, layout, cells, mine, new, c, N):
+    """This rank's rows: (K rows (CSR, global columns), b, Dirichlet values, fixed mask,
+    near-null rows), from the serial pipeline on its halo."""
+    if not len(cells):
+        return sp.csr_matrix((0, N)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool), None
+    # one part (or a halo of every cell): the mesh itself, not a copy to validate again
+    sub, vmap = (mesh, np.arange(mesh.n_vertices)) if len(cells) == mesh.n_cells else cell_submesh(mesh, cells)
+    sel = resolve(sub, element)
+    K, b, u, fixed, shift, _ = problem.system(sub, sel)
+    if shift is not None:
+        raise SolverError("solver.method: petsc needs Dirichlet conditions (a mean-value constraint is not "
+                          "distributed)")
+    sub_layout = sel.layout(sub)
+    g = dof_map(mesh, layout, sub, sub_layout, vmap)
+    # the sub unknowns of this rank's rows, in the order of the global numbering
+    sub_dofs = np.flatnonzero(np.isin(g, mine))
+    sub_dofs = sub_dofs[np.argsort(new[g[sub_dofs]])]
+    rows = (sub_dofs[:, None] * c + np.arange(c)[None, :]).ravel()
+    Kr = sp.csr_matrix(K)[rows]
+    col_new = new[g[Kr.indices // c]] * c + Kr.indices % c
+    Kr = sp.csr_matrix((Kr.data, col_new, Kr.indptr), shape=(len(rows), N))
+    Kr.sort_indices()
+    near = problem.near_null(sub, sub_layout.positions, np.arange(sub_layout.n_dofs * c))
+    return Kr, b[rows], u[rows], fixed[rows], None if near is None else np.asarray(near)[rows]
 
 
 def dof_map(mesh, layout, sub, sub_layout, vmap) -> np.ndarray:

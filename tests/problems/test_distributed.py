@@ -154,3 +154,18 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     d, idx = cKDTree(mesh.points).query(pts)
     assert d.max() < 1e-12
     assert np.abs(vals.reshape(len(pts), -1) - ref.reshape(mesh.n_vertices, -1)[idx]).max() <= 1e-8 * np.abs(ref).max()
+
+
+@needs_petsc
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+def test_an_error_stops_every_rank_with_one_message(tmp_path):
+    import yaml
+
+    case = {**CASES["poisson_vr_voronoi_cube"], "boundary": {"dirichlet": "none", "constraint": "mean"},
+            "solver": {"method": "petsc"}}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(case))
+    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
+                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode != 0 and "needs Dirichlet conditions" in p.stderr and "Traceback" not in p.stderr
