@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.mesh import CellLoops, Mesh
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.mesh import Mesh
 
 BITS = 21  # per axis: 3 × 21 = 63 bits of a Morton key
 
@@ -55,32 +54,12 @@ def sfc_partition(mesh, parts: int) -> np.ndarray:
 def cell_submesh(mesh, cells) -> tuple[Mesh, np.ndarray]:
     """The cells ``cells`` (indices or a boolean mask; faces of polygon meshes) as a mesh of
     their own: (sub-mesh, vertices), ``vertices[i]`` the input vertex of the sub-mesh's
-    vertex i. Cells keep their order."""
+    vertex i. Cells keep their order; the input was validated, so the sub-mesh is not
+    validated again (:meth:`Mesh.of_cells`)."""
     cells = np.asarray(cells)
     if cells.dtype == bool:
         cells = np.flatnonzero(cells)
     cells = np.sort(cells)
     if len(cells) == 0:
         raise MeshError("submesh: no cell selected")
-    if mesh.kind == "volume":
-        loops, owner = mesh.cell_face_loops
-        take = np.isin(owner, cells)
-        sel = np.flatnonzero(take)
-        lengths = loops.lengths[sel]
-        values = loops.values[(loops.offsets[sel][:, None] + np.arange(lengths.max())[None, :])[
-            np.arange(lengths.max())[None, :] < lengths[:, None]]]
-        used = np.unique(values)
-        local = np.full(mesh.n_vertices, -1)
-        local[used] = np.arange(len(used))
-        sub_owner = np.searchsorted(cells, owner[sel])
-        sub = Mesh(mesh.points[used], cells=CellLoops(Ragged(local[values], np.r_[0, np.cumsum(lengths)]), sub_owner),
-                   source=mesh.source)
-        return sub, used
-    f = mesh.faces
-    take = np.isin(f.row_of, cells)
-    used = np.unique(f.values[take])
-    local = np.full(mesh.n_vertices, -1)
-    local[used] = np.arange(len(used))
-    sub = Mesh(mesh.points[used], Ragged(local[f.values[take]], np.r_[0, np.cumsum(f.lengths[cells])]),
-               source=mesh.source)
-    return sub, used
+    return Mesh.of_cells(mesh, cells)

@@ -30,3 +30,24 @@ def test_cell_submesh_of_everything_is_the_mesh(family):
     sub, vmap = cell_submesh(m, np.ones(m.n_cells, bool))
     assert sub.n_cells == m.n_cells and np.array_equal(vmap, np.arange(m.n_vertices))
     assert abs(polyfem.stiffness(sub, "vr") - polyfem.stiffness(m, "vr")).max() < 1e-14
+
+
+@pytest.mark.parametrize("family", ["voronoi_cube", "mixed", "voronoi"])
+def test_a_part_is_the_mesh_its_cells_would_make(family):
+    """Mesh.of_cells skips validation: the result equals the validated mesh of the same
+    cells (the same operators, volumes and boundary)."""
+    from polyfem.mesh.mesh import CellLoops
+
+    m = generate(family, 1)
+    part = sfc_partition(m, 3)
+    sub, vmap = cell_submesh(m, part == 1)
+    if m.kind == "volume":
+        loops, owner = sub.cell_face_loops
+        ref = polyfem.Mesh(sub.points, cells=CellLoops(loops, owner))
+        assert np.allclose(sub.cell_volumes, ref.cell_volumes)
+        assert np.allclose(sub.cell_volumes, m.cell_volumes[np.flatnonzero(part == 1)])
+    else:
+        ref = polyfem.Mesh(sub.points, sub.faces)
+    assert np.array_equal(np.sort(sub.boundary_vertices), np.sort(ref.boundary_vertices))
+    for el in ("vr", "diamond"):
+        assert abs(polyfem.stiffness(sub, el) - polyfem.stiffness(ref, el)).max() < 1e-12
