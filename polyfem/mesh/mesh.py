@@ -166,37 +166,29 @@ class Mesh:
         out.point_data = {}
         out.kind = mesh.kind
         if mesh.kind == "volume":
-            rows = mesh.cells
             take = np.zeros(mesh.n_cells, dtype=bool)
             take[cells] = True
-            sel = take[rows.row_of]
-            face_ids = rows.values[sel]
-            used_faces = np.unique(face_ids)
+            sel = take[mesh.cells.row_of]
+            face_ids = mesh.cells.values[sel]
+            kept = np.unique(face_ids)  # the faces of the cells
+        else:
+            kept = cells
+        f = mesh.faces
+        fsel = np.zeros(mesh.n_faces, dtype=bool)
+        fsel[kept] = True
+        fvals = f.values[fsel[f.row_of]]
+        used = np.unique(fvals)
+        vmap = np.full(mesh.n_vertices, -1)
+        vmap[used] = np.arange(len(used))
+        out.points = mesh.points[used]
+        out.faces = Ragged(vmap[fvals], np.r_[0, np.cumsum(f.lengths[kept])])
+        if mesh.kind == "volume":
             fmap = np.full(mesh.n_faces, -1)
-            fmap[used_faces] = np.arange(len(used_faces))
-            f = mesh.faces
-            fsel = np.zeros(mesh.n_faces, dtype=bool)
-            fsel[used_faces] = True
-            fvals = f.values[fsel[f.row_of]]
-            used = np.unique(fvals)
-            vmap = np.full(mesh.n_vertices, -1)
-            vmap[used] = np.arange(len(used))
-            out.points = mesh.points[used]
-            out.faces = Ragged(vmap[fvals], np.r_[0, np.cumsum(f.lengths[used_faces])])
-            out.cells = Ragged(fmap[face_ids], np.r_[0, np.cumsum(rows.lengths[cells])])
+            fmap[kept] = np.arange(len(kept))
+            out.cells = Ragged(fmap[face_ids], np.r_[0, np.cumsum(mesh.cells.lengths[cells])])
             out.cell_face_signs = mesh.cell_face_signs[sel]
             out.cell_face_signs.setflags(write=False)
             out._cell_volumes = mesh.cell_volumes[cells]
-        else:
-            f = mesh.faces
-            take = np.zeros(mesh.n_faces, dtype=bool)
-            take[cells] = True
-            fvals = f.values[take[f.row_of]]
-            used = np.unique(fvals)
-            vmap = np.full(mesh.n_vertices, -1)
-            vmap[used] = np.arange(len(used))
-            out.points = mesh.points[used]
-            out.faces = Ragged(vmap[fvals], np.r_[0, np.cumsum(f.lengths[cells])])
         out.points.setflags(write=False)
         return out, used
 
