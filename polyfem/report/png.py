@@ -108,11 +108,7 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800), view
         what = "after" if before is not None else f"deformed x{factor:.3g}"
         head = f"{title}: " if title else ""
         title = f"{head}{what}, colour: {scalars.replace('_', ' ')}"
-    if mesh.kind == "volume":
-        # cut away the octant in front of the camera to show the inside (whole cells kept)
-        lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
-        c = (lo + hi) / 2
-        grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
+    grid = _inside(grid, mesh)
     if before is not None or level.field == "uv":
         p = pv.Plotter(off_screen=True, window_size=(int(1.6 * window[0]), window[1]), shape=(1, 2))
         p.set_background("white")
@@ -172,10 +168,7 @@ def _modes_png(pv, level, grid, path, title, edges, view=None, up=None):
     """Eigenmodes side by side, each in a diverging map symmetric about 0 (a mode's sign is
     arbitrary), labelled with its index and eigenvalue."""
     mesh = level.mesh
-    if mesh.kind == "volume":
-        lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
-        c = (lo + hi) / 2
-        grid = grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
+    grid = _inside(grid, mesh)
     shown = shown_modes(level)
     cols = min(3, len(shown))
     rows = -(-len(shown) // cols)
@@ -193,6 +186,16 @@ def _modes_png(pv, level, grid, path, title, edges, view=None, up=None):
     p.link_views()
     p.screenshot(str(path))
     p.close()
+
+
+def _inside(grid, mesh):
+    """A volume mesh with the octant in front of the camera cut away, to show the inside
+    (whole cells kept); other meshes as they are."""
+    if mesh.kind != "volume":
+        return grid
+    lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+    c = (lo + hi) / 2
+    return grid.clip_box([c[0], hi[0] + 1, c[1], hi[1] + 1, c[2], hi[2] + 1], invert=True, crinkle=True)
 
 
 def _cell_order(grid) -> np.ndarray:
