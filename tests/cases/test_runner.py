@@ -59,8 +59,8 @@ def test_every_case_runs_and_converges(path, tmp_path):
         if path.stem != "torus_tets":
             assert r.rates("h1")[-1] == pytest.approx(float(degree), abs=0.2), r.table()
     elif r.case.problem != "eigen" and r.case.exact is not None:
-        # no H1 error: aw11 has no basis gradients
-        assert r.case.element_name_params()[0] == "aw11"
+        # no H1 error: aw11 has no basis gradients, idt's triangles are intrinsic (no gradient on the mesh)
+        assert r.case.element_name_params()[0] in ("aw11", "idt")
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["levels"][-1]["n_dofs"] == r.levels[-1].n_dofs
     assert {"assembly", "solve"} <= set(data["levels"][0]["timings"])
