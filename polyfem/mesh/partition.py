@@ -3,10 +3,14 @@
 :func:`sfc_partition` orders the cell centroids along a Morton (Z-order) space-filling curve
 and cuts the order into parts of equal size: neighbouring cells mostly land in the same part,
 so a part's interface with the others is small (Warren & Salmon 1993). :func:`cell_submesh`
-gives the cells of one part as a mesh of their own with the map of its vertices back.
+gives the cells of one part as a mesh of their own with the map of its vertices back;
+:func:`mesh_part` a part as one rank of a distributed run holds it (:class:`MeshPart`: the
+part's cells, its halo, global vertex indices and owners).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -63,3 +67,105 @@ def cell_submesh(mesh, cells) -> tuple[Mesh, np.ndarray]:
     if len(cells) == 0:
         raise MeshError("submesh: no cell selected")
     return Mesh.of_cells(mesh, cells)
+
+
+def vertex_owners(mesh, part: np.ndarray) -> np.ndarray:
+    """(n_vertices,) the part owning each vertex: the lowest part among the cells at it."""
+    cv = mesh.cell_vertices
+    own = np.full(mesh.n_vertices, np.iinfo(np.int64).max)
+    np.minimum.at(own, cv.values, np.asarray(part)[cv.row_of])
+    return own
+
+
+def halo(mesh, vertices: np.ndarray) -> np.ndarray:
+    """(sorted cell indices) the cells at ``vertices`` and their neighbours across faces
+    (volume meshes) or edges (polygon meshes)."""
+    cv = mesh.cell_vertices
+    at = np.zeros(mesh.n_vertices, dtype=bool)
+    at[vertices] = True
+    cells = np.zeros(mesh.n_cells, dtype=bool)
+    cells[cv.row_of[at[cv.values]]] = True
+    if mesh.kind == "volume":
+        fc = mesh.face_cells
+        mine = np.zeros(mesh.n_faces, dtype=bool)
+        mine[mesh.cells.values[cells[mesh.cells.row_of]]] = True
+        nb = fc[mine].ravel()
+    else:
+        f = mesh.faces
+        edges = np.zeros(mesh.n_edges, dtype=bool)
+        edges[mesh.face_edges[cells[f.row_of]]] = True
+        nb = f.row_of[edges[mesh.face_edges]]
+    cells[nb[nb >= 0]] = True
+    return np.flatnonzero(cells)
+
+
+@dataclass
+class MeshPart:
+    """One part of a mesh cut into ``parts`` parts (one per MPI rank), as that rank holds it.
+
+    ``mesh`` is the part's *halo*: its own cells, the cells at the vertices it owns and the
+    face (polygon meshes: edge) neighbours of those. A rank that assembles on it gets the
+    rows of its own vertices' (and their edges') DoFs exactly as on the whole mesh, and the
+    halo's own boundary touches none of them. Arrays are in the order of ``mesh``.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The halo.
+    gid : (n_vertices,) int64
+        The global index of every vertex.
+    owner : (n_vertices,) int64
+        The part owning every vertex (and the DoFs there): the lowest part among its cells.
+    owned : (n_cells,) bool
+        Whether a cell belongs to this part (the others are ghost cells).
+    cell_gid : (n_cells,) int64
+        The global index of every cell.
+    rank, parts : int
+        This part's number and the number of parts.
+    n_global_vertices, n_global_cells : int
+        Sizes of the whole mesh.
+    """
+
+    mesh: Mesh
+    gid: np.ndarray
+    owner: np.ndarray
+    owned: np.ndarray
+    cell_gid: np.ndarray
+    rank: int
+    parts: int
+    n_global_vertices: int
+    n_global_cells: int
+
+    def check(self, what: str = "mesh part") -> "MeshPart":
+        """Raise a MeshError when the arrays do not fit the mesh or the ownership is
+        impossible (a part read from a file)."""
+        m = self.mesh
+        for name, arr, n in (("gid", self.gid, m.n_vertices), ("owner", self.owner, m.n_vertices),
+                             ("owned", self.owned, m.n_cells), ("cell_gid", self.cell_gid, m.n_cells)):
+            if np.shape(arr) != (n,):
+                raise MeshError(f"{what}: {name} has {np.shape(arr)} entries for {n} "
+                                f"{'vertices' if n == m.n_vertices and name in ('gid', 'owner') else 'cells'}")
+        if len(self.owner) and (self.owner.min() < 0 or self.owner.max() >= self.parts):
+            raise MeshError(f"{what}: a vertex owner is outside 0..{self.parts - 1}")
+        if len(self.gid) and (self.gid.min() < 0 or self.gid.max() >= self.n_global_vertices):
+            raise MeshError(f"{what}: a global vertex index is outside 0..{self.n_global_vertices - 1}")
+        if not self.owned.any():
+            raise MeshError(f"{what}: part {self.rank} has no cell of its own")
+        return self
+
+
+def mesh_part(mesh, part: np.ndarray, rank: int) -> MeshPart:
+    """The part ``rank`` of ``mesh`` cut by the cell partition ``part`` ((n_cells,) part
+    numbers 0..parts-1), with its halo (:class:`MeshPart`). With one part: the mesh itself."""
+    part = np.asarray(part, dtype=np.int64)
+    parts = int(part.max()) + 1 if len(part) else 1
+    vown = vertex_owners(mesh, part)
+    if parts == 1:
+        return MeshPart(mesh, np.arange(mesh.n_vertices), vown, np.ones(mesh.n_cells, dtype=bool),
+                        np.arange(mesh.n_cells), 0, 1, mesh.n_vertices, mesh.n_cells)
+    own_cells = part == rank
+    cells = np.union1d(halo(mesh, np.flatnonzero(vown == rank)), np.flatnonzero(own_cells))
+    if len(cells) == 0:
+        raise MeshError(f"partition: part {rank} of {parts} has no cell")
+    sub, vmap = cell_submesh(mesh, cells)
+    return MeshPart(sub, vmap, vown[vmap], own_cells[cells], cells, rank, parts, mesh.n_vertices, mesh.n_cells)

@@ -181,6 +181,12 @@ class LinearProblem:
         exact = self._nodal_exact(layout.positions, c)
         return exact, self._errors(mesh, el, np.asarray(U).reshape(n, c), exact.reshape(n, c))
 
+    def nodal_exact(self, mesh, el) -> np.ndarray:
+        """(n_dofs, c) the exact solution at the DoF positions of ``el`` on ``mesh``."""
+        layout = el.layout(mesh)
+        c = self.ncomp_of(mesh)
+        return self._nodal_exact(layout.positions, c).reshape(layout.n_dofs, c)
+
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         el = resolve(mesh, element)
         c = self.ncomp_of(mesh)

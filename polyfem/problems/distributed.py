@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from polyfem.assembly import resolve
 from polyfem.errors import CaseError, ElementError, MeshError, PolyfemError, SolverError
-from polyfem.mesh.partition import cell_submesh, sfc_partition
+from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
 from polyfem.problems.base import Solution
 
 MPI_EXTRA = 'pip install -e ".[mpi]"'
@@ -63,83 +63,219 @@ class PetscSettings:
     max_it: int = 10_000
 
 
-def dof_owners(mesh, layout, part: np.ndarray) -> np.ndarray:
-    """(n_dofs,) the part owning each DoF: the lowest part among the cells at its vertex (an
-    edge DoF's first vertex)."""
-    cv = mesh.cell_vertices
-    vown = np.full(mesh.n_vertices, np.iinfo(np.int64).max)
-    np.minimum.at(vown, cv.values, part[cv.row_of])
-    own = np.empty(layout.n_dofs, dtype=np.int64)
-    v = layout.entity_dim == 0
-    own[v] = vown[layout.entity[v]]
-    e = layout.entity_dim == 1
+class DofNumbering:
+    """The global numbering of the DoFs of a rank's part (vertex and edge DoFs).
+
+    A DoF belongs to its vertex's owner (an edge DoF: to the owner of its end with the
+    lower global index; that rank holds every cell at the edge). Each rank numbers its own
+    DoFs by their global key (vertex; edge: both ends), after the DoFs of the lower ranks,
+    so its rows are one contiguous block as MPIAIJ wants; a DoF it does not own gets its
+    number from the owner (one all-to-all).
+
+    Attributes
+    ----------
+    number : (n_part_dofs,) int64
+        The global number of every DoF of the part (``layout`` order).
+    owned : (n_owned,) int64
+        The part's own DoFs, in the order of their global numbers.
+    start, n_total : int
+        The first global number of this rank's DoFs and the number of DoFs of the mesh.
+    """
+
+    def __init__(self, comm, part, layout):
+        rank, size = comm.Get_rank(), comm.Get_size()
+        key, owner = dof_keys(part, layout)
+        mine = np.flatnonzero(owner == rank)
+        mine = mine[np.argsort(key[mine], kind="stable")]
+        counts = comm.allgather(len(mine))
+        self.start, self.n_total = int(sum(counts[:rank])), int(sum(counts))
+        self.owned = mine
+        self.number = np.full(layout.n_dofs, -1, dtype=np.int64)
+        self.number[mine] = self.start + np.arange(len(mine))
+        others = np.flatnonzero(owner != rank)
+        self._asked = [others[owner[others] == q] for q in range(size)]  # what this rank asks each owner
+        requests = comm.alltoall([key[a] for a in self._asked])
+        sorted_keys = key[mine]
+        self._serve = []  # per asking rank: the positions in ``owned`` it asked for
+        for q, keys in enumerate(requests):
+            pos = np.searchsorted(sorted_keys, keys)
+            if len(keys) and (pos.max(initial=0) >= len(sorted_keys) or not np.array_equal(sorted_keys[pos], keys)):
+                raise SolverError(f"rank {rank}: rank {q} asked for DoFs this rank does not have (the parts do not "
+                                  "fit together: are they of one mesh?)")
+            self._serve.append(pos)
+        answers = comm.alltoall([self.start + pos for pos in self._serve])
+        for a, num in zip(self._asked, answers):
+            self.number[a] = num
+
+    def all_values(self, comm, own_values: np.ndarray) -> np.ndarray:
+        """(n_part_dofs, ...) values at every DoF of the part from ``own_values`` (n_owned,
+        ...) at this rank's own DoFs, the others from their owners."""
+        own_values = np.asarray(own_values)
+        out = np.empty((len(self.number),) + own_values.shape[1:], dtype=own_values.dtype)
+        out[self.owned] = own_values
+        got = comm.alltoall([own_values[pos] for pos in self._serve])
+        for a, vals in zip(self._asked, got):
+            out[a] = vals
+        return out
+
+
+def dof_keys(part, layout) -> tuple[np.ndarray, np.ndarray]:
+    """(global key, owning rank) of every DoF of a part: a vertex DoF's key is
+    ``gid · (N + 1)``, an edge DoF's ``lo · (N + 1) + hi + 1`` (its ends' global indices,
+    lo < hi; N the number of vertices); its owner is the owner of the vertex (of lo)."""
+    m = part.mesh
+    base = np.int64(part.n_global_vertices + 1)
+    dim = layout.entity_dim
+    if (dim > 1).any():
+        raise SolverError("solver.method: petsc: the element has DoFs inside faces or cells; use another solver")
+    key = np.empty(layout.n_dofs, dtype=np.int64)
+    owner = np.empty(layout.n_dofs, dtype=np.int64)
+    v = dim == 0
+    g = part.gid[layout.entity[v]]
+    key[v] = g * base
+    owner[v] = part.owner[layout.entity[v]]
+    e = dim == 1
     if e.any():
-        ends = mesh.edges[layout.entity[e]]
-        own[e] = vown[ends[:, 0]]
-    return own
-
-
-def halo(mesh, vertices: np.ndarray) -> np.ndarray:
-    """The cells at ``vertices`` and their neighbours across faces (volume) or edges."""
-    cv = mesh.cell_vertices
-    at = np.zeros(mesh.n_vertices, dtype=bool)
-    at[vertices] = True
-    cells = np.zeros(mesh.n_cells, dtype=bool)
-    cells[cv.row_of[at[cv.values]]] = True
-    if mesh.kind == "volume":
-        fc = mesh.face_cells
-        mine = np.zeros(mesh.n_faces, dtype=bool)
-        mine[mesh.cells.values[cells[mesh.cells.row_of]]] = True
-        nb = fc[mine].ravel()
-    else:
-        f = mesh.faces
-        edges = np.zeros(mesh.n_edges, dtype=bool)
-        edges[mesh.face_edges[cells[f.row_of]]] = True
-        nb = f.row_of[edges[mesh.face_edges]]
-    cells[nb[nb >= 0]] = True
-    return np.flatnonzero(cells)
+        ends = m.edges[layout.entity[e]]
+        ge = part.gid[ends]
+        first = np.argmin(ge, axis=1)
+        lo = ends[np.arange(len(ends)), first]
+        glo, ghi = ge.min(axis=1), ge.max(axis=1)
+        key[e] = glo * base + ghi + 1
+        owner[e] = part.owner[lo]
+    return key, owner
 
 
 def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
-    """Solve ``problem`` on ``mesh`` with ``element`` on all ranks of MPI.COMM_WORLD."""
+    """Solve ``problem`` on ``mesh`` (the whole mesh, on every rank) with ``element`` on all
+    ranks of MPI.COMM_WORLD: each rank takes its part of the Morton partition
+    (:func:`polyfem.mesh.partition.mesh_part`) and :func:`solve_part` solves; the solution
+    is then gathered on every rank, in the DoF order of ``mesh``."""
     PETSc, MPI = petsc()
     comm = MPI.COMM_WORLD
-    rank, size = comm.Get_rank(), comm.Get_size()
-    timings = {}
+    size = comm.Get_size()
     t0 = time.perf_counter()
+    part = mesh_part(mesh, sfc_partition(mesh, size), comm.Get_rank())
+    t_part = time.perf_counter() - t0
+    ps = solve_part(problem, part, element, settings, comm=comm, errors=False)
     el = resolve(mesh, element)
     layout = el.layout(mesh)
-    if (layout.entity_dim > 1).any():
-        raise SolverError(f"solver.method: petsc: element {el.name!r} has DoFs inside faces; use another solver")
+    n, c = layout.n_dofs, problem.ncomp_of(mesh)
+    t1 = time.perf_counter()
+    g = dof_map(mesh, layout, part.mesh, ps.layout, part.gid)
+    U = np.zeros((n, c))
+    for idx, vals in comm.allgather((g[ps.numbering.owned], ps.u.reshape(-1, c)[ps.numbering.owned])):
+        U[idx] = vals
+    U = U if c > 1 else U[:, 0]
+    timings = dict(ps.timings)
+    timings["assembly"] += t_part
+    timings["solve"] += time.perf_counter() - t1
+    out = Solution(U, n * c, layout.positions, timings=timings, solver=ps.solver, n_dirichlet=ps.n_dirichlet,
+                   info={k: v for k, v in ps.info.items() if k != "h"})
+    if problem.exact is not None:
+        out.exact, out.errors = problem.errors(mesh, el, U)
+    return out
+
+
+def solve_part(problem, part, element, settings: PetscSettings, comm=None, errors: bool = True) -> Solution:
+    """Solve ``problem`` with ``element`` on a distributed mesh: every rank of ``comm``
+    (default MPI.COMM_WORLD) calls it with its :class:`~polyfem.mesh.partition.MeshPart`.
+
+    Returns
+    -------
+    Solution
+        On this rank: ``u`` at every DoF of the part (its halo included; ``.layout``,
+        ``.numbering`` give the layout and the global numbers), ``exact`` there, and the
+        errors of the whole mesh (reduced over the ranks); ``info["h"]`` the whole mesh's
+        mean edge length.
+    """
+    PETSc, MPI = petsc()
+    comm = MPI.COMM_WORLD if comm is None else comm
+    size = comm.Get_size()
+    if part.parts != size:
+        raise SolverError(f"solver.method: petsc: {part.parts} mesh parts for {size} ranks")
+    timings = {}
+    t0 = time.perf_counter()
+    mesh = part.mesh
+    failure = None
+    try:  # an error on one rank is raised on every rank (no rank waits forever)
+        el = resolve(mesh, element)
+        layout = el.layout(mesh)
+        dof_keys(part, layout)  # DoFs inside faces or cells are refused here
+    except PolyfemError as exc:
+        failure = (type(exc).__name__, str(exc))
+    _raise_any(comm, failure)
+    numbering = DofNumbering(comm, part, layout)
     c = problem.ncomp_of(mesh)
-    n = layout.n_dofs
-    part = sfc_partition(mesh, size)
-    owner = dof_owners(mesh, layout, part)
-    mine = np.flatnonzero(owner == rank)
-    verts = layout.entity[mine][layout.entity_dim[mine] == 0]
-    edge_dofs = mine[layout.entity_dim[mine] == 1]
-    if len(edge_dofs):
-        verts = np.union1d(verts, mesh.edges[layout.entity[edge_dofs]].ravel())
-    cells = halo(mesh, verts) if len(verts) else np.zeros(0, dtype=np.int64)
-    # the global numbering: by owner, then by DoF (each rank's rows contiguous)
-    order = np.lexsort((np.arange(n), owner))
-    new = np.empty(n, dtype=np.int64)
-    new[order] = np.arange(n)
-    counts = np.bincount(owner, minlength=size)
-    start = int(counts[:rank].sum()) * c
-    nloc = int(counts[rank]) * c
-    N = n * c
-    try:  # the local part; an error on one rank is raised on every rank (no rank waits forever)
-        Kr, b_loc, u_loc, fix_loc, near = _local_rows(problem, mesh, element, layout, cells, mine, new, c, N)
-        if Kr.shape[0] != nloc:
-            raise SolverError(f"rank {rank}: {Kr.shape[0]} rows assembled for {nloc} owned unknowns (halo too small)")
+    start, nloc, N = numbering.start * c, len(numbering.owned) * c, numbering.n_total * c
+    try:
+        Kr, b_loc, u_loc, fix_loc, near = _local_rows(problem, mesh, el, layout, numbering, c, N)
         failure = None
     except PolyfemError as exc:
         failure = (type(exc).__name__, str(exc))
+    _raise_any(comm, failure)
+    own, its, residual, n_fixed, solver = _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near,
+                                                       (start, nloc, N, c), settings, timings, t0)
+    t1 = time.perf_counter()
+    U = numbering.all_values(comm, own.reshape(-1, c))
+    out = Solution(U if c > 1 else U[:, 0], N, layout.positions, timings=timings, solver=solver,
+                   n_dirichlet=n_fixed, info={"iterations": its, "residual": residual, "ranks": size,
+                                              "h": _mean_edge_length(comm, part)})
+    out.layout, out.numbering = layout, numbering
+    if errors and problem.exact is not None:
+        out.exact, out.errors = part_errors(comm, problem, part, element, el, layout, numbering, U)
+    timings["solve"] += time.perf_counter() - t1
+    return out
+
+
+def _raise_any(comm, failure):
     failures = [f for f in comm.allgather(failure) if f is not None]
     if failures:
         kind, msg = failures[0]
         raise {"CaseError": CaseError, "ElementError": ElementError, "MeshError": MeshError}.get(kind, SolverError)(msg)
+
+
+def _mean_edge_length(comm, part) -> float:
+    """The mean edge length of the whole mesh: every edge counted by the owner of its end
+    with the lower global index."""
+    m = part.mesh
+    ends = m.edges
+    g = part.gid[ends]
+    lo = ends[np.arange(len(ends)), np.argmin(g, axis=1)]
+    mine = part.owner[lo] == part.rank
+    total, count = comm.allreduce(np.array([m.edge_lengths[mine].sum(), mine.sum()], dtype=float))
+    return float(total / max(count, 1.0))
+
+
+def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple[np.ndarray, dict]:
+    """(exact values at the part's DoFs, the errors of the whole mesh) from the solution
+    ``U`` at the part's DoFs: ``rmse`` and ``max`` over the DoFs each rank owns, the norms
+    (``l2``, ``h1``, ``energy``) from their squares summed over each rank's own cells."""
+    exact = problem.nodal_exact(part.mesh, el)
+    c = exact.shape[1]
+    Ur = np.asarray(U).reshape(-1, c)
+    e = np.sqrt(((Ur - exact) ** 2).sum(axis=1))[numbering.owned]
+    own_mesh, vmap = (part.mesh, np.arange(part.mesh.n_vertices)) if part.owned.all() else \
+        cell_submesh(part.mesh, np.flatnonzero(part.owned))
+    own_el = resolve(own_mesh, element)
+    g = dof_map(part.mesh, layout, own_mesh, own_el.layout(own_mesh), vmap)
+    _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0])
+    squares = {k: v * v for k, v in norms.items() if k not in ("rmse", "max")}
+    local = {"rmse": float((e**2).sum()), **squares}
+    keys = sorted(local)
+    sums = comm.allreduce(np.array([local[k] for k in keys]))
+    total = dict(zip(keys, sums))
+    out = {"rmse": float(np.sqrt(total["rmse"] / numbering.n_total)),
+           "max": float(max(comm.allgather(float(e.max(initial=0.0)))))}
+    out |= {k: float(np.sqrt(max(total[k], 0.0))) for k in keys if k != "rmse"}
+    return (exact if c > 1 else exact[:, 0]), out
+
+
+def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0):
+    """Create the MPIAIJ matrix from this rank's rows, apply the Dirichlet rows, solve.
+    Returns (this rank's solution values, iterations, true relative residual, Dirichlet
+    unknowns, solver name)."""
+    start, nloc, N, c = sizes
     A = PETSc.Mat().createAIJ(size=((nloc, N), (nloc, N)), bsize=c, csr=(Kr.indptr.astype(PETSc.IntType),
                               Kr.indices.astype(PETSc.IntType), Kr.data), comm=comm)
     A.assemble()
@@ -224,47 +360,29 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     A.mult(sol, r)
     r.aypx(-1.0, bvec)
     residual = r.norm() / max(bvec.norm(), 1e-300)
-    parts = comm.allgather(sol.getArray().copy())
+    own = sol.getArray().copy()
     timings["solve"] = time.perf_counter() - t1
-    u_new = np.concatenate(parts)
-    u_all = u_new.reshape(n, c)[new].reshape(-1)
-    U = u_all.reshape(n, c) if c > 1 else u_all
-    out = Solution(U, n * c, layout.positions, timings=timings, solver=f"petsc {ksp.getType()}/{ksp.getPC().getType()}"
-                   f" on {size} rank{'s' if size > 1 else ''}", n_dirichlet=n_fixed,
-                   info={"iterations": int(its), "residual": float(residual), "ranks": size})
+    solver = f"petsc {ksp.getType()}/{ksp.getPC().getType()} on {comm.Get_size()} rank{'s' if comm.Get_size() > 1 else ''}"
     for obj in (ksp, A, bvec, x, sol, r):
         obj.destroy()
-    if problem.exact is not None:
-        out.exact, out.errors = problem.errors(mesh, el, U)
-    return out
+    return own, int(its), float(residual), n_fixed, solver
 
 
-def _local_rows(problem, mesh, element, layout, cells, mine, new, c, N):
+def _local_rows(problem, mesh, el, layout, numbering, c, N):
     """This rank's rows: (K rows (CSR, global columns), b, Dirichlet values, fixed mask,
-    near-null rows), from the serial pipeline on its halo."""
-    if not len(cells):
-        return sp.csr_matrix((0, N)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool), None
-    # one part (or a halo of every cell): the mesh itself, not a copy to validate again
-    sub, vmap = (mesh, np.arange(mesh.n_vertices)) if len(cells) == mesh.n_cells else cell_submesh(mesh, cells)
-    sel = resolve(sub, element)
-    K, b, u, fixed, shift, _ = problem.system(sub, sel)
+    near-null rows), from the serial pipeline on its part (halo)."""
+    K, b, u, fixed, shift, _ = problem.system(mesh, el)
     if shift is not None:
         raise SolverError("solver.method: petsc needs Dirichlet conditions (a mean-value constraint is not "
                           "distributed)")
-    sub_layout = sel.layout(sub)
-    g = dof_map(mesh, layout, sub, sub_layout, vmap)
-    # the sub unknowns of this rank's rows, in the order of the global numbering
-    sub_dofs = np.flatnonzero(np.isin(g, mine))
-    sub_dofs = sub_dofs[np.argsort(new[g[sub_dofs]])]
-    rows = (sub_dofs[:, None] * c + np.arange(c)[None, :]).ravel()
+    rows = (numbering.owned[:, None] * c + np.arange(c)[None, :]).ravel()
     Kr = sp.csr_matrix(K)[rows]
-    col_new = new[g[Kr.indices // c]] * c + Kr.indices % c
+    num = numbering.number
+    col_new = num[Kr.indices // c] * c + Kr.indices % c
     Kr = sp.csr_matrix((Kr.data, col_new, Kr.indptr), shape=(len(rows), N))
     Kr.sort_indices()
-    near = problem.near_null(sub, sub_layout.positions, np.arange(sub_layout.n_dofs * c))
+    near = problem.near_null(mesh, layout.positions, np.arange(layout.n_dofs * c))
     return Kr, b[rows], u[rows], fixed[rows], None if near is None else np.asarray(near)[rows]
-
-
 def dof_map(mesh, layout, sub, sub_layout, vmap) -> np.ndarray:
     """The global DoF of every DoF of a halo mesh ``sub`` (vertices through ``vmap``, edge
     DoFs through the global edge of their end vertices)."""

@@ -19,9 +19,9 @@ import polyfem
 from polyfem.assembly import resolve
 from polyfem.elements.base import ElementSpec
 from polyfem.mesh.generate import generate
-from polyfem.mesh.partition import cell_submesh, sfc_partition
+from polyfem.mesh.partition import mesh_part, sfc_partition
 from polyfem.problems import Elasticity, Poisson
-from polyfem.problems.distributed import dof_map, dof_owners, halo
+from polyfem.problems.distributed import dof_keys, dof_map
 
 
 @pytest.mark.parametrize("family, element", [("triangles", "p1"), ("voronoi", "vr"), ("voronoi", "diamond"),
@@ -37,19 +37,18 @@ def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
                                                               E=1.0, nu=0.3),) if m.dim == 3 else ()):
         K, b, *_ = problem.system(m, el)
         c = problem.ncomp_of(m)
-        part = sfc_partition(m, 3)
-        owner = dof_owners(m, layout, part)
+        cut = sfc_partition(m, 3)
+        owned_somewhere = np.zeros(layout.n_dofs, dtype=int)
         for rank in range(3):
-            mine = np.flatnonzero(owner == rank)
-            verts = layout.entity[mine][layout.entity_dim[mine] == 0]
-            e = mine[layout.entity_dim[mine] == 1]
-            if len(e):
-                verts = np.union1d(verts, m.edges[layout.entity[e]].ravel())
-            sub, vmap = cell_submesh(m, halo(m, verts))
-            sel = resolve(sub, element)
-            Ks, bs, *_ = problem.system(sub, sel)
-            g = dof_map(m, layout, sub, sel.layout(sub), vmap)
-            s = np.flatnonzero(np.isin(g, mine))
+            part = mesh_part(m, cut, rank)
+            assert np.array_equal(part.cell_gid[part.owned], np.flatnonzero(cut == rank))
+            sel = resolve(part.mesh, element)
+            sub_layout = sel.layout(part.mesh)
+            Ks, bs, *_ = problem.system(part.mesh, sel)
+            g = dof_map(m, layout, part.mesh, sub_layout, part.gid)
+            _, owner = dof_keys(part, sub_layout)
+            s = np.flatnonzero(owner == rank)
+            owned_somewhere[g[s]] += 1
             rows_s = (s[:, None] * c + np.arange(c)).ravel()
             rows_g = (g[s][:, None] * c + np.arange(c)).ravel()
             cols = (np.repeat(g, c) * c + np.tile(np.arange(c), len(g)))
@@ -58,6 +57,7 @@ def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
             ref = sp.csr_matrix(K)[rows_g]
             assert abs(mapped[rows_g] - ref).max() <= 1e-12 * abs(K).max()
             assert np.allclose(bs[rows_s], b[rows_g], rtol=1e-12, atol=1e-14 * np.abs(b).max())
+        assert (owned_somewhere == 1).all()  # every DoF has exactly one owner
 
 
 _missing = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None

@@ -16,30 +16,29 @@ from polyfem.mesh.mesh import CellLoops, Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged
 
 
-def hex_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
-    """Unit cube split into ``n^3`` hexahedra (VTK order)."""
-    check_n(n)
-    idx = np.arange((n + 1) ** 3).reshape(n + 1, n + 1, n + 1)
-
-    def c(di, dj, dk):
-        return idx[di : n + di, dj : n + dj, dk : n + dk].ravel()
-
-    hexes = np.stack([c(0, 0, 0), c(1, 0, 0), c(1, 1, 0), c(0, 1, 0), c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)], 1)
-    pts = jitter_points(grid_points(n, 3), 1.0 / n, jitter, seed)
-    return Mesh(pts, cells=hexes)
-
-
-def tet_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
-    """Unit cube split into ``6 n^3`` tetrahedra (Kuhn/Freudenthal: every cube cut along its
-    main diagonal, so neighbouring cubes match)."""
-    check_n(n)
-    idx = np.arange((n + 1) ** 3).reshape(n + 1, n + 1, n + 1)
+def grid_block(n: int, i0: int = 0, i1: int | None = None, kind: str = "hexahedron"):
+    """The cell layers ``i0 <= i < i1`` (along x) of the unit cube's n³ grid, as
+    :func:`hex_cube` (``kind="hexahedron"``) or :func:`tet_cube` (``"tetra"``) number them:
+    (points, cells (local vertex indices), global cell indices, global vertex indices).
+    One construction for the whole cube and for a rank's slab of it
+    (:mod:`polyfem.mesh.generate.slab`), so both give the same cells."""
+    i1 = n if i1 is None else i1
+    m = i1 - i0
+    idx = np.arange((m + 1) * (n + 1) ** 2).reshape(m + 1, n + 1, n + 1)
 
     def c(d):
-        return idx[d[0] : n + d[0], d[1] : n + d[1], d[2] : n + d[2]].ravel()
+        return idx[d[0] : m + d[0], d[1] : n + d[1], d[2] : n + d[2]].ravel()
 
+    t = np.linspace(0.0, 1.0, n + 1)
+    g = np.meshgrid(t[i0 : i1 + 1], t, t, indexing="ij")
+    pts = np.stack([a.ravel() for a in g], axis=1)
+    vgid = i0 * (n + 1) ** 2 + np.arange(len(pts))
+    hex_ids = ((np.arange(i0, i1)[:, None] * n * n) + np.arange(n * n)[None, :]).ravel()
+    if kind == "hexahedron":
+        corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+        return pts, np.stack([c(d) for d in corners], 1), hex_ids, vgid
+    # Kuhn/Freudenthal: every cube cut along its main diagonal, so neighbouring cubes match
     tets = []
-
     for perm in permutations(range(3)):
         p0 = np.zeros(3, dtype=int)
         p1 = p0.copy()
@@ -47,13 +46,34 @@ def tet_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
         p2 = p1.copy()
         p2[perm[1]] = 1
         tets.append(np.stack([c(p0), c(p1), c(p2), c(np.ones(3, dtype=int))], 1))
-    pts = jitter_points(grid_points(n, 3), 1.0 / n, jitter, seed)
-    t = np.concatenate(tets)
-    # make every tetrahedron positively oriented (half of the Kuhn tets are not)
+    t4 = np.concatenate(tets)
+    ids = np.concatenate([k * n**3 + hex_ids for k in range(6)])
+    return pts, t4, ids, vgid
+
+
+def orient_tets(pts: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The tetrahedra ``t`` with every one positively oriented (half of the Kuhn tets are not)."""
     x = pts[t]
     det = np.einsum("ij,ij->i", x[:, 1] - x[:, 0], np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))
+    t = t.copy()
     t[det < 0] = t[det < 0][:, [0, 2, 1, 3]]
-    return Mesh(pts, cells=t)
+    return t
+
+
+def hex_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
+    """Unit cube split into ``n^3`` hexahedra (VTK order)."""
+    check_n(n)
+    pts, hexes, _, _ = grid_block(n)
+    return Mesh(jitter_points(pts, 1.0 / n, jitter, seed), cells=hexes)
+
+
+def tet_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
+    """Unit cube split into ``6 n^3`` tetrahedra (Kuhn/Freudenthal: every cube cut along its
+    main diagonal, so neighbouring cubes match)."""
+    check_n(n)
+    pts, t, _, _ = grid_block(n, kind="tetra")
+    pts = jitter_points(pts, 1.0 / n, jitter, seed)
+    return Mesh(pts, cells=orient_tets(pts, t))
 
 
 # ----------------------------------------------------------------------------- polyhedra

@@ -1,0 +1,66 @@
+"""A rank's part of a structured cube mesh, generated without the rest of the mesh.
+
+The ``hexes`` and ``tets`` families are grids of n³ cubes. Part r of N takes the cube layers
+``i`` (along x) with ``i * N // n == r``; a vertex belongs to the lowest part among its
+cells, which is the part of the layer below it. A rank generates its layers and one more
+on each side (the cells at its vertices and their face neighbours: the halo of
+:class:`~polyfem.mesh.partition.MeshPart`) with the construction of the whole cube
+(:func:`~polyfem.mesh.generate.cube.grid_block`), so its cells, vertex coordinates and
+global indices are those of the serial mesh. Memory and time per rank scale with n³/N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem.errors import MeshError
+from polyfem.mesh.generate.cube import grid_block, orient_tets
+from polyfem.mesh.mesh import Mesh
+from polyfem.mesh.partition import MeshPart
+
+#: family -> the cell kind of :func:`grid_block`
+SLAB_FAMILIES = {"hexes": "hexahedron", "tets": "tetra"}
+
+
+def slab_layers(n: int, parts: int, rank: int) -> tuple[int, int]:
+    """The cube layers [lo, hi) of part ``rank``: those with ``i * parts // n == rank``."""
+    lo = -(-rank * n // parts)
+    hi = -(-(rank + 1) * n // parts)
+    return lo, hi
+
+
+def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
+    """Part ``rank`` of ``parts`` of the family's mesh with n subdivisions per side (the
+    unit cube, no jitter), with its halo.
+
+    Parameters
+    ----------
+    family : str
+        ``"hexes"`` or ``"tets"`` (:data:`SLAB_FAMILIES`).
+    n : int
+        Subdivisions per side; at least ``parts`` (every part one layer or more).
+    rank, parts : int
+        This part and the number of parts.
+
+    Returns
+    -------
+    MeshPart
+        Vertices and cells numbered as in the whole mesh (``gid``, ``cell_gid``).
+    """
+    if family not in SLAB_FAMILIES:
+        raise MeshError(f"slab parts: family {family!r} is not a grid family ({', '.join(SLAB_FAMILIES)})")
+    if not 1 <= parts <= n:
+        raise MeshError(f"slab parts: {parts} parts of {n} cube layers (need 1 ≤ parts ≤ n)")
+    lo, hi = slab_layers(n, parts, rank)
+    a, b = max(lo - 1, 0), min(hi + 1, n)  # one layer beyond the part on each side
+    kind = SLAB_FAMILIES[family]
+    pts, cells, cgid, vgid = grid_block(n, a, b, kind)
+    if kind == "tetra":
+        cells = orient_tets(pts, cells)
+    mesh = Mesh(pts, cells=cells, source=f"{family} part {rank} of {parts}")
+    layer_v = a + np.arange(b - a + 1).repeat((n + 1) ** 2)  # the x layer of every local vertex
+    owner = np.maximum(layer_v - 1, 0) * parts // n
+    layer_c = (cgid % n**3) // (n * n)
+    total_cells = n**3 * (6 if kind == "tetra" else 1)
+    return MeshPart(mesh, vgid, owner, layer_c * parts // n == rank, cgid, rank, parts, (n + 1) ** 3,
+                    total_cells).check()
