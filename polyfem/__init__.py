@@ -47,12 +47,15 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jo
     # neither the case machinery (pydantic, yaml, sympy) nor the report writers
     from polyfem.cases.runner import run as run_case
     from polyfem.problems.distributed import world_rank
-    from polyfem.report import write_outputs, write_sweep_outputs
+    from polyfem.report import write_outputs, write_rank_outputs, write_sweep_outputs
     from polyfem.results import SweepResult
 
     result = run_case(case, outdir=outdir, progress=progress, overrides=overrides, jobs=jobs, executor=executor)
-    if write and result.outdir is not None and world_rank() == 0:  # under mpirun: rank 0 writes
-        (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
+    if write and result.outdir is not None:
+        if world_rank() == 0:  # under mpirun: rank 0 writes the results, every rank its pieces
+            (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
+        elif not isinstance(result, SweepResult):
+            write_rank_outputs(result, result.outdir)
     return result
 
 

@@ -51,6 +51,16 @@ class LevelResult:
     field: str | None = None
     #: MPI ranks of a distributed solve (solver.method: petsc)
     ranks: int = 1
+    #: a distributed solve on several ranks: this rank's part
+    #: (:class:`~polyfem.mesh.partition.MeshPart`); ``mesh``, ``u``, ``exact`` and the
+    #: fields are then those of the part (its own and its ghost cells), the errors, ``h``
+    #: and ``n_dofs`` those of the whole mesh
+    part: object = None
+
+    @property
+    def distributed(self) -> bool:
+        """Whether no rank holds the whole mesh (a part of several)."""
+        return self.part is not None and self.part.parts > 1
 
     def point_fields(self) -> dict:
         """The level's fields at the mesh vertices (the DoFs that sit there): ``solution``
@@ -124,8 +134,8 @@ class LevelResult:
                 extra["analytic_eigenvalues"] = [float(v) for v in self.analytic]
         return extra | {
             "label": self.label,
-            "n_vertices": int(self.mesh.n_vertices),
-            "n_cells": int(self.mesh.n_cells),
+            "n_vertices": int(self.part.n_global_vertices if self.distributed else self.mesh.n_vertices),
+            "n_cells": int(self.part.n_global_cells if self.distributed else self.mesh.n_cells),
             "n_dofs": int(self.n_dofs),
             "h": float(self.h),
             "errors": {k: float(v) for k, v in self.errors.items()},

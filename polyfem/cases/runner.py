@@ -21,7 +21,11 @@ from polyfem.cases.sweep import children, set_key
 from polyfem.elements.base import ElementSpec, get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
 from polyfem.mesh.generate import generate, tetrahedralize
+from polyfem.mesh.distribute import read_part, scatter_part
+from polyfem.mesh.generate.families import FAMILIES
+from polyfem.mesh.generate.slab import SLAB_FAMILIES, slab_part
 from polyfem.mesh.io import read_mesh
+from polyfem.mesh.partition import mesh_part
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems import distributed
@@ -277,6 +281,53 @@ def locate_probes(case: Case, element, mesh):
         bad = next((i for i, x in enumerate(pts) if str(list(map(float, x))) in str(exc)), None)
         where = f"probes[{bad}] ({case.probes[bad].name})" if bad is not None else "probes"
         raise CaseError(f"{where}: {exc}") from None
+
+
+def _level_part(c: Case, base: Path, i: int, load):
+    """This rank's part of level ``i`` (solver.method: petsc): the grid families generated
+    per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), a ``.pvtu`` of a distributed
+    run read per rank, any other mesh loaded on rank 0 and scattered. On one rank: the
+    whole mesh."""
+    _, MPI = distributed.petsc()
+    comm = MPI.COMM_WORLD
+    size, spec = comm.Get_size(), c.mesh
+    if size == 1:
+        mesh = load()
+        return mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
+    if spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None and not any(spec.family_options().values()):
+        n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
+        if size <= n:
+            return slab_part(spec.generate, n, comm.Get_rank(), size)
+    if spec.file is not None and Path(spec.file).suffix.lower() == ".pvtu" and spec.tetrahedralize is None:
+        return read_part(base / spec.file, comm)
+    return scatter_part(comm, load)
+
+
+def _part_probes(case: Case, element, part, sol, label) -> dict:
+    """The probes of a distributed level: every rank evaluates those inside its own cells;
+    the values are shared with every rank."""
+    if not case.probes:
+        return {}
+    _, MPI = distributed.petsc()
+    found = {}
+    for i, p in enumerate(case.probes):
+        if p.field == "pressure":
+            raise CaseError(f"probes[{i}]: field pressure needs formulation: mixed, which solver.method: petsc "
+                            "does not solve")
+        try:
+            E, _ = point_interpolation(part.mesh, element, np.asarray([p.at], dtype=float))
+        except ElementError:
+            continue
+        v = E @ np.asarray(sol.u)
+        found[p.name] = v[0].tolist() if v.ndim == 2 else float(v[0])
+    merged = {}
+    for got in MPI.COMM_WORLD.allgather(found):
+        for k, v in got.items():
+            merged.setdefault(k, v)
+    missing = [p for p in case.probes if p.name not in merged]
+    if missing:
+        raise CaseError(f"probes: {missing[0].name} at {missing[0].at} is outside the mesh")
+    return {p.name: merged[p.name] for p in case.probes}
 
 
 def _probes(case: Case, element, mesh, sol, label) -> dict:
@@ -569,13 +620,14 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
         if progress:
             progress(i, total, label)
         t0 = time.perf_counter()
-        mesh = load()
+        part = _level_part(c, base, i, load) if c.solver.method == "petsc" else None
+        mesh = load() if part is None else part.mesh
         t_mesh = time.perf_counter() - t0
         try:
             if i == 0:
                 _warn_lumped(c, get_element(element, mesh))
-            if c.solver.method == "petsc":
-                sol = distributed.solve(problem, mesh, element, distributed.PetscSettings(
+            if part is not None:
+                sol = distributed.solve_part(problem, part, element, distributed.PetscSettings(
                     c.solver.ksp, c.solver.pc, c.solver.petsc_options or "", c.solver.tol))
             else:
                 sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)
@@ -589,18 +641,20 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
             result.material = {"law": problem.law(mesh), **given, "lambda": lam if np.isfinite(lam) else None, "mu": mu,
                                "formulation": problem.formulation,
                                **({"bubbles": uses_bubbles(mesh, problem.bubbles)} if problem.mixed else {})}
-        probes = _probes(c, element, mesh, sol, label)
+        split = part is not None and part.parts > 1
+        probes = _part_probes(c, element, part, sol, label) if split else _probes(c, element, mesh, sol, label)
         cells = problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure")) \
             if isinstance(problem, Elasticity) else {}
         timings = {"mesh": t_mesh, **sol.timings}
         result.levels.append(LevelResult(
-            label=label, mesh=mesh, n_dofs=sol.n_dofs, h=mesh.mean_edge_length, u=sol.u,
+            label=label, mesh=mesh, n_dofs=sol.n_dofs, h=sol.info["h"] if split else mesh.mean_edge_length, u=sol.u,
             dof_positions=sol.dof_positions, errors=sol.errors, timings=timings, exact=sol.exact,
             solver=sol.solver, vertex_dofs=layout.vertex_dofs,
             eigenvalues=sol.info.get("eigenvalues"), analytic=sol.info.get("analytic"),
             analytic_kind=sol.info.get("analytic_kind"),
-            modes=sol.info.get("eigenvectors"), quadratic=_quadratic_fields(problem, element, mesh, sol),
-            probes=probes, cell_data=cells, pressure=_vertex_pressure(sol, mesh), ranks=sol.info.get("ranks", 1)))
+            modes=sol.info.get("eigenvectors"), quadratic=None if split else _quadratic_fields(problem, element, mesh, sol),
+            probes=probes, cell_data=cells, pressure=_vertex_pressure(sol, mesh), ranks=sol.info.get("ranks", 1),
+            part=part if split else None))
     if progress:
         progress(total, total, "done")
     return result

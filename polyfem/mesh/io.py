@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import meshio
@@ -47,6 +48,8 @@ def read_mesh(path) -> Mesh:
         raise MeshError(f"{src}: no such mesh file")
     if path.suffix.lower() == ".ovm":
         return read_ovm(path)
+    if path.suffix.lower() == ".pvtu":
+        return read_pieces(path)
     if path.suffix.lower() == ".off":
         mesh = read_off(path)
         _note_non_manifold(mesh)
@@ -552,7 +555,8 @@ def to_meshio(mesh: Mesh, point_data=None, cell_data=None):
         cd[name] = [vals[a:b] for a, b in runs]
     pd = {}
     for name, vals in {**mesh.point_data, **(point_data or {})}.items():
-        vals = np.asarray(vals, dtype=float)
+        vals = np.asarray(vals)
+        vals = vals if vals.dtype.kind in "iu" else vals.astype(float)  # indices stay integers
         if len(vals) != mesh.n_vertices:
             raise MeshError(f"point_data[{name!r}] has {len(vals)} rows, the mesh has {mesh.n_vertices} vertices")
         if vals.ndim == 2 and vals.shape[1] == 2:
@@ -594,3 +598,74 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
         meshio.write(str(path), m)
     except Exception as exc:
         raise MeshError(f"{path}: cannot write mesh ({type(exc).__name__}: {exc})") from None
+
+
+# ------------------------------------------------------------------ VTU pieces (.pvtu)
+#: the arrays of a piece written by a distributed polyfem run (besides the fields)
+GID, OWNER, CELL_GID, GHOST = "polyfem_gid", "polyfem_owner", "polyfem_cell_gid", "vtkGhostType"
+
+
+def pvtu_pieces(path) -> list[Path]:
+    """The piece files of a ``.pvtu`` index, in order (paths relative to the index)."""
+    path = Path(path)
+    if not path.is_file():
+        raise MeshError(f"{path}: no such mesh file")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise MeshError(f"{path}: not a valid .pvtu file ({exc})") from None
+    grid = root.find("PUnstructuredGrid")
+    if grid is None:
+        raise MeshError(f"{path}: no PUnstructuredGrid element (a .pvtu index of VTU pieces is expected)")
+    pieces = [p.get("Source") for p in grid.findall("Piece")]
+    if not pieces or any(p is None for p in pieces):
+        raise MeshError(f"{path}: a Piece without Source (or no Piece at all)")
+    return [path.parent / p for p in pieces]
+
+
+def read_piece(piece: Path):
+    """(mesh, point arrays, cell arrays in mesh order) of one VTU piece."""
+    if not piece.is_file():
+        raise MeshError(f"{piece}: piece file missing")
+    try:
+        m = meshio.read(str(piece))
+    except Exception as exc:  # meshio raises many kinds on bad files
+        raise MeshError(f"{piece}: not a valid VTU piece ({type(exc).__name__}: {exc})") from None
+    mesh = from_meshio(m, source=str(piece))
+    cd = {k: np.concatenate([np.asarray(b).ravel() for b in v]) for k, v in m.cell_data.items()
+          if k in (CELL_GID, GHOST, "cell")}
+    if "cell" in cd:  # the piece's rows in file order -> mesh order (see polyfem.mesh.io.to_meshio)
+        order = cd.pop("cell").astype(np.int64)
+        if np.array_equal(np.sort(order), np.arange(len(order))):
+            cd = {k: v[np.argsort(order)] for k, v in cd.items()}
+    pd = {k: np.asarray(v) for k, v in m.point_data.items() if k in (GID, OWNER)}
+    missing = [k for k in (GID, OWNER) if k not in pd] + [k for k in (CELL_GID, GHOST) if k not in cd]
+    if missing:
+        raise MeshError(f"{piece}: no {missing[0]} array (pieces of a distributed polyfem run carry "
+                        f"{GID}, {OWNER}, {CELL_GID} and {GHOST}); read a serial mesh file instead")
+    return mesh, pd, cd
+
+
+def read_pieces(path):
+    """The whole mesh of a ``.pvtu`` written by a distributed polyfem run: every piece's own
+    cells (ghost cells dropped), vertices merged by their global index."""
+    parts = [read_piece(p) for p in pvtu_pieces(path)]
+    n = max(int(pd[GID].max(initial=-1)) for _, pd, _ in parts) + 1
+    dim = parts[0][0].points.shape[1]
+    points = np.zeros((n, 3))
+    blocks = []
+    for mesh, pd, cd in parts:
+        gid = pd[GID].astype(np.int64).ravel()
+        points[gid, :dim] = mesh.points
+        sub = to_meshio(mesh, cell_data={"g": cd[CELL_GID], "ghost": cd[GHOST]})
+        for block, g, ghost in zip(sub.cells, sub.cell_data["g"], sub.cell_data["ghost"]):
+            keep = np.asarray(ghost) == 0
+            data = block.data
+            if isinstance(data, np.ndarray):
+                blocks.append((block.type, gid[data[keep]], np.asarray(g)[keep]))
+            else:
+                rows = [[[int(gid[v]) for v in f] for f in c] for c, k in zip(data, keep) if k]
+                blocks.append((block.type, rows, np.asarray(g)[keep]))
+    # every cell is owned by one piece: its global index is its place in the whole mesh
+    m = meshio.Mesh(points, [(t, d) for t, d, _ in blocks], cell_data={"cell": [g for _, _, g in blocks]})
+    return from_meshio(m, source=str(path))

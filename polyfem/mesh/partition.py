@@ -77,34 +77,36 @@ def vertex_owners(mesh, part: np.ndarray) -> np.ndarray:
     return own
 
 
-def halo(mesh, vertices: np.ndarray) -> np.ndarray:
-    """(sorted cell indices) the cells at ``vertices`` and their neighbours across faces
-    (volume meshes) or edges (polygon meshes)."""
+def halo(mesh, vertices: np.ndarray, cells=None) -> np.ndarray:
+    """(sorted cell indices) the cells at ``vertices`` and the given ``cells``, with their
+    neighbours across faces (volume meshes) or edges (polygon meshes)."""
     cv = mesh.cell_vertices
     at = np.zeros(mesh.n_vertices, dtype=bool)
     at[vertices] = True
-    cells = np.zeros(mesh.n_cells, dtype=bool)
-    cells[cv.row_of[at[cv.values]]] = True
+    sel = np.zeros(mesh.n_cells, dtype=bool)
+    sel[cv.row_of[at[cv.values]]] = True
+    if cells is not None:
+        sel[cells] = True
     if mesh.kind == "volume":
         fc = mesh.face_cells
         mine = np.zeros(mesh.n_faces, dtype=bool)
-        mine[mesh.cells.values[cells[mesh.cells.row_of]]] = True
+        mine[mesh.cells.values[sel[mesh.cells.row_of]]] = True
         nb = fc[mine].ravel()
     else:
         f = mesh.faces
         edges = np.zeros(mesh.n_edges, dtype=bool)
-        edges[mesh.face_edges[cells[f.row_of]]] = True
+        edges[mesh.face_edges[sel[f.row_of]]] = True
         nb = f.row_of[edges[mesh.face_edges]]
-    cells[nb[nb >= 0]] = True
-    return np.flatnonzero(cells)
+    sel[nb[nb >= 0]] = True
+    return np.flatnonzero(sel)
 
 
 @dataclass
 class MeshPart:
     """One part of a mesh cut into ``parts`` parts (one per MPI rank), as that rank holds it.
 
-    ``mesh`` is the part's *halo*: its own cells, the cells at the vertices it owns and the
-    face (polygon meshes: edge) neighbours of those. A rank that assembles on it gets the
+    ``mesh`` is the part's *halo*: its own cells and the cells at the vertices it owns, and
+    the face (polygon meshes: edge) neighbours of those. A rank that assembles on it gets the
     rows of its own vertices' (and their edges') DoFs exactly as on the whole mesh, and the
     halo's own boundary touches none of them. Arrays are in the order of ``mesh``.
 
@@ -164,7 +166,9 @@ def mesh_part(mesh, part: np.ndarray, rank: int) -> MeshPart:
         return MeshPart(mesh, np.arange(mesh.n_vertices), vown, np.ones(mesh.n_cells, dtype=bool),
                         np.arange(mesh.n_cells), 0, 1, mesh.n_vertices, mesh.n_cells)
     own_cells = part == rank
-    cells = np.union1d(halo(mesh, np.flatnonzero(vown == rank)), np.flatnonzero(own_cells))
+    # the cells at its vertices, its own cells, and their neighbours: every face of its own
+    # cells then has both of its cells in the part
+    cells = halo(mesh, np.flatnonzero(vown == rank), np.flatnonzero(own_cells))
     if len(cells) == 0:
         raise MeshError(f"partition: part {rank} of {parts} has no cell")
     sub, vmap = cell_submesh(mesh, cells)

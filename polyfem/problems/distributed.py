@@ -22,12 +22,13 @@ from __future__ import annotations
 import os
 import shlex
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.assembly import resolve
+from polyfem.assembly import mass_product, resolve
 from polyfem.errors import CaseError, ElementError, MeshError, PolyfemError, SolverError
 from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
 from polyfem.problems.base import Solution
@@ -249,22 +250,35 @@ def _mean_edge_length(comm, part) -> float:
 
 def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple[np.ndarray, dict]:
     """(exact values at the part's DoFs, the errors of the whole mesh) from the solution
-    ``U`` at the part's DoFs: ``rmse`` and ``max`` over the DoFs each rank owns, the norms
-    (``l2``, ``h1``, ``energy``) from their squares summed over each rank's own cells."""
+    ``U`` at the part's DoFs, each a sum over the ranks:
+
+    - ``rmse`` and ``max`` over the DoFs each rank owns;
+    - ``l2`` = sqrt(eᵀ M e) as Σ over each rank's own rows of e_i (M e)_i (the rows of its
+      own DoFs are those of the whole mesh, as the stiffness rows);
+    - ``h1`` and ``energy`` (quadrature of the exact gradient) over each rank's own cells, for
+      elements whose gradient points each lie in one cell. Diamond's span two cells, so
+      they are left out on several ranks, with a warning (one rank reports them)."""
     exact = problem.nodal_exact(part.mesh, el)
     c = exact.shape[1]
     Ur = np.asarray(U).reshape(-1, c)
-    e = np.sqrt(((Ur - exact) ** 2).sum(axis=1))[numbering.owned]
-    own_mesh, vmap = (part.mesh, np.arange(part.mesh.n_vertices)) if part.owned.all() else \
-        cell_submesh(part.mesh, np.flatnonzero(part.owned))
-    own_el = resolve(own_mesh, element)
-    g = dof_map(part.mesh, layout, own_mesh, own_el.layout(own_mesh), vmap)
-    _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0])
-    squares = {k: v * v for k, v in norms.items() if k not in ("rmse", "max")}
-    local = {"rmse": float((e**2).sum()), **squares}
+    E = Ur - exact
+    own = numbering.owned
+    e = np.sqrt((E**2).sum(axis=1))[own]
+    local = {"rmse": float((e**2).sum())}
+    if "mass" in getattr(el, "operators", ("mass",)):
+        local["l2"] = float(sum((E[own, k] * mass_product(part.mesh, el, E[:, k])[own]).sum() for k in range(c)))
+    if el.cell_local_gradients or part.parts == 1:
+        own_mesh, vmap = (part.mesh, np.arange(part.mesh.n_vertices)) if part.owned.all() else \
+            cell_submesh(part.mesh, np.flatnonzero(part.owned))
+        own_el = resolve(own_mesh, element)
+        g = dof_map(part.mesh, layout, own_mesh, own_el.layout(own_mesh), vmap)
+        _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0])
+        local |= {k: v * v for k, v in norms.items() if k in ("h1", "energy")}
+    elif part.rank == 0:
+        warnings.warn(f"errors: element {el.name!r}: no h1 or energy error on {part.parts} ranks (its diamonds span "
+                      "the cells of two ranks); run on one rank for them", stacklevel=3)
     keys = sorted(local)
-    sums = comm.allreduce(np.array([local[k] for k in keys]))
-    total = dict(zip(keys, sums))
+    total = dict(zip(keys, comm.allreduce(np.array([local[k] for k in keys]))))
     out = {"rmse": float(np.sqrt(total["rmse"] / numbering.n_total)),
            "max": float(max(comm.allgather(float(e.max(initial=0.0)))))}
     out |= {k: float(np.sqrt(max(total[k], 0.0))) for k in keys if k != "rmse"}

@@ -8,8 +8,19 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import write_level_vtu, write_pieces, write_pvd, write_quadratic_vtu
+from polyfem.report.vtu import write_level_vtu, write_piece, write_pvd, write_pvtu, write_quadratic_vtu
 from polyfem.report.xdmf import write_xdmf
+
+
+def _format(result, warn: bool = True) -> str:
+    """output.format; a distributed run (no rank holds the whole mesh) writes VTU pieces."""
+    fmt = result.case.output.format
+    if fmt == "xdmf" and any(lv.distributed for lv in result.levels):
+        if warn:
+            warnings.warn("output.format: xdmf needs the whole mesh on one rank; this distributed run writes one VTU "
+                          "piece per rank and a .pvtu index instead")
+        return "vtu"
+    return fmt
 
 
 def write_outputs(result, outdir: Path) -> list[str]:
@@ -18,17 +29,21 @@ def write_outputs(result, outdir: Path) -> list[str]:
     spec = result.case.output
     outdir.mkdir(parents=True, exist_ok=True)
     files = []
-    if spec.format == "xdmf" and result.levels:
+    fmt = _format(result)
+    if fmt == "xdmf" and result.levels:
         files += write_xdmf(outdir / f"{result.name}.xdmf", result.levels)
-    if spec.format == "vtu":
+    if fmt == "vtu":
         levels = []
         for i, lv in enumerate(result.levels):
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
+            if lv.distributed:  # one piece per rank (each rank writes its own) and the .pvtu index
+                p = p.with_suffix(".pvtu")
+                files += [write_piece(p, lv), write_pvtu(p, lv)]
+                levels.append(p.name)
+                continue
             write_level_vtu(p, lv)
             files.append(str(p))
             levels.append(p.name)
-            if lv.ranks > 1:  # a distributed solve: its pieces per rank as well, with a .pvtu index
-                files += write_pieces(p.with_suffix(".pvtu"), lv, lv.ranks)
             if lv.quadratic is not None:
                 p = outdir / f"{result.name}_level{i}_{lv.label}_quadratic.vtu"
                 write_quadratic_vtu(p, lv)
@@ -37,7 +52,10 @@ def write_outputs(result, outdir: Path) -> list[str]:
             p = outdir / f"{result.name}.pvd"
             write_pvd(p, levels)
             files.append(str(p))
-    if spec.png and result.levels:
+    if spec.png and result.levels and result.levels[-1].distributed:
+        warnings.warn(f"output.png: {result.name} was solved on {result.levels[-1].part.parts} ranks, and no rank holds "
+                      "the whole mesh; open the .pvtu in ParaView (or run on one rank for the picture)")
+    elif spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:
             solution_png(result.levels[-1], p, title=f"{result.name}: {result.levels[-1].label}", view=spec.view,
@@ -61,6 +79,15 @@ def write_outputs(result, outdir: Path) -> list[str]:
         p.write_text(json.dumps(data, indent=2))
     result.files = files
     return files
+
+
+def write_rank_outputs(result, outdir: Path) -> list[str]:
+    """The files a rank other than 0 writes: its pieces of the distributed levels."""
+    if _format(result, warn=False) != "vtu":
+        return []
+    outdir.mkdir(parents=True, exist_ok=True)
+    return [write_piece(outdir / f"{result.name}_level{i}_{lv.label}.pvtu", lv)
+            for i, lv in enumerate(result.levels) if lv.distributed]
 
 
 def write_sweep_outputs(sweep, outdir: Path) -> list[str]:

@@ -1,4 +1,5 @@
-"""VTU output per level: solution, exact solution and error as point data."""
+"""VTU output per level: solution, exact solution and error as point data; a distributed
+level as one piece per rank and a ``.pvtu`` index."""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from polyfem.mesh.io import write_mesh
-from polyfem.mesh.partition import cell_submesh, sfc_partition
+from polyfem.mesh.io import CELL_GID, GHOST, GID, OWNER, write_mesh
 
 
 def write_level_vtu(path, level):
@@ -37,35 +37,42 @@ _VTK_TYPES = {"float64": "Float64", "float32": "Float32", "int64": "Int64", "int
               "int8": "Int8", "uint32": "UInt32", "uint64": "UInt64"}
 
 
-def write_pieces(path, level, ranks: int) -> list[str]:
-    """A level solved on ``ranks`` MPI ranks: one VTU piece per rank (its cells, as the
-    Morton partition of the run gave them) and the ``.pvtu`` index ``path`` that ParaView
-    opens as one mesh. Returns the written paths (pieces first)."""
+def piece_name(path, rank: int) -> str:
+    """The file name of rank ``rank``'s piece of the ``.pvtu`` index ``path``."""
+    return f"{Path(path).stem}_rank{rank}.vtu"
+
+
+def write_piece(path, level) -> str:
+    """A distributed level (``level.part``): this rank's piece of the ``.pvtu`` index
+    ``path``, written by this rank: its cells and its ghost cells (``vtkGhostType`` 1:
+    ParaView hides them), the fields, and the arrays that make the pieces a distributed
+    mesh again (:func:`polyfem.mesh.distribute.read_part`): ``polyfem_gid`` and
+    ``polyfem_owner`` per vertex, ``polyfem_cell_gid`` per cell. Returns the piece's path."""
+    part = level.part
+    out = Path(path).parent / piece_name(path, part.rank)
+    cells = level.cell_fields() | {CELL_GID: part.cell_gid, GHOST: np.where(part.owned, 0, 1).astype(np.uint8)}
+    write_mesh(out, part.mesh, point_data=level.point_fields() | {GID: part.gid, OWNER: part.owner},
+               cell_data=cells)
+    return str(out)
+
+
+def write_pvtu(path, level) -> str:
+    """The ``.pvtu`` index of a distributed level's pieces (one per rank), its arrays
+    declared as this rank's own piece (written first by :func:`write_piece`) holds them."""
     path = Path(path)
-    part = sfc_partition(level.mesh, ranks)
-    fields, cells = level.point_fields(), level.cell_fields()
-    names, arrays = [], None
-    for r in range(ranks):
-        sel = np.flatnonzero(part == r)
-        sub, vmap = cell_submesh(level.mesh, sel)
-        name = f"{path.stem}_rank{r}.vtu"
-        write_mesh(path.parent / name, sub, point_data={k: np.asarray(v)[vmap] for k, v in fields.items()},
-                   cell_data={k: np.asarray(v)[sel] for k, v in cells.items()})
-        names.append(name)
-        if arrays is None:  # the arrays as the piece holds them: names, types, components
-            m = meshio.read(path.parent / name)
-            arrays = ({k: np.asarray(v) for k, v in m.point_data.items()},
-                      {k: np.asarray(v[0]) for k, v in m.cell_data.items()})
+    m = meshio.read(path.parent / piece_name(path, level.part.rank))
+    arrays = ({k: np.asarray(v) for k, v in m.point_data.items()},
+              {k: np.asarray(v[0]) for k, v in m.cell_data.items()})
 
     def decl(data):
         return "".join(f'      <PDataArray type="{_VTK_TYPES[str(a.dtype)]}" Name="{k}" '
                        f'NumberOfComponents="{1 if a.ndim == 1 else a.shape[1]}"/>\n' for k, a in data.items())
 
-    pieces = "".join(f'    <Piece Source="{n}"/>\n' for n in names)
+    pieces = "".join(f'    <Piece Source="{piece_name(path, r)}"/>\n' for r in range(level.part.parts))
     path.write_text('<?xml version="1.0"?>\n<VTKFile type="PUnstructuredGrid" version="1.0" '
-                    'byte_order="LittleEndian" header_type="UInt64">\n  <PUnstructuredGrid GhostLevel="0">\n'
+                    'byte_order="LittleEndian" header_type="UInt64">\n  <PUnstructuredGrid GhostLevel="1">\n'
                     f"    <PPointData>\n{decl(arrays[0])}    </PPointData>\n"
                     f"    <PCellData>\n{decl(arrays[1])}    </PCellData>\n"
                     '    <PPoints>\n      <PDataArray type="Float64" NumberOfComponents="3"/>\n    </PPoints>\n'
                     f"{pieces}  </PUnstructuredGrid>\n</VTKFile>\n")
-    return [str(path.parent / n) for n in names] + [str(path)]
+    return str(path)

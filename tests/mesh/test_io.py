@@ -332,3 +332,19 @@ def test_obj_fast_and_careful_readers_agree(tmp_path):
     m = voronoi_square(50, seed=3)
     write_mesh(tmp_path / "v.obj", m)
     _same_polygons(m, read_mesh(tmp_path / "v.obj"))
+
+
+def test_a_pvtu_that_polyfem_did_not_write_is_refused_in_one_line(tmp_path):
+    write_mesh(tmp_path / "a_rank0.vtu", hex_cube(2))
+    index = tmp_path / "a.pvtu"
+    index.write_text('<?xml version="1.0"?><VTKFile type="PUnstructuredGrid"><PUnstructuredGrid GhostLevel="1">'
+                     '<Piece Source="a_rank0.vtu"/><Piece Source="a_rank1.vtu"/></PUnstructuredGrid></VTKFile>')
+    with pytest.raises(MeshError, match=r"a_rank0.vtu: no polyfem_gid array \(pieces of a distributed polyfem run"):
+        read_mesh(index)
+    index.write_text('<?xml version="1.0"?><VTKFile type="PUnstructuredGrid"><PUnstructuredGrid>'
+                     '<Piece Source="gone.vtu"/></PUnstructuredGrid></VTKFile>')
+    with pytest.raises(MeshError, match="gone.vtu: piece file missing"):
+        read_mesh(index)
+    index.write_text("<VTKFile><Unstructured")
+    with pytest.raises(MeshError, match="a.pvtu: not a valid .pvtu file"):
+        read_mesh(index)

@@ -1,11 +1,12 @@
-"""Morton partitions and cell sub-meshes (polyfem/mesh/partition.py)."""
+"""Morton partitions, cell sub-meshes and mesh parts (polyfem/mesh/partition.py), slabs of the
+grid families generated per rank (polyfem/mesh/generate/slab.py)."""
 
 import numpy as np
 import pytest
 
 import polyfem
 from polyfem.mesh.generate import generate
-from polyfem.mesh.partition import cell_submesh, morton_keys, sfc_partition
+from polyfem.mesh.partition import cell_submesh, mesh_part, morton_keys, sfc_partition
 
 
 def test_morton_keys_and_balanced_parts():
@@ -51,3 +52,36 @@ def test_a_part_is_the_mesh_its_cells_would_make(family):
     assert np.array_equal(np.sort(sub.boundary_vertices), np.sort(ref.boundary_vertices))
     for el in ("vr", "diamond"):
         assert abs(polyfem.stiffness(sub, el) - polyfem.stiffness(ref, el)).max() < 1e-12
+
+
+@pytest.mark.parametrize("family", ["hexes", "tets"])
+@pytest.mark.parametrize("parts", [1, 2, 3])
+def test_a_generated_slab_is_the_part_of_the_whole_mesh(family, parts):
+    """Each rank's slab, generated alone, has the cells, coordinates, owners and global
+    indices of the whole mesh's part (its halo as large or larger)."""
+    from polyfem.mesh.generate.families import FAMILIES
+    from polyfem.mesh.generate.slab import slab_part
+
+    n = FAMILIES[family].size_at(1) if family == "hexes" else 3
+    whole = generate(family, n=n)
+    counts = np.zeros(whole.n_cells, dtype=int)
+    layer = (np.arange(whole.n_cells) % n**3) // (n * n)
+    cut = layer * parts // n
+    for rank in range(parts):
+        p = slab_part(family, n, rank, parts)
+        ref = mesh_part(whole, cut, rank)
+        assert np.array_equal(p.mesh.points, whole.points[p.gid])
+        # the same cells (as sets of global vertices), the part's halo inside the slab's
+        ref_cells = {tuple(sorted(ref.gid[c])) for c in np.split(ref.mesh.cell_vertices.values,
+                                                                   ref.mesh.cell_vertices.offsets[1:-1])}
+        got = np.split(p.mesh.cell_vertices.values, p.mesh.cell_vertices.offsets[1:-1])
+        slab_cells = {tuple(sorted(p.gid[c])) for c in got}
+        assert ref_cells <= slab_cells
+        wc = whole.cell_vertices
+        for c, g in zip(got, p.cell_gid):
+            assert set(p.gid[c]) == set(wc.values[wc.offsets[g]:wc.offsets[g + 1]])
+        own = dict(zip(ref.gid, ref.owner))
+        assert all(own.get(g, o) == o for g, o in zip(p.gid, p.owner))
+        counts[p.cell_gid[p.owned]] += 1
+        assert set(p.cell_gid[p.owned]) == set(np.flatnonzero(cut == rank))
+    assert (counts == 1).all()

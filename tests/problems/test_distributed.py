@@ -126,34 +126,55 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     data = json.loads((tmp_path / "out" / "results.json").read_text())
     assert "on 2 ranks" in data["levels"][0]["solver"]
     serial = polyfem.run({k: v for k, v in CASES[name].items()}, write=False)
-    import meshio
-
-    vtu = next(p for p in (tmp_path / "out").glob("*.vtu") if "_rank" not in p.name)
     field = "displacement" if CASES[name]["problem"] == "elasticity" else "solution"
-    u = meshio.read(vtu).point_data[field]
     ref = serial.levels[0].u
     ref = ref[serial.levels[0].vertex_dofs] if ref.ndim == 1 else ref[serial.levels[0].vertex_dofs]
-    assert np.abs(np.asarray(u).reshape(ref.shape) - ref).max() <= 1e-8 * np.abs(ref).max()
-    # one piece per rank and the .pvtu index, read back as one mesh by VTK's own reader
+    got = data["levels"][0]["errors"]
+    # diamond's h1 needs the diamonds across the parts: not reported on two ranks
+    assert ("h1" in got) == (CASES[name]["element"] != "diamond")
+    for key, value in serial.levels[0].errors.items():  # the errors of the whole mesh, reduced over the ranks
+        if key not in got:
+            continue
+        assert np.isclose(data["levels"][0]["errors"][key], value, rtol=1e-6, atol=1e-9), key
+    assert np.isclose(data["levels"][0]["h"], serial.levels[0].h, rtol=1e-12)
+    assert data["levels"][0]["n_cells"] == serial.levels[0].mesh.n_cells
+    # one piece per rank, each written by its rank with its ghost cells, and the .pvtu index,
+    # read back as one mesh by VTK's own reader
     from vtkmodules.vtkIOXML import vtkXMLPUnstructuredGridReader
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
     pvtu = next((tmp_path / "out").glob("*.pvtu"))
+    assert not [p for p in (tmp_path / "out").glob("*.vtu") if "_rank" not in p.name]  # no rank holds the whole mesh
     assert len(list((tmp_path / "out").glob(pvtu.stem + "_rank*.vtu"))) == 2
     reader = vtkXMLPUnstructuredGridReader()
     reader.SetFileName(str(pvtu))
     reader.Update()
     grid = reader.GetOutput()
     mesh = serial.levels[0].mesh
-    assert grid.GetNumberOfCells() == mesh.n_cells
+    ghost = vtk_to_numpy(grid.GetCellData().GetArray("vtkGhostType"))
+    assert (ghost == 0).sum() == mesh.n_cells and (ghost == 1).any()
+    assert np.array_equal(np.sort(vtk_to_numpy(grid.GetCellData().GetArray("polyfem_cell_gid"))[ghost == 0]),
+                          np.arange(mesh.n_cells))
     pts = vtk_to_numpy(grid.GetPoints().GetData())
     vals = vtk_to_numpy(grid.GetPointData().GetArray(field))
-    # interface vertices appear in both pieces: every point carries the value of its vertex
-    from scipy.spatial import cKDTree
-
-    d, idx = cKDTree(mesh.points).query(pts)
-    assert d.max() < 1e-12
-    assert np.abs(vals.reshape(len(pts), -1) - ref.reshape(mesh.n_vertices, -1)[idx]).max() <= 1e-8 * np.abs(ref).max()
+    gid = vtk_to_numpy(grid.GetPointData().GetArray("polyfem_gid"))
+    assert np.abs(pts[:, :mesh.dim] - mesh.points[gid]).max() < 1e-12  # the vertices of the serial mesh
+    # every point (interface and ghost vertices are in several pieces) carries its vertex's value
+    assert np.abs(vals.reshape(len(pts), -1) - ref.reshape(mesh.n_vertices, -1)[gid]).max() <= 1e-8 * np.abs(ref).max()
+    if name != "poisson_vr_voronoi_cube":
+        return
+    # the pieces as the mesh of a new run: every rank reads its own piece; one rank reads them whole
+    again = {**case, "mesh": {"file": str(pvtu)}}
+    path.write_text(yaml.safe_dump(again))
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
+                        str(tmp_path / "again")], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    errors = json.loads((tmp_path / "again" / "results.json").read_text())["levels"][0]["errors"]
+    one = polyfem.run({**CASES[name], "mesh": {"file": str(pvtu)}}, write=False)
+    assert one.levels[0].mesh.n_cells == mesh.n_cells
+    for key, value in serial.levels[0].errors.items():
+        assert np.isclose(errors[key], value, rtol=1e-6, atol=1e-9), key
+        assert np.isclose(one.levels[0].errors[key], value, rtol=1e-10, atol=1e-9), key
 
 
 @needs_petsc

@@ -133,3 +133,38 @@ def test_tables_show_only_the_timings_a_problem_has():
     assert "assembly" not in head and "solve" in head
     r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1}, "exact": "x"}, write=False)
     assert r.table().splitlines()[0].split()[-4:] == ["assembly", "s", "solve", "s"]
+
+
+@pytest.mark.parametrize("family", ["voronoi_cube", "mixed", "voronoi"])
+def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, family):
+    """Each rank's piece (its cells and ghost cells, global indices, owners) and the .pvtu
+    index: read_mesh merges the pieces into the whole mesh; a piece read alone is the part."""
+    from polyfem.mesh.generate import generate
+    from polyfem.mesh.io import read_mesh, read_piece
+    from polyfem.mesh.partition import mesh_part, sfc_partition
+    from polyfem.report.vtu import write_piece, write_pvtu
+    from polyfem.results import LevelResult
+
+    m = generate(family, 1)
+    cut = sfc_partition(m, 3)
+    path = tmp_path / "level.pvtu"
+    for rank in range(3):
+        p = mesh_part(m, cut, rank)
+        u = np.sin(m.points[p.gid, 0])
+        lv = LevelResult(label="x", mesh=p.mesh, n_dofs=m.n_vertices, h=1.0, u=u, dof_positions=p.mesh.points,
+                         errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices), part=p)
+        assert lv.distributed
+        write_piece(path, lv)
+        if rank == 0:
+            write_pvtu(path, lv)
+    back = read_mesh(path)
+    assert back.n_cells == m.n_cells and back.n_vertices == m.n_vertices
+    assert np.array_equal(back.points, m.points)
+    cv, bv = m.cell_vertices, back.cell_vertices
+    assert all(set(cv.values[cv.offsets[c]:cv.offsets[c + 1]]) == set(bv.values[bv.offsets[c]:bv.offsets[c + 1]])
+               for c in range(m.n_cells))
+    piece, pd, cd = read_piece(tmp_path / "level_rank1.vtu")
+    ref = mesh_part(m, cut, 1)
+    assert np.array_equal(pd["polyfem_gid"], ref.gid) and np.array_equal(pd["polyfem_owner"], ref.owner)
+    assert np.array_equal(cd["polyfem_cell_gid"], ref.cell_gid) and np.array_equal(cd["vtkGhostType"] == 0, ref.owned)
+    assert "vtkGhostType" in path.read_text() and 'GhostLevel="1"' in path.read_text()

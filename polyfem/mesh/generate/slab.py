@@ -2,8 +2,8 @@
 
 The ``hexes`` and ``tets`` families are grids of n³ cubes. Part r of N takes the cube layers
 ``i`` (along x) with ``i * N // n == r``; a vertex belongs to the lowest part among its
-cells, which is the part of the layer below it. A rank generates its layers and one more
-on each side (the cells at its vertices and their face neighbours: the halo of
+cells, which is the part of the layer below it. A rank generates its layers, one more below
+and two more above (the cells at its vertices and their face neighbours: the halo of
 :class:`~polyfem.mesh.partition.MeshPart`) with the construction of the whole cube
 (:func:`~polyfem.mesh.generate.cube.grid_block`), so its cells, vertex coordinates and
 global indices are those of the serial mesh. Memory and time per rank scale with n³/N.
@@ -52,7 +52,8 @@ def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
     if not 1 <= parts <= n:
         raise MeshError(f"slab parts: {parts} parts of {n} cube layers (need 1 ≤ parts ≤ n)")
     lo, hi = slab_layers(n, parts, rank)
-    a, b = max(lo - 1, 0), min(hi + 1, n)  # one layer beyond the part on each side
+    # its vertex layers are lo+1..hi: their cells (layers lo..hi) and their face neighbours
+    a, b = max(lo - 1, 0), min(hi + 2, n)
     kind = SLAB_FAMILIES[family]
     pts, cells, cgid, vgid = grid_block(n, a, b, kind)
     if kind == "tetra":

@@ -1,0 +1,75 @@
+"""Getting every MPI rank its part of a mesh (:class:`~polyfem.mesh.partition.MeshPart`)
+without every rank holding the whole mesh.
+
+- :func:`scatter_part`: rank 0 reads or generates the mesh, cuts it along the Morton curve
+  and sends every rank its part (with the halo); the other ranks never hold the whole mesh.
+- :func:`read_part`: a ``.pvtu`` written by a distributed polyfem run (one piece per rank,
+  each with its ghost cells, global vertex and cell indices and the vertex owners): every
+  rank reads its own piece. A ``.pvtu`` of another number of pieces is read whole by rank 0
+  (:func:`polyfem.mesh.io.read_pieces`) and scattered.
+- Grid families are generated per rank: :mod:`polyfem.mesh.generate.slab`.
+
+``comm`` is an mpi4py communicator; this module does not import MPI itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyfem import errors
+from polyfem.errors import MeshError, PolyfemError
+from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
+from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition
+
+
+def scatter_part(comm, load, root: int = 0) -> MeshPart:
+    """This rank's part of the mesh that ``load()`` returns on rank ``root``: the root cuts
+    it (:func:`~polyfem.mesh.partition.sfc_partition`) and sends every rank its part, one
+    after the other. An error on the root (a bad file) is raised on every rank."""
+    rank, size = comm.Get_rank(), comm.Get_size()
+    if rank == root:
+        try:
+            mesh = load()
+            cut = sfc_partition(mesh, size)
+        except PolyfemError as exc:
+            for r in range(size):
+                if r != root:
+                    comm.send(("error", type(exc).__name__, str(exc)), dest=r, tag=7)
+            raise
+        mine = None
+        for r in range(size):
+            p = mesh_part(mesh, cut, r)
+            if r == root:
+                mine = p
+            else:
+                comm.send(("part", p), dest=r, tag=7)
+        return mine
+    msg = comm.recv(source=root, tag=7)
+    if msg[0] == "error":
+        raise getattr(errors, msg[1], MeshError)(msg[2])
+    return msg[1]
+
+
+def read_part(path, comm) -> MeshPart:
+    """This rank's part of the mesh of a ``.pvtu`` written by a distributed polyfem run:
+    its own piece when there is one piece per rank, else the whole mesh read on rank 0
+    (:func:`polyfem.mesh.io.read_pieces`) and scattered (:func:`scatter_part`)."""
+    pieces = pvtu_pieces(path)
+    rank, size = comm.Get_rank(), comm.Get_size()
+    if len(pieces) != size:
+        return scatter_part(comm, lambda: read_pieces(path))
+    failure, out = None, None
+    try:
+        mesh, pd, cd = read_piece(pieces[rank])
+        gid, owner = pd["polyfem_gid"].astype(np.int64).ravel(), pd["polyfem_owner"].astype(np.int64).ravel()
+        cell_gid = cd["polyfem_cell_gid"].astype(np.int64)
+        sizes = (int(gid.max(initial=-1)) + 1, int(cell_gid.max(initial=-1)) + 1)
+    except PolyfemError as exc:
+        failure, sizes = (type(exc).__name__, str(exc)), (0, 0)
+    got = comm.allgather((failure, sizes))
+    bad = [f for f, _ in got if f is not None]
+    if bad:
+        raise getattr(errors, bad[0][0], MeshError)(bad[0][1])
+    nv, nc = (max(s[k] for _, s in got) for k in (0, 1))
+    out = MeshPart(mesh, gid, owner, cd[GHOST] == 0, cell_gid, rank, size, nv, nc)
+    return out.check(str(pieces[rank]))
