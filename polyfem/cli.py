@@ -48,7 +48,8 @@ def _each_case(fn):
             except PolyfemError as exc:
                 if args.debug:
                     raise
-                print(f"polyfem: error: {exc}", file=sys.stderr)
+                if world_rank() == 0:  # under mpirun an error is raised on every rank: said once
+                    print(f"polyfem: error: {exc}", file=sys.stderr)
                 worst = 2
         return worst
     return each
@@ -213,7 +214,8 @@ def main(argv=None) -> int:
                 f"polyfem: warning: {msg}" + (f" [{cat.__name__}, {fn}:{ln}]" if verbose else ""), file=sys.stderr))
             return args.func(args)
     except PolyfemError as exc:
-        print(f"polyfem: error: {exc}", file=sys.stderr)
+        if world_rank() == 0:  # under mpirun an error is raised on every rank (see problems.distributed)
+            print(f"polyfem: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into head & co.
         return 0

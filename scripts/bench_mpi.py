@@ -4,9 +4,10 @@ docs/distributed.md (matrix entries per cell, the partition's interface).
 
     python scripts/bench_mpi.py [--levels 2 3] [--ranks 1 2]
 
-Meshes: Voronoi polyhedra of the unit cube (``voronoi_cube``, with vr) and the peer, P1 on
-tetrahedra (``tets``), written once to VTU files that every rank reads. Each rank prints its
-assembly and solve seconds and its peak resident memory; the serial path (CHOLMOD or AMG-CG,
+Meshes: Voronoi polyhedra of the unit cube (``voronoi_cube``, with vr), written once as
+one VTU piece per rank that each rank reads (one rank: the VTU file), and the peer, P1 on
+tetrahedra (``tets``), generated per rank (:mod:`polyfem.mesh.generate.slab`). Each rank
+prints its seconds for getting its part, assembly and solve, and its peak resident memory; the serial path (CHOLMOD or AMG-CG,
 as ``auto`` picks) runs in this process. Needs the mpi extra (petsc4py, mpi4py) and mpirun.
 """
 
@@ -25,27 +26,57 @@ from pathlib import Path
 import numpy as np
 
 
-def worker(path: str, element: str, tol: float):
-    """One rank: read, assemble, solve; prints a JSON line per rank."""
+def worker(source: str, element: str, tol: float):
+    """One rank: get its part, assemble, solve; prints a JSON line per rank. ``source``:
+    ``slab:FAMILY:N`` (generated per rank), a ``.pvtu`` (its piece read per rank) or a mesh
+    file (read on rank 0 and scattered)."""
     from mpi4py import MPI
 
-    import polyfem
+    from polyfem.mesh.distribute import read_part, scatter_part
+    from polyfem.mesh.generate.slab import slab_part
     from polyfem.problems import Poisson
-    from polyfem.problems.distributed import PetscSettings, solve
+    from polyfem.problems.distributed import PetscSettings, solve_part
+
+    import polyfem
 
     comm = MPI.COMM_WORLD
     t = time.perf_counter()
-    mesh = polyfem.read_mesh(path)
+    if source.startswith("slab:"):
+        _, family, n = source.split(":")
+        part = slab_part(family, int(n), comm.Get_rank(), comm.Get_size())
+    elif source.endswith(".pvtu"):
+        part = read_part(source, comm)
+    else:
+        part = scatter_part(comm, lambda: polyfem.read_mesh(source))
     t_read = time.perf_counter() - t
     comm.Barrier()
     t = time.perf_counter()
-    sol = solve(Poisson(exact="sin(x)*exp(y)*z"), mesh, element, PetscSettings(tol=tol))
+    sol = solve_part(Poisson(exact="sin(x)*exp(y)*z"), part, element, PetscSettings(tol=tol), comm=comm)
     t_total = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB (Linux: kB)
     print(json.dumps({"rank": comm.Get_rank(), "ranks": comm.Get_size(), "read": t_read, "assembly":
                       sol.timings["assembly"], "solve": sol.timings["solve"], "total": t_total, "peak_mib": peak,
-                      "iterations": sol.info["iterations"], "l2": sol.errors.get("l2"), "dofs": sol.n_dofs}),
-          flush=True)
+                      "iterations": sol.info["iterations"], "l2": sol.errors.get("l2"), "dofs": sol.n_dofs,
+                      "part_cells": int(part.mesh.n_cells)}), flush=True)
+
+
+def write_pieces(mesh, path: str, ranks: int):
+    """The mesh as one VTU piece per rank and a .pvtu index (what a distributed run writes)."""
+    import numpy as np
+
+    from polyfem.mesh.partition import mesh_part, sfc_partition
+    from polyfem.report.vtu import write_piece, write_pvtu
+    from polyfem.results import LevelResult
+
+    cut = sfc_partition(mesh, ranks)
+    for r in range(ranks):
+        p = mesh_part(mesh, cut, r)
+        lv = LevelResult(label="mesh", mesh=p.mesh, n_dofs=0, h=0.0, u=np.zeros(p.mesh.n_vertices),
+                         dof_positions=p.mesh.points, errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices),
+                         part=p)
+        write_piece(path, lv)
+        if r == 0:
+            write_pvtu(path, lv)
 
 
 def serial(path: str, element: str, tol: float) -> dict:
@@ -88,6 +119,8 @@ def main():
     import polyfem
     from polyfem.mesh.generate import generate
 
+    from polyfem.mesh.generate.families import FAMILIES
+
     env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         for family, element, levels in (("voronoi_cube", "vr", a.levels), ("tets", "p1", [lv + 2 for lv in a.levels])):
@@ -101,18 +134,26 @@ def main():
                       f"{s['solver']}: assembly {s['assembly']:.2f} s, solve {s['solve']:.2f} s; matrix {K.nnz} entries "
                       f"= {K.nnz / mesh.n_cells:.1f} per cell ({12 * K.nnz / mesh.n_cells:.0f} bytes in CSR)", flush=True)
                 for n in a.ranks:
-                    p = subprocess.run(["mpirun", "-n", str(n), sys.executable, __file__, "--worker", path, element,
+                    if family == "tets":  # generated per rank
+                        source, how = f"slab:tets:{FAMILIES['tets'].size_at(lv)}", "slabs generated per rank"
+                    elif n > 1:  # the pieces of a distributed run, each read by its rank
+                        source, how = str(Path(tmp) / f"{family}_{lv}_{n}.pvtu"), "pieces read per rank"
+                        write_pieces(mesh, source, n)
+                    else:
+                        source, how = path, "read"
+                    p = subprocess.run(["mpirun", "-n", str(n), sys.executable, __file__, "--worker", source, element,
                                         str(a.tol)], capture_output=True, text=True, env=env)
                     if p.returncode != 0:
                         print(f"  {n} rank(s): failed: {p.stderr.strip().splitlines()[-1:]}")
                         continue
                     rows = [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
-                    worst = {k: max(r[k] for r in rows) for k in ("assembly", "solve", "total", "peak_mib")}
+                    worst = {k: max(r[k] for r in rows) for k in ("read", "assembly", "solve", "total", "peak_mib")}
                     peaks = ", ".join("%.0f" % r["peak_mib"] for r in sorted(rows, key=lambda r: r["rank"]))
-                    print(f"  {n} rank(s), GAMG-CG: assembly {worst['assembly']:.2f} s, solve {worst['solve']:.2f} s "
-                          f"({rows[0]['iterations']} iterations; serial/this: {s['total'] / worst['total']:.2f}); peak "
-                          f"{peaks} MiB per "
-                          f"rank; l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)
+                    cells = ", ".join(str(r["part_cells"]) for r in sorted(rows, key=lambda r: r["rank"]))
+                    print(f"  {n} rank(s), GAMG-CG ({how}: {worst['read']:.2f} s; cells per rank {cells}): assembly "
+                          f"{worst['assembly']:.2f} s, solve {worst['solve']:.2f} s ({rows[0]['iterations']} iterations; "
+                          f"serial/this: {s['total'] / worst['total']:.2f}); peak {peaks} MiB per rank; "
+                          f"l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)
                 if family == "voronoi_cube" and lv == levels[-1]:
                     stats = interface_stats(mesh)
                     print("  interface vertices (fraction) per parts: " + ", ".join(f"{k}: {f:.3f}" for k, f in stats))

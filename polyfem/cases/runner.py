@@ -25,7 +25,7 @@ from polyfem.mesh.distribute import read_part, scatter_part
 from polyfem.mesh.generate.families import FAMILIES
 from polyfem.mesh.generate.slab import SLAB_FAMILIES, slab_part
 from polyfem.mesh.io import read_mesh
-from polyfem.mesh.partition import mesh_part
+from polyfem.mesh.partition import mesh_part, metis, metis_partition, sfc_partition
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems import distributed
@@ -284,23 +284,27 @@ def locate_probes(case: Case, element, mesh):
 
 
 def _level_part(c: Case, base: Path, i: int, load):
-    """This rank's part of level ``i`` (solver.method: petsc): the grid families generated
-    per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), a ``.pvtu`` of a distributed
-    run read per rank, any other mesh loaded on rank 0 and scattered. On one rank: the
-    whole mesh."""
+    """This rank's part of level ``i`` (solver.method: petsc). ``partition: auto``: the grid
+    families generated per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), a ``.pvtu``
+    of a distributed run read per rank, any other mesh loaded on rank 0, cut along the
+    Morton curve and scattered; ``morton`` / ``metis``: every mesh loaded on rank 0, cut so
+    and scattered. On one rank: the whole mesh."""
     _, MPI = distributed.petsc()
     comm = MPI.COMM_WORLD
-    size, spec = comm.Get_size(), c.mesh
+    size, spec, how = comm.Get_size(), c.mesh, c.solver.partition
     if size == 1:
         mesh = load()
         return mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
-    if spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None and not any(spec.family_options().values()):
+    cut = metis_partition if how == "metis" else sfc_partition
+    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None \
+            and not any(spec.family_options().values()):
         n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
         if size <= n:
             return slab_part(spec.generate, n, comm.Get_rank(), size)
-    if spec.file is not None and Path(spec.file).suffix.lower() == ".pvtu" and spec.tetrahedralize is None:
+    if how == "auto" and spec.file is not None and Path(spec.file).suffix.lower() == ".pvtu" \
+            and spec.tetrahedralize is None:
         return read_part(base / spec.file, comm)
-    return scatter_part(comm, load)
+    return scatter_part(comm, load, partition=cut)
 
 
 def _part_probes(case: Case, element, part, sol, label) -> dict:
@@ -433,6 +437,8 @@ def _check_one(c: Case, base: Path) -> list[str]:
     element = build_element(c)
     if c.solver.method == "petsc":
         distributed.petsc()  # the extra is installed
+        if c.solver.partition == "metis":
+            metis()
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
     levels = mesh_levels(c, base)
     checked = []

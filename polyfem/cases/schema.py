@@ -205,17 +205,21 @@ class ProbeSpec(_Model):
 class SolverSpec(_Model):
     """``solver:``. ``petsc``: distributed assembly and solve (``mpirun -n N polyfem run``)
     with the Krylov method ``ksp`` and preconditioner ``pc``, or any PETSc options in
-    ``petsc_options`` (e.g. ``"-ksp_type cg -pc_type hypre"``)."""
+    ``petsc_options`` (e.g. ``"-ksp_type cg -pc_type hypre"``); ``partition``: how the cells
+    are cut into one part per rank — ``auto`` (grid families in slabs generated per rank,
+    other meshes along a Morton curve), ``morton``, ``metis`` (METIS on the cells' dual graph;
+    both on rank 0, which then sends every rank its part)."""
 
     method: Literal["auto", "cholmod", "amg", "superlu", "petsc"] = "auto"
     tol: float = Field(1e-10, gt=0, lt=1)
     ksp: str = "cg"
     pc: str = "gamg"
     petsc_options: str | None = None
+    partition: Literal["auto", "morton", "metis"] = "auto"
 
     @model_validator(mode="after")
     def _petsc_keys(self):
-        given = [k for k in ("ksp", "pc", "petsc_options") if k in self.model_fields_set]
+        given = [k for k in ("ksp", "pc", "petsc_options", "partition") if k in self.model_fields_set]
         if given and self.method != "petsc":
             raise ValueError(f"{given[0]}: applies to method: petsc, not {self.method}")
         return self

@@ -22,15 +22,16 @@ from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
 from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition
 
 
-def scatter_part(comm, load, root: int = 0) -> MeshPart:
+def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart:
     """This rank's part of the mesh that ``load()`` returns on rank ``root``: the root cuts
-    it (:func:`~polyfem.mesh.partition.sfc_partition`) and sends every rank its part, one
+    it (``partition(mesh, parts)``: :func:`~polyfem.mesh.partition.sfc_partition` or
+    :func:`~polyfem.mesh.partition.metis_partition`) and sends every rank its part, one
     after the other. An error on the root (a bad file) is raised on every rank."""
     rank, size = comm.Get_rank(), comm.Get_size()
     if rank == root:
         try:
             mesh = load()
-            cut = sfc_partition(mesh, size)
+            cut = partition(mesh, size)
         except PolyfemError as exc:
             for r in range(size):
                 if r != root:
@@ -50,14 +51,14 @@ def scatter_part(comm, load, root: int = 0) -> MeshPart:
     return msg[1]
 
 
-def read_part(path, comm) -> MeshPart:
+def read_part(path, comm, partition=sfc_partition) -> MeshPart:
     """This rank's part of the mesh of a ``.pvtu`` written by a distributed polyfem run:
     its own piece when there is one piece per rank, else the whole mesh read on rank 0
     (:func:`polyfem.mesh.io.read_pieces`) and scattered (:func:`scatter_part`)."""
     pieces = pvtu_pieces(path)
     rank, size = comm.Get_rank(), comm.Get_size()
     if len(pieces) != size:
-        return scatter_part(comm, lambda: read_pieces(path))
+        return scatter_part(comm, lambda: read_pieces(path), partition=partition)
     failure, out = None, None
     try:
         mesh, pd, cd = read_piece(pieces[rank])

@@ -55,6 +55,55 @@ def sfc_partition(mesh, parts: int) -> np.ndarray:
     return part
 
 
+def cell_graph(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The dual graph of the cells, (xadj, adjncy) in CSR: two cells are adjacent when they
+    share a face (volume meshes) or an edge (polygon meshes)."""
+    if mesh.kind == "volume":
+        fc = mesh.face_cells
+        pairs = fc[(fc >= 0).all(axis=1)]
+    else:
+        f = mesh.faces
+        e = mesh.face_edges
+        order = np.argsort(e, kind="stable")
+        se, sf = e[order], f.row_of[order]
+        two = np.flatnonzero(se[1:] == se[:-1])  # an interior edge: its two faces are adjacent in the sort
+        pairs = np.stack([sf[two], sf[two + 1]], 1)
+    n = mesh.n_cells
+    a = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    b = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(a, kind="stable")
+    xadj = np.r_[0, np.cumsum(np.bincount(a, minlength=n))]
+    return xadj.astype(np.int64), b[order].astype(np.int64)
+
+
+def metis():
+    """The pymetis module, or a MeshError naming the extra that installs it."""
+    try:
+        import pymetis
+    except ImportError:
+        raise MeshError('solver.partition: metis needs pymetis: pip install -e ".[mpi]"') from None
+    return pymetis
+
+
+def metis_partition(mesh, parts: int) -> np.ndarray:
+    """(n_cells,) the part of every cell by METIS (pymetis, the ``mpi`` extra): a partition of
+    the cells' dual graph into ``parts`` balanced parts with few cut faces (Karypis & Kumar
+    1998). Slower to compute than :func:`sfc_partition`, usually a smaller interface."""
+    n = mesh.n_cells
+    if parts < 1 or parts > n:
+        raise MeshError(f"partition: {parts} parts of {n} cells (need 1 ≤ parts ≤ cells)")
+    if parts == 1:
+        return np.zeros(n, dtype=np.int64)
+    pymetis = metis()
+    xadj, adjncy = cell_graph(mesh)
+    _, membership = pymetis.part_graph(parts, xadj=xadj, adjncy=adjncy)
+    part = np.asarray(membership, dtype=np.int64)
+    empty = np.flatnonzero(np.bincount(part, minlength=parts) == 0)
+    if len(empty):
+        raise MeshError(f"partition: METIS left part {int(empty[0])} of {parts} empty ({n} cells); use fewer ranks")
+    return part
+
+
 def cell_submesh(mesh, cells) -> tuple[Mesh, np.ndarray]:
     """The cells ``cells`` (indices or a boolean mask; faces of polygon meshes) as a mesh of
     their own: (sub-mesh, vertices), ``vertices[i]`` the input vertex of the sub-mesh's

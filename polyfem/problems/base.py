@@ -161,16 +161,19 @@ class LinearProblem:
         level). Raises what :meth:`solve` would raise before solving."""
         self.solve(mesh, element, dry=True)
 
-    def system(self, mesh, el):
+    def system(self, mesh, el, part: bool = False):
         """The system before the solve: (K, b with the Neumann load, u with the Dirichlet
         values, fixed mask, shift (the mean constraint's correction, or None), free DoFs),
         unknowns interleaved by component. On a part of a mesh (a rank's cells and their
-        halo) the rows of DoFs whose cells are all in the part are those of the whole mesh."""
+        halo) the rows of DoFs whose cells are all in the part are those of the whole mesh;
+        ``part=True`` then leaves out the check that every piece has a Dirichlet DoF (a part
+        may have none; the whole system is checked by the distributed solve) and the mean
+        constraint (shift None)."""
         c = self.ncomp_of(mesh)
         K = self.operator(mesh, el)
         layout = el.layout(mesh)
         b = self._load(mesh, el, layout, c)
-        b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b)
+        b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b, check=not part)
         return K, b, u, fixed, shift, free
 
     def errors(self, mesh, el, U: np.ndarray) -> tuple[np.ndarray, dict]:
@@ -216,16 +219,18 @@ class LinearProblem:
             sol.exact, sol.errors = self.errors(mesh, el, u)
         return sol
 
-    def _constrain(self, mesh, el, layout, c, K, b):
+    def _constrain(self, mesh, el, layout, c, K, b, check: bool = True):
         """The boundary conditions of the operator ``K`` and load ``b``: the Neumann load
         added, the Dirichlet values set, every piece checked to be constrained.
 
         Returns (b, u with the Dirichlet values, fixed mask, shift (the mean constraint's
         correction, or None), free DoF indices)."""
-        fixed, ufix = self._dirichlet(mesh, layout, c)
+        fixed, ufix = self._dirichlet(mesh, layout, c, check=check)
         b = b + self._neumann(mesh, el, layout, c, fixed)
         u = np.zeros(layout.n_dofs * c)
         u[fixed] = ufix[fixed]
+        if not check:
+            return b, u, fixed, None, np.flatnonzero(~fixed)
         fixed, shift = self._check_constrained(K, fixed, mesh, b, el, c, layout)
         return b, u, fixed, shift, np.flatnonzero(~fixed)
 
@@ -250,8 +255,9 @@ class LinearProblem:
                     raise CaseError(str(exc)) from None
         return b.reshape(-1)
 
-    def _dirichlet(self, mesh, layout, c):
-        """Boolean mask of fixed DoFs (interleaved) and their values."""
+    def _dirichlet(self, mesh, layout, c, check: bool = True):
+        """Boolean mask of fixed DoFs (interleaved) and their values. ``check=False`` (a
+        rank's part): a part that selects nothing here is no error."""
         n = layout.n_dofs
         fixed = np.zeros(n * c, dtype=bool)
         vals = np.zeros(n * c)
@@ -259,13 +265,13 @@ class LinearProblem:
         if not parts:
             return fixed, vals
         bd = layout.boundary_dofs(mesh)
-        if len(bd) == 0 and parts:
+        if len(bd) == 0 and parts and check:
             raise CaseError("boundary.dirichlet: the mesh has no boundary (closed surface); use dirichlet: none "
                             "with constraint: mean")
         pos = layout.positions[bd]
         for part in parts:
             sel = bd[_where_mask(part, pos)]
-            if len(sel) == 0:
+            if len(sel) == 0 and check:
                 raise CaseError(f"{part.key}: selects no boundary DoF (check the condition {part.where})")
             if part.value is None:
                 values = self.exact if self.exact is not None else [sympy.Integer(0)] * c

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.assembly import mass_product, resolve
+from polyfem.assembly import mass, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, MeshError, PolyfemError, SolverError
 from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
 from polyfem.problems.base import Solution
@@ -215,8 +215,25 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
     except PolyfemError as exc:
         failure = (type(exc).__name__, str(exc))
     _raise_any(comm, failure)
+    w = None
+    if comm.allreduce(int(fix_loc.sum())) == 0:
+        if problem.constraint != "mean" or c != 1:
+            raise SolverError("the system is singular: no DoF has a Dirichlet condition, so the solution is fixed only "
+                              "up to a constant" + (" or rigid motion" if c > 1 else "") + ". Add a Dirichlet boundary "
+                              "part" + (", or set constraint: mean" if c == 1 else "") + ".")
+        # constraint: mean (one connected mesh): the load made compatible with the lumped mass
+        # weights, as the serial path does; CG on the constants' complement; the mean set after
+        w = np.asarray(mass(mesh, el, lumped=True).sum(axis=1)).ravel()[numbering.owned]
+        sb, sw = comm.allreduce(np.array([b_loc.sum(), w.sum()]))
+        b_loc = b_loc - w * sb / sw
     own, its, residual, n_fixed, solver = _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near,
-                                                       (start, nloc, N, c), settings, timings, t0)
+                                                       (start, nloc, N, c), settings, timings, t0, mean=w is not None)
+    if w is not None:
+        want = 0.0
+        if problem.exact is not None:
+            target = problem.nodal_exact(mesh, el)[numbering.owned, 0]
+            want = comm.allreduce(float(w @ target)) / sw
+        own = own + (want - comm.allreduce(float(w @ own)) / sw)
     t1 = time.perf_counter()
     U = numbering.all_values(comm, own.reshape(-1, c))
     out = Solution(U if c > 1 else U[:, 0], N, layout.positions, timings=timings, solver=solver,
@@ -285,8 +302,9 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
     return (exact if c > 1 else exact[:, 0]), out
 
 
-def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0):
-    """Create the MPIAIJ matrix from this rank's rows, apply the Dirichlet rows, solve.
+def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0, mean=False):
+    """Create the MPIAIJ matrix from this rank's rows, apply the Dirichlet rows (or, with
+    ``mean``, give it the constants as null space), solve.
     Returns (this rank's solution values, iterations, true relative residual, Dirichlet
     unknowns, solver name)."""
     start, nloc, N, c = sizes
@@ -300,8 +318,10 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     fixed_rows = (start + np.flatnonzero(fix_loc)).astype(PETSc.IntType)
     A.zeroRowsColumns(fixed_rows, diag=1.0, x=x, b=bvec)
     n_fixed = comm.allreduce(int(fix_loc.sum()))
-    if n_fixed == 0:
-        raise SolverError("solver.method: petsc needs Dirichlet conditions: the system has none")
+    if mean:
+        constants = PETSc.NullSpace().create(constant=True, comm=comm)
+        A.setNullSpace(constants)
+        A.setTransposeNullSpace(constants)
     k = comm.allreduce(0 if near is None else near.shape[1], op=MPI.MAX)
     if k:
         vecs = []
@@ -385,10 +405,7 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
 def _local_rows(problem, mesh, el, layout, numbering, c, N):
     """This rank's rows: (K rows (CSR, global columns), b, Dirichlet values, fixed mask,
     near-null rows), from the serial pipeline on its part (halo)."""
-    K, b, u, fixed, shift, _ = problem.system(mesh, el)
-    if shift is not None:
-        raise SolverError("solver.method: petsc needs Dirichlet conditions (a mean-value constraint is not "
-                          "distributed)")
+    K, b, u, fixed, _, _ = problem.system(mesh, el, part=True)
     rows = (numbering.owned[:, None] * c + np.arange(c)[None, :]).ravel()
     Kr = sp.csr_matrix(K)[rows]
     num = numbering.number

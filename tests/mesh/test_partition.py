@@ -85,3 +85,32 @@ def test_a_generated_slab_is_the_part_of_the_whole_mesh(family, parts):
         counts[p.cell_gid[p.owned]] += 1
         assert set(p.cell_gid[p.owned]) == set(np.flatnonzero(cut == rank))
     assert (counts == 1).all()
+
+
+def test_the_cell_graph_and_metis_parts():
+    """The dual graph of a hexahedral grid has 2·3n²(n−1) directed edges (interior faces);
+    METIS cuts it into balanced parts with fewer cut faces than the Morton curve here."""
+    pytest.importorskip("pymetis")
+    from polyfem.mesh.partition import cell_graph, metis_partition
+
+    n = 6
+    m = generate("hexes", n=n)
+    xadj, adjncy = cell_graph(m)
+    assert xadj[-1] == 2 * 3 * n * n * (n - 1) and len(adjncy) == xadj[-1]
+    a = np.repeat(np.arange(m.n_cells), np.diff(xadj))
+    pairs = set(zip(a.tolist(), adjncy.tolist()))
+    assert all((j, i) in pairs for i, j in pairs)  # symmetric
+    poly = generate("voronoi", 2)
+    xp, ap = cell_graph(poly)
+    assert xp[-1] == 2 * int((poly.edge_face_counts == 2).sum())
+    for mesh in (m, generate("voronoi_cube", 1)):
+        part = metis_partition(mesh, 4)
+        counts = np.bincount(part, minlength=4)
+        assert counts.min() >= 0.9 * mesh.n_cells / 4
+        x, adj = cell_graph(mesh)
+        src = np.repeat(np.arange(mesh.n_cells), np.diff(x))
+        cut = int((part[src] != part[adj]).sum())
+        morton = sfc_partition(mesh, 4)
+        assert cut <= int((morton[src] != morton[adj]).sum())
+    with pytest.raises(polyfem.MeshError, match="9 parts of 8 cells"):
+        metis_partition(generate("hexes", n=2), 9)

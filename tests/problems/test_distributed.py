@@ -68,6 +68,14 @@ def needs_petsc(test):
     return pytest.mark.mpi(pytest.mark.skipif(_missing, reason="the mpi extra (petsc4py, mpi4py) is not installed")(test))
 
 CASES = {
+    "poisson_neumann_mean_hexes": {"problem": "poisson", "mesh": {"generate": "hexes", "levels": 1, "start_level": 1},
+                                   "element": "vr", "exact": "cos(pi*x)*cos(pi*y)*z + 3",
+                                   "boundary": {"dirichlet": "none", "constraint": "mean"}},
+    "poisson_vr_metis": {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 1},
+                         "element": "vr", "exact": "sin(x)*exp(y)*z", "solver": {"partition": "metis"}},
+    "poisson_dirichlet_one_side_tets": {"problem": "poisson", "mesh": {"generate": "tets", "levels": 1, "start_level": 2},
+                                        "element": "p1", "exact": "x*x + y",
+                                        "boundary": {"dirichlet": [{"where": "x < 1e-9"}], "neumann": [{"where": "x > 1e-9"}]}},
     "poisson_vr_voronoi_cube": {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 1},
                                 "element": "vr", "exact": "sin(x)*exp(y)*z"},
     "elasticity_vr_hexes": {"problem": "elasticity", "mesh": {"generate": "hexes", "levels": 1, "start_level": 1},
@@ -80,9 +88,10 @@ CASES = {
 @needs_petsc
 @pytest.mark.parametrize("name", list(CASES))
 def test_one_rank_gives_the_serial_solution(name):
-    case = CASES[name]
+    case = {k: v for k, v in CASES[name].items() if k != "solver"}
     serial = polyfem.run(case, write=False)
-    par = polyfem.run({**case, "solver": {"method": "petsc", "tol": 1e-12}}, write=False)
+    par = polyfem.run({**case, "solver": {**CASES[name].get("solver", {}), "method": "petsc", "tol": 1e-12}},
+                      write=False)
     u, v = serial.levels[0].u, par.levels[0].u
     assert np.abs(u - v).max() <= 1e-8 * np.abs(u).max()
     assert par.levels[0].solver.startswith("petsc cg/gamg on 1 rank")
@@ -114,7 +123,7 @@ def test_petsc_options_and_a_bad_preconditioner():
 def test_two_ranks_give_the_serial_solution(tmp_path, name):
     import yaml
 
-    case = {**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-12},
+    case = {**CASES[name], "name": name, "solver": {**CASES[name].get("solver", {}), "method": "petsc", "tol": 1e-12},
             "output": {"png": False, "plot": False}}
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(case))
@@ -125,7 +134,7 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     assert p.stdout.count("wrote") == 1  # rank 0 reports
     data = json.loads((tmp_path / "out" / "results.json").read_text())
     assert "on 2 ranks" in data["levels"][0]["solver"]
-    serial = polyfem.run({k: v for k, v in CASES[name].items()}, write=False)
+    serial = polyfem.run({k: v for k, v in CASES[name].items() if k != "solver"}, write=False)
     field = "displacement" if CASES[name]["problem"] == "elasticity" else "solution"
     ref = serial.levels[0].u
     ref = ref[serial.levels[0].vertex_dofs] if ref.ndim == 1 else ref[serial.levels[0].vertex_dofs]
@@ -182,11 +191,11 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
 def test_an_error_stops_every_rank_with_one_message(tmp_path):
     import yaml
 
-    case = {**CASES["poisson_vr_voronoi_cube"], "boundary": {"dirichlet": "none", "constraint": "mean"},
-            "solver": {"method": "petsc"}}
+    case = {**CASES["poisson_vr_voronoi_cube"], "boundary": {"dirichlet": "none"}, "solver": {"method": "petsc"}}
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(case))
     env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
     p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
                         str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=300)
-    assert p.returncode != 0 and "needs Dirichlet conditions" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode != 0 and "no DoF has a Dirichlet condition" in p.stderr and "constraint: mean" in p.stderr
+    assert "Traceback" not in p.stderr and p.stderr.count("the system is singular") == 1
