@@ -96,7 +96,9 @@ def metis_partition(mesh, parts: int) -> np.ndarray:
         return np.zeros(n, dtype=np.int64)
     pymetis = metis()
     xadj, adjncy = cell_graph(mesh)
-    _, membership = pymetis.part_graph(parts, xadj=xadj, adjncy=adjncy)
+    graph = pymetis.CSRAdjacency(xadj, adjncy) if hasattr(pymetis, "CSRAdjacency") else None
+    _, membership = (pymetis.part_graph(parts, graph) if graph is not None
+                     else pymetis.part_graph(parts, xadj=xadj, adjncy=adjncy))
     part = np.asarray(membership, dtype=np.int64)
     empty = np.flatnonzero(np.bincount(part, minlength=parts) == 0)
     if len(empty):
