@@ -90,15 +90,13 @@ def serial(path: str, element: str, tol: float) -> dict:
             "solver": sol.solver, "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "cells": mesh.n_cells}
 
 
-def interface_stats(mesh, parts_list=(2, 4, 8, 16, 32, 64)) -> list[tuple[int, float]]:
+def interface_stats(mesh, partition, parts_list=(2, 4, 8, 16, 32, 64)) -> list[tuple[int, float]]:
     """For every number of parts: the fraction of vertices whose cells lie in several parts
     (the DoFs whose rows need a halo, and whose values travel in a matrix-vector product)."""
-    from polyfem.mesh.partition import sfc_partition
-
     cv = mesh.cell_vertices
     out = []
     for k in parts_list:
-        part = sfc_partition(mesh, k)
+        part = partition(mesh, k)
         lo = np.full(mesh.n_vertices, k)
         hi = np.full(mesh.n_vertices, -1)
         np.minimum.at(lo, cv.values, part[cv.row_of])
@@ -155,8 +153,13 @@ def main():
                           f"serial/this: {s['total'] / worst['total']:.2f}); peak {peaks} MiB per rank; "
                           f"l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)
                 if family == "voronoi_cube" and lv == levels[-1]:
-                    stats = interface_stats(mesh)
-                    print("  interface vertices (fraction) per parts: " + ", ".join(f"{k}: {f:.3f}" for k, f in stats))
+                    from polyfem.mesh.partition import metis_partition, sfc_partition
+
+                    for name, cut in (("Morton", sfc_partition), ("METIS", metis_partition)):
+                        t = time.perf_counter()
+                        stats = interface_stats(mesh, cut)
+                        print(f"  interface vertices (fraction) per parts, {name} ({time.perf_counter() - t:.1f} s for "
+                              "all): " + ", ".join(f"{k}: {f:.3f}" for k, f in stats))
 
 
 if __name__ == "__main__":
