@@ -7,8 +7,8 @@ docs/distributed.md (matrix entries per cell, the partition's interface).
 Meshes: Voronoi polyhedra of the unit cube (``voronoi_cube``, with vr), written once as
 one VTU piece per rank that each rank reads (one rank: the VTU file), and the peer, P1 on
 tetrahedra (``tets``), generated per rank (:mod:`polyfem.mesh.generate.slab`). Each rank
-prints its seconds for getting its part, assembly and solve, and its peak resident memory; the serial path (CHOLMOD or AMG-CG,
-as ``auto`` picks) runs in this process. Needs the mpi extra (petsc4py, mpi4py) and mpirun.
+prints its seconds for getting its part, assembly and solve, and its peak resident memory;
+the serial path (CHOLMOD or AMG-CG, as ``auto`` picks) runs in this process. Needs the mpi extra (petsc4py, mpi4py) and mpirun.
 """
 
 from __future__ import annotations
@@ -56,8 +56,9 @@ def worker(source: str, element: str, tol: float):
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB (Linux: kB)
     print(json.dumps({"rank": comm.Get_rank(), "ranks": comm.Get_size(), "read": t_read, "assembly":
                       sol.timings["assembly"], "solve": sol.timings["solve"], "total": t_total, "peak_mib": peak,
-                      "iterations": sol.info["iterations"], "l2": sol.errors.get("l2"), "dofs": sol.n_dofs,
-                      "part_cells": int(part.mesh.n_cells)}), flush=True)
+                      "errors": sol.timings.get("errors", 0.0), "iterations": sol.info["iterations"],
+                      "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "part_cells": int(part.mesh.n_cells)}),
+          flush=True)
 
 
 def write_pieces(mesh, path: str, ranks: int):
@@ -110,6 +111,7 @@ def main():
     ap.add_argument("--levels", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--tol", type=float, default=1e-8)
+    ap.add_argument("--families", nargs="+", default=["voronoi_cube", "tets"])
     ap.add_argument("--worker", nargs=3, metavar=("MESH", "ELEMENT", "TOL"), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
@@ -122,6 +124,8 @@ def main():
     env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         for family, element, levels in (("voronoi_cube", "vr", a.levels), ("tets", "p1", [lv + 2 for lv in a.levels])):
+            if family not in a.families:
+                continue
             for lv in levels:
                 mesh = generate(family, lv)
                 path = str(Path(tmp) / f"{family}_{lv}.vtu")
@@ -145,12 +149,12 @@ def main():
                         print(f"  {n} rank(s): failed: {p.stderr.strip().splitlines()[-1:]}")
                         continue
                     rows = [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
-                    worst = {k: max(r[k] for r in rows) for k in ("read", "assembly", "solve", "total", "peak_mib")}
+                    worst = {k: max(r[k] for r in rows) for k in ("read", "assembly", "solve", "errors", "total", "peak_mib")}
                     peaks = ", ".join("%.0f" % r["peak_mib"] for r in sorted(rows, key=lambda r: r["rank"]))
                     cells = ", ".join(str(r["part_cells"]) for r in sorted(rows, key=lambda r: r["rank"]))
                     print(f"  {n} rank(s), GAMG-CG ({how}: {worst['read']:.2f} s; cells per rank {cells}): assembly "
-                          f"{worst['assembly']:.2f} s, solve {worst['solve']:.2f} s ({rows[0]['iterations']} iterations; "
-                          f"serial/this: {s['total'] / worst['total']:.2f}); peak {peaks} MiB per rank; "
+                          f"{worst['assembly']:.2f} s, solve {worst['solve']:.2f} s "
+                          f"({rows[0]['iterations']} iterations; errors {worst['errors']:.2f} s; serial/this: {s['total'] / worst['total']:.2f}); peak {peaks} MiB per rank; "
                           f"l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)
                 if family == "voronoi_cube" and lv == levels[-1]:
                     from polyfem.mesh.partition import metis_partition, sfc_partition

@@ -170,14 +170,18 @@ class Mesh:
             take[cells] = True
             sel = take[mesh.cells.row_of]
             face_ids = mesh.cells.values[sel]
-            kept = np.unique(face_ids)  # the faces of the cells
+            used_f = np.zeros(mesh.n_faces, dtype=bool)  # a mask, not np.unique: linear time
+            used_f[face_ids] = True
+            kept = np.flatnonzero(used_f)  # the faces of the cells
         else:
             kept = cells
         f = mesh.faces
         fsel = np.zeros(mesh.n_faces, dtype=bool)
         fsel[kept] = True
         fvals = f.values[fsel[f.row_of]]
-        used = np.unique(fvals)
+        used_v = np.zeros(mesh.n_vertices, dtype=bool)
+        used_v[fvals] = True
+        used = np.flatnonzero(used_v)
         vmap = np.full(mesh.n_vertices, -1)
         vmap[used] = np.arange(len(used))
         out.points = mesh.points[used]

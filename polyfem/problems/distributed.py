@@ -1,20 +1,21 @@
 """Distributed assembly and solve on PETSc (petsc4py, mpi4py): ``solver: {method: petsc}``,
 run as ``mpirun -n N polyfem run CASE.yaml`` (one rank works too).
 
-The cells are cut into N parts along a Morton curve of their centroids
-(:func:`polyfem.mesh.partition.sfc_partition`). A DoF belongs to the lowest part among
-the cells at its vertex (an edge DoF: at its first vertex). Each rank then builds the mesh of
-its *halo*: the cells at the vertices of its DoFs and their face (edge) neighbours, and runs
-the serial pipeline on it (:meth:`LinearProblem.system`: operator, load, Neumann and
-Dirichlet data) with the same element code. The rows of the DoFs it owns are those of the
-whole mesh — every cell that touches such a DoF, and every cell that a diamond or a
-virtual point of those cells reaches, is in the halo, and the halo's own boundary touches
-none of them — so each rank sets only its own rows: the MPIAIJ matrix is created from
-them with exact preallocation, no entries travel. Dirichlet rows and columns are removed
-by MatZeroRowsColumns (the known values moved to the right-hand side); the near-null space
-(constants, rigid-body modes) goes to GAMG; CG's tolerance is on the true residual
-(``-ksp_norm_type unpreconditioned``). The solution is gathered on every rank, and the
-errors and the output are computed from it as in the serial path (serial parts).
+Every rank holds only its part of the mesh (:class:`~polyfem.mesh.partition.MeshPart`: its
+cells and their halo; see :mod:`polyfem.mesh.distribute` for where parts come from) and
+:func:`solve_part` solves on it: a DoF belongs to its vertex's owner (an edge DoF: to the
+owner of its end with the lower global index), the global numbers of the part's other DoFs
+come from their owners (:class:`DofNumbering`), and the rank runs the serial pipeline on its
+part (:meth:`LinearProblem.system`: operator, load, Neumann and Dirichlet data) with the same
+element code. The rows of the DoFs it owns are those of the whole mesh — every cell that
+touches such a DoF, and every cell that a diamond or a virtual point of those cells reaches,
+is in the halo, and the halo's own boundary touches none of them — so each rank sets only
+its own rows: the MPIAIJ matrix is created from them with exact preallocation, no entries
+travel. Dirichlet rows and columns are removed by MatZeroRowsColumns (the known values moved
+to the right-hand side); the near-null space (constants, rigid-body modes) goes to GAMG;
+CG's tolerance is on the true residual (``-ksp_norm_type unpreconditioned``). The errors are
+sums over the ranks (:func:`part_errors`). :func:`solve` does the same from a whole mesh on
+every rank and gathers the solution.
 """
 
 from __future__ import annotations
@@ -236,13 +237,15 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
         own = own + (want - comm.allreduce(float(w @ own)) / sw)
     t1 = time.perf_counter()
     U = numbering.all_values(comm, own.reshape(-1, c))
+    timings["solve"] += time.perf_counter() - t1
+    t1 = time.perf_counter()
     out = Solution(U if c > 1 else U[:, 0], N, layout.positions, timings=timings, solver=solver,
                    n_dirichlet=n_fixed, info={"iterations": its, "residual": residual, "ranks": size,
                                               "h": _mean_edge_length(comm, part)})
     out.layout, out.numbering = layout, numbering
     if errors and problem.exact is not None:
         out.exact, out.errors = part_errors(comm, problem, part, element, el, layout, numbering, U)
-    timings["solve"] += time.perf_counter() - t1
+        timings["errors"] = time.perf_counter() - t1
     return out
 
 
@@ -396,7 +399,8 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     residual = r.norm() / max(bvec.norm(), 1e-300)
     own = sol.getArray().copy()
     timings["solve"] = time.perf_counter() - t1
-    solver = f"petsc {ksp.getType()}/{ksp.getPC().getType()} on {comm.Get_size()} rank{'s' if comm.Get_size() > 1 else ''}"
+    size = comm.Get_size()
+    solver = f"petsc {ksp.getType()}/{ksp.getPC().getType()} on {size} rank{'s' if size > 1 else ''}"
     for obj in (ksp, A, bvec, x, sol, r):
         obj.destroy()
     return own, int(its), float(residual), n_fixed, solver

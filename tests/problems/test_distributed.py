@@ -75,7 +75,9 @@ CASES = {
                          "element": "vr", "exact": "sin(x)*exp(y)*z", "solver": {"partition": "metis"}},
     "poisson_dirichlet_one_side_tets": {"problem": "poisson", "mesh": {"generate": "tets", "levels": 1, "start_level": 2},
                                         "element": "p1", "exact": "x*x + y",
-                                        "boundary": {"dirichlet": [{"where": "x < 1e-9"}], "neumann": [{"where": "x > 1e-9"}]}},
+                                        "boundary": {"dirichlet": [{"where": "x < 1e-9"}], "neumann": [{"where": "x > 1e-9"}]},
+                                        "probes": [{"name": "mid", "at": [0.5, 0.5, 0.5]},
+                                                   {"name": "far", "at": [0.93, 0.1, 0.3]}]},
     "poisson_vr_voronoi_cube": {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 1},
                                 "element": "vr", "exact": "sin(x)*exp(y)*z"},
     "elasticity_vr_hexes": {"problem": "elasticity", "mesh": {"generate": "hexes", "levels": 1, "start_level": 1},
@@ -147,6 +149,8 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
         assert np.isclose(data["levels"][0]["errors"][key], value, rtol=1e-6, atol=1e-9), key
     assert np.isclose(data["levels"][0]["h"], serial.levels[0].h, rtol=1e-12)
     assert data["levels"][0]["n_cells"] == serial.levels[0].mesh.n_cells
+    for k, v in serial.levels[0].probes.items():  # found by the rank whose part holds them
+        assert np.isclose(data["levels"][0]["probes"][k], v, rtol=1e-8)
     # one piece per rank, each written by its rank with its ghost cells, and the .pvtu index,
     # read back as one mesh by VTK's own reader
     from vtkmodules.vtkIOXML import vtkXMLPUnstructuredGridReader
