@@ -146,8 +146,8 @@ class Element:
     #: for quadratic elements, whose lumped mass (HRZ) is a diagonal for explicit dynamics,
     #: not a quadrature of f φ (the consistent mass is used instead)
     lumped_loads: ClassVar[bool] = True
-    #: every quadrature point of the gradient lies in one cell and uses only that cell's
-    #: DoFs (False for diamond, whose diamonds span the two cells of a face): the H1 and
+    #: the mass and the gradient are sums of cell blocks, each using only its cell's DoFs
+    #: (False for diamond, whose diamonds span the two cells of a face): the L2, H1 and
     #: energy errors then add up over any set of cells (distributed runs, one part per rank)
     cell_local_gradients: ClassVar[bool] = True
     #: polynomial degree of the basis (the solver choice depends on it)

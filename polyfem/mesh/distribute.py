@@ -14,12 +14,36 @@ without every rank holding the whole mesh.
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 
 from polyfem import errors
 from polyfem.errors import MeshError, PolyfemError
 from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
 from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition
+
+
+#: bytes per MPI message: MPI 3 counts are 32-bit ints, so a part is sent in pieces of 1 GiB
+CHUNK = 1 << 30
+
+
+def send_object(comm, obj, dest: int, tag: int = 7):
+    """Send a Python object of any size: its pickle in messages of at most :data:`CHUNK`
+    bytes (mpi4py's ``send`` of one pickle fails beyond 2 GiB on MPI 3)."""
+    data = np.frombuffer(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL), dtype=np.uint8)
+    comm.send(len(data), dest=dest, tag=tag)
+    for i in range(0, len(data), CHUNK):
+        comm.Send(data[i:i + CHUNK], dest=dest, tag=tag + 1)
+
+
+def recv_object(comm, source: int, tag: int = 7):
+    """Receive what :func:`send_object` sent."""
+    n = comm.recv(source=source, tag=tag)
+    data = np.empty(n, dtype=np.uint8)
+    for i in range(0, n, CHUNK):
+        comm.Recv(data[i:i + CHUNK], source=source, tag=tag + 1)
+    return pickle.loads(data)
 
 
 def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart:
@@ -35,7 +59,7 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
         except PolyfemError as exc:
             for r in range(size):
                 if r != root:
-                    comm.send(("error", type(exc).__name__, str(exc)), dest=r, tag=7)
+                    send_object(comm, ("error", type(exc).__name__, str(exc)), r)
             raise
         mine = None
         for r in range(size):
@@ -43,9 +67,9 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
             if r == root:
                 mine = p
             else:
-                comm.send(("part", p), dest=r, tag=7)
+                send_object(comm, ("part", p), r)
         return mine
-    msg = comm.recv(source=root, tag=7)
+    msg = recv_object(comm, root)
     if msg[0] == "error":
         raise getattr(errors, msg[1], MeshError)(msg[2])
     return msg[1]

@@ -273,11 +273,12 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
     ``U`` at the part's DoFs, each a sum over the ranks:
 
     - ``rmse`` and ``max`` over the DoFs each rank owns;
-    - ``l2`` = sqrt(eᵀ M e) as Σ over each rank's own rows of e_i (M e)_i (the rows of its
-      own DoFs are those of the whole mesh, as the stiffness rows);
-    - ``h1`` and ``energy`` (quadrature of the exact gradient) over each rank's own cells, for
-      elements whose gradient points each lie in one cell. Diamond's span two cells, so
-      they are left out on several ranks, with a warning (one rank reports them)."""
+    - ``l2``, ``h1`` and ``energy`` over each rank's own cells, for elements whose mass and
+      gradient points belong to one cell each (``cell_local_gradients``);
+    - for the others (diamond, whose diamonds span two cells): ``l2`` = sqrt(eᵀ M e) as Σ
+      over each rank's own rows of e_i (M e)_i (the rows of its own DoFs are those of the
+      whole mesh, as the stiffness rows); ``h1`` and ``energy`` are left out on several
+      ranks, with a warning (one rank reports them)."""
     exact = problem.nodal_exact(part.mesh, el)
     c = exact.shape[1]
     Ur = np.asarray(U).reshape(-1, c)
@@ -285,18 +286,20 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
     own = numbering.owned
     e = np.sqrt((E**2).sum(axis=1))[own]
     local = {"rmse": float((e**2).sum())}
-    if "mass" in getattr(el, "operators", ("mass",)):
-        local["l2"] = float(sum((E[own, k] * mass_product(part.mesh, el, E[:, k])[own]).sum() for k in range(c)))
     if el.cell_local_gradients or part.parts == 1:
+        # cell by cell: the squared norms on the rank's own cells add up to the whole mesh's
         own_mesh, vmap = (part.mesh, np.arange(part.mesh.n_vertices)) if part.owned.all() else \
             cell_submesh(part.mesh, np.flatnonzero(part.owned))
         own_el = resolve(own_mesh, element)
         g = dof_map(part.mesh, layout, own_mesh, own_el.layout(own_mesh), vmap)
         _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0])
-        local |= {k: v * v for k, v in norms.items() if k in ("h1", "energy")}
-    elif part.rank == 0:
-        warnings.warn(f"errors: element {el.name!r}: no h1 or energy error on {part.parts} ranks (its diamonds span "
-                      "the cells of two ranks); run on one rank for them", stacklevel=3)
+        local |= {k: v * v for k, v in norms.items() if k in ("l2", "h1", "energy")}
+    else:
+        if "mass" in getattr(el, "operators", ("mass",)):  # eᵀMe from the rank's own (exact) rows
+            local["l2"] = float(sum((E[own, k] * mass_product(part.mesh, el, E[:, k])[own]).sum() for k in range(c)))
+        if part.rank == 0:
+            warnings.warn(f"errors: element {el.name!r}: no h1 or energy error on {part.parts} ranks (its diamonds "
+                          "span the cells of two ranks); run on one rank for them", stacklevel=3)
     keys = sorted(local)
     total = dict(zip(keys, comm.allreduce(np.array([local[k] for k in keys]))))
     out = {"rmse": float(np.sqrt(total["rmse"] / numbering.n_total)),

@@ -54,7 +54,7 @@ def test_a_part_is_the_mesh_its_cells_would_make(family):
         assert abs(polyfem.stiffness(sub, el) - polyfem.stiffness(ref, el)).max() < 1e-12
 
 
-@pytest.mark.parametrize("family", ["hexes", "tets"])
+@pytest.mark.parametrize("family", ["hexes", "tets", "prisms", "pyramids"])
 @pytest.mark.parametrize("parts", [1, 2, 3])
 def test_a_generated_slab_is_the_part_of_the_whole_mesh(family, parts):
     """Each rank's slab, generated alone, has the cells, coordinates, owners and global

@@ -77,25 +77,33 @@ def tet_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
 
 
 # ----------------------------------------------------------------------------- polyhedra
+PYRAMID_BASES = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]]
+
+
+def hex_pyramids(hexes: np.ndarray, apex: np.ndarray) -> np.ndarray:
+    """The 6 pyramids of every hexahedron (rows of ``hexes``, VTK order) about its centre
+    vertex ``apex``: one block per base face (cell ``f · n_hex + h``)."""
+    return np.concatenate([np.column_stack([hexes[:, f[::-1]], apex]) for f in PYRAMID_BASES])
+
+
+def hex_prisms(hexes: np.ndarray) -> np.ndarray:
+    """The 2 triangular prisms of every hexahedron: one block per half (cell ``k · n_hex + h``)."""
+    return np.concatenate([hexes[:, [0, 1, 2, 4, 5, 6]], hexes[:, [0, 2, 3, 4, 6, 7]]])
+
+
 def pyramid_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
     """Unit cube: every one of the n³ hexahedra split into 6 pyramids about its centre."""
     h = hex_cube(n, jitter=jitter, seed=seed)
     hexes = hex_rows(n)
     centre = h.points[hexes].mean(axis=1)
     pts = np.concatenate([h.points, centre])
-    apex = len(h.points) + np.arange(len(hexes))
-    faces = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]]
-    pyr = np.concatenate([np.column_stack([hexes[:, f[::-1]], apex]) for f in faces])
-    return Mesh(pts, cells=[("pyramid", pyr)])
+    return Mesh(pts, cells=[("pyramid", hex_pyramids(hexes, len(h.points) + np.arange(len(hexes))))])
 
 
 def prism_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:
     """Unit cube: every one of the n³ hexahedra split into 2 triangular prisms."""
     h = hex_cube(n, jitter=jitter, seed=seed)
-    x = hex_rows(n)
-    w1 = x[:, [0, 1, 2, 4, 5, 6]]
-    w2 = x[:, [0, 2, 3, 4, 6, 7]]
-    return Mesh(h.points, cells=[("wedge", np.concatenate([w1, w2]))])
+    return Mesh(h.points, cells=[("wedge", hex_prisms(hex_rows(n)))])
 
 
 def _clipped_voronoi(seeds: np.ndarray, extent=(1.0, 1.0, 1.0)) -> Mesh:

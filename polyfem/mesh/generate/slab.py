@@ -1,6 +1,7 @@
 """A rank's part of a structured cube mesh, generated without the rest of the mesh.
 
-The ``hexes`` and ``tets`` families are grids of n³ cubes. Part r of N takes the cube layers
+The ``hexes``, ``tets``, ``prisms`` and ``pyramids`` families are grids of n³ cubes (each
+cube one hexahedron, 6 Kuhn tetrahedra, 2 prisms, or 6 pyramids about a centre vertex). Part r of N takes the cube layers
 ``i`` (along x) with ``i * N // n == r``; a vertex belongs to the lowest part among its
 cells, which is the part of the layer below it. A rank generates its layers, one more below
 and two more above (the cells at its vertices and their face neighbours: the halo of
@@ -14,12 +15,12 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.generate.cube import grid_block, orient_tets
+from polyfem.mesh.generate.cube import grid_block, hex_prisms, hex_pyramids, orient_tets
 from polyfem.mesh.mesh import Mesh
 from polyfem.mesh.partition import MeshPart
 
-#: family -> the cell kind of :func:`grid_block`
-SLAB_FAMILIES = {"hexes": "hexahedron", "tets": "tetra"}
+#: family -> its cells per grid cube
+SLAB_FAMILIES = {"hexes": 1, "tets": 6, "prisms": 2, "pyramids": 6}
 
 
 def slab_layers(n: int, parts: int, rank: int) -> tuple[int, int]:
@@ -36,7 +37,7 @@ def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
     Parameters
     ----------
     family : str
-        ``"hexes"`` or ``"tets"`` (:data:`SLAB_FAMILIES`).
+        One of :data:`SLAB_FAMILIES`.
     n : int
         Subdivisions per side; at least ``parts`` (every part one layer or more).
     rank, parts : int
@@ -54,14 +55,27 @@ def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
     lo, hi = slab_layers(n, parts, rank)
     # its vertex layers are lo+1..hi: their cells (layers lo..hi) and their face neighbours
     a, b = max(lo - 1, 0), min(hi + 2, n)
-    kind = SLAB_FAMILIES[family]
-    pts, cells, cgid, vgid = grid_block(n, a, b, kind)
-    if kind == "tetra":
-        cells = orient_tets(pts, cells)
-    mesh = Mesh(pts, cells=cells, source=f"{family} part {rank} of {parts}")
-    layer_v = a + np.arange(b - a + 1).repeat((n + 1) ** 2)  # the x layer of every local vertex
+    per = SLAB_FAMILIES[family]
+    pts, cells, cgid, vgid = grid_block(n, a, b, "tetra" if family == "tets" else "hexahedron")
+    layer_v = a + np.arange(b - a + 1).repeat((n + 1) ** 2)  # the x layer of every grid vertex
     owner = np.maximum(layer_v - 1, 0) * parts // n
+    hex_gid = cgid[: len(cgid) // (6 if family == "tets" else 1)]
+    if family == "tets":
+        blocks = orient_tets(pts, cells)
+    elif family == "prisms":
+        blocks = [("wedge", hex_prisms(cells))]
+        cgid = np.concatenate([k * n**3 + hex_gid for k in range(2)])
+    elif family == "pyramids":  # a centre vertex per cube, numbered after the grid (as pyramid_cube)
+        apex = len(pts) + np.arange(len(cells))
+        pts = np.concatenate([pts, pts[cells].mean(axis=1)])
+        vgid = np.concatenate([vgid, (n + 1) ** 3 + hex_gid])
+        owner = np.concatenate([owner, (hex_gid // (n * n)) * parts // n])
+        blocks = [("pyramid", hex_pyramids(cells, apex))]
+        cgid = np.concatenate([k * n**3 + hex_gid for k in range(6)])
+    else:
+        blocks = cells
+    mesh = Mesh(pts, cells=blocks, source=f"{family} part {rank} of {parts}")
     layer_c = (cgid % n**3) // (n * n)
-    total_cells = n**3 * (6 if kind == "tetra" else 1)
-    return MeshPart(mesh, vgid, owner, layer_c * parts // n == rank, cgid, rank, parts, (n + 1) ** 3,
-                    total_cells).check()
+    n_vertices = (n + 1) ** 3 + (n**3 if family == "pyramids" else 0)
+    return MeshPart(mesh, vgid, owner, layer_c * parts // n == rank, cgid, rank, parts, n_vertices,
+                    n**3 * per).check()
