@@ -27,7 +27,7 @@ import numpy as np
 
 
 def worker(source: str, element: str, tol: float):
-    """One rank: get its part, assemble, solve; prints a JSON line per rank. ``source``:
+    """One rank: get its part, assemble, solve; rank 0 prints a JSON line per rank. ``source``:
     ``slab:FAMILY:N`` (generated per rank), a ``.pvtu`` (its piece read per rank) or a mesh
     file (read on rank 0 and scattered)."""
     from mpi4py import MPI
@@ -54,11 +54,14 @@ def worker(source: str, element: str, tol: float):
     sol = solve_part(Poisson(exact="sin(x)*exp(y)*z"), part, element, PetscSettings(tol=tol), comm=comm)
     t_total = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # MiB (Linux: kB)
-    print(json.dumps({"rank": comm.Get_rank(), "ranks": comm.Get_size(), "read": t_read, "assembly":
+    row = {"rank": comm.Get_rank(), "ranks": comm.Get_size(), "read": t_read, "assembly":
                       sol.timings["assembly"], "solve": sol.timings["solve"], "total": t_total, "peak_mib": peak,
                       "errors": sol.timings.get("errors", 0.0), "iterations": sol.info["iterations"],
-                      "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "part_cells": int(part.mesh.n_cells)}),
-          flush=True)
+                      "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "part_cells": int(part.mesh.n_cells)}
+    rows = comm.gather(row, root=0)  # printed by rank 0: the ranks' lines would interleave
+    if comm.Get_rank() == 0:
+        for r in rows:
+            print(json.dumps(r), flush=True)
 
 
 def write_pieces(mesh, path: str, ranks: int):
