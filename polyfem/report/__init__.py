@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import write_level_vtu, write_piece, write_pvd, write_pvtu, write_quadratic_vtu
+from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_pvtu, write_quadratic_vtu
 from polyfem.report.xdmf import write_xdmf
 
 
@@ -39,6 +39,8 @@ def write_outputs(result, outdir: Path) -> list[str]:
             if lv.distributed:  # one piece per rank (each rank writes its own) and the .pvtu index
                 p = p.with_suffix(".pvtu")
                 files += [write_piece(p, lv), write_pvtu(p, lv)]
+                # the other ranks' pieces, each written by its rank (write_rank_outputs)
+                files += [str(p.parent / piece_name(p, r)) for r in range(lv.part.parts) if r != lv.part.rank]
                 levels.append(p.name)
                 continue
             write_level_vtu(p, lv)
