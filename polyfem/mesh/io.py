@@ -111,18 +111,7 @@ def from_meshio(m, source: str | None = None) -> Mesh:
             if order is not None:  # one block: reorder its rows
                 vol = [(vol[0][0], np.asarray(vol[0][1])[np.argsort(order)])]
             return Mesh(points, cells=[(t, np.asarray(d)) for t, d in vol], source=source)
-        cells = []
-        for t, d in vol:
-            if t.startswith("polyhedron"):
-                cells.extend([[list(map(int, f)) for f in c] for c in d])
-            else:
-                for row in np.asarray(d):
-                    cells.append([[int(row[j]) for j in f] for f in CELL_FACES[t]])
-        if order is not None:
-            back = np.empty(len(cells), dtype=object)
-            back[order] = cells
-            cells = list(back)
-        return Mesh(points, cells=cells, source=source)
+        return Mesh(points, cells=_volume_loops(vol, order, source), source=source)
     if not poly:
         raise MeshError(f"{source}: the file has no polygons or volume cells")
     faces = []
@@ -138,6 +127,39 @@ def from_meshio(m, source: str | None = None) -> Mesh:
             back[i] = f
         faces = back
     return Mesh(points, faces, source=source)
+
+
+def _volume_loops(blocks, order, source) -> CellLoops:
+    """The face loops of meshio's volume blocks (polyhedra: a list of faces per cell;
+    standard cells: their faces from :data:`CELL_FACES`) as one Ragged, without a Python
+    object per vertex index; cell i of the file is polyfem's cell ``order[i]`` (identity
+    when None)."""
+    values, lengths, owner, start = [], [], [], 0
+    for t, d in blocks:
+        if t.startswith("polyhedron"):
+            nf = np.fromiter((len(c) for c in d), dtype=np.int64, count=len(d))
+            few = np.flatnonzero(nf < 4)
+            if len(few):
+                raise MeshError(f"{source}: cell {start + int(few[0])} has {int(nf[few[0]])} faces; a closed "
+                                "polyhedron needs at least 4")
+            faces = [f for c in d for f in c]
+            lengths.append(np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces)))
+            values.append(np.concatenate(faces).astype(np.int64) if faces else np.zeros(0, dtype=np.int64))
+        else:
+            d = np.asarray(d, dtype=np.int64)
+            tmpl = CELL_FACES[t]
+            nf = np.full(len(d), len(tmpl), dtype=np.int64)
+            lengths.append(np.tile([len(f) for f in tmpl], len(d)))
+            values.append(np.concatenate([d[:, list(f)] for f in tmpl], axis=1).ravel())
+        owner.append(np.repeat(start + np.arange(len(nf)), nf))
+        start += len(nf)
+    owner = np.concatenate(owner)
+    loops = Ragged(np.concatenate(values), np.concatenate([[0], np.cumsum(np.concatenate(lengths))]))
+    if order is not None:  # faces grouped by polyfem's cell order
+        owner = np.asarray(order, dtype=np.int64)[owner]
+        by = np.argsort(owner, kind="stable")
+        loops, owner = Mesh._subset(loops, by), owner[by]
+    return CellLoops(loops, owner)
 
 
 def read_ovm(path) -> Mesh:

@@ -348,3 +348,16 @@ def test_a_pvtu_that_polyfem_did_not_write_is_refused_in_one_line(tmp_path):
     index.write_text("<VTKFile><Unstructured")
     with pytest.raises(MeshError, match="a.pvtu: not a valid .pvtu file"):
         read_mesh(index)
+
+
+def test_a_vtu_polyhedron_with_too_few_faces_is_named(tmp_path):
+    """VTU polyhedra go straight into face-loop arrays; a cell of 3 faces is refused by index."""
+    pts = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    tet = [np.array(f) for f in ([0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2])]
+    good = meshio.Mesh(pts, [("polyhedron4", [tet, tet[:3]])])
+    good.write(tmp_path / "p.vtu")
+    with pytest.raises(MeshError, match="p.vtu: cell 1 has 3 faces; a closed polyhedron needs at least 4"):
+        read_mesh(tmp_path / "p.vtu")
+    meshio.Mesh(pts, [("polyhedron4", [tet])]).write(tmp_path / "q.vtu")
+    m = read_mesh(tmp_path / "q.vtu")
+    assert m.n_cells == 1 and np.isclose(m.cell_volumes[0], 1 / 6)
