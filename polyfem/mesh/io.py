@@ -670,24 +670,32 @@ def read_piece(piece: Path):
 
 def read_pieces(path):
     """The whole mesh of a ``.pvtu`` written by a distributed polyfem run: every piece's own
-    cells (ghost cells dropped), vertices merged by their global index."""
+    cells (ghost cells dropped), vertices merged by their global index, cells in the order
+    of their global index."""
     parts = [read_piece(p) for p in pvtu_pieces(path)]
     n = max(int(pd[GID].max(initial=-1)) for _, pd, _ in parts) + 1
-    dim = parts[0][0].points.shape[1]
-    points = np.zeros((n, 3))
-    blocks = []
+    points = np.zeros((n, parts[0][0].points.shape[1]))
+    values, lengths, owner, claimed = [], [], [], 0
     for mesh, pd, cd in parts:
+        claimed += int((cd[GHOST] == 0).sum())
         gid = pd[GID].astype(np.int64).ravel()
-        points[gid, :dim] = mesh.points
-        sub = to_meshio(mesh, cell_data={"g": cd[CELL_GID], "ghost": cd[GHOST]})
-        for block, g, ghost in zip(sub.cells, sub.cell_data["g"], sub.cell_data["ghost"]):
-            keep = np.asarray(ghost) == 0
-            data = block.data
-            if isinstance(data, np.ndarray):
-                blocks.append((block.type, gid[data[keep]], np.asarray(g)[keep]))
-            else:
-                rows = [[[int(gid[v]) for v in f] for f in c] for c, k in zip(data, keep) if k]
-                blocks.append((block.type, rows, np.asarray(g)[keep]))
-    # every cell is owned by one piece: its global index is its place in the whole mesh
-    m = meshio.Mesh(points, [(t, d) for t, d, _ in blocks], cell_data={"cell": [g for _, _, g in blocks]})
-    return from_meshio(m, source=str(path))
+        points[gid] = mesh.points
+        loops, of = mesh.cell_face_loops if mesh.kind == "volume" else (mesh.faces, np.arange(mesh.n_cells))
+        keep = np.flatnonzero(cd[GHOST][of] == 0)
+        sub = Mesh._subset(loops, keep)
+        values.append(gid[sub.values])
+        lengths.append(sub.lengths)
+        owner.append(cd[CELL_GID].astype(np.int64)[of[keep]])
+    owner = np.concatenate(owner)
+    by = np.argsort(owner, kind="stable")
+    owner = owner[by]
+    cells = np.unique(owner)
+    if claimed != len(cells):
+        raise MeshError(f"{path}: a cell is the own cell of two pieces (pieces of different runs?)")
+    if not np.array_equal(cells, np.arange(len(cells))):
+        raise MeshError(f"{path}: the pieces' own cells are not numbered 0..{len(cells) - 1} (pieces missing or of "
+                        "different runs?)")
+    loops = Mesh._subset(Ragged(np.concatenate(values), np.r_[0, np.cumsum(np.concatenate(lengths))]), by)
+    if parts[0][0].kind == "volume":
+        return Mesh(points, cells=CellLoops(loops, owner), source=str(path))
+    return Mesh(points, loops, source=str(path))

@@ -168,3 +168,15 @@ def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, famil
     assert np.array_equal(pd["polyfem_gid"], ref.gid) and np.array_equal(pd["polyfem_owner"], ref.owner)
     assert np.array_equal(cd["polyfem_cell_gid"], ref.cell_gid) and np.array_equal(cd["vtkGhostType"] == 0, ref.owned)
     assert "vtkGhostType" in path.read_text() and 'GhostLevel="1"' in path.read_text()
+    # pieces that do not make one mesh are named
+    index = path.read_text()
+    bad = tmp_path / "bad.pvtu"
+    bad.write_text(index.replace("level_rank2.vtu", "level_rank1.vtu"))
+    with pytest.raises(polyfem.MeshError, match="bad.pvtu: a cell is the own cell of two pieces"):
+        read_mesh(bad)
+    bad.write_text(index.replace("level_rank0.vtu", "level_rank2.vtu"))
+    with pytest.raises(polyfem.MeshError, match=r"bad.pvtu: (a cell is the own cell|the pieces' own cells are not)"):
+        read_mesh(bad)
+    bad.write_text(index.replace('    <Piece Source="level_rank0.vtu"/>\n', ""))
+    with pytest.raises(polyfem.MeshError, match=r"bad.pvtu: the pieces' own cells are not numbered"):
+        read_mesh(bad)
