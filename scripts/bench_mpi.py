@@ -69,7 +69,7 @@ def write_pieces(mesh, path: str, ranks: int):
     import numpy as np
 
     from polyfem.mesh.partition import mesh_part, sfc_partition
-    from polyfem.report.vtu import write_piece, write_pvtu
+    from polyfem.report.vtu import write_piece
     from polyfem.results import LevelResult
 
     cut = sfc_partition(mesh, ranks)
@@ -78,9 +78,7 @@ def write_pieces(mesh, path: str, ranks: int):
         lv = LevelResult(label="mesh", mesh=p.mesh, n_dofs=0, h=0.0, u=np.zeros(p.mesh.n_vertices),
                          dof_positions=p.mesh.points, errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices),
                          part=p)
-        write_piece(path, lv)
-        if r == 0:
-            write_pvtu(path, lv)
+        write_piece(path, lv, index=r == 0)
 
 
 def serial(path: str, element: str, tol: float) -> dict:

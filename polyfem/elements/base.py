@@ -149,7 +149,7 @@ class Element:
     #: the mass and the gradient are sums of cell blocks, each using only its cell's DoFs
     #: (False for diamond, whose diamonds span the two cells of a face): the L2, H1 and
     #: energy errors then add up over any set of cells (distributed runs, one part per rank)
-    cell_local_gradients: ClassVar[bool] = True
+    cell_additive: ClassVar[bool] = True
     #: polynomial degree of the basis (the solver choice depends on it)
     degree: ClassVar[int] = 1
 

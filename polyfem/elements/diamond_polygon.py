@@ -183,7 +183,7 @@ class DiamondPolygon(Element):
     """Diamond (DDFV) Laplace on planar and surface polygon meshes: all operators."""
 
     name = "diamond"
-    cell_local_gradients = False  # a diamond spans the two cells of its face
+    cell_additive = False  # a diamond spans the two cells of its face
     kinds = ("planar", "surface")
     parameters = {"virtual_vertex": virtual_vertex_param()}
     paper = "Bunge, Botsch & Alexa 2021, The diamond Laplace for polygonal and polyhedral meshes"

@@ -155,7 +155,7 @@ class DiamondPolyhedron(AssembledElement):
     """Diamond (DDFV) Laplace on polyhedral meshes: all operators, by sparse products."""
 
     name = "diamond"
-    cell_local_gradients = False  # a diamond spans the two cells of its face
+    cell_additive = False  # a diamond spans the two cells of its face
     kinds = ("volume",)
     parameters = {"virtual_vertex": virtual_vertex_param(("area",))}
     paper = "Bunge, Botsch & Alexa 2021, The diamond Laplace for polygonal and polyhedral meshes"

@@ -19,13 +19,28 @@ import pickle
 import numpy as np
 
 from polyfem import errors
-from polyfem.errors import MeshError, PolyfemError
+from polyfem.errors import PolyfemError
 from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
 from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition
 
 
 #: bytes per MPI message: MPI 3 counts are 32-bit ints, so a part is sent in pieces of 1 GiB
 CHUNK = 1 << 30
+
+
+def raise_on_every_rank(comm, failure):
+    """Collective: ``failure`` is None or (error class name, message) of this rank; when any
+    rank failed, every rank raises the first failure (of the same polyfem error class), so
+    no rank is left waiting in a later collective call."""
+    failures = [f for f in comm.allgather(failure) if f is not None]
+    if failures:
+        kind, msg = failures[0]
+        raise getattr(errors, kind, errors.PolyfemError)(msg)
+
+
+def failure_of(exc: PolyfemError) -> tuple[str, str]:
+    """The (class name, message) of an error, as :func:`raise_on_every_rank` takes it."""
+    return type(exc).__name__, str(exc)
 
 
 def send_object(comm, obj, dest: int, tag: int = 7):
@@ -59,7 +74,7 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
         except PolyfemError as exc:
             for r in range(size):
                 if r != root:
-                    send_object(comm, ("error", type(exc).__name__, str(exc)), r)
+                    send_object(comm, ("error", *failure_of(exc)), r)
             raise
         mine = None
         for r in range(size):
@@ -71,7 +86,7 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
         return mine
     msg = recv_object(comm, root)
     if msg[0] == "error":
-        raise getattr(errors, msg[1], MeshError)(msg[2])
+        raise getattr(errors, msg[1], errors.PolyfemError)(msg[2])
     return msg[1]
 
 
@@ -83,18 +98,16 @@ def read_part(path, comm, partition=sfc_partition) -> MeshPart:
     rank, size = comm.Get_rank(), comm.Get_size()
     if len(pieces) != size:
         return scatter_part(comm, lambda: read_pieces(path), partition=partition)
-    failure, out = None, None
+    failure, sizes = None, (0, 0)
     try:
         mesh, pd, cd = read_piece(pieces[rank])
         gid, owner = pd["polyfem_gid"].astype(np.int64).ravel(), pd["polyfem_owner"].astype(np.int64).ravel()
         cell_gid = cd["polyfem_cell_gid"].astype(np.int64)
         sizes = (int(gid.max(initial=-1)) + 1, int(cell_gid.max(initial=-1)) + 1)
     except PolyfemError as exc:
-        failure, sizes = (type(exc).__name__, str(exc)), (0, 0)
-    got = comm.allgather((failure, sizes))
-    bad = [f for f, _ in got if f is not None]
-    if bad:
-        raise getattr(errors, bad[0][0], MeshError)(bad[0][1])
-    nv, nc = (max(s[k] for _, s in got) for k in (0, 1))
+        failure = failure_of(exc)
+    raise_on_every_rank(comm, failure)
+    got = comm.allgather(sizes)
+    nv, nc = (max(s[k] for s in got) for k in (0, 1))
     out = MeshPart(mesh, gid, owner, cd[GHOST] == 0, cell_gid, rank, size, nv, nc)
     return out.check(str(pieces[rank]))

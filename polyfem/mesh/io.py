@@ -607,6 +607,11 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
     point_data : dict of name -> (n_vertices, ...) arrays, optional
     cell_data : dict of name -> (n_cells, ...) arrays, optional
         Per face (polygon meshes) or per cell (volume meshes), in cell order.
+
+    Returns
+    -------
+    meshio.Mesh or None
+        What was written (None for ``.off`` and ``.obj``).
     """
     path = Path(path)
     if path.parent and not path.parent.exists():
@@ -620,6 +625,7 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
         meshio.write(str(path), m)
     except Exception as exc:
         raise MeshError(f"{path}: cannot write mesh ({type(exc).__name__}: {exc})") from None
+    return m
 
 
 # ------------------------------------------------------------------ VTU pieces (.pvtu)

@@ -189,6 +189,11 @@ class MeshPart:
     n_global_vertices: int
     n_global_cells: int
 
+    def lower_end(self, ends: np.ndarray) -> np.ndarray:
+        """(m,) of edges ``ends`` (m, 2) (local vertices): the end with the lower global
+        index, whose owner owns the edge (it holds every cell at the edge)."""
+        return ends[np.arange(len(ends)), np.argmin(self.gid[ends], axis=1)]
+
     def check(self, what: str = "mesh part") -> "MeshPart":
         """Raise a MeshError when the arrays do not fit the mesh or the ownership is
         impossible (a part read from a file)."""

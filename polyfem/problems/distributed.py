@@ -30,7 +30,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem.assembly import mass, mass_product, resolve
-from polyfem.errors import CaseError, ElementError, MeshError, PolyfemError, SolverError
+from polyfem.errors import CaseError, PolyfemError, SolverError
+from polyfem.mesh.distribute import failure_of, raise_on_every_rank
 from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
 from polyfem.problems.base import Solution
 
@@ -140,11 +141,8 @@ def dof_keys(part, layout) -> tuple[np.ndarray, np.ndarray]:
     if e.any():
         ends = m.edges[layout.entity[e]]
         ge = part.gid[ends]
-        first = np.argmin(ge, axis=1)
-        lo = ends[np.arange(len(ends)), first]
-        glo, ghi = ge.min(axis=1), ge.max(axis=1)
-        key[e] = glo * base + ghi + 1
-        owner[e] = part.owner[lo]
+        key[e] = ge.min(axis=1) * base + ge.max(axis=1) + 1
+        owner[e] = part.owner[part.lower_end(ends)]
     return key, owner
 
 
@@ -164,16 +162,17 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     layout = el.layout(mesh)
     n, c = layout.n_dofs, problem.ncomp_of(mesh)
     t1 = time.perf_counter()
-    g = dof_map(mesh, layout, part.mesh, ps.layout, part.gid)
+    owned = ps.info["numbering"].owned
+    g = dof_map(mesh, layout, part.mesh, ps.info["layout"], part.gid)
     U = np.zeros((n, c))
-    for idx, vals in comm.allgather((g[ps.numbering.owned], ps.u.reshape(-1, c)[ps.numbering.owned])):
+    for idx, vals in comm.allgather((g[owned], ps.u.reshape(-1, c)[owned])):
         U[idx] = vals
     U = U if c > 1 else U[:, 0]
     timings = dict(ps.timings)
     timings["assembly"] += t_part
     timings["solve"] += time.perf_counter() - t1
     out = Solution(U, n * c, layout.positions, timings=timings, solver=ps.solver, n_dirichlet=ps.n_dirichlet,
-                   info={k: v for k, v in ps.info.items() if k != "h"})
+                   info={k: v for k, v in ps.info.items() if k not in ("h", "layout", "numbering")})
     if problem.exact is not None:
         out.exact, out.errors = problem.errors(mesh, el, U)
     return out
@@ -186,10 +185,10 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
     Returns
     -------
     Solution
-        On this rank: ``u`` at every DoF of the part (its halo included; ``.layout``,
-        ``.numbering`` give the layout and the global numbers), ``exact`` there, and the
-        errors of the whole mesh (reduced over the ranks); ``info["h"]`` the whole mesh's
-        mean edge length.
+        On this rank: ``u`` at every DoF of the part (its halo included), ``exact`` there,
+        and the errors of the whole mesh (reduced over the ranks); in ``info``: ``h`` the
+        whole mesh's mean edge length, ``layout`` the part's DoF layout, ``numbering`` its
+        :class:`DofNumbering`.
     """
     PETSc, MPI = petsc()
     comm = MPI.COMM_WORLD if comm is None else comm
@@ -205,8 +204,8 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
         layout = el.layout(mesh)
         dof_keys(part, layout)  # DoFs inside faces or cells are refused here
     except PolyfemError as exc:
-        failure = (type(exc).__name__, str(exc))
-    _raise_any(comm, failure)
+        failure = failure_of(exc)
+    raise_on_every_rank(comm, failure)
     numbering = DofNumbering(comm, part, layout)
     c = problem.ncomp_of(mesh)
     start, nloc, N = numbering.start * c, len(numbering.owned) * c, numbering.n_total * c
@@ -214,8 +213,8 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
         Kr, b_loc, u_loc, fix_loc, near = _local_rows(problem, mesh, el, layout, numbering, c, N)
         failure = None
     except PolyfemError as exc:
-        failure = (type(exc).__name__, str(exc))
-    _raise_any(comm, failure)
+        failure = failure_of(exc)
+    raise_on_every_rank(comm, failure)
     w = None
     if comm.allreduce(int(fix_loc.sum())) == 0:
         if problem.constraint != "mean" or c != 1:
@@ -241,29 +240,19 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
     t1 = time.perf_counter()
     out = Solution(U if c > 1 else U[:, 0], N, layout.positions, timings=timings, solver=solver,
                    n_dirichlet=n_fixed, info={"iterations": its, "residual": residual, "ranks": size,
-                                              "h": _mean_edge_length(comm, part)})
-    out.layout, out.numbering = layout, numbering
+                                              "h": _mean_edge_length(comm, part), "layout": layout,
+                                              "numbering": numbering})
     if errors and problem.exact is not None:
         out.exact, out.errors = part_errors(comm, problem, part, element, el, layout, numbering, U)
         timings["errors"] = time.perf_counter() - t1
     return out
 
 
-def _raise_any(comm, failure):
-    failures = [f for f in comm.allgather(failure) if f is not None]
-    if failures:
-        kind, msg = failures[0]
-        raise {"CaseError": CaseError, "ElementError": ElementError, "MeshError": MeshError}.get(kind, SolverError)(msg)
-
-
 def _mean_edge_length(comm, part) -> float:
     """The mean edge length of the whole mesh: every edge counted by the owner of its end
     with the lower global index."""
     m = part.mesh
-    ends = m.edges
-    g = part.gid[ends]
-    lo = ends[np.arange(len(ends)), np.argmin(g, axis=1)]
-    mine = part.owner[lo] == part.rank
+    mine = part.owner[part.lower_end(m.edges)] == part.rank
     total, count = comm.allreduce(np.array([m.edge_lengths[mine].sum(), mine.sum()], dtype=float))
     return float(total / max(count, 1.0))
 
@@ -274,7 +263,7 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
 
     - ``rmse`` and ``max`` over the DoFs each rank owns;
     - ``l2``, ``h1`` and ``energy`` over each rank's own cells, for elements whose mass and
-      gradient points belong to one cell each (``cell_local_gradients``);
+      gradient points belong to one cell each (``cell_additive``);
     - for the others (diamond, whose diamonds span two cells): ``l2`` = sqrt(eᵀ M e) as Σ
       over each rank's own rows of e_i (M e)_i (the rows of its own DoFs are those of the
       whole mesh, as the stiffness rows); ``h1`` and ``energy`` are left out on several
@@ -286,7 +275,7 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
     own = numbering.owned
     e = np.sqrt((E**2).sum(axis=1))[own]
     local = {"rmse": float((e**2).sum())}
-    if el.cell_local_gradients or part.parts == 1:
+    if el.cell_additive or part.parts == 1:
         # cell by cell: the squared norms on the rank's own cells add up to the whole mesh's
         own_mesh, vmap = (part.mesh, np.arange(part.mesh.n_vertices)) if part.owned.all() else \
             cell_submesh(part.mesh, np.flatnonzero(part.owned))
@@ -421,6 +410,8 @@ def _local_rows(problem, mesh, el, layout, numbering, c, N):
     Kr.sort_indices()
     near = problem.near_null(mesh, layout.positions, np.arange(layout.n_dofs * c))
     return Kr, b[rows], u[rows], fixed[rows], None if near is None else np.asarray(near)[rows]
+
+
 def dof_map(mesh, layout, sub, sub_layout, vmap) -> np.ndarray:
     """The global DoF of every DoF of a halo mesh ``sub`` (vertices through ``vmap``, edge
     DoFs through the global edge of their end vertices)."""

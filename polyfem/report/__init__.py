@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
-from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_pvtu, write_quadratic_vtu
+from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_quadratic_vtu
 from polyfem.report.xdmf import write_xdmf
 
 
@@ -38,7 +38,7 @@ def write_outputs(result, outdir: Path) -> list[str]:
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
             if lv.distributed:  # one piece per rank (each rank writes its own) and the .pvtu index
                 p = p.with_suffix(".pvtu")
-                files += [write_piece(p, lv), write_pvtu(p, lv)]
+                files += write_piece(p, lv, index=True)
                 # the other ranks' pieces, each written by its rank (write_rank_outputs)
                 files += [str(p.parent / piece_name(p, r)) for r in range(lv.part.parts) if r != lv.part.rank]
                 levels.append(p.name)
@@ -88,8 +88,8 @@ def write_rank_outputs(result, outdir: Path) -> list[str]:
     if _format(result, warn=False) != "vtu":
         return []
     outdir.mkdir(parents=True, exist_ok=True)
-    return [write_piece(outdir / f"{result.name}_level{i}_{lv.label}.pvtu", lv)
-            for i, lv in enumerate(result.levels) if lv.distributed]
+    return [f for i, lv in enumerate(result.levels) if lv.distributed
+            for f in write_piece(outdir / f"{result.name}_level{i}_{lv.label}.pvtu", lv)]
 
 
 def write_sweep_outputs(sweep, outdir: Path) -> list[str]:

@@ -42,37 +42,34 @@ def piece_name(path, rank: int) -> str:
     return f"{Path(path).stem}_rank{rank}.vtu"
 
 
-def write_piece(path, level) -> str:
+def write_piece(path, level, index: bool = False) -> list[str]:
     """A distributed level (``level.part``): this rank's piece of the ``.pvtu`` index
     ``path``, written by this rank: its cells and its ghost cells (``vtkGhostType`` 1:
     ParaView hides them), the fields, and the arrays that make the pieces a distributed
     mesh again (:func:`polyfem.mesh.distribute.read_part`): ``polyfem_gid`` and
-    ``polyfem_owner`` per vertex, ``polyfem_cell_gid`` per cell. Returns the piece's path."""
+    ``polyfem_owner`` per vertex, ``polyfem_cell_gid`` per cell. With ``index`` (one rank
+    does it) also the ``.pvtu`` index of all ranks' pieces, its arrays declared as this
+    piece holds them. Returns the written paths."""
     part = level.part
-    out = Path(path).parent / piece_name(path, part.rank)
-    cells = level.cell_fields() | {CELL_GID: part.cell_gid, GHOST: np.where(part.owned, 0, 1).astype(np.uint8)}
-    write_mesh(out, part.mesh, point_data=level.point_fields() | {GID: part.gid, OWNER: part.owner},
-               cell_data=cells)
-    return str(out)
-
-
-def write_pvtu(path, level) -> str:
-    """The ``.pvtu`` index of a distributed level's pieces (one per rank), its arrays
-    declared as this rank's own piece (written first by :func:`write_piece`) holds them."""
     path = Path(path)
-    m = meshio.read(path.parent / piece_name(path, level.part.rank))
-    arrays = ({k: np.asarray(v) for k, v in m.point_data.items()},
-              {k: np.asarray(v[0]) for k, v in m.cell_data.items()})
+    out = path.parent / piece_name(path, part.rank)
+    cells = level.cell_fields() | {CELL_GID: part.cell_gid, GHOST: np.where(part.owned, 0, 1).astype(np.uint8)}
+    m = write_mesh(out, part.mesh, point_data=level.point_fields() | {GID: part.gid, OWNER: part.owner},
+                   cell_data=cells)
+    if not index:
+        return [str(out)]
 
     def decl(data):
         return "".join(f'      <PDataArray type="{_VTK_TYPES[str(a.dtype)]}" Name="{k}" '
                        f'NumberOfComponents="{1 if a.ndim == 1 else a.shape[1]}"/>\n' for k, a in data.items())
 
-    pieces = "".join(f'    <Piece Source="{piece_name(path, r)}"/>\n' for r in range(level.part.parts))
+    point_arrays = {k: np.asarray(v) for k, v in m.point_data.items()}
+    cell_arrays = {k: np.asarray(v[0]) for k, v in m.cell_data.items()}
+    pieces = "".join(f'    <Piece Source="{piece_name(path, r)}"/>\n' for r in range(part.parts))
     path.write_text('<?xml version="1.0"?>\n<VTKFile type="PUnstructuredGrid" version="1.0" '
                     'byte_order="LittleEndian" header_type="UInt64">\n  <PUnstructuredGrid GhostLevel="1">\n'
-                    f"    <PPointData>\n{decl(arrays[0])}    </PPointData>\n"
-                    f"    <PCellData>\n{decl(arrays[1])}    </PCellData>\n"
+                    f"    <PPointData>\n{decl(point_arrays)}    </PPointData>\n"
+                    f"    <PCellData>\n{decl(cell_arrays)}    </PCellData>\n"
                     '    <PPoints>\n      <PDataArray type="Float64" NumberOfComponents="3"/>\n    </PPoints>\n'
                     f"{pieces}  </PUnstructuredGrid>\n</VTKFile>\n")
-    return str(path)
+    return [str(out), str(path)]

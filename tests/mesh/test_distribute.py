@@ -52,15 +52,15 @@ def test_an_object_travels_in_chunks(monkeypatch):
 
 
 def test_one_rank_reads_a_pvtu_of_one_piece_and_scatters_a_mesh(tmp_path):
-    from polyfem.report.vtu import write_piece, write_pvtu
+    from polyfem.report.vtu import write_piece
     from polyfem.results import LevelResult
 
     m = generate("mixed", 0)
     p = mesh_part(m, np.zeros(m.n_cells, dtype=np.int64), 0)
     lv = LevelResult(label="x", mesh=p.mesh, n_dofs=0, h=1.0, u=np.zeros(m.n_vertices), dof_positions=m.points,
                      errors={}, timings={}, vertex_dofs=np.arange(m.n_vertices), part=p)
-    write_piece(tmp_path / "one.pvtu", lv)
-    write_pvtu(tmp_path / "one.pvtu", lv)
+    assert write_piece(tmp_path / "one.pvtu", lv, index=True) == [str(tmp_path / "one_rank0.vtu"),
+                                                                   str(tmp_path / "one.pvtu")]
     got = dist.read_part(tmp_path / "one.pvtu", LoopComm())
     assert got.parts == 1 and got.owned.all() and np.array_equal(got.gid, np.arange(m.n_vertices))
     assert got.n_global_cells == m.n_cells and np.array_equal(got.mesh.points, m.points)

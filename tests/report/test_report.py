@@ -142,7 +142,7 @@ def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, famil
     from polyfem.mesh.generate import generate
     from polyfem.mesh.io import read_mesh, read_piece
     from polyfem.mesh.partition import mesh_part, sfc_partition
-    from polyfem.report.vtu import write_piece, write_pvtu
+    from polyfem.report.vtu import write_piece
     from polyfem.results import LevelResult
 
     m = generate(family, 1)
@@ -154,9 +154,7 @@ def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, famil
         lv = LevelResult(label="x", mesh=p.mesh, n_dofs=m.n_vertices, h=1.0, u=u, dof_positions=p.mesh.points,
                          errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices), part=p)
         assert lv.distributed
-        write_piece(path, lv)
-        if rank == 0:
-            write_pvtu(path, lv)
+        write_piece(path, lv, index=rank == 0)
     back = read_mesh(path)
     assert back.n_cells == m.n_cells and back.n_vertices == m.n_vertices
     assert np.array_equal(back.points, m.points)
