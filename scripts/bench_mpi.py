@@ -68,13 +68,14 @@ def write_pieces(mesh, path: str, ranks: int):
     """The mesh as one VTU piece per rank and a .pvtu index (what a distributed run writes)."""
     import numpy as np
 
-    from polyfem.mesh.partition import mesh_part, sfc_partition
+    from polyfem.mesh.partition import mesh_part, sfc_partition, vertex_owners
     from polyfem.report.vtu import write_piece
     from polyfem.results import LevelResult
 
     cut = sfc_partition(mesh, ranks)
+    owners = vertex_owners(mesh, cut)
     for r in range(ranks):
-        p = mesh_part(mesh, cut, r)
+        p = mesh_part(mesh, cut, r, owners)
         lv = LevelResult(label="mesh", mesh=p.mesh, n_dofs=0, h=0.0, u=np.zeros(p.mesh.n_vertices),
                          dof_positions=p.mesh.points, errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices),
                          part=p)

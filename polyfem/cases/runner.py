@@ -307,7 +307,7 @@ def _level_part(c: Case, base: Path, i: int, load):
     return scatter_part(comm, load, partition=cut)
 
 
-def _part_probes(case: Case, element, part, sol, label) -> dict:
+def _part_probes(case: Case, element, part, sol) -> dict:
     """The probes of a distributed level: every rank evaluates those inside its own cells;
     the values are shared with every rank."""
     if not case.probes:
@@ -648,7 +648,7 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
                                "formulation": problem.formulation,
                                **({"bubbles": uses_bubbles(mesh, problem.bubbles)} if problem.mixed else {})}
         split = part is not None and part.parts > 1
-        probes = _part_probes(c, element, part, sol, label) if split else _probes(c, element, mesh, sol, label)
+        probes = _part_probes(c, element, part, sol) if split else _probes(c, element, mesh, sol, label)
         cells = problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure")) \
             if isinstance(problem, Elasticity) else {}
         timings = {"mesh": t_mesh, **sol.timings}

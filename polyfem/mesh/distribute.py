@@ -21,7 +21,7 @@ import numpy as np
 from polyfem import errors
 from polyfem.errors import PolyfemError
 from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
-from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition
+from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition, vertex_owners
 
 
 #: bytes per MPI message: MPI 3 counts are 32-bit ints, so a part is sent in pieces of 1 GiB
@@ -76,9 +76,9 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
                 if r != root:
                     send_object(comm, ("error", *failure_of(exc)), r)
             raise
-        mine = None
+        mine, owners = None, vertex_owners(mesh, cut)
         for r in range(size):
-            p = mesh_part(mesh, cut, r)
+            p = mesh_part(mesh, cut, r, owners)
             if r == root:
                 mine = p
             else:

@@ -212,12 +212,13 @@ class MeshPart:
         return self
 
 
-def mesh_part(mesh, part: np.ndarray, rank: int) -> MeshPart:
+def mesh_part(mesh, part: np.ndarray, rank: int, owners: np.ndarray | None = None) -> MeshPart:
     """The part ``rank`` of ``mesh`` cut by the cell partition ``part`` ((n_cells,) part
-    numbers 0..parts-1), with its halo (:class:`MeshPart`). With one part: the mesh itself."""
+    numbers 0..parts-1), with its halo (:class:`MeshPart`). With one part: the mesh itself.
+    ``owners``: :func:`vertex_owners` of the partition, when known (every part of one cut)."""
     part = np.asarray(part, dtype=np.int64)
     parts = int(part.max()) + 1 if len(part) else 1
-    vown = vertex_owners(mesh, part)
+    vown = vertex_owners(mesh, part) if owners is None else owners
     if parts == 1:
         return MeshPart(mesh, np.arange(mesh.n_vertices), vown, np.ones(mesh.n_cells, dtype=bool),
                         np.arange(mesh.n_cells), 0, 1, mesh.n_vertices, mesh.n_cells)

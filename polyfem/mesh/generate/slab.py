@@ -1,8 +1,8 @@
 """A rank's part of a structured cube mesh, generated without the rest of the mesh.
 
 The ``hexes``, ``tets``, ``prisms`` and ``pyramids`` families are grids of n³ cubes (each
-cube one hexahedron, 6 Kuhn tetrahedra, 2 prisms, or 6 pyramids about a centre vertex). Part r of N takes the cube layers
-``i`` (along x) with ``i * N // n == r``; a vertex belongs to the lowest part among its
+cube one hexahedron, 6 Kuhn tetrahedra, 2 prisms, or 6 pyramids about a centre vertex).
+Part r of N takes the cube layers ``i`` (along x) with ``i * N // n == r``; a vertex belongs to the lowest part among its
 cells, which is the part of the layer below it. A rank generates its layers, one more below
 and two more above (the cells at its vertices and their face neighbours: the halo of
 :class:`~polyfem.mesh.partition.MeshPart`) with the construction of the whole cube
@@ -59,19 +59,19 @@ def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
     pts, cells, cgid, vgid = grid_block(n, a, b, "tetra" if family == "tets" else "hexahedron")
     layer_v = a + np.arange(b - a + 1).repeat((n + 1) ** 2)  # the x layer of every grid vertex
     owner = np.maximum(layer_v - 1, 0) * parts // n
-    hex_gid = cgid[: len(cgid) // (6 if family == "tets" else 1)]
+    hex_gid = cgid[: len(cgid) // per] if family == "tets" else cgid
+    # a family's cells come in ``per`` blocks of all cubes each (as the whole-cube generators)
+    cgid = np.concatenate([k * n**3 + hex_gid for k in range(per)])
     if family == "tets":
         blocks = orient_tets(pts, cells)
     elif family == "prisms":
         blocks = [("wedge", hex_prisms(cells))]
-        cgid = np.concatenate([k * n**3 + hex_gid for k in range(2)])
     elif family == "pyramids":  # a centre vertex per cube, numbered after the grid (as pyramid_cube)
         apex = len(pts) + np.arange(len(cells))
         pts = np.concatenate([pts, pts[cells].mean(axis=1)])
         vgid = np.concatenate([vgid, (n + 1) ** 3 + hex_gid])
         owner = np.concatenate([owner, (hex_gid // (n * n)) * parts // n])
         blocks = [("pyramid", hex_pyramids(cells, apex))]
-        cgid = np.concatenate([k * n**3 + hex_gid for k in range(6)])
     else:
         blocks = cells
     mesh = Mesh(pts, cells=blocks, source=f"{family} part {rank} of {parts}")
