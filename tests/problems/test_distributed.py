@@ -67,6 +67,14 @@ def needs_petsc(test):
     """The mpi marker (``python -m pytest -m mpi``), skipped without the mpi extra."""
     return pytest.mark.mpi(pytest.mark.skipif(_missing, reason="the mpi extra (petsc4py, mpi4py) is not installed")(test))
 
+
+def case_names():
+    """The cases as parameters; the METIS cut needs pymetis (in the mpi extra, but PETSc may
+    have been installed without it)."""
+    no_metis = pytest.mark.skipif(importlib.util.find_spec("pymetis") is None, reason="pymetis is not installed")
+    return [pytest.param(n, marks=no_metis) if CASES[n].get("solver", {}).get("partition") == "metis" else n
+            for n in CASES]
+
 CASES = {
     "poisson_neumann_mean_hexes": {"problem": "poisson", "mesh": {"generate": "hexes", "levels": 1, "start_level": 1},
                                    "element": "vr", "exact": "cos(pi*x)*cos(pi*y)*z + 3",
@@ -88,7 +96,7 @@ CASES = {
 
 
 @needs_petsc
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("name", case_names())
 def test_one_rank_gives_the_serial_solution(name):
     case = {k: v for k, v in CASES[name].items() if k != "solver"}
     serial = polyfem.run(case, write=False)
@@ -121,7 +129,7 @@ def test_petsc_options_and_a_bad_preconditioner():
 
 @needs_petsc
 @pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("name", case_names())
 def test_two_ranks_give_the_serial_solution(tmp_path, name):
     import yaml
 
