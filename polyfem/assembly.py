@@ -460,7 +460,7 @@ def mass_norms(mesh, element, U: np.ndarray, **params) -> np.ndarray | None:
 
 
 def energy_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], lmbda: float, mu: float,
-                 **params) -> float | None:
+                 keep: np.ndarray | None = None, **params) -> float | None:
     """∫ σ(e) : ε(e) for e = u − u_h (the squared energy norm of the elasticity error) by
     the element's gradient quadrature, or None when the family gives no basis gradients.
 
@@ -469,12 +469,14 @@ def energy_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], 
     U : (n, d) displacement DoF values
     exact_gradients : d callables, (N, D) points -> (N, D) gradients of the components
     lmbda, mu : the Lamé parameters of the law used
+    keep : optional boolean mask over the entities of the element's ``gradient_support``
+        (cells or facets): the integral over their points only
     """
     el = resolve(mesh, element, None, **params)
     U = np.asarray(U).reshape(el.layout(mesh).n_dofs, -1)
     d = U.shape[1]
     total, found = 0.0, False
-    for w, p, gh in _field_gradient_rules(mesh, el, U):
+    for w, p, gh in _field_gradient_rules(mesh, el, U, keep):
         found = True
         m, q = w.shape
         pts = p.reshape(m * q, -1)
@@ -487,19 +489,22 @@ def energy_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], 
     return total if found else None
 
 
-def _field_gradient_rules(mesh, el, U):
+def _field_gradient_rules(mesh, el, U, keep=None):
     """(weights (m, q), points (m, q, D), gradients (m, q, d, c)) of the fields U (n, c): the
-    assembled gradient operator of the families that have one, else the element's rules."""
+    assembled gradient operator of the families that have one, else the element's rules;
+    ``keep``: the entities whose points count (the others get weight 0)."""
     if isinstance(el, AssembledElement) and "gradient" in el.operators:
         op = el.global_gradient(mesh)
         if op.n_cols == U.shape[0]:
             g = np.stack([op.apply(U[:, i]) for i in range(U.shape[1])], axis=-1)  # (N, d, c)
-            yield op.weights[None, :], op.points[None], g[None]
+            w = op.weights if keep is None else op.weights * keep[op.cells]
+            yield w[None, :], op.points[None], g[None]
             return
-    yield from el.field_gradients(mesh, U)
+    yield from el.field_gradients(mesh, U, keep)
 
 
-def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], **params) -> float | None:
+def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], keep: np.ndarray | None = None,
+                   **params) -> float | None:
     """Σ_components ∫ |∇u_h − ∇u|² by the element's quadrature (the squared H1 seminorm
     of the error), or None when the family gives no basis gradients.
 
@@ -508,19 +513,22 @@ def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable]
     U : (n, c) DoF values per component
     exact_gradients : c callables, (N, D) points -> (N, D) gradients (only the first d
         components are compared)
+    keep : optional boolean mask over the entities of the element's ``gradient_support``
+        (cells or facets): the integral over their points only (a rank's share)
     """
     el = resolve(mesh, element, None, **params)
     U = np.asarray(U).reshape(el.layout(mesh).n_dofs, -1)
     if isinstance(el, AssembledElement) and "gradient" in el.operators:
         op = el.global_gradient(mesh)
         if op.n_cols == U.shape[0]:
+            w = op.weights if keep is None else op.weights * keep[op.cells]
             total = 0.0
             for i, grad in enumerate(exact_gradients):
                 gh = op.apply(U[:, i])
-                total += float(op.weights @ ((gh - grad(op.points)[:, : op.dim]) ** 2).sum(axis=1))
+                total += float(w @ ((gh - grad(op.points)[:, : op.dim]) ** 2).sum(axis=1))
             return total
     total, found = 0.0, False
-    for w, p, gh in el.field_gradients(mesh, U):
+    for w, p, gh in el.field_gradients(mesh, U, keep):
         found = True
         m, q = w.shape
         pts = p.reshape(m * q, -1)

@@ -150,6 +150,10 @@ class Element:
     #: (False for diamond, whose diamonds span the two cells of a face): the L2, H1 and
     #: energy errors then add up over any set of cells (distributed runs, one part per rank)
     cell_additive: ClassVar[bool] = True
+    #: what the ``cells`` of the gradient points name: ``"cell"``, or ``"facet"`` (the edge
+    #: of a polygon mesh, the face of a volume mesh: diamond's gradient lives on the diamond
+    #: of a facet). The distributed errors count every point on the rank that owns its entity.
+    gradient_support: ClassVar[str] = "cell"
     #: polynomial degree of the basis (the solver choice depends on it)
     degree: ClassVar[int] = 1
 
@@ -218,10 +222,15 @@ class Element:
         """
         return []
 
-    def field_gradients(self, mesh, U: np.ndarray):
+    def field_gradients(self, mesh, U: np.ndarray, keep: np.ndarray | None = None):
         """The gradients of the FE fields with DoF values ``U`` (n, c) at quadrature points
         (the H1 error). Default: at the value points where :meth:`local_values` gives
         gradients there (a richer rule), else at the gradient points.
+
+        Parameters
+        ----------
+        keep : optional boolean mask over the entities of :attr:`gradient_support` (cells or
+            facets); the points of the others get weight 0 (a rank's share of a norm)
 
         Returns
         -------
@@ -230,7 +239,8 @@ class Element:
         values = self.value_batches(mesh)
         rules = values if values and all(b.grad is not None for b in values) else self.gradient_batches(mesh)
         for b in rules:
-            yield b.weights, b.points, np.einsum("mqdk,mkc->mqdc", b.grad, U[b.dofs])
+            w = b.weights if keep is None else b.weights * keep[b.cells][:, None]
+            yield w, b.points, np.einsum("mqdk,mkc->mqdc", b.grad, U[b.dofs])
 
     def local_stiffness(self, mesh) -> list[BlockBatch] | None:
         """Closed-form local stiffness.

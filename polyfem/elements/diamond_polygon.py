@@ -184,6 +184,7 @@ class DiamondPolygon(Element):
 
     name = "diamond"
     cell_additive = False  # a diamond spans the two cells of its face
+    gradient_support = "facet"
     kinds = ("planar", "surface")
     parameters = {"virtual_vertex": virtual_vertex_param()}
     paper = "Bunge, Botsch & Alexa 2021, The diamond Laplace for polygonal and polyhedral meshes"

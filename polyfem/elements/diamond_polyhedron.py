@@ -156,6 +156,7 @@ class DiamondPolyhedron(AssembledElement):
 
     name = "diamond"
     cell_additive = False  # a diamond spans the two cells of its face
+    gradient_support = "facet"
     kinds = ("volume",)
     parameters = {"virtual_vertex": virtual_vertex_param(("area",))}
     paper = "Bunge, Botsch & Alexa 2021, The diamond Laplace for polygonal and polyhedral meshes"

@@ -268,9 +268,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
                 out.append(GradientBatch(dofs, cells, grad=grad, weights=w, points=pts))
         return out
 
-    def field_gradients(self, mesh, U):
+    def field_gradients(self, mesh, U, keep=None):
         """At the degree-2 points of the refined tets, from the fine-node values P u of
-        every cell (never the per-DoF gradients, which would be (m, 4 T, 3, nb))."""
+        every cell (never the per-DoF gradients, which would be (m, 4 T, 3, nb)); ``keep``:
+        the cells counted (as in :meth:`Element.field_gradients`)."""
         C2 = p2_gradient_coefficients(TET_DEGREE2_BARY, TET_EDGES).transpose(1, 0, 2).reshape(10, 16)
         for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
             m, T = vol.shape
@@ -282,6 +283,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             g = np.matmul(wq, np.swapaxes(G, 2, 3)[:, :, None])  # (m, T, c, 4, 3)
             g = np.moveaxis(g, 2, 4).reshape(m, 4 * T, 3, c)
             w = np.repeat(vol / 4.0, 4, axis=1)
+            if keep is not None:
+                w = w * keep[cells][:, None]
             pts = np.einsum("qb,mtbd->mtqd", TET_DEGREE2_BARY, x).reshape(m, 4 * T, 3)
             yield w, pts, g
 

@@ -194,6 +194,25 @@ class MeshPart:
         index, whose owner owns the edge (it holds every cell at the edge)."""
         return ends[np.arange(len(ends)), np.argmin(self.gid[ends], axis=1)]
 
+    def owned_facets(self) -> np.ndarray:
+        """(n_facets,) bool over the facets of the part's mesh (the faces of a volume mesh,
+        the edges of a polygon mesh): those whose cell of lowest global index is one of the
+        part's own cells. Every facet of the whole mesh is owned by one part, which holds
+        all of its cells (they are at the facet's vertices): a quantity on the facets (the
+        diamonds' gradients) then adds up over the parts."""
+        m = self.mesh
+        if m.tdim == 3:
+            fc = m.face_cells
+            gid = np.where(fc >= 0, self.cell_gid[np.maximum(fc, 0)], np.iinfo(np.int64).max)
+            return self.owned[fc[np.arange(len(fc)), np.argmin(gid, axis=1)]]
+        edge, cell = m.face_edges, m.faces.row_of  # per half-edge: its edge and its polygon
+        order = np.lexsort((self.cell_gid[cell], edge))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = edge[order][1:] != edge[order][:-1]
+        low = np.zeros(len(m.edges), dtype=np.int64)
+        low[edge[order][first]] = cell[order][first]
+        return self.owned[low]
+
     def check(self, what: str = "mesh part") -> "MeshPart":
         """Raise a MeshError when the arrays do not fit the mesh or the ownership is
         impossible (a part read from a file)."""

@@ -378,18 +378,32 @@ class LinearProblem:
 
         return fixed, shift
 
-    def _errors(self, mesh, el, U, Uex):
-        """rmse (nodal, all DoFs), l2 (nodal error in the consistent mass norm), h1 (|∇(u − u_h)|
-        by quadrature), max (nodal)."""
+    def _errors(self, mesh, el, U, Uex, **gradient_args):
+        """rmse (nodal, all DoFs), l2 (nodal error in the consistent mass norm), max (nodal),
+        and the norms of :meth:`gradient_errors`."""
         e = U - Uex
         pointwise = np.sqrt((e**2).sum(axis=1))
         out = {"rmse": float(np.sqrt(np.mean(pointwise**2))), "max": float(pointwise.max())}
         norms = mass_norms(mesh, el, e)  # without assembling M where the family can
         if norms is not None:
             out["l2"] = float(np.sqrt(max(norms.sum(), 0.0)))
-        grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
-                 for gi in self.exact_gradients(mesh)]
-        total = gradient_error(mesh, el, U, grads)
-        if total is not None:  # families without basis gradients (aw11) report no H1 error
-            out["h1"] = float(np.sqrt(total))
+        out |= {k: float(np.sqrt(max(v, 0.0))) for k, v in self.gradient_errors(mesh, el, U, **gradient_args).items()}
         return out
+
+    def exact_gradient_functions(self, mesh) -> list:
+        """One callable per component: (N, D) points -> (N, D) the exact solution's gradient."""
+        return [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
+                for gi in self.exact_gradients(mesh)]
+
+    def gradient_errors(self, mesh, el, U, keep: np.ndarray | None = None) -> dict:
+        """The squared error norms by the element's gradient quadrature: ``h1`` (Σ ∫ |∇(u −
+        u_h)|²); none for families without basis gradients (aw11).
+
+        Parameters
+        ----------
+        U : (n, c) DoF values
+        keep : optional boolean mask over the entities of ``el.gradient_support`` (cells or
+            facets): the integrals over their points only (one rank's share)
+        """
+        total = gradient_error(mesh, el, U, self.exact_gradient_functions(mesh), keep=keep)
+        return {} if total is None else {"h1": total}

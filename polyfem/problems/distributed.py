@@ -23,7 +23,6 @@ from __future__ import annotations
 import os
 import shlex
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -266,8 +265,9 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
       gradient points belong to one cell each (``cell_additive``);
     - for the others (diamond, whose diamonds span two cells): ``l2`` = sqrt(eᵀ M e) as Σ
       over each rank's own rows of e_i (M e)_i (the rows of its own DoFs are those of the
-      whole mesh, as the stiffness rows); ``h1`` and ``energy`` are left out on several
-      ranks, with a warning (one rank reports them)."""
+      whole mesh, as the stiffness rows); ``h1`` and ``energy`` over the gradient points of
+      the facets each rank owns (:meth:`MeshPart.owned_facets`): the part holds both cells
+      of such a facet and the solution at all their DoFs, so its diamond is the whole mesh's."""
     exact = problem.nodal_exact(part.mesh, el)
     c = exact.shape[1]
     Ur = np.asarray(U).reshape(-1, c)
@@ -286,9 +286,8 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
     else:
         if "mass" in getattr(el, "operators", ("mass",)):  # eᵀMe from the rank's own (exact) rows
             local["l2"] = float(sum((E[own, k] * mass_product(part.mesh, el, E[:, k])[own]).sum() for k in range(c)))
-        if part.rank == 0:
-            warnings.warn(f"errors: element {el.name!r}: no h1 or energy error on {part.parts} ranks (its diamonds "
-                          "span the cells of two ranks); run on one rank for them", stacklevel=3)
+        keep = part.owned_facets() if el.gradient_support == "facet" else part.owned
+        local |= problem.gradient_errors(part.mesh, el, Ur, keep=keep)
     keys = sorted(local)
     total = dict(zip(keys, comm.allreduce(np.array([local[k] for k in keys]))))
     out = {"rmse": float(np.sqrt(total["rmse"] / numbering.n_total)),

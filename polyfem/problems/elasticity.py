@@ -154,22 +154,21 @@ class Elasticity(LinearProblem):
         d = mesh.dim
         return [sum(sig[i][j] * nrm[j] for j in range(d)) for i in range(d)]
 
-    def _errors(self, mesh, el, U, Uex, pressure_error=None):
-        """The linear problems' errors and ``energy``: sqrt(∫ σ(u − u_h) : ε(u − u_h)); for the
-        mixed formulation (``pressure_error`` = ‖p − p_h‖²) the energy of the u–p form,
-        sqrt(∫ 2μ ε(u − u_h) : ε(u − u_h) + ‖p − p_h‖² / λ), which stays bounded as λ → inf."""
-        out = super()._errors(mesh, el, U, Uex)
-        grads = [lambda pts, gi=gi: np.stack([ex.evaluate(gc, pts, key="exact gradient") for gc in gi], axis=1)
-                 for gi in self.exact_gradients(mesh)]
+    def gradient_errors(self, mesh, el, U, keep=None, pressure_error=None) -> dict:
+        """The linear problems' squared norms and ``energy``: ∫ σ(u − u_h) : ε(u − u_h); for
+        the mixed formulation (``pressure_error`` = ‖p − p_h‖²) the energy of the u–p form,
+        ∫ 2μ ε(u − u_h) : ε(u − u_h) + ‖p − p_h‖² / λ, which stays bounded as λ → inf."""
+        out = super().gradient_errors(mesh, el, U, keep=keep)
+        grads = self.exact_gradient_functions(mesh)
         lam, mu = self.lame(mesh)
         if pressure_error is None:
-            total = energy_error(mesh, el, U, grads, lam, mu)
+            total = energy_error(mesh, el, U, grads, lam, mu, keep=keep)
         else:
-            total = energy_error(mesh, el, U, grads, 0.0, mu)
+            total = energy_error(mesh, el, U, grads, 0.0, mu, keep=keep)
             if total is not None and not math.isinf(lam):
                 total += pressure_error / lam
         if total is not None:
-            out["energy"] = float(np.sqrt(max(total, 0.0)))
+            out["energy"] = total
         return out
 
     # -- the mixed (u–p) formulation --------------------------------------------------------

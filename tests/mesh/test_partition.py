@@ -114,3 +114,33 @@ def test_the_cell_graph_and_metis_parts():
         assert cut <= int((morton[src] != morton[adj]).sum())
     with pytest.raises(polyfem.MeshError, match="9 parts of 8 cells"):
         metis_partition(generate("hexes", n=2), 9)
+
+
+@pytest.mark.parametrize("family, level", [("voronoi", 2), ("triangles", 2), ("mixed", 1), ("voronoi_cube", 1)])
+def test_every_facet_is_owned_by_one_part_which_holds_its_cells(family, level):
+    """owned_facets: each edge (polygon mesh) or face (volume mesh) of the whole mesh is
+    owned by exactly one of 3 parts, the part of its lowest-numbered cell, and that part
+    holds all of the facet's cells."""
+    m = generate(family, level)
+    cut = sfc_partition(m, 3)
+    if m.tdim == 3:
+        whole = [frozenset(f) for f in m.faces]
+        cells_of = [set(c[c >= 0]) for c in m.face_cells]
+    else:
+        whole = [frozenset(e) for e in m.edges.tolist()]
+        cells_of = [set() for _ in whole]
+        for e, c in zip(m.face_edges.tolist(), m.faces.row_of.tolist()):
+            cells_of[e].add(c)
+    index = {f: i for i, f in enumerate(whole)}
+    owners = np.zeros(len(whole), dtype=int)
+    for rank in range(3):
+        p = mesh_part(m, cut, rank)
+        own = p.owned_facets()
+        assert own.shape == ((p.mesh.n_faces,) if m.tdim == 3 else (len(p.mesh.edges),))
+        facets = p.mesh.faces if m.tdim == 3 else p.mesh.edges.tolist()
+        held = set(p.cell_gid.tolist())
+        for i in np.flatnonzero(own):
+            g = index[frozenset(p.gid[list(facets[i])].tolist())]
+            owners[g] += 1
+            assert cells_of[g] <= held and cut[min(cells_of[g])] == rank
+    assert (owners == 1).all()

@@ -60,6 +60,43 @@ def test_owned_rows_on_the_halo_are_the_rows_of_the_whole_mesh(family, element):
         assert (owned_somewhere == 1).all()  # every DoF has exactly one owner
 
 
+@pytest.mark.parametrize("family, element", [("voronoi", "diamond"), ("mixed", "diamond"), ("voronoi_cube", "diamond"),
+                                             ("voronoi_cube", "vr"), ("hexes", {"name": "vr", "order": 2})])
+def test_the_ranks_shares_of_the_gradient_norms_add_up_to_the_whole_mesh(family, element):
+    """h1 and energy on several ranks: each part integrates over the points of its own
+    entities (cells; the facets it owns for diamond, whose diamonds span two cells) with the
+    solution at its DoFs; the shares sum to the norm of the whole mesh, to rounding."""
+    m = generate(family, 2 if family == "voronoi" else 1)
+    name, params = (element, {}) if isinstance(element, str) else (element["name"], {"order": element["order"]})
+    spec = ElementSpec(name, **params)
+    el = resolve(m, spec)
+    problems = [Poisson(exact="sin(x)*exp(y) + x*y")]
+    if m.dim == 3:
+        problems.append(Elasticity(exact=["x*y*z", "y*y", "sin(z)*x"], E=1.0, nu=0.3))
+    for problem in problems:
+        U = np.asarray(problem.solve(m, spec).u).reshape(el.layout(m).n_dofs, -1)
+        whole = problem.gradient_errors(m, el, U)
+        assert set(whole) == ({"h1", "energy"} if isinstance(problem, Elasticity) else {"h1"})
+        cut = sfc_partition(m, 3)
+        shares = {k: 0.0 for k in whole}
+        for rank in range(3):
+            part = mesh_part(m, cut, rank)
+            sel = resolve(part.mesh, spec)
+            g = dof_map(m, el.layout(m), part.mesh, sel.layout(part.mesh), part.gid)
+            keep = part.owned_facets() if sel.gradient_support == "facet" else part.owned
+            for k, v in problem.gradient_errors(part.mesh, sel, U[g], keep=keep).items():
+                shares[k] += v
+        for k, v in whole.items():
+            assert np.isclose(shares[k], v, rtol=1e-12), (k, shares[k], v)
+        # without the facet rule (every diamond of the part, halo included) the sum is wrong
+        if el.gradient_support == "facet":
+            part = mesh_part(m, cut, 0)
+            sel = resolve(part.mesh, spec)
+            g = dof_map(m, el.layout(m), part.mesh, sel.layout(part.mesh), part.gid)
+            by_cells = problem.gradient_errors(part.mesh, sel, U[g], keep=None)["h1"]
+            assert by_cells > 1.01 * problem.gradient_errors(part.mesh, sel, U[g], keep=part.owned_facets())["h1"]
+
+
 _missing = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
 
 
@@ -149,8 +186,7 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     ref = serial.levels[0].u
     ref = ref[serial.levels[0].vertex_dofs] if ref.ndim == 1 else ref[serial.levels[0].vertex_dofs]
     got = data["levels"][0]["errors"]
-    # diamond's h1 needs the diamonds across the parts: not reported on two ranks
-    assert ("h1" in got) == (CASES[name]["element"] != "diamond")
+    assert "h1" in got  # diamond's too: each rank counts the diamonds of the facets it owns
     for key, value in serial.levels[0].errors.items():  # the errors of the whole mesh, reduced over the ranks
         if key not in got:
             continue
