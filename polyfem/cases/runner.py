@@ -24,7 +24,7 @@ from polyfem.mesh.generate import generate, tetrahedralize
 from polyfem.mesh.distribute import read_part, scatter_part
 from polyfem.mesh.generate.families import FAMILIES
 from polyfem.mesh.generate.slab import SLAB_FAMILIES, slab_part
-from polyfem.mesh.io import read_mesh
+from polyfem.mesh.io import mesh_pieces, read_mesh
 from polyfem.mesh.partition import mesh_part, metis, metis_partition, sfc_partition
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
@@ -285,8 +285,8 @@ def locate_probes(case: Case, element, mesh):
 
 def _level_part(c: Case, base: Path, i: int, load):
     """This rank's part of level ``i`` (solver.method: petsc). ``partition: auto``: the grid
-    families generated per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), a ``.pvtu``
-    of a distributed run read per rank, any other mesh loaded on rank 0, cut along the
+    families generated per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), the pieces
+    of a distributed run (``.pvtu`` or ``.xdmf`` index) read per rank, any other mesh loaded on rank 0, cut along the
     Morton curve and scattered; ``morton`` / ``metis``: every mesh loaded on rank 0, cut so
     and scattered. On one rank: the whole mesh."""
     _, MPI = distributed.petsc()
@@ -301,8 +301,8 @@ def _level_part(c: Case, base: Path, i: int, load):
         n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
         if size <= n:
             return slab_part(spec.generate, n, comm.Get_rank(), size)
-    if how == "auto" and spec.file is not None and Path(spec.file).suffix.lower() == ".pvtu" \
-            and spec.tetrahedralize is None:
+    if how == "auto" and spec.file is not None and spec.tetrahedralize is None \
+            and Path(spec.file).suffix.lower() in (".pvtu", ".xdmf") and mesh_pieces(base / spec.file):
         return read_part(base / spec.file, comm)
     return scatter_part(comm, load, partition=cut)
 

@@ -228,7 +228,8 @@ class SolverSpec(_Model):
 class OutputSpec(_Model):
     """``output:``. ``format``: the mesh files of the levels — ``vtu`` (one VTU per level
     and a ``.pvd`` collection), ``xdmf`` (one ``.xdmf`` temporal collection of the levels
-    with one HDF5 file), ``none``. ``vtu: false`` is the older spelling of ``format: none``."""
+    with one HDF5 file), ``none``; on several ranks (``solver.method: petsc``) both write one
+    piece per rank and an index. ``vtu: false`` is the older spelling of ``format: none``."""
 
     dir: str | None = None
     format: Literal["vtu", "xdmf", "none"] = "vtu"

@@ -3,10 +3,10 @@ without every rank holding the whole mesh.
 
 - :func:`scatter_part`: rank 0 reads or generates the mesh, cuts it along the Morton curve
   and sends every rank its part (with the halo); the other ranks never hold the whole mesh.
-- :func:`read_part`: a ``.pvtu`` written by a distributed polyfem run (one piece per rank,
-  each with its ghost cells, global vertex and cell indices and the vertex owners): every
-  rank reads its own piece. A ``.pvtu`` of another number of pieces is read whole by rank 0
-  (:func:`polyfem.mesh.io.read_pieces`) and scattered.
+- :func:`read_part`: the pieces of a distributed polyfem run (a ``.pvtu`` or ``.xdmf``
+  index; one piece per rank, each with its ghost cells, global vertex and cell indices and
+  the vertex owners): every rank reads its own piece. An index of another number of pieces
+  is read whole by rank 0 (:func:`polyfem.mesh.io.read_pieces`) and scattered.
 - Grid families are generated per rank: :mod:`polyfem.mesh.generate.slab`.
 
 ``comm`` is an mpi4py communicator; this module does not import MPI itself.
@@ -20,7 +20,7 @@ import numpy as np
 
 from polyfem import errors
 from polyfem.errors import PolyfemError
-from polyfem.mesh.io import GHOST, pvtu_pieces, read_piece, read_pieces
+from polyfem.mesh.io import GHOST, mesh_pieces, read_piece, read_pieces
 from polyfem.mesh.partition import MeshPart, mesh_part, sfc_partition, vertex_owners
 
 
@@ -91,10 +91,11 @@ def scatter_part(comm, load, root: int = 0, partition=sfc_partition) -> MeshPart
 
 
 def read_part(path, comm, partition=sfc_partition) -> MeshPart:
-    """This rank's part of the mesh of a ``.pvtu`` written by a distributed polyfem run:
+    """This rank's part of the mesh of the pieces (``.pvtu`` or ``.xdmf`` index) of a
+    distributed polyfem run:
     its own piece when there is one piece per rank, else the whole mesh read on rank 0
     (:func:`polyfem.mesh.io.read_pieces`) and scattered (:func:`scatter_part`)."""
-    pieces = pvtu_pieces(path)
+    pieces = mesh_pieces(path)
     rank, size = comm.Get_rank(), comm.Get_size()
     if len(pieces) != size:
         return scatter_part(comm, lambda: read_pieces(path), partition=partition)

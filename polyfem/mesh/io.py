@@ -20,6 +20,7 @@ import numpy as np
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.xdmf import is_polyfem_grid, read_xdmf_grid, uniform_grids, xdmf_pieces
 
 _POLY2D = ("triangle", "quad", "polygon")
 _VOL = ("tetra", "hexahedron", "wedge", "pyramid")
@@ -34,7 +35,10 @@ def read_mesh(path) -> Mesh:
     path : str or Path
         ``.ovm`` (OpenVolumeMesh ASCII) or any format meshio reads (``.obj``, ``.off``,
         ``.vtk``, ``.vtu``, ``.msh``, ...). A file with volume cells gives a volume mesh;
-        otherwise its polygons give a planar (all z = 0) or surface mesh.
+        otherwise its polygons give a planar (all z = 0) or surface mesh. The pieces of a
+        distributed run (``.pvtu``, or the ``.xdmf`` index) are read as one mesh; an
+        ``.xdmf`` written by polyfem with several levels gives its last level (with a
+        warning); other ``.xdmf`` files are read by meshio.
 
     Raises
     ------
@@ -50,6 +54,10 @@ def read_mesh(path) -> Mesh:
         return read_ovm(path)
     if path.suffix.lower() == ".pvtu":
         return read_pieces(path)
+    if path.suffix.lower() == ".xdmf":
+        mesh = _read_polyfem_xdmf(path)
+        if mesh is not None:
+            return mesh
     if path.suffix.lower() == ".off":
         mesh = read_off(path)
         _note_non_manifold(mesh)
@@ -633,6 +641,27 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
 GID, OWNER, CELL_GID, GHOST = "polyfem_gid", "polyfem_owner", "polyfem_cell_gid", "vtkGhostType"
 
 
+def _read_polyfem_xdmf(path: Path) -> Mesh | None:
+    """The mesh of an XDMF file polyfem wrote (the pieces' index, or the last level of a
+    run's collection); None for other XDMF files."""
+    pieces = xdmf_pieces(path)
+    if pieces:
+        return _merge_pieces(path, pieces)
+    grids = uniform_grids(path)
+    if not grids or not all(is_polyfem_grid(g) for g in grids):
+        return None
+    if len(grids) > 1:
+        warnings.warn(f"{path}: {len(grids)} levels; the mesh of the last one ({grids[-1].get('Name')}) is read",
+                      stacklevel=3)
+    return read_xdmf_grid(path, grids[-1])[0]
+
+
+def mesh_pieces(path) -> list[Path]:
+    """The pieces of a distributed run's index: a ``.pvtu`` (VTU pieces) or an ``.xdmf``
+    (XDMF pieces; [] for an XDMF file that is no such index)."""
+    return xdmf_pieces(path) if Path(path).suffix.lower() == ".xdmf" else pvtu_pieces(path)
+
+
 def pvtu_pieces(path) -> list[Path]:
     """The piece files of a ``.pvtu`` index, in order (paths relative to the index)."""
     path = Path(path)
@@ -652,21 +681,27 @@ def pvtu_pieces(path) -> list[Path]:
 
 
 def read_piece(piece: Path):
-    """(mesh, point arrays, cell arrays in mesh order) of one VTU piece."""
+    """(mesh, point arrays, cell arrays in mesh order) of one VTU or XDMF piece."""
+    piece = Path(piece)
     if not piece.is_file():
         raise MeshError(f"{piece}: piece file missing")
-    try:
-        m = meshio.read(str(piece))
-    except Exception as exc:  # meshio raises many kinds on bad files
-        raise MeshError(f"{piece}: not a valid VTU piece ({type(exc).__name__}: {exc})") from None
-    mesh = from_meshio(m, source=str(piece))
-    cd = {k: np.concatenate([np.asarray(b).ravel() for b in v]) for k, v in m.cell_data.items()
-          if k in (CELL_GID, GHOST, "cell")}
-    if "cell" in cd:  # the piece's rows in file order -> mesh order (see polyfem.mesh.io.to_meshio)
-        order = cd.pop("cell").astype(np.int64)
-        if np.array_equal(np.sort(order), np.arange(len(order))):
-            cd = {k: v[np.argsort(order)] for k, v in cd.items()}
-    pd = {k: np.asarray(v) for k, v in m.point_data.items() if k in (GID, OWNER)}
+    if piece.suffix.lower() == ".xdmf":
+        mesh, pd, cd = read_xdmf_grid(piece)
+        cd = {k: np.asarray(v).ravel() for k, v in cd.items() if k in (CELL_GID, GHOST)}
+    else:
+        try:
+            m = meshio.read(str(piece))
+        except Exception as exc:  # meshio raises many kinds on bad files
+            raise MeshError(f"{piece}: not a valid VTU piece ({type(exc).__name__}: {exc})") from None
+        mesh = from_meshio(m, source=str(piece))
+        cd = {k: np.concatenate([np.asarray(b).ravel() for b in v]) for k, v in m.cell_data.items()
+              if k in (CELL_GID, GHOST, "cell")}
+        if "cell" in cd:  # the piece's rows in file order -> mesh order (see polyfem.mesh.io.to_meshio)
+            order = cd.pop("cell").astype(np.int64)
+            if np.array_equal(np.sort(order), np.arange(len(order))):
+                cd = {k: v[np.argsort(order)] for k, v in cd.items()}
+        pd = m.point_data
+    pd = {k: np.asarray(v) for k, v in pd.items() if k in (GID, OWNER)}
     missing = [k for k in (GID, OWNER) if k not in pd] + [k for k in (CELL_GID, GHOST) if k not in cd]
     if missing:
         raise MeshError(f"{piece}: no {missing[0]} array (pieces of a distributed polyfem run carry "
@@ -675,10 +710,16 @@ def read_piece(piece: Path):
 
 
 def read_pieces(path):
-    """The whole mesh of a ``.pvtu`` written by a distributed polyfem run: every piece's own
-    cells (ghost cells dropped), vertices merged by their global index, cells in the order
-    of their global index."""
-    parts = [read_piece(p) for p in pvtu_pieces(path)]
+    """The whole mesh of the pieces of a distributed polyfem run (``.pvtu`` or ``.xdmf``
+    index): every piece's own cells (ghost cells dropped), vertices merged by their global
+    index, cells in the order of their global index."""
+    return _merge_pieces(path, mesh_pieces(path))
+
+
+def _merge_pieces(path, pieces: list[Path]) -> Mesh:
+    if not pieces:
+        raise MeshError(f"{path}: not an index of pieces (a .pvtu or .xdmf written by a distributed polyfem run)")
+    parts = [read_piece(p) for p in pieces]
     n = max(int(pd[GID].max(initial=-1)) for _, pd, _ in parts) + 1
     points = np.zeros((n, parts[0][0].points.shape[1]))
     values, lengths, owner, claimed = [], [], [], 0

@@ -9,18 +9,15 @@ from pathlib import Path
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_quadratic_vtu
-from polyfem.report.xdmf import write_xdmf
+from polyfem.report.xdmf import write_xdmf, write_xdmf_piece, write_xdmf_pieces_collection, xdmf_piece_name
 
 
-def _format(result, warn: bool = True) -> str:
-    """output.format; a distributed run (no rank holds the whole mesh) writes VTU pieces."""
-    fmt = result.case.output.format
-    if fmt == "xdmf" and any(lv.distributed for lv in result.levels):
-        if warn:
-            warnings.warn("output.format: xdmf needs the whole mesh on one rank; this distributed run writes one VTU "
-                          "piece per rank and a .pvtu index instead")
-        return "vtu"
-    return fmt
+def _piece_files(index: Path, part, fmt: str) -> list[str]:
+    """The pieces of the other ranks of the index ``index``, each written by its rank."""
+    if fmt == "vtu":
+        return [str(index.parent / piece_name(index, r)) for r in range(part.parts) if r != part.rank]
+    names = [xdmf_piece_name(index, r) for r in range(part.parts) if r != part.rank]
+    return [str(index.parent / f) for n in names for f in (n, Path(n).with_suffix(".h5").name)]
 
 
 def write_outputs(result, outdir: Path) -> list[str]:
@@ -29,8 +26,17 @@ def write_outputs(result, outdir: Path) -> list[str]:
     spec = result.case.output
     outdir.mkdir(parents=True, exist_ok=True)
     files = []
-    fmt = _format(result)
-    if fmt == "xdmf" and result.levels:
+    fmt = spec.format
+    distributed = any(lv.distributed for lv in result.levels)
+    if fmt == "xdmf" and distributed:  # per level: one grid per rank (each rank writes its own) and an index
+        indices = []
+        for i, lv in enumerate(result.levels):
+            p = outdir / f"{result.name}_level{i}_{lv.label}.xdmf"
+            files += write_xdmf_piece(p, lv, index=True) + _piece_files(p, lv.part, fmt)
+            indices.append(p.name)
+        files.append(write_xdmf_pieces_collection(outdir / f"{result.name}.xdmf", indices,
+                                                  result.levels[0].part.parts))
+    elif fmt == "xdmf" and result.levels:
         files += write_xdmf(outdir / f"{result.name}.xdmf", result.levels)
     if fmt == "vtu":
         levels = []
@@ -38,9 +44,7 @@ def write_outputs(result, outdir: Path) -> list[str]:
             p = outdir / f"{result.name}_level{i}_{lv.label}.vtu"
             if lv.distributed:  # one piece per rank (each rank writes its own) and the .pvtu index
                 p = p.with_suffix(".pvtu")
-                files += write_piece(p, lv, index=True)
-                # the other ranks' pieces, each written by its rank (write_rank_outputs)
-                files += [str(p.parent / piece_name(p, r)) for r in range(lv.part.parts) if r != lv.part.rank]
+                files += write_piece(p, lv, index=True) + _piece_files(p, lv.part, fmt)
                 levels.append(p.name)
                 continue
             write_level_vtu(p, lv)
@@ -56,7 +60,8 @@ def write_outputs(result, outdir: Path) -> list[str]:
             files.append(str(p))
     if spec.png and result.levels and result.levels[-1].distributed:
         warnings.warn(f"output.png: {result.name} was solved on {result.levels[-1].part.parts} ranks, and no rank holds "
-                      "the whole mesh; open the .pvtu in ParaView (or run on one rank for the picture)")
+                      f"the whole mesh; open the pieces' index (.{'xdmf' if spec.format == 'xdmf' else 'pvtu'}) in ParaView "
+                      "(or run on one rank for the picture)")
     elif spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:
@@ -85,11 +90,13 @@ def write_outputs(result, outdir: Path) -> list[str]:
 
 def write_rank_outputs(result, outdir: Path) -> list[str]:
     """The files a rank other than 0 writes: its pieces of the distributed levels."""
-    if _format(result, warn=False) != "vtu":
+    fmt = result.case.output.format
+    if fmt not in ("vtu", "xdmf"):
         return []
     outdir.mkdir(parents=True, exist_ok=True)
+    write, ext = (write_piece, "pvtu") if fmt == "vtu" else (write_xdmf_piece, "xdmf")
     return [f for i, lv in enumerate(result.levels) if lv.distributed
-            for f in write_piece(outdir / f"{result.name}_level{i}_{lv.label}.pvtu", lv)]
+            for f in write(outdir / f"{result.name}_level{i}_{lv.label}.{ext}", lv)]
 
 
 def write_sweep_outputs(sweep, outdir: Path) -> list[str]:

@@ -11,8 +11,15 @@ stay in mesh order):
   vertices in VTK's order (:meth:`polyfem.Mesh.vtk_connectivity`), and general polyhedra as
   ``16, n_faces`` then per outward face ``k`` and its vertices.
 
+Every grid also names (``Information`` ``polyfem_cell_offsets``) the dataset of the cells'
+starts in that array, which polyfem reads back by array operations (:mod:`polyfem.mesh.xdmf`).
 Point fields of two components are padded to 3-vectors (ParaView's vectors). Quadratic
 fields are written at the vertices only (their P2 simplices are in the VTU output).
+
+A distributed run writes, per level, one grid and HDF5 file per rank
+(``NAME_levelI_LABEL_rankR.xdmf`` / ``.h5``, with its ghost cells) and an index
+``NAME_levelI_LABEL.xdmf`` that includes them (``xi:include``); ``NAME.xdmf`` is the
+temporal collection of the levels' pieces.
 """
 
 from __future__ import annotations
@@ -20,9 +27,11 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import h5py
 import numpy as np
 
-from polyfem.errors import CaseError
+from polyfem.mesh.io import CELL_GID, GHOST, GID, OWNER
+from polyfem.mesh.xdmf import OFFSETS
 
 XDMF_CODES = {"tetra": 6, "pyramid": 7, "wedge": 8, "hexahedron": 9}
 
@@ -33,8 +42,14 @@ def _rows(lengths: np.ndarray):
     return starts, int(np.sum(lengths))
 
 
-def xdmf_topology(mesh) -> np.ndarray:
-    """The ``Mixed`` topology array of ``mesh`` (int64), cells in mesh order."""
+def xdmf_topology(mesh, starts: bool = False):
+    """The ``Mixed`` topology array of ``mesh`` (int64), cells in mesh order; with
+    ``starts`` also (n_cells,) where every cell starts in it."""
+    topo, first = _topology(mesh)
+    return (topo, first) if starts else topo
+
+
+def _topology(mesh):
     if mesh.kind != "volume":
         f = mesh.faces
         k = f.lengths
@@ -45,7 +60,7 @@ def xdmf_topology(mesh) -> np.ndarray:
         big = k > 4
         out[starts[big] + 1] = k[big]
         out[np.repeat(starts + head, k) + (np.arange(len(f.values)) - np.repeat(f.offsets[:-1], k))] = f.values
-        return out
+        return out, starts
     types = mesh.cell_types
     loops, owner = mesh.cell_face_loops
     nfaces = mesh.cells.lengths
@@ -80,7 +95,7 @@ def xdmf_topology(mesh) -> np.ndarray:
         k = loops.lengths[lid]
         ent = np.repeat(loops.offsets[lid], k) + (np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k))
         out[np.repeat(lstart + 1, k) + (np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k))] = loops.values[ent]
-    return out
+    return out, starts
 
 
 def _attribute(h5, group: str, name: str, values, center: str, fname: str) -> str:
@@ -95,7 +110,10 @@ def _attribute(h5, group: str, name: str, values, center: str, fname: str) -> st
         kind, dims = "Tensor6", f"{len(a)} 6"
     else:
         kind, dims = "Matrix", f"{a.shape[0]} {a.shape[1]}"
-    if np.issubdtype(a.dtype, np.integer):
+    if name == GHOST:  # VTK's ghost array is unsigned char (1: a ghost cell, hidden by ParaView)
+        a = a.astype(np.uint8)
+        ntype = 'NumberType="UChar" Precision="1"'
+    elif np.issubdtype(a.dtype, np.integer):
         a = a.astype(np.int64)
         ntype = 'NumberType="Int" Precision="8"'
     else:
@@ -107,36 +125,91 @@ def _attribute(h5, group: str, name: str, values, center: str, fname: str) -> st
             "</DataItem>\n      </Attribute>\n")
 
 
+def _grid(h5, g: str, h5name: str, mesh, point_fields: dict, cell_fields: dict, name: str,
+          time: int | None = None) -> str:
+    """Write the datasets of one mesh and its fields under group ``g`` of ``h5``; returns
+    the XML of its Uniform grid (with the cells' starts as polyfem's Information, so that
+    :func:`polyfem.mesh.xdmf.read_xdmf_grid` decodes the topology by array operations)."""
+    pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+    topo, starts = xdmf_topology(mesh, starts=True)
+    h5[f"{g}/points"] = pts.astype(np.float64)
+    h5[f"{g}/topology"] = topo
+    h5[f"{g}/cell_starts"] = starts.astype(np.int64)
+    attrs = "".join(_attribute(h5, g, n, v, "Node", h5name) for n, v in point_fields.items())
+    attrs += "".join(_attribute(h5, g, n, v, "Cell", h5name) for n, v in cell_fields.items())
+    return (f'    <Grid Name={quoteattr(name)} GridType="Uniform">\n'
+            + (f'      <Time Value="{time}"/>\n' if time is not None else "")
+            + f'      <Information Name="{OFFSETS}" Value="{h5name}:/{g}/cell_starts"/>\n'
+            f'      <Topology TopologyType="Mixed" NumberOfElements="{mesh.n_cells}">\n'
+            f'        <DataItem Dimensions="{len(topo)}" NumberType="Int" Precision="8" Format="HDF">'
+            f"{h5name}:/{g}/topology</DataItem>\n      </Topology>\n"
+            '      <Geometry GeometryType="XYZ">\n'
+            f'        <DataItem Dimensions="{len(pts)} 3" NumberType="Float" Precision="8" Format="HDF">'
+            f"{h5name}:/{g}/points</DataItem>\n      </Geometry>\n{attrs}    </Grid>\n")
+
+
+def _document(grid: str, xinclude: bool = False) -> str:
+    ns = ' xmlns:xi="http://www.w3.org/2001/XInclude"' if xinclude else ""
+    return f'<?xml version="1.0"?>\n<Xdmf Version="3.0"{ns}>\n  <Domain>\n{grid}  </Domain>\n</Xdmf>\n'
+
+
 def write_xdmf(path, levels) -> list[str]:
     """Write ``levels`` (LevelResult) to ``path`` (``.xdmf``) and its ``.h5``; returns both
     paths."""
-    try:
-        import h5py
-    except ImportError:
-        raise CaseError("output.format: xdmf needs h5py (pip install h5py), or use output.format: vtu") from None
     path = Path(path)
     h5path = path.with_suffix(".h5")
-    grids = []
     with h5py.File(h5path, "w") as h5:
-        for i, lv in enumerate(levels):
-            mesh = lv.mesh
-            g = f"level{i}"
-            pts = mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
-            topo = xdmf_topology(mesh)
-            h5[f"{g}/points"] = pts.astype(np.float64)
-            h5[f"{g}/topology"] = topo
-            attrs = "".join(_attribute(h5, g, n, v, "Node", h5path.name) for n, v in lv.point_fields().items())
-            attrs += "".join(_attribute(h5, g, n, v, "Cell", h5path.name) for n, v in lv.cell_fields().items())
-            grids.append(
-                f'    <Grid Name={quoteattr(f"level{i}_{lv.label}")} GridType="Uniform">\n'
-                f'      <Time Value="{i}"/>\n'
-                f'      <Topology TopologyType="Mixed" NumberOfElements="{mesh.n_cells}">\n'
-                f'        <DataItem Dimensions="{len(topo)}" NumberType="Int" Precision="8" Format="HDF">'
-                f"{h5path.name}:/{g}/topology</DataItem>\n      </Topology>\n"
-                '      <Geometry GeometryType="XYZ">\n'
-                f'        <DataItem Dimensions="{len(pts)} 3" NumberType="Float" Precision="8" Format="HDF">'
-                f"{h5path.name}:/{g}/points</DataItem>\n      </Geometry>\n{attrs}    </Grid>\n")
-    path.write_text('<?xml version="1.0"?>\n<Xdmf Version="3.0">\n  <Domain>\n'
-                    '   <Grid Name="levels" GridType="Collection" CollectionType="Temporal">\n'
-                    + "".join(grids) + "   </Grid>\n  </Domain>\n</Xdmf>\n")
+        grids = [_grid(h5, f"level{i}", h5path.name, lv.mesh, lv.point_fields(), lv.cell_fields(),
+                       f"level{i}_{lv.label}", time=i) for i, lv in enumerate(levels)]
+    path.write_text(_document('   <Grid Name="levels" GridType="Collection" CollectionType="Temporal">\n'
+                              + "".join(grids) + "   </Grid>\n"))
     return [str(path), str(h5path)]
+
+
+def xdmf_piece_name(path, rank: int) -> str:
+    """The file name of rank ``rank``'s piece of the XDMF index ``path`` (its HDF5 file has
+    the same stem)."""
+    return f"{Path(path).stem}_rank{rank}.xdmf"
+
+
+def _includes(pieces: list[str], indent: str) -> str:
+    return "".join(f'{indent}<xi:include href={quoteattr(p)} xpointer="xpointer(//Xdmf/Domain/Grid)"/>\n'
+                   for p in pieces)
+
+
+def write_xdmf_piece(path, level, index: bool = False) -> list[str]:
+    """A distributed level (``level.part``): this rank's piece of the XDMF index ``path``,
+    written by this rank as one grid and HDF5 file — its cells and its ghost cells
+    (``vtkGhostType`` 1), the fields, ``polyfem_gid`` and ``polyfem_owner`` per vertex,
+    ``polyfem_cell_gid`` per cell (as the VTU pieces of :func:`polyfem.report.vtu.write_piece`).
+    With ``index`` (one rank does it) also the index: a spatial collection that includes
+    every rank's grid (``xi:include``). Returns the written paths."""
+    part = level.part
+    path = Path(path)
+    piece = path.parent / xdmf_piece_name(path, part.rank)
+    h5path = piece.with_suffix(".h5")
+    cells = level.cell_fields() | {CELL_GID: part.cell_gid, GHOST: np.where(part.owned, 0, 1)}
+    with h5py.File(h5path, "w") as h5:
+        grid = _grid(h5, "piece", h5path.name, part.mesh, level.point_fields() | {GID: part.gid, OWNER: part.owner},
+                     cells, f"{path.stem}_rank{part.rank}")
+    piece.write_text(_document(grid))
+    if not index:
+        return [str(piece), str(h5path)]
+    pieces = [xdmf_piece_name(path, r) for r in range(part.parts)]
+    path.write_text(_document(f'   <Grid Name={quoteattr(path.stem)} GridType="Collection" CollectionType="Spatial">\n'
+                              + _includes(pieces, "    ") + "   </Grid>\n", xinclude=True))
+    return [str(piece), str(h5path), str(path)]
+
+
+def write_xdmf_pieces_collection(path, indices: list[str], parts: int) -> str:
+    """The levels of a distributed run as one temporal collection ``path``: level i (time
+    i) a spatial collection of the pieces of the index ``indices[i]`` (their grids included
+    directly, as ParaView keeps the times only so)."""
+    path = Path(path)
+    levels = "".join(f'    <Grid Name={quoteattr(Path(ix).stem)} GridType="Collection" CollectionType="Spatial">\n'
+                     f'      <Time Value="{i}"/>\n'
+                     + _includes([xdmf_piece_name(ix, r) for r in range(parts)], "      ") + "    </Grid>\n"
+                     for i, ix in enumerate(indices))
+    path.write_text(_document('   <Grid Name="levels" GridType="Collection" CollectionType="Temporal">\n'
+                              + levels + "   </Grid>\n", xinclude=True))
+    return str(path)

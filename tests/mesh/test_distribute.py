@@ -77,3 +77,31 @@ def test_an_error_on_the_root_reaches_the_other_ranks():
         dist.scatter_part(comm, bad)
     kind, name, msg = dist.recv_object(comm, 0)  # what rank 1 gets: the same error
     assert (kind, name) == ("error", "MeshError") and "broken.obj:3" in msg
+
+
+@pytest.mark.parametrize("fmt", ["pvtu", "xdmf"])
+def test_a_rank_reads_its_own_piece(tmp_path, fmt):
+    """Pieces of 3 ranks (VTU or XDMF): rank 1 of 3 reads only its own piece, which is its part."""
+    from polyfem.report.vtu import write_piece
+    from polyfem.report.xdmf import write_xdmf_piece
+    from polyfem.results import LevelResult
+
+    m = generate("voronoi_cube", 1)
+    cut = sfc_partition(m, 3)
+    index = tmp_path / f"level.{fmt}"
+    for rank in range(3):
+        p = mesh_part(m, cut, rank)
+        lv = LevelResult(label="x", mesh=p.mesh, n_dofs=0, h=1.0, u=np.zeros(p.mesh.n_vertices),
+                         dof_positions=p.mesh.points, errors={}, timings={}, vertex_dofs=np.arange(p.mesh.n_vertices),
+                         part=p)
+        (write_piece if fmt == "pvtu" else write_xdmf_piece)(index, lv, index=rank == 0)
+    comm = LoopComm(size=3)
+    comm.Get_rank = lambda: 1
+    (tmp_path / f"level_rank0.{'vtu' if fmt == 'pvtu' else 'h5'}").unlink()  # another rank's piece is not read
+    got = dist.read_part(index, comm)
+    ref = mesh_part(m, cut, 1)
+    assert got.rank == 1 and got.parts == 3
+    assert np.array_equal(got.mesh.points, ref.mesh.points) and np.array_equal(got.gid, ref.gid)
+    assert np.array_equal(got.owner, ref.owner) and np.array_equal(got.owned, ref.owned)
+    assert np.array_equal(got.cell_gid, ref.cell_gid)
+    assert np.allclose(got.mesh.cell_volumes, ref.mesh.cell_volumes)

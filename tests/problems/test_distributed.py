@@ -236,6 +236,62 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
 
 @needs_petsc
 @pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
+def test_two_ranks_write_xdmf_pieces_and_read_them_back(tmp_path):
+    """output.format: xdmf on two ranks: one grid and HDF5 file per rank and level, an index
+    per level and the collection of the levels, opened by VTK's XDMF reader with the ghost
+    cells known as such; a new run on two ranks reads its pieces from the index."""
+    import yaml
+
+    vtk = pytest.importorskip("vtkmodules.all")
+    name = "poisson_vr_voronoi_cube"
+    case = {**CASES[name], "name": "x", "solver": {"method": "petsc", "tol": 1e-12},
+            "mesh": {**CASES[name]["mesh"], "levels": 2}, "output": {"format": "xdmf", "png": False, "plot": False}}
+    path = tmp_path / "x.yaml"
+    path.write_text(yaml.safe_dump(case))
+    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+    run = ["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o"]
+    p = subprocess.run(run + [str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = tmp_path / "out"
+    serial = polyfem.run({**CASES[name], "mesh": case["mesh"]}, write=False)
+    labels = [f"x_level{i}_{lv.label}" for i, lv in enumerate(serial.levels)]
+    assert sorted(f.name for f in out.iterdir()) == sorted(
+        ["results.json", "x.xdmf"] + [f"{s}.xdmf" for s in labels]
+        + [f"{s}_rank{r}.{e}" for s in labels for r in (0, 1) for e in ("xdmf", "h5")])
+    assert "is read" not in p.stderr and "warning" not in p.stderr.lower()
+    r = vtk.vtkXdmfReader()
+    r.SetFileName(str(out / "x.xdmf"))
+    r.UpdateInformation()
+    assert list(r.GetOutputInformation(0).Get(vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS())) == [0.0, 1.0]
+    r.UpdateTimeStep(1.0)
+    blocks = r.GetOutputDataObject(0)
+    assert blocks.GetNumberOfBlocks() == 2
+    own, values = 0, []
+    for b in range(2):
+        grid = blocks.GetBlock(b)
+        ghost = np.array([grid.GetCellGhostArray().GetValue(i) for i in range(grid.GetNumberOfCells())])
+        own += int((ghost == 0).sum())
+        sol = grid.GetPointData().GetArray("solution")
+        gid = grid.GetPointData().GetArray("polyfem_gid")
+        values += [(int(gid.GetValue(i)), sol.GetValue(i)) for i in range(grid.GetNumberOfPoints())]
+    fine = serial.levels[1]
+    assert own == fine.mesh.n_cells
+    u = fine.point_fields()["solution"]
+    assert max(abs(v - u[g]) for g, v in values) <= 1e-8 * np.abs(u).max()
+    # the finest level's index as the mesh of a new run, every rank reading its own piece
+    again = {**case, "mesh": {"file": str(out / f"{labels[1]}.xdmf")}}
+    path.write_text(yaml.safe_dump(again))
+    p = subprocess.run(run + [str(tmp_path / "again")], capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads((tmp_path / "again" / "results.json").read_text())["levels"][0]
+    assert got["n_cells"] == fine.mesh.n_cells and "on 2 ranks" in got["solver"]
+    for key, value in fine.errors.items():
+        assert np.isclose(got["errors"][key], value, rtol=1e-6, atol=1e-9), key
+
+
+@needs_petsc
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
 def test_an_error_stops_every_rank_with_one_message(tmp_path):
     import yaml
 

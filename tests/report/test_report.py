@@ -135,19 +135,23 @@ def test_tables_show_only_the_timings_a_problem_has():
     assert r.table().splitlines()[0].split()[-4:] == ["assembly", "s", "solve", "s"]
 
 
+@pytest.mark.parametrize("fmt", ["pvtu", "xdmf"])
 @pytest.mark.parametrize("family", ["voronoi_cube", "mixed", "voronoi"])
-def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, family):
-    """Each rank's piece (its cells and ghost cells, global indices, owners) and the .pvtu
-    index: read_mesh merges the pieces into the whole mesh; a piece read alone is the part."""
+def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, family, fmt):
+    """Each rank's piece (its cells and ghost cells, global indices, owners) and the index
+    (.pvtu, or .xdmf including the ranks' grids): read_mesh merges the pieces into the whole
+    mesh; a piece read alone is the part."""
     from polyfem.mesh.generate import generate
     from polyfem.mesh.io import read_mesh, read_piece
     from polyfem.mesh.partition import mesh_part, sfc_partition
-    from polyfem.report.vtu import write_piece
+    from polyfem.report.vtu import write_piece as write_vtu_piece
+    from polyfem.report.xdmf import write_xdmf_piece
     from polyfem.results import LevelResult
 
+    write_piece, ext = (write_vtu_piece, "vtu") if fmt == "pvtu" else (write_xdmf_piece, "xdmf")
     m = generate(family, 1)
     cut = sfc_partition(m, 3)
-    path = tmp_path / "level.pvtu"
+    path = tmp_path / f"level.{fmt}"
     for rank in range(3):
         p = mesh_part(m, cut, rank)
         u = np.sin(m.points[p.gid, 0])
@@ -161,20 +165,37 @@ def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, famil
     cv, bv = m.cell_vertices, back.cell_vertices
     assert all(set(cv.values[cv.offsets[c]:cv.offsets[c + 1]]) == set(bv.values[bv.offsets[c]:bv.offsets[c + 1]])
                for c in range(m.n_cells))
-    piece, pd, cd = read_piece(tmp_path / "level_rank1.vtu")
+    piece, pd, cd = read_piece(tmp_path / f"level_rank1.{ext}")
     ref = mesh_part(m, cut, 1)
+    assert np.array_equal(piece.points, ref.mesh.points)
     assert np.array_equal(pd["polyfem_gid"], ref.gid) and np.array_equal(pd["polyfem_owner"], ref.owner)
     assert np.array_equal(cd["polyfem_cell_gid"], ref.cell_gid) and np.array_equal(cd["vtkGhostType"] == 0, ref.owned)
-    assert "vtkGhostType" in path.read_text() and 'GhostLevel="1"' in path.read_text()
+    if fmt == "pvtu":
+        assert "vtkGhostType" in path.read_text() and 'GhostLevel="1"' in path.read_text()
+    else:  # VTK's own reader: the ranks' grids, their ghost cells known as such
+        vtk = pytest.importorskip("vtkmodules.all")
+        r = vtk.vtkXdmfReader()
+        r.SetFileName(str(path))
+        r.Update()
+        blocks = r.GetOutputDataObject(0)
+        assert blocks.GetNumberOfBlocks() == 3
+        grid = blocks.GetBlock(1)
+        assert grid.GetNumberOfCells() == ref.mesh.n_cells and grid.GetNumberOfPoints() == ref.mesh.n_vertices
+        ghosts = np.array([grid.GetCellGhostArray().GetValue(i) for i in range(grid.GetNumberOfCells())])
+        assert np.array_equal(ghosts == 0, ref.owned)
     # pieces that do not make one mesh are named
     index = path.read_text()
-    bad = tmp_path / "bad.pvtu"
-    bad.write_text(index.replace("level_rank2.vtu", "level_rank1.vtu"))
-    with pytest.raises(polyfem.MeshError, match="bad.pvtu: a cell is the own cell of two pieces"):
+    bad = tmp_path / f"bad.{fmt}"
+    bad.write_text(index.replace(f"level_rank2.{ext}", f"level_rank1.{ext}"))
+    with pytest.raises(polyfem.MeshError, match=f"bad.{fmt}: a cell is the own cell of two pieces"):
         read_mesh(bad)
-    bad.write_text(index.replace("level_rank0.vtu", "level_rank2.vtu"))
-    with pytest.raises(polyfem.MeshError, match=r"bad.pvtu: (a cell is the own cell|the pieces' own cells are not)"):
+    bad.write_text(index.replace(f"level_rank0.{ext}", f"level_rank2.{ext}"))
+    with pytest.raises(polyfem.MeshError, match=rf"bad.{fmt}: (a cell is the own cell|the pieces' own cells are not)"):
         read_mesh(bad)
-    bad.write_text(index.replace('    <Piece Source="level_rank0.vtu"/>\n', ""))
-    with pytest.raises(polyfem.MeshError, match=r"bad.pvtu: the pieces' own cells are not numbered"):
+    first = next(line for line in index.splitlines(keepends=True) if f"level_rank0.{ext}" in line)
+    bad.write_text(index.replace(first, ""))
+    with pytest.raises(polyfem.MeshError, match=rf"bad.{fmt}: the pieces' own cells are not numbered"):
+        read_mesh(bad)
+    bad.write_text(index.replace(f"level_rank0.{ext}", f"gone.{ext}"))
+    with pytest.raises(polyfem.MeshError, match=f"gone.{ext}: piece file missing"):
         read_mesh(bad)
