@@ -59,9 +59,10 @@ def write_outputs(result, outdir: Path) -> list[str]:
             write_pvd(p, levels)
             files.append(str(p))
     if spec.png and result.levels and result.levels[-1].distributed:
+        index = "xdmf" if spec.format == "xdmf" else "pvtu"
         warnings.warn(f"output.png: {result.name} was solved on {result.levels[-1].part.parts} ranks, and no rank holds "
-                      f"the whole mesh; open the pieces' index (.{'xdmf' if spec.format == 'xdmf' else 'pvtu'}) in ParaView "
-                      "(or run on one rank for the picture)")
+                      f"the whole mesh; open the pieces' index (.{index}) in ParaView (or run on one rank for the "
+                      "picture)")
     elif spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:
