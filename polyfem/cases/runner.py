@@ -28,7 +28,7 @@ from polyfem.mesh.io import mesh_pieces, read_mesh
 from polyfem.mesh.partition import mesh_part, metis, metis_partition, sfc_partition
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
-from polyfem.problems import distributed
+from polyfem.problems import distributed, distributed_eigen
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
 
@@ -437,6 +437,8 @@ def _check_one(c: Case, base: Path) -> list[str]:
     element = build_element(c)
     if c.solver.method == "petsc":
         distributed.petsc()  # the extra is installed
+        if c.problem == "eigen":
+            distributed_eigen.slepc()
         if c.solver.partition == "metis":
             metis()
     files = [c.mesh.file] if c.mesh.file else (c.mesh.files or [])
@@ -633,8 +635,10 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
             if i == 0:
                 _warn_lumped(c, get_element(element, mesh))
             if part is not None:
-                sol = distributed.solve_part(problem, part, element, distributed.PetscSettings(
-                    c.solver.ksp, c.solver.pc, c.solver.petsc_options or "", c.solver.tol))
+                settings = distributed.PetscSettings(c.solver.ksp, c.solver.pc, c.solver.petsc_options or "",
+                                                     c.solver.tol)
+                solve = distributed_eigen.eigen_part if isinstance(problem, Eigen) else distributed.solve_part
+                sol = solve(problem, part, element, settings)
             else:
                 sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)
         except PolyfemError as exc:

@@ -239,7 +239,7 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
     t1 = time.perf_counter()
     out = Solution(U if c > 1 else U[:, 0], N, layout.positions, timings=timings, solver=solver,
                    n_dirichlet=n_fixed, info={"iterations": its, "residual": residual, "ranks": size,
-                                              "h": _mean_edge_length(comm, part), "layout": layout,
+                                              "h": mean_edge_length(comm, part), "layout": layout,
                                               "numbering": numbering})
     if errors and problem.exact is not None:
         out.exact, out.errors = part_errors(comm, problem, part, element, el, layout, numbering, U)
@@ -247,7 +247,7 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
     return out
 
 
-def _mean_edge_length(comm, part) -> float:
+def mean_edge_length(comm, part) -> float:
     """The mean edge length of the whole mesh: every edge counted by the owner of its end
     with the lower global index."""
     m = part.mesh
@@ -294,6 +294,40 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
            "max": float(max(comm.allgather(float(e.max(initial=0.0)))))}
     out |= {k: float(np.sqrt(max(total[k], 0.0))) for k in keys if k != "rmse"}
     return (exact if c > 1 else exact[:, 0]), out
+
+
+def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type gamg") -> list[str]:
+    """Apply the PETSc options string ``options`` (``solver.petsc_options``) to the KSP or
+    EPS ``obj``, under a prefix of its own; returns the keys inserted, to be removed from
+    PETSc's options database after the solve (it is global: an option left there would
+    change every later solve)."""
+    if not options:
+        return []
+    prefix = "polyfem_"
+    obj.setOptionsPrefix(prefix)
+    opts = PETSc.Options()
+    words = shlex.split(options)
+    inserted, i = [], 0
+    while i < len(words):
+        if not words[i].startswith("-"):
+            for key in inserted:
+                opts.delValue(key)
+            raise SolverError(f"solver.petsc_options: {words[i]!r} is not an option (options start with -, "
+                              f"e.g. \"{example}\")")
+        key = prefix + words[i].lstrip("-")
+        value = words[i + 1] if i + 1 < len(words) and not words[i + 1].startswith("-") else None
+        opts[key] = value
+        inserted.append(key)
+        i += 2 if value is not None else 1
+    try:
+        obj.setFromOptions()
+    except PETSc.Error as exc:
+        for key in inserted:
+            opts.delValue(key)
+        first = str(exc).strip().splitlines()[0]
+        raise SolverError(f"solver.petsc_options: PETSc refused {options!r} ({first}); a type that "
+                          "this PETSc was not built with?") from None
+    return inserted
 
 
 def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0, mean=False):
@@ -344,32 +378,7 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
         raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-    inserted = []
-    if settings.options:
-        # under a prefix of this solve's own, removed afterwards: PETSc's options database
-        # is global, and an option left there would change every later solve
-        prefix = "polyfem_"
-        ksp.setOptionsPrefix(prefix)
-        opts = PETSc.Options()
-        words = shlex.split(settings.options)
-        i = 0
-        while i < len(words):
-            if not words[i].startswith("-"):
-                raise SolverError(f"solver.petsc_options: {words[i]!r} is not an option (options start with -, "
-                                  "e.g. \"-ksp_type cg -pc_type gamg\")")
-            key = prefix + words[i].lstrip("-")
-            value = words[i + 1] if i + 1 < len(words) and not words[i + 1].startswith("-") else None
-            opts[key] = value
-            inserted.append(key)
-            i += 2 if value is not None else 1
-        try:
-            ksp.setFromOptions()
-        except PETSc.Error as exc:
-            for key in inserted:
-                opts.delValue(key)
-            first = str(exc).strip().splitlines()[0]
-            raise SolverError(f"solver.petsc_options: PETSc refused {settings.options!r} ({first}); a type that "
-                              "this PETSc was not built with?") from None
+    inserted = set_options(PETSc, ksp, settings.options)
     ksp.setInitialGuessNonzero(False)
     sol = x.duplicate()
     try:
@@ -397,16 +406,23 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     return own, int(its), float(residual), n_fixed, solver
 
 
+def owned_rows(K, numbering, c: int, N: int) -> sp.csr_matrix:
+    """The rows of this rank's own DoFs of the part's matrix ``K`` (interleaved, ``c``
+    components), with the global column numbers of :class:`DofNumbering` (``N`` columns)."""
+    rows = (numbering.owned[:, None] * c + np.arange(c)[None, :]).ravel()
+    Kr = sp.csr_matrix(K)[rows]
+    col_new = numbering.number[Kr.indices // c] * c + Kr.indices % c
+    Kr = sp.csr_matrix((Kr.data, col_new, Kr.indptr), shape=(len(rows), N))
+    Kr.sort_indices()
+    return Kr
+
+
 def _local_rows(problem, mesh, el, layout, numbering, c, N):
     """This rank's rows: (K rows (CSR, global columns), b, Dirichlet values, fixed mask,
     near-null rows), from the serial pipeline on its part (halo)."""
     K, b, u, fixed, _, _ = problem.system(mesh, el, part=True)
     rows = (numbering.owned[:, None] * c + np.arange(c)[None, :]).ravel()
-    Kr = sp.csr_matrix(K)[rows]
-    num = numbering.number
-    col_new = num[Kr.indices // c] * c + Kr.indices % c
-    Kr = sp.csr_matrix((Kr.data, col_new, Kr.indptr), shape=(len(rows), N))
-    Kr.sort_indices()
+    Kr = owned_rows(K, numbering, c, N)
     near = problem.near_null(mesh, layout.positions, np.arange(layout.n_dofs * c))
     return Kr, b[rows], u[rows], fixed[rows], None if near is None else np.asarray(near)[rows]
 

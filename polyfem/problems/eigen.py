@@ -56,16 +56,25 @@ def ball_eigenvalues(n: int) -> np.ndarray:
         xmax *= 1.5
 
 
-def is_unit_ball(mesh, tol=0.06) -> bool:
-    """A volume mesh whose boundary vertices lie within ``tol`` of the unit sphere (the
-    course's hexahedral ball is polyhedral: its boundary radii are 0.95–1.05)."""
+BALL_TOL = 0.06
+SPHERE_TOL = 1e-3
+
+
+def ball_radii(radii: np.ndarray, tol: float = BALL_TOL) -> bool:
+    """Whether the radii of all boundary vertices of a volume mesh make it the unit ball:
+    each within ``tol`` of 1, their mean within tol/3 (the course's hexahedral ball is
+    polyhedral: its boundary radii are 0.95–1.05)."""
+    return bool(len(radii) and np.all(np.abs(radii - 1) < tol) and abs(radii.mean() - 1) < tol / 3)
+
+
+def is_unit_ball(mesh, tol=BALL_TOL) -> bool:
+    """A volume mesh whose boundary vertices lie within ``tol`` of the unit sphere."""
     if mesh.kind != "volume" or len(mesh.boundary_vertices) == 0:
         return False
-    r = np.linalg.norm(mesh.points[mesh.boundary_vertices], axis=1)
-    return bool(np.all(np.abs(r - 1) < tol) and abs(r.mean() - 1) < tol / 3)
+    return ball_radii(np.linalg.norm(mesh.points[mesh.boundary_vertices], axis=1), tol)
 
 
-def is_unit_sphere(mesh, tol=1e-3) -> bool:
+def is_unit_sphere(mesh, tol=SPHERE_TOL) -> bool:
     return (mesh.kind == "surface" and len(mesh.boundary_vertices) == 0
             and np.all(np.abs(np.linalg.norm(mesh.points, axis=1) - 1) < tol))
 
@@ -166,7 +175,13 @@ class Eigen:
         sol.info["eigenvalues"] = vals.tolist()
         sol.info["eigenvectors"] = vecs
         sol.n_dirichlet = n_all - len(free)
-        ball = self.analytic == "ball" or (self.analytic == "auto" and self.dirichlet and is_unit_ball(mesh))
+        return self.compare(sol, vals, is_unit_sphere(mesh), self.dirichlet and is_unit_ball(mesh))
+
+    def compare(self, sol: Solution, vals: np.ndarray, sphere: bool, ball: bool) -> Solution:
+        """The eigenvalues ``vals`` against the analytic spectrum (``analytic``, or with
+        ``auto`` the one the mesh was detected as: ``sphere`` the unit sphere, ``ball`` the
+        unit ball with Dirichlet boundary): ``analytic`` and the errors in ``sol``."""
+        ball = self.analytic == "ball" or (self.analytic == "auto" and ball)
         if ball:
             if not self.dirichlet:
                 raise CaseError("the unit-ball spectrum is the Dirichlet one: set boundary: {dirichlet: all}")
@@ -176,7 +191,7 @@ class Eigen:
             sol.errors = {"eig_rmse": float(np.sqrt(np.mean((vals - exact) ** 2))),
                           "eig_max_rel": float(np.max(np.abs(vals - exact) / exact))}
             return sol
-        use = self.analytic == "sphere" or (self.analytic == "auto" and not self.dirichlet and is_unit_sphere(mesh))
+        use = self.analytic == "sphere" or (self.analytic == "auto" and not self.dirichlet and sphere)
         if use:
             sol.info["analytic_kind"] = "sphere"
             exact = sphere_eigenvalues(len(vals))

@@ -23,8 +23,10 @@ SLOW_CASES = {"torus_tets"}
 # cases solved on PETSc: with the mpi extra (python -m pytest -m mpi)
 MPI_CASES = {p.stem for p in CASES if "method: petsc" in p.read_text()}
 _NO_PETSC = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
+_NO_SLEPC = _NO_PETSC or importlib.util.find_spec("slepc4py") is None  # eigenproblems on PETSc
 CASE_PARAMS = [pytest.param(p, id=p.stem, marks=([pytest.mark.slow] if p.stem in SLOW_CASES else []) + (
-    [pytest.mark.mpi, pytest.mark.skipif(_NO_PETSC, reason="the mpi extra is not installed")]
+    [pytest.mark.mpi, pytest.mark.skipif(_NO_SLEPC if "problem: eigen" in p.read_text() else _NO_PETSC,
+                                         reason="the mpi extra is not installed")]
     if p.stem in MPI_CASES else [])) for p in CASES]
 
 
