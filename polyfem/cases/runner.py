@@ -28,7 +28,7 @@ from polyfem.mesh.io import mesh_pieces, read_mesh
 from polyfem.mesh.partition import mesh_part, metis, metis_partition, sfc_partition
 from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbles
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
-from polyfem.problems import distributed, distributed_eigen
+from polyfem.problems import distributed, distributed_eigen, distributed_mixed
 from polyfem.problems.eigen import Eigen
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
 
@@ -637,7 +637,8 @@ def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
             if part is not None:
                 settings = distributed.PetscSettings(c.solver.ksp, c.solver.pc, c.solver.petsc_options or "",
                                                      c.solver.tol)
-                solve = distributed_eigen.eigen_part if isinstance(problem, Eigen) else distributed.solve_part
+                solve = distributed_eigen.eigen_part if isinstance(problem, Eigen) else \
+                    distributed_mixed.mixed_part if getattr(problem, "mixed", False) else distributed.solve_part
                 sol = solve(problem, part, element, settings)
             else:
                 sol = problem.solve(mesh, element, solver=c.solver.method, tol=c.solver.tol)

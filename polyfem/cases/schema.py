@@ -351,10 +351,8 @@ class Case(_Model):
     def _consistent(self):
         if self.sweep_exclude is not None and not self.sweep:
             raise ValueError("sweep_exclude: goes with sweep")
-        if self.solver.method == "petsc" and (self.problem not in ("poisson", "elasticity", "eigen")
-                                              or self.formulation == "mixed"):
-            what = "formulation: mixed" if self.formulation == "mixed" else f"problem {self.problem}"
-            raise ValueError(f"solver.method: petsc solves poisson, elasticity (displacement) and eigen, not {what}")
+        if self.solver.method == "petsc" and self.problem not in ("poisson", "elasticity", "eigen"):
+            raise ValueError(f"solver.method: petsc solves poisson, elasticity and eigen, not problem {self.problem}")
         if self.problem in GEOMETRY_PROBLEMS:
             return self._check_geometry()
         if self.geometry is not None:

@@ -176,13 +176,14 @@ class LinearProblem:
         b, u, fixed, shift, free = self._constrain(mesh, el, layout, c, K, b, check=not part)
         return K, b, u, fixed, shift, free
 
-    def errors(self, mesh, el, U: np.ndarray) -> tuple[np.ndarray, dict]:
-        """(nodal exact values, errors) of a solution U (n, c) or (n,) against ``exact``."""
+    def errors(self, mesh, el, U: np.ndarray, **gradient_args) -> tuple[np.ndarray, dict]:
+        """(nodal exact values, errors) of a solution U (n, c) or (n,) against ``exact``;
+        ``gradient_args`` go to :meth:`gradient_errors`."""
         layout = el.layout(mesh)
         c = self.ncomp_of(mesh)
         n = layout.n_dofs
         exact = self._nodal_exact(layout.positions, c)
-        return exact, self._errors(mesh, el, np.asarray(U).reshape(n, c), exact.reshape(n, c))
+        return exact, self._errors(mesh, el, np.asarray(U).reshape(n, c), exact.reshape(n, c), **gradient_args)
 
     def nodal_exact(self, mesh, el) -> np.ndarray:
         """(n_dofs, c) the exact solution at the DoF positions of ``el`` on ``mesh``."""

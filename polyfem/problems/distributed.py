@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem.assembly import mass, mass_product, resolve
+from polyfem.elements.base import DofLayout
 from polyfem.errors import CaseError, PolyfemError, SolverError
 from polyfem.mesh.distribute import failure_of, raise_on_every_rank
 from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
@@ -225,8 +226,13 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
         w = np.asarray(mass(mesh, el, lumped=True).sum(axis=1)).ravel()[numbering.owned]
         sb, sw = comm.allreduce(np.array([b_loc.sum(), w.sum()]))
         b_loc = b_loc - w * sb / sw
+    coarse = None
+    if (layout.entity_dim == 1).any():  # quadratic: p-multigrid on the vertex space
+        coarse = coarse_space(comm, part, layout, numbering, c,
+                              problem.near_null(mesh, layout.positions, np.arange(layout.n_dofs * c)))
     own, its, residual, n_fixed, solver = _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near,
-                                                       (start, nloc, N, c), settings, timings, t0, mean=w is not None)
+                                                       (start, nloc, N, c), settings, timings, t0, mean=w is not None,
+                                                       coarse=coarse)
     if w is not None:
         want = 0.0
         if problem.exact is not None:
@@ -256,7 +262,7 @@ def mean_edge_length(comm, part) -> float:
     return float(total / max(count, 1.0))
 
 
-def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple[np.ndarray, dict]:
+def part_errors(comm, problem, part, element, el, layout, numbering, U, **gradient_args) -> tuple[np.ndarray, dict]:
     """(exact values at the part's DoFs, the errors of the whole mesh) from the solution
     ``U`` at the part's DoFs, each a sum over the ranks:
 
@@ -267,7 +273,10 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
       over each rank's own rows of e_i (M e)_i (the rows of its own DoFs are those of the
       whole mesh, as the stiffness rows); ``h1`` and ``energy`` over the gradient points of
       the facets each rank owns (:meth:`MeshPart.owned_facets`): the part holds both cells
-      of such a facet and the solution at all their DoFs, so its diamond is the whole mesh's."""
+      of such a facet and the solution at all their DoFs, so its diamond is the whole mesh's.
+
+    ``gradient_args`` go to the problem's ``gradient_errors`` (the mixed formulation's
+    ``pressure_error``)."""
     exact = problem.nodal_exact(part.mesh, el)
     c = exact.shape[1]
     Ur = np.asarray(U).reshape(-1, c)
@@ -281,13 +290,13 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U) -> tuple
             cell_submesh(part.mesh, np.flatnonzero(part.owned))
         own_el = resolve(own_mesh, element)
         g = dof_map(part.mesh, layout, own_mesh, own_el.layout(own_mesh), vmap)
-        _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0])
+        _, norms = problem.errors(own_mesh, own_el, Ur[g] if c > 1 else Ur[g, 0], **gradient_args)
         local |= {k: v * v for k, v in norms.items() if k in ("l2", "h1", "energy")}
     else:
         if "mass" in getattr(el, "operators", ("mass",)):  # eᵀMe from the rank's own (exact) rows
             local["l2"] = float(sum((E[own, k] * mass_product(part.mesh, el, E[:, k])[own]).sum() for k in range(c)))
         keep = part.owned_facets() if el.gradient_support == "facet" else part.owned
-        local |= problem.gradient_errors(part.mesh, el, Ur, keep=keep)
+        local |= problem.gradient_errors(part.mesh, el, Ur, keep=keep, **gradient_args)
     keys = sorted(local)
     total = dict(zip(keys, comm.allreduce(np.array([local[k] for k in keys]))))
     out = {"rmse": float(np.sqrt(total["rmse"] / numbering.n_total)),
@@ -330,7 +339,96 @@ def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type 
     return inserted
 
 
-def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0, mean=False):
+def set_near_null_space(PETSc, MPI, comm, A, near) -> None:
+    """Give the PETSc matrix ``A`` the near-null space of the columns of ``near`` (this
+    rank's rows; None on a rank without any), orthonormalized: GAMG takes the span."""
+    k = comm.allreduce(0 if near is None else np.asarray(near).shape[1], op=MPI.MAX)
+    if not k:
+        return
+    vecs = []
+    for j in range(k):
+        v = A.createVecRight()
+        v.setArray(np.asarray(near)[:, j] if near is not None else np.zeros(v.getLocalSize()))
+        for w in vecs:  # Gram–Schmidt
+            v.axpy(-v.dot(w), w)
+        nv = v.norm()
+        if nv > 0:
+            v.scale(1.0 / nv)
+            vecs.append(v)
+    A.setNearNullSpace(PETSc.NullSpace().create(vectors=vecs, comm=comm))
+
+
+@dataclass
+class CoarseSpace:
+    """The vertex space of a quadratic layout on a distributed mesh (the coarse level of
+    :func:`p_multigrid`): ``V`` (this rank's fine unknowns, all coarse unknowns) CSR with
+    global columns, the linear interpolation from the vertices (1 at a vertex DoF, ½ ½ at
+    an edge's ends); ``n_local`` this rank's coarse unknowns (its own vertices × c),
+    ``n_total`` all of them; ``near`` the near-null space at this rank's coarse unknowns."""
+
+    V: sp.csr_matrix
+    n_local: int
+    n_total: int
+    near: np.ndarray | None
+
+
+def coarse_space(comm, part, layout, numbering, c: int, near=None) -> CoarseSpace | None:
+    """The :class:`CoarseSpace` of a part's quadratic ``layout`` (None for vertex layouts);
+    ``near`` (n_dofs·c, k) the fine near-null space at all DoFs of the part."""
+    V = layout.vertex_interpolation(part.mesh)
+    if V is None:
+        return None
+    vertices = DofNumbering(comm, part, DofLayout.vertices(part.mesh))
+    if c > 1:
+        V = sp.kron(V, sp.identity(c), format="csr")
+    rows = (numbering.owned[:, None] * c + np.arange(c)).ravel()
+    Vr = sp.csr_matrix(V)[rows].tocoo()
+    cols = vertices.number[Vr.col // c] * c + Vr.col % c
+    n_total = vertices.n_total * c
+    Vg = sp.csr_matrix((Vr.data, (Vr.row, cols)), shape=(len(rows), n_total))
+    Vg.sort_indices()
+    near_c = None
+    if near is not None:
+        vd = layout.vertex_dofs[vertices.owned]  # the fine DoF of every own vertex, in coarse order
+        near_c = np.asarray(near)[(vd[:, None] * c + np.arange(c)).ravel()]
+    return CoarseSpace(Vg, len(vertices.owned) * c, n_total, near_c)
+
+
+def p_multigrid(PETSc, MPI, comm, pc, A, coarse: CoarseSpace) -> None:
+    """Make ``pc`` the two-level p-multigrid of the quadratic operator ``A`` (PCMG), as the
+    serial path's (:mod:`polyfem.solvers`): two symmetric SOR sweeps on the quadratic
+    system around six GAMG V-cycles on the vertex space Vᵀ A V (a fixed number, so the
+    cycle is a linear operator for CG). GAMG on the quadratic system itself converges
+    slowly: more than 400 CG iterations on a 12 000-unknown vr order 2 elasticity system
+    of Voronoi polyhedra, where this cycle takes about 70; with two V-cycles it takes about
+    105 (GAMG is weak on the vertex-space operator, as on linear vr, docs/distributed.md)."""
+    n_fine, N_fine = A.getLocalSize()[0], A.getSize()[0]
+    V = coarse.V
+    Vm = PETSc.Mat().createAIJ(size=((n_fine, N_fine), (coarse.n_local, coarse.n_total)), comm=comm,
+                               csr=(V.indptr.astype(PETSc.IntType), V.indices.astype(PETSc.IntType), V.data))
+    Vm.assemble()
+    Ac = A.ptap(Vm)
+    set_near_null_space(PETSc, MPI, comm, Ac, coarse.near)
+    pc.setType("mg")
+    pc.setMGLevels(2)
+    pc.setMGType(PETSc.PC.MGType.MULTIPLICATIVE)
+    pc.setMGInterpolation(1, Vm)
+    low = pc.getMGCoarseSolve()
+    low.setOperators(Ac, Ac)
+    low.setType("richardson")
+    low.setTolerances(max_it=6)
+    low.setNormType(PETSc.KSP.NormType.NONE)
+    low.getPC().setType("gamg")
+    smooth = pc.getMGSmoother(1)
+    smooth.setType("richardson")
+    smooth.setTolerances(max_it=2)
+    smooth.getPC().setType("sor")  # PETSc's default: a symmetric sweep on each rank's rows
+    Vm.destroy()
+    Ac.destroy()
+
+
+def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, settings, timings, t0, mean=False,
+                 coarse=None):
     """Create the MPIAIJ matrix from this rank's rows, apply the Dirichlet rows (or, with
     ``mean``, give it the constants as null space), solve.
     Returns (this rank's solution values, iterations, true relative residual, Dirichlet
@@ -350,20 +448,7 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
         constants = PETSc.NullSpace().create(constant=True, comm=comm)
         A.setNullSpace(constants)
         A.setTransposeNullSpace(constants)
-    k = comm.allreduce(0 if near is None else near.shape[1], op=MPI.MAX)
-    if k:
-        vecs = []
-        for j in range(k):
-            v = A.createVecRight()
-            col = near[:, j] if near is not None else np.zeros(nloc)
-            v.setArray(col)
-            for w in vecs:  # Gram–Schmidt (GAMG takes the span)
-                v.axpy(-v.dot(w), w)
-            nv = v.norm()
-            if nv > 0:
-                v.scale(1.0 / nv)
-                vecs.append(v)
-        A.setNearNullSpace(PETSc.NullSpace().create(vectors=vecs, comm=comm))
+    set_near_null_space(PETSc, MPI, comm, A, near)
     timings["assembly"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     ksp = PETSc.KSP().create(comm)
@@ -372,10 +457,14 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
         ksp.setType(settings.ksp)
     except PETSc.Error:
         raise SolverError(f"solver.ksp: PETSc has no Krylov method {settings.ksp!r} (e.g. cg, gmres, minres)") from None
-    try:
-        ksp.getPC().setType(settings.pc)
-    except PETSc.Error:
-        raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, jacobi)") from None
+    if coarse is not None and settings.pc == "gamg":
+        p_multigrid(PETSc, MPI, comm, ksp.getPC(), A, coarse)
+    else:
+        try:
+            ksp.getPC().setType(settings.pc)
+        except PETSc.Error:
+            raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, "
+                              "jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
     inserted = set_options(PETSc, ksp, settings.options)
@@ -400,7 +489,8 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     own = sol.getArray().copy()
     timings["solve"] = time.perf_counter() - t1
     size = comm.Get_size()
-    solver = f"petsc {ksp.getType()}/{ksp.getPC().getType()} on {size} rank{'s' if size > 1 else ''}"
+    pc_name = "p-multigrid(gamg)" if coarse is not None and settings.pc == "gamg" else ksp.getPC().getType()
+    solver = f"petsc {ksp.getType()}/{pc_name} on {size} rank{'s' if size > 1 else ''}"
     for obj in (ksp, A, bvec, x, sol, r):
         obj.destroy()
     return own, int(its), float(residual), n_fixed, solver

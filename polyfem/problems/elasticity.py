@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import sympy
@@ -19,6 +20,32 @@ from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_
 from polyfem.solvers import solve_saddle
 from polyfem.sparse import principal_submatrix
 from polyfem.suggest import hint
+
+
+@dataclass
+class MixedSystem:
+    """The mixed (u–p) system of :meth:`Elasticity.mixed_system`, before the solve:
+
+        [A   Bᵀ] [u]   [b ]
+        [B  −C ] [p] = [g0]
+
+    with ``u`` the Dirichlet values at the ``fixed`` DoFs (interleaved displacement DoFs),
+    ``P`` the :class:`~polyfem.mixed.PressureSpace`, ``Mp`` its mass, ``red`` the condensed
+    bubbles (:class:`~polyfem.mixed.Condensed`, or None), ``inv_lam`` = 1/λ (0 at λ = inf)
+    and ``mu``."""
+
+    A: object
+    B: object
+    C: object
+    b: np.ndarray
+    g0: np.ndarray
+    u: np.ndarray
+    fixed: np.ndarray
+    P: object
+    Mp: object
+    red: object
+    inv_lam: float
+    mu: float
 
 FORMULATIONS = ("displacement", "mixed")
 
@@ -184,30 +211,16 @@ class Elasticity(LinearProblem):
         Method, §4.3), so that σ = 2μ ε(u) + p I. At λ = inf the pressure block vanishes and
         p is fixed up to a constant when the whole boundary is clamped: it is then pinned at
         one DoF and shifted to zero mean (to the exact pressure's mean when there is one)."""
-        self._check_dim(mesh)
-        self._check_exact_pressure(mesh.dim, mesh.points)
-        lam, mu = self.lame(mesh)
-        inv_lam = 0.0 if math.isinf(lam) else 1.0 / lam
         c = mesh.dim
         timings = {}
         t0 = time.perf_counter()
-        try:
-            P = pressure_space(mesh, el)
-        except ElementError as exc:
-            raise CaseError(str(exc)) from None
-        A = elasticity(mesh, el, lmbda=0.0, mu=mu)  # the deviatoric part 2μ ε : ε
-        B = divergence(mesh, el, P)
-        Mp = pressure_mass(mesh, el, P)
-        C = (Mp * inv_lam).tocsr()
+        ms = self.mixed_system(mesh, el)
+        A, B, C, b, g0, u, fixed, P, Mp, red, inv_lam, mu = (ms.A, ms.B, ms.C, ms.b, ms.g0, ms.u, ms.fixed, ms.P,
+                                                              ms.Mp, ms.red, ms.inv_lam, ms.mu)
         layout = el.layout(mesh)
         n, pos = layout.n_dofs, layout.positions
-        b = self._load(mesh, el, layout, c)
-        g0 = np.zeros(P.n)
-        red = self._condensed_bubbles(mesh, el, P, mu, A, B, C, b)
-        if red is not None:
-            A, B, C, b, g0 = red.A, red.B, red.C, red.f, red.g
+        free = np.flatnonzero(~fixed)
         timings["assembly"] = time.perf_counter() - t0
-        b, u, fixed, _, free = self._constrain(mesh, el, layout, c, A, b)
         warn_zero_data(b, u, fixed)
         if dry:
             return None
@@ -252,6 +265,34 @@ class Elasticity(LinearProblem):
             sol.errors = self._errors(mesh, el, U, sol.exact.reshape(n, c), pressure_error=ep)
             sol.errors["pressure_l2"] = float(np.sqrt(ep))
         return sol
+
+    def mixed_system(self, mesh, el, part: bool = False) -> "MixedSystem":
+        """The u–p system of the mixed formulation on ``mesh`` before the solve: the
+        deviatoric block A, the divergence B, C = M_p/λ, the loads, the cell bubbles
+        condensed, the boundary conditions. ``part`` (a rank's part of a distributed mesh):
+        a part may have no Dirichlet DoF of its own (the whole system is checked by the
+        distributed solve)."""
+        self._check_dim(mesh)
+        self._check_exact_pressure(mesh.dim, mesh.points)
+        lam, mu = self.lame(mesh)
+        inv_lam = 0.0 if math.isinf(lam) else 1.0 / lam
+        c = mesh.dim
+        try:
+            P = pressure_space(mesh, el)
+        except ElementError as exc:
+            raise CaseError(str(exc)) from None
+        A = elasticity(mesh, el, lmbda=0.0, mu=mu)  # the deviatoric part 2μ ε : ε
+        B = divergence(mesh, el, P)
+        Mp = pressure_mass(mesh, el, P)
+        C = (Mp * inv_lam).tocsr()
+        layout = el.layout(mesh)
+        b = self._load(mesh, el, layout, c)
+        g0 = np.zeros(P.n)
+        red = self._condensed_bubbles(mesh, el, P, mu, A, B, C, b)
+        if red is not None:
+            A, B, C, b, g0 = red.A, red.B, red.C, red.f, red.g
+        b, u, fixed, _, _ = self._constrain(mesh, el, layout, c, A, b, check=not part)
+        return MixedSystem(A, B, C, b, g0, u, fixed, P, Mp, red, inv_lam, mu)
 
     def _condensed_bubbles(self, mesh, el, P, mu, A, B, C, b):
         """The system with the element's cell bubbles condensed (:mod:`polyfem.mixed`), or

@@ -25,7 +25,7 @@ def case(**kw):
         (case(solver={"method": "chol"}), r"solver.method: must be 'auto', 'cholmod', 'amg', 'superlu' or 'petsc'"),
         (case(solver={"method": "amg", "pc": "gamg"}), r"solver: pc: applies to method: petsc, not amg"),
         (case(problem="curvature", solver={"method": "petsc"}),
-         "solver.method: petsc solves poisson, elasticity .displacement. and eigen, not problem curvature"),
+         "solver.method: petsc solves poisson, elasticity and eigen, not problem curvature"),
         (case(problem="elasticity", material={"E": 1}), "material: give either E and nu, or lambda and mu"),
         (case(problem="elasticity"), "needs material"),
         (case(problem="elasticity", material={"E": 1, "nu": 0.3}, exact="x"), "list of components"),
