@@ -314,11 +314,12 @@ def _part_probes(case: Case, element, part, sol) -> dict:
         return {}
     _, MPI = distributed.petsc()
     found = {}
-    for i, p in enumerate(case.probes):
-        if p.field == "pressure":
-            raise CaseError(f"probes[{i}]: field pressure needs formulation: mixed, which solver.method: petsc "
-                            "does not solve")
+    for p in case.probes:
         try:
+            if p.field == "pressure":  # the mixed formulation's pressure on the part
+                E = pressure_interpolation(part.mesh, element, sol.info["pressure_space"], [p.at])
+                found[p.name] = float((E @ sol.info["pressure"])[0])
+                continue
             E, _ = point_interpolation(part.mesh, element, np.asarray([p.at], dtype=float))
         except ElementError:
             continue

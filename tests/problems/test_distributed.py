@@ -129,6 +129,11 @@ CASES = {
                             "element": "vr", "material": {"E": 1.0, "nu": 0.3}, "exact": ["x*y*z", "y*y", "z*x"]},
     "poisson_diamond_mixed": {"problem": "poisson", "mesh": {"generate": "mixed", "levels": 1},
                               "element": "diamond", "exact": "x*x + y*z"},
+    # quadratic: the p-multigrid preconditioner (GAMG on the vertex space)
+    "elasticity_vr2_voronoi_cube": {"problem": "elasticity", "mesh": {"generate": "voronoi_cube", "levels": 1,
+                                                                      "start_level": 1},
+                                    "element": {"name": "vr", "order": 2}, "material": {"E": 1.0, "nu": 0.3},
+                                    "exact": ["x*y*z", "y*y", "sin(z)*x"]},
 }
 
 
@@ -141,7 +146,8 @@ def test_one_rank_gives_the_serial_solution(name):
                       write=False)
     u, v = serial.levels[0].u, par.levels[0].u
     assert np.abs(u - v).max() <= 1e-8 * np.abs(u).max()
-    assert par.levels[0].solver.startswith("petsc cg/gamg on 1 rank")
+    quadratic = isinstance(CASES[name]["element"], dict) and CASES[name]["element"].get("order") == 2
+    assert par.levels[0].solver.startswith(f"petsc cg/{'p-multigrid(gamg)' if quadratic else 'gamg'} on 1 rank")
     assert np.isclose(par.levels[0].errors["l2"], serial.levels[0].errors["l2"], rtol=1e-6)
 
 
