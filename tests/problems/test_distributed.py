@@ -6,10 +6,6 @@ under mpirun give the serial solution."""
 
 import importlib.util
 import json
-import os
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -171,21 +167,14 @@ def test_petsc_options_and_a_bad_preconditioner():
 
 
 @needs_petsc
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
 @pytest.mark.parametrize("name", case_names())
-def test_two_ranks_give_the_serial_solution(tmp_path, name):
-    import yaml
-
+def test_two_ranks_give_the_serial_solution(mpirun, name):
     case = {**CASES[name], "name": name, "solver": {**CASES[name].get("solver", {}), "method": "petsc", "tol": 1e-12},
             "output": {"png": False, "plot": False}}
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(case))
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1", "OMPI_MCA_rmaps_base_oversubscribe": "1"}
-    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
-                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+    p, out = mpirun(case)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.count("wrote") == 1  # rank 0 reports
-    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    data = json.loads((out / "results.json").read_text())
     assert "on 2 ranks" in data["levels"][0]["solver"]
     serial = polyfem.run({k: v for k, v in CASES[name].items() if k != "solver"}, write=False)
     field = "displacement" if CASES[name]["problem"] == "elasticity" else "solution"
@@ -206,9 +195,9 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     from vtkmodules.vtkIOXML import vtkXMLPUnstructuredGridReader
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    pvtu = next((tmp_path / "out").glob("*.pvtu"))
-    assert not [p for p in (tmp_path / "out").glob("*.vtu") if "_rank" not in p.name]  # no rank holds the whole mesh
-    assert len(list((tmp_path / "out").glob(pvtu.stem + "_rank*.vtu"))) == 2
+    pvtu = next(out.glob("*.pvtu"))
+    assert not [p for p in out.glob("*.vtu") if "_rank" not in p.name]  # no rank holds the whole mesh
+    assert len(list(out.glob(pvtu.stem + "_rank*.vtu"))) == 2
     reader = vtkXMLPUnstructuredGridReader()
     reader.SetFileName(str(pvtu))
     reader.Update()
@@ -227,12 +216,9 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     if name != "poisson_vr_voronoi_cube":
         return
     # the pieces as the mesh of a new run: every rank reads its own piece; one rank reads them whole
-    again = {**case, "mesh": {"file": str(pvtu)}}
-    path.write_text(yaml.safe_dump(again))
-    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
-                        str(tmp_path / "again")], capture_output=True, text=True, env=env, timeout=600)
+    p, again = mpirun({**case, "mesh": {"file": str(pvtu)}}, out="again")
     assert p.returncode == 0, p.stderr[-2000:]
-    errors = json.loads((tmp_path / "again" / "results.json").read_text())["levels"][0]["errors"]
+    errors = json.loads((again / "results.json").read_text())["levels"][0]["errors"]
     one = polyfem.run({**CASES[name], "mesh": {"file": str(pvtu)}}, write=False)
     assert one.levels[0].mesh.n_cells == mesh.n_cells
     for key, value in serial.levels[0].errors.items():
@@ -241,25 +227,16 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
 
 
 @needs_petsc
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-def test_two_ranks_write_xdmf_pieces_and_read_them_back(tmp_path):
+def test_two_ranks_write_xdmf_pieces_and_read_them_back(mpirun):
     """output.format: xdmf on two ranks: one grid and HDF5 file per rank and level, an index
     per level and the collection of the levels, opened by VTK's XDMF reader with the ghost
     cells known as such; a new run on two ranks reads its pieces from the index."""
-    import yaml
-
     vtk = pytest.importorskip("vtkmodules.all")
     name = "poisson_vr_voronoi_cube"
     case = {**CASES[name], "name": "x", "solver": {"method": "petsc", "tol": 1e-12},
             "mesh": {**CASES[name]["mesh"], "levels": 2}, "output": {"format": "xdmf", "png": False, "plot": False}}
-    path = tmp_path / "x.yaml"
-    path.write_text(yaml.safe_dump(case))
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
-           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
-    run = ["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o"]
-    p = subprocess.run(run + [str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+    p, out = mpirun(case)
     assert p.returncode == 0, p.stderr[-2000:]
-    out = tmp_path / "out"
     serial = polyfem.run({**CASES[name], "mesh": case["mesh"]}, write=False)
     labels = [f"x_level{i}_{lv.label}" for i, lv in enumerate(serial.levels)]
     assert sorted(f.name for f in out.iterdir()) == sorted(
@@ -286,26 +263,17 @@ def test_two_ranks_write_xdmf_pieces_and_read_them_back(tmp_path):
     u = fine.point_fields()["solution"]
     assert max(abs(v - u[g]) for g, v in values) <= 1e-8 * np.abs(u).max()
     # the finest level's index as the mesh of a new run, every rank reading its own piece
-    again = {**case, "mesh": {"file": str(out / f"{labels[1]}.xdmf")}}
-    path.write_text(yaml.safe_dump(again))
-    p = subprocess.run(run + [str(tmp_path / "again")], capture_output=True, text=True, env=env, timeout=600)
+    p, again = mpirun({**case, "mesh": {"file": str(out / f"{labels[1]}.xdmf")}}, out="again")
     assert p.returncode == 0, p.stderr[-2000:]
-    got = json.loads((tmp_path / "again" / "results.json").read_text())["levels"][0]
+    got = json.loads((again / "results.json").read_text())["levels"][0]
     assert got["n_cells"] == fine.mesh.n_cells and "on 2 ranks" in got["solver"]
     for key, value in fine.errors.items():
         assert np.isclose(got["errors"][key], value, rtol=1e-6, atol=1e-9), key
 
 
 @needs_petsc
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
-def test_an_error_stops_every_rank_with_one_message(tmp_path):
-    import yaml
-
+def test_an_error_stops_every_rank_with_one_message(mpirun):
     case = {**CASES["poisson_vr_voronoi_cube"], "boundary": {"dirichlet": "none"}, "solver": {"method": "petsc"}}
-    path = tmp_path / "bad.yaml"
-    path.write_text(yaml.safe_dump(case))
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
-    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
-                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=300)
+    p, _ = mpirun(case, timeout=300)
     assert p.returncode != 0 and "no DoF has a Dirichlet condition" in p.stderr and "constraint: mean" in p.stderr
     assert "Traceback" not in p.stderr and p.stderr.count("the system is singular") == 1

@@ -4,10 +4,6 @@ and the analytic comparison of the unit sphere and the unit ball."""
 
 import importlib.util
 import json
-import os
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -58,21 +54,12 @@ def test_one_rank_gives_the_serial_eigenpairs(name):
 
 
 @needs_slepc
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
 @pytest.mark.parametrize("name", list(CASES))
-def test_two_ranks_give_the_serial_eigenvalues(tmp_path, name):
-    import yaml
-
-    case = {**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-10},
-            "output": {"png": False, "plot": False}}
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(case))
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
-           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
-    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
-                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+def test_two_ranks_give_the_serial_eigenvalues(mpirun, name):
+    p, out = mpirun({**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-10},
+                     "output": {"png": False, "plot": False}})
     assert p.returncode == 0, p.stderr[-2000:]
-    got = json.loads((tmp_path / "out" / "results.json").read_text())["levels"][0]
+    got = json.loads((out / "results.json").read_text())["levels"][0]
     serial = polyfem.run(CASES[name], write=False).levels[0]
     assert "on 2 ranks" in got["solver"]
     assert np.allclose(got["eigenvalues"], serial.eigenvalues, rtol=1e-8, atol=1e-10)
@@ -89,7 +76,7 @@ def test_two_ranks_give_the_serial_eigenvalues(tmp_path, name):
     assert simple  # the first (lowest) is simple on all three meshes
     import meshio
 
-    for piece in sorted((tmp_path / "out").glob("*_rank*.vtu")):
+    for piece in sorted(out.glob("*_rank*.vtu")):
         data = meshio.read(piece).point_data
         _, pd, _ = read_piece(piece)
         gid = pd["polyfem_gid"].astype(int)

@@ -5,10 +5,6 @@ pressure; a volume change at ν = 1/2 refused on every rank."""
 
 import importlib.util
 import json
-import os
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -70,24 +66,16 @@ def test_a_volume_change_at_nu_one_half_is_refused():
 
 
 @needs_petsc
-@pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun")
 @pytest.mark.parametrize("name", list(CASES))
-def test_two_ranks_give_the_serial_solution(tmp_path, name):
+def test_two_ranks_give_the_serial_solution(mpirun, name):
     import meshio
-    import yaml
 
     from polyfem.mesh.io import read_piece
 
-    case = {**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-12},
-            "output": {"png": False, "plot": False}}
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(case))
-    env = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
-           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
-    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(path), "-q", "-o",
-                        str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=600)
+    p, out = mpirun({**CASES[name], "name": name, "solver": {"method": "petsc", "tol": 1e-12},
+                     "output": {"png": False, "plot": False}})
     assert p.returncode == 0, p.stderr[-2000:]
-    got = json.loads((tmp_path / "out" / "results.json").read_text())["levels"][0]
+    got = json.loads((out / "results.json").read_text())["levels"][0]
     serial = polyfem.run(CASES[name], write=False).levels[0]
     assert "on 2 ranks" in got["solver"] and "(u-p)" in got["solver"]
     _compare(got["errors"], serial)
@@ -95,7 +83,7 @@ def test_two_ranks_give_the_serial_solution(tmp_path, name):
     for k, v in serial.probes.items():  # found by the rank whose part holds them (the pressure too)
         assert np.allclose(got["probes"][k], v, rtol=1e-6), k
     # every rank's piece: the displacement and the pressure of the serial solution at its vertices
-    pieces = sorted((tmp_path / "out").glob("*_rank*.vtu"))
+    pieces = sorted(out.glob("*_rank*.vtu"))
     assert len(pieces) == 2
     scale = max(np.abs(serial.pressure).max(), 1e-3)
     u_ref = np.asarray(serial.u)[serial.vertex_dofs]
