@@ -13,9 +13,12 @@ is in the halo, and the halo's own boundary touches none of them — so each ran
 its own rows: the MPIAIJ matrix is created from them with exact preallocation, no entries
 travel. Dirichlet rows and columns are removed by MatZeroRowsColumns (the known values moved
 to the right-hand side); the near-null space (constants, rigid-body modes) goes to GAMG;
-CG's tolerance is on the true residual (``-ksp_norm_type unpreconditioned``). The errors are
-sums over the ranks (:func:`part_errors`). :func:`solve` does the same from a whole mesh on
-every rank and gathers the solution.
+CG's tolerance is on the true residual (``-ksp_norm_type unpreconditioned``); quadratic
+elements get a two-level p-multigrid (:func:`p_multigrid`, GAMG on the vertex space). The
+errors are sums over the ranks (:func:`part_errors`). :func:`solve` does the same from a
+whole mesh on every rank and gathers the solution. Eigenproblems:
+:mod:`polyfem.problems.distributed_eigen`; the mixed u–p formulation:
+:mod:`polyfem.problems.distributed_mixed`.
 """
 
 from __future__ import annotations
@@ -489,7 +492,8 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     own = sol.getArray().copy()
     timings["solve"] = time.perf_counter() - t1
     size = comm.Get_size()
-    pc_name = "p-multigrid(gamg)" if coarse is not None and settings.pc == "gamg" else ksp.getPC().getType()
+    pc_name = ksp.getPC().getType()
+    pc_name = "p-multigrid(gamg)" if coarse is not None and pc_name == "mg" else pc_name
     solver = f"petsc {ksp.getType()}/{pc_name} on {size} rank{'s' if size > 1 else ''}"
     for obj in (ksp, A, bvec, x, sol, r):
         obj.destroy()

@@ -222,12 +222,8 @@ class Elasticity(LinearProblem):
         free = np.flatnonzero(~fixed)
         timings["assembly"] = time.perf_counter() - t0
         warn_zero_data(b, u, fixed)
-        if dry:
-            return None
         t1 = time.perf_counter()
         ud = np.where(fixed, u, 0.0)
-        Af = principal_submatrix(A, free)
-        f = b[free] - (A @ ud)[free]
         Bf = B[:, free].tocsr()
         g = g0 - B @ ud
         keep = np.arange(P.n)
@@ -241,6 +237,10 @@ class Elasticity(LinearProblem):
                                   f"(∫ u·n = {-flux:.3g} over the boundary): no solution with nu = 0.5")
             keep = keep[1:]
             Bf, C, g = Bf[keep], C[keep][:, keep], g[keep]
+        if dry:  # validate: everything above is what run checks before the solve
+            return None
+        Af = principal_submatrix(A, free)
+        f = b[free] - (A @ ud)[free]
         schur = (0.5 / mu + inv_lam) * Mp.diagonal()[keep]
         (x, p), info = solve_saddle(Af, Bf, C, f, g, schur, method=solver, tol=tol, dim=mesh.tdim,
                                     near_null=self.near_null(mesh, pos, free), coarse=vertex_space(mesh, layout, c, free))

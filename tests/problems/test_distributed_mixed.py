@@ -63,6 +63,13 @@ def test_a_volume_change_at_nu_one_half_is_refused():
                  boundary={"dirichlet": "all"}, solver={"method": "petsc"})
     with pytest.raises(polyfem.SolverError, match="change the volume of the incompressible body"):
         polyfem.run(case, write=False)
+    from polyfem.cases.runner import check_case
+
+    with pytest.raises(polyfem.SolverError, match="change the volume"):  # validate rejects it too
+        check_case(case)
+    serial = {k: v for k, v in case.items() if k != "solver"}
+    with pytest.raises(polyfem.SolverError, match="change the volume"):
+        check_case(serial)
 
 
 @needs_petsc
