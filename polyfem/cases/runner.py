@@ -285,7 +285,7 @@ def locate_probes(case: Case, element, mesh):
 
 def _level_part(c: Case, base: Path, i: int, load):
     """This rank's part of level ``i`` (solver.method: petsc). ``partition: auto``: the grid
-    families generated per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), the pieces
+    families (unit cube, jittered or not) generated per rank (:func:`~polyfem.mesh.generate.slab.slab_part`), the pieces
     of a distributed run (``.pvtu`` or ``.xdmf`` index) read per rank, any other mesh loaded on rank 0, cut along the
     Morton curve and scattered; ``morton`` / ``metis``: every mesh loaded on rank 0, cut so
     and scattered. On one rank: the whole mesh."""
@@ -296,11 +296,12 @@ def _level_part(c: Case, base: Path, i: int, load):
         mesh = load()
         return mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
     cut = metis_partition if how == "metis" else sfc_partition
-    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None \
-            and not any(spec.family_options().values()):
+    options = spec.family_options()
+    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None and set(options) <= {"jitter"}:
         n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
         if size <= n:
-            return slab_part(spec.generate, n, comm.Get_rank(), size)
+            return slab_part(spec.generate, n, comm.Get_rank(), size, jitter=options.get("jitter", 0.0),
+                             seed=spec.seed)
     if how == "auto" and spec.file is not None and spec.tetrahedralize is None \
             and Path(spec.file).suffix.lower() in (".pvtu", ".xdmf") and mesh_pieces(base / spec.file):
         return read_part(base / spec.file, comm)

@@ -55,20 +55,21 @@ def test_a_part_is_the_mesh_its_cells_would_make(family):
 
 
 @pytest.mark.parametrize("family", ["hexes", "tets", "prisms", "pyramids"])
-@pytest.mark.parametrize("parts", [1, 2, 3])
-def test_a_generated_slab_is_the_part_of_the_whole_mesh(family, parts):
-    """Each rank's slab, generated alone, has the cells, coordinates, owners and global
-    indices of the whole mesh's part (its halo as large or larger)."""
+@pytest.mark.parametrize("parts, jitter", [(1, 0.0), (2, 0.0), (3, 0.0), (3, 0.3)])
+def test_a_generated_slab_is_the_part_of_the_whole_mesh(family, parts, jitter):
+    """Each rank's slab, generated alone, has the cells, coordinates (jittered: the serial
+    generator's moves), owners and global indices of the whole mesh's part (its halo as
+    large or larger)."""
     from polyfem.mesh.generate.families import FAMILIES
     from polyfem.mesh.generate.slab import slab_part
 
     n = FAMILIES[family].size_at(1) if family == "hexes" else 3
-    whole = generate(family, n=n)
+    whole = generate(family, n=n, jitter=jitter, seed=7)
     counts = np.zeros(whole.n_cells, dtype=int)
     layer = (np.arange(whole.n_cells) % n**3) // (n * n)
     cut = layer * parts // n
     for rank in range(parts):
-        p = slab_part(family, n, rank, parts)
+        p = slab_part(family, n, rank, parts, jitter=jitter, seed=7)
         ref = mesh_part(whole, cut, rank)
         assert np.array_equal(p.mesh.points, whole.points[p.gid])
         # the same cells (as sets of global vertices), the part's halo inside the slab's

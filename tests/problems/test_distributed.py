@@ -125,6 +125,10 @@ CASES = {
                             "element": "vr", "material": {"E": 1.0, "nu": 0.3}, "exact": ["x*y*z", "y*y", "z*x"]},
     "poisson_diamond_mixed": {"problem": "poisson", "mesh": {"generate": "mixed", "levels": 1},
                               "element": "diamond", "exact": "x*x + y*z"},
+    # jittered tetrahedra: every rank generates its slab with the serial generator's moves
+    "poisson_p1_jittered_tets": {"problem": "poisson", "mesh": {"generate": "tets", "levels": 1, "start_level": 2,
+                                                                "jitter": 0.25, "seed": 3},
+                                 "element": "p1", "exact": "sin(x)*y + z"},
     # quadratic: the p-multigrid preconditioner (GAMG on the vertex space)
     "elasticity_vr2_voronoi_cube": {"problem": "elasticity", "mesh": {"generate": "voronoi_cube", "levels": 1,
                                                                       "start_level": 1},

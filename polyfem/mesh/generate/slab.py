@@ -7,7 +7,10 @@ cells, which is the part of the layer below it. A rank generates its layers, one
 and two more above (the cells at its vertices and their face neighbours: the halo of
 :class:`~polyfem.mesh.partition.MeshPart`) with the construction of the whole cube
 (:func:`~polyfem.mesh.generate.cube.grid_block`), so its cells, vertex coordinates and
-global indices are those of the serial mesh. Memory and time per rank scale with n³/N.
+global indices are those of the serial mesh. Memory and time per rank scale with n³/N;
+with ``jitter``, every rank also draws the random moves of all interior vertices (the
+serial generator's draws, in its order: 24 bytes per vertex of the whole mesh) and keeps
+those of its own.
 """
 
 from __future__ import annotations
@@ -30,9 +33,28 @@ def slab_layers(n: int, parts: int, rank: int) -> tuple[int, int]:
     return lo, hi
 
 
-def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
+def slab_jitter(points: np.ndarray, gid: np.ndarray, n: int, amount: float, seed: int) -> np.ndarray:
+    """The slab's grid ``points`` (global indices ``gid``) moved as
+    :func:`~polyfem.mesh.generate.common.jitter_points` moves the whole cube's: the same
+    draws, the k-th to the k-th interior vertex in global order."""
+    if amount <= 0:
+        return points
+    m = n + 1
+    g = np.arange(m**3)
+    i, j, k = g // (m * m), (g // m) % m, g % m
+    interior = (i > 0) & (i < n) & (j > 0) & (j < n) & (k > 0) & (k < n)
+    rank_of = np.cumsum(interior) - 1  # the interior vertex's row in the draws
+    draws = np.random.default_rng(seed).random((int(interior.sum()), 3))
+    p = points.copy()
+    inner = interior[gid]
+    p[inner] += (draws[rank_of[gid[inner]]] - 0.5) * 2 * amount * (1.0 / n)  # as jitter_points rounds
+    return p
+
+
+def slab_part(family: str, n: int, rank: int, parts: int, jitter: float = 0.0, seed: int = 0) -> MeshPart:
     """Part ``rank`` of ``parts`` of the family's mesh with n subdivisions per side (the
-    unit cube, no jitter), with its halo.
+    unit cube, interior vertices moved by up to ``jitter`` · h as the family's generator
+    does with ``seed``), with its halo.
 
     Parameters
     ----------
@@ -57,6 +79,7 @@ def slab_part(family: str, n: int, rank: int, parts: int) -> MeshPart:
     a, b = max(lo - 1, 0), min(hi + 2, n)
     per = SLAB_FAMILIES[family]
     pts, cells, cgid, vgid = grid_block(n, a, b, "tetra" if family == "tets" else "hexahedron")
+    pts = slab_jitter(pts, vgid, n, jitter, seed)
     layer_v = a + np.arange(b - a + 1).repeat((n + 1) ** 2)  # the x layer of every grid vertex
     owner = np.maximum(layer_v - 1, 0) * parts // n
     hex_gid = cgid[: len(cgid) // per] if family == "tets" else cgid
