@@ -60,6 +60,10 @@ def world_rank() -> int:
     return 0
 
 
+#: entries per row (per component) above which GAMG coarsens without its aggressive first level
+WIDE_STENCIL = 50
+
+
 @dataclass
 class PetscSettings:
     ksp: str = "cg"
@@ -308,18 +312,24 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U, **gradie
     return (exact if c > 1 else exact[:, 0]), out
 
 
-def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type gamg") -> list[str]:
+def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type gamg",
+                defaults: dict | None = None) -> list[str]:
     """Apply the PETSc options string ``options`` (``solver.petsc_options``) to the KSP or
-    EPS ``obj``, under a prefix of its own; returns the keys inserted, to be removed from
+    EPS ``obj``, under a prefix of its own, after polyfem's ``defaults`` (option name ->
+    value, which the string may override); returns the keys inserted, to be removed from
     PETSc's options database after the solve (it is global: an option left there would
     change every later solve)."""
-    if not options:
+    if not options and not defaults:
         return []
     prefix = "polyfem_"
     obj.setOptionsPrefix(prefix)
     opts = PETSc.Options()
-    words = shlex.split(options)
-    inserted, i = [], 0
+    inserted = []
+    for key, value in (defaults or {}).items():
+        opts[prefix + key] = value
+        inserted.append(prefix + key)
+    words = shlex.split(options or "")
+    i = 0
     while i < len(words):
         if not words[i].startswith("-"):
             for key in inserted:
@@ -470,7 +480,13 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
                               "jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-    inserted = set_options(PETSc, ksp, settings.options)
+    defaults = {}
+    if coarse is None and settings.pc == "gamg" and comm.allreduce(Kr.nnz) > WIDE_STENCIL * c * max(N, 1):
+        # vr and diamond on polyhedra couple every vertex of a cell (hundreds of entries per
+        # row): GAMG's aggressive (squared-graph) first coarsening then takes 1.5-2x more CG
+        # iterations and time; on narrow stencils (P1) it is the faster choice
+        defaults["pc_gamg_aggressive_coarsening"] = "0"
+    inserted = set_options(PETSc, ksp, settings.options, defaults=defaults)
     ksp.setInitialGuessNonzero(False)
     sol = x.duplicate()
     try:
