@@ -38,6 +38,18 @@ def raise_on_every_rank(comm, failure):
         raise getattr(errors, kind, errors.PolyfemError)(msg)
 
 
+def on_every_rank(comm, fn):
+    """Collective: ``fn()`` on this rank; a PolyfemError on any rank is raised on every rank
+    (:func:`raise_on_every_rank`). Returns what ``fn`` returned."""
+    failure = result = None
+    try:
+        result = fn()
+    except PolyfemError as exc:
+        failure = failure_of(exc)
+    raise_on_every_rank(comm, failure)
+    return result
+
+
 def failure_of(exc: PolyfemError) -> tuple[str, str]:
     """The (class name, message) of an error, as :func:`raise_on_every_rank` takes it."""
     return type(exc).__name__, str(exc)
@@ -99,16 +111,10 @@ def read_part(path, comm, partition=sfc_partition) -> MeshPart:
     rank, size = comm.Get_rank(), comm.Get_size()
     if len(pieces) != size:
         return scatter_part(comm, lambda: read_pieces(path), partition=partition)
-    failure, sizes = None, (0, 0)
-    try:
-        mesh, pd, cd = read_piece(pieces[rank])
-        gid, owner = pd["polyfem_gid"].astype(np.int64).ravel(), pd["polyfem_owner"].astype(np.int64).ravel()
-        cell_gid = cd["polyfem_cell_gid"].astype(np.int64)
-        sizes = (int(gid.max(initial=-1)) + 1, int(cell_gid.max(initial=-1)) + 1)
-    except PolyfemError as exc:
-        failure = failure_of(exc)
-    raise_on_every_rank(comm, failure)
-    got = comm.allgather(sizes)
+    mesh, pd, cd = on_every_rank(comm, lambda: read_piece(pieces[rank]))
+    gid, owner = pd["polyfem_gid"].astype(np.int64).ravel(), pd["polyfem_owner"].astype(np.int64).ravel()
+    cell_gid = cd["polyfem_cell_gid"].astype(np.int64)
+    got = comm.allgather((int(gid.max(initial=-1)) + 1, int(cell_gid.max(initial=-1)) + 1))
     nv, nc = (max(s[k] for s in got) for k in (0, 1))
     out = MeshPart(mesh, gid, owner, cd[GHOST] == 0, cell_gid, rank, size, nv, nc)
     return out.check(str(pieces[rank]))

@@ -33,8 +33,8 @@ import scipy.sparse as sp
 
 from polyfem.assembly import mass, mass_product, resolve
 from polyfem.elements.base import DofLayout
-from polyfem.errors import CaseError, PolyfemError, SolverError
-from polyfem.mesh.distribute import failure_of, raise_on_every_rank
+from polyfem.errors import CaseError, SolverError
+from polyfem.mesh.distribute import on_every_rank
 from polyfem.mesh.partition import cell_submesh, mesh_part, sfc_partition
 from polyfem.problems.base import Solution
 
@@ -185,6 +185,34 @@ def solve(problem, mesh, element, settings: PetscSettings) -> Solution:
     return out
 
 
+def world(comm, part):
+    """``comm`` (default MPI.COMM_WORLD), checked to have one rank per mesh part."""
+    _, MPI = petsc()
+    comm = MPI.COMM_WORLD if comm is None else comm
+    if part.parts != comm.Get_size():
+        raise SolverError(f"solver.method: petsc: {part.parts} mesh parts for {comm.Get_size()} ranks")
+    return comm
+
+
+def part_layout(part, element):
+    """(element resolved on the part's mesh, its DoF layout); a SolverError for DoFs inside
+    faces or cells, which have no owner rule (:func:`dof_keys`)."""
+    el = resolve(part.mesh, element)
+    layout = el.layout(part.mesh)
+    dof_keys(part, layout)
+    return el, layout
+
+
+def aij(PETSc, comm, rows: sp.csr_matrix, n_cols_local: int, bsize: int = 1):
+    """The assembled MPIAIJ matrix of this rank's ``rows`` (CSR, global columns; exact
+    preallocation from the CSR structure), ``n_cols_local`` of its columns on this rank."""
+    n_rows = comm.allreduce(rows.shape[0])
+    M = PETSc.Mat().createAIJ(size=((rows.shape[0], n_rows), (n_cols_local, rows.shape[1])), bsize=bsize, comm=comm,
+                              csr=(rows.indptr.astype(PETSc.IntType), rows.indices.astype(PETSc.IntType), rows.data))
+    M.assemble()
+    return M
+
+
 def solve_part(problem, part, element, settings: PetscSettings, comm=None, errors: bool = True) -> Solution:
     """Solve ``problem`` with ``element`` on a distributed mesh: every rank of ``comm``
     (default MPI.COMM_WORLD) calls it with its :class:`~polyfem.mesh.partition.MeshPart`.
@@ -198,30 +226,18 @@ def solve_part(problem, part, element, settings: PetscSettings, comm=None, error
         :class:`DofNumbering`.
     """
     PETSc, MPI = petsc()
-    comm = MPI.COMM_WORLD if comm is None else comm
+    comm = world(comm, part)
     size = comm.Get_size()
-    if part.parts != size:
-        raise SolverError(f"solver.method: petsc: {part.parts} mesh parts for {size} ranks")
     timings = {}
     t0 = time.perf_counter()
     mesh = part.mesh
-    failure = None
-    try:  # an error on one rank is raised on every rank (no rank waits forever)
-        el = resolve(mesh, element)
-        layout = el.layout(mesh)
-        dof_keys(part, layout)  # DoFs inside faces or cells are refused here
-    except PolyfemError as exc:
-        failure = failure_of(exc)
-    raise_on_every_rank(comm, failure)
+    # an error on one rank is raised on every rank (no rank waits forever)
+    el, layout = on_every_rank(comm, lambda: part_layout(part, element))
     numbering = DofNumbering(comm, part, layout)
     c = problem.ncomp_of(mesh)
     start, nloc, N = numbering.start * c, len(numbering.owned) * c, numbering.n_total * c
-    try:
-        Kr, b_loc, u_loc, fix_loc, near = _local_rows(problem, mesh, el, layout, numbering, c, N)
-        failure = None
-    except PolyfemError as exc:
-        failure = failure_of(exc)
-    raise_on_every_rank(comm, failure)
+    Kr, b_loc, u_loc, fix_loc, near = on_every_rank(comm, lambda: _local_rows(problem, mesh, el, layout, numbering,
+                                                                              c, N))
     w = None
     if comm.allreduce(int(fix_loc.sum())) == 0:
         if problem.constraint != "mean" or c != 1:
@@ -415,11 +431,7 @@ def p_multigrid(PETSc, MPI, comm, pc, A, coarse: CoarseSpace) -> None:
     slowly: more than 400 CG iterations on a 12 000-unknown vr order 2 elasticity system
     of Voronoi polyhedra, where this cycle takes about 70; with two V-cycles it takes about
     105 (GAMG is weak on the vertex-space operator, as on linear vr, docs/distributed.md)."""
-    n_fine, N_fine = A.getLocalSize()[0], A.getSize()[0]
-    V = coarse.V
-    Vm = PETSc.Mat().createAIJ(size=((n_fine, N_fine), (coarse.n_local, coarse.n_total)), comm=comm,
-                               csr=(V.indptr.astype(PETSc.IntType), V.indices.astype(PETSc.IntType), V.data))
-    Vm.assemble()
+    Vm = aij(PETSc, comm, coarse.V, coarse.n_local)
     Ac = A.ptap(Vm)
     set_near_null_space(PETSc, MPI, comm, Ac, coarse.near)
     pc.setType("mg")
@@ -447,9 +459,7 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
     Returns (this rank's solution values, iterations, true relative residual, Dirichlet
     unknowns, solver name)."""
     start, nloc, N, c = sizes
-    A = PETSc.Mat().createAIJ(size=((nloc, N), (nloc, N)), bsize=c, csr=(Kr.indptr.astype(PETSc.IntType),
-                              Kr.indices.astype(PETSc.IntType), Kr.data), comm=comm)
-    A.assemble()
+    A = aij(PETSc, comm, Kr, nloc, bsize=c)
     bvec = A.createVecLeft()
     bvec.setArray(b_loc)
     x = A.createVecRight()

@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from polyfem.assembly import mass, resolve, stiffness
-from polyfem.errors import PolyfemError, SolverError
-from polyfem.mesh.distribute import failure_of, raise_on_every_rank
+from polyfem.assembly import mass, stiffness
+from polyfem.errors import SolverError
+from polyfem.mesh.distribute import on_every_rank
 from polyfem.problems.base import Solution
-from polyfem.problems.distributed import (MPI_EXTRA, DofNumbering, PetscSettings, dof_keys, mean_edge_length,
-                                          owned_rows, petsc, set_options)
+from polyfem.problems.distributed import (MPI_EXTRA, DofNumbering, PetscSettings, aij, mean_edge_length, owned_rows,
+                                          part_layout, petsc, set_options, world)
 from polyfem.problems.eigen import BALL_TOL, SPHERE_TOL, Eigen, ball_radii
 
 
@@ -52,22 +52,16 @@ def eigen_part(problem: Eigen, part, element, settings: PetscSettings, comm=None
     """
     PETSc, MPI = petsc()
     SLEPc = slepc()
-    comm = MPI.COMM_WORLD if comm is None else comm
+    comm = world(comm, part)
     size = comm.Get_size()
-    if part.parts != size:
-        raise SolverError(f"solver.method: petsc: {part.parts} mesh parts for {size} ranks")
     t0 = time.perf_counter()
     mesh = part.mesh
-    failure = None
-    try:
-        el = resolve(mesh, element)
-        layout = el.layout(mesh)
-        dof_keys(part, layout)  # DoFs inside faces or cells are refused here
-        K = stiffness(mesh, el)
-        M = mass(mesh, el, lumped=problem.mass_kind == "lumped" and el.lumped_loads)
-    except PolyfemError as exc:
-        failure = failure_of(exc)
-    raise_on_every_rank(comm, failure)
+
+    def operators():
+        el, layout = part_layout(part, element)
+        return el, layout, stiffness(mesh, el), mass(mesh, el, lumped=problem.mass_kind == "lumped" and el.lumped_loads)
+
+    el, layout, K, M = on_every_rank(comm, operators)
     numbering = DofNumbering(comm, part, layout)
     N, own = numbering.n_total, numbering.owned
     Kr, Mr = owned_rows(K, numbering, 1, N), owned_rows(M, numbering, 1, N)
@@ -86,12 +80,7 @@ def eigen_part(problem: Eigen, part, element, settings: PetscSettings, comm=None
     k = min(problem.n_eigen, n_free - 1)
     if k < 1:
         raise SolverError("the mesh has too few DoFs for an eigenproblem")
-    A = PETSc.Mat().createAIJ(size=((len(own), N), (len(own), N)), comm=comm,
-                              csr=(Kr.indptr.astype(PETSc.IntType), Kr.indices.astype(PETSc.IntType), Kr.data))
-    B = PETSc.Mat().createAIJ(size=((len(own), N), (len(own), N)), comm=comm,
-                              csr=(Mr.indptr.astype(PETSc.IntType), Mr.indices.astype(PETSc.IntType), Mr.data))
-    A.assemble()
-    B.assemble()
+    A, B = aij(PETSc, comm, Kr, len(own)), aij(PETSc, comm, Mr, len(own))
     free = PETSc.IS().createGeneral((numbering.start + np.flatnonzero(~fixed)).astype(PETSc.IntType), comm=comm)
     if n_fixed:
         A, B = A.createSubMatrix(free, free), B.createSubMatrix(free, free)

@@ -29,12 +29,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem import expressions as ex
-from polyfem.assembly import resolve
-from polyfem.errors import PolyfemError, SolverError
-from polyfem.mesh.distribute import failure_of, raise_on_every_rank
+from polyfem.errors import SolverError
+from polyfem.mesh.distribute import on_every_rank
 from polyfem.problems.base import Solution
-from polyfem.problems.distributed import (DofNumbering, PetscSettings, coarse_space, dof_keys, mean_edge_length,
-                                          p_multigrid, part_errors, petsc, set_near_null_space, set_options)
+from polyfem.problems.distributed import (DofNumbering, PetscSettings, aij, coarse_space, mean_edge_length, p_multigrid,
+                                          part_errors, part_layout, petsc, set_near_null_space, set_options, world)
 
 
 def _combined(comm, num_u, num_p, c):
@@ -79,38 +78,35 @@ def mixed_part(problem, part, element, settings: PetscSettings, comm=None) -> So
         mesh (``energy`` of the u–p form, ``pressure_l2``), reduced over the ranks.
     """
     PETSc, MPI = petsc()
-    comm = MPI.COMM_WORLD if comm is None else comm
+    comm = world(comm, part)
     size, rank = comm.Get_size(), comm.Get_rank()
-    if part.parts != size:
-        raise SolverError(f"solver.method: petsc: {part.parts} mesh parts for {size} ranks")
     t0 = time.perf_counter()
     mesh = part.mesh
     c = problem.ncomp_of(mesh)
-    failure = None
-    try:
-        el = resolve(mesh, element)
-        layout = el.layout(mesh)
-        dof_keys(part, layout)
+
+    def system():
+        el, layout = part_layout(part, element)
         ms = problem.mixed_system(mesh, el, part=True)
         p_layout = ms.P.element.layout(mesh)
         if ms.P.n != p_layout.n_dofs:
             raise SolverError("solver.method: petsc: the pressure DoFs are not the pressure element's (internal error)")
-    except PolyfemError as exc:
-        failure = failure_of(exc)
-    raise_on_every_rank(comm, failure)
+        return el, layout, ms, p_layout
+
+    el, layout, ms, p_layout = on_every_rank(comm, system)
     num_u, num_p = DofNumbering(comm, part, layout), DofNumbering(comm, part, p_layout)
     ucol, pcol, start, N = _combined(comm, num_u, num_p, c)
     rows_u = (num_u.owned[:, None] * c + np.arange(c)).ravel()
     rows_p = num_p.owned
     nu, npr = len(rows_u), len(rows_p)
-    BT = sp.csr_matrix(ms.B).T.tocsr()
+    BTr = sp.csr_matrix(ms.B).T.tocsr()[rows_u]  # the divergence moments of the own displacements
     own_idx = start + np.arange(nu + npr)
     # the pressure diagonal is stored also where C = 0 (λ = inf): a pinned pressure row needs it
     diagonal = (np.zeros(npr), nu + np.arange(npr), own_idx[nu:])
-    Kr = _csr([_rows(ms.A, rows_u, ucol), _rows(BT, rows_u, pcol), _rows(ms.B, rows_p, ucol, nu),
+    A_rows = _rows(ms.A, rows_u, ucol)
+    Kr = _csr([A_rows, _rows(BTr, np.arange(nu), pcol), _rows(ms.B, rows_p, ucol, nu),
                _rows(-ms.C, rows_p, pcol, nu), diagonal], nu + npr, N)
     schur = (0.5 / ms.mu + ms.inv_lam) * sp.csr_matrix(ms.Mp).diagonal()[rows_p]
-    Pr = _csr([_rows(ms.A, rows_u, ucol), (schur, nu + np.arange(npr), own_idx[nu:])], nu + npr, N)
+    Pr = _csr([A_rows, (schur, nu + np.arange(npr), own_idx[nu:])], nu + npr, N)
     fixed = ms.fixed[rows_u]
     n_fixed = comm.allreduce(int(fixed.sum()))
     if n_fixed == 0:
@@ -118,15 +114,15 @@ def mixed_part(problem, part, element, settings: PetscSettings, comm=None) -> So
                           "fixed only up to a rigid motion. Add a Dirichlet boundary part.")
     # a constant pressure does no work when every free displacement's divergence moments sum
     # to zero (the whole boundary clamped): with λ = inf it is then pinned, as the serial path
-    BTr = sp.csr_matrix(BT)[rows_u]
-    w = np.abs(np.asarray(BTr.sum(axis=1)).ravel())[~fixed]
+    moments = np.asarray(BTr.sum(axis=1)).ravel()
+    w = np.abs(moments)[~fixed]
     col = np.asarray(abs(BTr).sum(axis=1)).ravel()[~fixed]
     col_max = comm.allreduce(float(col.max(initial=0.0)), op=MPI.MAX)
     pinned = ms.inv_lam == 0.0 and comm.allreduce(int(np.any(w > 1e-10 * max(col_max, 1e-300)))) == 0
     rhs = np.concatenate([ms.b[rows_u], ms.g0[rows_p]])
     if pinned:  # the boundary data must keep the volume: Σ g = Σ g0 − Σ_fixed u_D · (column sums of B)
         ud = ms.u[rows_u][fixed]
-        flux, total = comm.allreduce(np.array([ms.g0[rows_p].sum() - ud @ np.asarray(BTr.sum(axis=1)).ravel()[fixed],
+        flux, total = comm.allreduce(np.array([ms.g0[rows_p].sum() - ud @ moments[fixed],
                                                np.abs(ms.g0[rows_p]).sum() + np.abs(ud).sum()]))
         m1 = comm.allreduce(float(np.asarray(sp.csr_matrix(ms.Mp)[rows_p].sum()).ravel()[0]))
         if abs(flux) > 1e-9 * max(total, 1e-300) and abs(flux) > 1e-12 * m1:
@@ -134,14 +130,7 @@ def mixed_part(problem, part, element, settings: PetscSettings, comm=None) -> So
                               f"{-flux:.3g} over the boundary): no solution with nu = 0.5")
     timings = {"assembly": time.perf_counter() - t0}
     t1 = time.perf_counter()
-
-    def aij(R):
-        M = PETSc.Mat().createAIJ(size=((nu + npr, N), (nu + npr, N)), comm=comm,
-                                  csr=(R.indptr.astype(PETSc.IntType), R.indices.astype(PETSc.IntType), R.data))
-        M.assemble()
-        return M
-
-    K, Pm = aij(Kr), aij(Pr)
+    K, Pm = aij(PETSc, comm, Kr, nu + npr), aij(PETSc, comm, Pr, nu + npr)
     bvec, x = K.createVecLeft(), K.createVecRight()
     bvec.setArray(rhs)
     x.setArray(np.concatenate([np.where(fixed, ms.u[rows_u], 0.0), np.zeros(npr)]))
