@@ -359,10 +359,10 @@ def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type 
         i += 2 if value is not None else 1
     try:
         obj.setFromOptions()
-    except PETSc.Error as exc:
+    except (PETSc.Error, SystemError) as exc:  # slepc4py's EPS reports an unknown type as SystemError
         for key in inserted:
             opts.delValue(key)
-        first = str(exc).strip().splitlines()[0]
+        first = str(exc.__cause__ or exc).strip().splitlines()[0]
         raise SolverError(f"solver.petsc_options: PETSc refused {options!r} ({first}); a type that "
                           "this PETSc was not built with?") from None
     return inserted

@@ -84,3 +84,15 @@ def test_two_ranks_give_the_serial_eigenvalues(mpirun, name):
             if f"mode_{i}" in data:
                 ref = serial.point_fields()[f"mode_{i}"][gid]
                 assert np.allclose(np.abs(data[f"mode_{i}"]), np.abs(ref), atol=1e-6 * np.abs(ref).max())
+
+
+@needs_slepc
+def test_bad_solver_settings_are_named():
+    case = {**CASES["sphere_vr"], "solver": {"method": "petsc", "petsc_options": "-eps_type nosuch"}}
+    with pytest.raises(polyfem.SolverError, match="solver.petsc_options: PETSc refused '-eps_type nosuch'"):
+        polyfem.run(case, write=False)
+    case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
+    with pytest.raises(polyfem.SolverError, match="no 'cg'/'nosuchpc' for the inner solves"):
+        polyfem.run(case, write=False)
+    ok = polyfem.run({**case, "solver": {"method": "petsc"}}, write=False)  # nothing left in PETSc's options
+    assert ok.levels[0].solver.startswith("slepc krylovschur")
