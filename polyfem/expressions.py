@@ -3,49 +3,33 @@
 Manufactured solutions are differentiated symbolically: f = −Δu, ∇u, and on surfaces given
 by an implicit function φ the Laplace–Beltrami operator of the extension u,
 Δ_Γ u = Δu − nᵀ(∇²u)n − (∇·n)(n·∇u) with n = ∇φ/|∇φ|.
-Expressions are parsed with sympy's ``parse_expr`` (``^`` means power); case files are
-code: run only cases you trust.
+Expression text is translated by :mod:`polyfem.expression_parser`, a whitelist over Python's
+syntax tree (``^`` means power); nothing in a case file is evaluated as code.
 """
 
 from __future__ import annotations
 
 import functools
 
+import math
+
 import numpy as np
 import sympy
-from sympy.parsing.sympy_parser import convert_xor, parse_expr, standard_transformations
 
 from polyfem.errors import ExpressionError
+from polyfem.expression_parser import CONSTANTS, FUNCTIONS, translate
 
 X, Y, Z = sympy.symbols("x y z", real=True)
 NX, NY, NZ = sympy.symbols("nx ny nz", real=True)
 COORDS = (X, Y, Z)
-_TRANSFORMS = standard_transformations + (convert_xor,)
 
-# The names an expression may use besides its variables and the case's constants. Parsing
-# runs in this namespace only, not in all of sympy's: there, E is Euler's number, I the
+# The names an expression may use besides its variables and the case's constants are those
+# of polyfem.expression_parser, not all of sympy's: there, E is Euler's number, I the
 # imaginary unit, S, N, O, Q are sympy objects, and gamma, beta, zeta are functions; a
 # cantilever written with E, I for Young's modulus and the second moment of area would be
 # silently wrong. Every other name becomes a plain symbol, an error unless it is a constant.
-FUNCTIONS = ("sin", "cos", "tan", "cot", "sec", "csc", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
-             "asinh", "acosh", "atanh", "exp", "log", "sqrt", "cbrt", "root", "Abs", "sign", "floor", "ceiling",
-             "Min", "Max", "Piecewise", "Heaviside", "erf", "erfc", "And", "Or", "Not", "Eq", "Ne")
-_GLOBALS = {"Integer": sympy.Integer, "Float": sympy.Float, "Rational": sympy.Rational, "Symbol": sympy.Symbol,
-            "Function": sympy.Function, "abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max, "ln": sympy.log,
-            "pi": sympy.pi, "e": sympy.E, "oo": sympy.oo, "True": True, "False": False,
-            **{name: getattr(sympy, name) for name in FUNCTIONS}}
 _VARIABLES = {"x": X, "y": Y, "z": Z, "nx": NX, "ny": NY, "nz": NZ}
-RESERVED = frozenset(_GLOBALS) | frozenset(_VARIABLES)
-
-
-def _parse_text(expr: str, key: str, local: dict) -> sympy.Expr:
-    if not expr.strip():
-        raise ExpressionError(f"{key}: empty expression")
-    try:
-        return parse_expr(expr, local_dict=dict(local), global_dict=dict(_GLOBALS), transformations=_TRANSFORMS,
-                          evaluate=True)
-    except Exception as exc:  # sympy raises SyntaxError, TokenError, TypeError, ...
-        raise ExpressionError(f"{key}: cannot parse {expr!r} ({type(exc).__name__}: {exc})") from None
+RESERVED = frozenset(FUNCTIONS) | frozenset(CONSTANTS) | frozenset(_VARIABLES)
 
 
 def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Expr]:
@@ -65,6 +49,8 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
             raise ExpressionError(f"{k}: {name!r} is a variable or function of expressions; choose another name")
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
             raise ExpressionError(f"{k}: expected a number or an expression of other constants, got {v!r}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ExpressionError(f"{k}: must be a finite number, got {v}")
         raw[name] = v
     symbols = {name: sympy.Symbol(name) for name in raw}
     parsed = {}
@@ -72,7 +58,7 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
         # a decimal number is taken exactly as written (0.3 -> 3/10), so that expressions of
         # constants simplify exactly (a manufactured solution's body force cancels to 0)
         parsed[name] = (sympy.Rational(repr(v)) if isinstance(v, float) else sympy.Integer(v) if isinstance(v, int)
-                        else _parse_text(v, f"{key}.{name}", symbols))
+                        else translate(v, f"{key}.{name}", symbols))
         bad = sorted(str(s) for s in parsed[name].free_symbols if str(s) not in raw)
         if bad:
             raise ExpressionError(f"{key}.{name}: unknown symbol {bad[0]!r} in {v!r}; a constant may use numbers "
@@ -98,19 +84,23 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
     return done
 
 
-def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = None) -> sympy.Expr:
+def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = None,
+          condition: bool | None = None) -> sympy.Expr:
     """Parse a number or string into a sympy expression of x, y, z (and nx, ny, nz when
     ``allow_normal``), with the resolved ``constants`` (see :func:`constants`) substituted.
-    ``key`` names the case entry in error messages."""
+    ``key`` names the case entry in error messages. ``condition``: the expression must be a
+    condition (True: a ``where``) or a value (False); None: either."""
     consts = constants or {}
     if isinstance(expr, bool):
         return sympy.true if expr else sympy.false
     if isinstance(expr, (int, float)):
+        if isinstance(expr, float) and not math.isfinite(expr):
+            raise ExpressionError(f"{key}: must be a finite number, got {expr}")
         return sympy.Float(expr) if isinstance(expr, float) else sympy.Integer(expr)
     if isinstance(expr, sympy.Basic):
         out = expr
     elif isinstance(expr, str):
-        out = _parse_text(expr, key, {**_VARIABLES, **{k: sympy.Symbol(k) for k in consts}})
+        out = translate(expr, key, {**_VARIABLES, **{k: sympy.Symbol(k) for k in consts}})
         if consts:
             out = out.subs({sympy.Symbol(k): v for k, v in consts.items()})
     else:
@@ -126,8 +116,15 @@ def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = N
     if isinstance(out, sympy.Basic) and out.atoms(sympy.core.function.AppliedUndef):
         f = sorted(str(a.func) for a in out.atoms(sympy.core.function.AppliedUndef))[0]
         raise ExpressionError(f"{key}: unknown function {f!r} in {expr!r}")
-    if isinstance(out, sympy.Expr) and out.has(sympy.I, sympy.zoo, sympy.nan):
+    if isinstance(out, sympy.Expr) and out.has(sympy.I, sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
         raise ExpressionError(f"{key}: {expr!r} is not real-valued")
+    is_cond = isinstance(out, sympy.logic.boolalg.Boolean) and not isinstance(out, sympy.Expr)
+    if condition and not is_cond:
+        raise ExpressionError(f"{key}: {expr!r} is not a condition (use comparisons such as 'x < 1e-9', combined "
+                              "with & and |)")
+    if condition is False and is_cond:
+        raise ExpressionError(f"{key}: {expr!r} is a condition where a value is expected (Piecewise((value, "
+                              "condition), ...) gives a value by cases)")
     return out
 
 

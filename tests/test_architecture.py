@@ -14,11 +14,11 @@ PKG = Path(__file__).resolve().parents[1] / "polyfem"
 
 # lower layers first; a module may import its own layer and the layers below
 LAYERS = [
-    ["polyfem.errors", "polyfem.suggest"],
+    ["polyfem.errors", "polyfem.suggest", "polyfem.text"],
     ["polyfem.mesh"],
     ["polyfem.sparse"],
     ["polyfem.elements"],
-    ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.mixed"],
+    ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.expression_parser", "polyfem.mixed"],
     ["polyfem.problems"],
     ["polyfem.results", "polyfem.geometry"],
     ["polyfem.cases"],

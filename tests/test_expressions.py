@@ -17,7 +17,7 @@ def test_constants_broadcast_and_2d_points():
 
 
 def test_conditions():
-    v = ex.evaluate(ex.parse("(x < 0.5) | (y > 0.9)", "k"), np.array([[0.1, 0.0], [0.7, 0.95], [0.7, 0.2]]))
+    v = ex.evaluate(ex.parse("(x < 0.5) | (y > 0.9)", "where"), np.array([[0.1, 0.0], [0.7, 0.95], [0.7, 0.2]]))
     assert v.tolist() == [True, True, False]
 
 

@@ -56,12 +56,18 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
         if extra is None:
             raise
         raise CaseError(f"{exc}\n  {extra}") from None
-    if not c.sweep:  # a sweep's combinations are checked one by one
-        problems = case_problems(c)
+    where = f"{source}: " if source else ""
+    # every combination of a sweep is checked here, so that run refuses what validate refuses
+    # before anything is solved
+    for combo, child in ([("", c)] if not c.sweep else
+                         [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()), parse_case(kid))
+                          for values, kid in children(c.raw)]):
+        problems = case_problems(child)
+        prefix = where + (f"sweep combination {combo}: " if combo else "")
         if len(problems) == 1:
-            raise CaseError((f"{source}: " if source else "") + problems[0])
+            raise CaseError(prefix + problems[0])
         if problems:
-            raise CaseError((f"{source}: " if source else "") + f"{len(problems)} problems:\n  " + "\n  ".join(problems))
+            raise CaseError(prefix + f"{len(problems)} problems:\n  " + "\n  ".join(problems))
     return c, base, source
 
 
@@ -122,7 +128,7 @@ def case_problems(c: Case) -> list[str]:
     if consts is not None:
         for key, expr, normal in _expressions(c):
             try:
-                ex.parse(expr, key, allow_normal=normal, constants=consts)
+                ex.parse(expr, key, allow_normal=normal, constants=consts, condition=key.endswith(".where"))
             except PolyfemError as exc:
                 out.append(str(exc))
     if not out and c.problem not in GEOMETRY_PROBLEMS:
@@ -523,7 +529,7 @@ def _vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
         if len(v) and (v.min() < 0 or v.max() >= mesh.n_vertices):
             raise CaseError(f"{key}: vertex indices must be in [0, {mesh.n_vertices - 1}]")
     else:
-        cond = ex.evaluate(ex.parse(spec, key, constants=consts), mesh.points, key=key)
+        cond = ex.evaluate(ex.parse(spec, key, constants=consts, condition=True), mesh.points, key=key)
         if cond.dtype != bool:
             raise CaseError(f"{key}: {spec!r} is not a condition (use comparisons such as 'z > 0.9')")
         v = np.flatnonzero(cond)
@@ -566,7 +572,7 @@ def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.nd
         probes["fold_overs"] = float(geo.fold_overs(mesh, u))
     exact = None
     if c.exact is not None:
-        exact = ex.evaluate(ex.parse(c.exact, "exact", constants=consts), mesh.points, key="exact")
+        exact = ex.evaluate(ex.parse(c.exact, "exact", constants=consts, condition=False), mesh.points, key="exact")
     return u, name, probes, exact, mesh
 
 

@@ -163,7 +163,7 @@ class MaterialSpec(_Model):
             v = getattr(self, key)
             if isinstance(v, str):
                 name = "lambda" if key == "lmbda" else key
-                e = ex.parse(v, f"material.{name}", constants=constants)
+                e = ex.parse(v, f"material.{name}", constants=constants, condition=False)
                 if e.free_symbols or not e.is_number:
                     raise ExpressionError(f"material.{name}: {v!r} must be a number (an expression of constants)")
                 setattr(self, key, float(e))
@@ -184,7 +184,7 @@ class ProbeSpec(_Model):
         def num(v, k):
             if not isinstance(v, str):
                 return float(v)
-            e = ex.parse(v, k, constants=constants)
+            e = ex.parse(v, k, constants=constants, condition=False)
             if e.free_symbols or not e.is_number:
                 raise ExpressionError(f"{k}: {v!r} must be a number (an expression of constants)")
             return float(e)

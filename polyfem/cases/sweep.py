@@ -22,6 +22,7 @@ import numpy as np
 
 from polyfem.errors import CaseError
 from polyfem.suggest import hint
+from polyfem.text import clip
 
 
 def set_key(data: dict, key: str, value: Any) -> dict:
@@ -44,15 +45,28 @@ def set_key(data: dict, key: str, value: Any) -> dict:
     return out
 
 
+#: the most combinations a sweep may have (each is a full case with its levels)
+MAX_COMBINATIONS = 10_000
+
+
 def combinations(sweep: dict) -> list[dict]:
-    """The cartesian product of a ``sweep:`` mapping, as a list of {key: value}."""
+    """The cartesian product of a ``sweep:`` mapping, as a list of {key: value}; the product
+    is counted before it is built (at most :data:`MAX_COMBINATIONS`)."""
     if not isinstance(sweep, dict) or not sweep:
         raise CaseError("sweep: a mapping of case keys to lists of values, e.g. {material.nu: [0.3, 0.49]}")
+    count = 1
     for key, values in sweep.items():
+        if not isinstance(key, str) or not key or any(not part.isidentifier() for part in key.split(".")):
+            raise CaseError(f"sweep: {clip(key)} is not a case key (dotted names such as material.nu)")
         if not isinstance(values, list) or not values:
-            raise CaseError(f"sweep.{key}: a non-empty list of values, got {values!r}")
+            raise CaseError(f"sweep.{key}: a non-empty list of values, got {clip(values)}")
         if key == "sweep" or key.startswith("sweep."):
             raise CaseError("sweep: cannot sweep the sweep")
+        count *= len(values)
+    if count > MAX_COMBINATIONS:
+        sizes = " x ".join(str(len(v)) for v in sweep.values())
+        raise CaseError(f"sweep: {sizes} = {count} combinations, more than {MAX_COMBINATIONS}; sweep fewer values "
+                        "or split the study into several cases")
     keys = list(sweep)
     return [dict(zip(keys, combo)) for combo in itertools.product(*(sweep[k] for k in keys))]
 

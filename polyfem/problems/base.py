@@ -92,11 +92,13 @@ def _parsed_parts(parts, key, constants):
     for i, p in enumerate(parts):
         k = p.key if p.key != "boundary" else f"{key}[{i}]"
         where = p.where if p.where is None or isinstance(p.where, sympy.Basic) else ex.parse(p.where, f"{k}.where",
-                                                                                               constants=constants)
+                                                                                               constants=constants,
+                                                                                               condition=True)
         value = p.value
         if value is not None:
             vals = value if isinstance(value, (list, tuple)) else [value]
-            value = [v if isinstance(v, sympy.Basic) else ex.parse(v, f"{k}.value", allow_normal=True, constants=constants)
+            value = [v if isinstance(v, sympy.Basic) else ex.parse(v, f"{k}.value", allow_normal=True, constants=constants,
+                                                                    condition=False)
                      for v in vals]
         out.append(BoundaryPart(where, value, k))
     return out

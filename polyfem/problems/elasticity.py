@@ -110,13 +110,13 @@ class Elasticity(LinearProblem):
                             "is not derived from it; give exact_pressure, use nu < 0.5, or body_force instead of exact")
         self.material = dict(E=E, nu=nu, lmbda=lmbda, mu=mu, plane=plane)
         consts = ex.constants(constants)
-        ex_ = None if exact is None else [ex.parse(e, f"exact[{i}]", constants=consts)
+        ex_ = None if exact is None else [ex.parse(e, f"exact[{i}]", constants=consts, condition=False)
                                           for i, e in enumerate(_as_list(exact, "exact"))]
-        bf = None if body_force is None else [ex.parse(e, f"body_force[{i}]", constants=consts)
+        bf = None if body_force is None else [ex.parse(e, f"body_force[{i}]", constants=consts, condition=False)
                                               for i, e in enumerate(_as_list(body_force, "body_force"))]
         super().__init__(exact=ex_, source=bf, constants=consts, **kw)
         self.exact_pressure = None if exact_pressure is None else ex.parse(exact_pressure, "exact_pressure",
-                                                                           constants=consts)
+                                                                           constants=consts, condition=False)
         if self.exact_pressure is not None:  # before a mesh exists (validate): a cloud about the origin
             d = len(self.exact)
             pts = np.random.default_rng(0).uniform(-1.0, 1.0, (64, d)) * np.logspace(-1, 2, 64)[:, None]

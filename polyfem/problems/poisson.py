@@ -35,12 +35,12 @@ class Poisson(LinearProblem):
         if unknown:
             raise CaseError(f"Poisson: unknown keyword {unknown[0]!r}{hint(unknown[0], PROBLEM_KEYS)}")
         consts = ex.constants(constants)
-        exact = None if exact is None else [ex.parse(exact, "exact", constants=consts)]
-        source = None if rhs is None else ex.parse(rhs, "rhs", constants=consts)
+        exact = None if exact is None else [ex.parse(exact, "exact", constants=consts, condition=False)]
+        source = None if rhs is None else ex.parse(rhs, "rhs", constants=consts, condition=False)
         if exact is None and source is None:
             source = sympy.Integer(0)
         surface = kw.pop("surface", None)
-        surface = None if surface is None else ex.parse(surface, "surface", constants=consts)
+        surface = None if surface is None else ex.parse(surface, "surface", constants=consts, condition=False)
         super().__init__(exact=exact, source=source, surface=surface, constants=consts, **kw)
 
     def operator(self, mesh, element):
