@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 
 
 def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jobs: int | None = None,
-        executor: str | None = None) -> Result:
+        executor: str | None = None, overwrite: bool = False) -> Result:
     """Run a case and write its files.
 
     Parameters
@@ -37,11 +37,16 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jo
     executor : str, optional
         ``"local"`` (default) or ``"dask:HOST:PORT"``: a sweep's combinations as tasks of a
         Dask cluster (``pip install -e ".[dask]"``).
+    overwrite : bool
+        Write into an output folder that is not empty, replacing the files of the earlier run
+        listed in its results.json (default: such a folder is refused before the solve).
 
     Returns
     -------
     :class:`Result` (``result.files``: the written paths), or for a case with ``sweep:`` a
-    :class:`~polyfem.results.SweepResult` (the combined table in sweep.csv / sweep.md)
+    :class:`~polyfem.results.SweepResult` (the combined table in sweep.csv / sweep.md).
+    When a level fails (or the run is interrupted) the error is raised after the finished
+    levels are written, with ``status`` "failed" (or "interrupted") in results.json.
     """
     # deferred: every ``import polyfem.<module>`` runs this file first, and most of them need
     # neither the case machinery (pydantic, yaml, sympy) nor the report writers
@@ -50,10 +55,32 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jo
     from polyfem.report import write_outputs, write_rank_outputs, write_sweep_outputs
     from polyfem.results import SweepResult
 
-    result = run_case(case, outdir=outdir, progress=progress, overrides=overrides, jobs=jobs, executor=executor)
+    from polyfem.cases.paths import check_output_dir
+    from polyfem.report.folder import RunFolder
+
+    folder = None
+
+    def start(case, name, out):  # before the solve: a folder that cannot be used is refused now
+        nonlocal folder
+        if write and out is not None and world_rank() == 0:
+            check_output_dir(out)
+            folder = RunFolder(out, overwrite, "sweep" if case.sweep else name).open()
+
+    try:
+        result = run_case(case, outdir=outdir, progress=progress, overrides=overrides, jobs=jobs, executor=executor,
+                          on_start=start)
+    except BaseException as exc:
+        partial = getattr(exc, "partial", None)
+        if folder is not None and partial is not None and partial.levels:
+            partial.outdir = folder.path
+            write_outputs(partial, folder.path, folder=folder)  # the finished levels, status failed / interrupted
+        elif folder is not None:
+            folder.abandon()
+        raise
     if write and result.outdir is not None:
         if world_rank() == 0:  # under mpirun: rank 0 writes the results, every rank its pieces
-            (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir)
+            (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir,
+                                                                                       folder=folder)
         elif not isinstance(result, SweepResult):
             write_rank_outputs(result, result.outdir)
     return result

@@ -12,6 +12,7 @@ import yaml
 from tqdm import tqdm
 
 from polyfem import __version__, run
+from polyfem.cases.paths import check_output_dir
 from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
@@ -63,6 +64,7 @@ def _cmd_run(args) -> int:
         out = out / (case.name or Path(args.case).stem)
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
+    check_output_dir(out, case_file=Path(args.case), key="-o" if args.output is not None else "output.dir")
     if world_rank() != 0:  # under mpirun every rank computes, rank 0 reports and writes
         run(args.case, outdir=out, overrides=overrides, jobs=args.jobs, executor=args.executor)
         return 0
@@ -78,8 +80,19 @@ def _cmd_run(args) -> int:
         bar.set_description(f"solving {label}" if done < total else "writing output")
         bar.refresh()
 
-    result = run(args.case, outdir=out, progress=progress, overrides=overrides, jobs=args.jobs,
-                 executor=args.executor)
+    try:
+        result = run(args.case, outdir=out, progress=progress, overrides=overrides, jobs=args.jobs,
+                     executor=args.executor, overwrite=args.overwrite)
+    except BaseException as exc:
+        if bar is not None:
+            bar.close()
+        partial = getattr(exc, "partial", None)
+        if partial is not None and partial.levels and partial.files:  # the finished levels were written
+            print(partial.summary())
+            print(partial.table())
+            print(f"\nwrote {len(partial.files)} files of the {len(partial.levels)} finished level(s) to {out} "
+                  f"(status: {partial.status})", file=sys.stderr)
+        raise
     if bar is not None:
         bar.close()
     if isinstance(result, SweepResult):
@@ -112,6 +125,8 @@ def _cmd_run(args) -> int:
 
 def _cmd_validate(args) -> int:
     case, base, _ = load_case(args.case, _overrides(args))
+    if case.output.dir:  # run writes there: it must be a folder run can write
+        check_output_dir((base / case.output.dir).resolve(), case_file=Path(args.case))
     checked = check_case(args.case, _overrides(args))
     print(f"{args.case}: valid ({case.problem}, element {case.element_name_params()[0]}, "
           f"{len(mesh_levels(case, base))} level(s); checked {', '.join(checked[:4])}"
@@ -171,6 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
     r.add_argument("-j", "--jobs", type=int, metavar="N", help="run a sweep's combinations on N local processes")
+    r.add_argument("--overwrite", action="store_true",
+                   help="write into a folder that is not empty, replacing the files of the earlier run listed in its "
+                        "results.json")
     r.add_argument("--executor", metavar="local|dask:HOST:PORT",
                    help="where a sweep's combinations run: here (local, with --jobs) or as tasks of a Dask scheduler")
     r.set_defaults(func=_each_case(_cmd_run))

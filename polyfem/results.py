@@ -158,6 +158,10 @@ class Result:
     material: dict | None = None
     #: the run's warnings, once each (also printed), e.g. data that are all zero
     warnings: list[str] = field(default_factory=list)
+    #: "complete", "failed" (a level raised an error: ``failure`` has the level and the
+    #: message; ``levels`` the finished ones) or "interrupted"
+    status: str = "complete"
+    failure: dict | None = None
 
     def summary(self) -> str:
         """One line: name, problem (and elasticity's law), element, levels."""
@@ -194,6 +198,8 @@ class Result:
             "levels": [lv.to_dict() for lv in self.levels],
             "rates": {k: self.rates(k) for k in keys},
             "warnings": list(self.warnings),
+            "status": self.status,
+            **({"failure": self.failure} if self.failure else {}),
             "files": list(self.files),
         }
 

@@ -178,7 +178,9 @@ def test_quiet_and_verbose_anywhere(tmp_path, capsys):
     assert main(["-q", "run", str(c), "-o", str(tmp_path / "o")]) == 0  # -q before the subcommand too
     assert "data are all zero" in capsys.readouterr().err
     assert json.loads((tmp_path / "o" / "results.json").read_text())["warnings"]
-    assert main(["run", str(c), "-o", str(tmp_path / "o"), "--verbose"]) == 0
+    assert main(["run", str(c), "-o", str(tmp_path / "o"), "--verbose"]) == 2  # the folder holds that run
+    assert "holds the files of an earlier run" in capsys.readouterr().err
+    assert main(["run", str(c), "-o", str(tmp_path / "o"), "--verbose", "--overwrite"]) == 0
     cap = capsys.readouterr()
     assert "triangles_0: solver" in cap.out and "UserWarning" in cap.err
     with pytest.raises(SystemExit):
@@ -187,11 +189,11 @@ def test_quiet_and_verbose_anywhere(tmp_path, capsys):
 
 def test_run_a_sweep_on_two_processes(tmp_path, capsys):
     c = tmp_path / "sweep.yaml"
-    c.write_text(CASE + "sweep: {element: [p1, vr, {name: vr, virtual_vertex: nowhere}]}\n")
+    c.write_text(CASE + "sweep: {mesh.generate: [triangles, quads, irregular_triangles]}\n")
     assert main(["run", str(c), "-o", str(tmp_path / "o"), "-q", "--jobs", "2"]) == 1  # one combination fails
     captured = capsys.readouterr()
     assert "3 combination(s), 2 solved" in captured.out
-    assert "sweep combination element=" in captured.err and "virtual_vertex" in captured.err
+    assert "sweep combination mesh.generate=quads" in captured.err and "triangle mesh" in captured.err
     assert (tmp_path / "o" / "sweep.csv").read_text().count("\n") >= 2 * 3
     p = subprocess.run([sys.executable, "-m", "polyfem", "run", str(c), "-q", "--executor", "dask:x"],
                        capture_output=True, text=True)

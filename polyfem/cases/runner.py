@@ -361,7 +361,7 @@ def _probes(case: Case, element, mesh, sol, label) -> dict:
 
 
 def run(case, outdir=None, progress=None, overrides: dict | None = None, jobs: int | None = None,
-        executor: str | None = None) -> Result | SweepResult:
+        executor: str | None = None, on_start=None) -> Result | SweepResult:
     """Run a case (or, with ``sweep:``, every combination of the swept values).
 
     Parameters
@@ -375,6 +375,9 @@ def run(case, outdir=None, progress=None, overrides: dict | None = None, jobs: i
     jobs, executor : where a sweep's combinations run: ``jobs`` local worker processes
         (default 1: in this process), or ``executor="dask:HOST:PORT"``, a Dask scheduler
         (:mod:`polyfem.cases.executors`); refused for a case without ``sweep:``.
+    on_start : callable(case, name, outdir), optional
+        Called once the case is checked and before anything is built (the caller opens the
+        output folder there, so that a folder it cannot use is refused before the solve).
 
     Returns
     -------
@@ -390,6 +393,8 @@ def run(case, outdir=None, progress=None, overrides: dict | None = None, jobs: i
     if spec.kind != "serial" and not c.sweep:
         raise CaseError("jobs / executor: the case has no sweep: (its levels depend on one another); they run the "
                         "combinations of a sweep")
+    if on_start is not None:
+        on_start(c, name, None if out is None else Path(out))
     if c.sweep:
         result = run_sweep(c, base, name, progress, spec)
     else:
@@ -509,9 +514,19 @@ def run_sweep(c: Case, base: Path, name: str, progress=None, executor: ExecutorS
 def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
     """Run one validated case whose relative paths start at ``base``; its warnings are
     kept in ``result.warnings`` (once each) and passed on."""
+    result = Result(case=c, name=name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = (_run_geometry_levels if c.problem in GEOMETRY_PROBLEMS else _run_levels)(c, base, name, progress)
+        try:
+            (_run_geometry_levels if c.problem in GEOMETRY_PROBLEMS else _run_levels)(c, base, result, progress)
+        except (PolyfemError, KeyboardInterrupt) as exc:
+            # the finished levels are kept with the exception, for the caller to write
+            k = len(result.levels)
+            result.status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+            result.failure = {"level": k, "message": str(exc) or type(exc).__name__}
+            result.warnings = list(dict.fromkeys(str(w.message) for w in caught))
+            exc.partial = result
+            raise
     seen = []
     for w in caught:
         msg = str(w.message)
@@ -576,12 +591,11 @@ def geometry_level(c: Case, mesh, element) -> tuple[np.ndarray, str, dict, np.nd
     return u, name, probes, exact, mesh
 
 
-def _run_geometry_levels(c: Case, base: Path, name: str, progress=None) -> Result:
-    """The levels of a geometry problem: the field per vertex, its nodal errors against
-    ``exact`` (rmse, max), VTU/PNG output as for the other problems."""
+def _run_geometry_levels(c: Case, base: Path, result: Result, progress=None) -> Result:
+    """The levels of a geometry problem into ``result``: the field per vertex, its nodal
+    errors against ``exact`` (rmse, max), VTU/PNG output as for the other problems."""
     element = geometry_element(c)
     levels = mesh_levels(c, base)
-    result = Result(case=c, name=name)
     for i, (label, load) in enumerate(levels):
         if progress:
             progress(i, len(levels), label)
@@ -625,12 +639,12 @@ def geometry_element(c: Case):
         raise CaseError(f"element: {exc}") from None
 
 
-def _run_levels(c: Case, base: Path, name: str, progress=None) -> Result:
-
+def _run_levels(c: Case, base: Path, result: Result, progress=None) -> Result:
+    """The levels of a problem into ``result`` (level by level: a failing level keeps the
+    finished ones)."""
     problem = build_problem(c)
     element = build_element(c)
     levels = mesh_levels(c, base)
-    result = Result(case=c, name=name)
     total = len(levels)
     for i, (label, load) in enumerate(levels):
         if progress:

@@ -15,6 +15,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
                       model_validator)
 
 from polyfem import expressions as ex
+from polyfem.cases.paths import check_name
 from polyfem.cases.sweep import children
 from polyfem.elements.base import get_element
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError
@@ -339,6 +340,16 @@ class Case(_Model):
     n_eigen: int | None = Field(None, ge=1, le=1000)
     mass: Literal["lumped", "consistent"] | None = None
     geometry: GeometrySpec | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if v is not None:
+            try:
+                check_name(v)
+            except CaseError as exc:
+                raise ValueError(str(exc).removeprefix("name: ")) from None
+        return v
 
     @field_validator("element", mode="before")
     @classmethod

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
+from polyfem.report.folder import OutputError, RunFolder, written
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_quadratic_vtu
@@ -20,11 +20,37 @@ def _piece_files(index: Path, part, fmt: str) -> list[str]:
     return [str(index.parent / f) for n in names for f in (n, Path(n).with_suffix(".h5").name)]
 
 
-def write_outputs(result, outdir: Path) -> list[str]:
-    """Write what the case's ``output:`` asks for; returns the written paths (also kept in
-    ``result.files``)."""
+def _in_folder(write):
+    """Run ``write(result, staging)`` in a :class:`~polyfem.report.folder.RunFolder`: the
+    files appear under their names when all are written, the manifest last; an error or an
+    interrupt while writing leaves none of them."""
+    def wrapped(result, outdir: Path, folder: RunFolder | None = None, overwrite: bool = False) -> list[str]:
+        folder = folder or RunFolder(outdir, overwrite, result.name).open()
+        try:
+            files, manifest, data = write(result, folder.staging)
+        except OutputError:
+            folder.abandon()
+            raise
+        except OSError as exc:
+            folder.abandon()
+            raise written(exc, f"the output files into {folder.path}") from None
+        except BaseException:
+            folder.abandon()
+            raise
+        result.files = folder.commit(files, manifest, data)
+        return result.files
+    wrapped.__doc__ = write.__doc__
+    wrapped.__name__ = write.__name__.lstrip("_")
+    return wrapped
+
+
+@_in_folder
+def write_outputs(result, outdir: Path):
+    """Write what the case's ``output:`` asks for into ``outdir`` (a :class:`RunFolder`:
+    ``folder`` opened before the run, or opened here with ``overwrite``); returns the written
+    paths (also kept in ``result.files``). results.json is written last and records the run's
+    ``status``."""
     spec = result.case.output
-    outdir.mkdir(parents=True, exist_ok=True)
     files = []
     fmt = spec.format
     distributed = any(lv.distributed for lv in result.levels)
@@ -79,14 +105,7 @@ def write_outputs(result, outdir: Path) -> list[str]:
         p = outdir / f"{result.name}_probes.png"
         probe_plot(result, p)
         files.append(str(p))
-    if spec.json_:
-        p = outdir / "results.json"
-        files.append(str(p))
-        data = result.to_dict()
-        data["files"] = files
-        p.write_text(json.dumps(data, indent=2))
-    result.files = files
-    return files
+    return files, ("results.json" if spec.json_ else None), result.to_dict()
 
 
 def write_rank_outputs(result, outdir: Path) -> list[str]:
@@ -100,13 +119,13 @@ def write_rank_outputs(result, outdir: Path) -> list[str]:
             for f in write(outdir / f"{result.name}_level{i}_{lv.label}.{ext}", lv)]
 
 
-def write_sweep_outputs(sweep, outdir: Path) -> list[str]:
-    """The combined table of a sweep as ``sweep.csv`` and ``sweep.md``, ``sweep.json``, and
-    per probe a plot of its value (or ratio to its reference) at the finest level against
+@_in_folder
+def write_sweep_outputs(sweep, outdir: Path):
+    """The combined table of a sweep as ``sweep.csv`` and ``sweep.md``, ``sweep.json`` (last),
+    and per probe a plot of its value (or ratio to its reference) at the finest level against
     the first numeric swept key. Per-combination VTU and PNG files are not written."""
     import csv
 
-    outdir.mkdir(parents=True, exist_ok=True)
     files = []
     cols, rows = sweep.columns(), sweep.rows()
     p = outdir / "sweep.csv"
@@ -124,8 +143,4 @@ def write_sweep_outputs(sweep, outdir: Path) -> list[str]:
         p = outdir / f"sweep_{c}.png"
         sweep_plot(sweep, p, c)
         files.append(str(p))
-    p = outdir / "sweep.json"
-    files.append(str(p))
-    sweep.files = files
-    p.write_text(json.dumps(sweep.to_dict(), indent=2))
-    return files
+    return files, "sweep.json", sweep.to_dict()

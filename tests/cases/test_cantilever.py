@@ -66,7 +66,7 @@ def test_tip_probe_on_voronoi_cells(tmp_path):
     tip = r.levels[-1].probes["tip"]
     assert isinstance(tip, list) and tip[1] == pytest.approx(TIP_STRESS, rel=2e-4)
     assert "tip_y" in r.table().splitlines()[0]
-    write_outputs(r, tmp_path)
+    write_outputs(r, tmp_path, overwrite=True)  # a second write replaces the run's files
     data = json.loads(next(tmp_path.glob("*.json")).read_text())
     assert data["levels"][-1]["probes"]["tip"][1] == pytest.approx(tip[1]) and data["material"]["law"] == "plane stress"
 

@@ -29,11 +29,18 @@ def test_local_processes_give_the_serial_table():
 
 
 def test_a_failing_combination_is_reported_and_the_rest_completes():
-    case = {**SWEEP, "sweep": {"element": ["p1", {"name": "vr", "virtual_vertex": "nowhere"}, "diamond"]}}
+    # p1 on quadrilaterals fails on the mesh (a case-level mistake is refused before any solve)
+    case = {**SWEEP, "sweep": {"mesh.generate": ["triangles", "quads", "irregular_triangles"]}}
     for jobs in (1, 2):
         r = polyfem.run(case, write=False, jobs=jobs)
         assert [x.result is not None for x in r.runs] == [True, False, True]
-        assert "virtual_vertex" in r.runs[1].error
+        assert "needs a triangle mesh" in r.runs[1].error
+
+
+def test_a_case_level_mistake_in_one_combination_is_refused_before_any_solve():
+    case = {**SWEEP, "sweep": {"element": ["p1", {"name": "vr", "virtual_vertex": "nowhere"}, "diamond"]}}
+    with pytest.raises(polyfem.CaseError, match=r"sweep combination element=vr\(virtual_vertex=nowhere\).*virtual_vertex"):
+        polyfem.run(case, write=False, jobs=2)
 
 
 def _die_on_two(x):
