@@ -18,6 +18,7 @@ import sympy
 
 from polyfem.errors import ExpressionError
 from polyfem.expression_parser import CONSTANTS, FUNCTIONS, translate
+from polyfem.text import clip
 
 X, Y, Z = sympy.symbols("x y z", real=True)
 NX, NY, NZ = sympy.symbols("nx ny nz", real=True)
@@ -126,6 +127,18 @@ def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = N
         raise ExpressionError(f"{key}: {expr!r} is a condition where a value is expected (Piecewise((value, "
                               "condition), ...) gives a value by cases)")
     return out
+
+
+def number(e: sympy.Expr, key: str) -> float:
+    """The float of a numeric expression; ExpressionError naming ``key`` when it is not a
+    finite real number."""
+    try:
+        v = float(e)
+    except (TypeError, ValueError, OverflowError):
+        v = math.nan
+    if not math.isfinite(v):
+        raise ExpressionError(f"{key}: {clip(str(e))} is not a finite real number")
+    return v
 
 
 @functools.lru_cache(maxsize=512)

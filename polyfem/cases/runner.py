@@ -15,6 +15,7 @@ import yaml
 from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
 from polyfem import geometry as geo
+import polyfem.cases.budget as budget
 from polyfem.cases.schema import GEOMETRY_PROBLEMS, Case, parse_case
 from polyfem.cases.executors import ExecutorSpec, parse_executor, run_tasks
 from polyfem.cases.sweep import children, set_key
@@ -63,6 +64,11 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
                          [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()), parse_case(kid))
                           for values, kid in children(c.raw)]):
         problems = case_problems(child)
+        if not problems:
+            try:
+                budget.check(child)
+            except CaseError as exc:
+                problems.append(str(exc))
         prefix = where + (f"sweep combination {combo}: " if combo else "")
         if len(problems) == 1:
             raise CaseError(prefix + problems[0])
@@ -213,7 +219,13 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     if spec.tetrahedralize is not None:
         ts = spec.tetrahedralize
         if spec.file is not None:
-            stem, surface = Path(spec.file).stem, (lambda p=base / spec.file: read_mesh(p))
+            stem = Path(spec.file).stem
+
+            def surface(p=base / spec.file):
+                mesh = read_mesh(p)
+                for lv in range(spec.levels):  # the tetrahedra of every level, before fTetWild runs
+                    budget.check_tetrahedralize(case, (mesh.points.min(axis=0), mesh.points.max(axis=0)), lv)
+                return mesh
         else:
             stem = f"{spec.generate}_{spec.start_level}"
             surface = (lambda: _generated(spec, spec.start_level))
@@ -281,6 +293,10 @@ def locate_probes(case: Case, element, mesh):
     for i, x in enumerate(pts):
         if len(x) != mesh.dim:
             raise CaseError(f"probes[{i}].at: a point of this {mesh.dim}D mesh has {mesh.dim} coordinates, got {x}")
+        ref = case.probes[i].reference
+        if isinstance(ref, list) and len(ref) != mesh.dim:
+            raise CaseError(f"probes[{i}].reference: the displacement of this {mesh.dim}D mesh has {mesh.dim} "
+                            f"components, got {len(ref)}")
     try:
         return point_interpolation(mesh, element, np.asarray(pts, dtype=float))
     except ElementError as exc:

@@ -7,6 +7,7 @@ Every model forbids unknown keys; a misspelt key is reported with the closest va
 from __future__ import annotations
 
 import copy
+import math
 import typing
 from typing import Any, Literal, Union
 
@@ -27,8 +28,28 @@ from polyfem.suggest import closest
 Expr = Union[str, float, int]
 
 
+def _non_finite(value, path: str = ""):
+    """The path of the first NaN or infinity in ``value`` (numbers and lists), or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path
+    if isinstance(value, list):
+        return next((p for i, v in enumerate(value) if (p := _non_finite(v, f"{path}[{i}]")) is not None), None)
+    return None
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    # NaN and infinities are refused for every number of a case (validate and run agree)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _finite(cls, data):
+        if isinstance(data, dict):
+            for key, value in data.items():
+                bad = _non_finite(value, str(key))
+                if bad is not None:
+                    raise ValueError(f"{bad}: must be a finite number, got {value if bad == key else 'NaN or inf'}")
+        return data
 
 
 class TetSpec(_Model):
@@ -66,11 +87,12 @@ class _MeshSource(_Model):
     files: list[str] | None = None
     generate: str | None = None
     domain: str | DomainSpec | None = None
-    cells: int | None = Field(None, ge=1)
-    n: int | None = Field(None, ge=1)
+    # the sizes are bounded here only against nonsense; budget.check estimates each level's memory
+    cells: int | None = Field(None, ge=1, le=10**9)
+    n: int | None = Field(None, ge=1, le=10**5)
     levels: int = Field(1, ge=1, le=12)
-    start_level: int = Field(0, ge=0)
-    seed: int = 0
+    start_level: int = Field(0, ge=0, le=30)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
     tetrahedralize: TetSpec | None = None
 
     @model_validator(mode="after")
@@ -151,6 +173,12 @@ class MaterialSpec(_Model):
         return self
 
     def check_values(self):
+        for key, v in (("E", self.E), ("nu", self.nu), ("lambda", self.lmbda), ("mu", self.mu)):
+            if v is not None and not math.isfinite(v):
+                raise ValueError(f"material.{key}: must be a finite number, got {v}")
+        if self.lmbda is not None and self.mu is not None and self.mu > 0 and not self.lmbda > -self.mu:
+            # the bulk modulus λ + 2μ/d must be positive (d = 2: λ > −μ; in 3D λ > −2μ/3 is needed)
+            raise ValueError(f"material.lambda: must exceed -mu (a positive bulk modulus), got {self.lmbda}")
         if self.E is not None and not self.E > 0:
             raise ValueError(f"material.E: Young's modulus must be positive, got {self.E}")
         if self.mu is not None and not self.mu > 0:
@@ -167,7 +195,7 @@ class MaterialSpec(_Model):
                 e = ex.parse(v, f"material.{name}", constants=constants, condition=False)
                 if e.free_symbols or not e.is_number:
                     raise ExpressionError(f"material.{name}: {v!r} must be a number (an expression of constants)")
-                setattr(self, key, float(e))
+                setattr(self, key, ex.number(e, f"material.{name}"))
         self.check_values()
 
 
@@ -188,7 +216,7 @@ class ProbeSpec(_Model):
             e = ex.parse(v, k, constants=constants, condition=False)
             if e.free_symbols or not e.is_number:
                 raise ExpressionError(f"{k}: {v!r} must be a number (an expression of constants)")
-            return float(e)
+            return ex.number(e, k)
 
         if isinstance(self.reference, list):
             self.reference = [num(v, f"{key}.reference[{i}]") for i, v in enumerate(self.reference)]
@@ -283,7 +311,7 @@ class GeometrySpec(_Model):
 
     sources: str | list[int] | None = None  # geodesics
     t: float | None = Field(None, gt=0)  # geodesics (heat time; default h²), smoothing (step)
-    steps: int = Field(1, ge=1)  # smoothing
+    steps: int = Field(1, ge=1, le=10_000)  # smoothing
     flow: bool = True  # smoothing: mean-curvature flow (operators rebuilt every step)
     kind: Literal["mean", "gaussian"] = "mean"  # curvature
     anchors: str | list[int] | None = None  # editing
@@ -297,7 +325,7 @@ class GeometrySpec(_Model):
 
 
 class ElementCaseSpec(_Model):
-    model_config = ConfigDict(extra="allow", populate_by_name=True)
+    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False)
     name: str
 
 
@@ -458,6 +486,17 @@ class Case(_Model):
                 raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}"
                                  + (" (and 'pressure' with formulation: mixed)" if self.problem == "elasticity" else "")
                                  + f", not {p.field!r}")
+            vector = self.problem == "elasticity" and p.field != "pressure"
+            ref = p.reference
+            if isinstance(ref, list) and not vector:
+                raise ValueError(f"{key}.reference: the {p.field or want} is a scalar field; give one number, got {ref}")
+            if ref is not None and not vector and not isinstance(ref, list):
+                ref = [ref]
+            if ref is not None and not isinstance(ref, list):
+                raise ValueError(f"{key}.reference: the displacement has a component per coordinate; give a list, "
+                                 f"e.g. [0, {ref}]")
+            if ref is not None and not any(ref):
+                raise ValueError(f"{key}.reference: the tables give the ratio to the reference; it must not be 0")
             if fam is None or self.mesh.tetrahedralize is not None:
                 continue
             if fam.kind == "surface":
@@ -466,6 +505,9 @@ class Case(_Model):
             if len(p.at) != dim:
                 raise ValueError(f"{key}.at: a point of the {dim}D mesh {fam.name!r} has {dim} coordinates, "
                                  f"got {p.at}")
+            if ref is not None and vector and len(ref) != dim:
+                raise ValueError(f"{key}.reference: the displacement of the {dim}D mesh {fam.name!r} has {dim} "
+                                 f"components, got {len(ref)}")
             domain = self.mesh.domain.as_dict() if isinstance(self.mesh.domain, DomainSpec) else None
             if not fam.contains(np.asarray(p.at, dtype=float), domain):
                 raise ValueError(f"{key}.at: {p.at} is outside the domain of the mesh")
@@ -608,4 +650,6 @@ def parse_case(data: Any, source: str | None = None) -> Case:
         lines = [m for p, t, m in lines
                  if not (t != "extra_forbidden" and any(q != p and q.startswith(p) and q[len(p)] in ".[" for q in paths))]
         # a key that belongs to one union member makes the others report noise: keep the first few
+        if len(lines) == 1:
+            raise CaseError(where + lines[0]) from None
         raise CaseError(where + "invalid case:\n  " + "\n  ".join(lines[:6])) from None

@@ -39,7 +39,8 @@ class HarmonicPolygon(Element):
     kinds = ("planar", "surface")
     parameters = {
         **HARMONIC_PARAMETERS,
-        "subdivisions": Param(int, 2, "splits per side of every quadrature triangle (quadrature: subdivided)"),
+        "subdivisions": Param(int, 2, "splits per side of every quadrature triangle (quadrature: subdivided)",
+                              maximum=64),
         "quadrature": Param(str, "subdivided", "polygon quadrature: subdivided | area_fan (the reference code's)",
                             choices=QUADRATURES),
     }

@@ -183,7 +183,8 @@ class IntrinsicDelaunayLaplacian(OperatorElement):
                         "are DoFs"),
         "min_angle": Param(float, 25.0, "refine: the smallest angle wanted, in degrees (Chew's refinement ends for "
                            "at most 30)", minimum=1.0, maximum=30.0),
-        "max_insertions": Param(int, None, "refine: at most this many new vertices (default: ten times the mesh's)"),
+        "max_insertions": Param(int, None, "refine: at most this many new vertices (default: ten times the mesh's)",
+                                maximum=10**7),
     }
 
     def triangulation(self, mesh) -> IntrinsicTriangulation:

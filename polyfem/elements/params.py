@@ -10,6 +10,7 @@ import numpy as np
 
 from polyfem.errors import ElementError
 from polyfem.suggest import hint
+from polyfem.text import clip
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,9 @@ def checked_value(label: str, key: str, spec: Param, value):
         raise ElementError(f"element {label}: {key} must be one of {list(spec.choices)}, got {value!r}")
     if spec.kind is int:
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ElementError(f"element {label}: {key} must be a positive integer, got {value!r}")
+            raise ElementError(f"element {label}: {key} must be a positive integer, got {clip(value)}")
+        if spec.maximum is not None and value > spec.maximum:
+            raise ElementError(f"element {label}: {key} must be at most {spec.maximum:g}, got {clip(value)}")
         return int(value)
     if spec.kind is float:
         try:

@@ -58,7 +58,7 @@ def test_failed_combination_is_kept_with_its_keys():
 
 
 @pytest.mark.parametrize("sweep, match", [
-    ({"material.nuu": [0.3]}, r"sweep combination material.nuu=0.3: invalid case:\s+material.nuu: unknown key; did you mean 'nu'"),
+    ({"material.nuu": [0.3]}, r"sweep combination material.nuu=0.3: material.nuu: unknown key; did you mean 'nu'"),
     ({"constants.nu0": [0.3, 0.6]}, r"sweep combination constants.nu0=0.6: [\s\S]*material.nu: Poisson's ratio must lie in"),
     ({"element": []}, r"sweep.element: a non-empty list"),
 ])

@@ -41,9 +41,9 @@ class Option:
 
 OPTIONS = {o.name: o for o in (
     Option("jitter", float, "move interior vertices by up to this fraction of h per coordinate", {"ge": 0, "lt": 0.5}),
-    Option("depth", float, "depth of the chevron notch (fraction of h)"),
-    Option("lloyd", int, "Lloyd relaxation steps of the Voronoi seeds", {"ge": 0}),
-    Option("cap", float, "keep the faces with z > cap (a spherical cap with a boundary)"),
+    Option("depth", float, "depth of the chevron notch (fraction of h)", {"ge": 0, "lt": 1}),
+    Option("lloyd", int, "Lloyd relaxation steps of the Voronoi seeds", {"ge": 0, "le": 1000}),
+    Option("cap", float, "keep the faces with z > cap (a spherical cap with a boundary)", {"gt": -1, "lt": 1}),
     Option("core", float, "relative size of the inner cube of the ball", {"gt": 0, "lt": 1}),
     Option("pattern", Literal["union_jack", "diagonal", "crossed"],
            "how grid squares are split: union_jack (alternating diagonals, the default), diagonal (all one "
@@ -85,6 +85,31 @@ class Family:
         if self.size == "cells":
             return int(s0) * (8 if self.kind == "volume" else 4) ** level
         return int(s0) + level
+
+    def estimate(self, level: int = 0, cells: int | None = None, n: int | None = None, domain=None,
+                 **options) -> tuple[float, float]:
+        """(cells, vertices) of the mesh at ``level``, estimated from the family's counts
+        (:data:`COUNTS`) without building it: within a factor of about 2, for guards on size
+        (a float, so that absurd sizes do not overflow)."""
+        per, verts = COUNTS[self.name]
+        s0 = float(self.first(cells, n))
+        d = 3 if self.kind == "volume" else 2
+        if self.size == "subdivisions":
+            if self.name == "mixed":
+                s0 = max(3.0, s0)
+            if options.get("pattern") == "crossed":
+                per *= 2
+            c = per * (s0 * 2.0**level) ** d
+        elif self.size == "cells":
+            c = s0 * float(2**d) ** level
+        else:
+            c = per * 4.0 ** (s0 + level)
+        if isinstance(domain, dict) and domain.get("box") is not None:
+            try:
+                c *= float(np.prod(box_extent(np.asarray(domain["box"], dtype=float))))
+            except (MeshError, ValueError, TypeError):
+                pass
+        return c, c * verts
 
     def mesh(self, level: int = 0, cells: int | None = None, n: int | None = None, seed: int = 0, domain=None,
              **options) -> Mesh:
@@ -211,6 +236,18 @@ _FAMILIES = [
            lambda n, seed, **o: tet_ball(n, **o), "subdivisions", _subdivisions(lambda c: (c / 48) ** (1 / 3), 8), ("core",)),
 ]
 FAMILIES: dict[str, Family] = {f.name: f for f in _FAMILIES}
+
+#: (cells per size unit, vertices per cell) of each family, for :meth:`Family.estimate`: cells =
+#: factor · s^d for subdivisions s, factor · 4^level for recursive families, the size itself
+#: for cell counts; vertices per cell on fine meshes (counted on the generated meshes)
+COUNTS = {
+    "triangles": (2, 0.5), "irregular_triangles": (2, 0.5), "quads": (1, 1), "concave": (1, 2), "voronoi": (1, 2),
+    "sphere_triangles": (20, 0.5), "sphere_quads": (6, 1), "sphere_concave": (6, 2), "sphere_hexagons": (10, 2),
+    "sphere_voronoi": (1, 2), "torus": (6, 0.5), "tets": (6, 0.17), "hexes": (1, 1), "pyramids": (6, 0.34),
+    "prisms": (2, 0.5), "truncated": (9, 0.6), "truncated_octahedra": (3, 7), "voronoi_cube": (1, 6),
+    "mixed": (4.4, 0.4), "ball_hexes": (8, 1), "ball_tets": (48, 0.17),
+}
+assert set(COUNTS) == set(FAMILIES)
 
 
 # the Python generator behind each family (a name users bring from the Python API)
