@@ -25,9 +25,16 @@ from polyfem.solvers import factorized
 
 
 def _vertex_set(mesh, vertices, what: str) -> np.ndarray:
-    v = np.unique(np.atleast_1d(np.asarray(vertices, dtype=np.int64)))
+    """The vertex indices in the caller's order (the handles' positions of :meth:`deform`
+    follow it); ElementError for an index out of range or given twice."""
+    v = np.atleast_1d(np.asarray(vertices, dtype=np.int64)).ravel()
     if len(v) and (v.min() < 0 or v.max() >= mesh.n_vertices):
         raise ElementError(f"LaplacianEditor: {what} must be vertex indices in [0, {mesh.n_vertices - 1}]")
+    u, first, counts = np.unique(v, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        dup = u[counts > 1]
+        raise ElementError(f"LaplacianEditor: {what} lists vertex {int(dup[0])} more than once "
+                           f"({len(dup)} repeated); give each vertex once")
     return v
 
 
@@ -37,10 +44,11 @@ class LaplacianEditor:
     Parameters
     ----------
     mesh : surface (or planar) Mesh
-    anchors, handles : vertex index sets (disjoint)
+    anchors, handles : vertex indices (disjoint, each once), in the order the caller
+        chooses: ``deform`` takes the handles' positions in the order of ``handles``
     element : "cotan" (p1), "uniform", "mean_value" or any element with a diagonal lumped mass
     weights : None (hard constraints), a number, one weight per constraint vertex (anchors
-        first, then handles, each sorted), or "geodesic": 1 + d / max d with d the heat-method
+        first, then handles, in their given order; the anchors added by ``roi`` last, sorted), or "geodesic": 1 + d / max d with d the heat-method
         distance from the handles (anchors far from the handle hold harder); scaled by the
         median |L_ii| so that 1 balances the two terms
     rotations : "none" (linear Laplacian editing) or "arap"
@@ -56,7 +64,8 @@ class LaplacianEditor:
         self.handles = _vertex_set(mesh, handles, "handles")
         if roi is not None:
             outside = np.setdiff1d(np.arange(mesh.n_vertices), _vertex_set(mesh, roi, "roi"))
-            self.anchors = np.union1d(self.anchors, np.setdiff1d(outside, self.handles))
+            extra = np.setdiff1d(outside, np.union1d(self.anchors, self.handles))
+            self.anchors = np.concatenate([self.anchors, extra])
         if np.intersect1d(self.anchors, self.handles).size:
             raise ElementError("LaplacianEditor: a vertex cannot be both an anchor and a handle")
         if len(self.anchors) + len(self.handles) == 0:

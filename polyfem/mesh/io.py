@@ -8,13 +8,16 @@ too, naming the file and line of every malformed statement.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import sys
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import meshio
+import meshio._vtk_common as meshio_vtk
 import numpy as np
 
 from polyfem.errors import MeshError
@@ -66,14 +69,46 @@ def read_mesh(path) -> Mesh:
         mesh = read_obj(path)
     else:
         try:
-            m = meshio.read(src)
+            with _unknown_vtk_types() as unknown:
+                m = meshio.read(src)
         except meshio.ReadError as exc:
             raise MeshError(f"{src}: meshio cannot read it ({exc})") from None
         except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
             raise MeshError(f"{src}: not a valid mesh file ({type(exc).__name__}: {exc})") from None
+        if unknown:
+            types = ", ".join(f"{t} ({c} cell{'s' if c > 1 else ''})" for t, c in sorted(unknown.items()))
+            raise MeshError(f"{src}: cells of VTK type {types} that meshio cannot read; they would be dropped (convert "
+                            "them to standard cells or polyhedra, or remove them)")
         mesh = from_meshio(m, source=src)
     _note_non_manifold(mesh)
     return mesh
+
+
+@contextlib.contextmanager
+def _unknown_vtk_types():
+    """{VTK type: cell count} of the cells a VTK/VTU read meets and meshio does not know:
+    meshio skips them with a printed note only, and a mesh without them would be silently
+    another mesh. Wraps meshio's cell decoding for the duration of one read."""
+    common = meshio_vtk
+    found: dict[int, int] = {}
+    original = common.vtk_cells_from_data
+
+    def counting(connectivity, offsets, types, *args, **kwargs):
+        t = np.asarray(types)
+        known = np.isin(t, list(common.vtk_to_meshio_type))
+        for k, c in zip(*np.unique(t[~known], return_counts=True)):
+            found[int(k)] = found.get(int(k), 0) + int(c)
+        return original(connectivity, offsets, types, *args, **kwargs)
+
+    modules = [mod for name in ("meshio.vtu._vtu", "meshio.vtk._vtk_51") if (mod := sys.modules.get(name)) is not None
+               and getattr(mod, "vtk_cells_from_data", None) is original]
+    for mod in modules:
+        mod.vtk_cells_from_data = counting
+    try:
+        yield found
+    finally:
+        for mod in modules:
+            mod.vtk_cells_from_data = original
 
 
 def _note_non_manifold(mesh: Mesh) -> None:
@@ -428,7 +463,7 @@ def _obj_fast(text: str):
             return None  # negative (relative) indices and defects: the careful reader
         offsets = np.concatenate([[0], np.cumsum(lengths)])
         return points.reshape(-1, 3), Ragged(vi - 1, offsets), uv.reshape(-1, 2), ti - 1, fl
-    except (ValueError, IndexError):
+    except (ValueError, IndexError, OverflowError):
         return None
 
 

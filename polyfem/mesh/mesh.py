@@ -23,6 +23,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from polyfem.errors import MeshError
+from polyfem.text import shorten_lists
 from polyfem.mesh.quality import quality_summary
 from polyfem.mesh.ragged import Ragged, unique
 
@@ -103,6 +104,9 @@ def _loop_means(points, loops: Ragged):
     ) / n
 
 
+#: the largest coordinate magnitude accepted: cubes and squared lengths stay in the float range
+MAX_COORDINATE = 1e100
+
 class Mesh:
     """A polygon (planar or surface) or polyhedral volume mesh.
 
@@ -139,6 +143,10 @@ class Mesh:
         bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
         if len(bad):
             raise self._error(f"vertex {bad[0]} has a non-finite coordinate {pts[bad[0]].tolist()} ({len(bad)} such vertices)")
+        if len(pts) and np.abs(pts).max() > MAX_COORDINATE:
+            far = int(np.argmax(np.abs(pts).max(axis=1)))
+            raise self._error(f"vertex {far} has a coordinate of {np.abs(pts[far]).max():.3g}: beyond "
+                              f"{MAX_COORDINATE:.0e} the volumes and squared lengths overflow; rescale the mesh")
         if (faces is None) == (cells is None):
             raise self._error("give exactly one of faces= (polygon mesh) or cells= (volume mesh)")
         if cells is not None:
@@ -198,6 +206,7 @@ class Mesh:
 
     # ------------------------------------------------------------------ basics
     def _error(self, msg: str) -> MeshError:
+        msg = shorten_lists(msg)
         return MeshError(f"{self.source}: {msg}" if self.source else msg)
 
     def _warn(self, msg: str):
@@ -289,6 +298,9 @@ class Mesh:
                 loops = Ragged(faces.values, faces.offsets)
             else:
                 loops = Ragged.from_rows(faces if isinstance(faces, np.ndarray) else list(faces))
+        except OverflowError:
+            raise self._error("a face refers to a vertex index beyond 2^63 (the mesh has "
+                              f"{len(self.points)} vertices)") from None
         except (TypeError, ValueError) as exc:
             raise self._error(f"faces must be a list of vertex-index sequences or an (m, k) array ({exc})") from None
         if len(loops) == 0:
@@ -473,6 +485,9 @@ class Mesh:
                 owner.append(ci)
         try:
             loops = Ragged.from_rows(rows)
+        except OverflowError:
+            raise self._error("a cell refers to a vertex index beyond 2^63 (the mesh has "
+                              f"{len(self.points)} vertices)") from None
         except (TypeError, ValueError) as exc:
             raise self._error(f"cells must be lists of faces, each a sequence of vertex indices ({exc})") from None
         return loops, np.asarray(owner, dtype=np.int64)

@@ -112,7 +112,7 @@ def test_laplacian_editing(element, weights, rotations):
     shift = np.array([0.1, -0.2, 0.3])
     if weights is None:  # a rigid translation of every constraint translates the mesh
         ed_all = LaplacianEditor(m, [], np.r_[anchors, handles], element, rotations=rotations)
-        allc = np.sort(np.r_[anchors, handles])
+        allc = np.r_[anchors, handles]  # the positions in the order of the handles given
         assert abs(ed_all.deform(X[allc] + shift) - (X + shift)).max() < 1e-8
     Y = ed.deform(X[handles] + shift)
     tol = 1e-12 if weights is None else 1e-2
@@ -120,6 +120,18 @@ def test_laplacian_editing(element, weights, rotations):
     assert abs(Y[handles] - X[handles] - shift).max() <= max(tol, 1e-12)
     with pytest.raises(polyfem.ElementError, match="both an anchor and a handle"):
         LaplacianEditor(m, [0, 1], [1])
+
+
+def test_editing_keeps_the_callers_order_of_handles():
+    m = generate("sphere_triangles", 2)
+    X = m.points
+    anchors = np.flatnonzero(X[:, 2] < -0.5)
+    handles = np.flatnonzero(X[:, 2] > 0.8)[::-1].copy()  # descending: not the sorted order
+    target = X[handles] + np.outer(np.arange(len(handles)), [0.01, 0, 0])  # a different move per handle
+    Y = LaplacianEditor(m, anchors, handles).deform(target)
+    assert abs(Y[handles] - target).max() < 1e-12  # each position on the vertex it was given for
+    with pytest.raises(polyfem.ElementError, match="handles lists vertex .* more than once"):
+        LaplacianEditor(m, anchors, np.r_[handles, handles[:1]])
 
 
 def test_editing_with_geodesic_weights_and_a_region_of_interest():
