@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -12,12 +13,14 @@ import yaml
 from tqdm import tqdm
 
 from polyfem import __version__, run
+from polyfem.cases.budget import parse_memory
 from polyfem.cases.paths import check_output_dir
 from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.problems.distributed import world_rank
 from polyfem.results import SweepResult, value_label
+from polyfem.text import shorten_lists
 
 
 def _overrides(args) -> dict:
@@ -102,8 +105,13 @@ def _cmd_run(args) -> int:
         for r in bad:
             combo = ", ".join(f"{k}={value_label(v)}" for k, v in r.values.items())
             print(f"polyfem: error: sweep combination {combo}: {r.error}", file=sys.stderr)
+        for values in result.died:
+            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            again = "failed again" if any(r.values == values for r in bad) else "completed"
+            print(f"polyfem: error: sweep combination {combo}: a worker process died while it ran (killed or crashed); "
+                  f"it was run again alone and {again}", file=sys.stderr)
         print(f"\nwrote {len(result.files)} files to {out}")
-        return 1 if bad else 0
+        return 1 if bad or result.died else 0
     print(result.summary())
     print(result.table())
     if getattr(args, "verbose", False):
@@ -171,6 +179,17 @@ def _cmd_info(args) -> int:
     return 0
 
 
+MAX_MEMORY_HELP = ("refuse a case whose estimated memory per level exceeds SIZE (e.g. 8G, 500M; default: the "
+                   "available memory; also POLYFEM_MAX_MEMORY)")
+
+
+def _memory_limit(args) -> None:
+    """``--max-memory``: the limit of :mod:`polyfem.cases.budget`, for this process and the
+    sweep's workers (through the environment)."""
+    if getattr(args, "max_memory", None):
+        os.environ["POLYFEM_MAX_MEMORY"] = str(parse_memory(args.max_memory))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="polyfem", description="Discrete Laplacians and FEM on polygonal and polyhedral meshes.")
     p.add_argument("--version", action="version", version=f"polyfem {__version__}")
@@ -186,6 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="replace a case key (dotted, value read as YAML), e.g. --set material.nu=0.49; repeatable")
     r.add_argument("-j", "--jobs", type=int, metavar="N", help="run a sweep's combinations on N local processes")
+    r.add_argument("--max-memory", metavar="SIZE", help=MAX_MEMORY_HELP)
     r.add_argument("--overwrite", action="store_true",
                    help="write into a folder that is not empty, replacing the files of the earlier run listed in its "
                         "results.json")
@@ -195,10 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check YAML cases without solving")
     v.add_argument("cases", nargs="+", metavar="CASE")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help="as for run")
+    v.add_argument("--max-memory", metavar="SIZE", help=MAX_MEMORY_HELP)
     v.set_defaults(func=_each_case(_cmd_validate))
     i = sub.add_parser("info", help="counts, face degrees, boundary and quality of a mesh file, or the meshes of a case")
     i.add_argument("mesh", help="a mesh file, or a YAML case (its meshes, level by level)")
     i.add_argument("--json", action="store_true")
+    i.add_argument("--max-memory", metavar="SIZE", help=MAX_MEMORY_HELP)
     i.set_defaults(func=_cmd_info)
     return p
 
@@ -214,6 +236,23 @@ def main(argv=None) -> int:
         parser.error("-q and -v exclude each other")
     args = parser.parse_args([a for a in argv if a not in ("--debug", "-q", "--quiet", "-v", "--verbose")])
     args.debug, args.quiet, args.verbose = debug, quiet, verbose
+    before = os.environ.get("POLYFEM_MAX_MEMORY")
+    try:
+        _memory_limit(args)
+    except PolyfemError as exc:
+        print(f"polyfem: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return _main(args)
+    finally:  # main() called from Python (tests) leaves the environment as it was
+        if before is None:
+            os.environ.pop("POLYFEM_MAX_MEMORY", None)
+        else:
+            os.environ["POLYFEM_MAX_MEMORY"] = before
+
+
+def _main(args) -> int:
+    debug, verbose = args.debug, args.verbose
     if debug:
         try:
             return args.func(args)
@@ -233,7 +272,7 @@ def main(argv=None) -> int:
             return args.func(args)
     except PolyfemError as exc:
         if world_rank() == 0:  # under mpirun an error is raised on every rank (see problems.distributed)
-            print(f"polyfem: error: {exc}", file=sys.stderr)
+            print(f"polyfem: error: {shorten_lists(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into head & co.
         return 0

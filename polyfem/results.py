@@ -274,6 +274,8 @@ class SweepResult:
     runs: list[SweepRun] = field(default_factory=list)
     outdir: Path | None = None
     files: list[str] = field(default_factory=list)
+    #: the combinations whose worker process died (killed, crashed); each ran again alone
+    died: list[dict] = field(default_factory=list)
 
     @property
     def failed(self) -> list[SweepRun]:
@@ -316,6 +318,8 @@ class SweepResult:
         return {"name": self.name, "sweep": self.keys,
                 "runs": [{"values": r.values, "error": r.error,
                           **({"result": r.result.to_dict()} if r.result else {})} for r in self.runs],
+                "status": "failed" if self.failed or self.died else "complete",
+                "worker_died": list(self.died),
                 "files": list(self.files)}
 
 

@@ -14,8 +14,13 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 import multiprocessing
+import os
 
 from polyfem.errors import CaseError, PolyfemError
+from polyfem.text import clip
+
+#: the most local worker processes (each holds a whole case)
+MAX_JOBS = max(64, 4 * (os.cpu_count() or 1))
 
 
 @dataclass(frozen=True)
@@ -35,7 +40,10 @@ class ExecutorSpec:
 def parse_executor(executor: str | None = None, jobs: int | None = None) -> ExecutorSpec:
     """The engine of ``--executor`` (``local``, default, or ``dask:HOST:PORT``) and ``--jobs``."""
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
-        raise CaseError(f"jobs: a positive number of worker processes, got {jobs!r}")
+        raise CaseError(f"jobs: a positive number of worker processes, got {clip(jobs)}")
+    if jobs is not None and jobs > MAX_JOBS:
+        raise CaseError(f"jobs: at most {MAX_JOBS} worker processes (this machine has {os.cpu_count()} cores), got "
+                        f"{clip(jobs)}")
     if executor in (None, "", "local"):
         n = jobs or 1
         return ExecutorSpec("serial") if n == 1 else ExecutorSpec("processes", n)
@@ -55,9 +63,11 @@ def _message(exc: BaseException) -> str:
     return str(exc) if isinstance(exc, PolyfemError) else f"{type(exc).__name__}: {exc}"
 
 
-def run_tasks(fn, tasks: list[tuple], spec: ExecutorSpec, done=None) -> list[tuple[object, str | None]]:
+def run_tasks(fn, tasks: list[tuple], spec: ExecutorSpec, done=None, rerun: list | None = None
+              ) -> list[tuple[object, str | None]]:
     """``fn(*task)`` for every task, on the engine ``spec``: one (value, None) or (None,
-    error message) per task, in order. ``done(i)`` is called as task i finishes."""
+    error message) per task, in order. ``done(i)`` is called as task i finishes; ``rerun``
+    (a list) receives the indices of the tasks a dead worker took down and that ran again."""
     out: list[tuple[object, str | None]] = [(None, None)] * len(tasks)
     if spec.kind == "serial":
         for i, t in enumerate(tasks):
@@ -83,6 +93,8 @@ def run_tasks(fn, tasks: list[tuple], spec: ExecutorSpec, done=None) -> list[tup
     ctx = multiprocessing.get_context("spawn")  # fresh interpreters: no state forked from the parent's threads
     with ProcessPoolExecutor(max_workers=spec.jobs, mp_context=ctx) as pool:
         broken = _collect(pool, fn, tasks, out, done)
+    if rerun is not None:
+        rerun.extend(broken)
     for i in broken:  # a dead worker took these down: each once more, alone
         with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             _collect(pool, fn, [tasks[i]], out, done, index=[i])

@@ -520,11 +520,13 @@ def run_sweep(c: Case, base: Path, name: str, progress=None, executor: ExecutorS
 
     if progress:
         progress(0, len(kids), f"{len(kids)} combinations on {spec.describe()}")
-    outcomes = run_tasks(sweep_task, [(child, str(base), name) for _, child in kids], spec, done)
+    rerun: list[int] = []
+    outcomes = run_tasks(sweep_task, [(child, str(base), name) for _, child in kids], spec, done, rerun)
     runs = [SweepRun(values, result, error) for (values, _), (result, error) in zip(kids, outcomes)]
     if progress:
         progress(len(kids), len(kids), "done")
-    return SweepResult(name=name, keys=list(c.sweep), runs=runs)
+    # a worker that died (killed, crashed) is reported even when its combination then completed
+    return SweepResult(name=name, keys=list(c.sweep), runs=runs, died=[kids[i][0] for i in rerun])
 
 
 def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
