@@ -59,12 +59,25 @@ def _cholmod(A, b, tol, **kw):
     return f(b), {}
 
 
-def _superlu(A, b, tol, **kw):
+def splu(A, singular: str = "the system matrix is singular"):
+    """SuperLU's factor of ``A``; SolverError ``singular`` (with SuperLU's words) for a
+    singular matrix and a message of its own when the factor does not fit in memory (SuperLU
+    says "out of memory" or numpy raises MemoryError: that is no statement about the matrix)."""
     try:
-        lu = spla.splu(A.tocsc())
-    except RuntimeError as exc:
-        raise SolverError(f"the system matrix is singular ({exc})") from None
-    return lu.solve(b), {}
+        return spla.splu(A.tocsc())
+    except MemoryError:
+        exc = "MemoryError"
+    except RuntimeError as e:
+        exc = str(e)
+        if "memory" not in exc.lower():
+            raise SolverError(f"{singular} ({exc})") from None
+    raise SolverError(f"SuperLU ran out of memory factorizing the {A.shape[0]}-unknown system ({exc}); use "
+                      "solver.method: amg (iterative, little memory), install CHOLMOD (pip install -e \".[cholmod]\") "
+                      "or a coarser mesh") from None
+
+
+def _superlu(A, b, tol, **kw):
+    return splu(A).solve(b), {}
 
 
 def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
@@ -156,11 +169,7 @@ def factorized(A: sp.spmatrix):
             return cholesky(A, ordering_method="amd" if A.shape[0] < AMD_ONLY else "default")
         except CholmodNotPositiveDefiniteError:
             pass  # not definite (a non-symmetric or indefinite operator): LU below
-    try:
-        lu = spla.splu(A)
-    except RuntimeError as exc:
-        raise SolverError(f"the system matrix is singular ({exc})") from None
-    return lu.solve
+    return splu(A).solve
 
 
 def register_solver(name: str, fn):
@@ -346,13 +355,10 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
     t = time.perf_counter()
     info = SolveInfo(name)
     if name == "superlu":
-        try:
-            x = spla.splu(K.tocsc()).solve(rhs)
-        except RuntimeError as exc:
-            raise SolverError(f"the saddle-point system is singular ({exc}): the pressure has spurious modes (the pair "
-                              "is not inf-sup stable on this mesh, e.g. a corner cell with every vertex clamped, "
-                              "docs/locking.md) or a rigid motion is free; MINRES (solver.method: cholmod or amg) "
-                              "solves a consistent singular system") from None
+        x = splu(K, "the saddle-point system is singular: the pressure has spurious modes (the pair is not inf-sup "
+                    "stable on this mesh, e.g. a corner cell with every vertex clamped, docs/locking.md) or a rigid "
+                    "motion is free; MINRES (solver.method: cholmod or amg) solves a consistent singular "
+                    "system").solve(rhs)
     else:
         if name == "cholmod":
             try:

@@ -545,6 +545,7 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             result.warnings = list(dict.fromkeys(str(w.message) for w in caught))
             exc.partial = result
             raise
+        _warn_non_finite(result)
     seen = []
     for w in caught:
         msg = str(w.message)
@@ -553,6 +554,19 @@ def run_in(c: Case, base: Path, name: str, progress=None) -> Result:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     result.warnings = seen
     return result
+
+
+def _warn_non_finite(result: Result) -> None:
+    """A NaN or infinity in a level's solution, errors or probes is said, never passed on
+    silently (results.json writes them as null)."""
+    for lv in result.levels:
+        bad = [k for k, v in lv.errors.items() if not np.isfinite(v)]
+        bad += [f"probe {k}" for k, v in lv.probes.items() if not np.all(np.isfinite(np.asarray(v, dtype=float)))]
+        u = np.asarray(lv.u, dtype=float) if lv.u is not None else np.zeros(0)
+        if u.size and not np.isfinite(u).all():
+            bad.insert(0, f"the solution ({int((~np.isfinite(u)).sum())} values)")
+        if bad:
+            warnings.warn(f"{lv.label}: not finite: {', '.join(bad)}")
 
 
 def _vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
