@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import typing
 from typing import Any, Literal, Union
 
@@ -24,6 +25,7 @@ from polyfem.mesh.generate.families import FAMILIES, OPTIONS, family_hint
 from polyfem.mixed import check_pair
 from polyfem.results import value_label
 from polyfem.suggest import closest
+from polyfem.text import clip
 
 Expr = Union[str, float, int]
 
@@ -637,15 +639,21 @@ def parse_case(data: Any, source: str | None = None) -> Case:
                 msg = f"{path}: {err['msg'].replace('Input should be', 'must be')}, got {err.get('input')!r}"
             else:
                 text = err["msg"].replace("Value error, ", "")
-                msg = f"{path}: {text}" + (f" (got {err.get('input')!r})" if err["type"] not in ("value_error",) and not isinstance(err.get("input"), dict) else "")
+                msg = f"{path}: {text}" + (f" (got {clip(err.get('input'))})" if err["type"] not in ("value_error",) and not isinstance(err.get("input"), dict) else "")
                 if text.startswith(path + "."):  # the message names a deeper key itself
                     msg = text
+                elif re.match(r"[A-Za-z_]\w*(\[\d+\])*: must be a finite number", text):  # a key of this model
+                    msg = text if path == "(top level)" else f"{path}.{text}"
             if path == "(top level)":
                 msg = msg.split(": ", 1)[1]
             if msg not in seen:
                 seen.add(msg)
                 lines.append((path, err["type"], msg))
-        # a union reports one error per member: keep the deepest ones under a common key
+        # a union reports one error per member: at one key, a member's own message beats the
+        # other members' type errors ("Input should be a valid string")
+        lines = [(p, t, m) for p, t, m in lines
+                 if not (t.endswith("_type") and sum(q == p for q, _, _ in lines) > 1)]
+        # ... and keep the deepest ones under a common key
         paths = [p for p, _, _ in lines]
         lines = [m for p, t, m in lines
                  if not (t != "extra_forbidden" and any(q != p and q.startswith(p) and q[len(p)] in ".[" for q in paths))]
