@@ -7,7 +7,7 @@ A case file names its sizes in a few characters (``n: 1e8``, ``start_level: 40``
 level would not fit, with the level, its estimated cells, unknowns and memory.
 
 The memory model is a fit to peak resident sizes measured on this package's solves (P1, P2,
-vr of orders 1 and 2, Poisson and elasticity, 2D and 3D; docs/performance.md): a base of
+vr of orders 1 and 2, Poisson and elasticity, 2D and 3D; ``scripts/bench_budget.py``, docs/safety.md): a base of
 200 MB, a per-cell cost (mesh, element batches) and a per-unknown cost (the sparse matrix,
 the solver). It is meant to be within a factor of about 2, enough to refuse what cannot run,
 not to plan a machine.
@@ -28,9 +28,9 @@ from polyfem.mesh.generate.families import FAMILIES
 
 BASE = 2.0e8
 #: bytes per cell, by dimension
-PER_CELL = {2: 3e3, 3: 5e3}
+PER_CELL = {2: 2e3, 3: 5e3}
 #: bytes per unknown, by (dimension, element order)
-PER_UNKNOWN = {(2, 1): 8e3, (2, 2): 8e3, (3, 1): 8e3, (3, 2): 2.5e4}
+PER_UNKNOWN = {(2, 1): 5e3, (2, 2): 8e3, (3, 1): 8e3, (3, 2): 1.8e4}
 #: tetrahedra per unit volume of a regular tetrahedron of edge h: 1 / (h³ / (6√2))
 TETS_PER_H3 = 8.485
 _UNITS = {"": 1, "B": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}

@@ -230,10 +230,11 @@ def test_sigint_at_any_moment_leaves_a_complete_run_or_none(tmp_path):
         if out.exists() and (out / "results.json").exists():
             data = _complete(out)
             seen.add(data["status"])
-            assert p.returncode in (0, 130) and data["status"] in ("complete", "interrupted")
+            # -SIGINT: the interrupt came after polyfem's command had returned (interpreter exit)
+            assert p.returncode in (0, 130, -signal.SIGINT) and data["status"] in ("complete", "interrupted")
         else:
             seen.add("none")
-            assert p.returncode == 130 and (not out.exists() or list(out.iterdir()) == [])
+            assert p.returncode in (130, -signal.SIGINT) and (not out.exists() or list(out.iterdir()) == [])
     assert seen  # the statuses met depend on the machine's speed
 
 
