@@ -9,18 +9,18 @@ import sys
 import warnings
 from pathlib import Path
 
-import yaml
 from tqdm import tqdm
 
 from polyfem import __version__, run
 from polyfem.cases.budget import parse_memory
+from polyfem.cases import yaml_text
 from polyfem.cases.paths import check_output_dir
 from polyfem.cases.runner import check_case, load_case, mesh_levels
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.problems.distributed import world_rank
 from polyfem.results import SweepResult, value_label
-from polyfem.text import shorten_lists
+from polyfem.text import clip, shorten_lists
 
 
 def _overrides(args) -> dict:
@@ -30,10 +30,7 @@ def _overrides(args) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise CaseError(f"--set {item!r}: expected KEY=VALUE, e.g. --set material.nu=0.49")
-        try:
-            out[key.strip()] = yaml.safe_load(value)
-        except yaml.YAMLError:
-            raise CaseError(f"--set {item!r}: the value is not valid YAML") from None
+        out[key.strip()] = yaml_text.load(value, f"--set {clip(item)}")
     return out
 
 

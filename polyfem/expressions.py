@@ -33,6 +33,10 @@ _VARIABLES = {"x": X, "y": Y, "z": Z, "nx": NX, "ny": NY, "nz": NZ}
 RESERVED = frozenset(FUNCTIONS) | frozenset(CONSTANTS) | frozenset(_VARIABLES)
 
 
+#: the most constants a case may define
+MAX_CONSTANTS = 1000
+
+
 def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Expr]:
     """Resolve a case's ``constants:`` mapping (name -> number or expression of the other
     constants, e.g. ``{D: 12, I: "D^3/12"}``) into numbers; raises ExpressionError naming
@@ -41,6 +45,8 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
         return {}
     if not isinstance(values, dict):
         raise ExpressionError(f"{key}: a mapping of names to numbers, e.g. {{P: 1000, L: 48}}")
+    if len(values) > MAX_CONSTANTS:
+        raise ExpressionError(f"{key}: {len(values)} constants, more than {MAX_CONSTANTS}")
     raw = {}
     for name, v in values.items():
         k = f"{key}.{name}"
@@ -80,8 +86,12 @@ def constants(values: dict | None, key: str = "constants") -> dict[str, sympy.Ex
         done[name] = value
         return value
 
-    for name in raw:
-        resolve(name, ())
+    try:
+        for name in raw:
+            resolve(name, ())
+    except RecursionError:
+        raise ExpressionError(f"{key}: the constants refer to each other in a chain too deep to resolve; "
+                              "define them with fewer steps") from None
     return done
 
 
@@ -93,6 +103,8 @@ def parse(expr, key: str, allow_normal: bool = False, constants: dict | None = N
     condition (True: a ``where``) or a value (False); None: either."""
     consts = constants or {}
     if isinstance(expr, bool):
+        if condition is False:
+            raise ExpressionError(f"{key}: {expr} is a condition where a value is expected")
         return sympy.true if expr else sympy.false
     if isinstance(expr, (int, float)):
         if isinstance(expr, float) and not math.isfinite(expr):
@@ -161,11 +173,12 @@ def evaluate(expr: sympy.Expr, points: np.ndarray, normals: np.ndarray | None = 
         try:
             v = f(*cols, *nrm)
         except Exception as exc:
-            raise ExpressionError(f"{key}: cannot evaluate {expr} ({type(exc).__name__}: {exc})") from None
+            raise ExpressionError(f"{key}: cannot evaluate {clip(str(expr))} ({type(exc).__name__}: "
+                                  f"{clip(str(exc))})") from None
     v = np.broadcast_to(np.asarray(v), (n,)).copy()
     if v.dtype != bool and not np.all(np.isfinite(v)):
         bad = int(np.flatnonzero(~np.isfinite(v))[0])
-        raise ExpressionError(f"{key}: {expr} is not finite at point {points[bad].tolist()}")
+        raise ExpressionError(f"{key}: {clip(str(expr))} is not finite at point {points[bad].tolist()}")
     return v
 
 

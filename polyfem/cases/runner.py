@@ -10,12 +10,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
 from polyfem import geometry as geo
 import polyfem.cases.budget as budget
+import polyfem.cases.yaml_text as yaml_text
 from polyfem.cases.schema import GEOMETRY_PROBLEMS, Case, parse_case
 from polyfem.cases.executors import ExecutorSpec, parse_executor, run_tasks
 from polyfem.cases.sweep import children, set_key
@@ -31,6 +31,7 @@ from polyfem.mixed import pressure_interpolation, sample_node_values, uses_bubbl
 from polyfem.problems import BoundaryPart, Elasticity, Poisson
 from polyfem.problems import distributed, distributed_eigen, distributed_mixed
 from polyfem.problems.eigen import Eigen
+from polyfem.text import clip
 from polyfem.results import LevelResult, Result, SweepResult, SweepRun, value_label
 
 def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | None]:
@@ -157,23 +158,13 @@ def _case_data(case):
         if not path.is_file():
             raise CaseError(f"{path}: no such case file")
         try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise CaseError(f"{path}: not valid YAML ({_yaml_where(exc)})") from None
-        return data, path.resolve().parent, str(path)
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise CaseError(f"{path}: cannot read the case file ({type(exc).__name__}: {clip(str(exc), 120)})") from None
+        return yaml_text.load(text, str(path)), path.resolve().parent, str(path)
     if isinstance(case, str):
-        try:
-            data = yaml.safe_load(case)
-        except yaml.YAMLError as exc:
-            raise CaseError(f"case text is not valid YAML ({_yaml_where(exc)})") from None
-        return data, Path.cwd(), None
+        return yaml_text.load(case, "case text"), Path.cwd(), None
     raise CaseError(f"a case is a path, YAML text or a dict, got {type(case).__name__}")
-
-
-def _yaml_where(exc) -> str:
-    mark = getattr(exc, "problem_mark", None)
-    what = getattr(exc, "problem", None) or str(exc)
-    return f"line {mark.line + 1}, column {mark.column + 1}: {what}" if mark else what
 
 
 def _parts(spec, key, ncomp_hint):

@@ -13,8 +13,8 @@ import typing
 from typing import Any, Literal, Union
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, create_model, field_validator,
-                      model_validator)
+from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, StrictFloat, StrictInt, StrictStr, ValidationError,
+                      create_model, field_validator, model_validator)
 
 from polyfem import expressions as ex
 from polyfem.cases.paths import check_name
@@ -27,7 +27,8 @@ from polyfem.results import value_label
 from polyfem.suggest import closest
 from polyfem.text import clip
 
-Expr = Union[str, float, int]
+# strict: YAML's true/false are not numbers (pydantic would read true as 1)
+Expr = Union[StrictStr, StrictInt, StrictFloat]
 
 
 def _non_finite(value, path: str = ""):
@@ -611,6 +612,10 @@ def _parse_sweep(data: dict, where: str) -> Case:
     return base
 
 
+_KINDS = {"string_type": "an expression (text)", "int_type": "an integer", "float_type": "a number",
+          "list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping", "bool_type": "true or false"}
+
+
 def parse_case(data: Any, source: str | None = None) -> Case:
     """Validate a case mapping; raises :class:`CaseError` naming the key path."""
     where = f"{source}: " if source else ""
@@ -648,11 +653,20 @@ def parse_case(data: Any, source: str | None = None) -> Case:
                 msg = msg.split(": ", 1)[1]
             if msg not in seen:
                 seen.add(msg)
-                lines.append((path, err["type"], msg))
+                lines.append((path, err["type"], msg, err.get("input")))
         # a union reports one error per member: at one key, a member's own message beats the
-        # other members' type errors ("Input should be a valid string")
-        lines = [(p, t, m) for p, t, m in lines
-                 if not (t.endswith("_type") and sum(q == p for q, _, _ in lines) > 1)]
+        # other members' type errors ("Input should be a valid string"); type errors alone
+        # are one line naming what the key takes
+        merged = []
+        for p, t, m, given in lines:
+            same = [x for x in lines if x[0] == p]
+            if t.endswith("_type") and len(same) > 1:
+                if all(x[1].endswith("_type") for x in same) and same[0][2] == m:
+                    kinds = [_KINDS.get(x[1], x[1].removesuffix("_type")) for x in same]
+                    merged.append((p, t, f"{p}: expected {' or '.join(dict.fromkeys(kinds))}, got {clip(given)}"))
+                continue
+            merged.append((p, t, m))
+        lines = merged
         # ... and keep the deepest ones under a common key
         paths = [p for p, _, _ in lines]
         lines = [m for p, t, m in lines

@@ -18,12 +18,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import math
 import os
 import shutil
+import signal
 import socket
+import threading
 import warnings
 from pathlib import Path
 
@@ -58,6 +61,21 @@ def _alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+@contextlib.contextmanager
+def _deferred_interrupt():
+    """SIGINT held back for the duration (the moves of a commit, the removal of the staging
+    folder are short and must not stop half-way); delivered when the block ends."""
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, old)
 
 
 def finite_json(data, where: str = "results.json") -> tuple[str, list[str]]:
@@ -114,6 +132,7 @@ class RunFolder:
         for attempt in range(2):
             try:
                 fd = os.open(self._lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                self._locked = True
             except FileExistsError:
                 pid, host = self._lock_owner()
                 if attempt == 0 and pid is not None and host == socket.gethostname() and not _alive(pid):
@@ -127,9 +146,12 @@ class RunFolder:
                                   "another folder with -o") from None
             except OSError as exc:
                 raise _os_error(exc, f"cannot write into the output folder {self.path}") from None
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            self._locked = True
+            try:
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(text)
+            except BaseException:
+                self._release()
+                raise
             return
 
     def _lock_owner(self) -> tuple[int | None, str | None]:
@@ -180,17 +202,21 @@ class RunFolder:
                                   f"({listing(bad, 3)})")
                 with open(self.staging / manifest, "w") as fh:
                     fh.write(text)
-            for old in sorted(self._old, key=lambda p: p.name not in MANIFESTS):  # the old manifest first
-                old.unlink(missing_ok=True)
-            for f in files:
-                os.replace(f, self.path / Path(f).name)
-            if manifest is not None:
-                os.replace(self.staging / manifest, self.path / manifest)
-                final.append(str(self.path / manifest))
+            with _deferred_interrupt():
+                for old in sorted(self._old, key=lambda p: p.name not in MANIFESTS):  # the old manifest first
+                    old.unlink(missing_ok=True)
+                for f in files:
+                    os.replace(f, self.path / Path(f).name)
+                if manifest is not None:
+                    os.replace(self.staging / manifest, self.path / manifest)
+                    final.append(str(self.path / manifest))
+                self._close()
         except OSError as exc:
             self.abandon()
             raise _os_error(exc, f"cannot write into {self.path}") from None
-        self._close()
+        except BaseException:
+            self.abandon()
+            raise
         return final
 
     def abandon(self):
@@ -198,8 +224,9 @@ class RunFolder:
         self._close()
 
     def _close(self):
-        shutil.rmtree(self.staging, ignore_errors=True)
-        self._release()
+        with _deferred_interrupt():
+            shutil.rmtree(self.staging, ignore_errors=True)
+            self._release()
 
     def _release(self):
         if self._locked:
