@@ -60,3 +60,14 @@ def check_output_dir(path: Path, case_file: Path | None = None, key: str = "outp
     if not os.access(anc, os.W_OK | os.X_OK):
         raise CaseError(f"{key}: {p} cannot be written: no write permission on {anc}")
     return p
+
+
+def check_mesh_file(path: Path, key: str = "mesh.file") -> Path:
+    """``path`` if it may be read as a mesh: not under /proc, /sys or /dev (a device or a
+    kernel file is no mesh, and reading one may never end). Whether it exists and parses is
+    the reader's part."""
+    p = Path(os.path.abspath(path))
+    for root in SYSTEM_ROOTS:
+        if p == root or root in p.parents:
+            raise CaseError(f"{key}: {p} is under {root}, which holds no mesh files")
+    return p

@@ -15,6 +15,7 @@ from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
 from polyfem import geometry as geo
 import polyfem.cases.budget as budget
+from polyfem.cases.paths import check_mesh_file
 import polyfem.cases.yaml_text as yaml_text
 from polyfem.cases.schema import GEOMETRY_PROBLEMS, Case, parse_case
 from polyfem.cases.executors import ExecutorSpec, parse_executor, run_tasks
@@ -65,6 +66,11 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
                          [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()), parse_case(kid))
                           for values, kid in children(c.raw)]):
         problems = case_problems(child)
+        for i, f in enumerate([child.mesh.file] if child.mesh.file else child.mesh.files or []):
+            try:
+                check_mesh_file(base / f, "mesh.file" if child.mesh.file else f"mesh.files[{i}]")
+            except CaseError as exc:
+                problems.append(str(exc))
         if not problems:
             try:
                 budget.check(child)

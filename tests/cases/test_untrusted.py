@@ -153,6 +153,15 @@ HOSTILE = [
     ("output in /proc", B + "output: {dir: /proc/polyfem}\n", "holds no user files"),
     ("output is /dev/null", B + "output: {dir: /dev/null}\n", "holds no user files"),
     ("output is the case", B + "output: {dir: case.yaml}\n", "is the case file itself"),
+    ("mesh file in /proc", "problem: poisson\nmesh: {file: /proc/self/environ.obj}\nexact: x\n", "holds no mesh files"),
+    ("alias bomb", "x0: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
+        f"x{i}: &{c} [" + ", ".join([f"*{p}"] * 9) + "]\n" for i, (p, c) in enumerate(zip("abcdefgh", "bcdefghi"), 1))
+     + B, "once its aliases (*name) are expanded"),
+    ("repeated key", B + "problem: eigen\n", "the key 'problem' is given twice (first on line 1)"),
+    ("deep nesting", B + "description: " + "[" * 20000 + "]" * 20000 + "\n", "nested too deeply"),
+    ("boolean exact", "problem: poisson\nmesh: {generate: triangles, n: 2}\nexact: true\n", "exact: expected"),
+    ("a thousand constants", B + "constants: {" + ", ".join(f"c{i}: 1" for i in range(1001)) + "}\n",
+     "more than 1000"),
 ]
 
 
@@ -168,6 +177,15 @@ def test_hostile_values_are_refused_alike_by_validate_and_run(tmp_path, capsys, 
         assert needle in err, (command, err)
         assert err.count("\n") == 1 and len(err) < 600 and "Traceback" not in err, err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_an_undecodable_case_file(tmp_path, capsys):
+    case = tmp_path / "case.yaml"
+    case.write_bytes(b"problem: poisson\nname: \xff\xfe\n")
+    for command in ("validate", "run", "info"):
+        assert main(["-q", command, str(case)]) == 2
+        err = capsys.readouterr().err
+        assert "cannot read the case file (UnicodeDecodeError" in err and err.count("\n") == 1
 
 
 @pytest.mark.parametrize("argv, needle", [
