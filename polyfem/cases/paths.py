@@ -41,8 +41,9 @@ def check_output_dir(path: Path, case_file: Path | None = None, key: str = "outp
     or /dev, not the case file, not an existing file, and its nearest existing ancestor a
     folder on a writable file system. CaseError naming ``key`` and the folder otherwise."""
     p = Path(os.path.abspath(path))
+    real = Path(os.path.realpath(p))  # a link into /proc is /proc
     for root in SYSTEM_ROOTS:
-        if p == root or root in p.parents:
+        if any(q == root or root in q.parents for q in (p, real)):
             raise CaseError(f"{key}: {p} is under {root}, which holds no user files; choose a folder of your own")
     if case_file is not None and p == Path(os.path.abspath(case_file)):
         raise CaseError(f"{key}: {p} is the case file itself; choose a folder")
@@ -67,7 +68,8 @@ def check_mesh_file(path: Path, key: str = "mesh.file") -> Path:
     kernel file is no mesh, and reading one may never end). Whether it exists and parses is
     the reader's part."""
     p = Path(os.path.abspath(path))
+    real = Path(os.path.realpath(p))  # a link into /proc is /proc
     for root in SYSTEM_ROOTS:
-        if p == root or root in p.parents:
+        if any(q == root or root in q.parents for q in (p, real)):
             raise CaseError(f"{key}: {p} is under {root}, which holds no mesh files")
     return p

@@ -260,8 +260,8 @@ def harmonic_local(x: np.ndarray, n_kernels: int, n_probes: int, offset: float, 
 
 
 HARMONIC_PARAMETERS = {
-    "kernels": Param(int, 4, "fundamental solutions per edge", maximum=256),
-    "probes": Param(int, 16, "least-squares samples per edge", maximum=4096),
+    "kernels": Param(int, 4, "fundamental solutions per edge", maximum=64),
+    "probes": Param(int, 16, "least-squares samples per edge", maximum=1024),
     "offset": Param(float, 0.25, "distance of the sources from the boundary (polygon radius = 1; at most half "
                     "the edge's length)", minimum=1e-12),
     "consistent": Param(bool, True, "exact linear reproduction and gradient correction (Talischi et al. 2015): "

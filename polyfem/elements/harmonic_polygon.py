@@ -40,7 +40,7 @@ class HarmonicPolygon(Element):
     parameters = {
         **HARMONIC_PARAMETERS,
         "subdivisions": Param(int, 2, "splits per side of every quadrature triangle (quadrature: subdivided)",
-                              maximum=64),
+                              maximum=32),
         "quadrature": Param(str, "subdivided", "polygon quadrature: subdivided | area_fan (the reference code's)",
                             choices=QUADRATURES),
     }

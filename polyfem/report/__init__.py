@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from polyfem.report.folder import OutputError, RunFolder, written
+from polyfem.report.folder import RunFolder
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_quadratic_vtu
@@ -26,18 +26,7 @@ def _in_folder(write):
     interrupt while writing leaves none of them."""
     def wrapped(result, outdir: Path, folder: RunFolder | None = None, overwrite: bool = False) -> list[str]:
         folder = folder or RunFolder(outdir, overwrite, result.name).open()
-        try:
-            files, manifest, data = write(result, folder.staging)
-        except OutputError:
-            folder.abandon()
-            raise
-        except OSError as exc:
-            folder.abandon()
-            raise written(exc, f"the output files into {folder.path}") from None
-        except BaseException:
-            folder.abandon()
-            raise
-        result.files = folder.commit(files, manifest, data)
+        result.files = folder.save(lambda staging: write(result, staging))
         return result.files
     wrapped.__doc__ = write.__doc__
     wrapped.__name__ = write.__name__.lstrip("_")

@@ -31,7 +31,7 @@ import warnings
 from pathlib import Path
 
 from polyfem.errors import PolyfemError
-from polyfem.text import clip, listing
+from polyfem.text import listing
 
 LOCK = ".polyfem.lock"
 STAGING = ".polyfem-partial-"
@@ -186,6 +186,20 @@ class RunFolder:
                 continue
         self._old = [self.path / n for n in names if n in listed]
 
+    def save(self, write) -> list[str]:
+        """``write(staging) -> (files, manifest, data)`` into :attr:`staging`, then
+        :meth:`commit`; an error (a full disk: a one-line OutputError) or an interrupt while
+        writing leaves none of the files."""
+        try:
+            files, manifest, data = write(self.staging)
+        except OSError as exc:
+            self.abandon()
+            raise _os_error(exc, f"cannot write the output files into {self.path}") from None
+        except BaseException:
+            self.abandon()
+            raise
+        return self.commit(files, manifest, data)
+
     def commit(self, files: list[str], manifest: str | None = None, data: dict | None = None) -> list[str]:
         """Move the staged ``files`` (paths in :attr:`staging`) to the folder, then write the
         manifest ``manifest`` (``data`` with ``files``: the final paths) last. Returns the final
@@ -233,8 +247,3 @@ class RunFolder:
             self._lock.unlink(missing_ok=True)
             self._locked = False
 
-
-def written(exc: BaseException, what: str) -> OutputError:
-    """An OSError raised by a writer, as a one-line OutputError naming ``what``."""
-    return _os_error(exc, f"cannot write {clip(what, 200)}") if isinstance(exc, OSError) else OutputError(
-        f"cannot write {clip(what, 200)}: {type(exc).__name__}: {clip(str(exc), 200)}")
