@@ -62,8 +62,8 @@ def memory_limit() -> int:
         return 8 * 2**30
 
 
-def _gb(b: float) -> str:
-    return f"{b / 2**30:.3g} GB" if b < 1e30 else "more than 1e21 GB"
+def _gb(b: float, about: str = "about ") -> str:
+    return f"{about}{b / 2**30:.3g} GB" if b < 1e30 else "more than 1e21 GB"
 
 
 def _order(case) -> int:
@@ -130,7 +130,7 @@ def check(case, limit: int | None = None) -> None:
             if spec.tetrahedralize is not None:
                 fix = "a larger tetrahedralize.edge_length or fewer levels"
             raise CaseError(f"mesh: level {label} would have about {cells:.3g} cells and {n:.3g} unknowns and need "
-                            f"about {_gb(b)}, more than the {_gb(limit)} allowed (--max-memory); use {fix}")
+                            f"{_gb(b)}, more than the {_gb(limit, '')} allowed (--max-memory); use {fix}")
 
 
 def check_tetrahedralize(case, surface_bounds, level: int, limit: int | None = None) -> None:
@@ -145,5 +145,5 @@ def check_tetrahedralize(case, surface_bounds, level: int, limit: int | None = N
     limit = memory_limit() if limit is None else limit
     if b > limit:
         raise CaseError(f"mesh.tetrahedralize: level {level} (edge length {h:.3g}) would have about {cells:.3g} "
-                        f"tetrahedra and need about {_gb(b)}, more than the {_gb(limit)} allowed (--max-memory); use a "
+                        f"tetrahedra and need {_gb(b)}, more than the {_gb(limit, '')} allowed (--max-memory); use a "
                         "larger edge_length or fewer levels")

@@ -14,6 +14,8 @@ the course's ball test (``eig3d.csv``, 34 eigenvalues).
 
 from __future__ import annotations
 
+import warnings
+
 import time
 
 import numpy as np
@@ -152,6 +154,8 @@ class Eigen:
         k = min(self.n_eigen, n - 1)
         if k < 1:
             raise SolverError("the mesh has too few DoFs for an eigenproblem")
+        if k < self.n_eigen:
+            warnings.warn(f"n_eigen: {self.n_eigen} eigenpairs asked, the system has {n} free DoFs: computing {k}")
         if dry:
             return None
         # shift-invert just below zero: K is singular on closed surfaces
