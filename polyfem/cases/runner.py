@@ -80,8 +80,14 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
         if len(problems) == 1:
             raise CaseError(prefix + problems[0])
         if problems:
-            raise CaseError(prefix + f"{len(problems)} problems:\n  " + "\n  ".join(problems))
+            raise CaseError(prefix + _problem_list(problems))
     return c, base, source
+
+
+def _problem_list(problems: list[str], most: int = 8) -> str:
+    """"N problems:" and the first ``most`` of them, a line each."""
+    more = [f"… and {len(problems) - most} more"] if len(problems) > most else []
+    return f"{len(problems)} problems:\n  " + "\n  ".join(problems[:most] + more)
 
 
 def _element_problem(name: str, params: dict) -> str | None:
@@ -492,7 +498,7 @@ def _check_one(c: Case, base: Path) -> list[str]:
     if len(problems) == 1:
         raise problems[0]
     if problems:
-        raise CaseError(f"{len(problems)} problems:\n  " + "\n  ".join(str(p) for p in problems))
+        raise CaseError(_problem_list([str(p) for p in problems]))
     return checked
 
 

@@ -87,7 +87,7 @@ class _MeshSource(_Model):
     The options of the generated families are added from their records (:data:`OPTIONS`)."""
 
     file: str | None = None
-    files: list[str] | None = None
+    files: list[str] | None = Field(None, max_length=1000)
     generate: str | None = None
     domain: str | DomainSpec | None = None
     # the sizes are bounded here only against nonsense; budget.check estimates each level's memory
