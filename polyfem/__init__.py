@@ -8,7 +8,7 @@ from polyfem import elements, mixed
 from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, probe, stiffness
 from polyfem.elements import (Element, available_elements, get_element, point_cloud_laplacian, register,
                                tufted_laplacian)
-from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, PolyfemError, SolverError
+from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, OutputError, PolyfemError, SolverError
 from polyfem.mesh import Mesh, read_mesh, write_mesh
 from polyfem.mesh import generate as generators
 from polyfem.results import LevelResult, Result
@@ -50,13 +50,13 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jo
     """
     # deferred: every ``import polyfem.<module>`` runs this file first, and most of them need
     # neither the case machinery (pydantic, yaml, sympy) nor the report writers
-    from polyfem.cases.runner import run as run_case
-    from polyfem.problems.distributed import world_rank
-    from polyfem.report import write_outputs, write_rank_outputs, write_sweep_outputs
-    from polyfem.results import SweepResult
-
     from polyfem.cases.paths import check_output_dir
+    from polyfem.cases.runner import run as run_case
+    from polyfem.mesh.distribute import on_every_rank
+    from polyfem.problems.distributed import petsc, world_rank
+    from polyfem.report import write_outputs, write_rank_outputs, write_sweep_outputs
     from polyfem.report.folder import RunFolder
+    from polyfem.results import SweepResult
 
     folder = None
 
@@ -71,18 +71,29 @@ def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jo
                           on_start=start)
     except BaseException as exc:
         partial = getattr(exc, "partial", None)
-        if folder is not None and partial is not None and partial.levels:
+        # the finished levels (on one rank: the other ranks' pieces of a distributed level are
+        # not written when a later level fails)
+        if folder is not None and partial is not None and partial.levels \
+                and not any(lv.distributed for lv in partial.levels):
             partial.outdir = folder.path
             write_outputs(partial, folder.path, folder=folder)  # the finished levels, status failed / interrupted
         elif folder is not None:
             folder.abandon()
         raise
     if write and result.outdir is not None:
-        if world_rank() == 0:  # under mpirun: rank 0 writes the results, every rank its pieces
-            (write_sweep_outputs if isinstance(result, SweepResult) else write_outputs)(result, result.outdir,
-                                                                                       folder=folder)
-        elif not isinstance(result, SweepResult):
-            write_rank_outputs(result, result.outdir)
+        sweep = isinstance(result, SweepResult)
+        try:
+            if not sweep and any(lv.distributed for lv in result.levels):
+                # under mpirun every rank writes its pieces, all of them in place (or an error on
+                # every rank) before rank 0 writes the index and results.json
+                _, MPI = petsc()
+                on_every_rank(MPI.COMM_WORLD, lambda: write_rank_outputs(result, result.outdir) if world_rank() else None)
+            if world_rank() == 0:
+                (write_sweep_outputs if sweep else write_outputs)(result, result.outdir, folder=folder)
+        except BaseException:
+            if folder is not None:
+                folder.abandon()
+            raise
     return result
 
 
@@ -90,5 +101,5 @@ __all__ = [
     "Mesh", "read_mesh", "write_mesh", "generators", "elements", "mixed",
     "stiffness", "mass", "gradient", "elasticity", "dof_positions", "lame_parameters", "probe",
     "Element", "available_elements", "get_element", "register", "run", "Result", "LevelResult", "point_cloud_laplacian", "tufted_laplacian",
-    "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError",
+    "PolyfemError", "MeshError", "ElementError", "CaseError", "ExpressionError", "SolverError", "OutputError",
 ]

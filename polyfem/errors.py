@@ -27,3 +27,7 @@ class SolverError(PolyfemError):
 
 class ExpressionError(CaseError):
     """A symbolic expression (exact solution, boundary value, selection) is invalid."""
+
+
+class OutputError(PolyfemError):
+    """The output folder cannot be used or written (names the folder or file and the cause)."""

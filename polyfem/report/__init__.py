@@ -98,14 +98,18 @@ def write_outputs(result, outdir: Path):
 
 
 def write_rank_outputs(result, outdir: Path) -> list[str]:
-    """The files a rank other than 0 writes: its pieces of the distributed levels."""
+    """The files a rank other than 0 writes: its pieces of the distributed levels, staged and
+    moved into ``outdir`` (which rank 0 holds) as rank 0's files are."""
     fmt = result.case.output.format
     if fmt not in ("vtu", "xdmf"):
         return []
-    outdir.mkdir(parents=True, exist_ok=True)
     write, ext = (write_piece, "pvtu") if fmt == "vtu" else (write_xdmf_piece, "xdmf")
-    return [f for i, lv in enumerate(result.levels) if lv.distributed
-            for f in write(outdir / f"{result.name}_level{i}_{lv.label}.{ext}", lv)]
+
+    def pieces(staging):
+        return [f for i, lv in enumerate(result.levels) if lv.distributed
+                for f in write(staging / f"{result.name}_level{i}_{lv.label}.{ext}", lv)], None, None
+
+    return RunFolder(outdir, name=result.name, shared=True).open().save(pieces)
 
 
 @_in_folder

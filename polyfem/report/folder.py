@@ -30,7 +30,7 @@ import threading
 import warnings
 from pathlib import Path
 
-from polyfem.errors import PolyfemError
+from polyfem.errors import OutputError
 from polyfem.text import listing
 
 LOCK = ".polyfem.lock"
@@ -38,10 +38,6 @@ STAGING = ".polyfem-partial-"
 MANIFESTS = ("results.json", "sweep.json")
 #: the kinds of file a run writes
 OUTPUT_SUFFIXES = (".vtu", ".pvtu", ".pvd", ".xdmf", ".h5", ".png", ".json", ".csv", ".md")
-
-
-class OutputError(PolyfemError):
-    """The output folder cannot be used or written (names the folder or file and the cause)."""
 
 
 def _os_error(exc: OSError, what: str) -> OutputError:
@@ -104,10 +100,14 @@ class RunFolder:
         folder.commit(files, manifest_name, manifest)  # or folder.abandon()
     """
 
-    def __init__(self, path: Path, overwrite: bool = False, name: str | None = None):
+    def __init__(self, path: Path, overwrite: bool = False, name: str | None = None, shared: bool = False):
+        """``shared``: a process that writes its own files into a folder another process
+        holds (a rank other than 0 of a distributed run): staged and moved in the same way,
+        without the lock and the check of the contents."""
         self.path = Path(path)
         self.overwrite = overwrite
         self.name = name
+        self.shared = shared
         self.staging = self.path / f"{STAGING}{os.getpid()}"
         self._lock = self.path / LOCK
         self._locked = False
@@ -118,9 +118,11 @@ class RunFolder:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise _os_error(exc, f"cannot create the output folder {self.path}") from None
-        self._take_lock()
+        if not self.shared:
+            self._take_lock()
         try:
-            self._check_contents()
+            if not self.shared:
+                self._check_contents()
             self.staging.mkdir()
         except BaseException:
             self._release()
@@ -201,9 +203,10 @@ class RunFolder:
         return self.commit(files, manifest, data)
 
     def commit(self, files: list[str], manifest: str | None = None, data: dict | None = None) -> list[str]:
-        """Move the staged ``files`` (paths in :attr:`staging`) to the folder, then write the
-        manifest ``manifest`` (``data`` with ``files``: the final paths) last. Returns the final
-        paths. NaN and infinities in ``data`` become null, with a warning."""
+        """Move the staged ``files`` (paths in :attr:`staging`; a path elsewhere is a file
+        another process writes into the folder, listed only) to the folder, then write the
+        manifest ``manifest`` (``data`` with ``files``: the final paths) last. Returns the
+        final paths. NaN and infinities in ``data`` become null, with a warning."""
         final = [str(self.path / Path(f).name) for f in files]
         try:
             text = None
@@ -220,7 +223,8 @@ class RunFolder:
                 for old in sorted(self._old, key=lambda p: p.name not in MANIFESTS):  # the old manifest first
                     old.unlink(missing_ok=True)
                 for f in files:
-                    os.replace(f, self.path / Path(f).name)
+                    if Path(f).parent == self.staging:
+                        os.replace(f, self.path / Path(f).name)
                 if manifest is not None:
                     os.replace(self.staging / manifest, self.path / manifest)
                     final.append(str(self.path / manifest))
