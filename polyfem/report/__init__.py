@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from polyfem.report.folder import RunFolder
+from polyfem.report.folder import DISK_ERRORS, RunFolder
 from polyfem.report.plots import convergence_plot, probe_plot, sweep_plot
 from polyfem.report.png import solution_png
 from polyfem.report.vtu import piece_name, write_level_vtu, write_piece, write_pvd, write_quadratic_vtu
@@ -85,6 +85,8 @@ def write_outputs(result, outdir: Path):
                          up=spec.up)
             files.append(str(p))
         except Exception as exc:  # rendering needs OpenGL; the numbers do not
+            if isinstance(exc, OSError) and exc.errno in DISK_ERRORS:
+                raise  # the folder, not the renderer: the run's files cannot be written
             warnings.warn(f"could not render {p} ({type(exc).__name__}: {exc})")
     if spec.plot and len(result.levels) > 1 and result.levels[0].errors:
         p = outdir / f"{result.name}_convergence.png"

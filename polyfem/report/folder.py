@@ -40,6 +40,10 @@ MANIFESTS = ("results.json", "sweep.json")
 OUTPUT_SUFFIXES = (".vtu", ".pvtu", ".pvd", ".xdmf", ".h5", ".png", ".json", ".csv", ".md")
 
 
+#: the errors of a folder that cannot take the run's files (not of one writer)
+DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES)
+
+
 def _os_error(exc: OSError, what: str) -> OutputError:
     cause = exc.strerror or type(exc).__name__
     hint = {errno.ENOSPC: "; free some space or choose another folder with -o",
