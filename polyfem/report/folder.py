@@ -12,8 +12,9 @@
   staging folder.
 - A folder that holds an earlier run (a manifest) or a file this run would write (named
   after the case, ``NAME.pvd``, ``NAME_level0_….vtu``, ``sweep.csv``, …) is refused unless
-  ``overwrite``; then the files listed in the earlier run's manifest are removed when the
-  new files are moved in. Other files (the case file beside its outputs, say) are left alone.
+  ``overwrite``; then the earlier manifest is removed when the run starts, and the files it
+  lists are replaced, or removed, when the new files are moved in. Other files (the case
+  file beside its outputs, say) are left alone.
 """
 
 from __future__ import annotations
@@ -190,7 +191,11 @@ class RunFolder:
                 listed.add(m)
             except (OSError, ValueError, AttributeError):
                 continue
-        self._old = [self.path / n for n in names if n in listed]
+        self._old = [self.path / n for n in names if n in listed and n not in MANIFESTS]
+        # the earlier manifest goes now: from here on the folder holds no complete run until
+        # this run's manifest arrives (its files are replaced or removed at the commit)
+        for m in MANIFESTS:
+            (self.path / m).unlink(missing_ok=True)
 
     def save(self, write) -> list[str]:
         """``write(staging) -> (files, manifest, data)`` into :attr:`staging`, then
@@ -207,8 +212,8 @@ class RunFolder:
         return self.commit(files, manifest, data)
 
     def commit(self, files: list[str], manifest: str | None = None, data: dict | None = None) -> list[str]:
-        """Move the staged ``files`` (paths in :attr:`staging`; a path elsewhere is a file
-        another process writes into the folder, listed only) to the folder, then write the
+        """Move the staged ``files`` (paths in :attr:`staging`; a name not staged is a file
+        another process has moved into the folder, listed only) to the folder, then write the
         manifest ``manifest`` (``data`` with ``files``: the final paths) last. Returns the
         final paths. NaN and infinities in ``data`` become null, with a warning."""
         final = [str(self.path / Path(f).name) for f in files]
@@ -224,10 +229,12 @@ class RunFolder:
                 with open(self.staging / manifest, "w") as fh:
                     fh.write(text)
             with _deferred_interrupt():
-                for old in sorted(self._old, key=lambda p: p.name not in MANIFESTS):  # the old manifest first
-                    old.unlink(missing_ok=True)
+                new = {Path(f).name for f in files}
+                for old in self._old:  # the earlier run's files this run does not write again
+                    if old.name not in new:
+                        old.unlink(missing_ok=True)
                 for f in files:
-                    if Path(f).parent == self.staging:
+                    if Path(f).exists():  # a staged file (the others' pieces are in place already)
                         os.replace(f, self.path / Path(f).name)
                 if manifest is not None:
                     os.replace(self.staging / manifest, self.path / manifest)

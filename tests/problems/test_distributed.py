@@ -5,7 +5,9 @@ diamond, whose diamonds cross cells. With petsc4py: one rank in this process and
 under mpirun give the serial solution."""
 
 import importlib.util
+import os
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,6 +170,31 @@ def test_petsc_options_and_a_bad_preconditioner():
     case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
     with pytest.raises(polyfem.SolverError, match="solver.pc: PETSc has no preconditioner 'nosuchpc'"):
         polyfem.run(case, write=False)
+
+
+@needs_petsc
+def test_the_pieces_of_every_rank_are_staged_and_kept_by_overwrite(mpirun, tmp_path):
+    """Every rank's pieces are in the folder when results.json arrives, none is left in a
+    staging folder, and a rerun with --overwrite replaces them (the earlier manifest lists
+    the other ranks' pieces too: they must not be removed after the new ones are in)."""
+    import subprocess
+    import sys
+
+    from conftest import MPI_ENV
+
+    case = {"problem": "poisson", "name": "pieces", "mesh": {"generate": "tets", "n": 4, "levels": 2}, "exact": "x*y",
+            "solver": {"method": "petsc"}, "output": {"png": False, "plot": False}}
+    p, out = mpirun(case)
+    assert p.returncode == 0, p.stderr[-2000:]
+    first = sorted(x.name for x in out.iterdir())
+    assert len([n for n in first if n.endswith("_rank1.vtu")]) == 2 and not [n for n in first if n.startswith(".")]
+    again = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "polyfem", "run", str(tmp_path / "out.yaml"),
+                            "-q", "-o", str(out), "--overwrite"], capture_output=True, text=True,
+                           env={**os.environ, **MPI_ENV}, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert sorted(x.name for x in out.iterdir()) == first
+    data = json.loads((out / "results.json").read_text())
+    assert data["status"] == "complete" and all(Path(f).is_file() for f in data["files"])
 
 
 @needs_petsc
