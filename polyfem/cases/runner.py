@@ -62,26 +62,33 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
     where = f"{source}: " if source else ""
     # every combination of a sweep is checked here, so that run refuses what validate refuses
     # before anything is solved
-    for combo, child in ([("", c)] if not c.sweep else
-                         [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()), parse_case(kid))
-                          for values, kid in children(c.raw)]):
-        problems = case_problems(child)
-        for i, f in enumerate([child.mesh.file] if child.mesh.file else child.mesh.files or []):
-            try:
-                check_mesh_file(base / f, "mesh.file" if child.mesh.file else f"mesh.files[{i}]")
-            except CaseError as exc:
-                problems.append(str(exc))
-        if not problems:
-            try:
-                budget.check(child)
-            except CaseError as exc:
-                problems.append(str(exc))
+    combos = [("", c)] if not c.sweep else [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()),
+                                             parse_case(kid)) for values, kid in children(c.raw)]
+    for combo, child in combos:
+        problems = case_problems(child) + _input_problems(child, base)
         prefix = where + (f"sweep combination {combo}: " if combo else "")
         if len(problems) == 1:
             raise CaseError(prefix + problems[0])
         if problems:
             raise CaseError(prefix + _problem_list(problems))
     return c, base, source
+
+
+def _input_problems(c: Case, base: Path) -> list[str]:
+    """The mesh files a case may not read, and (when they are fine) the first level that
+    would not fit in memory (:func:`polyfem.cases.budget.check`)."""
+    out = []
+    for i, f in enumerate([c.mesh.file] if c.mesh.file else c.mesh.files or []):
+        try:
+            check_mesh_file(base / f, "mesh.file" if c.mesh.file else f"mesh.files[{i}]")
+        except CaseError as exc:
+            out.append(str(exc))
+    if not out:
+        try:
+            budget.check(c)
+        except CaseError as exc:
+            out.append(str(exc))
+    return out
 
 
 def _problem_list(problems: list[str], most: int = 8) -> str:
