@@ -76,12 +76,20 @@ def read_mesh(path) -> Mesh:
         except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
             raise MeshError(f"{src}: not a valid mesh file ({type(exc).__name__}: {exc})") from None
         if unknown:
-            types = ", ".join(f"{t} ({c} cell{'s' if c > 1 else ''})" for t, c in sorted(unknown.items()))
+            types = ", ".join(f"{t}{_VTK_NAMES.get(t, '')} ({c} cell{'s' if c > 1 else ''})"
+                              for t, c in sorted(unknown.items()))
             raise MeshError(f"{src}: cells of VTK type {types} that meshio cannot read; they would be dropped (convert "
                             "them to standard cells or polyhedra, or remove them)")
         mesh = from_meshio(m, source=src)
     _note_non_manifold(mesh)
     return mesh
+
+
+#: names of the VTK cell types meshio does not read (vtkCellType.h)
+_VTK_NAMES = {2: " (VTK_POLY_VERTEX)", 4: " (VTK_POLY_LINE)", 6: " (VTK_TRIANGLE_STRIP)",
+              8: " (VTK_PIXEL: a pyvista ImageData cast to an unstructured grid)",
+              11: " (VTK_VOXEL: a pyvista ImageData cast to an unstructured grid)",
+              15: " (VTK_PENTAGONAL_PRISM)", 16: " (VTK_HEXAGONAL_PRISM)"}
 
 
 @contextlib.contextmanager

@@ -361,3 +361,23 @@ def test_a_vtu_polyhedron_with_too_few_faces_is_named(tmp_path):
     meshio.Mesh(pts, [("polyhedron4", [tet])]).write(tmp_path / "q.vtu")
     m = read_mesh(tmp_path / "q.vtu")
     assert m.n_cells == 1 and np.isclose(m.cell_volumes[0], 1 / 6)
+
+
+def test_unknown_vtk_cell_types_are_named_not_dropped(tmp_path):
+    """meshio skips the cells it does not know with a printed note: the mesh would be another
+    mesh without a word. polyfem names the type and the count."""
+    import pyvista as pv
+
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0], [1, 1, 1]])
+    meshio.Mesh(pts, [("tetra", np.array([[0, 1, 2, 3], [1, 2, 3, 4]]))]).write(tmp_path / "a.vtu", binary=False)
+    text = (tmp_path / "a.vtu").read_text()
+    i = text.index('Name="types"')
+    j = text.index("</DataArray>", i)
+    (tmp_path / "b.vtu").write_text(text[:i] + text[i:j].replace("10\n10", "10\n99") + text[j:])
+    with pytest.raises(MeshError, match=r"b.vtu: cells of VTK type 99 \(1 cell\) that meshio cannot read"):
+        read_mesh(tmp_path / "b.vtu")
+    grid = pv.ImageData(dimensions=(3, 3, 3)).cast_to_unstructured_grid()  # voxels
+    grid.save(tmp_path / "v.vtu")
+    with pytest.raises(MeshError, match=r"VTK type 11 \(VTK_VOXEL.*\(8 cells\)"):
+        read_mesh(tmp_path / "v.vtu")
+    assert read_mesh(tmp_path / "a.vtu").n_cells == 2  # the wrapper is gone after the read
