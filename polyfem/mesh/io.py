@@ -74,7 +74,8 @@ def read_mesh(path) -> Mesh:
         except meshio.ReadError as exc:
             raise MeshError(f"{src}: meshio cannot read it ({exc})") from None
         except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
-            raise MeshError(f"{src}: not a valid mesh file ({type(exc).__name__}: {exc})") from None
+            raise MeshError(f"{src}: not a valid mesh file ({_xml_defect(path) or f'{type(exc).__name__}: {exc}'})") \
+                from None
         if unknown:
             types = ", ".join(f"{t}{_VTK_NAMES.get(t, '')} ({c} cell{'s' if c > 1 else ''})"
                               for t, c in sorted(unknown.items()))
@@ -83,6 +84,20 @@ def read_mesh(path) -> Mesh:
         mesh = from_meshio(m, source=src)
     _note_non_manifold(mesh)
     return mesh
+
+
+def _xml_defect(path: Path) -> str | None:
+    """Where an XML mesh file (.vtu, .vtk XML) stops being well-formed: meshio only says
+    that it cannot read it (and exits)."""
+    if path.suffix.lower() not in (".vtu", ".pvtu", ".xdmf", ".xmf"):
+        return None
+    try:
+        ET.parse(path)
+    except ET.ParseError as exc:
+        return f"the XML is cut off or malformed: {exc}; an interrupted write leaves such a file"
+    except OSError:
+        return None
+    return None
 
 
 #: names of the VTK cell types meshio does not read (vtkCellType.h)

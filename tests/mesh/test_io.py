@@ -381,3 +381,11 @@ def test_unknown_vtk_cell_types_are_named_not_dropped(tmp_path):
     with pytest.raises(MeshError, match=r"VTK type 11 \(VTK_VOXEL.*\(8 cells\)"):
         read_mesh(tmp_path / "v.vtu")
     assert read_mesh(tmp_path / "a.vtu").n_cells == 2  # the wrapper is gone after the read
+
+
+def test_a_truncated_vtu_says_where_it_breaks_off(tmp_path):
+    write_mesh(tmp_path / "full.vtu", tet_cube(2))
+    data = (tmp_path / "full.vtu").read_bytes()
+    (tmp_path / "cut.vtu").write_bytes(data[: len(data) // 2])
+    with pytest.raises(MeshError, match=r"cut.vtu: not a valid mesh file \(the XML is cut off or malformed: .*line \d+"):
+        read_mesh(tmp_path / "cut.vtu")
