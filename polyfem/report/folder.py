@@ -201,15 +201,22 @@ class RunFolder:
         """``write(staging) -> (files, manifest, data)`` into :attr:`staging`, then
         :meth:`commit`; an error (a full disk: a one-line OutputError) or an interrupt while
         writing leaves none of the files."""
-        try:
+        with self._or_abandon("cannot write the output files into"):
             files, manifest, data = write(self.staging)
+        return self.commit(files, manifest, data)
+
+    @contextlib.contextmanager
+    def _or_abandon(self, what: str):
+        """On any error or interrupt: nothing of this run is left; an OSError becomes a
+        one-line OutputError ``what`` the folder."""
+        try:
+            yield
         except OSError as exc:
             self.abandon()
-            raise _os_error(exc, f"cannot write the output files into {self.path}") from None
+            raise _os_error(exc, f"{what} {self.path}") from None
         except BaseException:
             self.abandon()
             raise
-        return self.commit(files, manifest, data)
 
     def commit(self, files: list[str], manifest: str | None = None, data: dict | None = None) -> list[str]:
         """Move the staged ``files`` (paths in :attr:`staging`; a name not staged is a file
@@ -217,8 +224,7 @@ class RunFolder:
         manifest ``manifest`` (``data`` with ``files``: the final paths) last. Returns the
         final paths. NaN and infinities in ``data`` become null, with a warning."""
         final = [str(self.path / Path(f).name) for f in files]
-        try:
-            text = None
+        with self._or_abandon("cannot write into"):
             if manifest is not None:
                 data = dict(data or {})
                 data["files"] = final + [str(self.path / manifest)]
@@ -240,12 +246,6 @@ class RunFolder:
                     os.replace(self.staging / manifest, self.path / manifest)
                     final.append(str(self.path / manifest))
                 self._close()
-        except OSError as exc:
-            self.abandon()
-            raise _os_error(exc, f"cannot write into {self.path}") from None
-        except BaseException:
-            self.abandon()
-            raise
         return final
 
     def abandon(self):
