@@ -176,9 +176,6 @@ class MaterialSpec(_Model):
         return self
 
     def check_values(self):
-        for key, v in (("E", self.E), ("nu", self.nu), ("lambda", self.lmbda), ("mu", self.mu)):
-            if v is not None and not math.isfinite(v):
-                raise ValueError(f"material.{key}: must be a finite number, got {v}")
         if self.lmbda is not None and self.mu is not None and self.mu > 0 and not self.lmbda > -self.mu:
             # the bulk modulus λ + 2μ/d must be positive (d = 2: λ > −μ; in 3D λ > −2μ/3 is needed)
             raise ValueError(f"material.lambda: must exceed -mu (a positive bulk modulus), got {self.lmbda}")
@@ -489,16 +486,12 @@ class Case(_Model):
                 raise ValueError(f"{key}.field: problem {self.problem} has the field {want!r}"
                                  + (" (and 'pressure' with formulation: mixed)" if self.problem == "elasticity" else "")
                                  + f", not {p.field!r}")
+            # a vector probe takes one reference per component, or one number (its last component)
             vector = self.problem == "elasticity" and p.field != "pressure"
             ref = p.reference
             if isinstance(ref, list) and not vector:
                 raise ValueError(f"{key}.reference: the {p.field or want} is a scalar field; give one number, got {ref}")
-            if ref is not None and not vector and not isinstance(ref, list):
-                ref = [ref]
-            if ref is not None and not isinstance(ref, list):
-                raise ValueError(f"{key}.reference: the displacement has a component per coordinate; give a list, "
-                                 f"e.g. [0, {ref}]")
-            if ref is not None and not any(ref):
+            if ref is not None and not any(ref if isinstance(ref, list) else [ref]):
                 raise ValueError(f"{key}.reference: the tables give the ratio to the reference; it must not be 0")
             if fam is None or self.mesh.tetrahedralize is not None:
                 continue
@@ -508,7 +501,7 @@ class Case(_Model):
             if len(p.at) != dim:
                 raise ValueError(f"{key}.at: a point of the {dim}D mesh {fam.name!r} has {dim} coordinates, "
                                  f"got {p.at}")
-            if ref is not None and vector and len(ref) != dim:
+            if isinstance(ref, list) and len(ref) != dim:
                 raise ValueError(f"{key}.reference: the displacement of the {dim}D mesh {fam.name!r} has {dim} "
                                  f"components, got {len(ref)}")
             domain = self.mesh.domain.as_dict() if isinstance(self.mesh.domain, DomainSpec) else None

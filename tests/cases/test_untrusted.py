@@ -203,3 +203,12 @@ def test_hostile_command_lines(tmp_path, capsys, argv, needle):
     assert main(["-q", "run", str(case), "-o", str(tmp_path / "out")] + argv) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1, err
+
+
+def test_a_vector_probe_still_takes_one_number_as_its_reference():
+    from polyfem.cases.schema import parse_case
+
+    c = parse_case({"problem": "elasticity", "mesh": {"generate": "quads"}, "element": "vr",
+                    "material": {"E": 1, "nu": 0.3}, "exact": ["x", "0"],
+                    "probes": [{"name": "t", "at": [0.5, 0.5], "reference": 2}]})
+    assert c.probes[0].reference == 2.0
