@@ -68,7 +68,7 @@ def _gb(b: float, about: str = "about ") -> str:
 
 def _order(case) -> int:
     name, params = case.element_name_params()
-    return 2 if name == "p2" or int(params.get("order", 1) or 1) == 2 else 1
+    return 2 if name == "p2" or params.get("order") == 2 else 1
 
 
 def unknowns(case, cells: float, vertices: float, dim: int) -> float:
@@ -93,7 +93,7 @@ def memory(case, cells: float, n_unknowns: float, dim: int) -> float:
 def estimates(case) -> list[tuple[str, float, float, float]]:
     """(level label, cells, unknowns, bytes) of every level of a generated mesh (the
     tetrahedra of a generated surface from its edge length); [] for mesh files, whose sizes
-    are known only when they are read (see :func:`check_mesh_file`)."""
+    are known only when they are read (tetrahedralized files: :func:`check_tetrahedralize`)."""
     spec = case.mesh
     if spec.generate is None:
         return []
