@@ -72,7 +72,8 @@ def constrained_polygons(x: np.ndarray, linear_precision: str) -> np.ndarray:
     return non_planar(x)
 
 
-def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray | None = None):
+def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray | None = None,
+                           face_point: bool = False):
     """The prolongation of quadratic virtual refinement and the fan's P2 data.
 
     Parameters
@@ -82,18 +83,23 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray |
     constrain : (m,) bool, optional
         Polygons whose fine nodes must reproduce constants and linear functions exactly (hard
         constraints; on planar polygons both hold without them)
+    face_point : bool
+        The virtual vertex is a coarse node too (a DoF of the face): the spoke midpoints
+        then reproduce every quadratic of the ambient space that the 2k + 1 coarse values
+        determine (:func:`quadratically_precise`); ``constrain`` is not used
 
     Returns
     -------
-    P : (m, 3k+1, 2k) fan-node values of the 2k coarse basis functions (corners, then edge
-        midpoints); rows 0..2k−1 are the identity
+    P : (m, 3k+1, C) fan-node values of the C coarse basis functions (corners, then edge
+        midpoints, then the virtual vertex if ``face_point``: C = 2k or 2k + 1); rows
+        0..C−1 are the identity
     tri : (m, k, 3, D) the fan triangles; G : (m, k, D, 3) their barycentric gradients;
     area : (m, k); Kfan, Mfan : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
     """
     m, k, D = x.shape
     tri, G, area = fan_triangles(x, w)
     c = tri[:, 0, 2]
-    N, C = 3 * k + 1, 2 * k
+    N, C = 3 * k + 1, 2 * k + int(face_point)
     fan = fan_nodes(k)
     # Dirichlet energy and mass of the fan (exact: degree-2 rule on the linear gradients),
     # the stiffness as a linear map of the Gram matrix S = Gᵀ G of the barycentric gradients
@@ -116,7 +122,9 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray |
     J = J.reshape(m, 2 * k, N)
     E = np.matmul(np.swapaxes(J, 1, 2), J)
     X = least_jump_rows(E, Kfan, C)
-    if constrain is not None and constrain.any():
+    if face_point:
+        X = quadratically_precise(X, tri, k)
+    elif constrain is not None and constrain.any():
         X[constrain] = linearly_precise(X[constrain], tri[constrain], k)
     P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
     return P, tri, G, area, Kfan, Mfan
@@ -144,6 +152,55 @@ def linearly_precise(X: np.ndarray, tri: np.ndarray, k: int) -> np.ndarray:
     Hf = np.concatenate([np.ones(fine.shape[:2] + (1,)), fine], axis=2)
     R = np.matmul(X, H) - Hf
     return X - np.matmul(R, np.linalg.pinv(H))
+
+
+QUADRATIC_RCOND = 1e-9  # singular values of the scaled quadratic evaluations below this (relative) are dropped
+
+
+def quadratically_precise(X: np.ndarray, tri: np.ndarray, k: int) -> np.ndarray:
+    """The spoke rows X (m, k, 2k+1) of polygons whose virtual vertex is a coarse node,
+    projected so that they reproduce the quadratics of the ambient space (10 in 3D):
+    X* = X − (X H − H_f) H⁺ with H the monomials of degree ≤ 2 at the coarse nodes
+    (corners, edge midpoints, virtual vertex) and H_f at the spoke midpoints, as in
+    :func:`linearly_precise`.
+
+    Why: on a non-planar polygon the fan is not flat, the spokes' gradient jumps do not
+    vanish for the restriction of a quadratic, and the minimizer misses it by O(h²) at the
+    spoke midpoints, which costs one order in H1 (the loss of serendipity-type spaces on
+    non-affine cells, Arnold, Boffi & Falk 2002). With the virtual vertex as a value the
+    2k + 1 coarse values determine a quadratic up to those that vanish at all coarse
+    nodes: for k ≥ 5 there are none generically; for k = 4 there is one (the product of
+    the planes of two opposite corner triangles), and it vanishes on the whole fan when
+    the virtual vertex is the midpoint of the diagonal shared by those triangles, which
+    is where :mod:`polyfem.elements.vr2_polyhedron` puts it. The rows keep the jump
+    minimizer's choice in what the constraints leave free (k ≥ 5). Constants and linears
+    hold exactly in any case; quadratics that the coarse values cannot fix (a
+    quadrilateral's point off its diagonals) in least squares.
+    """
+    x = tri[:, :, 0]
+    c = tri[:, 0, 2]
+    coarse = np.concatenate([x, 0.5 * (x + np.roll(x, -1, axis=1)), c[:, None]], axis=1)  # (m, 2k+1, D)
+    fine = 0.5 * (x + c[:, None])  # spoke t joins corner t and the virtual vertex
+    scale = np.linalg.norm(x - c[:, None], axis=2).max(axis=1)[:, None, None]
+    H, Hf = quadratic_monomials((coarse - c[:, None]) / scale), quadratic_monomials((fine - c[:, None]) / scale)
+    D = x.shape[2]
+    # first the constants and linears, exactly (the coarse nodes span the space); then the
+    # quadratics in least squares by corrections that keep them: rows in the orthogonal
+    # complement N of the linears' values. Where the quadratics are consistent (k ≥ 5, a
+    # quadrilateral's point on a diagonal) they hold exactly, else as nearly as they can.
+    Hl, Hq, Hfl, Hfq = H[..., :D + 1], H[..., D + 1:], Hf[..., :D + 1], Hf[..., D + 1:]
+    X = X - np.matmul(np.matmul(X, Hl) - Hfl, np.linalg.pinv(Hl))
+    U = np.linalg.svd(Hl, full_matrices=True)[0]
+    N = np.swapaxes(U[:, :, D + 1:], 1, 2)  # (m, C − D − 1, C)
+    R = np.matmul(X, Hq) - Hfq
+    return X - np.matmul(np.matmul(R, np.linalg.pinv(np.matmul(N, Hq), rcond=QUADRATIC_RCOND)), N)
+
+
+def quadratic_monomials(y: np.ndarray) -> np.ndarray:
+    """(..., n, 1 + D + D(D+1)/2) the monomials 1, y_i, y_i y_j (i ≤ j) at points y (..., n, D)."""
+    D = y.shape[-1]
+    i, j = np.triu_indices(D)
+    return np.concatenate([np.ones(y.shape[:-1] + (1,)), y, y[..., i] * y[..., j]], axis=-1)
 
 
 def least_jump_rows(E: np.ndarray, K: np.ndarray, nc: int) -> np.ndarray:

@@ -33,8 +33,9 @@ from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.threads import map_chunks
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
 from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, least_jump_rows,
-                                                   quadratic_prolongation, restricted)
+                                                   non_planar, quadratic_prolongation, restricted)
 from polyfem.errors import ElementError
+from polyfem.mesh.cache import cached
 from polyfem.mesh.ragged import unique
 
 
@@ -57,34 +58,70 @@ def p2_tet_reference_mass() -> np.ndarray:
 FACE_CHUNK = 4096  # faces per task of the 2D solves
 
 
-def face_prolongations(mesh, method: str, linear_precision: str = "never"):
+FACE_DOFS = ("auto", "always", "never")
+
+
+def face_prolongations(mesh, method: str, linear_precision: str = "never", face_dofs: str = "auto"):
     """The 2D quadratic prolongation of every mesh face (in its stored orientation).
+
+    Faces with a DoF at their virtual point (``face_dofs``: auto — the non-planar faces;
+    always; never) get the rows of :func:`quadratically_precise`; a non-planar quadrilateral
+    then has its virtual point at the midpoint of a diagonal (:func:`unfolded_points`), where the one
+    quadratic its 9 values miss vanishes on the fan.
 
     Returns
     -------
-    points : (nf, 3) face virtual points; rows : dict degree -> (faces (m,), (P (m, 3k+1, 2k),
-    fan triangles (m, k, 3, 3), their barycentric gradients (m, k, 3, 3), areas (m, k)))
+    points : (nf, 3) face virtual points; has_dof : (nf,) bool the faces with a DoF;
+    rows : dict degree -> (faces (m,), weights of the points (m, k), (P (m, 3k+1, 2k+1) with
+    the column of the face point zero where it is not a DoF, fan triangles (m, k, 3, 3),
+    their barycentric gradients (m, k, 3, 3), areas (m, k))); cell points (nc, 3)
+    (:func:`cell_points`, moved where a diagonal's fold needs it, :func:`unfolded_points`)
     """
     f = mesh.faces
     points = np.zeros((len(f), 3))
+    has_dof = np.zeros(len(f), dtype=bool)
+    weights, corners = {}, {}
+    for k, (faces, block) in f.groups().items():
+        x = corners[k] = np.take(mesh.points, block, axis=0)
+        weights[k] = virtual_vertex_weights(x, method)
+        has_dof[faces] = False if face_dofs == "never" or k == 3 else True if face_dofs == "always" else non_planar(x)
+        points[faces] = np.einsum("mk,mkd->md", weights[k], x)
+    cpoints = cell_points(mesh)
+    if has_dof.any():
+        faces = f.groups()[4][0] if 4 in corners else np.zeros(0, dtype=np.int64)
+        bent = np.flatnonzero(has_dof[faces] & non_planar(corners[4])) if len(faces) else faces
+        wq, cpoints = unfolded_points(mesh, points, faces[bent], corners[4][bent] if len(bent) else
+                                      np.zeros((0, 4, 3)), cpoints)
+        if len(bent):
+            ok = ~np.isnan(wq[:, 0])
+            weights[4] = weights[4].copy()
+            weights[4][bent[ok]] = wq[ok]
+            points[faces[bent]] = np.einsum("mk,mkd->md", weights[4][bent], corners[4][bent])
     jobs = []
     for k, (faces, block) in f.groups().items():
-        x = np.take(mesh.points, block, axis=0)
-        w = virtual_vertex_weights(x, method)
-        points[faces] = np.einsum("mk,mkd->md", w, x)
+        x, w, dof = corners[k], weights[k], has_dof[faces]
         c = constrained_polygons(x, linear_precision)
-        jobs += [(k, slice(s, s + FACE_CHUNK), x, w, c) for s in range(0, len(faces), FACE_CHUNK)]
+        for flag in (False, True):
+            sel = np.flatnonzero(dof == flag)
+            jobs += [(k, flag, sel[s:s + FACE_CHUNK], x, w, c) for s in range(0, len(sel), FACE_CHUNK)]
 
     def solve(job):
-        k, sl, x, w, c = job
-        return quadratic_prolongation(x[sl], w[sl], c[sl])[:4]  # not the fans' K and M
+        k, flag, sel, x, w, c = job
+        P, tri, G, area = quadratic_prolongation(x[sel], w[sel], c[sel], face_point=flag)[:4]  # not the fans' K and M
+        if not flag:
+            P = np.concatenate([P, np.zeros(P.shape[:2] + (1,))], axis=2)
+        return sel, (P, tri, G, area)
 
     parts = map_chunks(solve, jobs)
     rows = {}
     for k, (faces, _) in f.groups().items():
         mine = [p for j, p in zip(jobs, parts) if j[0] == k]
-        rows[k] = (faces, tuple(np.concatenate(a) for a in zip(*mine)))
-    return points, rows
+        order = np.concatenate([sel for sel, _ in mine])
+        arrays = [np.empty((len(faces),) + a.shape[1:]) for a in mine[0][1]]
+        for a, parts_k in zip(arrays, zip(*[p for _, p in mine])):
+            a[order] = np.concatenate(parts_k)
+        rows[k] = (faces, weights[k], tuple(arrays))
+    return points, has_dof, rows, cpoints
 
 
 def boundary_centroids(mesh) -> np.ndarray:
@@ -96,18 +133,150 @@ def boundary_centroids(mesh) -> np.ndarray:
     return num / np.bincount(f.row_of, L, minlength=len(f))[:, None]
 
 
+def cell_points(mesh) -> np.ndarray:
+    """(nc, 3) the cell points: the least squares of the volumes of the tetrahedra (a, b,
+    b_f, c) over the cells' face loops, with each face's boundary centroid b_f, as the
+    authors' code does (once per mesh)."""
+    def build():
+        loops, owner = mesh.cell_face_loops
+        cv = mesh.cell_vertices
+        nc = mesh.n_cells
+        X = mesh.points
+        l = loops.row_of
+        a, b = loops.values, loops.values[loops.next_index]
+        face, cell = mesh.cells.values[l], owner[l]
+        ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=nc) for i in range(3)], 1) / cv.lengths[:, None]
+        bc = boundary_centroids(mesh)
+        r = ref[cell]
+        A_, B_, F_ = X[a] - r, X[b] - r, bc[face] - r
+        BF = np.cross(B_, F_)
+        alpha = np.einsum("ij,ij->i", A_, BF) / 6.0
+        beta = -(np.cross(A_, B_) + BF + np.cross(F_, A_)) / 6.0
+        Q = np.zeros((nc, 3, 3))
+        rhs = np.zeros((nc, 3))
+        np.add.at(Q, cell, beta[:, :, None] * beta[:, None, :])
+        np.add.at(rhs, cell, -alpha[:, None] * beta)
+        return ref + np.linalg.solve(Q, rhs[..., None])[..., 0]
+
+    return cached(mesh, ("vr2", "cell_points"), build)
+
+
+def quad_face_weights(mesh, faces, x, c):
+    """The virtual-point weights (m, 4) of non-planar quadrilateral faces with a DoF: the
+    midpoint of the diagonal whose fold keeps the fan tetrahedra (x_t, x_t+1, p, c) of the
+    face's cells (cell points ``c``) positive — the larger least volume; the other diagonal
+    folds the face the other way.
+
+    Returns
+    -------
+    weights (m, 4); score (m,) the least volume over the face's cells (/ the face's size³):
+    not positive where both diagonals fold a tetrahedron inside out
+    """
+    cf = mesh.cells
+    pos = np.full(mesh.n_faces, -1, dtype=np.int64)
+    pos[faces] = np.arange(len(faces))
+    pair = np.flatnonzero(pos[cf.values] >= 0)
+    j, cc = pos[cf.values[pair]], c[cf.row_of[pair]]  # (face in the batch, cell point) of every cell-face
+    sign = mesh.cell_face_signs[pair]  # the cell's loop runs as the stored face (+1) or reversed
+    size = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1) ** 3
+    cands = np.array([[0.5, 0.0, 0.5, 0.0], [0.0, 0.5, 0.0, 0.5]])
+    score = []
+    for wc in cands:
+        p = np.einsum("k,mkd->md", wc, x)[j]
+        y = x[j] - cc[:, None]
+        # 6 × the signed volumes of the tets (a, b, p, c) along the cell's loop: positive
+        vol = np.einsum("mtd,mtd->mt", np.cross(y, np.roll(y, -1, axis=1)), (p - cc)[:, None]) * sign[:, None]
+        least = np.full(len(x), np.inf)
+        np.minimum.at(least, j, vol.min(axis=1) / size[j])
+        score.append(least)
+    score = np.stack(score, 1)
+    pick = (score[:, 1] > score[:, 0]).astype(np.int64)
+    return cands[pick], score[np.arange(len(x)), pick]
+
+
+def least_tet_volumes(mesh, points, c, cells=None):
+    """(n_cells,) the least signed volume of the refined tetrahedra (a, b, p_f, c) of every
+    cell (of ``cells``, else of all), over the cell's size³; negative where one is inside out."""
+    loops, owner = mesh.cell_face_loops
+    cell = owner[loops.row_of]
+    keep = slice(None) if cells is None else np.isin(cell, cells)
+    cell, h = cell[keep], np.arange(len(loops.values))[keep]
+    X = mesh.points
+    a, b = loops.values[h], loops.values[loops.next_index[h]]
+    face = mesh.cells.values[loops.row_of[h]]
+    cc = c[cell]
+    vol = np.einsum("md,md->m", np.cross(X[a] - cc, X[b] - cc), points[face] - cc)
+    size = np.zeros(mesh.n_cells)
+    np.maximum.at(size, cell, np.linalg.norm(X[a] - cc, axis=1))
+    least = np.full(mesh.n_cells, np.inf)
+    np.minimum.at(least, cell, vol / size[cell] ** 3)
+    return least
+
+
+# the trial moves of a cell point whose tetrahedra fold: 26 directions, 3 steps (× the cell's size)
+_MOVES = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)], float)
+_MOVES = np.concatenate([_MOVES / np.linalg.norm(_MOVES, axis=1, keepdims=True) * s for s in (0.05, 0.1, 0.2)])
+RELOCATION_ROUNDS = 3
+
+
+def unfolded_points(mesh, points, bent, x, c):
+    """The virtual points of the non-planar quadrilaterals with a DoF (faces ``bent``,
+    corners ``x``) and the cell points, so that no refined tetrahedron is inside out.
+
+    A diagonal's midpoint keeps the face's fan tetrahedra positive iff the cell point sees
+    both corner triangles of that diagonal from inside (:func:`quad_face_weights`). Where
+    neither diagonal does for the current cell points (a flat cell against a strongly
+    bent face: pyramids on a jittered grid), the cells with a folded tetrahedron move
+    their point to the best of a few trial points, in up to three rounds; a face that
+    still folds either way keeps its virtual vertex (its quadratics then hold in least
+    squares only, :func:`polyfem.elements.quadratic_refinement.quadratically_precise`).
+
+    Returns
+    -------
+    weights of the faces ``bent`` (m, 4), or None where they keep their virtual vertex;
+    the cell points (nc, 3)
+    """
+    c = c.copy()
+    for _ in range(RELOCATION_ROUNDS + 1):
+        w, score = quad_face_weights(mesh, bent, x, c)
+        points = points.copy()
+        points[bent] = np.einsum("mk,mkd->md", w, x)
+        least = least_tet_volumes(mesh, points, c)
+        bad = np.flatnonzero(least <= 0)
+        if not len(bad) or _ == RELOCATION_ROUNDS:
+            break
+        size = np.zeros(mesh.n_cells)
+        cv = mesh.cell_vertices
+        np.maximum.at(size, cv.row_of, np.linalg.norm(mesh.points[cv.values] - c[cv.row_of], axis=1))
+        best, where = least[bad], c[bad]
+        for d in _MOVES:
+            trial = c.copy()
+            trial[bad] = c[bad] + size[bad, None] * d
+            got = least_tet_volumes(mesh, points, trial, bad)[bad]
+            better = got > best
+            best, where = np.where(better, got, best), np.where(better[:, None], trial[bad], where)
+        c[bad] = where
+    return np.where((score > 0)[:, None], w, np.nan), c
+
+
 class _Refinement:
     """The refined tetrahedra of all cells and the global ids of their P2 nodes.
 
-    Node spaces (global ids): vertices | edges | face points | face spokes (one per stored
-    face corner) | cell points | cell-vertex segments (one per entry of
-    ``mesh.cell_vertices``) | cell-face segments (one per cell-face loop)."""
+    Node spaces (global ids): vertices | edges | face points (those that are DoFs first, in
+    face order: the DoFs are the nodes below ``base["fmid"]``, their ids their DoF numbers)
+    | face spokes (one per stored face corner) | cell points | cell-vertex segments (one
+    per entry of ``mesh.cell_vertices``) | cell-face segments (one per cell-face loop)."""
 
-    def __init__(self, mesh, face_points):
+    def __init__(self, mesh, face_points, has_dof, cpoints):
         loops, owner = mesh.cell_face_loops
         f, cv = mesh.faces, mesh.cell_vertices
         nv, ne, nf, nc = mesh.n_vertices, mesh.n_edges, mesh.n_faces, mesh.n_cells
-        self.base = {"edge": nv, "fpoint": nv + ne, "spoke": nv + ne + nf, "cpoint": nv + ne + nf + len(f.values)}
+        nw = int(has_dof.sum())
+        self.base = {"edge": nv, "fpoint": nv + ne, "fmid": nv + ne + nw, "spoke": nv + ne + nf,
+                     "cpoint": nv + ne + nf + len(f.values)}
+        self.fpoint = np.empty(nf, dtype=np.int64)  # the node id of every face's point
+        self.fpoint[np.argsort(~has_dof, kind="stable")] = nv + ne + np.arange(nf)
+        self.has_dof = has_dof
         self.base["cvseg"] = self.base["cpoint"] + nc
         self.base["cfseg"] = self.base["cvseg"] + len(cv.values)
         h = np.arange(len(loops.values))
@@ -126,24 +295,12 @@ class _Refinement:
         pb = np.searchsorted(keys, cell.astype(np.int64) * nv + b)
         B = self.base
         # P2 nodes of the tetrahedron (a, b, p_f, c): corners, then TET_EDGES
-        self.nodes = np.stack([a, b, B["fpoint"] + face, B["cpoint"] + cell,
+        self.nodes = np.stack([a, b, self.fpoint[face], B["cpoint"] + cell,
                                B["edge"] + mesh.edge_index(a, b), B["spoke"] + f.offsets[face] + sb,
                                B["spoke"] + f.offsets[face] + sa, B["cvseg"] + pa, B["cvseg"] + pb, B["cfseg"] + l], axis=1)
         self.cell, self.face, self.h = cell, face, h
-        # the cell point: least squares of the tet volumes with the faces' boundary centroids
         X = mesh.points
-        ref = np.stack([np.bincount(cv.row_of, X[cv.values, i], minlength=nc) for i in range(3)], 1) / cv.lengths[:, None]
-        bc = boundary_centroids(mesh)
-        r = ref[cell]
-        A_, B_, F_ = X[a] - r, X[b] - r, bc[face] - r
-        BF = np.cross(B_, F_)
-        alpha = np.einsum("ij,ij->i", A_, BF) / 6.0
-        beta = -(np.cross(A_, B_) + BF + np.cross(F_, A_)) / 6.0
-        Q = np.zeros((nc, 3, 3))
-        rhs = np.zeros((nc, 3))
-        np.add.at(Q, cell, beta[:, :, None] * beta[:, None, :])
-        np.add.at(rhs, cell, -alpha[:, None] * beta)
-        self.cell_points = ref + np.linalg.solve(Q, rhs[..., None])[..., 0]
+        self.cell_points = cpoints
         self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
 
 
@@ -156,19 +313,21 @@ def _cell_groups(mesh, ref: _Refinement):
     ntet = np.bincount(ref.cell, minlength=mesh.n_cells)
     pairs = unique(ref.cell.astype(np.int64) * (mesh.n_edges + 1) + (ref.nodes[:, 4] - ref.base["edge"]))
     ce = np.bincount(pairs // (mesh.n_edges + 1), minlength=mesh.n_cells)  # edges per cell
-    sig = np.stack([cv.lengths, ntet, mesh.cells.lengths, ce], 1)
+    cf = mesh.cells
+    nwf = np.bincount(cf.row_of, ref.has_dof[cf.values].astype(float), minlength=mesh.n_cells).round().astype(np.int64)  # faces with a DoF
+    sig = np.stack([cv.lengths, ntet, cf.lengths, ce, nwf], 1)
     usig, ginv = np.unique(sig, axis=0, return_inverse=True)
     ginv = ginv.ravel()
     tet_start = np.concatenate([[0], np.cumsum(ntet)])  # the tets are cell-major (one per loop half-edge)
-    for g, (kc, T, nfc, nec) in enumerate(usig):
+    for g, (kc, T, nfc, nec, nw) in enumerate(usig):
         group = np.flatnonzero(ginv == g)
-        N = 3 * kc + 2 * nfc + T + nec + 1
+        N = 2 * kc + 2 * nfc + T + nec + 1
         # chunks of cells: the (m, N, N) work arrays of a chunk stay in cache
         step = max(1, CELL_CHUNK_ENTRIES // (N * N))
         for s0 in range(0, len(group), step):
             cells = group[s0:s0 + step]
             tets = tet_start[cells][:, None] + np.arange(T)
-            yield cells, tets, int(kc), int(T), int(nfc), int(nec)
+            yield cells, tets, int(kc), int(T), int(nfc), int(nec), int(nw)
 
 
 @register
@@ -183,8 +342,11 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         "virtual_vertex": virtual_vertex_param(("area", "centroid", "trace")),
         "order": Param(int, 2, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(2,)),
         "linear_precision": Param(str, "never", "hard partition-of-unity and linear-precision constraints on the "
-                                  "faces: never (the authors' default) | auto (non-planar faces) | always",
+                                  "faces without a DoF: never (the authors' default) | auto (non-planar faces) | always",
                                   choices=LINEAR_PRECISION),
+        "face_dofs": Param(str, "auto", "a DoF at the virtual point of a face, whose spokes then reproduce the "
+                           "quadratics: auto (non-planar faces; planar ones keep the authors' space) | always | never",
+                           choices=FACE_DOFS),
     }
     lumped_loads = False
     degree = 2
@@ -192,7 +354,32 @@ class QuadraticVirtualRefinementPolyhedron(Element):
              "for polygons and polyhedra (Sec. 5)")
 
     def dof_layout(self, mesh) -> DofLayout:
-        return DofLayout.vertices_and_edges(mesh)
+        """The vertices, the edge midpoints (``mesh.edges`` order), then the points of the
+        faces with a DoF (in face order; ``entity_dim`` 2, ``entity`` the face)."""
+        points, has_dof, rows, _ = self._faces(mesh)
+        base = DofLayout.vertices_and_edges(mesh)
+        faces = np.flatnonzero(has_dof)
+        if not len(faces):
+            return base
+        nv, ne, n = mesh.n_vertices, mesh.n_edges, base.n_dofs + len(faces)
+        e = mesh.edges
+        fr, fc, fv = [], [], []
+        f = mesh.faces
+        dof_of = np.full(mesh.n_faces, -1, dtype=np.int64)
+        dof_of[faces] = base.n_dofs + np.arange(len(faces))
+        for k, (fs, w, _) in rows.items():
+            sel = np.flatnonzero(has_dof[fs])
+            fr.append(np.repeat(dof_of[fs[sel]], k))
+            fc.append(f.values[f.offsets[fs[sel]][:, None] + np.arange(k)].ravel())
+            fv.append(w[sel].ravel())
+        r = np.concatenate([np.arange(nv), np.repeat(nv + np.arange(ne), 2)] + fr)
+        c = np.concatenate([np.arange(nv), e.ravel()] + fc)
+        v = np.concatenate([np.ones(nv), np.full(2 * ne, 0.5)] + fv)
+        interp = sp.csr_matrix((v, (r, c)), shape=(n, nv))
+        interp.eliminate_zeros()
+        return DofLayout(n, np.concatenate([base.positions, points[faces]]),
+                         np.concatenate([base.entity_dim, np.full(len(faces), 2, dtype=np.int64)]),
+                         np.concatenate([base.entity, faces]), interpolation=interp)
 
     def pressure_pair(self):
         """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
@@ -200,23 +387,26 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _faces(self, mesh):
         return self._memo(mesh, "faces", lambda mesh: face_prolongations(mesh, self.params["virtual_vertex"],
-                                                                         self.params["linear_precision"]))
+                                                                         self.params["linear_precision"],
+                                                                         self.params["face_dofs"]))
 
     def _context(self, mesh):
         """(refinement, face rows by degree, face-row lookup), once per mesh."""
         return self._memo(mesh, "context", self._build_context)
 
     def _build_context(self, mesh):
-        fpoints, frows = self._faces(mesh)
-        ref = _Refinement(mesh, fpoints)
+        fpoints, has_dof, frows, cpoints = self._faces(mesh)
+        ref = _Refinement(mesh, fpoints, has_dof, cpoints)
         f = mesh.faces
         nv = mesh.n_vertices
-        # face-level rows: the face point and spokes of every face in terms of its corners and edges
-        face_row = {}  # degree -> (faces, P rows of the fine nodes (m, k+1, 2k), coarse global ids (m, 2k))
-        for k, (faces, (P, *_)) in frows.items():
+        # face-level rows: the face point and spokes of every face in terms of its corners,
+        # edges and point (−1 where the point is not a DoF: its column is zero)
+        face_row = {}  # degree -> (faces, P rows of the face nodes (m, k+1, 2k+1), coarse global ids (m, 2k+1))
+        for k, (faces, _, (P, *_)) in frows.items():
             block = f.values[f.offsets[faces][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
-            face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges], axis=1))
+            point = np.where(has_dof[faces], ref.fpoint[faces], -1)
+            face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges, point[:, None]], axis=1))
         return ref, face_row, _face_row_lookup(face_row, ref, f)
 
     def _compact(self, mesh):
@@ -345,7 +535,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def local_facets(self, mesh):
         """Neumann data on the boundary faces with their 2D quadratic bases (the exact trace)."""
-        _, frows = self._faces(mesh)
+        _, has_dof, frows, _ = self._faces(mesh)
+        ref = self._context(mesh)[0]
         f = mesh.faces
         loops = mesh.boundary_face_loops
         bf = mesh.boundary_faces
@@ -357,17 +548,18 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         onb[bf] = True
         out = []
         vals6 = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
-        for k, (faces, (P, tri, G, area)) in frows.items():
+        for (k, with_dof), (faces, (P, tri, G, area)) in _split_by_dof(frows, has_dof):
             sel = np.flatnonzero(onb[faces])
             if not len(sel):
                 continue
             fs = faces[sel]
             m = len(sel)
+            C = 2 * k + with_dof
             block = f.values[f.offsets[fs][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[fs][:, None] + np.arange(k)]
-            dofs = np.concatenate([block, mesh.n_vertices + edges], axis=1)
-            Pt = P[sel][:, fan_nodes(k).ravel(), :].reshape(m, k, 6, 2 * k)
-            vals = np.matmul(vals6[None, None], Pt).reshape(m, k * len(TRI_GAUSS6_W), 2 * k)
+            dofs = np.concatenate([block, mesh.n_vertices + edges] + [ref.fpoint[fs][:, None]] * with_dof, axis=1)
+            Pt = P[sel][:, fan_nodes(k).ravel(), :C].reshape(m, k, 6, C)
+            vals = np.matmul(vals6[None, None], Pt).reshape(m, k * len(TRI_GAUSS6_W), C)
             t = tri[sel]
             nrm = np.cross(t[:, :, 1] - t[:, :, 0], t[:, :, 2] - t[:, :, 0])
             nrm = nrm / np.linalg.norm(nrm, axis=2, keepdims=True) * outward[fs][:, None, None]
@@ -378,24 +570,36 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return out
 
 
+def _split_by_dof(frows, has_dof):
+    """The face groups of :func:`face_prolongations` split into the faces without and with a
+    DoF: ((k, 0 | 1), (faces, arrays)) pairs."""
+    for k, (faces, _, arrays) in frows.items():
+        for flag in (0, 1):
+            sel = np.flatnonzero(has_dof[faces] == bool(flag))
+            if len(sel):
+                yield (k, flag), (faces[sel], tuple(a[sel] for a in arrays))
+
+
 # the expanded chunks (prolongations, tet geometry) of a mesh are kept up to this size
 EXPANDED_CACHE_BYTES = 256 * 2**20
 TET_MASS = p2_tet_reference_mass()
 TET_STIFFNESS = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
 
 
-def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec):
+def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
     """The prolongation and cell blocks of one chunk of cells of one signature (see
-    :meth:`QuadraticVirtualRefinementPolyhedron._build`)."""
+    :meth:`QuadraticVirtualRefinementPolyhedron._build`); ``nw`` faces of each cell have a
+    DoF at their point."""
     ref, face_row, lookup = ctx
     m = len(cells)
     nodes = ref.nodes[tets]  # (m, T, 10) global node ids
-    nb = kc + nec
-    nmid = nfc + T
+    nb = kc + nec + nw
+    nmid = nfc - nw + T
     nfine = 1 + kc + nfc
     N = nb + nmid + nfine
-    # local numbering: base (vertices, edges), middle (face points, spokes), fine
-    cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fpoint"], 1,
+    # local numbering: base (vertices; edges and the face points that are DoFs), middle
+    # (the other face points, spokes), fine
+    cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fmid"], 1,
                    np.where(nodes < ref.base["spoke"], 2, np.where(nodes < ref.base["cpoint"], 3,
                             np.where(nodes < ref.base["cvseg"], 4, np.where(nodes < ref.base["cfseg"], 5, 6))))))
     key = cat.astype(np.int64) << 40 | nodes.astype(np.int64)
@@ -410,7 +614,7 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec):
     ulist = srt[uniq_mask].reshape(m, N)  # every cell has N distinct nodes, sorted by category
     local = _rowwise_searchsorted(ulist, flat).reshape(m, T, 10)
     glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
-    dofs = glob[:, :nb].copy()  # vertices (global vertex ids), then edges (nv + edge id)
+    dofs = glob[:, :nb].copy()  # vertices, edges (nv + edge id), face points (their DoF numbers)
     x, G, vol = _tet_geometry(ref, tets)
     # Dirichlet energy and mass of the cell's P2 tets, in local nodes
     S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
@@ -512,42 +716,46 @@ def _rowwise_searchsorted(sorted_rows: np.ndarray, values: np.ndarray) -> np.nda
 def _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup):
     """Every tet's P2 nodes in terms of its reduced nodes.
 
-    The reduced nodes of a cell are its base nodes (vertices, edges) and its fine nodes
-    (cell point, segments): local index ``i`` for base, ``i − nmid`` for fine. A tet
-    (a, b, p_f, c) has the base nodes a, b, ab, the middle nodes p_f and the spokes at a
-    and b (rows of face f's 2D solve, on f's corners and edges) and 4 fine nodes.
+    The reduced nodes of a cell are its base nodes (vertices, edges, face points with a
+    DoF) and its fine nodes (cell point, segments): local index ``i`` for base, ``i − nmid``
+    for fine. A tet (a, b, p_f, c) has the base nodes a, b, ab, the face point p_f and the
+    spokes at a and b (rows of face f's 2D solve, on f's corners, edges and point) and 4
+    fine nodes.
 
     Returns
     -------
-    Q : (m, T, 10, W) the tet's node values from W = 2 k_max + 4 reduced values: face f's
-        corners and edges (padded to the cell group's largest face), then c, ac, bc, p_f c
-    cols : (m, T, W) the reduced index of every column (−1 on the padding, whose columns
-        are zero)
+    Q : (m, T, 10, W) the tet's node values from W = 2 k_max + 5 reduced values: face f's
+        corners, edges and point (padded to the cell group's largest face), then c, ac, bc,
+        p_f c
+    cols : (m, T, W) the reduced index of every column (−1 on the padding and on the point
+        of a face without a DoF, whose columns are zero)
     k : (m, T) the degree of every tet's face
     """
     degree, flat = lookup
     m, T = nodes.shape[:2]
     k = degree[nodes[:, :, 2]]  # the degree of every tet's face
     kmax = int(k.max())
-    W = 2 * kmax + 4
+    F = 2 * kmax + 1
+    W = F + 4
     Q = np.zeros((m, T, 10, W))
-    coarse_ids = np.full((m, T, 2 * kmax), -1, dtype=np.int64)
+    coarse_ids = np.full((m, T, F), -1, dtype=np.int64)
     for kk in np.unique(k):
         _, rowsP, coarse = face_row[int(kk)]
         ci, ti = np.nonzero(k == kk)
+        cols_k = np.r_[0:2 * kk, F - 1]  # the face's corners and edges, its point in the last face column
         for node in (2, 5, 6):  # face point, spoke at b, spoke at a
             fi, ri = np.divmod(flat[nodes[ci, ti, node]], kk + 1)
-            Q[ci, ti, node, :2 * kk] = rowsP[fi, ri]
-        coarse_ids[ci, ti, :2 * kk] = coarse[flat[nodes[ci, ti, 2]] // (kk + 1)]
+            Q[ci[:, None], ti[:, None], node, cols_k] = rowsP[fi, ri]
+        coarse_ids[ci[:, None], ti[:, None], cols_k] = coarse[flat[nodes[ci, ti, 2]] // (kk + 1)]
     ci, ti = np.indices((m, T))
     for node in (0, 1, 4):  # a, b, ab: their place among the face's corners and edges
         Q[ci, ti, node, np.argmax(coarse_ids == nodes[:, :, node, None], axis=2)] = 1.0
     cols = np.zeros((m, T, W), dtype=np.int64)
     for j, node in enumerate((3, 7, 8, 9)):
-        Q[:, :, node, 2 * kmax + j] = 1.0
-        cols[:, :, 2 * kmax + j] = local[:, :, node] - nmid
-    found = _rowwise_searchsorted(glob[:, :nb], coarse_ids.reshape(m, -1)).reshape(m, T, 2 * kmax)
-    cols[:, :, :2 * kmax] = np.where(coarse_ids >= 0, found, -1)
+        Q[:, :, node, F + j] = 1.0
+        cols[:, :, F + j] = local[:, :, node] - nmid
+    found = _rowwise_searchsorted(glob[:, :nb], np.maximum(coarse_ids, 0).reshape(m, -1)).reshape(m, T, F)
+    cols[:, :, :F] = np.where(coarse_ids >= 0, found, -1)
     return Q, cols, k
 
 
@@ -557,15 +765,15 @@ def _reduced(blocks: list[np.ndarray], Q: np.ndarray, cols: np.ndarray, k: np.nd
     columns padded to the largest face of the group cost nothing. Only the upper triangle
     of every tet's block is summed (half its diagonal), into A with Σ = A + Aᵀ."""
     m = Q.shape[0]
-    kmax = (Q.shape[3] - 4) // 2
+    F = Q.shape[3] - 4
     degrees = np.unique(k)
     idx, vals = [], [[] for _ in blocks]
     for kk in degrees:
-        keep = np.r_[0:2 * kk, 2 * kmax:2 * kmax + 4]  # the face's corners and edges, the fine nodes
+        keep = np.r_[0:2 * kk, F - 1:F + 4]  # the face's corners, edges and point, the fine nodes
         if len(degrees) == 1:  # every tet of the chunk: views, no gathers
             ci = np.repeat(np.arange(m), Q.shape[1])
             q, c = Q.reshape(-1, 10, Q.shape[3]), cols.reshape(-1, cols.shape[2])
-            if kk != kmax:
+            if 2 * kk + 1 != F:
                 q, c = q[:, :, keep], c[:, keep]
             bs = [b.reshape(-1, 10, 10) for b in blocks]
         else:
@@ -595,7 +803,7 @@ def _face_row_lookup(face_row, ref, f):
     degree = np.zeros(n, dtype=np.int64)
     flat = np.full(n, -1, dtype=np.int64)
     for k, (faces, _, _) in face_row.items():
-        fine_ids = np.concatenate([ref.base["fpoint"] + faces[:, None],
+        fine_ids = np.concatenate([ref.fpoint[faces][:, None],
                                    ref.base["spoke"] + f.offsets[faces][:, None] + np.arange(k)], axis=1)  # (F, k+1)
         degree[fine_ids.ravel()] = k
         flat[fine_ids.ravel()] = np.arange(fine_ids.size)
@@ -607,15 +815,16 @@ def _middle_rows(glob, nb, nmid, face_row, lookup):
     of the cell's vertices and edges (local base nodes), from the faces' 2D solves."""
     degree, flat = lookup
     m = len(glob)
-    Pm = np.zeros((m, nmid, nb))
-    base_ids = glob[:, :nb]  # global ids: vertices, then nv + edge (ascending)
+    Pm = np.zeros((m, nmid, nb + 1))  # a last, dummy column for the point of a face without a DoF
+    base_ids = glob[:, :nb]  # global ids: vertices, nv + edge, face points with a DoF (ascending)
     mid_ids = glob[:, nb:nb + nmid]
     deg = degree[mid_ids]
     for k in np.unique(deg):
         _, rowsP, coarse = face_row[int(k)]
         ci, mi = np.nonzero(deg == k)
         fi, ri = np.divmod(flat[mid_ids[ci, mi]], k + 1)  # face within the degree, fine row
-        # the face's coarse nodes (vertices, nv + edges) are node ids of the fine space too
-        cols = _rowwise_searchsorted(base_ids[ci], coarse[fi])
+        # the face's coarse nodes (vertices, nv + edges, its point) are node ids of the fine space too
+        cf = coarse[fi]
+        cols = np.where(cf >= 0, _rowwise_searchsorted(base_ids[ci], np.maximum(cf, 0)), nb)
         Pm[ci[:, None], mi[:, None], cols] = rowsP[fi, ri]  # one row per (cell, node): no sums
-    return Pm
+    return Pm[:, :, :nb]

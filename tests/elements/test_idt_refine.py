@@ -36,7 +36,7 @@ def _sliver_strip():
 
 @pytest.mark.parametrize("angle", [20.0, 25.0, 30.0])
 def test_planar_refinement_reaches_the_angle_and_places_every_vertex(angle):
-    m = perturb(generate("triangles", 3), 0.3, seed=1)
+    m = perturb(generate("triangles", 3), 0.3, seed=2)
     it, r = _refine(m, angle)
     assert _angles(it.length).min() < 5 and _angles(r.length).min() >= angle - 1e-9
     assert r.skipped == 0 and not r.limited and len(r.host) > 0

@@ -102,3 +102,136 @@ def test_field_gradients_and_mass_norms_equal_the_assembled_forms():
                for (_, _, g), h in zip(el.field_gradients(m, U), generic))
     M = polyfem.mass(m, el)
     assert np.allclose(polyfem.assembly.mass_norms(m, el, U), [U[:, i] @ M @ U[:, i] for i in range(2)], rtol=1e-12)
+
+
+# families with non-planar faces: jittered grids and a perturbed Voronoi cube (the jittered
+# truncated family keeps planar faces: its cuts are planes)
+WARPED = {
+    "hexes": {"n": 2, "jitter": 0.2}, "prisms": {"n": 2, "jitter": 0.2}, "pyramids": {"n": 2, "jitter": 0.2},
+    "voronoi_cube": {"cells": 27, "perturb": 0.2}, "mixed": {"perturb": 0.2},
+}
+
+
+def _bent_faces(m):
+    from polyfem.elements.quadratic_refinement import non_planar
+
+    return sum(int(non_planar(m.points[block]).sum()) for _, block in m.faces.groups().values())
+
+
+@pytest.mark.parametrize("family", list(WARPED))
+def test_properties_on_warped_faces(family):
+    m = generate(family, 0, seed=1, **WARPED[family])
+    el = polyfem.get_element("vr", m, order=2)
+    lay = el.layout(m)
+    nw = _bent_faces(m)
+    assert nw > 0 and lay.n_dofs == m.n_vertices + m.n_edges + nw  # one DoF per non-planar face
+    assert (lay.entity_dim == 2).sum() == nw
+    K, M = polyfem.stiffness(m, el), polyfem.mass(m, el)
+    assert abs(K - K.T).max() <= 1e-12 * abs(K).max()
+    assert abs(K @ np.ones(lay.n_dofs)).max() <= 1e-10 * abs(K).max()  # K·1 = 0
+    ev = np.linalg.eigvalsh(K.toarray())
+    assert ev[0] > -1e-10 * ev[-1] and (ev < 1e-9 * ev[-1]).sum() == 1  # semi-definite, only the constants
+    assert np.linalg.eigvalsh(M.toarray())[0] > 0 and M.sum() == pytest.approx(1.0, rel=1e-10)
+    d = polyfem.mass(m, el, lumped=True).diagonal()
+    assert d.min() > 0
+    # linear precision: K x vanishes at the interior DoFs, for each coordinate
+    inner = np.setdiff1d(np.arange(lay.n_dofs), lay.boundary_dofs(m))
+    assert abs((K @ lay.positions)[inner]).max() < 1e-10 * abs(K).max()
+
+
+@pytest.mark.parametrize("family", list(WARPED))
+def test_quadratic_precision_with_warped_faces(family):
+    # as with planar faces: the face DoFs give the spokes every quadratic of 3D space
+    m = generate(family, 0, seed=1, **WARPED[family])
+    left = BoundaryPart(parse("x < 1e-9", "where"), None, "left")
+    sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[left]).solve(m, VR2)
+    assert sol.errors["max"] < 1e-9 and sol.errors["h1"] < 1e-8
+
+
+def test_without_face_dofs_quadratics_are_lost_on_warped_faces():
+    # the limit of vertex and edge values alone (Arnold, Boffi & Falk 2002): 2k values on
+    # a non-planar face cannot fix the quadratics of 3D space on its fan
+    m = generate("hexes", 0, n=2, jitter=0.2, seed=1)
+    el = polyfem.get_element("vr", m, order=2, face_dofs="never")
+    assert el.layout(m).n_dofs == m.n_vertices + m.n_edges
+    for lp in ("never", "always"):
+        sol = Poisson(exact=QUADRATIC, dirichlet="all").solve(m, polyfem.get_element("vr", order=2, face_dofs="never",
+                                                                                     linear_precision=lp))
+        assert sol.errors["max"] > 1e-4
+
+
+@pytest.mark.parametrize("family", ["hexes", "voronoi_cube", "truncated"])
+def test_planar_faces_keep_the_authors_space(family):
+    # face_dofs auto adds nothing where every face is planar: the course's numbers stay
+    m = generate(family, 0, seed=1, **PLANAR[family])
+    a = polyfem.stiffness(m, VR2)
+    b = polyfem.stiffness(m, polyfem.get_element("vr", order=2, face_dofs="never"))
+    assert a.shape == b.shape and abs(a - b).max() == 0
+
+
+def test_a_warped_quadrilateral_is_p2_on_two_triangles():
+    # hand-checkable: with its point at the midpoint of the diagonal (0, 2), the fan of a
+    # bent quadrilateral is the two triangles (0, 1, 2), (2, 3, 0) cut along their medians,
+    # and the spokes take the P2 values of those triangles
+    from polyfem.elements.quadratic_refinement import quadratic_prolongation
+
+    x = np.array([[0.0, 0, 0], [1, 0, 0.3], [1, 1, 0], [0, 1, 0.2]])
+    P = quadratic_prolongation(x[None], np.array([[0.5, 0, 0.5, 0]]), face_point=True)[0][0]
+    assert P.shape == (13, 9)
+    # coarse: corners 0-3, edges 4-7 ((0,1), (1,2), (2,3), (3,0)), point 8; spoke t joins corner t and the point
+    along = np.zeros(9)
+    along[[0, 2, 8]] = [3 / 8, -1 / 8, 3 / 4]  # on the diagonal: the 1D quadratic through 0, 8, 2
+    median = np.zeros(9)
+    median[[0, 2, 4, 5, 8]] = [-1 / 8, -1 / 8, 1 / 2, 1 / 2, 1 / 4]  # P2 of (0, 1, 2) at (1/4, 1/2, 1/4)
+    assert np.allclose(P[9], along, atol=1e-12) and np.allclose(P[10], median, atol=1e-12)
+
+
+@pytest.mark.parametrize("k", [5, 6, 7])
+def test_a_warped_polygon_with_a_face_point_reproduces_quadratics(k):
+    from polyfem.elements.quadratic_refinement import quadratic_monomials, quadratic_prolongation
+    from polyfem.elements.virtual_vertex import virtual_vertex_weights
+
+    t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    x = np.stack([np.cos(t), np.sin(t), 0.3 * np.random.default_rng(k).standard_normal(k)], 1)
+    w = virtual_vertex_weights(x[None], "area")
+    c = w[0] @ x
+    nodes = np.concatenate([x, 0.5 * (x + np.roll(x, -1, 0)), [c], 0.5 * (x + c)])
+    H = quadratic_monomials(nodes)
+    for face_point, exact in ((True, True), (False, False)):
+        P = quadratic_prolongation(x[None], w, face_point=face_point)[0][0]
+        err = abs(P @ H[:P.shape[1]] - H).max()
+        assert (err < 1e-12) if exact else (err > 1e-3)
+
+
+def test_folded_diagonals_move_the_cell_point():
+    # flat pyramids on a strongly jittered grid: for some bases both diagonals would fold a
+    # tetrahedron inside out from the cell's first point; the point moves, none folds
+    from polyfem.elements.vr2_polyhedron import cell_points, least_tet_volumes
+
+    m = generate("pyramids", 1, n=3, jitter=0.2, seed=2)
+    el = polyfem.get_element("vr", m, order=2)
+    points, has_dof, rows, c = el._faces(m)
+    assert (least_tet_volumes(m, points, c) > 0).all()
+    assert (least_tet_volumes(m, points, cell_points(m)) <= 0).any()
+
+
+def test_warped_convergence_third_order_fast():
+    meshes = [generate("hexes", lv, n=3, jitter=0.2, seed=1) for lv in range(3)]
+    sols = [Poisson(exact="exp(x)*sin(y+z)").solve(m, VR2) for m in meshes]
+    h = [m.mean_edge_length for m in meshes]
+    rate = lambda key: np.log(sols[-2].errors[key] / sols[-1].errors[key]) / np.log(h[-2] / h[-1])
+    assert rate("rmse") > 2.5 and rate("h1") > 1.85
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family, opts, levels", [
+    ("hexes", {"n": 3, "jitter": 0.2}, 4), ("prisms", {"n": 3, "jitter": 0.2}, 4),
+    ("pyramids", {"n": 3, "jitter": 0.2}, 4), ("truncated", {"n": 2, "jitter": 0.2}, 4),
+    ("voronoi_cube", {"n": 3, "perturb": 0.2}, 3)])
+def test_third_order_on_warped_faces(family, opts, levels):
+    # measured (seed 2, last two levels): rmse 2.91, 2.81, 2.90, 2.82, 2.66; H1 1.99, 1.98, 1.95, 1.99, 1.90
+    meshes = [generate(family, lv, seed=2, **opts) for lv in range(levels)]
+    sols = [Poisson(exact="exp(x)*sin(y+z)").solve(m, VR2) for m in meshes]
+    h = [m.mean_edge_length for m in meshes]
+    rate = lambda key: np.log(sols[-2].errors[key] / sols[-1].errors[key]) / np.log(h[-2] / h[-1])
+    assert rate("rmse") > 2.6 and rate("h1") > 1.85

@@ -60,13 +60,21 @@ HEX_FACES = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6
 
 def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
     """The same mesh with every interior vertex moved randomly by up to ``amount`` times
-    the mean edge length per coordinate (faces become non-planar; boundary fixed)."""
+    its shortest edge per coordinate (faces become non-planar; boundary fixed).
+
+    The shortest edge at the vertex, not a mean length: Voronoi meshes have edges a
+    thousand times shorter than their mean, and moving their ends by a fraction of the
+    mean folds faces and turns cells inside out."""
     if not 0 <= amount < 0.5:
         raise MeshError(f"perturb: amount must be in [0, 0.5), got {amount}")
     rng = np.random.default_rng(seed)
     p = mesh.points.copy()
     inner = ~mesh.is_boundary_vertex
-    p[inner] += (rng.random((int(inner.sum()), p.shape[1])) - 0.5) * 2 * amount * mesh.mean_edge_length
+    e = mesh.edges
+    length = np.linalg.norm(p[e[:, 0]] - p[e[:, 1]], axis=1)
+    local = np.full(len(p), np.inf)
+    np.minimum.at(local, e.ravel(), np.repeat(length, 2))
+    p[inner] += (rng.random((int(inner.sum()), p.shape[1])) - 0.5) * 2 * amount * local[inner, None]
     if mesh.kind == "volume":
         loops, owner = mesh.cell_face_loops
         return Mesh(p, cells=CellLoops(loops, owner))

@@ -48,8 +48,8 @@ OPTIONS = {o.name: o for o in (
     Option("pattern", Literal["union_jack", "diagonal", "crossed"],
            "how grid squares are split: union_jack (alternating diagonals, the default), diagonal (all one "
            "way: shows P1 locking), crossed (four triangles about the centre)"),
-    Option("perturb", float, "move interior vertices randomly by up to this fraction of the mean edge length "
-                             "(non-planar faces; every family)", {"ge": 0, "lt": 0.5}),
+    Option("perturb", float, "move interior vertices randomly by up to this fraction of their shortest edge "
+                             "per coordinate (non-planar faces; every family)", {"ge": 0, "lt": 0.5}),
 )}
 
 
