@@ -87,7 +87,8 @@ class DofLayout:
                    np.concatenate([np.arange(nv), np.arange(ne)]))
 
     def boundary_dofs(self, mesh) -> np.ndarray:
-        """Indices of the DoFs on the mesh boundary (boundary vertices and boundary edges)."""
+        """Indices of the DoFs on the mesh boundary (boundary vertices, boundary edges and, in
+        volumes, the DoFs inside boundary faces)."""
         on = np.zeros(self.n_dofs, dtype=bool)
         v = self.entity_dim == 0
         on[v] = mesh.is_boundary_vertex[self.entity[v]]
@@ -102,6 +103,11 @@ class DofLayout:
             else:
                 bedge = mesh.edge_face_counts == 1
             on[e] = bedge[self.entity[e]]
+        d = self.entity_dim == 2
+        if d.any() and mesh.kind == "volume":  # a DoF inside a face: on the boundary with its face
+            onb = np.zeros(mesh.n_faces, dtype=bool)
+            onb[mesh.boundary_faces] = True
+            on[d] = onb[self.entity[d]]
         return np.flatnonzero(on)
 
     def vertex_interpolation(self, mesh):
