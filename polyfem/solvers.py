@@ -25,6 +25,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
+from polyfem.krylov import backward_error, fgmres
 from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
@@ -84,7 +85,7 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
     """The AMG preconditioner of the SPD matrix ``A`` that ``amg`` uses: classical
     (Ruge–Stüben) AMG for scalar problems, smoothed aggregation with the rigid motions
     ``near_null`` for elasticity, and with ``coarse`` = (P, rows) the p-multigrid cycle of
-    quadratic elements. The cycle is symmetric (a CG or MINRES preconditioner)."""
+    quadratic elements. The cycle is symmetric (a CG preconditioner)."""
     import pyamg
 
     if coarse is not None:
@@ -253,15 +254,14 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
 
 
 #: ``auto`` solves a saddle-point system by one sparse LU up to this many unknowns (2D, 3D):
-#: beyond, SuperLU's fill on the indefinite system outgrows MINRES (a 49 000-unknown 2D vr
-#: order 2 system: 13 s against 3-4 s; 12 000 unknowns of Voronoi polyhedra: 23 s against 4 s)
+#: beyond, SuperLU's fill on the indefinite system outgrows the iteration (docs/locking.md)
 SADDLE_DIRECT_MAX = {2: 10_000, 3: SUPERLU_MAX_3D}
 
 
 def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None) -> str:
-    """The method :func:`solve_saddle` uses: SuperLU for small systems, then MINRES with
+    """The method :func:`solve_saddle` uses: SuperLU for small systems, then FGMRES with
     the CHOLMOD factor of the displacement block when installed (below the AMG sizes of
-    :func:`choose`), else MINRES with its AMG cycle."""
+    :func:`choose`), else FGMRES with its AMG cycle."""
     if method != "auto":
         if method not in SOLVERS:
             raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
@@ -272,58 +272,32 @@ def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None
     return "cholmod" if choose(n_u or n, dim, "auto", degree=2) == "cholmod" else "amg"
 
 
-MINRES_RESTARTS = 4  # MINRES runs on the true residual at most this often
+#: the Krylov vectors of the saddle-point iteration may take this many bytes (the cycle length)
+FGMRES_MEMORY = 400 * 2**20
+#: ``auto`` falls back from a saddle-point iteration that fails to SuperLU up to this
+#: estimate of its factor's memory (and the available memory)
+SUPERLU_FALLBACK_BYTES = 16 * 2**30
 
 
-def preconditioned_minres(K, b: np.ndarray, prec, rtol: float, maxiter: int) -> tuple[np.ndarray, int, bool]:
-    """MINRES for a symmetric (indefinite) K with a symmetric positive definite
-    preconditioner ``prec`` (r -> P r), stopped when the residual in the P-norm has dropped
-    by ``rtol`` (Elman, Silvester & Wathen, Finite Elements and Fast Iterative Solvers,
-    2014, Algorithm 4.1; Paige & Saunders 1975). scipy's ``minres`` stops instead on
-    ‖r‖_P / (‖K‖ ‖x‖₂), which mixes the P-norm with the Euclidean norm of x: with a
-    pressure far larger than the displacement it stops before the residual is small.
+def superlu_bytes(n: int, dim: int) -> float:
+    """A rough estimate of SuperLU's memory on a saddle-point system of n unknowns: about
+    4 GB for the 35 000-unknown system of quadratic elements on Voronoi polyhedra, growing
+    as n^1.6 in 3D (nested-dissection fill), n^1.2 in 2D."""
+    return 4e9 * (n / 35_000) ** 1.6 if dim == 3 else 3e8 * (n / 50_000) ** 1.2
 
-    Returns
-    -------
-    x, iterations, converged
-    """
-    n = len(b)
-    x = np.zeros(n)
-    v_old, v = np.zeros(n), np.asarray(b, dtype=float).copy()
-    z = prec(v)
-    gamma = np.sqrt(max(float(v @ z), 0.0))
-    if gamma == 0.0:
-        return x, 0, True
-    eta, beta1, gamma_old = gamma, gamma, 1.0
-    c_old = c = 1.0
-    s_old = s = 0.0
-    w_old, w = np.zeros(n), np.zeros(n)
-    for it in range(1, maxiter + 1):
-        z = z / gamma
-        Az = K @ z
-        delta = float(Az @ z)
-        v_new = Az - (delta / gamma) * v - (gamma / gamma_old) * v_old
-        z_new = prec(v_new)
-        gamma_new = np.sqrt(max(float(v_new @ z_new), 0.0))
-        a0 = c * delta - c_old * s * gamma
-        a1 = np.hypot(a0, gamma_new)
-        a2 = s * delta + c_old * c * gamma
-        a3 = s_old * gamma
-        c_new, s_new = a0 / a1, gamma_new / a1
-        w_new = (z - a3 * w_old - a2 * w) / a1
-        x += c_new * eta * w_new
-        eta = -s_new * eta
-        if abs(eta) <= rtol * beta1 or gamma_new == 0.0:
-            return x, it, True
-        v_old, v, z = v, v_new, z_new
-        gamma_old, gamma = gamma, gamma_new
-        c_old, c, s_old, s = c, c_new, s, s_new
-        w_old, w = w, w_new
-    return x, maxiter, False
+
+def available_memory() -> float:
+    """The physical memory available now (bytes; inf where the system does not say)."""
+    try:
+        import os
+
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
 
 
 def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float = 1e-10, dim: int = 2,
-                 near_null=None, coarse=None, maxiter: int = 5000):
+                 near_null=None, coarse=None, maxiter: int = 2000):
     """Solve the symmetric saddle-point system of a mixed formulation
 
         [A   Bᵀ] [u]   [f]
@@ -334,17 +308,20 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
 
     - ``superlu``: one sparse LU of the whole matrix (partial pivoting handles the zero
       block), judged by its normwise backward error;
-    - ``cholmod`` and ``amg``: MINRES (Paige & Saunders 1975) with the block-diagonal
-      preconditioner diag(Â⁻¹, D⁻¹): Â the CHOLMOD factor of A or the AMG cycle of A
-      (:func:`amg_preconditioner`, with ``near_null`` and ``coarse``), D =
-      ``schur_diagonal`` (n_p,), a diagonal spectrally equivalent to the Schur complement
-      B A⁻¹ Bᵀ + C: for u–p elasticity (1/(2μ) + 1/λ) times the pressure mass diagonal
-      (Silvester & Wathen 1994, SIAM J. Numer. Anal. 31(5); Elman, Silvester & Wathen,
-      Finite Elements and Fast Iterative Solvers, 2014, §4.2). The iteration count is
-      bounded independently of the mesh and of λ for a stable pair.
+    - ``cholmod`` and ``amg``: flexible GMRES (:func:`polyfem.krylov.fgmres`) on the
+      symmetrically scaled system D⁻¹ K D⁻¹ (D² the diagonal of A and ``schur_diagonal``),
+      right-preconditioned by the block upper triangle [Â Bᵀ; 0 −Ŝ]: Â the CHOLMOD factor
+      of A or the AMG cycle of A (:func:`amg_preconditioner`, with ``near_null`` and
+      ``coarse``), Ŝ = ``schur_diagonal`` (n_p,), a diagonal spectrally equivalent to the
+      Schur complement B A⁻¹ Bᵀ + C: for u–p elasticity (1/(2μ) + 1/λ) times the pressure
+      mass diagonal (Silvester & Wathen 1994, SIAM J. Numer. Anal. 31(5); Elman, Silvester &
+      Wathen, Finite Elements and Fast Iterative Solvers, 2014, §4.2 and §9.2). It stops on
+      the true residual of the scaled system: ``tol``, or the rounding level of the
+      arithmetic (a normwise backward error below :data:`polyfem.krylov.ROUNDING`).
 
-    ``auto``: :func:`choose_saddle`. Raises SolverError on a singular system or an iteration
-    that does not converge.
+    ``auto``: :func:`choose_saddle`; an iteration that fails is followed by SuperLU when
+    its factor fits in memory (:func:`superlu_bytes`). Raises SolverError on a singular
+    system, or naming what was tried and what to try next.
     """
     A, B = sp.csr_matrix(A), sp.csr_matrix(B)
     C = sp.csr_matrix(C) if C is not None else sp.csr_matrix(B.shape[:1] * 2)
@@ -353,73 +330,96 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
     K = sp.bmat([[A, B.T], [B, -C]], format="csr")
     rhs = np.concatenate([f, g])
     t = time.perf_counter()
-    info = SolveInfo(name)
     if name == "superlu":
-        x = splu(K, "the saddle-point system is singular: the pressure has spurious modes (the pair is not inf-sup "
-                    "stable on this mesh, e.g. a corner cell with every vertex clamped, docs/locking.md) or a rigid "
-                    "motion is free; MINRES (solver.method: cholmod or amg) solves a consistent singular "
-                    "system").solve(rhs)
-    else:
-        if name == "cholmod":
-            try:
-                from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
-            except ImportError:
-                raise SolverError("solver 'cholmod' needs scikit-sparse (pip install 'polyfem[cholmod]', with "
-                                  "Debian's libsuitesparse-dev)") from None
-            try:
-                factor = cholesky(A.tocsc(), ordering_method="amd" if nu_ < AMD_ONLY else "default")
-            except CholmodNotPositiveDefiniteError:
-                raise SolverError("the displacement block is not positive definite (a rigid motion is free)") from None
-            solve_a = factor
-        elif name == "amg":
-            Ma = amg_preconditioner(A, near_null, coarse)
-            solve_a = Ma.matvec
-        else:
-            raise SolverError(f"solver {name!r} does not solve saddle-point systems (use auto, superlu, cholmod or amg)")
+        x, info = _saddle_direct(K, rhs)
+    elif name in ("cholmod", "amg"):
         d = np.asarray(schur_diagonal, dtype=float)
         if d.shape != (np_,) or not np.all(d > 0):
             raise SolverError("the pressure block of the preconditioner needs a positive diagonal")
-
-        def prec(r):
-            r = np.asarray(r).ravel()
-            return np.concatenate([solve_a(r[:nu_]), r[nu_:] / d])
-
-        x = np.zeros(len(rhs))
-        info.iterations = 0
-        # one BLAS thread in the iteration: its products are vector-sized, and the BLAS
-        # threads that spin after each dot product stall the factor's OpenMP threads (a
-        # CHOLMOD solve then takes 10-30x its single-thread time)
-        with threadpool_limits(1):
-            pb = rhs @ prec(rhs)
-            # the recurrence's residual drifts from the true one on badly scaled systems (a
-            # pressure 10³× the displacement near ν = 1/2): restart on the true residual
-            # (iterative refinement) until that one meets the tolerance
-            for _ in range(MINRES_RESTARTS):
-                r = rhs - K @ x
-                pr = r @ prec(r)
-                if pb <= 0 or np.sqrt(max(pr, 0.0) / pb) <= tol:
-                    break
-                dx, its, ok = preconditioned_minres(K, r, prec, tol * np.sqrt(pb / pr), maxiter)
-                x = x + dx
-                info.iterations += its
-                if not ok:
-                    raise SolverError(f"MINRES ({name}) did not converge in {maxiter} iterations (rtol {tol}); "
-                                      "try solver.method: superlu")
+        x, info = _saddle_iterative(name, K, A, B, rhs, d, tol, near_null, coarse, maxiter)
+        if x is None:
+            tried = info.extra["failure"]
+            need, have = superlu_bytes(len(rhs), dim), available_memory()
+            if method != "auto" or need > min(SUPERLU_FALLBACK_BYTES, 0.7 * have):
+                more = ("" if method != "auto" else
+                        f"; SuperLU would need about {need / 2**30:.0f} GiB ({have / 2**30:.0f} GiB available)")
+                raise SolverError(f"{tried}{more}: try solver.tol: {max(tol * 100, 1e-8):.0e}, a coarser mesh"
+                                  + (", solver.method: superlu" if method != "auto" else "")
+                                  + ("" if name == "cholmod" else ", or CHOLMOD (pip install -e \".[cholmod]\")"))
+            x, info = _saddle_direct(K, rhs)
+            info.extra["fallback_from"] = tried
+            info.method = f"superlu (after {name})"
+    else:
+        raise SolverError(f"solver {name!r} does not solve saddle-point systems (use auto, superlu, cholmod or amg)")
     info.seconds = time.perf_counter() - t
-    if not np.all(np.isfinite(x)):
-        raise SolverError(f"solver {name!r} returned non-finite values: the saddle-point system is singular")
-    r = K @ x - rhs
-    bn, res = np.linalg.norm(rhs), np.linalg.norm(r)
-    info.residual = float(res / bn) if bn > 0 else float(res)
-    if name == "superlu":
-        scale = abs(K).sum(axis=1).max() * np.abs(x).max() + np.abs(rhs).max()
-        err, limit, what = (np.abs(r).max() / scale if scale > 0 else 0.0), 1e-10, "backward error"
-        info.extra["backward_error"] = float(err)
-    else:  # MINRES minimizes the residual in the preconditioner's norm: the blocks' units differ
-        with threadpool_limits(1):
-            pr, pb = r @ prec(r), rhs @ prec(rhs)
-        err, limit, what = (np.sqrt(pr / pb) if pb > 0 else np.sqrt(pr)), max(1e3 * tol, 1e-6), "preconditioned residual"
-    if err > limit:
-        raise SolverError(f"solver {name!r} left a {what} of {err:.2e} on the saddle-point system: it is singular or "
-                          "badly conditioned")
     return (x[:nu_], x[nu_:]), info
+
+
+def _saddle_direct(K, rhs):
+    """One SuperLU factor of the saddle-point matrix, judged by its normwise backward error."""
+    info = SolveInfo("superlu")
+    x = splu(K, "the saddle-point system is singular: the pressure has spurious modes (the pair is not inf-sup "
+                "stable on this mesh, e.g. a corner cell with every vertex clamped, docs/locking.md) or a rigid "
+                "motion is free; the iteration (solver.method: cholmod or amg) solves a consistent singular "
+                "system").solve(rhs)
+    if not np.all(np.isfinite(x)):
+        raise SolverError("solver 'superlu' returned non-finite values: the saddle-point system is singular")
+    r = rhs - K @ x
+    bn = np.linalg.norm(rhs)
+    info.residual = float(np.linalg.norm(r) / bn) if bn > 0 else float(np.linalg.norm(r))
+    err = backward_error(K, x, rhs, r)
+    info.extra["backward_error"] = err
+    if err > 1e-10:
+        raise SolverError(f"solver 'superlu' left a backward error of {err:.2e} on the saddle-point system: it is "
+                          "singular or badly conditioned")
+    return x, info
+
+
+def _saddle_iterative(name, K, A, B, rhs, d, tol, near_null, coarse, maxiter):
+    """FGMRES on the scaled system (see :func:`solve_saddle`): (x, SolveInfo), x None when
+    the iteration did not converge (``info.extra["failure"]`` says how)."""
+    nu_ = A.shape[0]
+    if name == "cholmod":
+        try:
+            from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+        except ImportError:
+            raise SolverError("solver 'cholmod' needs scikit-sparse (pip install 'polyfem[cholmod]', with "
+                              "Debian's libsuitesparse-dev)") from None
+        try:
+            solve_a = cholesky(A.tocsc(), ordering_method="amd" if nu_ < AMD_ONLY else "default")
+        except CholmodNotPositiveDefiniteError:
+            raise SolverError("the displacement block is not positive definite (a rigid motion is free)") from None
+        what = "the CHOLMOD factor of the displacement block"
+    else:
+        solve_a = amg_preconditioner(A, near_null, coarse).matvec
+        what = "AMG on the displacement block"
+    # symmetric diagonal scaling: displacement DoFs of tiny edges (Voronoi cells) have
+    # stiffness entries 10⁷× the others, and the unscaled residual is rounding long
+    # before the solution is accurate
+    diag_a = A.diagonal()
+    if not np.all(diag_a > 0):
+        raise SolverError("the displacement block has a zero or negative diagonal entry (a free DoF)")
+    Dh = np.sqrt(np.concatenate([diag_a, d]))
+    S = sp.diags(1.0 / Dh)
+    Ks = (S @ K @ S).tocsr()
+    BT = B.T.tocsr()
+
+    def prec(r):
+        r = r * Dh
+        p = -r[nu_:] / d
+        return np.concatenate([solve_a(r[:nu_] - BT @ p), p]) * Dh
+
+    restart = int(np.clip(FGMRES_MEMORY // (16 * len(rhs)), 30, 150))
+    # one BLAS thread in the iteration: its products are vector-sized, and the BLAS threads
+    # that spin after each dot product stall the factor's OpenMP threads
+    with threadpool_limits(1):
+        res = fgmres(Ks, rhs / Dh, prec, tol, restart=restart, maxiter=maxiter)
+    info = SolveInfo(name, iterations=res.iterations, residual=res.residual)
+    info.extra.update(backward_error=res.backward_error, stopped_by=res.reason or "failure", krylov="fgmres",
+                      restart=restart)
+    if not res.converged or not np.all(np.isfinite(res.x)):
+        info.extra["failure"] = (f"FGMRES with {what} (block-triangular, scaled) reached a relative residual of "
+                                 f"{res.residual:.2e} after {res.iterations} iterations (tol {tol:g}; backward error "
+                                 f"{res.backward_error:.1e})")
+        return None, info
+    return res.x / Dh, info

@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1] / "polyfem"
 LAYERS = [
     ["polyfem.errors", "polyfem.suggest", "polyfem.text"],
     ["polyfem.mesh"],
-    ["polyfem.sparse"],
+    ["polyfem.sparse", "polyfem.krylov"],
     ["polyfem.elements"],
     ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.expression_parser", "polyfem.mixed"],
     ["polyfem.problems"],

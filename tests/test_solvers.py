@@ -4,7 +4,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from polyfem import SolverError
-from polyfem.solvers import (SOLVERS, choose, cholmod_available, factorized, preconditioned_minres, register_solver,
+from polyfem.solvers import (SOLVERS, choose, cholmod_available, factorized, register_solver,
                              solve)
 
 
@@ -87,29 +87,6 @@ def test_p_multigrid_for_quadratic_elements(element, problem):
     it = prob.solve(mesh, el, solver="amg", tol=1e-11)
     assert it.info["iterations"] < 50  # 10-32 on these meshes
     assert np.allclose(it.u, direct.u, rtol=0, atol=1e-6 * abs(direct.u).max())  # residual 1e-11 x cond
-
-
-def test_preconditioned_minres_on_a_badly_scaled_saddle_point_system():
-    """A 1D Laplacian block with a constraint block whose solution is 10⁴× the other: the
-    residual in the preconditioner's norm drops by rtol, and x matches a direct solve."""
-    n, m = 200, 20
-    A = sp.diags([-np.ones(n - 1), 2 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1], format="csc")
-    rng = np.random.default_rng(0)
-    B = sp.random(m, n, density=0.2, random_state=1, format="csr")
-    K = sp.bmat([[A, B.T], [B, -1e-8 * sp.identity(m)]], format="csr")
-    x_true = np.concatenate([rng.standard_normal(n), 1e4 * rng.standard_normal(m)])
-    b = K @ x_true
-    lu = spla.splu(A)
-    schur = (B @ spla.spsolve(A, B.T.tocsc())).diagonal()  # the exact Schur complement's diagonal
-
-    def prec(r):
-        return np.concatenate([lu.solve(r[:n]), r[n:] / schur])
-
-    x, its, ok = preconditioned_minres(K, b, prec, 1e-12, 2000)
-    r = b - K @ x
-    assert ok and its > 1
-    assert np.sqrt((r @ prec(r)) / (b @ prec(b))) < 1e-10
-    assert np.allclose(x, x_true, rtol=0, atol=1e-6 * np.abs(x_true).max())
 
 
 def test_factorized_solves_non_symmetric_systems_by_lu():

@@ -240,3 +240,20 @@ def test_third_order_on_warped_faces(family, opts, levels):
     h = [m.mean_edge_length for m in meshes]
     rate = lambda key: np.log(sols[-2].errors[key] / sols[-1].errors[key]) / np.log(h[-2] / h[-1])
     assert rate("rmse") > 2.6 and rate("h1") > 1.85
+
+
+def test_bent_boundary_faces_carry_dirichlet_and_neumann_data():
+    # cube-sphere hexahedra: the boundary faces are bent, their DoFs are boundary DoFs (fixed
+    # by Dirichlet data) and their 2D bases carry the Neumann load
+    m = generate("ball_hexes", 1)
+    lay = polyfem.get_element("vr", m, order=2).layout(m)
+    face = lay.entity_dim == 2
+    onb = np.zeros(m.n_faces, dtype=bool)
+    onb[m.boundary_faces] = True
+    assert onb[lay.entity[face]].any()
+    assert set(np.flatnonzero(face & onb[np.where(face, lay.entity, 0)])) <= set(lay.boundary_dofs(m))
+    sol = Poisson(exact=QUADRATIC, dirichlet="all").solve(m, VR2)
+    assert sol.errors["max"] < 1e-9
+    lower = BoundaryPart(parse("z < 0", "where"), None, "lower")
+    sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[lower]).solve(m, VR2)
+    assert sol.errors["max"] < 1e-9 and sol.errors["h1"] < 1e-8
