@@ -92,6 +92,24 @@ def test_ball_converges_to_the_ball():
     assert err[2] < err[1] / 3 < err[0] / 9
 
 
+@pytest.mark.filterwarnings("error")  # no cell re-oriented: none inverted by the map
+def test_ball_tets_at_every_level_no_tetrahedron_inverts():
+    from polyfem.mesh.generate.ball import mirrored_kuhn
+
+    for level in range(5):
+        m = generate("ball_tets", level)
+        X = m.points[m.tets]
+        vol = np.linalg.det(X[:, 1:] - X[:, :1]) / 6
+        assert m.n_cells == 48 * 8 ** level and vol.min() > 0.05 * vol.max()
+    assert vol.sum() == pytest.approx(4 / 3 * np.pi, rel=2e-3)
+    # the grid before the map: conforming (each interior face twice), mirrored in every octant
+    pts, tets = mirrored_kuhn(2)
+    assert len(pts) == 5 ** 3 and np.allclose(np.sort(pts[:, 0]), -np.sort(-pts[:, 0])[::-1])
+    faces = np.sort(np.concatenate([tets[:, [1, 2, 3]], tets[:, [0, 2, 3]], tets[:, [0, 1, 3]], tets[:, [0, 1, 2]]]), 1)
+    _, count = np.unique(faces, axis=0, return_counts=True)
+    assert set(count) == {1, 2} and (count == 1).sum() == 6 * 4 * 4 * 2  # the cube's boundary triangles
+
+
 def test_perturb_makes_nonplanar_faces_and_keeps_the_boundary():
     m = voronoi_cube(40, seed=1)
     p = perturb(m, 0.2, seed=2)

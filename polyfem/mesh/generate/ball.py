@@ -35,9 +35,34 @@ def hex_ball(n: int, core: float = 0.5) -> Mesh:
 
 
 def tet_ball(n: int, core: float = 0.5) -> Mesh:
-    """Unit ball of 48 n³ tetrahedra: :func:`tet_cube` of [−1, 1]³ under the map of
-    :func:`hex_ball` (deterministic; for unstructured tets of any surface see
-    :func:`tetrahedralize`)."""
+    """Unit ball of 48 n³ tetrahedra: the mirrored Kuhn tetrahedra of [−1, 1]³
+    (:func:`mirrored_kuhn`) under the map of :func:`hex_ball` (deterministic; for
+    unstructured tets of any surface see :func:`tetrahedralize`)."""
     check_n(n)
-    t = tet_cube(2 * n)
-    return Mesh(_ball_map(t.points, core), cells=t.tets)
+    pts, tets = mirrored_kuhn(n)
+    return Mesh(_ball_map((pts + 1.0) / 2.0, core), cells=tets)
+
+
+def mirrored_kuhn(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Kuhn tetrahedra of [−1, 1]³ (n cubes per unit), each octant the mirror image of
+    [0, 1]³, so that every cube's diagonal points away from the centre.
+
+    Why: the ball map switches branch on the planes |x_i| = |x_j| (which coordinate is the
+    largest) and bends there; those planes are faces of the mirrored Kuhn tetrahedra in
+    every octant (of the plain Kuhn grid only in two), so no tetrahedron straddles a bend,
+    and none inverts however fine the grid (the plain grid's do from level 3 on).
+
+    Returns
+    -------
+    points (N, 3), tetrahedra (48 n³, 4), positively oriented
+    """
+    t = tet_cube(n)
+    pts, tets = [], []
+    for k, sign in enumerate(np.array(np.meshgrid([1, -1], [1, -1], [1, -1], indexing="ij")).reshape(3, -1).T):
+        pts.append(t.points * sign)
+        cells = t.tets + k * len(t.points)
+        tets.append(cells[:, [1, 0, 2, 3]] if np.prod(sign) < 0 else cells)  # a reflection flips the orientation
+    pts = np.concatenate(pts)
+    key = np.round(pts * n).astype(np.int64)  # grid coordinates: the octants' shared vertices merge
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    return uniq / n, inv.ravel()[np.concatenate(tets)]
