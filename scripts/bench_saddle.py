@@ -1,12 +1,12 @@
 """Saddle-point solvers of the mixed u–p formulation, side by side in one run: SuperLU on
-the whole system against MINRES with the block-diagonal preconditioner (CHOLMOD or AMG /
+the whole system against FGMRES with the block-triangular preconditioner (CHOLMOD or AMG /
 p-multigrid on the displacement block), vr order 2 with the pressure of vr order 1.
 
     python scripts/bench_saddle.py [--tol 1e-10] [--superlu-max 60000]
 
 Problem: the unit square or cube clamped at x = 0 under the shear traction (0, 0.1[, 0]) at
 x = 1, E = 1; the cell bubbles are the formulation's default (on volume meshes). Printed
-per mesh: the unknowns, then per solver the solve seconds at ν = 0.3 and the MINRES
+per mesh: the unknowns, then per solver the solve seconds at ν = 0.3 and the FGMRES
 iterations at ν = 0.3 / 0.5 (Markdown, docs/locking.md). SuperLU is skipped above
 --superlu-max unknowns; CHOLMOD when scikit-sparse is missing.
 """
@@ -40,7 +40,7 @@ def main():
     ap.add_argument("--superlu-max", type=int, default=60000)
     a = ap.parse_args()
     solvers = ["superlu"] + (["cholmod"] if cholmod_available() else []) + ["amg"]
-    print("| mesh | unknowns | " + " | ".join("SuperLU" if s == "superlu" else f"MINRES + {s.upper()}"
+    print("| mesh | unknowns | " + " | ".join("SuperLU" if s == "superlu" else f"FGMRES + {s.upper()}"
                                              for s in solvers) + " |")
     print("| --- | ---: |" + " ---: |" * len(solvers))
     for label, fam, level in MESHES:
