@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
-from polyfem.krylov import backward_error, fgmres
+from polyfem.krylov import ROUNDING, backward_error, fgmres
 from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
@@ -110,10 +110,22 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     M = amg_preconditioner(A, near_null, coarse)
     what = "p-multigrid CG" if coarse is not None else "AMG-CG"
     its = []
-    x, flag = spla.cg(A, b, rtol=tol, maxiter=maxiter, M=M, callback=lambda xk: its.append(1))
-    if flag != 0:
-        raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}); try solver.method: cholmod")
-    return x, {"iterations": len(its)}
+    # CG on the symmetrically scaled system D^-1/2 A D^-1/2: quadratic elements on the short
+    # edges of Voronoi cells have diagonal entries 10⁷× the others, and the unscaled relative
+    # residual is rounding (10⁻⁵ for an exact solve) long before the solution is accurate
+    dh = np.sqrt(A.diagonal())
+    As = (sp.diags(1.0 / dh) @ A @ sp.diags(1.0 / dh)).tocsr()
+    Ms = spla.LinearOperator(A.shape, matvec=lambda r: M.matvec(np.ravel(r) * dh) * dh, dtype=float)
+    y, flag = spla.cg(As, b / dh, rtol=tol, maxiter=maxiter, M=Ms, callback=lambda xk: its.append(1))
+    x = y / dh
+    rs = b / dh - As @ y
+    bs = np.linalg.norm(b / dh)
+    scaled = float(np.linalg.norm(rs) / bs) if bs > 0 else 0.0
+    eta = backward_error(As, y, b / dh, rs)
+    if flag != 0 and scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
+        raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}; scaled residual {scaled:.1e}); "
+                          "try solver.method: cholmod")
+    return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta}
 
 
 def _p_multigrid(A, coarse, near_null):
@@ -235,10 +247,12 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     r = A @ x - b
     bn, res = np.linalg.norm(b), np.linalg.norm(r)
     info.residual = float(res / bn) if bn > 0 else float(res)
-    if name == "amg":  # CG's tolerance is on the relative residual
-        if bn > 0 and res > max(1e3 * tol, 1e-6) * bn:
-            raise SolverError(f"solver {name!r} left a relative residual of {res / bn:.2e}: the system is singular "
-                              "or badly conditioned")
+    if name == "amg":  # CG's tolerance is on the relative residual of the scaled system
+        scaled, eta = extra["scaled_residual"], extra["backward_error"]
+        info.extra.update(scaled_residual=scaled, backward_error=eta)
+        if scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
+            raise SolverError(f"solver {name!r} left a relative residual of {scaled:.2e} (scaled by the diagonal): "
+                              "the system is singular or badly conditioned")
         return x, info
     # a direct solve is judged by its normwise backward error |r| / (|A| |x| + |b|) (Higham,
     # Accuracy and Stability of Numerical Algorithms, §7.1): on stiff systems (nearly
