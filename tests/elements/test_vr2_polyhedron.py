@@ -234,7 +234,8 @@ def test_warped_convergence_third_order_fast():
     ("pyramids", {"n": 3, "jitter": 0.2}, 4), ("truncated", {"n": 2, "jitter": 0.2}, 4),
     ("voronoi_cube", {"n": 3, "perturb": 0.2}, 3)])
 def test_third_order_on_warped_faces(family, opts, levels):
-    # measured (seed 2, last two levels): rmse 2.91, 2.81, 2.90, 2.82, 2.66; H1 1.99, 1.98, 1.95, 1.99, 1.90
+    # measured (seed 2, last two levels): rmse 2.89, 2.89, 2.90, 2.82, 2.66; H1 1.98, 2.00, 1.95, 1.99, 1.90
+    # (scripts/bench_warped.py); without the face DoFs 0.80, 0.87, 0.85, —, 0.71 and no H1 convergence
     meshes = [generate(family, lv, seed=2, **opts) for lv in range(levels)]
     sols = [Poisson(exact="exp(x)*sin(y+z)").solve(m, VR2) for m in meshes]
     h = [m.mean_edge_length for m in meshes]
