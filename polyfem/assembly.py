@@ -302,10 +302,20 @@ def point_interpolation(mesh, element, points, **params) -> tuple[sp.csr_matrix,
     return sample_interpolation(S, pts, d), S.exact
 
 
-def sample_interpolation(S, pts: np.ndarray, d: int) -> sp.csr_matrix:
+#: ``extrapolate``: how far outside (the least barycentric coordinate) a point may lie
+EXTRAPOLATE_LIMIT = 0.5
+
+
+def sample_interpolation(S, pts: np.ndarray, d: int, extrapolate: bool = False) -> sp.csr_matrix:
     """(p, n_dofs) CSR: the values at the points ``pts`` (p, d) of the function that is P1 or
     P2 on the sample simplices ``S`` (:class:`~polyfem.elements.sampling.SampleSimplices`),
-    located through a k-d tree of the simplex centroids (see :func:`point_interpolation`)."""
+    located through a k-d tree of the simplex centroids (see :func:`point_interpolation`).
+
+    ``extrapolate``: a point outside every simplex takes the linear (P1: exact for linear
+    functions) extension of the nearest candidate's, up to :data:`EXTRAPOLATE_LIMIT`
+    outside it. Why: a pressure on the refinement of another element (the face points of
+    bent faces differ) is evaluated at points of the displacement's bent boundary faces,
+    a fraction of a cell outside its own refinement."""
     from scipy.spatial import cKDTree
 
     corners = S.points[S.simplices[:, : d + 1]]  # (s, d+1, d)
@@ -317,16 +327,21 @@ def sample_interpolation(S, pts: np.ndarray, d: int) -> sp.csr_matrix:
     tol = 1e-9
     inside = lam.min(axis=2) >= -tol
     found = inside.any(axis=1)
+    outside = np.zeros(len(pts), dtype=bool)
     if not found.all():  # the nearest centroids missed it (stretched simplices): all of them
         for i in np.flatnonzero(~found):
             lam_all = _barycentric(corners, pts[i][None, :])
             ok = np.flatnonzero(lam_all.min(axis=1) >= -tol)
             if not len(ok):
-                raise ElementError(f"point {pts[i].tolist()} is outside the mesh")
+                best = int(np.argmax(lam_all.min(axis=1)))
+                if not extrapolate or lam_all[best].min() < -EXTRAPOLATE_LIMIT:
+                    raise ElementError(f"point {pts[i].tolist()} is outside the mesh")
+                ok, outside[i] = [best], True
             cand[i, 0], lam[i, 0], inside[i, 0] = ok[0], lam_all[ok[0]], True
     first = inside.argmax(axis=1)
     simplex = cand[np.arange(len(pts)), first]
-    lam = np.clip(lam[np.arange(len(pts)), first], 0.0, 1.0)
+    lam = lam[np.arange(len(pts)), first]
+    lam = np.where(outside[:, None], lam, np.clip(lam, 0.0, 1.0))
     lam /= lam.sum(axis=1, keepdims=True)
     if S.degree == 1:
         phi = lam

@@ -44,7 +44,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from polyfem.assembly import (TET10_EDGES, TRI6_EDGES, point_interpolation, sample_interpolation, simplex_geometry,
+from polyfem.assembly import (TET10_EDGES, TRI6_EDGES, sample_interpolation, simplex_geometry,
                               stiffness)
 from polyfem.elements.base import Element, element_classes, get_element
 from polyfem.elements.lagrange import p2_values
@@ -141,7 +141,11 @@ def _pressure_space(mesh, el, lin) -> PressureSpace:
     d = mesh.dim
     corners = S.simplices[:, : d + 1]
     nodes = np.unique(corners)
-    E, exact = point_interpolation(mesh, lin, S.points[nodes])
+    LS = lin.samples(mesh)
+    exact = LS.exact
+    # extrapolated: the corners on bent boundary faces lie outside the pressure's own
+    # refinement when the displacement's face points differ (vr order 2's face DoFs)
+    E = sample_interpolation(LS, S.points[nodes], d, extrapolate=True)
     if not exact or lin.degree != 1:
         raise ElementError(f"element {lin.name!r} is not a linear element with a pointwise basis: it cannot be a pressure")
     E = E.tocoo()
@@ -149,7 +153,7 @@ def _pressure_space(mesh, el, lin) -> PressureSpace:
     # nested when the pressure is linear on the displacement simplices: its value at their
     # centroids is the mean of the corner values (informational: checked on a sample of them)
     some = corners[:: max(1, len(corners) // 2000)]
-    Ec, _ = point_interpolation(mesh, lin, S.points[some].mean(axis=1))
+    Ec = sample_interpolation(LS, S.points[some].mean(axis=1), d, extrapolate=True)
     probe = np.random.default_rng(0).standard_normal(R.shape[1])
     mean = (R @ probe)[some].mean(axis=1)
     nested = bool(np.allclose(Ec @ probe, mean, rtol=0, atol=1e-8 * max(1.0, np.abs(probe).max())))

@@ -213,3 +213,18 @@ def test_condensed_bubbles_equal_the_enriched_system():
     n = A.shape[0]
     assert np.allclose(u, whole[:n]) and np.allclose(p, whole[n + 3 * bb.n:])
     assert np.allclose(red.bubbles(u, p), whole[n:n + 3 * bb.n])
+
+
+def test_pressure_on_bent_faces_is_linear_where_the_refinements_differ():
+    # cube-sphere hexahedra: vr order 2 puts DoFs on the bent faces (their points on a
+    # diagonal), so its sample corners on the bent boundary leave vr order 1's refinement;
+    # the pressure there is the linear extension, exact for linear pressures
+    m = generate("ball_hexes", 1)
+    el = _el(m, VR2)
+    P = mixed.pressure_space(m, el)
+    S = el.samples(m)
+    lin = np.array([0.3, -1.2, 0.7])
+    corners = np.unique(S.simplices[:, :4])
+    got = (P.corner_values @ (P.positions @ lin))[corners]
+    assert np.allclose(got, S.points[corners] @ lin, atol=1e-12)
+    assert mixed.inf_sup_constant(m, el) > 0.2  # with the face DoFs and bubbles (0.263)
