@@ -137,7 +137,10 @@ def dof_keys(part, layout) -> tuple[np.ndarray, np.ndarray]:
     base = np.int64(part.n_global_vertices + 1)
     dim = layout.entity_dim
     if (dim > 1).any():
-        raise SolverError("solver.method: petsc: the element has DoFs inside faces or cells; use another solver")
+        raise SolverError("solver.method: petsc: the element has DoFs inside faces (vr order 2 on non-planar faces) "
+                          "or cells, which the partition does not share yet; use a serial solver (solver.method: "
+                          "auto) or element: {name: vr, order: 2, face_dofs: never} (vertex and edge DoFs only, "
+                          "which loses an order on non-planar faces)")
     key = np.empty(layout.n_dofs, dtype=np.int64)
     owner = np.empty(layout.n_dofs, dtype=np.int64)
     v = dim == 0

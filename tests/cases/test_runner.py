@@ -18,8 +18,10 @@ def test_there_are_cases():
     assert len(CASES) >= 3
 
 
-# fTetWild's run time varies from seconds to minutes here: the torus case runs with -m slow
-SLOW_CASES = {"torus_tets"}
+# fTetWild's run time varies from seconds to minutes here: the torus case runs with -m slow;
+# the 3D locking sweep (30 combinations up to 35 000 unknowns) too (tests/cases/test_cantilever_3d.py
+# runs a part of it by default)
+SLOW_CASES = {"torus_tets", "cantilever_3d_locking"}
 # cases solved on PETSc: with the mpi extra (python -m pytest -m mpi)
 MPI_CASES = {p.stem for p in CASES if "method: petsc" in p.read_text()}
 _NO_PETSC = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
