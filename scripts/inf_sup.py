@@ -64,12 +64,7 @@ def main():
                 cells.append("—")
                 print(f"{fam} level {lv}: {exc}", file=sys.stderr)
                 continue
-            if m.n_vertices > args.max_pressure_dofs:  # the pressure DoFs are the vertices
-                cells.append("—")
-                continue
-            el = polyfem.get_element(name, m, **params)
-            beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs, bubbles=bubbles)
-            cells.append(f"{beta:.4f} ({m.n_vertices})")
+            cells.append(_beta(m, name, params, pressure, bubbles, args.max_pressure_dofs, ""))
         print(f"| {fam} | {label} | " + " | ".join(cells) + " |", flush=True)
     sized = [r for r in ROWS if r[0] in SIZES and (not only or r[0] in only)]
     if sized:
@@ -80,13 +75,17 @@ def main():
         cells = []
         for v in values:
             m = generate(fam, 0, seed=1, **{key: v})
-            if m.n_vertices > args.max_pressure_dofs:
-                cells.append("—")
-                continue
-            el = polyfem.get_element(name, m, **params)
-            beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=args.max_pressure_dofs, bubbles=bubbles)
-            cells.append(f"{beta:.4f} ({key} {v}: {m.n_vertices})")
+            cells.append(_beta(m, name, params, pressure, bubbles, args.max_pressure_dofs, f"{key} {v}: "))
         print(f"| {fam} | {label} | " + " | ".join(cells) + " |", flush=True)
+
+
+def _beta(m, name, params, pressure, bubbles, max_dofs, label) -> str:
+    """One table cell: β_h and the pressure DoFs, or "—" beyond ``max_dofs``."""
+    if m.n_vertices > max_dofs:  # the pressure DoFs are the vertices
+        return "—"
+    el = polyfem.get_element(name, m, **params)
+    beta = mixed.inf_sup_constant(m, el, pressure, max_pressure_dofs=max_dofs, bubbles=bubbles)
+    return f"{beta:.4f} ({label}{m.n_vertices})"
 
 
 if __name__ == "__main__":

@@ -40,14 +40,19 @@ def test_properties(family):
     assert d.min() > 0 and d.sum() == pytest.approx(1.0, rel=1e-10)
 
 
-@pytest.mark.parametrize("family", list(PLANAR))
-def test_quadratic_precision_with_planar_faces(family):
+def _quadratic_errors(family, opts):
     # Dirichlet data on one side, the exact flux through the others (the faces' 2D bases are
     # the trace, so the Neumann load is consistent), the consistent right-hand side
-    m = generate(family, 0, seed=1, **PLANAR[family])
+    m = generate(family, 0, seed=1, **opts)
     left = BoundaryPart(parse("x < 1e-9", "where"), None, "left")
     sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[left]).solve(m, VR2)
-    assert sol.errors["max"] < 1e-10 and sol.errors["h1"] < 1e-9
+    return sol.errors["max"], sol.errors["h1"]
+
+
+@pytest.mark.parametrize("family", list(PLANAR))
+def test_quadratic_precision_with_planar_faces(family):
+    top, h1 = _quadratic_errors(family, PLANAR[family])
+    assert top < 1e-10 and h1 < 1e-9
 
 
 def test_conforming_across_faces():
@@ -147,10 +152,8 @@ def test_properties_on_warped_faces(family):
 @pytest.mark.parametrize("family", list(WARPED))
 def test_quadratic_precision_with_warped_faces(family):
     # as with planar faces: the face DoFs give the spokes every quadratic of 3D space
-    m = generate(family, 0, seed=1, **WARPED[family])
-    left = BoundaryPart(parse("x < 1e-9", "where"), None, "left")
-    sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[left]).solve(m, VR2)
-    assert sol.errors["max"] < 1e-9 and sol.errors["h1"] < 1e-8
+    top, h1 = _quadratic_errors(family, WARPED[family])
+    assert top < 1e-9 and h1 < 1e-8
 
 
 def test_without_face_dofs_quadratics_are_lost_on_warped_faces():
