@@ -496,6 +496,8 @@ def _check_one(c: Case, base: Path) -> list[str]:
             else [lambda: resolve(mesh, element)]
         if c.probes:
             steps.append(lambda: locate_probes(c, element, mesh))
+        if c.solver.method == "petsc" and i == 0:
+            steps.append(lambda: distributed.check_layout(get_element(element, mesh).layout(mesh)))
         for step in steps:
             try:
                 step()

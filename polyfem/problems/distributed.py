@@ -129,6 +129,15 @@ class DofNumbering:
         return out
 
 
+def check_layout(layout) -> None:
+    """Refuse a DoF layout the partition cannot share: DoFs inside faces or cells (SolverError)."""
+    if (layout.entity_dim > 1).any():
+        raise SolverError("solver.method: petsc: the element has DoFs inside faces (vr order 2 on non-planar faces) "
+                          "or cells, which the partition does not share yet; use a serial solver (solver.method: "
+                          "auto) or element: {name: vr, order: 2, face_dofs: never} (vertex and edge DoFs only, "
+                          "which loses an order on non-planar faces)")
+
+
 def dof_keys(part, layout) -> tuple[np.ndarray, np.ndarray]:
     """(global key, owning rank) of every DoF of a part: a vertex DoF's key is
     ``gid · (N + 1)``, an edge DoF's ``lo · (N + 1) + hi + 1`` (its ends' global indices,
@@ -136,11 +145,7 @@ def dof_keys(part, layout) -> tuple[np.ndarray, np.ndarray]:
     m = part.mesh
     base = np.int64(part.n_global_vertices + 1)
     dim = layout.entity_dim
-    if (dim > 1).any():
-        raise SolverError("solver.method: petsc: the element has DoFs inside faces (vr order 2 on non-planar faces) "
-                          "or cells, which the partition does not share yet; use a serial solver (solver.method: "
-                          "auto) or element: {name: vr, order: 2, face_dofs: never} (vertex and edge DoFs only, "
-                          "which loses an order on non-planar faces)")
+    check_layout(layout)
     key = np.empty(layout.n_dofs, dtype=np.int64)
     owner = np.empty(layout.n_dofs, dtype=np.int64)
     v = dim == 0

@@ -153,6 +153,26 @@ def test_one_rank_gives_the_serial_solution(name):
     assert np.isclose(par.levels[0].errors["l2"], serial.levels[0].errors["l2"], rtol=1e-6)
 
 
+def test_face_dofs_are_refused_by_the_partition_and_by_validate(tmp_path):
+    # vr order 2 on bent faces has DoFs inside faces, which the ranks do not share yet:
+    # one message, from validate as from run
+    from polyfem.errors import SolverError
+    from polyfem.problems.distributed import check_layout
+
+    m = generate("hexes", 0, n=2, jitter=0.2, seed=1)
+    with pytest.raises(SolverError, match="DoFs inside faces.*face_dofs: never"):
+        check_layout(polyfem.get_element("vr", m, order=2).layout(m))
+    check_layout(polyfem.get_element("vr", m, order=2, face_dofs="never").layout(m))  # vertices and edges: fine
+    if importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None:
+        return
+    from polyfem.cli import main
+
+    case = tmp_path / "c.yaml"
+    case.write_text("problem: poisson\nmesh: {generate: hexes, n: 2, levels: 1, jitter: 0.2, seed: 1}\n"
+                    "element: {name: vr, order: 2}\nexact: x*y\nsolver: {method: petsc}\n")
+    assert main(["validate", str(case)]) == 2
+
+
 @needs_petsc
 def test_petsc_options_and_a_bad_preconditioner():
     case = {**CASES["poisson_vr_voronoi_cube"], "solver": {"method": "petsc", "petsc_options": "-ksp_type gmres "
