@@ -259,10 +259,10 @@ def test_bubbles_agree_across_solvers_and_lower_the_iterations():
     its = {}
     for bub in (False, True):
         prob = Elasticity(E=1, nu=0.5, formulation="mixed", body_force=["sin(3*y)", "x*z", "-1"], bubbles=bub)
-        a, b = prob.solve(m, el, solver="superlu"), prob.solve(m, el, solver="amg")
-        # without bubbles the weak corner modes make the system ill-conditioned: the same
-        # residual tolerance leaves a larger difference
-        assert np.abs(a.u - b.u).max() < (1e-7 if bub else 1e-6) * np.abs(a.u).max()
+        # without bubbles the weak corner modes make the system ill-conditioned: the
+        # iteration's residual must be well below the difference asked
+        a, b = prob.solve(m, el, solver="superlu"), prob.solve(m, el, solver="amg", tol=1e-12)
+        assert np.abs(a.u - b.u).max() < 1e-7 * np.abs(a.u).max()
         its[bub] = b.info["iterations"]
     assert its[True] < its[False]
 
