@@ -16,6 +16,7 @@ with :func:`register_solver`.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -301,10 +302,16 @@ def superlu_bytes(n: int, dim: int) -> float:
 
 
 def available_memory() -> float:
-    """The physical memory available now (bytes; inf where the system does not say)."""
+    """The memory available now (bytes): Linux's ``MemAvailable`` (free plus reclaimable
+    caches), else the free physical pages, else inf where the system does not say."""
     try:
-        import os
-
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(int(line.split()[1]) * 1024)
+    except (OSError, ValueError):
+        pass
+    try:
         return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (ValueError, OSError, AttributeError):
         return float("inf")

@@ -99,3 +99,34 @@ def test_factorized_solves_non_symmetric_systems_by_lu():
     S = (A + A.T).tocsr()
     assert np.allclose(S @ factorized(S)(b), b, atol=1e-12)
     assert np.allclose(S @ factorized(S)(np.c_[b, 2 * b]), np.c_[b, 2 * b], atol=1e-12)
+
+
+def _small_saddle():
+    n, m = 200, 20
+    A = laplace_1d(n) + 0.01 * sp.identity(n)
+    B = sp.random(m, n, density=0.2, random_state=1, format="csr")
+    C = 1e-3 * sp.identity(m, format="csr")
+    rng = np.random.default_rng(0)
+    f, g = rng.standard_normal(n), rng.standard_normal(m)
+    schur = (B @ spla.spsolve(A.tocsc(), B.T.tocsc())).diagonal() + 1e-3
+    return A, B, C, f, g, schur
+
+
+def test_a_failed_saddle_iteration_falls_back_to_superlu_or_says_what_was_tried(monkeypatch):
+    import polyfem.solvers as S
+
+    A, B, C, f, g, schur = _small_saddle()
+    K = sp.bmat([[A, B.T], [B, -C]], format="csc")
+    exact = spla.spsolve(K, np.concatenate([f, g]))
+    monkeypatch.setattr(S, "SADDLE_DIRECT_MAX", {2: 10, 3: 10})  # auto iterates on this small system
+    (u, p), info = S.solve_saddle(A, B, C, f, g, schur, method="auto", dim=3, maxiter=2)
+    assert info.method == "superlu (after amg)" and "FGMRES" in info.extra["fallback_from"]
+    assert np.allclose(np.concatenate([u, p]), exact, atol=1e-10 * np.abs(exact).max())
+    with pytest.raises(SolverError, match=r"FGMRES with AMG .* after 2 iterations .*try solver.tol: 1e-08.*superlu"):
+        S.solve_saddle(A, B, C, f, g, schur, method="amg", dim=3, maxiter=2)
+    monkeypatch.setattr(S, "SUPERLU_FALLBACK_BYTES", 0)
+    with pytest.raises(SolverError, match="SuperLU would need about .* GiB"):
+        S.solve_saddle(A, B, C, f, g, schur, method="auto", dim=3, maxiter=2)
+    (u, p), info = S.solve_saddle(A, B, C, f, g, schur, method="amg", dim=3)  # enough iterations
+    assert info.extra["stopped_by"] in ("tolerance", "rounding") and info.extra["krylov"] == "fgmres"
+    assert np.allclose(np.concatenate([u, p]), exact, atol=1e-7 * np.abs(exact).max())

@@ -25,6 +25,7 @@ import numpy as np
 
 from polyfem.errors import CaseError
 from polyfem.mesh.generate.families import FAMILIES
+from polyfem.solvers import available_memory
 
 BASE = 2.0e8
 #: bytes per cell, by dimension
@@ -45,17 +46,14 @@ def parse_memory(text: str, key: str = "--max-memory") -> int:
 
 
 def memory_limit() -> int:
-    """``POLYFEM_MAX_MEMORY``, else the available memory (``MemAvailable``), else 1/2 of RAM."""
+    """``POLYFEM_MAX_MEMORY``, else the available memory (:func:`polyfem.solvers.available_memory`),
+    else 1/2 of RAM."""
     given = os.environ.get("POLYFEM_MAX_MEMORY")
     if given:
         return parse_memory(given, "POLYFEM_MAX_MEMORY")
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
+    have = available_memory()
+    if have < float("inf"):
+        return int(have)
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
     except (ValueError, OSError, AttributeError):
