@@ -99,13 +99,13 @@ def test_saddle_point_solvers_agree(solver):
     _, s = _clamped_square(0.4999, solver)
     assert np.abs(s.u - ref.u).max() < 1e-6 * np.abs(ref.u).max()
     assert np.abs(s.info["pressure"] - ref.info["pressure"]).max() < 1e-5 * np.abs(ref.info["pressure"]).max()
-    if solver != "superlu":  # MINRES with the block preconditioner
+    if solver != "superlu":  # FGMRES with the block preconditioner
         assert s.info["iterations"] < 150
 
 
-def test_minres_iterations_do_not_grow_with_lambda_or_the_mesh():
-    """Block-diagonal preconditioning with the scaled pressure mass: the MINRES count is
-    bounded in ν and in h for the stable pair."""
+def test_saddle_iterations_do_not_grow_with_lambda_or_the_mesh():
+    """Block preconditioning with the scaled pressure mass: the FGMRES count is bounded in
+    ν and in h for the stable pair."""
     its = {}
     for n in (8, 16):
         m = generate("quads", 0, n=n, domain={"quad": [[0, 0], [48, 44], [48, 60], [0, 44]]})
@@ -231,8 +231,8 @@ def test_clamped_incompressible_manufactured_solution():
 
 def test_spurious_corner_modes_of_truncated_cubes():
     """Truncated cubes, clamped, ν = 1/2: without bubbles the pair has eight zero pressure
-    modes (docs/locking.md). SuperLU refuses the singular system, naming the cause; MINRES
-    solves the consistent system: a gravity-like load is carried by the pressure alone
+    modes (docs/locking.md). SuperLU refuses the singular system, naming the cause; the
+    iteration (FGMRES) solves the consistent system: a gravity-like load is carried by the pressure alone
     (u = 0, p = z + const, here ±1/2). With the cell bubbles (the default on volume meshes)
     the system is regular and SuperLU gives the same answer."""
     m = generate("truncated", 1)
@@ -267,10 +267,10 @@ def test_bubbles_agree_across_solvers_and_lower_the_iterations():
     assert its[True] < its[False]
 
 
-def test_minres_reaches_the_tolerance_near_incompressibility():
+def test_the_iteration_reaches_the_tolerance_near_incompressibility():
     """A manufactured solution at ν = 0.4999 makes the pressure 10³× the displacement;
-    MINRES must still reach its tolerance on the true residual (scipy's stopping test, which
-    divides by ‖x‖₂, stops it early there) and agree with the direct solve."""
+    the iteration must still reach its tolerance on the true residual and agree with the
+    direct solve."""
     m = generate("voronoi", 2)
     el = polyfem.get_element("vr", m, order=2)
     prob = Elasticity(E=1, nu=0.4999, formulation="mixed", exact=["sin(2*x)*y*(1-y)", "cos(x)*y"])
