@@ -120,7 +120,9 @@ def test_a_failed_saddle_iteration_falls_back_to_superlu_or_says_what_was_tried(
     exact = spla.spsolve(K, np.concatenate([f, g]))
     monkeypatch.setattr(S, "SADDLE_DIRECT_MAX", {2: 10, 3: 10})  # auto iterates on this small system
     (u, p), info = S.solve_saddle(A, B, C, f, g, schur, method="auto", dim=3, maxiter=2)
-    assert info.method == "superlu (after amg)" and "FGMRES" in info.extra["fallback_from"]
+    # auto iterates with CHOLMOD's factor where it is installed, else with AMG
+    assert info.method == f"superlu (after {'cholmod' if cholmod_available() else 'amg'})"
+    assert "FGMRES" in info.extra["fallback_from"]
     assert np.allclose(np.concatenate([u, p]), exact, atol=1e-10 * np.abs(exact).max())
     with pytest.raises(SolverError, match=r"FGMRES with AMG .* after 2 iterations .*try solver.tol: 1e-08.*superlu"):
         S.solve_saddle(A, B, C, f, g, schur, method="amg", dim=3, maxiter=2)
