@@ -237,13 +237,13 @@ def unfolded_points(mesh, points, bent, x, c):
     the cell points (nc, 3)
     """
     c = c.copy()
-    for _ in range(RELOCATION_ROUNDS + 1):
+    for round_ in range(RELOCATION_ROUNDS + 1):
         w, score = quad_face_weights(mesh, bent, x, c)
         points = points.copy()
         points[bent] = np.einsum("mk,mkd->md", w, x)
         least = least_tet_volumes(mesh, points, c)
         bad = np.flatnonzero(least <= 0)
-        if not len(bad) or _ == RELOCATION_ROUNDS:
+        if not len(bad) or round_ == RELOCATION_ROUNDS:
             break
         size = np.zeros(mesh.n_cells)
         cv = mesh.cell_vertices

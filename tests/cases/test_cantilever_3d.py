@@ -4,7 +4,6 @@ systems on Voronoi polyhedra."""
 
 from pathlib import Path
 
-import pytest
 import yaml
 
 import polyfem

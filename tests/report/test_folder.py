@@ -18,7 +18,6 @@ import pytest
 
 import polyfem
 from polyfem.cli import main
-from polyfem.report import folder as folder_mod
 from polyfem.report.folder import LOCK, STAGING, OutputError, RunFolder, finite_json
 
 CASE = "problem: poisson\nname: t\nmesh: {generate: triangles, n: 2, levels: 2}\nexact: x*y\n"
