@@ -15,7 +15,9 @@ from polyfem import __version__, run
 from polyfem.cases.budget import parse_memory
 from polyfem.cases import yaml_text
 from polyfem.cases.paths import check_output_dir
-from polyfem.cases.runner import check_case, load_case, mesh_levels
+from polyfem.cases.check import check_case
+from polyfem.cases.levels import mesh_levels
+from polyfem.cases.load import load_case
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.problems.distributed import world_rank

@@ -84,7 +84,7 @@ CASES = [
     ("rhs in elasticity", "problem: elasticity\nmesh: {generate: quads}\nelement: vr\nmaterial: {E: 1, nu: 0.3}\n"
      "rhs: '1'\n", "body_force"),
     ("material in poisson", "problem: poisson\nmesh: {generate: triangles}\nmaterial: {E: 1, nu: 0.3}\nexact: x\n",
-     "material is for elasticity"),
+     "material does not apply to problem poisson (a key of elasticity"),
     ("eigen with exact", "problem: eigen\nmesh: {generate: sphere_triangles}\nexact: x\n", "does not apply to problem eigen"),
     ("where selects nothing", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
      "boundary: {dirichlet: [{where: 'x > 5'}]}\n", "selects no boundary"),

@@ -24,6 +24,7 @@ import re
 import numpy as np
 
 from polyfem.errors import CaseError
+from polyfem.cases.problem_types import problem_type
 from polyfem.mesh.generate.families import FAMILIES
 from polyfem.solvers import available_memory
 
@@ -73,14 +74,11 @@ def unknowns(case, cells: float, vertices: float, dim: int) -> float:
     """Unknowns of a mesh of ``cells`` and ``vertices``: a value per vertex (per component
     for elasticity, plus the pressure of the mixed formulation), and per edge for the
     quadratic elements (edges ≈ 3 per vertex in 2D, 3 per vertex + 0.7 per cell in 3D)."""
-    comps = dim if case.problem == "elasticity" else 1
+    comps, extra = problem_type(case.problem).unknowns(case, dim)
     dofs = vertices
     if _order(case) == 2:
         dofs += 3 * vertices + (0.7 * cells if dim == 3 else 0)
-    n = comps * dofs
-    if case.problem == "elasticity" and case.formulation == "mixed":
-        n += vertices
-    return n
+    return comps * dofs + extra * vertices
 
 
 def memory(case, cells: float, n_unknowns: float, dim: int) -> float:

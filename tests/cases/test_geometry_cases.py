@@ -76,7 +76,7 @@ def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models
      "geometry.move: problem editing needs it"),
     ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "rhs": "1"}, "rhs does not apply"),
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"}}, "no boundary"),
-    ({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "geometry": {"t": 1}}, "geometry: is for"),
+    ({"problem": "poisson", "mesh": {"generate": "triangles"}, "exact": "x", "geometry": {"t": 1}}, "geometry does not apply to problem poisson \\(a key of geodesics"),
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
       "geometry": {"patch": {"source": 10**6, "radius": 1}}}, "geometry.patch.source: vertex 1000000 is not in the mesh"),
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},

@@ -72,7 +72,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
     assert len(vtus) == len(r.levels)
     assert len(list(tmp_path.glob("*_quadratic.vtu"))) == (len(r.levels) if degree == 2 else 0)
     m = meshio.read(vtus[-1])
-    field = "error" if r.case.exact is not None else "displacement" if r.case.problem == "elasticity" else "solution"
+    field = "error" if getattr(r.case, "exact", None) is not None else "displacement" if r.case.problem == "elasticity" else "solution"
     assert ("mode_1" if key == "eig_rmse" else field) in m.point_data
     assert any(p.name.endswith("_solution.png") for p in tmp_path.iterdir())
     plot = "_convergence.png" if r.levels[0].errors else "_probes.png"

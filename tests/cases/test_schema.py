@@ -25,7 +25,7 @@ def case(**kw):
         (case(solver={"method": "chol"}), r"solver.method: must be 'auto', 'cholmod', 'amg', 'superlu' or 'petsc'"),
         (case(solver={"method": "amg", "pc": "gamg"}), r"solver: pc: applies to method: petsc, not amg"),
         (case(problem="curvature", solver={"method": "petsc"}),
-         "solver.method: petsc solves poisson, elasticity and eigen, not problem curvature"),
+         "solver.method: petsc solves poisson, elasticity, eigen, not problem curvature"),
         (case(problem="elasticity", material={"E": 1}), "material: give either E and nu, or lambda and mu"),
         (case(problem="elasticity"), "needs material"),
         (case(problem="elasticity", material={"E": 1, "nu": 0.3}, exact="x"), "list of components"),
@@ -62,7 +62,7 @@ def test_eigen_case_keys():
     assert c.n_eigen == 20
     with pytest.raises(CaseError, match="exact does not apply to problem eigen"):
         parse_case({"problem": "eigen", "mesh": {"generate": "sphere_hexagons"}, "exact": "x"})
-    with pytest.raises(CaseError, match="n_eigen and mass are for problem eigen"):
+    with pytest.raises(CaseError, match="n_eigen does not apply to problem poisson \(a key of eigen"):
         parse_case(case(n_eigen=3))
 
 

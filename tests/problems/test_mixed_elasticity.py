@@ -162,7 +162,7 @@ def test_refused_inputs():
     ({"element": "diamond"}, "element 'diamond' \\(linear\\) has no order-2 pair"),
     ({"formulation": "mixd"}, "formulation: must be 'displacement' or 'mixed'"),
     ({"exact": ["x", "0"]}, "pressure of an incompressible"),
-    ({"problem": "poisson", "material": None, "exact": "x"}, "formulation is for elasticity"),
+    ({"problem": "poisson", "material": None, "exact": "x"}, "formulation does not apply to problem poisson \\(a key of elasticity"),
     ({"formulation": "displacement", "bubbles": True, "material": {"E": 1, "nu": 0.3}}, "bubbles: enrich"),
     ({"bubbles": "often"}, "bubbles"),
 ])

@@ -1,0 +1,192 @@
+"""The geometry-processing problems (:mod:`polyfem.geometry`) as problem types: a field
+per vertex of a surface, its nodal errors against ``exact``, VTU/PNG output as for the other
+problems. Their parameters go under ``geometry:``."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from polyfem import expressions as ex
+from polyfem import geometry as geo
+from polyfem.cases.problem_types.base import Level, ProblemType
+from polyfem.cases.specs import Expr, GeometrySpec
+from polyfem.errors import CaseError
+from polyfem.results import LevelResult
+
+
+def vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
+    """Vertex indices of a geometry key: a condition in x, y, z or a list of indices."""
+    if isinstance(spec, list):
+        v = np.unique(np.asarray(spec, dtype=np.int64))
+        if len(v) and (v.min() < 0 or v.max() >= mesh.n_vertices):
+            raise CaseError(f"{key}: vertex indices must be in [0, {mesh.n_vertices - 1}]")
+    else:
+        cond = ex.evaluate(ex.parse(spec, key, constants=consts, condition=True), mesh.points, key=key)
+        if cond.dtype != bool:
+            raise CaseError(f"{key}: {spec!r} is not a condition (use comparisons such as 'z > 0.9')")
+        v = np.flatnonzero(cond)
+    if len(v) == 0:
+        raise CaseError(f"{key}: selects no vertex (check {spec!r})")
+    return v
+
+
+class GeometryType(ProblemType):
+    """A geometry problem: :meth:`field` computes the vertex field of one mesh."""
+
+    #: the keys of ``geometry:`` this problem takes, and those it needs
+    geometry_keys: tuple[str, ...] = ()
+    required: tuple[str, ...] = ()
+    #: operators without a weak form that this problem accepts as ``element:``
+    operators: bool = False
+    #: whether ``exact:`` (one expression of x, y, z) applies
+    has_exact: bool = False
+    keys = {"geometry": (GeometrySpec | None, None), "exact": (Expr | None, None)}
+
+    def check(self, case) -> None:
+        g = case.geometry or GeometrySpec()
+        case.geometry = g
+        stray = [k for k in GeometrySpec.model_fields if k in g.model_fields_set and k not in self.geometry_keys]
+        if stray:
+            raise ValueError(f"geometry.{stray[0]} does not apply to problem {self.name} (its keys: "
+                             f"{', '.join(self.geometry_keys)})")
+        for key in self.required:
+            if getattr(g, key) is None:
+                raise ValueError(f"geometry.{key}: problem {self.name} needs it")
+        if case.exact is not None and not self.has_exact:
+            raise ValueError("exact: for geodesics and curvature, one expression of x, y, z (the exact distance or "
+                             "curvature)")
+
+    def expressions(self, case):
+        return [("exact", case.exact, False)] if case.exact is not None else []
+
+    def resolve_element(self, name: str, params: dict):
+        """An element spec, or the name of an operator without a weak form (uniform,
+        mean_value; "cotan" is p1)."""
+        if name in geo.OPERATOR_NAMES:
+            if params:
+                raise CaseError(f"element: {name} has no parameters")
+            if not self.operators:
+                raise CaseError(f"element: {name} has no weak form; problem {self.name} needs an element (cotan/p1, "
+                                "idt, vr, diamond, ...)")
+            return name
+        return super().resolve_element("p1" if name == "cotan" else name, params)
+
+    def field(self, case, mesh, element, consts) -> tuple[np.ndarray, str, dict, object]:
+        """(field (n,) or (n, d), its name, probes, the mesh it lives on)."""
+        raise NotImplementedError
+
+    def level_field(self, case, mesh, element):
+        """(field, name, probes, exact, mesh) of one level."""
+        consts = ex.constants(case.constants)
+        u, name, found, mesh = self.field(case, mesh, element, consts)
+        exact = None
+        if case.exact is not None:
+            exact = ex.evaluate(ex.parse(case.exact, "exact", constants=consts, condition=False), mesh.points,
+                                key="exact")
+        return u, name, found, exact, mesh
+
+    def check_level(self, case, problem, element, mesh, index: int) -> None:
+        if index == 0:  # validate = the first level's field (cheap), every file read
+            self.level_field(case, mesh, element)
+
+    def solve(self, case, problem, element, level: Level) -> LevelResult:
+        t0 = time.perf_counter()
+        u, field_name, found, exact, mesh = self.level_field(case, level.mesh, element)
+        errors = {}
+        if exact is not None:
+            e = u - exact
+            errors = {"rmse": float(np.sqrt(np.mean(e**2))), "max": float(np.abs(e).max())}
+        return LevelResult(
+            label=level.label, mesh=mesh, n_dofs=mesh.n_vertices, h=mesh.mean_edge_length, u=u,
+            dof_positions=mesh.points, errors=errors,
+            timings={"mesh": level.t_mesh, "solve": time.perf_counter() - t0}, exact=exact,
+            vertex_dofs=np.arange(mesh.n_vertices), probes=found, field=field_name)
+
+
+class Geodesics(GeometryType):
+    name = "geodesics"
+    summary = "heat-method geodesic distance from source vertices, with any Laplacian"
+    geometry_keys = ("sources", "t")
+    required = ("sources",)
+    has_exact = True
+    outputs = ("distance", "exact", "error")
+
+    def field(self, case, mesh, element, consts):
+        g = case.geometry
+        src = vertex_set(mesh, g.sources, "geometry.sources", consts)
+        return geo.heat_geodesics(mesh, src, element, t=g.t), "distance", {}, mesh
+
+
+class Curvature(GeometryType):
+    name = "curvature"
+    summary = "mean curvature (from the Laplacian of the positions) or Gaussian curvature (angle defect)"
+    geometry_keys = ("kind",)
+    has_exact = True
+    outputs = ("mean_curvature", "gaussian_curvature", "exact", "error")
+
+    def field(self, case, mesh, element, consts):
+        kind = case.geometry.kind
+        u = geo.mean_curvature(mesh, element) if kind == "mean" else geo.gaussian_curvature(mesh)
+        return u, f"{kind}_curvature", {}, mesh
+
+
+class Smoothing(GeometryType):
+    name = "smoothing"
+    summary = "implicit Laplacian smoothing or mean-curvature flow"
+    geometry_keys = ("t", "steps", "flow")
+    required = ("t",)
+    outputs = ("displacement", "displacement_magnitude")
+
+    def field(self, case, mesh, element, consts):
+        g = case.geometry
+        return geo.smooth(mesh, g.t, element, steps=g.steps, flow=g.flow).points - mesh.points, "displacement", {}, \
+            mesh
+
+
+class Editing(GeometryType):
+    name = "editing"
+    summary = "Laplacian surface editing: anchors, handles moved by a translation, optional ARAP rotations"
+    geometry_keys = ("anchors", "handles", "move", "rotations", "weights")
+    required = ("anchors", "handles", "move")
+    operators = True
+    outputs = ("displacement", "displacement_magnitude")
+
+    def check(self, case) -> None:
+        super().check(case)
+        if len(case.geometry.move) not in (2, 3):
+            raise ValueError(f"geometry.move: a translation of 2 or 3 components, got {case.geometry.move}")
+
+    def field(self, case, mesh, element, consts):
+        g = case.geometry
+        anchors = vertex_set(mesh, g.anchors, "geometry.anchors", consts)
+        handles = vertex_set(mesh, g.handles, "geometry.handles", consts)
+        if len(g.move) != mesh.dim:
+            raise CaseError(f"geometry.move: the mesh is {mesh.dim}D, the translation has {len(g.move)} components")
+        ed = geo.LaplacianEditor(mesh, np.setdiff1d(anchors, handles), handles, element, weights=g.weights,
+                                 rotations=g.rotations)
+        return ed.deform(mesh.points[handles] + np.asarray(g.move)) - mesh.points, "displacement", {}, mesh
+
+
+class Parameterization(GeometryType):
+    name = "parameterization"
+    summary = "harmonic map of a disk-like surface onto a circle or a square (fold-overs counted)"
+    geometry_keys = ("boundary", "fill_holes", "patch")
+    operators = True
+    outputs = ("uv", "u_coordinate", "v_coordinate")
+
+    def field(self, case, mesh, element, consts):
+        g = case.geometry
+        if g.patch is not None:
+            if g.patch.source >= mesh.n_vertices:
+                raise CaseError(f"geometry.patch.source: vertex {g.patch.source} is not in the mesh "
+                                f"({mesh.n_vertices} vertices)")
+            mesh = geo.geodesic_disk(mesh, g.patch.source, g.patch.radius)[0]
+        if g.fill_holes:
+            mesh = geo.fill_holes(mesh)
+        u = geo.parameterize(mesh, element, boundary=g.boundary)
+        return u, "uv", {"fold_overs": float(geo.fold_overs(mesh, u))}, mesh
+
+
+GEOMETRY_TYPES = (Geodesics, Curvature, Smoothing, Editing, Parameterization)
