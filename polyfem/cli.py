@@ -16,11 +16,13 @@ from polyfem.cases.budget import parse_memory
 from polyfem.cases import yaml_text
 from polyfem.cases.paths import check_output_dir
 from polyfem.cases.check import check_case
+from polyfem.cases.problem_types import problem_types
 from polyfem.cases.levels import mesh_levels
 from polyfem.cases.load import load_case
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.mesh.io import read_mesh
 from polyfem.problems.distributed import world_rank
+from polyfem.report import catalog
 from polyfem.results import SweepResult, value_label
 from polyfem.text import clip, shorten_lists
 
@@ -178,6 +180,14 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _cmd_list(args) -> int:
+    """``polyfem list elements | families | problems``: the table made from the registry
+    (the same Markdown as README.md and docs/)."""
+    print(catalog.markdown({"elements": "elements", "classes": "element-classes", "families": "families",
+                            "problems": "problems"}[args.what]))
+    return 0
+
+
 MAX_MEMORY_HELP = ("refuse a case whose estimated memory per level exceeds SIZE (e.g. 8G, 500M; default: the "
                    "available memory; also POLYFEM_MAX_MEMORY)")
 
@@ -190,7 +200,10 @@ def _memory_limit(args) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="polyfem", description="Discrete Laplacians and FEM on polygonal and polyhedral meshes.")
+    problems = "\n".join(f"  {n:<18} {t.summary}" for n, t in problem_types().items())
+    p = argparse.ArgumentParser(prog="polyfem", description="Discrete Laplacians and FEM on polygonal and polyhedral meshes.",
+                                epilog=f"problem types (a case's problem:):\n{problems}",
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"polyfem {__version__}")
     p.add_argument("--debug", action="store_true", help="show the full traceback of an error (anywhere on the line)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar (anywhere on the line)")
@@ -221,6 +234,10 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--json", action="store_true")
     i.add_argument("--max-memory", metavar="SIZE", help=MAX_MEMORY_HELP)
     i.set_defaults(func=_cmd_info)
+    ls = sub.add_parser("list", help="the element families, mesh families or problem types (with plug-ins), as a "
+                                     "Markdown table")
+    ls.add_argument("what", choices=["elements", "classes", "families", "problems"])
+    ls.set_defaults(func=_cmd_list)
     return p
 
 

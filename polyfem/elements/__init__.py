@@ -5,21 +5,8 @@ picks its class by the mesh kind. The classes can also be used directly::
 
     polyfem.stiffness(mesh, polyfem.elements.AW11(lam=0.5))
 
-==========  ================================  =====================================
-name        planar and surface meshes         volume meshes
-==========  ================================  =====================================
-p1          :class:`P1Triangles`              :class:`P1Tetrahedra`
-p2          :class:`P2Triangles`              :class:`P2Tetrahedra`
-aw11        :class:`AW11`                     —
-degoes20    :class:`DeGoes20`                 —
-vr          :class:`VirtualRefinementPolygon` :class:`VirtualRefinementPolyhedron`
-diamond     :class:`DiamondPolygon`           :class:`DiamondPolyhedron`
-harmonic    :class:`HarmonicPolygon`          :class:`HarmonicPolyhedron`
-graph       :class:`GraphLaplacian`           :class:`GraphLaplacian`
-belkin      :class:`BelkinLaplacian`          —
-tufted      :class:`TuftedLaplacian`          —
-idt         :class:`IntrinsicDelaunayLaplacian` —
-==========  ================================  =====================================
+The table of the registered names, their classes per mesh kind and their papers is made from
+the registry: ``polyfem list classes`` (:mod:`polyfem.report.catalog`; docs/methods.md).
 
 graph, belkin, tufted and idt are Laplace–Beltrami discretizations of geometry processing
 (stiffness and mass, no gradient); :func:`point_cloud_laplacian` needs no mesh.

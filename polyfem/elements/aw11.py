@@ -55,6 +55,8 @@ class AW11(Element):
     diagonal polygon mass."""
 
     name = "aw11"
+
+    summary = "the polygon Laplacian of Alexa & Wardetzky (a projection and a stabilization)"
     kinds = ("planar", "surface")
     operators = ("stiffness", "mass")
     parameters = {"lam": Param(float, 1.0, "stabilization weight λ ≥ 0", yaml="lambda", minimum=0.0)}

@@ -35,6 +35,8 @@ discrete Laplacian is −M⁻¹K.
 
 from __future__ import annotations
 
+import importlib.metadata
+import warnings
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -139,7 +141,8 @@ class Element:
 
     Class attributes: ``name`` (the user-facing name, shared by the classes of one method),
     ``kinds`` (the mesh kinds the class handles), ``operators``, ``parameters``
-    ({python name: :class:`Param`}) and ``paper``. Subclasses implement the ``local_*``
+    ({python name: :class:`Param`}), ``summary`` (one line for the element tables) and
+    ``paper`` (the reference, listed in the tables). Subclasses implement the ``local_*``
     hooks of the module docstring that their method provides.
     """
 
@@ -148,6 +151,7 @@ class Element:
     operators: ClassVar[tuple[str, ...]] = OPERATORS
     parameters: ClassVar[dict[str, Param]] = {}
     paper: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
     #: whether the lumped mass may stand in for the mass in loads and eigenproblems: False
     #: for quadratic elements, whose lumped mass (HRZ) is a diagonal for explicit dynamics,
     #: not a quadrature of f φ (the consistent mass is used instead)
@@ -476,8 +480,42 @@ def register(cls: type[Element]) -> type[Element]:
     return cls
 
 
+#: the entry point group of out-of-tree element families: each entry names an Element
+#: subclass, a list of them, or a module whose classes register themselves (``@register``)
+ENTRY_POINT_GROUP = "polyfem.elements"
+_plugins_loaded = False
+
+
+def load_plugins() -> None:
+    """Register the element families of installed plug-in packages (once). A plug-in that
+    fails to load is a warning naming it, not an error of every run::
+
+        [project.entry-points."polyfem.elements"]
+        crouzeix_raviart = "my_package.cr:CrouzeixRaviart"
+    """
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+        except Exception as exc:  # a broken plug-in must not break polyfem: said, and skipped
+            warnings.warn(f"element plug-in {ep.name!r} ({ep.value}) failed to load: {type(exc).__name__}: {exc}",
+                          stacklevel=2)
+            continue
+        classes = obj if isinstance(obj, (list, tuple)) else [obj] if isinstance(obj, type) else []
+        for cls in classes:
+            if not (isinstance(cls, type) and issubclass(cls, Element)):
+                warnings.warn(f"element plug-in {ep.name!r} ({ep.value}): {cls!r} is not a polyfem Element",
+                              stacklevel=2)
+            elif cls not in VARIANTS.get((cls.name, cls.kinds[0]), []):
+                register(cls)
+
+
 def available_elements() -> list[str]:
-    """The registered user-facing names."""
+    """The registered user-facing names (plug-ins included)."""
+    load_plugins()
     return sorted(REGISTRY)
 
 
@@ -586,6 +624,8 @@ def get_element(element, mesh=None, **params):
         return el
     if not isinstance(element, str):
         raise ElementError(f"element must be a name or an Element, got {type(element).__name__}")
+    if element not in REGISTRY:
+        load_plugins()
     if element not in REGISTRY:
         raise ElementError(f"unknown element {element!r}{hint(element, REGISTRY)} "
                            f"(available: {', '.join(available_elements())})")

@@ -34,6 +34,8 @@ class BelkinLaplacian(OperatorElement):
     """Belkin–Sun–Wang mesh Laplacian (heat kernel over the surface): stiffness and mass."""
 
     name = "belkin"
+
+    summary = "Belkin's heat-kernel Laplacian of the mesh's points"
     kinds = ("planar", "surface")
     no_gradient = "a point-sampled operator"
     parameters = {

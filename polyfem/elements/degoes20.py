@@ -74,6 +74,8 @@ class DeGoes20(Element):
     gradient, polygon mass."""
 
     name = "degoes20"
+
+    summary = "the discrete differential operators of de Goes, Butts & Desbrun (polygons)"
     kinds = ("planar", "surface")
     operators = ("stiffness", "mass", "gradient")
     parameters = {"lam": Param(float, 1.0, "stabilization weight λ ≥ 0", yaml="lambda", minimum=0.0)}

@@ -183,6 +183,8 @@ class DiamondPolygon(Element):
     """Diamond (DDFV) Laplace on planar and surface polygon meshes: all operators."""
 
     name = "diamond"
+
+    summary = "the diamond Laplace (DDFV): gradients on the diamonds of the facets"
     cell_additive = False  # a diamond spans the two cells of its face
     gradient_support = "facet"
     kinds = ("planar", "surface")

@@ -41,6 +41,8 @@ class GraphLaplacian(OperatorElement):
     """Combinatorial Laplacian of the edge graph: stiffness and mass (no gradient)."""
 
     name = "graph"
+
+    summary = "the combinatorial (graph) Laplacian"
     kinds = ("planar", "surface", "volume")
     no_gradient = "a combinatorial operator"
     parameters = {"normalization": Param(str, "none", "none (D − A) | random_walk (mass D) | symmetric "

@@ -36,6 +36,8 @@ class HarmonicPolygon(Element):
     solutions): all operators."""
 
     name = "harmonic"
+
+    summary = "harmonic basis functions, fitted with fundamental solutions"
     kinds = ("planar", "surface")
     parameters = {
         **HARMONIC_PARAMETERS,

@@ -175,6 +175,8 @@ class IntrinsicDelaunayLaplacian(OperatorElement):
     mesh vertices, or with ``refine`` on the vertices of its Delaunay refinement."""
 
     name = "idt"
+
+    summary = "the cotan Laplacian of the intrinsic Delaunay triangulation"
     kinds = ("planar", "surface")
     no_gradient = "on the input mesh: its triangles are intrinsic"
     paper = "Bobenko & Springborn 2007; Fisher, Springborn, Schröder & Bobenko 2007 (intrinsic Delaunay)"

@@ -46,6 +46,8 @@ class _P1(Element):
     """Shared hooks of the P1 classes (subclasses give :meth:`simplices`)."""
 
     name = "p1"
+
+    summary = "linear triangles (cotan) and tetrahedra"
     paper = "Courant 1943; cotan formula: Pinkall & Polthier 1993"
 
     def simplices(self, mesh) -> _Simplices:  # pragma: no cover - abstract

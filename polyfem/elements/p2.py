@@ -47,6 +47,8 @@ class _P2(Element):
     """Shared hooks of the P2 classes (subclasses give :meth:`simplices`)."""
 
     name = "p2"
+
+    summary = "quadratic triangles and tetrahedra (vertex and edge DoFs)"
     lumped_loads = False
     degree = 2
     paper = "Lagrange P2 (e.g. Zienkiewicz & Taylor, The Finite Element Method, Vol. 1, Ch. 8)"

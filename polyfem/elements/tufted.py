@@ -26,6 +26,8 @@ class TuftedLaplacian(OperatorElement):
     """Sharp & Crane's tufted (intrinsic Delaunay) Laplacian: stiffness and lumped mass."""
 
     name = "tufted"
+
+    summary = "the tufted cover Laplacian for non-manifold meshes (robust_laplacian)"
     kinds = ("planar", "surface")
     no_gradient = "an intrinsic operator"
     parameters = {"mollify": Param(float, 1e-5, "intrinsic mollification, a factor of the mean edge length",

@@ -39,6 +39,8 @@ class QuadraticVirtualRefinementPolygon(Element):
     surfaces: vertex and edge-midpoint DoFs; all operators."""
 
     name = "vr"
+
+    summary = "quadratic virtual refinement (vertex and edge DoFs; volumes: a DoF on every non-planar face)"
     kinds = ("planar", "surface")
     parameters = {
         "virtual_vertex": virtual_vertex_param(),

@@ -78,6 +78,8 @@ class VirtualRefinementPolygon(Element):
     """Virtual refinement (linear) of polygons, planar and on surfaces: all operators."""
 
     name = "vr"
+
+    summary = "virtual refinement: P1 on the fan about a virtual vertex per cell (and face)"
     kinds = ("planar", "surface")
     parameters = {"virtual_vertex": virtual_vertex_param(),
                   "order": Param(int, 1, "polynomial order: 1 (linear) | 2 (quadratic)", choices=(1, 2))}

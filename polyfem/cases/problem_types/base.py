@@ -81,6 +81,10 @@ class ProblemType:
     outputs: ClassVar[tuple[str, ...]] = ("solution",)
     petsc: ClassVar[bool] = False
 
+    def key_names(self) -> list[str]:
+        """The keys of this problem as the tables list them (default: :attr:`keys`)."""
+        return list(self.keys)
+
     def check(self, case) -> None:
         """Consistency of a case whose keys have their types (raise ``ValueError`` with the
         key path; the schema reports it as one line)."""

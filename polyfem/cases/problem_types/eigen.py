@@ -18,7 +18,7 @@ class EigenType(LinearType):
     summary = "K x = λ M x: the smallest eigenpairs, against the analytic spectrum where it is known"
     keys = {"n_eigen": (int | None, Field(None, ge=1, le=1000)),
             "mass": (Literal["lumped", "consistent"] | None, None), **BOUNDARY_KEYS}
-    outputs = ("mode_0", "mode_1", "...", "solution")
+    outputs = ("mode_i", "solution")
 
     def check(self, case) -> None:
         if "boundary" in case.model_fields_set:

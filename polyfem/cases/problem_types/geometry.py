@@ -40,9 +40,10 @@ class GeometryType(ProblemType):
     required: tuple[str, ...] = ()
     #: operators without a weak form that this problem accepts as ``element:``
     operators: bool = False
-    #: whether ``exact:`` (one expression of x, y, z) applies
-    has_exact: bool = False
-    keys = {"geometry": (GeometrySpec | None, None), "exact": (Expr | None, None)}
+    keys = {"geometry": (GeometrySpec | None, None)}
+
+    def key_names(self) -> list[str]:
+        return [f"geometry.{k}" for k in self.geometry_keys] + [k for k in self.keys if k != "geometry"]
 
     def check(self, case) -> None:
         g = case.geometry or GeometrySpec()
@@ -54,12 +55,9 @@ class GeometryType(ProblemType):
         for key in self.required:
             if getattr(g, key) is None:
                 raise ValueError(f"geometry.{key}: problem {self.name} needs it")
-        if case.exact is not None and not self.has_exact:
-            raise ValueError("exact: for geodesics and curvature, one expression of x, y, z (the exact distance or "
-                             "curvature)")
 
     def expressions(self, case):
-        return [("exact", case.exact, False)] if case.exact is not None else []
+        return [("exact", case.exact, False)] if getattr(case, "exact", None) is not None else []
 
     def resolve_element(self, name: str, params: dict):
         """An element spec, or the name of an operator without a weak form (uniform,
@@ -82,7 +80,7 @@ class GeometryType(ProblemType):
         consts = ex.constants(case.constants)
         u, name, found, mesh = self.field(case, mesh, element, consts)
         exact = None
-        if case.exact is not None:
+        if getattr(case, "exact", None) is not None:
             exact = ex.evaluate(ex.parse(case.exact, "exact", constants=consts, condition=False), mesh.points,
                                 key="exact")
         return u, name, found, exact, mesh
@@ -110,7 +108,7 @@ class Geodesics(GeometryType):
     summary = "heat-method geodesic distance from source vertices, with any Laplacian"
     geometry_keys = ("sources", "t")
     required = ("sources",)
-    has_exact = True
+    keys = {**GeometryType.keys, "exact": (Expr | None, None)}  # the exact distance
     outputs = ("distance", "exact", "error")
 
     def field(self, case, mesh, element, consts):
@@ -123,7 +121,7 @@ class Curvature(GeometryType):
     name = "curvature"
     summary = "mean curvature (from the Laplacian of the positions) or Gaussian curvature (angle defect)"
     geometry_keys = ("kind",)
-    has_exact = True
+    keys = {**GeometryType.keys, "exact": (Expr | None, None)}  # the exact curvature
     outputs = ("mean_curvature", "gaussian_curvature", "exact", "error")
 
     def field(self, case, mesh, element, consts):
