@@ -50,7 +50,7 @@ class LaplacianEditor:
     weights : None (hard constraints), a number, one weight per constraint vertex (anchors
         first, then handles, in their given order; the anchors added by ``roi`` last, sorted), or "geodesic": 1 + d / max d with d the heat-method
         distance from the handles (anchors far from the handle hold harder); scaled by the
-        median |L_ii| so that 1 balances the two terms
+        median ``|L_ii|`` so that 1 balances the two terms
     rotations : "none" (linear Laplacian editing) or "arap"
     roi : optional region of interest (vertex set): every vertex outside it is an anchor too
     """

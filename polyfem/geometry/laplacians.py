@@ -41,7 +41,7 @@ def uniform_laplacian(mesh) -> sp.csr_matrix:
 
 def mean_value_laplacian(mesh) -> sp.csr_matrix:
     """Mean value weights (Floater 2003, *Mean value coordinates*, Eq. (3.1)):
-    w_ij = (tan(δ_ij / 2) + tan(γ_ij / 2)) / |x_j − x_i|, with δ_ij and γ_ij the angles at
+    w_ij = (tan(δ_ij / 2) + tan(γ_ij / 2)) / ‖x_j − x_i‖, with δ_ij and γ_ij the angles at
     x_i between the edge ij and the neighbouring edges of the two faces along it; the
     weights of a row are normalized to sum to one, (L u)_i = Σ_j λ_ij (u_j − u_i).
 

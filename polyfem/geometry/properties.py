@@ -63,8 +63,8 @@ def operator_properties(mesh, element="p1", **params) -> dict:
     Returns
     -------
     dict: the five flags (bool, or None where a property does not apply), and
-    ``asymmetry`` (max |K − Kᵀ| / max |K|), ``nonlocal`` (entries outside common faces),
-    ``linear_residual`` (max |L x| at interior vertices over max |L| · extent),
+    ``asymmetry`` (max ``|K − Kᵀ|`` / max ``|K|``), ``nonlocal`` (entries outside common faces),
+    ``linear_residual`` (max ``|L x|`` at interior vertices over max ``|L|`` · extent),
     ``positive_offdiagonal`` (count of wrong-signed weights), ``min_eigenvalue`` (of K,
     relative to its largest entry).
     """

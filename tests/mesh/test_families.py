@@ -1,15 +1,13 @@
-"""The Family records: generate(), the YAML schema and the README table derive from them."""
+"""The Family records: generate(), the YAML schema and the tables of docs/ derive from them."""
 
-from pathlib import Path
 
 import pytest
 
 from polyfem import CaseError, MeshError
 from polyfem.cases import parse_case
 from polyfem.cases.schema import MeshSpec
-from polyfem.mesh.generate import FAMILIES, OPTIONS, family_table, generate
+from polyfem.mesh.generate import FAMILIES, OPTIONS, generate
 
-README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def test_every_family_record_builds_its_kind_and_domain():
@@ -22,10 +20,6 @@ def test_every_family_record_builds_its_kind_and_domain():
 def test_schema_options_are_the_records_options():
     assert set(OPTIONS) <= set(MeshSpec.model_fields)
     assert MeshSpec.model_fields["jitter"].description == OPTIONS["jitter"].doc
-
-
-def test_the_readme_table_is_the_records_table():
-    assert family_table() in README.read_text()
 
 
 @pytest.mark.parametrize("mesh, match", [

@@ -58,8 +58,8 @@ class ProblemType:
     """Base class of a problem type: subclass it, set the class attributes and override
     :meth:`solve` (and whichever other step differs from the default).
 
-    Class attributes
-    ----------------
+    Attributes
+    ----------
     name : str
         What ``problem:`` says.
     summary : str

@@ -13,14 +13,14 @@ from polyfem.mesh.generate.ball import hex_ball, tet_ball
 from polyfem.mesh.generate.common import perturb
 from polyfem.mesh.generate.cube import (hex_cube, mixed_cube, prism_cube, pyramid_cube, tet_cube, truncated_cube,
                                         truncated_octahedra_cube, voronoi_cube)
-from polyfem.mesh.generate.families import FAMILIES, OPTIONS, Family, Option, family, family_table, generate
+from polyfem.mesh.generate.families import FAMILIES, OPTIONS, Family, Option, family, generate
 from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
 from polyfem.mesh.generate.square import (concave_square, irregular_triangle_square, quad_square, triangle_square,
                                           voronoi_square)
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 
 __all__ = [
-    "FAMILIES", "OPTIONS", "Family", "Option", "family", "family_table", "generate", "perturb", "tetrahedralize",
+    "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize",
     "triangle_square", "irregular_triangle_square", "quad_square", "concave_square", "voronoi_square",
     "triangle_sphere", "quad_sphere", "concave_sphere", "hex_sphere", "voronoi_sphere", "torus_surface",
     "tet_cube", "hex_cube", "pyramid_cube", "prism_cube", "truncated_cube", "truncated_octahedra_cube", "voronoi_cube",

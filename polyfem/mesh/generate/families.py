@@ -285,7 +285,7 @@ def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: i
     Parameters
     ----------
     family_name : str
-        One of ``FAMILIES`` (see :func:`family_table`).
+        One of ``FAMILIES`` (``polyfem list families``).
     level : int
         Refinement level; every level halves the mesh size.
     cells : int, optional
@@ -307,12 +307,3 @@ def generate(family_name: str, level: int = 0, *, cells: int | None = None, n: i
     Mesh
     """
     return family(family_name).mesh(level, cells=cells, n=n, seed=seed, domain=domain, **options)
-
-
-def family_table() -> str:
-    """The Markdown table of the families (name, domain, mesh kind, cells, options)."""
-    rows = ["| family | domain | kind | cells | options |", "| --- | --- | --- | --- | --- |"]
-    for f in FAMILIES.values():
-        rows.append(f"| `{f.name}` | {f.domain.replace('_', ' ')} | {f.kind} | {f.summary} | "
-                    f"{', '.join(f'`{o}`' for o in f.options) or '—'} |")
-    return "\n".join(rows)
