@@ -118,7 +118,7 @@ def test_tables_do_not_load_the_case_runner():
 
 
 def test_the_assembler_names_no_family_and_no_mesh_kind_route():
-    text = (PKG / "assembly.py").read_text()
+    text = "\n".join(p.read_text() for p in sorted((PKG / "assembly").glob("*.py")))
     for family in ("vr", "diamond", "harmonic", "aw11", "degoes20", "Polyhedron", "Polygon"):
         assert f"'{family}'" not in text and f'"{family}"' not in text and family + "(" not in text
     # the only test of the mesh kind: elasticity is not defined on surfaces (a fact of the problem)
@@ -152,3 +152,79 @@ def test_nothing_in_the_package_imports_the_benchmarks():
             continue
         for mod, names, line, _ in imports(path, name):
             assert not any(t.startswith("polyfem.benchmarks") for t in _target(mod, names)), f"{name}:{line}"
+
+
+# the rooms of polyfem.cases, lower first: a module imports its own room and the rooms below
+CASES_ROOMS = [
+    ["polyfem.cases.paths", "polyfem.cases.sweep", "polyfem.cases.yaml_text", "polyfem.cases.executors"],
+    ["polyfem.cases.specs"],
+    ["polyfem.cases.problem_types"],
+    ["polyfem.cases.schema", "polyfem.cases.budget"],
+    ["polyfem.cases.load"],
+    ["polyfem.cases.levels"],
+    ["polyfem.cases.check", "polyfem.cases.runner"],
+    ["polyfem.cases"],
+]
+
+
+def _cases_room(module: str) -> int:
+    best = None
+    for i, names in enumerate(CASES_ROOMS):
+        for n in names:
+            if (module == n or module.startswith(n + ".")) and (best is None or len(n) > best[1]):
+                best = (i, len(n))
+    assert best is not None, f"{module} is in no room of CASES_ROOMS"
+    return best[0]
+
+
+@pytest.mark.parametrize("name", sorted(n for n in ALL if n.startswith("polyfem.cases")))
+def test_case_stages_import_downwards(name):
+    """schema ← load ← levels ← check / runner; the problem types see only the shared
+    schema pieces (specs), never the stages that call them."""
+    for mod, names, line, _ in imports(ALL[name], name):
+        for target in _target(mod, names):
+            if target.startswith("polyfem.cases") and target != "polyfem.cases":
+                assert _cases_room(target) <= _cases_room(name), f"{name}:{line} imports {target}"
+
+
+STAGES = ["schema", "load", "check", "levels", "runner", "budget"]
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_case_stages_name_no_problem(stage):
+    """The stages reach a problem only through its problem type: no problem's name in a
+    string, no problem class, no geometry function (adding a problem type edits no stage)."""
+    path = PKG / "cases" / f"{stage}.py"
+    text = path.read_text()
+    for problem in ("poisson", "elasticity", "eigen", "geodesics", "curvature", "smoothing", "editing",
+                    "parameterization"):
+        assert f'"{problem}"' not in text and f"'{problem}'" not in text, f"{stage}.py names {problem!r}"
+    for mod, names, line, _ in imports(path, f"polyfem.cases.{stage}"):
+        for target in _target(mod, names):
+            assert not target.startswith("polyfem.geometry"), f"{stage}.py:{line} imports {target}"
+            assert not target.startswith("polyfem.problems") or target == "polyfem.problems.distributed" \
+                or (target == "polyfem.problems" and names == ["distributed"]), f"{stage}.py:{line} imports {target}"
+
+
+def test_every_registered_problem_type_lives_in_its_room():
+    from polyfem.cases.problem_types import problem_types
+
+    for name, ptype in problem_types().items():
+        assert type(ptype).__module__.startswith("polyfem.cases.problem_types."), name
+
+
+# the rooms of polyfem.assembly, lower first
+ASSEMBLY_ROOMS = [["polyfem.assembly.material"], ["polyfem.assembly.operators"],
+                  ["polyfem.assembly.probes", "polyfem.assembly.norms"], ["polyfem.assembly"]]
+
+
+@pytest.mark.parametrize("name", sorted(n for n in ALL if n.startswith("polyfem.assembly")))
+def test_assembly_rooms_import_downwards(name):
+    """The Lamé law needs no operator; probes and norms use the operators, never each other."""
+    room = next(i for i, names in enumerate(ASSEMBLY_ROOMS) if name in names)
+    for mod, names, line, _ in imports(ALL[name], name):
+        for target in _target(mod, names):
+            if target.startswith("polyfem.assembly") and target != name:
+                there = next(i for i, ns in enumerate(ASSEMBLY_ROOMS) if target in ns)
+                assert there < room or target == "polyfem.assembly" and name == "polyfem.assembly", \
+                    f"{name}:{line} imports {target}"

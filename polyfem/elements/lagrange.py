@@ -8,6 +8,10 @@ import numpy as np
 # local edges (corner pairs) in the local DoF order after the corners (scikit-fem's order)
 TRI_EDGES = ((0, 1), (1, 2), (0, 2))
 TET_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+# VTK's node order of VTK_QUADRATIC_TRIANGLE and VTK_QUADRATIC_TETRA after the corners (the
+# P2 sample simplices, written as such): the triangle's third edge runs (2, 0)
+VTK_TRI6_EDGES = ((0, 1), (1, 2), (2, 0))
+VTK_TET10_EDGES = TET_EDGES
 
 
 def p2_values(bary: np.ndarray, edges) -> np.ndarray:
