@@ -10,10 +10,9 @@ within a geodesic radius of the source move up, the far half stays anchored.
 
 
 import numpy as np
-import matplotlib.pyplot as plt
 
 import polyfem
-from _show import MODELS
+from _show import MODELS, show_fields
 from polyfem import geometry as geo
 from polyfem.mesh.generate import generate
 
@@ -26,12 +25,5 @@ anchors = np.flatnonzero(d > 0.5 * d.max())
 editor = geo.LaplacianEditor(mesh, anchors, handles, "vr")
 moved = editor.deform(mesh.points[handles] + [0, 0.15 * np.ptp(mesh.points[:, 1]), 0])
 
-fig = plt.figure(figsize=(9, 4.2))
-for i, (pts, values, title) in enumerate([(mesh.points, d, "geodesic distance"),
-                                          (moved, np.linalg.norm(moved - mesh.points, axis=1), "edited: displacement")]):
-    ax = fig.add_subplot(1, 2, i + 1, projection="3d")
-    ax.scatter(pts[:, 0], pts[:, 2], pts[:, 1], c=values, s=2, cmap="viridis")
-    ax.set_title(title)
-    ax.set_axis_off()
-    ax.set_box_aspect(np.ptp(pts, axis=0)[[0, 2, 1]])
-fig.tight_layout()
+show_fields(mesh, {"geodesic distance": (None, d),
+                   "edited: displacement": (moved, np.linalg.norm(moved - mesh.points, axis=1))}, view=(1, 0.2, 0.6))

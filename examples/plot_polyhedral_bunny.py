@@ -3,13 +3,17 @@ Poisson on the Stanford bunny
 =============================
 
 A closed surface of the user's own: the Stanford bunny (``../shared/data/models``; where it
-is absent, the torus family stands in), its holes closed (``polyfem.geometry.fill_holes``),
-filled with fTetWild tetrahedra (``mesh.tetrahedralize``), then ``vr`` Poisson with u = 0 on
-the surface and f = 1.
+is absent, the torus family stands in). Its holes are closed
+(``polyfem.geometry.fill_holes``), it is decimated to a tenth of its triangles (pyvista),
+filled with fTetWild tetrahedra (``mesh.tetrahedralize`` of a case), then solved with
+``vr``: −Δu = 1 inside, u = 0 on the surface.
 """
 
 import tempfile
 from pathlib import Path
+
+import numpy as np
+import pyvista as pv
 
 import polyfem
 from polyfem import geometry as geo
@@ -17,7 +21,10 @@ from _show import MODELS, show
 
 bunny = MODELS / "stanford-bunny.obj"
 if bunny.is_file():
-    surface = geo.fill_holes(polyfem.read_mesh(bunny), keep=None)
+    closed = geo.fill_holes(polyfem.read_mesh(bunny), keep=None)
+    tri = closed.faces.values.reshape(-1, 3)
+    coarse = pv.PolyData(closed.points, np.hstack([np.full((len(tri), 1), 3), tri]).ravel()).decimate(0.9)
+    surface = polyfem.Mesh(np.asarray(coarse.points), coarse.faces.reshape(-1, 4)[:, 1:])
     path = Path(tempfile.mkdtemp()) / "bunny_closed.obj"
     polyfem.write_mesh(path, surface)
     extent = float((surface.points.max(axis=0) - surface.points.min(axis=0)).max())
@@ -28,4 +35,4 @@ result = polyfem.run({"problem": "poisson", "element": "vr", "rhs": 1,
                       "mesh": {**source, "tetrahedralize": {"edge_length": size}}}, write=False)
 level = result.levels[0]
 print(f"{level.mesh.n_cells} tetrahedra, {level.n_dofs} unknowns, max u = {level.u.max():.4g}")
-show(level, title="vr Poisson, f = 1, u = 0 on the surface")
+show(level, title="vr Poisson, f = 1, u = 0 on the surface", view=[0.3, 0.2, 1], up=[0, 1, 0])

@@ -64,6 +64,22 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     Returns
     -------
     (n, n) scipy.sparse.csr_matrix, n = number of DoFs. The Laplacian is −M⁻¹K.
+
+    Examples
+    --------
+    The unit square as one polygon: virtual refinement puts its point at the centroid and
+    takes P1 on the four fan triangles.
+
+    >>> import polyfem
+    >>> square = polyfem.Mesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2, 3]])
+    >>> K = polyfem.stiffness(square, "vr")
+    >>> K.toarray()
+    array([[ 0.75, -0.25, -0.25, -0.25],
+           [-0.25,  0.75, -0.25, -0.25],
+           [-0.25, -0.25,  0.75, -0.25],
+           [-0.25, -0.25, -0.25,  0.75]])
+    >>> float(abs(K @ [1, 1, 1, 1]).max())  # constants are in the kernel
+    0.0
     """
     el = resolve(mesh, element, "stiffness", **params)
     if isinstance(el, AssembledElement):
@@ -104,6 +120,15 @@ def mass(mesh, element="p1", lumped: bool = False, **params) -> sp.csr_matrix:
     Returns
     -------
     (n, n) scipy.sparse.csr_matrix
+
+    Examples
+    --------
+    >>> import polyfem
+    >>> square = polyfem.Mesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2, 3]])
+    >>> polyfem.mass(square, "vr", lumped=True).diagonal()
+    array([0.25, 0.25, 0.25, 0.25])
+    >>> round(float(polyfem.mass(square, "vr").sum()), 12)  # the area
+    1.0
     """
     el = resolve(mesh, element, "mass", **params)
     if isinstance(el, AssembledElement):

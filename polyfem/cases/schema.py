@@ -209,7 +209,19 @@ def parse_case(data: Any, source: str | None = None) -> Case:
     """Validate a case mapping; raises :class:`CaseError` naming the key path.
 
     The problem type named by ``problem:`` decides which keys the case takes
-    (:func:`case_model`)."""
+    (:func:`case_model`).
+
+    Examples
+    --------
+    >>> from polyfem.cases import parse_case
+    >>> c = parse_case({"problem": "poisson", "mesh": {"generate": "voronoi"}, "exact": "x*y"})
+    >>> c.problem_type.name, c.element_name_params()
+    ('poisson', ('p1', {}))
+    >>> parse_case({"problem": "poisson", "mesh": {"generate": "voronoi"}, "exakt": "x*y"})
+    Traceback (most recent call last):
+    ...
+    polyfem.errors.CaseError: exakt: unknown key; did you mean 'exact'?
+    """
     where = f"{source}: " if source else ""
     if not isinstance(data, dict):
         raise CaseError(f"{where}a case must be a mapping of keys (problem:, mesh:, element:, ...), got {type(data).__name__}")

@@ -607,6 +607,19 @@ def get_element(element, mesh=None, **params):
     Returns
     -------
     Element, or without a mesh for a name an :class:`ElementSpec` (resolved per mesh).
+
+    Examples
+    --------
+    >>> import polyfem
+    >>> square = polyfem.Mesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2, 3]])
+    >>> polyfem.get_element("vr", square)
+    VirtualRefinementPolygon(virtual_vertex='area', order=1)
+    >>> polyfem.get_element("vr", order=2)  # no mesh: resolved per mesh kind later
+    ElementSpec('vr', order=2)
+    >>> polyfem.get_element("vr", ordr=2)
+    Traceback (most recent call last):
+    ...
+    polyfem.errors.ElementError: element 'vr' has no parameter 'ordr'; did you mean 'order'? ...
     """
     if isinstance(element, ElementSpec):
         element, params = element.name, {**element.params, **params}

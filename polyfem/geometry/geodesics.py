@@ -86,5 +86,16 @@ def heat_geodesics(mesh, sources, element="p1", t: float | None = None, **params
     Returns
     -------
     (n,) distances, zero at the nearest source.
+
+    Examples
+    --------
+    On the unit sphere the farthest point from a vertex is at distance π:
+
+    >>> from polyfem.geometry import heat_geodesics
+    >>> from polyfem.mesh.generate import generate
+    >>> sphere = generate("sphere_triangles", 3)
+    >>> d = heat_geodesics(sphere, [0], "p1")
+    >>> float(d[0]), round(float(d.max()), 1)
+    (0.0, 3.1)
     """
     return HeatGeodesics(mesh, element, t, **params).distance(sources)

@@ -130,6 +130,21 @@ class Mesh:
         coordinates, zero-area faces, zero-volume cells, non-manifold edges or faces,
         non-orientable surfaces, cells that are not closed. Faces or cells whose orientation
         is merely inconsistent are re-oriented with a warning.
+
+    Examples
+    --------
+    >>> import polyfem
+    >>> polyfem.Mesh([[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 1, 2, 3]])
+    Mesh(planar, 4 vertices, 1 faces)
+    >>> import numpy as np
+    >>> cube = polyfem.Mesh([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)],
+    ...                     cells=np.array([[0, 1, 3, 2, 4, 5, 7, 6]]))  # an (m, 8) array: hexahedra
+    >>> cube.kind, cube.n_cells, round(float(cube.cell_volumes[0]), 12)
+    ('volume', 1, 1.0)
+    >>> polyfem.Mesh([[0, 0], [1, 0], [2, 0]], [[0, 1, 2]])
+    Traceback (most recent call last):
+    ...
+    polyfem.errors.MeshError: face 0 has zero area (its vertices are collinear or repeated)
     """
 
     def __init__(self, points, faces=None, cells=None, *, source: str | None = None):

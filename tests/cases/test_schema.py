@@ -62,7 +62,7 @@ def test_eigen_case_keys():
     assert c.n_eigen == 20
     with pytest.raises(CaseError, match="exact does not apply to problem eigen"):
         parse_case({"problem": "eigen", "mesh": {"generate": "sphere_hexagons"}, "exact": "x"})
-    with pytest.raises(CaseError, match="n_eigen does not apply to problem poisson \(a key of eigen"):
+    with pytest.raises(CaseError, match=r"n_eigen does not apply to problem poisson \(a key of eigen"):
         parse_case(case(n_eigen=3))
 
 

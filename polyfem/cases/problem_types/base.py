@@ -183,7 +183,16 @@ def _load_entry_points() -> None:
 
 
 def problem_types() -> dict[str, ProblemType]:
-    """Every registered problem type, name -> instance (built-ins first, then plug-ins)."""
+    """Every registered problem type, name -> instance (built-ins first, then plug-ins).
+
+    Examples
+    --------
+    >>> from polyfem.cases.problem_types import problem_types
+    >>> list(problem_types())[:3]
+    ['poisson', 'elasticity', 'eigen']
+    >>> problem_types()["elasticity"].outputs[:2]
+    ('displacement', 'displacement_magnitude')
+    """
     _load_entry_points()
     return dict(_REGISTRY)
 
