@@ -117,8 +117,14 @@ def test_tables_do_not_load_the_case_runner():
     assert out == "False"
 
 
+def _code(text: str) -> str:
+    """The text without its docstring examples (``>>>`` lines name families and problems as a
+    user would)."""
+    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith((">>>", "...")))
+
+
 def test_the_assembler_names_no_family_and_no_mesh_kind_route():
-    text = "\n".join(p.read_text() for p in sorted((PKG / "assembly").glob("*.py")))
+    text = _code("\n".join(p.read_text() for p in sorted((PKG / "assembly").glob("*.py"))))
     for family in ("vr", "diamond", "harmonic", "aw11", "degoes20", "Polyhedron", "Polygon"):
         assert f"'{family}'" not in text and f'"{family}"' not in text and family + "(" not in text
     # the only test of the mesh kind: elasticity is not defined on surfaces (a fact of the problem)
@@ -195,7 +201,7 @@ def test_case_stages_name_no_problem(stage):
     """The stages reach a problem only through its problem type: no problem's name in a
     string, no problem class, no geometry function (adding a problem type edits no stage)."""
     path = PKG / "cases" / f"{stage}.py"
-    text = path.read_text()
+    text = _code(path.read_text())
     for problem in ("poisson", "elasticity", "eigen", "geodesics", "curvature", "smoothing", "editing",
                     "parameterization"):
         assert f'"{problem}"' not in text and f"'{problem}'" not in text, f"{stage}.py names {problem!r}"
