@@ -118,9 +118,16 @@ def test_tables_do_not_load_the_case_runner():
 
 
 def _code(text: str) -> str:
-    """The text without its docstring examples (``>>>`` lines name families and problems as a
-    user would)."""
-    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith((">>>", "...")))
+    """The text without its docstrings (their examples name families and problems as a user
+    would)."""
+    lines = text.splitlines()
+    for node in ast.walk(ast.parse(text)):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(getattr(body[0], "value", None), ast.Constant) and isinstance(body[0].value.value, str):
+            for i in range(body[0].lineno - 1, body[0].end_lineno):
+                lines[i] = ""
+    return "\n".join(lines)
 
 
 def test_the_assembler_names_no_family_and_no_mesh_kind_route():
