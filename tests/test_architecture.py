@@ -241,3 +241,16 @@ def test_assembly_rooms_import_downwards(name):
                 there = next(i for i, ns in enumerate(ASSEMBLY_ROOMS) if target in ns)
                 assert there < room or target == "polyfem.assembly" and name == "polyfem.assembly", \
                     f"{name}:{line} imports {target}"
+
+
+MESH_PARTS = ["polyfem.mesh.validation", "polyfem.mesh.topology", "polyfem.mesh.geometry"]
+
+
+@pytest.mark.parametrize("name", MESH_PARTS)
+def test_mesh_parts_import_only_the_cell_vocabulary(name):
+    """The Mesh class is assembled from validation, topology and geometry; each of them
+    imports the shared cell vocabulary (mesh.cells) and lower helpers, never another part
+    or the Mesh class."""
+    for mod, names, line, _ in imports(ALL[name], name):
+        for target in _target(mod, names):
+            assert target not in MESH_PARTS + ["polyfem.mesh.mesh"], f"{name}:{line} imports {target}"

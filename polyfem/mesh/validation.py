@@ -1,0 +1,370 @@
+"""Building and validating a mesh: the checks of faces and cells (indices, degenerate and
+coincident vertices, manifoldness, closedness), consistent orientation and its repair.
+A mixin of :class:`polyfem.mesh.Mesh`; every failure is a :class:`~polyfem.errors.MeshError`
+naming the face or cell."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.cells import CELL_FACES, NODES_TO_TYPE, REL_TOL, CellLoops, fan_cross, loop_means, unique_rows
+
+
+class MeshValidation:
+    """The validation part of :class:`polyfem.mesh.Mesh` (its attributes are set there)."""
+
+    def _check_loops(self, loops: Ragged, what: str, owner=None):
+        n = len(self.points)
+        short = np.flatnonzero(loops.lengths < 3)
+        if len(short):
+            i = short[0]
+            raise self._error(f"{self._name(what, i, owner)} has {loops.lengths[i]} vertices; a polygon needs at least 3")
+        v = loops.values
+        out = np.flatnonzero((v < 0) | (v >= n))
+        if len(out):
+            i = loops.row_of[out[0]]
+            raise self._error(
+                f"{self._name(what, i, owner)} refers to vertex {v[out[0]]}, but the mesh has {n} vertices (0..{n - 1})"
+            )
+        for k, (rows, block) in loops.groups().items():
+            s = np.sort(block, axis=1)
+            dup = np.flatnonzero(np.any(s[:, 1:] == s[:, :-1], axis=1))
+            if len(dup):
+                i = rows[dup[0]]
+                raise self._error(f"{self._name(what, i, owner)} repeats a vertex: {loops[i].tolist()}")
+        self._check_coincident(loops, what, owner)
+
+    def _check_coincident(self, loops: Ragged, what: str, owner=None):
+        """Distinct vertices of one face at the same point (a zero-length edge, or a face
+        pinched at a point) make every family's cell matrices singular: refused, naming the
+        face. "The same point": closer than 1e-12 of the face's longest edge."""
+        for k, (rows, block) in loops.groups().items():
+            for lo in range(0, len(rows), max(1, 4_000_000 // (k * k))):  # bounded pairwise arrays
+                x = self.points[block[lo:lo + max(1, 4_000_000 // (k * k))]]  # (m, k, D)
+                d = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=3)  # (m, k, k)
+                scale = np.linalg.norm(x - np.roll(x, -1, axis=1), axis=2).max(axis=1)
+                d[:, np.arange(k), np.arange(k)] = np.inf
+                close = d <= 1e-12 * scale[:, None, None]
+                hit = np.flatnonzero(close.any(axis=(1, 2)))
+                if len(hit):
+                    j = hit[0]
+                    a, b = np.argwhere(close[j])[0]
+                    i = rows[lo + j]
+                    kind = "has a zero-length edge" if (b - a) % k in (1, k - 1) else "is pinched at a point"
+                    raise self._error(f"{self._name(what, i, owner)} {kind}: vertices {int(block[lo + j, a])} and "
+                                      f"{int(block[lo + j, b])} are at the same point {x[j, a].tolist()} (merge them "
+                                      "or remove the face)")
+
+    @staticmethod
+    def _name(what, i, owner):
+        if owner is not None:
+            return f"a face of cell {owner[i]}"
+        return f"{what} {i}"
+
+    def _build_polygons(self, faces):
+        try:
+            if isinstance(faces, Ragged):
+                loops = Ragged(faces.values, faces.offsets)
+            else:
+                loops = Ragged.from_rows(faces if isinstance(faces, np.ndarray) else list(faces))
+        except OverflowError:
+            raise self._error("a face refers to a vertex index beyond 2^63 (the mesh has "
+                              f"{len(self.points)} vertices)") from None
+        except (TypeError, ValueError) as exc:
+            raise self._error(f"faces must be a list of vertex-index sequences or an (m, k) array ({exc})") from None
+        if len(loops) == 0:
+            raise self._error("the mesh has no faces")
+        self._check_loops(loops, "face")
+        centers = loop_means(self.points, loops)
+        va = fan_cross(self.points, loops, centers) * 0.5
+        area = np.abs(va) if va.ndim == 1 else np.linalg.norm(va, axis=1)
+        scale = self._loop_scale(loops)
+        zero = np.flatnonzero(area <= REL_TOL * scale**2)
+        if len(zero):
+            i = zero[0]
+            raise self._error(f"face {i} {loops[i].tolist()} has zero area ({len(zero)} such faces)")
+        if self.kind == "planar":
+            flip = va < 0
+            if flip.any() and not flip.all():  # a uniformly clockwise mesh is flipped silently
+                self._warn(f"re-oriented {int(flip.sum())} clockwise faces (first: face {np.flatnonzero(flip)[0]}) to counter-clockwise")
+            if flip.any():
+                loops = loops.reversed_rows(flip)
+        self.faces = loops
+        self._orient_surface()
+
+    def _loop_scale(self, loops: Ragged):
+        d = self.points[loops.values[loops.next_index]] - self.points[loops.values]
+        ln = np.linalg.norm(d, axis=1)
+        return np.maximum.reduceat(ln, loops.offsets[:-1]) if len(ln) else ln
+
+    def _halfedges(self):
+        f = self.faces
+        return f.values, f.values[f.next_index]
+
+    def _orient_surface(self):
+        a, b = self._halfedges()
+        key = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+        first, inv, counts = unique_rows(key)
+        over = np.flatnonzero(counts > 2)
+        if len(over):
+            e = key[first[over[0]]]
+            owners = np.unique(self.faces.row_of[inv == over[0]]).tolist()
+            raise self._error(f"non-manifold edge ({e[0]}, {e[1]}) is shared by faces {owners} (the tufted Laplacian "
+                              "takes such triangle soups: polyfem.tufted_laplacian(points, faces))")
+        fwd = (a < b).astype(np.int64)
+        s = np.bincount(inv, fwd, minlength=len(counts))
+        bad = (counts == 2) & (s != 1)
+        if not bad.any():
+            return
+        if self.kind == "planar":
+            e = key[first[np.flatnonzero(bad)[0]]]
+            owners = np.unique(self.faces.row_of[inv == np.flatnonzero(bad)[0]]).tolist()
+            raise self._error(f"faces {owners} overlap: both run along edge ({e[0]}, {e[1]}) in the same direction")
+        flip = self._orientation_flips(inv, counts)
+        self._warn(f"re-oriented {int(flip.sum())} faces to a consistent orientation")
+        self.faces = self.faces.reversed_rows(flip)
+        a, b = self._halfedges()  # the flat order changed: regroup the half-edges
+        _, inv, counts = unique_rows(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+        s = np.bincount(inv, (a < b).astype(np.int64), minlength=len(counts))
+        if np.any((counts == 2) & (s != 1)):
+            raise self._error("the surface is not orientable (for example a Moebius strip); polyfem needs orientable surfaces")
+
+    @cached_property
+    def non_manifold_vertices(self) -> np.ndarray:
+        """Vertices of a polygon mesh whose faces do not form a single fan (a pinched vertex:
+        two sheets touching at a point); empty for volume meshes. Its faces, connected
+        through the edges at the vertex, fall into several groups.
+
+        Returns
+        -------
+        (k,) vertex indices, ascending
+        """
+        if self.kind == "volume":
+            return np.zeros(0, dtype=np.int64)
+        f = self.faces
+        a, b = self._halfedges()
+        nxt = f.next_index  # the corner at b of the half-edge a -> b
+        _, inv, counts = unique_rows(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+        order = np.argsort(inv, kind="stable")
+        inner = np.flatnonzero(counts == 2)
+        starts = np.concatenate([[0], np.cumsum(counts)])[inner]
+        h0, h1 = order[starts], order[starts + 1]  # the two half-edges of an interior edge, opposite
+        # at a = a[h0]: corner h0 and the corner of h1's end; at b[h0]: h0's end and corner h1
+        i = np.concatenate([h0, nxt[h0]])
+        j = np.concatenate([nxt[h1], h1])
+        n = len(a)
+        g = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        _, labels = connected_components(g, directed=False)
+        pairs = np.unique(a.astype(np.int64) * (int(labels.max()) + 1) + labels)  # one per (vertex, fan)
+        many = np.bincount(pairs // (int(labels.max()) + 1), minlength=len(self.points)) > 1
+        return np.flatnonzero(many)
+
+    def _orientation_flips(self, inv, counts):
+        """Faces to flip so that the two faces at every interior edge agree (BFS per component)."""
+        nf = len(self.faces)
+        a, b = self._halfedges()
+        order = np.argsort(inv, kind="stable")
+        inner = np.flatnonzero(counts == 2)
+        starts = np.concatenate([[0], np.cumsum(counts)])[inner]
+        h0, h1 = order[starts], order[starts + 1]
+        f0, f1 = self.faces.row_of[h0], self.faces.row_of[h1]
+        same = (a[h0] < b[h0]) == (a[h1] < b[h1])  # same direction: one of the two must flip
+        g = sp.coo_matrix((same.astype(float) + 1.0, (f0, f1)), shape=(nf, nf)).tocsr()
+        g = g + g.T
+        ncomp, labels = connected_components(g, directed=False)
+        flip = np.zeros(nf, dtype=bool)
+        rel = {}
+        for x, y, s in zip(f0.tolist(), f1.tolist(), same.tolist()):
+            rel[(x, y)] = rel[(y, x)] = s
+        for c in range(ncomp):
+            root = int(np.flatnonzero(labels == c)[0])
+            nodes, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
+            for n in nodes[1:].tolist():
+                p = int(pred[n])
+                flip[n] = flip[p] ^ rel[(n, p)]
+        return flip
+
+    def _build_volume(self, cells):
+        loops, owner = self._cell_loops(cells)
+        ncell = int(owner.max()) + 1 if len(owner) else 0
+        if ncell == 0:
+            raise self._error("the mesh has no cells")
+        self._check_loops(loops, "face", owner)
+        # closedness and consistent orientation inside every cell
+        a = loops.values
+        b = loops.values[loops.next_index]
+        cell_of_he = owner[loops.row_of]
+        key = np.stack([cell_of_he, np.minimum(a, b), np.maximum(a, b)], axis=1)
+        first, inv, counts = unique_rows(key)
+        bad = np.flatnonzero(counts != 2)
+        if len(bad):
+            c, u, v = key[first[bad[0]]]
+            raise self._error(
+                f"cell {c} is not closed: its edge ({u}, {v}) belongs to {counts[bad[0]]} of its faces (a closed cell has 2)"
+            )
+        s = np.bincount(inv, (a < b).astype(np.int64), minlength=len(counts))
+        incons = np.unique(key[first[s != 1], 0])
+        if len(incons):
+            self._warn(f"re-oriented faces of {len(incons)} cells (first: cell {incons[0]}) to a consistent orientation")
+            loops = self._repair_cells(loops, owner, incons)
+            a, b = loops.values, loops.values[loops.next_index]
+            _, inv, counts = unique_rows(np.stack([owner[loops.row_of], np.minimum(a, b), np.maximum(a, b)], axis=1))
+            still = np.bincount(inv, (a < b).astype(np.int64), minlength=len(counts)) != 1
+            if still.any():
+                raise self._error("a cell's faces cannot be oriented consistently (the cell surface is not orientable)")
+        # signed volume; inverted cells are flipped
+        vol = self._signed_volumes(loops, owner, ncell)
+        cscale = np.bincount(owner, np.linalg.norm(fan_cross(self.points, loops, loop_means(self.points, loops)), axis=1) * 0.5, minlength=ncell)
+        zero = np.flatnonzero(np.abs(vol) <= REL_TOL * cscale**1.5)
+        if len(zero):
+            raise self._error(f"cell {zero[0]} has zero volume ({len(zero)} such cells)")
+        neg = vol < 0
+        if neg.any() and not neg.all():  # uniformly inverted input is flipped silently
+            self._warn(f"re-oriented {int(neg.sum())} inverted cells (first: cell {np.flatnonzero(neg)[0]})")
+        if neg.any():
+            loops = loops.reversed_rows(neg[owner])
+            vol = np.abs(vol)
+        self._dedupe_faces(loops, owner, ncell)
+        self._cell_volumes = vol
+
+    def _cell_loops(self, cells):
+        """Turn the accepted cell inputs into one Ragged of face loops and the cell of each loop."""
+        if isinstance(cells, CellLoops):
+            return cells.loops, np.asarray(cells.owner, dtype=np.int64)
+        if isinstance(cells, np.ndarray) and cells.ndim == 2 and cells.dtype.kind in "iu":
+            k = cells.shape[1]
+            if k not in (4, 8):
+                raise self._error(f"a cell array must be (m, 4) tetrahedra or (m, 8) hexahedra, got (m, {k})")
+            return self._typed_loops([(NODES_TO_TYPE[k], cells)])
+        if isinstance(cells, (list, tuple)) and cells and all(isinstance(c, tuple) and len(c) == 2 and isinstance(c[0], str) for c in cells):
+            return self._typed_loops(cells)
+        rows, owner = [], []
+        for ci, cell in enumerate(cells):
+            cell = list(cell)
+            if cell and np.isscalar(cell[0]):
+                if len(cell) not in (4,):
+                    raise self._error(f"cell {ci} is a list of {len(cell)} vertices; give a polyhedron as a list of faces")
+                rows.extend([[cell[j] for j in f] for f in CELL_FACES["tetra"]])
+                owner.extend([ci] * 4)
+                continue
+            if len(cell) < 4:
+                raise self._error(f"cell {ci} has {len(cell)} faces; a closed polyhedron needs at least 4")
+            for f in cell:
+                rows.append(list(f))
+                owner.append(ci)
+        try:
+            loops = Ragged.from_rows(rows)
+        except OverflowError:
+            raise self._error("a cell refers to a vertex index beyond 2^63 (the mesh has "
+                              f"{len(self.points)} vertices)") from None
+        except (TypeError, ValueError) as exc:
+            raise self._error(f"cells must be lists of faces, each a sequence of vertex indices ({exc})") from None
+        return loops, np.asarray(owner, dtype=np.int64)
+
+    def _typed_loops(self, blocks):
+        """Face loops of standard cell blocks [(type, (m, n) array), ...]."""
+        loop_blocks, base = [], 0
+        for ctype, arr in blocks:
+            arr = np.asarray(arr, dtype=np.int64)
+            if ctype not in CELL_FACES:
+                raise self._error(f"unsupported cell type {ctype!r}; supported: {sorted(CELL_FACES)} and polyhedra")
+            n = len(arr)
+            for f in CELL_FACES[ctype]:
+                loop_blocks.append((len(f), arr[:, f], base + np.arange(n)))
+            base += n
+        # group by degree, keep cell-major order within degree group (order does not matter)
+        rows = [lb[1] for lb in loop_blocks]
+        owners = np.concatenate([lb[2] for lb in loop_blocks])
+        lengths = np.concatenate([np.full(len(r), r.shape[1]) for r in rows])
+        offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        values = np.concatenate([r.reshape(-1) for r in rows])
+        return Ragged(values, offsets), owners
+
+    def _repair_cells(self, loops: Ragged, owner, cells_to_fix):
+        """Make the faces of the given cells consistently oriented (BFS over the faces of each cell)."""
+        flip = np.zeros(len(loops), dtype=bool)
+        for c in cells_to_fix.tolist():
+            ids = np.flatnonzero(owner == c)
+            done = {int(ids[0]): False}
+            queue = [int(ids[0])]
+            edges_of = {i: loops[i].tolist() for i in ids.tolist()}
+            while queue:
+                i = queue.pop()
+                li = edges_of[i][::-1] if done[i] else edges_of[i]
+                di = {(li[t], li[(t + 1) % len(li)]) for t in range(len(li))}
+                for j in ids.tolist():
+                    if j in done:
+                        continue
+                    lj = edges_of[j]
+                    dj = {(lj[t], lj[(t + 1) % len(lj)]) for t in range(len(lj))}
+                    if di & dj:
+                        done[j] = True
+                    elif {(v, u) for u, v in dj} & di:
+                        done[j] = False
+                    else:
+                        continue
+                    queue.append(j)
+            for j, f in done.items():
+                flip[j] = f
+        return loops.reversed_rows(flip)
+
+    def _signed_volumes(self, loops: Ragged, owner, ncell):
+        ref = np.stack([np.bincount(owner, loop_means(self.points, loops)[:, i], minlength=ncell) for i in range(3)], axis=1)
+        ref /= np.bincount(owner, minlength=ncell)[:, None]
+        centers = loop_means(self.points, loops)
+        r = ref[owner[loops.row_of]]
+        c = centers[loops.row_of] - r
+        x0 = self.points[loops.values] - r
+        x1 = self.points[loops.values[loops.next_index]] - r
+        det = np.einsum("ij,ij->i", c, np.cross(x0, x1)) / 6.0
+        return np.bincount(owner[loops.row_of], det, minlength=ncell)
+
+    def _dedupe_faces(self, loops: Ragged, owner, ncell):
+        """Store every face once; ``cell_face_signs`` is +1 where the stored loop points out of the cell."""
+        face_id = np.empty(len(loops), dtype=np.int64)
+        sign = np.empty(len(loops), dtype=np.int64)
+        uniq_rows, base = [], 0
+        for k, (rows, block) in loops.groups().items():
+            s = np.sort(block, axis=1)
+            first, inv, _ = unique_rows(s)
+            rep = block[first]
+            face_id[rows] = base + inv
+            # same cyclic orientation <=> the vertex after the minimum agrees
+            am = np.argmin(block, axis=1)
+            nxt = block[np.arange(len(block)), (am + 1) % k]
+            rb = rep[inv]
+            am2 = np.argmin(rb, axis=1)
+            nxt2 = rb[np.arange(len(rb)), (am2 + 1) % k]
+            sign[rows] = np.where(nxt == nxt2, 1, -1)
+            uniq_rows.append(rep)
+            base += len(rep)
+        nf = base
+        lengths = np.concatenate([np.full(len(r), r.shape[1]) for r in uniq_rows])
+        offsets = np.zeros(nf + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        self.faces = Ragged(np.concatenate([r.reshape(-1) for r in uniq_rows]), offsets)
+        use = np.bincount(face_id, minlength=nf)
+        over = np.flatnonzero(use > 2)
+        if len(over):
+            cs = np.unique(owner[face_id == over[0]]).tolist()
+            raise self._error(f"non-manifold face {self.faces[over[0]].tolist()} is shared by cells {cs}")
+        ssum = np.bincount(face_id, sign, minlength=nf)
+        clash = np.flatnonzero((use == 2) & (ssum != 0))
+        if len(clash):
+            cs = np.unique(owner[face_id == clash[0]]).tolist()
+            raise self._error(f"cells {cs} overlap: they lie on the same side of their shared face {self.faces[clash[0]].tolist()}")
+        order = np.argsort(owner, kind="stable")  # faces of a cell keep their input order
+        counts = np.bincount(owner, minlength=ncell)
+        coff = np.zeros(ncell + 1, dtype=np.int64)
+        np.cumsum(counts, out=coff[1:])
+        self.cells = Ragged(face_id[order], coff)
+        self.cell_face_signs = sign[order]
+        self.cell_face_signs.setflags(write=False)
+
+    # ------------------------------------------------------------------ connectivity
