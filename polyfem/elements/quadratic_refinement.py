@@ -6,6 +6,8 @@ geometry of :mod:`polyfem.elements.vr2_polygon` and :mod:`polyfem.elements.vr2_p
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradient_coefficients, p2_stiffness_tensor, p2_values
@@ -72,8 +74,32 @@ def constrained_polygons(x: np.ndarray, linear_precision: str) -> np.ndarray:
     return non_planar(x)
 
 
+@dataclass
+class QuadraticFan:
+    """The prolongation of quadratic virtual refinement on m polygons of k corners and their
+    fans' P2 data (:func:`quadratic_prolongation`).
+
+    Attributes
+    ----------
+    P : (m, 3k+1, C) fan-node values of the C coarse basis functions (corners, then edge
+        midpoints, then the virtual vertex if it is a coarse node: C = 2k or 2k + 1); rows
+        0..C−1 are the identity
+    tri : (m, k, 3, D) the fan triangles
+    G : (m, k, D, 3) their barycentric gradients
+    area : (m, k) their areas
+    K, M : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
+    """
+
+    P: np.ndarray
+    tri: np.ndarray
+    G: np.ndarray
+    area: np.ndarray
+    K: np.ndarray
+    M: np.ndarray
+
+
 def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray | None = None,
-                           face_point: bool = False):
+                           face_point: bool = False) -> QuadraticFan:
     """The prolongation of quadratic virtual refinement and the fan's P2 data.
 
     Parameters
@@ -90,11 +116,7 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray |
 
     Returns
     -------
-    P : (m, 3k+1, C) fan-node values of the C coarse basis functions (corners, then edge
-        midpoints, then the virtual vertex if ``face_point``: C = 2k or 2k + 1); rows
-        0..C−1 are the identity
-    tri : (m, k, 3, D) the fan triangles; G : (m, k, D, 3) their barycentric gradients;
-    area : (m, k); Kfan, Mfan : (m, 3k+1, 3k+1) the fan's P2 stiffness and mass
+    QuadraticFan (``face_point``: C = 2k + 1 coarse nodes, else 2k)
     """
     m, k, D = x.shape
     tri, G, area = fan_triangles(x, w)
@@ -127,7 +149,7 @@ def quadratic_prolongation(x: np.ndarray, w: np.ndarray, constrain: np.ndarray |
     elif constrain is not None and constrain.any():
         X[constrain] = linearly_precise(X[constrain], tri[constrain], k)
     P = np.concatenate([np.broadcast_to(np.eye(C), (m, C, C)), X], axis=1)
-    return P, tri, G, area, Kfan, Mfan
+    return QuadraticFan(P, tri, G, area, Kfan, Mfan)
 
 
 def linearly_precise(X: np.ndarray, tri: np.ndarray, k: int) -> np.ndarray:

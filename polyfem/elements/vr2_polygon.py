@@ -19,6 +19,8 @@ quadrature; on triangles this is P2.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -28,10 +30,20 @@ from polyfem.elements.facets import quadratic_facet_batches
 from polyfem.elements.forms import hrz_diagonal
 from polyfem.elements.lagrange import TRI_EDGES, p2_gradients, p2_values
 from polyfem.elements.params import Param
-from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, quadratic_prolongation,
-                                                   restricted)
+from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, QuadraticFan, constrained_polygons, fan_nodes,
+                                                   quadratic_prolongation, restricted)
 from polyfem.elements.quadrature import TRI_GAUSS6_BARY, TRI_GAUSS6_W, TRI_MIDPOINTS_BARY
 from polyfem.elements.virtual_vertex import mesh_virtual_weights, virtual_vertex_param
+
+@dataclass
+class PolygonChunk:
+    """The polygons of one degree k: their face ``rows`` (m,), coarse ``dofs`` (m, 2k: the
+    corners, then the edges) and the prolongation and fan data ``fan``."""
+
+    rows: np.ndarray
+    dofs: np.ndarray
+    fan: QuadraticFan
+
 
 @register
 class QuadraticVirtualRefinementPolygon(Element):
@@ -62,8 +74,8 @@ class QuadraticVirtualRefinementPolygon(Element):
         """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
         return "vr", {"order": 1, "virtual_vertex": self.params["virtual_vertex"]}
 
-    def _cells(self, mesh):
-        """Per face degree: (rows, coarse DoFs (m, 2k), P, triangles, G, areas, Kfan, Mfan)."""
+    def _cells(self, mesh) -> list[PolygonChunk]:
+        """Per face degree a :class:`PolygonChunk`."""
         def build(mesh):
             f = mesh.faces
             weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"])
@@ -72,14 +84,16 @@ class QuadraticVirtualRefinementPolygon(Element):
                 x = np.take(mesh.points, block, axis=0)
                 edges = mesh.face_edges[f.offsets[rows][:, None] + np.arange(k)]
                 dofs = np.concatenate([block, mesh.n_vertices + edges], axis=1)
-                out.append((rows, dofs) + quadratic_prolongation(x, weights[k], constrained_polygons(x, self.params["linear_precision"])))
+                fan = quadratic_prolongation(x, weights[k], constrained_polygons(x, self.params["linear_precision"]))
+                out.append(PolygonChunk(rows, dofs, fan))
             return out
 
         return self._memo(mesh, "prolongation", build)
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
-        for rows, dofs, P, tri, G, area, _, _ in self._cells(mesh):
+        for ch in self._cells(mesh):
+            rows, dofs, P, tri, G, area = ch.rows, ch.dofs, ch.fan.P, ch.fan.tri, ch.fan.G, ch.fan.area
             m, k = area.shape
             D, r, C = tri.shape[-1], len(bary), P.shape[2]
             Pt = P[:, fan_nodes(k).ravel(), :].reshape(m, k, 6, C)  # each triangle's rows of P
@@ -102,10 +116,10 @@ class QuadraticVirtualRefinementPolygon(Element):
         return self._rule(mesh, TRI_GAUSS6_BARY, TRI_GAUSS6_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, rows, restricted(P, Kfan)) for rows, dofs, P, _, _, _, Kfan, _ in self._cells(mesh)]
+        return [BlockBatch(ch.dofs, ch.rows, restricted(ch.fan.P, ch.fan.K)) for ch in self._cells(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, rows, restricted(P, Mfan)) for rows, dofs, P, _, _, _, _, Mfan in self._cells(mesh)]
+        return [BlockBatch(ch.dofs, ch.rows, restricted(ch.fan.P, ch.fan.M)) for ch in self._cells(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal (diag(M_f) scaled to the polygon's area): row sums of a
@@ -116,7 +130,7 @@ class QuadraticVirtualRefinementPolygon(Element):
         return quadratic_facet_batches(mesh, self.layout(mesh))
 
     def plot_simplex_cells(self, mesh):
-        return np.concatenate([np.repeat(rows, tri.shape[1]) for rows, _, _, tri, *_ in self._cells(mesh)])
+        return np.concatenate([np.repeat(ch.rows, ch.fan.tri.shape[1]) for ch in self._cells(mesh)])
 
     def plot_simplices(self, mesh):
         """The fan triangles (P2 on each): the DoFs, then every polygon's virtual vertex and
@@ -125,7 +139,8 @@ class QuadraticVirtualRefinementPolygon(Element):
         n = layout.n_dofs
         pts, cells, rows, cols, vals = [layout.positions], [], [np.arange(n)], [np.arange(n)], [np.ones(n)]
         start = n
-        for _, dofs, P, tri, _, _, _, _ in self._cells(mesh):
+        for ch in self._cells(mesh):
+            dofs, P, tri = ch.dofs, ch.fan.P, ch.fan.tri
             m, k = tri.shape[:2]
             C = 2 * k
             c = tri[:, 0, 2]  # the virtual vertices

@@ -19,6 +19,8 @@ P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -107,7 +109,8 @@ def face_prolongations(mesh, method: str, linear_precision: str = "never", face_
 
     def solve(job):
         k, flag, sel, x, w, c = job
-        P, tri, G, area = quadratic_prolongation(x[sel], w[sel], c[sel], face_point=flag)[:4]  # not the fans' K and M
+        fan = quadratic_prolongation(x[sel], w[sel], c[sel], face_point=flag)  # not the fans' K and M
+        P, tri, G, area = fan.P, fan.tri, fan.G, fan.area
         if not flag:
             P = np.concatenate([P, np.zeros(P.shape[:2] + (1,))], axis=2)
         return sel, (P, tri, G, area)
@@ -304,6 +307,44 @@ class _Refinement:
         self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
 
 
+@dataclass
+class CellChunk:
+    """One chunk of cells of one signature, as kept per mesh (the prolongation and the tet
+    geometry are rebuilt from it when asked: kept, they would be most of the memory).
+
+    Attributes
+    ----------
+    cells : (m,) cell indices
+    tets : (m, T) the cells' refined tetrahedra
+    dofs : (m, nb) coarse DoFs (vertices, edges, the face points that are DoFs)
+    local : (m, T, 10) the tets' P2 nodes in the cell's local node order
+    X : (m, nfine, nb) the fine nodes' rows (the jump minimizer)
+    K, M : (m, nb, nb) stiffness and mass blocks
+    glob : (m, N) global node ids in local order
+    """
+
+    cells: np.ndarray
+    tets: np.ndarray
+    dofs: np.ndarray
+    local: np.ndarray
+    X: np.ndarray
+    K: np.ndarray
+    M: np.ndarray
+    glob: np.ndarray
+
+
+@dataclass
+class ExpandedChunk:
+    """A :class:`CellChunk` with its prolongation P (m, N, nb) and the geometry of its tets:
+    corners x (m, T, 4, 3), barycentric gradients G (m, T, 3, 4), volumes vol (m, T)."""
+
+    chunk: CellChunk
+    P: np.ndarray
+    x: np.ndarray
+    G: np.ndarray
+    vol: np.ndarray
+
+
 CELL_CHUNK_ENTRIES = 1_000_000  # entries of one chunk's (m, N, N) arrays
 
 
@@ -409,30 +450,26 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges, point[:, None]], axis=1))
         return ref, face_row, _face_row_lookup(face_row, ref, f)
 
-    def _compact(self, mesh):
-        """Per chunk of cells (kept per mesh): (cells, their tets (m, T), coarse DoFs (m, nb),
-        the tets' local nodes (m, T, 10), fine rows X (m, nfine, nb), stiffness and mass
-        blocks (m, nb, nb), global node ids in local order (m, N)). The prolongation and the
-        tet geometry are rebuilt from them when asked (:meth:`_cells`): kept, they would be
-        most of the memory."""
+    def _compact(self, mesh) -> list[CellChunk]:
+        """The chunks of cells (kept per mesh, :class:`CellChunk`). The prolongation and the
+        tet geometry are rebuilt from them when asked (:meth:`_cells`)."""
         return self._memo(mesh, "cells", self._build)
 
     def _cells(self, mesh):
-        """Per chunk: (cells, dofs, local, prolongation (m, N, nb), tet corners (m, T, 4, 3),
-        barycentric gradients (m, T, 3, 4), volumes (m, T), Kb, Mb, glob). Kept per mesh
-        when they take at most EXPANDED_CACHE_BYTES (a run's errors, outputs and probes
-        then do not rebuild them), else rebuilt chunk by chunk on every call."""
+        """Per chunk an :class:`ExpandedChunk`. Kept per mesh when they take at most
+        EXPANDED_CACHE_BYTES (a run's errors, outputs and probes then do not rebuild them),
+        else rebuilt chunk by chunk on every call."""
         chunks = self._compact(mesh)
-        size = sum(g.size * (X.shape[2] + 1) + t.size * 25 for _, t, _, _, X, _, _, g in chunks) * 8
+        size = sum(c.glob.size * (c.X.shape[2] + 1) + c.tets.size * 25 for c in chunks) * 8
         if size <= EXPANDED_CACHE_BYTES:
             return self._memo(mesh, "expanded", lambda mesh: list(self._expand(mesh, chunks)))
         return self._expand(mesh, chunks)
 
     def _expand(self, mesh, chunks):
         ctx = self._context(mesh)
-        for cells, tets, dofs, local, X, Kb, Mb, glob in chunks:
-            x, G, vol = _tet_geometry(ctx[0], tets)
-            yield cells, dofs, local, _prolongation(ctx, glob, X), x, G, vol, Kb, Mb, glob
+        for c in chunks:
+            x, G, vol = _tet_geometry(ctx[0], c.tets)
+            yield ExpandedChunk(c, _prolongation(ctx, c.glob, c.X), x, G, vol)
 
     def _build(self, mesh):
         ctx = self._context(mesh)
@@ -440,7 +477,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
-        for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
+        for e in self._cells(mesh):
+            cells, dofs, local, Pc, x, G, vol = e.chunk.cells, e.chunk.dofs, e.chunk.local, e.P, e.x, e.G, e.vol
             m, T = vol.shape
             r, nb = len(bary), Pc.shape[2]
             Pt = np.take_along_axis(Pc[:, None, :, :], local[:, :, :, None], axis=2)  # (m, T, 10, nb)
@@ -463,7 +501,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         every cell (never the per-DoF gradients, which would be (m, 4 T, 3, nb)); ``keep``:
         the cells counted (as in :meth:`Element.field_gradients`)."""
         C2 = p2_gradient_coefficients(TET_DEGREE2_BARY, TET_EDGES).transpose(1, 0, 2).reshape(10, 16)
-        for cells, dofs, local, Pc, x, G, vol, _, _, _ in self._cells(mesh):
+        for e in self._cells(mesh):
+            cells, dofs, local, Pc, x, G, vol = e.chunk.cells, e.chunk.dofs, e.chunk.local, e.P, e.x, e.G, e.vol
             m, T = vol.shape
             uf = np.matmul(Pc, U[dofs])  # (m, N, c)
             ut = uf[np.arange(m)[:, None, None], local]  # (m, T, 10, c)
@@ -485,10 +524,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(dofs, cells, Kb) for cells, _, dofs, _, _, Kb, _, _ in self._compact(mesh)]
+        return [BlockBatch(c.dofs, c.cells, c.K) for c in self._compact(mesh)]
 
     def local_mass(self, mesh):
-        return [BlockBatch(dofs, cells, Mb) for cells, _, dofs, _, _, _, Mb, _ in self._compact(mesh)]
+        return [BlockBatch(c.dofs, c.cells, c.M) for c in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -497,7 +536,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def plot_simplex_cells(self, mesh):
         # from the cached chunks: the tets per cell, without rebuilding the prolongation
-        return np.concatenate([np.repeat(cells, tets.shape[1]) for cells, tets, *_ in self._compact(mesh)])
+        return np.concatenate([np.repeat(c.cells, c.tets.shape[1]) for c in self._compact(mesh)])
 
     def plot_simplices(self, mesh):
         """The refined tetrahedra (P2 on each): the DoFs, then the face, spoke, cell and
@@ -505,7 +544,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         n = self.layout(mesh).n_dofs
         i, j = np.array(TET_EDGES).T
         ids, pos, tets, rows = [], [], [], []
-        for cells, dofs, local, Pc, x, G, vol, _, _, glob in self._cells(mesh):
+        for e in self._cells(mesh):
+            dofs, local, Pc, x, vol, glob = e.chunk.dofs, e.chunk.local, e.P, e.x, e.vol, e.chunk.glob
             m, T = vol.shape
             nb = dofs.shape[1]
             # positions of the tets' P2 nodes: corners, then the midpoints of TET_EDGES
@@ -599,9 +639,9 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
     N = nb + nmid + nfine
     # local numbering: base (vertices; edges and the face points that are DoFs), middle
     # (the other face points, spokes), fine
-    cat = np.where(nodes < ref.base["edge"], 0, np.where(nodes < ref.base["fmid"], 1,
-                   np.where(nodes < ref.base["spoke"], 2, np.where(nodes < ref.base["cpoint"], 3,
-                            np.where(nodes < ref.base["cvseg"], 4, np.where(nodes < ref.base["cfseg"], 5, 6))))))
+    # the category of a node id: how many category starts it has passed (the starts increase)
+    starts = np.array([ref.base[k] for k in ("edge", "fmid", "spoke", "cpoint", "cvseg", "cfseg")])
+    cat = np.searchsorted(starts, nodes, side="right")
     key = cat.astype(np.int64) << 40 | nodes.astype(np.int64)
     flat = key.reshape(m, -1)
     srt = np.sort(flat, axis=1)
@@ -630,8 +670,8 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
     X = least_jump_rows(Er, Kr, nb)
     # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X], the same for M
     IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
-    return (cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(IX, Kr, nb),
-            restricted(IX, Mr, nb), glob)
+    return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(IX, Kr, nb),
+                     restricted(IX, Mr, nb), glob)
 
 
 def _tet_geometry(ref, tets):

@@ -11,6 +11,8 @@ operators. Polyhedra: :mod:`polyfem.elements.vr_polyhedron`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -73,6 +75,27 @@ def fan_values(x: np.ndarray, w: np.ndarray, p: np.ndarray, area: np.ndarray, gr
                       grad=np.repeat(grad, 3, axis=1))
 
 
+@dataclass
+class FanGroup:
+    """The polygons of one degree k and their fans about the virtual vertices.
+
+    Attributes
+    ----------
+    rows : (m,) face indices; block : (m, k) their corners' vertex indices
+    x : (m, k, D) corners; w : (m, k) the virtual vertices' affine weights
+    grad : (m, k, D, k) the gradients of the k corner functions on the k fan triangles
+    area : (m, k) the fan triangles' areas; p : (m, D) the virtual vertices
+    """
+
+    rows: np.ndarray
+    block: np.ndarray
+    x: np.ndarray
+    w: np.ndarray
+    grad: np.ndarray
+    area: np.ndarray
+    p: np.ndarray
+
+
 @register
 class VirtualRefinementPolygon(Element):
     """Virtual refinement (linear) of polygons, planar and on surfaces: all operators."""
@@ -92,17 +115,17 @@ class VirtualRefinementPolygon(Element):
         weights = mesh_virtual_weights(mesh, self.params["virtual_vertex"], corners)
         return [(rows, block, corners[k], weights[k]) for k, (rows, block) in groups.items()]
 
-    def _fans(self, mesh):
-        """(rows, block, x, w, grad (m, k, D, k), area (m, k), p (m, D)) per face degree."""
+    def _fans(self, mesh) -> list[FanGroup]:
+        """Per face degree a :class:`FanGroup`."""
         return self._memo(mesh, "fans", lambda mesh: [
-            (rows, block, x, w) + fan_gradients(x, w) for rows, block, x, w in self._groups(mesh)])
+            FanGroup(rows, block, x, w, *fan_gradients(x, w)) for rows, block, x, w in self._groups(mesh)])
 
     def local_gradients(self, mesh):
-        return [GradientBatch(block, rows, grad=grad, weights=area, points=(x + np.roll(x, -1, axis=1) + p[:, None]) / 3.0)
-                for rows, block, x, w, grad, area, p in self._fans(mesh)]
+        return [GradientBatch(f.block, f.rows, grad=f.grad, weights=f.area,
+                              points=(f.x + np.roll(f.x, -1, axis=1) + f.p[:, None]) / 3.0) for f in self._fans(mesh)]
 
     def local_values(self, mesh):
-        return [fan_values(x, w, p, area, grad, block, rows) for rows, block, x, w, grad, area, p in self._fans(mesh)]
+        return [fan_values(f.x, f.w, f.p, f.area, f.grad, f.block, f.rows) for f in self._fans(mesh)]
 
     def local_stiffness(self, mesh):
         return [BlockBatch(block, rows, fan_cotan_stiffness(x, w)) for rows, block, x, w in self._groups(mesh)]

@@ -25,9 +25,9 @@ def regular(k, r=1.0):
 def test_hand_checked_virtual_vertex_rows():
     # the virtual vertex's value in terms of corners and edge midpoints (the values)
     sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    P, *_ = quadratic_prolongation(sq[None], np.full((1, 4), 0.25))
+    P = quadratic_prolongation(sq[None], np.full((1, 4), 0.25)).P
     assert np.allclose(P[0, 8], [-0.25] * 4 + [0.5] * 4, atol=1e-12)
-    P, *_ = quadratic_prolongation(regular(6)[None], np.full((1, 6), 1 / 6))
+    P = quadratic_prolongation(regular(6)[None], np.full((1, 6), 1 / 6)).P
     assert np.allclose(P[0, 12], [-0.5] * 6 + [2 / 3] * 6, atol=1e-12)
 
 
@@ -52,7 +52,7 @@ def polygons(rng):
 @pytest.mark.parametrize("kind, x", polygons(np.random.default_rng(3)), ids=lambda v: v if isinstance(v, str) else "")
 def test_partition_of_unity_and_quadratic_precision(kind, x):
     w = virtual_vertex_weights(x[None], "area")
-    P, *_ = quadratic_prolongation(x[None], w)
+    P = quadratic_prolongation(x[None], w).P
     k = len(x)
     p = nodes(x, w[0])
     assert np.allclose(P[0].sum(axis=1), 1.0, atol=1e-10)  # partition of unity
@@ -65,7 +65,7 @@ def test_partition_of_unity_on_non_planar_polygons():
     rng = np.random.default_rng(4)
     for k in range(3, 10):
         x = np.c_[regular(k), 0.2 * rng.standard_normal(k)]
-        P, *_ = quadratic_prolongation(x[None], virtual_vertex_weights(x[None], "area"))
+        P = quadratic_prolongation(x[None], virtual_vertex_weights(x[None], "area")).P
         assert np.allclose(P[0].sum(axis=1), 1.0, atol=1e-10)
 
 
@@ -186,7 +186,7 @@ def test_linear_precision_constraints_on_non_planar_polygons(mode, exact):
     rng = np.random.default_rng(7)
     x = np.stack([np.c_[regular(k), 0.2 * rng.standard_normal(k)] for k in (6,)])
     w = virtual_vertex_weights(x, "area")
-    P, *_ = quadratic_prolongation(x, w, constrained_polygons(x, mode))
+    P = quadratic_prolongation(x, w, constrained_polygons(x, mode)).P
     p = nodes(x[0], w[0])
     lin = p @ np.array([0.3, -0.2, 0.7])
     assert np.allclose(P[0].sum(axis=1), 1.0, atol=1e-12)

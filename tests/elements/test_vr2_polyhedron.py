@@ -184,7 +184,7 @@ def test_a_warped_quadrilateral_is_p2_on_two_triangles():
     from polyfem.elements.quadratic_refinement import quadratic_prolongation
 
     x = np.array([[0.0, 0, 0], [1, 0, 0.3], [1, 1, 0], [0, 1, 0.2]])
-    P = quadratic_prolongation(x[None], np.array([[0.5, 0, 0.5, 0]]), face_point=True)[0][0]
+    P = quadratic_prolongation(x[None], np.array([[0.5, 0, 0.5, 0]]), face_point=True).P[0]
     assert P.shape == (13, 9)
     # coarse: corners 0-3, edges 4-7 ((0,1), (1,2), (2,3), (3,0)), point 8; spoke t joins corner t and the point
     along = np.zeros(9)
@@ -206,7 +206,7 @@ def test_a_warped_polygon_with_a_face_point_reproduces_quadratics(k):
     nodes = np.concatenate([x, 0.5 * (x + np.roll(x, -1, 0)), [c], 0.5 * (x + c)])
     H = quadratic_monomials(nodes)
     for face_point, exact in ((True, True), (False, False)):
-        P = quadratic_prolongation(x[None], w, face_point=face_point)[0][0]
+        P = quadratic_prolongation(x[None], w, face_point=face_point).P[0]
         err = abs(P @ H[:P.shape[1]] - H).max()
         assert (err < 1e-12) if exact else (err > 1e-3)
 
