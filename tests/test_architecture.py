@@ -27,14 +27,20 @@ LAYERS = [
 ]
 
 
-def layer(module: str) -> int:
+def room(module: str, rooms: list[list[str]]) -> int:
+    """The index of the room (a list of module prefixes) that holds ``module``: the longest
+    prefix wins."""
     best = None
-    for i, names in enumerate(LAYERS):
+    for i, names in enumerate(rooms):
         for n in names:
             if (module == n or module.startswith(n + ".")) and (best is None or len(n) > best[1]):
                 best = (i, len(n))
-    assert best is not None, module
+    assert best is not None, f"{module} is in no room"
     return best[0]
+
+
+def layer(module: str) -> int:
+    return room(module, LAYERS)
 
 
 def modules():
@@ -181,13 +187,7 @@ CASES_ROOMS = [
 
 
 def _cases_room(module: str) -> int:
-    best = None
-    for i, names in enumerate(CASES_ROOMS):
-        for n in names:
-            if (module == n or module.startswith(n + ".")) and (best is None or len(n) > best[1]):
-                best = (i, len(n))
-    assert best is not None, f"{module} is in no room of CASES_ROOMS"
-    return best[0]
+    return room(module, CASES_ROOMS)
 
 
 @pytest.mark.parametrize("name", sorted(n for n in ALL if n.startswith("polyfem.cases")))

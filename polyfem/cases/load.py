@@ -78,16 +78,20 @@ def input_problems(c: Case, base: Path) -> list[str]:
     would not fit in memory (:func:`polyfem.cases.budget.check`)."""
     out = []
     for i, f in enumerate([c.mesh.file] if c.mesh.file else c.mesh.files or []):
-        try:
-            check_mesh_file(base / f, "mesh.file" if c.mesh.file else f"mesh.files[{i}]")
-        except CaseError as exc:
-            out.append(str(exc))
+        _collect(out, check_mesh_file, base / f, "mesh.file" if c.mesh.file else f"mesh.files[{i}]")
     if not out:
-        try:
-            budget.check(c)
-        except CaseError as exc:
-            out.append(str(exc))
+        _collect(out, budget.check, c)
     return out
+
+
+def _collect(out: list[str], step, *args):
+    """Run ``step(*args)``; its PolyfemError's message goes to ``out``. Returns the result
+    (None after an error)."""
+    try:
+        return step(*args)
+    except PolyfemError as exc:
+        out.append(str(exc))
+        return None
 
 
 def problem_list(problems: list[str], most: int = 8) -> str:
@@ -102,26 +106,15 @@ def case_problems(c: Case) -> list[str]:
     stops at the first). ``run`` and ``validate`` both start here."""
     ptype = problem_type(c.problem)
     out = []
-    try:
-        ptype.element(c)
-    except PolyfemError as exc:
-        out.append(str(exc))
-    try:
-        consts = ex.constants(c.constants)
-    except PolyfemError as exc:
-        out.append(str(exc))
-        consts = None
-    if consts is not None:
+    _collect(out, ptype.element, c)
+    n = len(out)
+    consts = _collect(out, ex.constants, c.constants)
+    if len(out) == n:
         for key, expr, normal in ptype.expressions(c):
-            try:
-                ex.parse(expr, key, allow_normal=normal, constants=consts, condition=key.endswith(".where"))
-            except PolyfemError as exc:
-                out.append(str(exc))
+            _collect(out, lambda e=expr, k=key, nm=normal: ex.parse(e, k, allow_normal=nm, constants=consts,
+                                                                   condition=k.endswith(".where")))
     if not out:
-        try:
-            ptype.build(c)
-        except PolyfemError as exc:
-            out.append(str(exc))
+        _collect(out, ptype.build, c)
     return out
 
 
