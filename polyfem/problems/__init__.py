@@ -1,9 +1,10 @@
-"""Problems: Poisson and linear elasticity."""
+"""Problems: Poisson and linear elasticity (the eigenproblem is :mod:`polyfem.problems.eigen`).
+
+What a case's ``problem:`` names is a problem type (:mod:`polyfem.cases.problem_types`),
+which builds these."""
 
 from polyfem.problems.base import BoundaryPart, LinearProblem, Solution
 from polyfem.problems.elasticity import Elasticity
 from polyfem.problems.poisson import Poisson
 
-PROBLEMS = {"poisson": Poisson, "elasticity": Elasticity}
-
-__all__ = ["BoundaryPart", "LinearProblem", "Solution", "Poisson", "Elasticity", "PROBLEMS"]
+__all__ = ["BoundaryPart", "LinearProblem", "Solution", "Poisson", "Elasticity"]

@@ -1,7 +1,9 @@
+import re
+
 import pytest
 
 from polyfem import CaseError
-from polyfem.cases import parse_case
+from polyfem.cases import parse_case, problem_types
 
 BASE = {"problem": "poisson", "mesh": {"generate": "triangles", "n": 2}}
 
@@ -16,7 +18,8 @@ def case(**kw):
     "data, match",
     [
         ({**BASE, "elemnt": "p1"}, r"elemnt: unknown key; did you mean 'element'\?"),
-        (case(problem="poison"), r"problem: must be 'poisson', 'elasticity', 'eigen', 'geodesics', .* or 'parameterization', got 'poison'"),
+        (case(problem="poison"), re.escape(f"problem: must be {', '.join(map(repr, list(problem_types())[:-1]))} or "
+                                           f"{list(problem_types())[-1]!r}, got 'poison'; did you mean 'poisson'?")),
         (case(mesh={"fil": "a.obj"}), r"mesh.fil: unknown key; did you mean 'file'\?"),
         (case(mesh={"file": "a.obj", "generate": "quads"}), "exactly one of file, files or generate"),
         (case(mesh={"generate": "quads", "levls": 3}), r"mesh.levls: unknown key; did you mean 'levels'\?"),
