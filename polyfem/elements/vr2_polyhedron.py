@@ -63,7 +63,44 @@ FACE_CHUNK = 4096  # faces per task of the 2D solves
 FACE_DOFS = ("auto", "always", "never")
 
 
-def face_prolongations(mesh, method: str, linear_precision: str = "never", face_dofs: str = "auto"):
+@dataclass
+class FaceRows:
+    """The faces of one degree k and their 2D quadratic prolongations.
+
+    Attributes
+    ----------
+    faces : (m,) face indices; weights : (m, k) the affine weights of their virtual points
+    P : (m, 3k+1, 2k+1) fan-node values of the coarse functions (corners, edges, the face
+        point; its column is zero where the face has no DoF)
+    tri : (m, k, 3, 3) fan triangles; G : (m, k, 3, 3) their barycentric gradients;
+    area : (m, k)
+    """
+
+    faces: np.ndarray
+    weights: np.ndarray
+    P: np.ndarray
+    tri: np.ndarray
+    G: np.ndarray
+    area: np.ndarray
+
+    def subset(self, sel: np.ndarray) -> "FaceRows":
+        return FaceRows(*(a[sel] for a in (self.faces, self.weights, self.P, self.tri, self.G, self.area)))
+
+
+@dataclass
+class FaceProlongations:
+    """:func:`face_prolongations` of a mesh: the faces' virtual ``points`` (nf, 3),
+    ``has_dof`` (nf,) the faces with a DoF at their point, ``rows`` {degree: FaceRows} and
+    the ``cell_points`` (nc, 3) (moved where a diagonal's fold needs it,
+    :func:`unfolded_points`)."""
+
+    points: np.ndarray
+    has_dof: np.ndarray
+    rows: dict
+    cell_points: np.ndarray
+
+
+def face_prolongations(mesh, method: str, linear_precision: str = "never", face_dofs: str = "auto") -> FaceProlongations:
     """The 2D quadratic prolongation of every mesh face (in its stored orientation).
 
     Faces with a DoF at their virtual point (``face_dofs``: auto — the non-planar faces;
@@ -73,11 +110,7 @@ def face_prolongations(mesh, method: str, linear_precision: str = "never", face_
 
     Returns
     -------
-    points : (nf, 3) face virtual points; has_dof : (nf,) bool the faces with a DoF;
-    rows : dict degree -> (faces (m,), weights of the points (m, k), (P (m, 3k+1, 2k+1) with
-    the column of the face point zero where it is not a DoF, fan triangles (m, k, 3, 3),
-    their barycentric gradients (m, k, 3, 3), areas (m, k))); cell points (nc, 3)
-    (:func:`cell_points`, moved where a diagonal's fold needs it, :func:`unfolded_points`)
+    FaceProlongations
     """
     f = mesh.faces
     points = np.zeros((len(f), 3))
@@ -123,8 +156,8 @@ def face_prolongations(mesh, method: str, linear_precision: str = "never", face_
         arrays = [np.empty((len(faces),) + a.shape[1:]) for a in mine[0][1]]
         for a, parts_k in zip(arrays, zip(*[p for _, p in mine])):
             a[order] = np.concatenate(parts_k)
-        rows[k] = (faces, weights[k], tuple(arrays))
-    return points, has_dof, rows, cpoints
+        rows[k] = FaceRows(faces, weights[k], *arrays)
+    return FaceProlongations(points, has_dof, rows, cpoints)
 
 
 def boundary_centroids(mesh) -> np.ndarray:
@@ -397,7 +430,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def dof_layout(self, mesh) -> DofLayout:
         """The vertices, the edge midpoints (``mesh.edges`` order), then the points of the
         faces with a DoF (in face order; ``entity_dim`` 2, ``entity`` the face)."""
-        points, has_dof, rows, _ = self._faces(mesh)
+        fp = self._faces(mesh)
+        points, has_dof = fp.points, fp.has_dof
         base = DofLayout.vertices_and_edges(mesh)
         faces = np.flatnonzero(has_dof)
         if not len(faces):
@@ -408,7 +442,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         f = mesh.faces
         dof_of = np.full(mesh.n_faces, -1, dtype=np.int64)
         dof_of[faces] = base.n_dofs + np.arange(len(faces))
-        for k, (fs, w, _) in rows.items():
+        for k, r in fp.rows.items():
+            fs, w = r.faces, r.weights
             sel = np.flatnonzero(has_dof[fs])
             fr.append(np.repeat(dof_of[fs[sel]], k))
             fc.append(f.values[f.offsets[fs[sel]][:, None] + np.arange(k)].ravel())
@@ -436,14 +471,16 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._memo(mesh, "context", self._build_context)
 
     def _build_context(self, mesh):
-        fpoints, has_dof, frows, cpoints = self._faces(mesh)
-        ref = _Refinement(mesh, fpoints, has_dof, cpoints)
+        fp = self._faces(mesh)
+        has_dof = fp.has_dof
+        ref = _Refinement(mesh, fp.points, has_dof, fp.cell_points)
         f = mesh.faces
         nv = mesh.n_vertices
         # face-level rows: the face point and spokes of every face in terms of its corners,
         # edges and point (−1 where the point is not a DoF: its column is zero)
         face_row = {}  # degree -> (faces, P rows of the face nodes (m, k+1, 2k+1), coarse global ids (m, 2k+1))
-        for k, (faces, _, (P, *_)) in frows.items():
+        for k, r in fp.rows.items():
+            faces, P = r.faces, r.P
             block = f.values[f.offsets[faces][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             point = np.where(has_dof[faces], ref.fpoint[faces], -1)
@@ -575,7 +612,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def local_facets(self, mesh):
         """Neumann data on the boundary faces with their 2D quadratic bases (the exact trace)."""
-        _, has_dof, frows, _ = self._faces(mesh)
+        fp = self._faces(mesh)
         ref = self._context(mesh)[0]
         f = mesh.faces
         loops = mesh.boundary_face_loops
@@ -588,7 +625,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         onb[bf] = True
         out = []
         vals6 = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
-        for (k, with_dof), (faces, (P, tri, G, area)) in _split_by_dof(frows, has_dof):
+        for (k, with_dof), r in _split_by_dof(fp):
+            faces, P, tri, area = r.faces, r.P, r.tri, r.area
             sel = np.flatnonzero(onb[faces])
             if not len(sel):
                 continue
@@ -610,14 +648,14 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return out
 
 
-def _split_by_dof(frows, has_dof):
+def _split_by_dof(fp: FaceProlongations):
     """The face groups of :func:`face_prolongations` split into the faces without and with a
-    DoF: ((k, 0 | 1), (faces, arrays)) pairs."""
-    for k, (faces, _, arrays) in frows.items():
+    DoF: ((k, 0 | 1), FaceRows) pairs."""
+    for k, r in fp.rows.items():
         for flag in (0, 1):
-            sel = np.flatnonzero(has_dof[faces] == bool(flag))
+            sel = np.flatnonzero(fp.has_dof[r.faces] == bool(flag))
             if len(sel):
-                yield (k, flag), (faces[sel], tuple(a[sel] for a in arrays))
+                yield (k, flag), r.subset(sel)
 
 
 # the expanded chunks (prolongations, tet geometry) of a mesh are kept up to this size

@@ -214,13 +214,12 @@ def test_a_warped_polygon_with_a_face_point_reproduces_quadratics(k):
 def test_folded_diagonals_move_the_cell_point():
     # flat pyramids on a strongly jittered grid: for some bases both diagonals would fold a
     # tetrahedron inside out from the cell's first point; the point moves, none folds
-    from polyfem.elements.vr2_polyhedron import cell_points, least_tet_volumes
+    from polyfem.elements.vr2_polyhedron import cell_points, face_prolongations, least_tet_volumes
 
     m = generate("pyramids", 1, n=3, jitter=0.2, seed=2)
-    el = polyfem.get_element("vr", m, order=2)
-    points, has_dof, rows, c = el._faces(m)
-    assert (least_tet_volumes(m, points, c) > 0).all()
-    assert (least_tet_volumes(m, points, cell_points(m)) <= 0).any()
+    fp = face_prolongations(m, "area")
+    assert (least_tet_volumes(m, fp.points, fp.cell_points) > 0).all()
+    assert (least_tet_volumes(m, fp.points, cell_points(m)) <= 0).any()
 
 
 def test_warped_convergence_third_order_fast():
