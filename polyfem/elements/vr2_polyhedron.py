@@ -20,6 +20,7 @@ P2. Cells are batched by (vertices, refined tetrahedra, faces, edges).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -340,6 +341,16 @@ class _Refinement:
         self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
 
 
+class RefinementContext(NamedTuple):
+    """What every cell chunk of a mesh shares: the refinement (node numbering, virtual
+    points), the face rows by degree (faces, spoke rows, their coarse columns) and the lookup
+    from a (face, degree) pair to its row."""
+
+    ref: object
+    face_row: dict
+    lookup: object
+
+
 @dataclass
 class CellChunk:
     """One chunk of cells of one signature, as kept per mesh (the prolongation and the tet
@@ -466,8 +477,8 @@ class QuadraticVirtualRefinementPolyhedron(Element):
                                                                          self.params["linear_precision"],
                                                                          self.params["face_dofs"]))
 
-    def _context(self, mesh):
-        """(refinement, face rows by degree, face-row lookup), once per mesh."""
+    def _context(self, mesh) -> RefinementContext:
+        """The :class:`RefinementContext` of the mesh, once per mesh."""
         return self._memo(mesh, "context", self._build_context)
 
     def _build_context(self, mesh):
@@ -485,7 +496,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             point = np.where(has_dof[faces], ref.fpoint[faces], -1)
             face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges, point[:, None]], axis=1))
-        return ref, face_row, _face_row_lookup(face_row, ref, f)
+        return RefinementContext(ref, face_row, _face_row_lookup(face_row, ref, f))
 
     def _compact(self, mesh) -> list[CellChunk]:
         """The chunks of cells (kept per mesh, :class:`CellChunk`). The prolongation and the
@@ -505,12 +516,12 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def _expand(self, mesh, chunks):
         ctx = self._context(mesh)
         for c in chunks:
-            x, G, vol = _tet_geometry(ctx[0], c.tets)
+            x, G, vol = _tet_geometry(ctx.ref, c.tets)
             yield ExpandedChunk(c, _prolongation(ctx, c.glob, c.X), x, G, vol)
 
     def _build(self, mesh):
         ctx = self._context(mesh)
-        return map_chunks(lambda job: _cell_chunk(ctx, *job), _cell_groups(mesh, ctx[0]))
+        return map_chunks(lambda job: _cell_chunk(ctx, *job), _cell_groups(mesh, ctx.ref))
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
@@ -613,7 +624,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def local_facets(self, mesh):
         """Neumann data on the boundary faces with their 2D quadratic bases (the exact trace)."""
         fp = self._faces(mesh)
-        ref = self._context(mesh)[0]
+        ref = self._context(mesh).ref
         f = mesh.faces
         loops = mesh.boundary_face_loops
         bf = mesh.boundary_faces
