@@ -117,7 +117,11 @@ def case_model(ptype: ProblemType) -> type[Case]:
         if clash:
             raise CaseError(f"problem type {ptype.name!r}: key {clash[0]!r} is one of the shared keys "
                             f"({', '.join(SHARED_KEYS)})")
-        model = create_model(f"{type(ptype).__name__}Case", __base__=Case, __doc__=Case.__doc__, **ptype.keys)
+        try:
+            model = create_model(f"{type(ptype).__name__}Case", __base__=Case, __doc__=Case.__doc__, **ptype.keys)
+        except Exception as exc:  # a plug-in's malformed keys: pydantic raises many kinds (SyntaxError too)
+            raise CaseError(f"problem type {ptype.name!r}: its keys are not a valid schema fragment "
+                            f"({type(exc).__name__}: {clip(str(exc).splitlines()[0], 160)})") from None
         got = _MODELS[ptype.name] = (ptype, model)
     return got[1]
 

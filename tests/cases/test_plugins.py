@@ -167,6 +167,16 @@ def test_registry_refuses_what_would_break_the_schema():
             parse_case({"problem": "toy_shared", "mesh": {"generate": "quads"}})
     finally:
         unregister_problem("toy_shared")
+    class Broken(ProblemType):
+        name = "toy_broken"
+        keys = {"raw": "not a field definition"}
+
+    register_problem(Broken)
+    try:
+        with pytest.raises(CaseError, match="problem type 'toy_broken': its keys are not a valid schema fragment"):
+            parse_case({"problem": "toy_broken", "mesh": {"generate": "quads"}})
+    finally:
+        unregister_problem("toy_broken")
     with pytest.raises(CaseError, match="is not a polyfem ProblemType"):
         register_problem(object)
     assert list(problem_types())[:3] == ["poisson", "elasticity", "eigen"]
