@@ -27,8 +27,10 @@ PLUGIN = ROOT / "tests" / "plugin"
 def installed(tmp_path_factory):
     """The plug-in package installed (pip, no dependencies) into a folder of its own."""
     target = tmp_path_factory.mktemp("site")
-    proc = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
-                           str(PLUGIN)], capture_output=True, text=True)
+    pip = [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(PLUGIN)]
+    proc = subprocess.run(pip, capture_output=True, text=True)
+    if proc.returncode:  # no package index: build with the setuptools of this environment
+        proc = subprocess.run(pip + ["--no-build-isolation"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert list(target.glob("polyfem_reaction-*.dist-info/entry_points.txt"))
     return target
