@@ -8,8 +8,8 @@ mixed: the largest relative difference of the errors).
 Cases: Laplace–Beltrami eigenvalues of Goldberg spheres (``sphere_hexagons``, vr; serial:
 ARPACK shift-invert with a sparse LU), Dirichlet eigenvalues of the hexahedral ball
 (``ball_hexes``, diamond), nearly incompressible elasticity (ν = 0.4999) with P2–P1 on
-tetrahedra (serial: MINRES with CHOLMOD or AMG on the displacement block, as ``auto``
-picks). Needs the mpi extra (slepc4py) and mpirun.
+tetrahedra (serial: FGMRES with the block preconditioner, CHOLMOD or AMG on the displacement
+block, as ``auto`` picks). Needs the mpi extra (slepc4py) and mpirun.
 """
 
 from __future__ import annotations
