@@ -159,26 +159,15 @@ def test_registry_refuses_what_would_break_the_schema():
     with pytest.raises(CaseError, match="problem 'poisson' is registered already"):
         register_problem(Clash)
 
-    class Shared(ProblemType):
-        name = "toy_shared"
-        keys = {"mesh": (int, 1)}
-
-    register_problem(Shared)
-    try:
-        with pytest.raises(CaseError, match="key 'mesh' is one of the shared keys"):
-            parse_case({"problem": "toy_shared", "mesh": {"generate": "quads"}})
-    finally:
-        unregister_problem("toy_shared")
-    class Broken(ProblemType):
-        name = "toy_broken"
-        keys = {"raw": "not a field definition"}
-
-    register_problem(Broken)
-    try:
-        with pytest.raises(CaseError, match="problem type 'toy_broken': its keys are not a valid schema fragment"):
-            parse_case({"problem": "toy_broken", "mesh": {"generate": "quads"}})
-    finally:
-        unregister_problem("toy_broken")
+    for keys, message in [({"mesh": (int, 1)}, "key 'mesh' is one of the shared keys"),
+                          ({"raw": "not a field definition"}, "its keys are not a valid schema fragment")]:
+        bad = type("Bad", (ProblemType,), {"name": "toy_bad", "keys": keys})
+        register_problem(bad)
+        try:
+            with pytest.raises(CaseError, match=f"problem type 'toy_bad': .*{message}"):
+                parse_case({"problem": "toy_bad", "mesh": {"generate": "quads"}})
+        finally:
+            unregister_problem("toy_bad")
     with pytest.raises(CaseError, match="is not a polyfem ProblemType"):
         register_problem(object)
     assert list(problem_types())[:3] == ["poisson", "elasticity", "eigen"]
