@@ -21,7 +21,7 @@ def test_marked_tables_are_the_registries(path):
     for name, table in catalog.marked_tables(text).items():
         assert table == catalog.markdown(name), (
             f"{path.name}: the {name} table differs from the registry; rewrite it with "
-            "polyfem.report.catalog.replace_tables")
+            "python scripts/update_tables.py")
 
 
 def test_every_table_appears_somewhere():
