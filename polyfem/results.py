@@ -44,6 +44,9 @@ class LevelResult:
     probes: dict = field(default_factory=dict)
     #: per-cell fields (elasticity: "stress" in Voigt order and "von_mises")
     cell_data: dict = field(default_factory=dict)
+    #: further point fields at the mesh vertices, name -> (n_vertices,) or (n_vertices, c):
+    #: what a problem type writes beside the fields of :meth:`point_fields` (VTU, XDMF)
+    extra_fields: dict = field(default_factory=dict)
     #: formulation: mixed: the pressure at the mesh vertices (its DoFs)
     pressure: np.ndarray | None = None
     #: geometry problems: the name of the vertex field u ("distance", "mean_curvature",
@@ -65,7 +68,11 @@ class LevelResult:
     def point_fields(self) -> dict:
         """The level's fields at the mesh vertices (the DoFs that sit there): ``solution``
         (scalar problems) or ``displacement`` and its magnitude, ``exact`` and ``error``
-        with an exact solution, ``pressure`` (mixed formulation), ``mode_i`` (eigen)."""
+        with an exact solution, ``pressure`` (mixed formulation), ``mode_i`` (eigen), then
+        :attr:`extra_fields`."""
+        return self._own_point_fields() | self.extra_fields
+
+    def _own_point_fields(self) -> dict:
         vd = self.vertex_dofs
         u = np.asarray(self.u)
         pd = {}

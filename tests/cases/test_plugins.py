@@ -55,7 +55,8 @@ def test_installed_plugin_runs_its_case(installed, tmp_path):
     import meshio
 
     m = meshio.read(vtus[-1])
-    assert {"solution", "exact", "error"} <= set(m.point_data)
+    assert {"solution", "exact", "error", "reaction"} <= set(m.point_data)
+    assert np.allclose(m.point_data["reaction"], 10 * m.point_data["solution"])
     assert np.abs(m.point_data["error"]).max() < 1e-3
 
 

@@ -18,7 +18,7 @@ class Reaction(ProblemType):
     summary = "-Δu + c u = f with u = exact on the boundary (a plug-in example)"
     # the schema fragment: the keys this problem adds to a case
     keys = {"exact": (str, ...), "c": (float, Field(1.0, ge=0))}
-    outputs = ("solution", "exact", "error")
+    outputs = ("solution", "exact", "error", "reaction")
 
     def check(self, case):
         # a key path and what to do, raised as ValueError: the schema makes it one line
@@ -47,4 +47,5 @@ class Reaction(ProblemType):
         return LevelResult(label=level.label, mesh=mesh, n_dofs=len(u), h=mesh.mean_edge_length, u=u,
                            dof_positions=x, errors={"rmse": float(np.sqrt(np.mean(e**2)))},
                            timings={"mesh": level.t_mesh, "solve": time.perf_counter() - t0}, exact=exact,
-                           vertex_dofs=np.arange(mesh.n_vertices))
+                           vertex_dofs=np.arange(mesh.n_vertices),
+                           extra_fields={"reaction": case.c * u})  # a point field of its own
