@@ -3,8 +3,8 @@
 What a case's ``problem:`` names is a problem type (:mod:`polyfem.cases.problem_types`),
 which builds these."""
 
-from polyfem.problems.base import BoundaryPart, LinearProblem, Solution
+from polyfem.problems.base import BoundaryPart, LinearProblem, Problem, Solution
 from polyfem.problems.elasticity import Elasticity
 from polyfem.problems.poisson import Poisson
 
-__all__ = ["BoundaryPart", "LinearProblem", "Solution", "Poisson", "Elasticity"]
+__all__ = ["BoundaryPart", "LinearProblem", "Problem", "Solution", "Poisson", "Elasticity"]

@@ -104,8 +104,28 @@ def _parsed_parts(parts, key, constants):
     return out
 
 
-class LinearProblem:
-    """Base class; subclasses define ``ncomp``, ``operator``, ``sources``, ``fluxes``."""
+class Problem:
+    """What every problem object offers: :meth:`check` (everything :meth:`solve` refuses,
+    without solving: ``polyfem validate``) and :meth:`solve` (one mesh -> a
+    :class:`Solution`). :class:`LinearProblem` (Poisson, Elasticity) and
+    :class:`~polyfem.problems.eigen.Eigen` derive from it; the problem types of
+    :mod:`polyfem.cases.problem_types` call only these two."""
+
+    def check(self, mesh, element) -> None:
+        """Everything :meth:`solve` checks, without the solve: the element on the mesh, the
+        operators and loads assembled, the boundary conditions applied and every piece of
+        the system constrained (``polyfem validate`` runs it on a case's first level).
+        Raises what :meth:`solve` would raise before solving."""
+        self.solve(mesh, element, dry=True)
+
+    def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
+        """The solution on ``mesh`` with ``element`` (``dry``: check only, return None)."""
+        raise NotImplementedError
+
+
+class LinearProblem(Problem):
+    """Base class of K u = f problems; subclasses define ``ncomp``, ``operator``,
+    ``sources``, ``fluxes``."""
 
     operator_name = "stiffness"
 
@@ -156,13 +176,6 @@ class LinearProblem:
         """Raise when the Dirichlet DoFs leave a null mode of the operator free (hook)."""
 
     # -- the solve ------------------------------------------------------------------------
-    def check(self, mesh, element) -> None:
-        """Everything :meth:`solve` checks, without the linear solve: the element on the
-        mesh, the operator and load assembled, the boundary conditions applied and every
-        piece of the system constrained (``polyfem validate`` runs it on a case's first
-        level). Raises what :meth:`solve` would raise before solving."""
-        self.solve(mesh, element, dry=True)
-
     def system(self, mesh, el, part: bool = False):
         """The system before the solve: (K, b with the Neumann load, u with the Dirichlet
         values, fixed mask, shift (the mean constraint's correction, or None), free DoFs),

@@ -25,7 +25,7 @@ from scipy.special import spherical_jn
 
 from polyfem.assembly import mass, resolve, stiffness
 from polyfem.errors import CaseError, SolverError
-from polyfem.problems.base import Solution
+from polyfem.problems.base import Problem, Solution
 
 
 def sphere_eigenvalues(n: int) -> np.ndarray:
@@ -100,7 +100,7 @@ def spherical_harmonic_error(mesh, element, **params) -> float:
     return float(np.sqrt(e @ (M @ e) / len(Y)))
 
 
-class Eigen:
+class Eigen(Problem):
     """The smallest ``n_eigen`` eigenpairs; compared with the analytic spectrum on the unit sphere.
 
     Parameters
@@ -123,10 +123,6 @@ class Eigen:
             raise CaseError(f"analytic must be 'auto', 'sphere', 'ball' or None, got {analytic!r}")
         self.analytic = analytic
         self.dirichlet = bool(dirichlet)
-
-    def check(self, mesh, element) -> None:
-        """Everything :meth:`solve` checks, without the eigensolve (``polyfem validate``)."""
-        self.solve(mesh, element, dry=True)
 
     def solve(self, mesh, element, solver: str = "auto", tol: float = 1e-10, dry: bool = False) -> Solution | None:
         el = resolve(mesh, element)

@@ -207,9 +207,9 @@ def vertex_pressure(sol, mesh):
 
 
 class LinearType(ProblemType):
-    """A problem whose problem object has ``check(mesh, element)`` and ``solve(mesh,
-    element, solver=, tol=)`` (:class:`polyfem.problems.base.LinearProblem`, Eigen); the
-    serial and the distributed solve of one level, probes and P2 output."""
+    """A problem type whose problem object is a :class:`polyfem.problems.Problem`
+    (Poisson, Elasticity, Eigen): the serial and the distributed solve of one level, probes
+    and P2 output."""
 
     petsc = True
 
