@@ -54,7 +54,9 @@ def _each_case(fn):
                 if args.debug:
                     raise
                 if world_rank() == 0:  # under mpirun an error is raised on every rank: said once
-                    print(f"polyfem: error: {exc}", file=sys.stderr)
+                    # with several cases, every message names its case
+                    msg = str(exc) if str(exc).startswith(str(case)) else f"{case}: {exc}"
+                    print(f"polyfem: error: {shorten_lists(msg)}", file=sys.stderr)
                 worst = 2
         return worst
     return each

@@ -170,6 +170,12 @@ def test_several_cases_in_one_call(tmp_path, capsys):
     assert main(["validate", str(a), str(bad), str(b)]) == 2  # the bad one reported, the others checked
     cap = capsys.readouterr()
     assert "did you mean 'element'" in cap.err and cap.out.count("valid") == 2
+    # a problem found after the schema (here: a level's mesh) names its case too
+    nope = tmp_path / "nope.yaml"
+    nope.write_text("problem: poisson\nmesh: {generate: voronoi}\nelement: p1\n")  # p1 needs triangles
+    assert main(["validate", str(a), str(nope)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"polyfem: error: {nope}: voronoi_0: element 'p1' needs a triangle")
 
 
 def test_quiet_and_verbose_anywhere(tmp_path, capsys):
