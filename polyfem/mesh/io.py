@@ -9,6 +9,7 @@ too, naming the file and line of every malformed statement.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import re
 import sys
@@ -23,7 +24,9 @@ import numpy as np
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
-from polyfem.mesh.xdmf import is_polyfem_grid, read_xdmf_grid, uniform_grids, xdmf_pieces
+from polyfem.mesh.vtk_files import Polyhedra, file_order, pyvista_multiblock, read_vtk, to_pyvista, write_vtu
+from polyfem.mesh.xdmf import (CELL_GID, GHOST, GID, OWNER, is_polyfem_grid, read_xdmf_grid, uniform_grids,
+                               write_xdmf_mesh, xdmf_pieces)
 
 _POLY2D = ("triangle", "quad", "polygon")
 _VOL = ("tetra", "hexahedron", "wedge", "pyramid")
@@ -55,8 +58,16 @@ def read_mesh(path) -> Mesh:
         raise MeshError(f"{src}: no such mesh file")
     if path.suffix.lower() == ".ovm":
         return read_ovm(path)
-    if path.suffix.lower() == ".pvtu":
+    suffix = path.suffix.lower()
+    if suffix == ".pvtu":
+        if not _is_polyfem_pvtu(path):
+            for piece in pvtu_pieces(path):
+                if not piece.is_file():
+                    raise MeshError(f"{piece}: piece file missing (named by {src})")
+            return _checked(from_meshio(read_vtk(path, merge_points=True), source=src))
         return read_pieces(path)
+    if suffix in _VTK_ONLY:
+        return _checked(from_meshio(read_vtk(path), source=src))
     if path.suffix.lower() == ".xdmf":
         mesh = _read_polyfem_xdmf(path)
         if mesh is not None:
@@ -69,13 +80,19 @@ def read_mesh(path) -> Mesh:
         mesh = read_obj(path)
     else:
         try:
-            with _unknown_vtk_types() as unknown:
+            with _unknown_vtk_types() as unknown, contextlib.redirect_stdout(None), contextlib.redirect_stderr(None):
                 m = meshio.read(src)
         except meshio.ReadError as exc:
+            if suffix in (".vtu", ".vtk"):
+                return _checked(_read_through_vtk(path, exc))
             raise MeshError(f"{src}: meshio cannot read it ({exc})") from None
         except (Exception, SystemExit) as exc:  # meshio raises many kinds (even SystemExit) on bad files
+            if suffix in (".vtu", ".vtk") and not _xml_defect(path):
+                return _checked(_read_through_vtk(path, exc))
             raise MeshError(f"{src}: not a valid mesh file ({_xml_defect(path) or f'{type(exc).__name__}: {exc}'})") \
                 from None
+        if unknown and suffix in (".vtu", ".vtk") and set(unknown) <= {8, 11}:
+            return _checked(from_meshio(read_vtk(path), source=src))  # pixels and voxels: VTK knows them
         if unknown:
             types = ", ".join(f"{t}{_VTK_NAMES.get(t, '')} ({c} cell{'s' if c > 1 else ''})"
                               for t, c in sorted(unknown.items()))
@@ -86,10 +103,44 @@ def read_mesh(path) -> Mesh:
     return mesh
 
 
+#: files only VTK reads (multiblock, structured grids, PolyData)
+_VTK_ONLY = (".vtm", ".vtmb", ".vti", ".vtr", ".vts", ".vtp")
+
+
+def _checked(mesh: Mesh) -> Mesh:
+    _note_non_manifold(mesh)
+    return mesh
+
+
+def _read_through_vtk(path: Path, exc: BaseException) -> Mesh:
+    """A .vtu or .vtk file meshio cannot read (VTK 9's XML version 2.x, legacy files with
+    polyhedra), read by VTK; when VTK fails too, both reasons are given."""
+    try:
+        return from_meshio(read_vtk(path), source=str(path))
+    except MeshError as vtk_exc:
+        raise MeshError(f"{vtk_exc} (meshio: {type(exc).__name__}: {exc})") from None
+
+
+def _is_polyfem_pvtu(path: Path) -> bool:
+    """Whether a .pvtu index holds the pieces of a distributed polyfem run (their arrays
+    declared in its PPointData)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return True  # pvtu_pieces names the defect
+    return any(a.get("Name") == GID for a in root.iter("PDataArray"))
+
+
 def _xml_defect(path: Path) -> str | None:
     """Where an XML mesh file (.vtu, .vtk XML) stops being well-formed: meshio only says
     that it cannot read it (and exits)."""
     if path.suffix.lower() not in (".vtu", ".pvtu", ".xdmf", ".xmf"):
+        return None
+    try:
+        with open(path, "rb") as fh:
+            if b'encoding="raw"' in fh.read(1 << 16):
+                return None  # raw appended data: bytes after the XML, not well-formed by design
+    except OSError:
         return None
     try:
         ET.parse(path)
@@ -202,7 +253,15 @@ def _volume_loops(blocks, order, source) -> CellLoops:
     when None)."""
     values, lengths, owner, start = [], [], [], 0
     for t, d in blocks:
-        if t.startswith("polyhedron"):
+        if isinstance(d, Polyhedra):
+            few = np.flatnonzero(d.n_faces < 4)
+            if len(few):
+                raise MeshError(f"{source}: cell {start + int(few[0])} has {int(d.n_faces[few[0]])} faces; a closed "
+                                "polyhedron needs at least 4")
+            nf = d.n_faces
+            lengths.append(d.faces.lengths)
+            values.append(d.faces.values)
+        elif t.startswith("polyhedron"):
             nf = np.fromiter((len(c) for c in d), dtype=np.int64, count=len(d))
             few = np.flatnonzero(nf < 4)
             if len(few):
@@ -661,42 +720,124 @@ def _split_bounds(blocks):
         start += n
 
 
-def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None):
+#: the cell types of the formats written through meshio that do not hold every polygon or
+#: volume cell (Gmsh 2.2, STL, PLY, Medit, Abaqus), as meshio's writers take them
+FORMAT_CELLS = {".msh": {"triangle", "quad", "tetra", "hexahedron", "wedge", "pyramid"}, ".stl": {"triangle"},
+                ".ply": {"triangle", "quad", "polygon"}, ".mesh": {"triangle", "quad", "tetra", "hexahedron"},
+                ".inp": {"triangle", "quad", "tetra", "hexahedron", "wedge"}}
+#: what write_mesh writes, by extension
+WRITE_FORMATS = (".vtu", ".vtk", ".vtm", ".ovm", ".off", ".obj", ".xdmf", ".msh", ".ply", ".stl", ".mesh", ".med")
+
+
+def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None, component_names=None):
     """Write a mesh file.
 
     Parameters
     ----------
     path : str or Path
-        The format follows the extension (meshio; ``.off`` written directly); ``.vtu`` keeps
-        polygons and VTK_POLYHEDRON cells and opens in ParaView.
+        The format follows the extension: ``.vtu`` (:func:`polyfem.mesh.vtk_files.write_vtu`:
+        native VTK cell types, also inside meshes that mix them with general polyhedra),
+        ``.vtk`` (legacy VTK, written by VTK), ``.ovm`` (OpenVolumeMesh ASCII, volume
+        meshes), ``.off`` and ``.obj`` (polygon meshes), ``.xdmf`` (XDMF ``Mixed`` topology
+        with an ``.h5`` beside it), and the other formats of meshio (``.msh``, ``.ply``,
+        ``.stl``, ...) for the cells they hold.
     mesh : Mesh
     point_data : dict of name -> (n_vertices, ...) arrays, optional
     cell_data : dict of name -> (n_cells, ...) arrays, optional
         Per face (polygon meshes) or per cell (volume meshes), in cell order.
+    component_names : dict of name -> list of str, optional
+        The components' names of an array (VTU: ParaView shows them).
 
     Returns
     -------
-    meshio.Mesh or None
-        What was written (None for ``.off`` and ``.obj``).
+    The arrays written (``.vtu``: a :class:`~polyfem.mesh.vtk_files.Written`; meshio
+    formats: the ``meshio.Mesh``), or None.
+
+    Raises
+    ------
+    MeshError naming the file: a format that cannot hold the mesh's kind (OFF/OBJ volume
+    meshes, OVM polygon meshes, STL of polygons with more than 3 corners), or a failed write.
     """
     path = Path(path)
     if path.parent and not path.parent.exists():
         os.makedirs(path.parent, exist_ok=True)
-    if path.suffix.lower() in (".off", ".obj"):
+    suffix = path.suffix.lower()
+    if suffix in (".off", ".obj"):
         if mesh.kind == "volume":
-            raise MeshError(f"{path}: {path.suffix[1:].upper()} holds polygon meshes; write volume meshes as .vtu")
-        return (write_off if path.suffix.lower() == ".off" else write_obj)(path, mesh)
-    m = to_meshio(mesh, point_data, cell_data)
+            raise MeshError(f"{path}: {suffix[1:].upper()} holds polygon meshes; write volume meshes as .vtu or .ovm")
+        return (write_off if suffix == ".off" else write_obj)(path, mesh)
+    if suffix == ".ovm":
+        return write_ovm(path, mesh)
     try:
-        meshio.write(str(path), m)
+        point_data = {**mesh.point_data, **(point_data or {})}
+        if suffix == ".vtu":
+            return write_vtu(path, mesh, point_data, cell_data, component_names)
+        if suffix in (".vtk", ".vtm"):
+            cells = dict(cell_data or {})
+            if not np.array_equal(file_order(mesh), np.arange(mesh.n_cells)):
+                cells.setdefault("cell", np.arange(mesh.n_cells))  # readers regroup the cells by type
+            grid = to_pyvista(mesh, point_data, cells)
+            (pyvista_multiblock(grid) if suffix == ".vtm" else grid).save(str(path), binary=True)
+            return None
+        if suffix in (".xdmf", ".xmf"):
+            return write_xdmf_mesh(path, mesh, point_data, cell_data)
+    except OSError as exc:
+        raise MeshError(f"{path}: cannot write mesh ({exc})") from None
+    m = to_meshio(mesh, point_data, cell_data)
+    if mesh.kind == "volume" and any(c.type.startswith("polyhedron") for c in m.cells):
+        raise MeshError(f"{path}: the {suffix} format has no general polyhedra; write the mesh as .vtu, .vtk, .ovm "
+                        "or .xdmf")
+    held = FORMAT_CELLS.get(suffix)
+    if held is not None:
+        bad = next((c.type for c in m.cells if c.type not in held), None)
+        if bad is not None:
+            raise MeshError(f"{path}: the {suffix} format has no {bad} cells (it holds {', '.join(sorted(held))}); "
+                            "write the mesh as .vtu, .vtk or .xdmf")
+    # Gmsh 2.2 (meshio would take .msh for ANSYS; 4.1 needs Gmsh's entity records)
+    fmt = {".msh": "gmsh22"}.get(suffix)
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            meshio.write(str(path), m, file_format=fmt)
     except Exception as exc:
         raise MeshError(f"{path}: cannot write mesh ({type(exc).__name__}: {exc})") from None
+    # meshio's writers skip the cells their format has no type for with a printed note only
+    dropped = [ln.strip() for ln in said.getvalue().splitlines()
+               if any(w in ln for w in ("not supported", "Discarding", "skipping", "No triangle cells"))]
+    if dropped:
+        path.unlink(missing_ok=True)
+        raise MeshError(f"{path}: the {suffix} format cannot hold this {mesh.kind} mesh's cells (meshio: "
+                        f"{dropped[0].removeprefix('Warning: ')}); write it as .vtu, .vtk or .xdmf")
     return m
 
 
+def write_ovm(path, mesh: Mesh) -> None:
+    """Write a volume mesh as OpenVolumeMesh ASCII (the format :func:`read_ovm` reads):
+    the mesh's edges, faces as half-edge loops, polyhedra as half-faces (``2f + 1``: face f
+    reversed, pointing into the cell, when its stored loop points out of it)."""
+    if mesh.kind != "volume":
+        raise MeshError(f"{path}: OVM holds volume meshes here; write polygon meshes as .obj, .off or .vtu")
+    e = mesh.edges
+    f = mesh.faces
+    fe = mesh.face_edges
+    he = 2 * fe + (e[fe, 0] != f.values)  # 2e when the loop runs along the edge's direction
+    # OVM: a cell lists its faces as the half-faces whose normals point into it
+    hf = 2 * mesh.cells.values + (mesh.cell_face_signs > 0)
+
+    def rows(r: Ragged) -> list[str]:
+        parts = np.split(r.values, r.offsets[1:-1])
+        return [f"{len(p)} " + " ".join(map(str, p.tolist())) for p in parts]
+
+    lines = ["OVM ASCII", "Vertices", str(mesh.n_vertices)]
+    lines += [" ".join(repr(float(c)) for c in p) for p in mesh.points]
+    lines += ["Edges", str(len(e))] + [f"{a} {b}" for a, b in e.tolist()]
+    lines += ["Faces", str(len(f))] + rows(Ragged(he, f.offsets))
+    lines += ["Polyhedra", str(mesh.n_cells)] + rows(Ragged(hf, mesh.cells.offsets))
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
 # ------------------------------------------------------------------ VTU pieces (.pvtu)
-#: the arrays of a piece written by a distributed polyfem run (besides the fields)
-GID, OWNER, CELL_GID, GHOST = "polyfem_gid", "polyfem_owner", "polyfem_cell_gid", "vtkGhostType"
 
 
 def _read_polyfem_xdmf(path: Path) -> Mesh | None:
@@ -748,9 +889,10 @@ def read_piece(piece: Path):
         cd = {k: np.asarray(v).ravel() for k, v in cd.items() if k in (CELL_GID, GHOST)}
     else:
         try:
-            m = meshio.read(str(piece))
-        except Exception as exc:  # meshio raises many kinds on bad files
-            raise MeshError(f"{piece}: not a valid VTU piece ({type(exc).__name__}: {exc})") from None
+            with contextlib.redirect_stdout(None), contextlib.redirect_stderr(None):
+                m = meshio.read(str(piece))
+        except (Exception, SystemExit):  # meshio raises many kinds (and cannot read mixed polyhedra)
+            m = read_vtk(piece)
         mesh = from_meshio(m, source=str(piece))
         cd = {k: np.concatenate([np.asarray(b).ravel() for b in v]) for k, v in m.cell_data.items()
               if k in (CELL_GID, GHOST, "cell")}

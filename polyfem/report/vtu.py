@@ -64,7 +64,7 @@ def write_piece(path, level, index: bool = False) -> list[str]:
                        f'NumberOfComponents="{1 if a.ndim == 1 else a.shape[1]}"/>\n' for k, a in data.items())
 
     point_arrays = {k: np.asarray(v) for k, v in m.point_data.items()}
-    cell_arrays = {k: np.asarray(v[0]) for k, v in m.cell_data.items()}
+    cell_arrays = {k: np.asarray(v) for k, v in m.cell_data.items()}
     pieces = "".join(f'    <Piece Source="{piece_name(path, r)}"/>\n' for r in range(part.parts))
     path.write_text('<?xml version="1.0"?>\n<VTKFile type="PUnstructuredGrid" version="1.0" '
                     'byte_order="LittleEndian" header_type="UInt64">\n  <PUnstructuredGrid GhostLevel="1">\n'

@@ -2,8 +2,8 @@ import importlib.util
 import json
 from pathlib import Path
 
-import meshio
 import numpy as np
+import pyvista
 import pytest
 
 import polyfem
@@ -71,7 +71,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
     vtus = sorted(p for p in tmp_path.glob("*.vtu") if not p.name.endswith("_quadratic.vtu"))
     assert len(vtus) == len(r.levels)
     assert len(list(tmp_path.glob("*_quadratic.vtu"))) == (len(r.levels) if degree == 2 else 0)
-    m = meshio.read(vtus[-1])
+    m = pyvista.read(vtus[-1])  # meshio cannot read polyhedra beside other cells (mixed_cells)
     field = "error" if getattr(r.case, "exact", None) is not None else "displacement" if r.case.problem == "elasticity" else "solution"
     assert ("mode_1" if key == "eig_rmse" else field) in m.point_data
     assert any(p.name.endswith("_solution.png") for p in tmp_path.iterdir())

@@ -167,12 +167,18 @@ def test_polyhedra_of_mixed_vertex_counts_keep_their_cell_data(tmp_path):
     m = mixed_cube(3)  # tetrahedra (4 vertices), polyhedra (8), pyramids (5), in that order
     vol = m.cell_volumes
     write_mesh(tmp_path / "mixed.vtu", m, cell_data={"volume": vol})
-    r = meshio.read(tmp_path / "mixed.vtu")
-    ids = np.concatenate(r.cell_data["cell"]).astype(int)
+    import pyvista as pv
+
+    r = pv.read(tmp_path / "mixed.vtu")  # meshio cannot read polyhedra beside other cells
+    ids = np.asarray(r.cell_data["cell"]).astype(int)
     assert sorted(ids) == list(range(m.n_cells))
-    assert np.allclose(np.concatenate(r.cell_data["volume"]), vol[ids])
-    nverts = [len(np.unique(np.concatenate(c))) for blk in r.cells for c in blk.data]
+    assert np.allclose(r.cell_data["volume"], vol[ids])
+    assert np.allclose(r.compute_cell_sizes()["Volume"], vol[ids])
+    assert set(np.unique(r.celltypes)) == {10, 14, 42}  # native tetrahedra and pyramids beside the polyhedra
+    nverts = [r.get_cell(i).n_points for i in range(r.n_cells)]
     assert np.array_equal(nverts, m.cell_vertices.lengths[ids])
+    back = read_mesh(tmp_path / "mixed.vtu")
+    assert np.allclose(back.cell_volumes, vol) and np.array_equal(back.cell_types, m.cell_types)
 
 
 SQUARE_OBJ = """# two triangles with texture coordinates and normals
@@ -339,7 +345,7 @@ def test_a_pvtu_that_polyfem_did_not_write_is_refused_in_one_line(tmp_path):
     index = tmp_path / "a.pvtu"
     index.write_text('<?xml version="1.0"?><VTKFile type="PUnstructuredGrid"><PUnstructuredGrid GhostLevel="1">'
                      '<Piece Source="a_rank0.vtu"/><Piece Source="a_rank1.vtu"/></PUnstructuredGrid></VTKFile>')
-    with pytest.raises(MeshError, match=r"a_rank0.vtu: no polyfem_gid array \(pieces of a distributed polyfem run"):
+    with pytest.raises(MeshError, match=r"a_rank1.vtu: piece file missing \(named by .*a.pvtu\)"):
         read_mesh(index)
     index.write_text('<?xml version="1.0"?><VTKFile type="PUnstructuredGrid"><PUnstructuredGrid>'
                      '<Piece Source="gone.vtu"/></PUnstructuredGrid></VTKFile>')
@@ -376,10 +382,14 @@ def test_unknown_vtk_cell_types_are_named_not_dropped(tmp_path):
     (tmp_path / "b.vtu").write_text(text[:i] + text[i:j].replace("10\n10", "10\n99") + text[j:])
     with pytest.raises(MeshError, match=r"b.vtu: cells of VTK type 99 \(1 cell\) that meshio cannot read"):
         read_mesh(tmp_path / "b.vtu")
-    grid = pv.ImageData(dimensions=(3, 3, 3)).cast_to_unstructured_grid()  # voxels
+    grid = pv.ImageData(dimensions=(3, 3, 3)).cast_to_unstructured_grid()  # voxels: VTK reads them as hexahedra
     grid.save(tmp_path / "v.vtu")
-    with pytest.raises(MeshError, match=r"VTK type 11 \(VTK_VOXEL.*\(8 cells\)"):
-        read_mesh(tmp_path / "v.vtu")
+    v = read_mesh(tmp_path / "v.vtu")
+    assert v.n_cells == 8 and np.allclose(v.cell_volumes, 1.0) and set(v.cell_types) == {"hexahedron"}
+    strip = pv.UnstructuredGrid(np.array([4, 0, 1, 2, 3]), np.array([6], np.uint8), pts[:4].astype(float))
+    strip.save(tmp_path / "s.vtu")
+    with pytest.raises(MeshError, match=r"s.vtu: cells of VTK type 6 \(VTK_TRIANGLE_STRIP\) \(1 cell\)"):
+        read_mesh(tmp_path / "s.vtu")
     assert read_mesh(tmp_path / "a.vtu").n_cells == 2  # the wrapper is gone after the read
 
 

@@ -7,7 +7,7 @@ import pytest
 import polyfem
 from polyfem.cases.runner import check_case
 from polyfem.errors import CaseError
-from polyfem.report.xdmf import xdmf_topology
+from polyfem.mesh.xdmf import xdmf_topology
 
 
 def test_mixed_topology_by_hand():

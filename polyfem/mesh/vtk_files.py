@@ -1,0 +1,420 @@
+"""Reading the files VTK itself writes (pyvista, ParaView, VTK 9.x) where meshio cannot.
+
+meshio reads VTU up to XML version 1.0 and legacy ``.vtk`` without polyhedra; VTK 9 writes
+VTU version 2.2/2.3 (polyhedra in the 9.4+ face-location layout), legacy files with
+polyhedra, ``.vtm`` multiblock files and structured grids. These are read here through VTK
+(pyvista is a dependency) and handed to :func:`polyfem.mesh.io.from_meshio` as the same
+blocks meshio would give, so that both paths build the mesh, its cell order and its tags the
+same way. Cells are grouped by type in the order of their first appearance; within a type
+the file's order is kept, and cell data follow their cells.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from polyfem.errors import MeshError
+from polyfem.mesh.ragged import Ragged
+
+#: VTK cell type -> (meshio block type, vertex permutation VTK -> meshio or None)
+#: (vtkCellType.h; VTK_PIXEL and VTK_VOXEL number their corners lexicographically, the
+#: quad and hexahedron cyclically; meshio's wedge follows Gmsh, see meshio._vtk_common)
+VTK_TYPES = {
+    1: ("vertex", None), 3: ("line", None), 5: ("triangle", None), 8: ("quad", [0, 1, 3, 2]), 9: ("quad", None),
+    10: ("tetra", None), 11: ("hexahedron", [0, 1, 3, 2, 4, 5, 7, 6]), 12: ("hexahedron", None),
+    13: ("wedge", [0, 2, 1, 3, 5, 4]), 14: ("pyramid", None),
+}
+POLYGON, POLYHEDRON = 7, 42
+#: VTK types polyfem drops without a word: points and lines carry no cell of a mesh
+IGNORED = {1, 2, 3, 4}
+#: VTK types with a name in messages (quadratic and higher-order cells are refused)
+NAMES = {2: "VTK_POLY_VERTEX", 4: "VTK_POLY_LINE", 6: "VTK_TRIANGLE_STRIP", 15: "VTK_PENTAGONAL_PRISM",
+         16: "VTK_HEXAGONAL_PRISM", 21: "VTK_QUADRATIC_EDGE", 22: "VTK_QUADRATIC_TRIANGLE", 23: "VTK_QUADRATIC_QUAD",
+         24: "VTK_QUADRATIC_TETRA", 25: "VTK_QUADRATIC_HEXAHEDRON", 26: "VTK_QUADRATIC_WEDGE",
+         27: "VTK_QUADRATIC_PYRAMID", 68: "VTK_LAGRANGE_CURVE", 69: "VTK_LAGRANGE_TRIANGLE",
+         71: "VTK_LAGRANGE_TETRAHEDRON", 72: "VTK_LAGRANGE_HEXAHEDRON"}
+
+
+@dataclass
+class Polyhedra:
+    """A block of general polyhedra: the face loops of all its cells (``faces``, grouped by
+    cell) and every cell's face count ``n_faces``."""
+
+    faces: Ragged
+    n_faces: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.n_faces)
+
+
+@dataclass
+class Block:
+    type: str
+    data: object
+
+
+@dataclass
+class Blocks:
+    """What :func:`polyfem.mesh.io.from_meshio` reads of a ``meshio.Mesh``."""
+
+    points: np.ndarray
+    cells: list[Block]
+    cell_data: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    field_data: dict = field(default_factory=dict)
+    point_data: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def read_vtk(path: Path, merge_points: bool = False) -> Blocks:
+    """The cells, points and cell data of a VTK file (``.vtu``, ``.pvtu``, ``.vtk``,
+    ``.vtm``, ``.vti``, ``.vtr``, ``.vts``, ``.vtp``) read by VTK. ``merge_points`` (the
+    pieces of a ``.pvtu``, which repeat the points they share): ghost cells
+    (``vtkGhostType``) are dropped and coincident points merged.
+
+    Raises
+    ------
+    MeshError naming the file: VTK cannot read it (or reads no cells), a ``.vtm`` whose
+    blocks are not meshes, cell types polyfem has no use for (strips, quadratic cells), a
+    polyhedron without its faces.
+    """
+    import pyvista as pv
+
+    src = str(path)
+    try:
+        with pv.vtk_verbosity("off"):
+            data = pv.read(src)
+    except Exception as exc:  # VTK's readers raise many kinds, pyvista ValueError on unknown types
+        raise MeshError(f"{src}: VTK cannot read it ({type(exc).__name__}: {exc})") from None
+    if isinstance(data, pv.MultiBlock):
+        meshes = [b for b in _leaves(data) if b is not None and b.n_cells]
+        if not meshes:
+            raise MeshError(f"{src}: the multiblock file has no block with cells")
+        if len(meshes) > 1:
+            raise MeshError(f"{src}: {len(meshes)} blocks with cells; polyfem reads a .vtm of one mesh block "
+                            "(merge them in ParaView, or pyvista's MultiBlock.combine(merge_points=True))")
+        data = meshes[0]
+    if not isinstance(data, pv.UnstructuredGrid):
+        data = data.cast_to_unstructured_grid()
+    if data.n_cells == 0:
+        raise MeshError(f"{src}: VTK reads no cells from it (an empty, cut-off or malformed file)")
+    if merge_points and "vtkGhostType" in data.cell_data.keys():
+        ghost = np.asarray(data.cell_data["vtkGhostType"]) != 0
+        if ghost.any():
+            data = data.extract_cells(np.flatnonzero(~ghost))
+    blocks = grid_blocks(data, src)
+    return _merged(blocks) if merge_points else blocks
+
+
+def _merged(b: Blocks) -> Blocks:
+    """The blocks with coincident points (exactly equal coordinates) merged."""
+    pts, first, inv = np.unique(b.points, axis=0, return_index=True, return_inverse=True)
+    inv = inv.ravel()
+    if len(pts) == len(b.points):
+        return b
+    order = np.argsort(first)  # keep the points in the order of their first appearance
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    remap = rank[inv]
+    cells = [Block(c.type, Polyhedra(Ragged(remap[c.data.faces.values], c.data.faces.offsets), c.data.n_faces)
+                   if isinstance(c.data, Polyhedra) else remap[np.asarray(c.data)]) for c in b.cells]
+    keep = first[order]
+    return Blocks(b.points[keep], cells, b.cell_data, b.field_data, {k: v[keep] for k, v in b.point_data.items()})
+
+
+def _leaves(mb):
+    for b in mb:
+        if b is not None and hasattr(b, "n_blocks"):
+            yield from _leaves(b)
+        else:
+            yield b
+
+
+def grid_blocks(grid, src: str) -> Blocks:
+    """The meshio-style blocks of a ``pyvista.UnstructuredGrid``."""
+    types = np.asarray(grid.celltypes, dtype=np.int64)
+    conn = np.asarray(grid.cell_connectivity, dtype=np.int64)
+    offsets = np.asarray(grid.offset, dtype=np.int64) if not hasattr(grid, "cell_offsets") else \
+        np.asarray(grid.cell_offsets, dtype=np.int64)
+    known = set(VTK_TYPES) | {POLYGON, POLYHEDRON} | IGNORED
+    bad = sorted(set(np.unique(types).tolist()) - known)
+    if bad:
+        t = bad[0]
+        raise MeshError(f"{src}: {int((types == t).sum())} cells of VTK type {t} ({NAMES.get(t, 'unknown to polyfem')}); "
+                        "polyfem reads vertices, lines, triangles, quads, polygons, tetrahedra, pyramids, wedges, "
+                        "hexahedra, voxels, pixels and polyhedra (convert the others, e.g. ParaView's Tessellate or "
+                        "linear cells)")
+    _, first = np.unique(types, return_index=True)
+    blocks, rows_of = [], []
+    for t in types[np.sort(first)]:
+        rows = np.flatnonzero(types == t)
+        if t in (2, 4):
+            continue
+        if t == POLYHEDRON:
+            blocks.append(Block("polyhedron", _polyhedra(grid, rows, src)))
+        elif t == POLYGON:
+            lengths = offsets[rows + 1] - offsets[rows]
+            for k in np.unique(lengths):
+                sub = rows[lengths == k]
+                blocks.append(Block("polygon", conn[offsets[sub][:, None] + np.arange(k)]))
+                rows_of.append(sub)
+            continue
+        else:
+            name, perm = VTK_TYPES[int(t)]
+            k = int(offsets[rows[0] + 1] - offsets[rows[0]])
+            arr = conn[offsets[rows][:, None] + np.arange(k)]
+            blocks.append(Block(name, arr if perm is None else arr[:, perm]))
+        rows_of.append(rows)
+    cell_data = {}
+    for name in grid.cell_data.keys():
+        vals = np.asarray(grid.cell_data[name])
+        if len(vals) == len(types) and name != "vtkOriginalCellIds":
+            cell_data[name] = [vals[r] for r in rows_of]
+    point_data = {k: np.asarray(grid.point_data[k]) for k in grid.point_data.keys()}
+    return Blocks(np.asarray(grid.points, dtype=np.float64), blocks, cell_data, point_data=point_data)
+
+
+def _polyhedra(grid, rows: np.ndarray, src: str) -> Polyhedra:
+    """The faces of the polyhedra ``rows`` from VTK's face arrays (the 9.4+ layout: face
+    connectivity and offsets, and per cell the locations of its faces)."""
+    fconn = np.asarray(grid.polyhedron_face_connectivity, dtype=np.int64)
+    foff = np.asarray(grid.polyhedron_face_offsets, dtype=np.int64)
+    lconn = np.asarray(grid.polyhedron_face_location_connectivity, dtype=np.int64)
+    loff = np.asarray(grid.polyhedron_face_location_offsets, dtype=np.int64)
+    if len(loff) < grid.n_cells + 1 or len(foff) < 2:
+        raise MeshError(f"{src}: polyhedra without their faces (a VTK_POLYHEDRON cell needs its face list)")
+    nf = loff[rows + 1] - loff[rows]
+    empty = np.flatnonzero(nf == 0)
+    if len(empty):
+        raise MeshError(f"{src}: cell {int(rows[empty[0]])} is a polyhedron without faces")
+    faces = lconn[np.repeat(loff[rows], nf) + (np.arange(nf.sum()) - np.repeat(np.cumsum(nf) - nf, nf))]
+    lengths = foff[faces + 1] - foff[faces]
+    starts = np.repeat(foff[faces], lengths) + (np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths))
+    return Polyhedra(Ragged(fconn[starts], np.concatenate([[0], np.cumsum(lengths)])), nf)
+
+
+# ------------------------------------------------------------------ writing
+#: polyfem cell type -> VTK cell type
+VTK_CODES = {"tetra": 10, "pyramid": 14, "wedge": 13, "hexahedron": 12, "polyhedron": POLYHEDRON}
+
+
+@dataclass
+class CellStream:
+    """A mesh's cells as VTK stores them, in the mesh's cell order: ``types`` (n,),
+    ``connectivity`` and ``offsets`` (the end of every cell's vertex list), and for the
+    polyhedra the ``faces`` stream (per polyhedron: the face count, then per face its
+    vertex count and vertices) and ``faceoffsets`` (the end of each cell's part of it; −1
+    for the other cells), the layout every VTK release reads."""
+
+    types: np.ndarray
+    connectivity: np.ndarray
+    offsets: np.ndarray
+    faces: np.ndarray | None = None
+    faceoffsets: np.ndarray | None = None
+
+
+def cell_stream(mesh) -> CellStream:
+    """The :class:`CellStream` of a mesh: native VTK types for triangles, quads, polygons,
+    tetrahedra, pyramids, wedges and hexahedra (also inside a mesh that mixes them with
+    general polyhedra), VTK_POLYHEDRON for the other cells."""
+    if mesh.kind != "volume":
+        f = mesh.faces
+        types = np.where(f.lengths == 3, 5, np.where(f.lengths == 4, 9, POLYGON)).astype(np.uint8)
+        return CellStream(types, f.values.astype(np.int64), f.offsets[1:].astype(np.int64))
+    ctypes = mesh.cell_types
+    types = np.array([VTK_CODES[t] for t in ctypes], dtype=np.uint8) if len(ctypes) else np.zeros(0, np.uint8)
+    cv = mesh.cell_vertices
+    lengths = cv.lengths.astype(np.int64)
+    offsets = np.cumsum(lengths)
+    conn = np.empty(int(offsets[-1]) if len(offsets) else 0, dtype=np.int64)
+    start = offsets - lengths
+    for t in ("tetra", "pyramid", "wedge", "hexahedron"):
+        cells = np.flatnonzero(ctypes == t)
+        if len(cells):
+            c = mesh.vtk_connectivity(cells, t)
+            conn[start[cells][:, None] + np.arange(c.shape[1])] = c
+    poly = np.flatnonzero(ctypes == "polyhedron")
+    if len(poly) == 0:
+        return CellStream(types, conn, offsets)
+    sel = np.zeros(mesh.n_cells, dtype=bool)
+    sel[poly] = True
+    rows = np.flatnonzero(sel[cv.row_of])
+    conn[rows] = cv.values[rows]
+    loops, owner = mesh.cell_face_loops
+    lr = np.flatnonzero(sel[owner])  # the loops of the polyhedra, cell by cell
+    rank = np.cumsum(sel) - 1  # a polyhedron's index among the polyhedra
+    ll = loops.lengths[lr].astype(np.int64)
+    before = np.cumsum(ll + 1) - (ll + 1)  # items of the earlier loops
+    pos = before + rank[owner[lr]] + 1  # one face-count slot per polyhedron before its loops
+    nf = np.bincount(rank[owner[lr]], minlength=len(poly))
+    stream = np.empty(int((ll + 1).sum()) + len(poly), dtype=np.int64)
+    first = np.concatenate([[0], np.cumsum(nf)[:-1]])
+    stream[pos[first] - 1] = nf
+    stream[pos] = ll
+    items = np.repeat(pos + 1, ll) + (np.arange(ll.sum()) - np.repeat(np.cumsum(ll) - ll, ll))
+    stream[items] = loops.values[np.repeat(loops.offsets[lr], ll) + (np.arange(ll.sum()) - np.repeat(np.cumsum(ll) - ll, ll))]
+    ends = np.full(mesh.n_cells, -1, dtype=np.int64)
+    ends[poly] = np.concatenate([pos[first[1:]] - 1, [len(stream)]])
+    return CellStream(types, conn, offsets, stream, ends)
+
+
+def _segments(ends: np.ndarray, order: np.ndarray):
+    """Indices that gather the segments (given by their ``ends``) in ``order``, and the
+    new ends."""
+    starts = ends - np.diff(np.concatenate([[0], ends]))
+    n = (ends - starts)[order]
+    idx = np.repeat(starts[order], n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    return idx, np.cumsum(n)
+
+
+def file_order(mesh) -> np.ndarray:
+    """The cell order of polyfem's VTU files: by VTK type (triangles, quads, polygons by
+    degree; tetrahedra, pyramids, wedges, hexahedra, then polyhedra by vertex count), the
+    mesh's order kept within a group: the blocks meshio regroups a file into, so that
+    meshio's reader keeps the cell data with their cells."""
+    if mesh.kind != "volume":
+        return np.argsort(mesh.faces.lengths, kind="stable")
+    t = mesh.cell_types
+    rank = np.select([t == k for k in ("tetra", "pyramid", "wedge", "hexahedron")], [0, 1, 2, 3], 4)
+    return np.lexsort((np.where(rank == 4, mesh.cell_vertices.lengths, 0), rank))
+
+
+def reordered(cs: CellStream, order: np.ndarray) -> CellStream:
+    """The cells of a stream in ``order``."""
+    idx, offsets = _segments(cs.offsets, order)
+    if cs.faces is None:
+        return CellStream(cs.types[order], cs.connectivity[idx], offsets)
+    poly = np.flatnonzero(cs.faceoffsets >= 0)
+    ends = np.full(len(cs.types), -1, dtype=np.int64)
+    ends[poly] = cs.faceoffsets[poly]
+    po = order[cs.faceoffsets[order] >= 0]  # the polyhedra in the new order
+    fidx, fends = _segments(cs.faceoffsets[poly], np.searchsorted(poly, po))
+    new_ends = np.full(len(order), -1, dtype=np.int64)
+    new_ends[np.flatnonzero(cs.faceoffsets[order] >= 0)] = fends
+    return CellStream(cs.types[order], cs.connectivity[idx], offsets, cs.faces[fidx], new_ends)
+
+
+def _points3(mesh) -> np.ndarray:
+    return mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
+
+
+def _xml_array(name: str, values: np.ndarray, components: list[str] | None = None) -> str:
+    """One inline binary DataArray (base64 of a UInt64 byte count and the little-endian values)."""
+    import base64
+
+    v = np.ascontiguousarray(values)
+    kind = {"float64": "Float64", "int64": "Int64", "uint64": "UInt64", "uint8": "UInt8"}[str(v.dtype)]
+    v = v.astype(v.dtype.newbyteorder("<"))
+    ncomp = 1 if v.ndim == 1 else int(np.prod(v.shape[1:]))
+    raw = v.tobytes()
+    data = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode("ascii")
+    names = "".join(f' ComponentName{i}="{c}"' for i, c in enumerate(components or []))
+    comps = f' NumberOfComponents="{ncomp}"' if v.ndim > 1 else ""  # readers keep 1D arrays 1D without it
+    return (f'<DataArray type="{kind}" Name="{name}"{comps}{names} format="binary">'
+            f"{data}</DataArray>")
+
+
+@dataclass
+class Written:
+    """The arrays a VTU file holds, as written (their types as declared in a ``.pvtu``)."""
+
+    point_data: dict[str, np.ndarray]
+    cell_data: dict[str, np.ndarray]
+
+
+def _field(name, vals, n, what):
+    """A field as written: booleans and bytes as UInt8, integers as Int64 (UInt64),
+    everything else Float64; 2-vectors padded to 3."""
+    vals = np.asarray(vals)
+    if vals.dtype.kind == "b" or vals.dtype == np.uint8:
+        vals = vals.astype(np.uint8)
+    elif vals.dtype.kind == "i":
+        vals = vals.astype(np.int64)
+    elif vals.dtype.kind == "u":
+        vals = vals.astype(np.uint64)
+    else:
+        vals = vals.astype(np.float64)
+    if len(vals) != n:
+        raise MeshError(f"{what}[{name!r}] has {len(vals)} rows, the mesh has {n}")
+    if vals.ndim == 2 and vals.shape[1] == 2:
+        vals = np.column_stack([vals, np.zeros(len(vals))])  # ParaView wants 3-vectors
+    return vals
+
+
+def write_vtu(path, mesh, point_data=None, cell_data=None, component_names=None) -> Written:
+    """Write a mesh and its fields as a VTU file (XML version 1.0, binary inline, 64-bit
+    header), the cells in the mesh's order with native VTK types (:func:`cell_stream`).
+
+    ``component_names`` (array name -> names) become the arrays' ``ComponentName``
+    attributes, as ParaView shows and its tensor filters read them (e.g. a symmetric
+    tensor's XX, YY, ZZ, XY, YZ, XZ). meshio and every VTK release read the file.
+    """
+    order = file_order(mesh)
+    cs = reordered(cell_stream(mesh), order)
+    names = component_names or {}
+    pts = _points3(mesh)
+    pd = {k: _field(k, v, mesh.n_vertices, "point_data") for k, v in (point_data or {}).items()}
+    cd = {k: _field(k, v, mesh.n_cells, "cell_data")[order] for k, v in (cell_data or {}).items()}
+    if not np.array_equal(order, np.arange(mesh.n_cells)):
+        cd.setdefault("cell", order)  # polyfem's cell index of every row: read_mesh restores the order
+    out = ['<?xml version="1.0"?>',
+           '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+           "<UnstructuredGrid>", f'<Piece NumberOfPoints="{len(pts)}" NumberOfCells="{len(cs.types)}">',
+           "<PointData>", *[_xml_array(k, v, names.get(k)) for k, v in pd.items()], "</PointData>",
+           "<CellData>", *[_xml_array(k, v, names.get(k)) for k, v in cd.items()], "</CellData>",
+           "<Points>", _xml_array("Points", pts), "</Points>",
+           "<Cells>", _xml_array("connectivity", cs.connectivity), _xml_array("offsets", cs.offsets),
+           _xml_array("types", cs.types)]
+    if cs.faces is not None:
+        out += [_xml_array("faces", cs.faces), _xml_array("faceoffsets", cs.faceoffsets)]
+    out += ["</Cells>", "</Piece>", "</UnstructuredGrid>", "</VTKFile>"]
+    Path(path).write_text("\n".join(out) + "\n")
+    return Written(pd, cd)
+
+
+def to_pyvista(mesh, point_data=None, cell_data=None):
+    """The mesh and its fields as a ``pyvista.UnstructuredGrid`` (cells in mesh order,
+    native VTK types as :func:`cell_stream`)."""
+    import pyvista as pv
+
+    cs = cell_stream(mesh)
+    lengths = np.diff(np.concatenate([[0], cs.offsets]))
+    if cs.faces is not None:  # a polyhedron's entry is its face stream, the others their vertices
+        fo = cs.faceoffsets
+        poly = fo >= 0
+        ends = fo[poly]
+        starts = np.concatenate([[0], ends[:-1]])
+        lengths = lengths.copy()
+        lengths[poly] = ends - starts
+        pieces_v = np.repeat(~poly, lengths)
+    sizes = lengths + 1
+    cells = np.empty(int(sizes.sum()), dtype=np.int64)
+    head = np.cumsum(sizes) - sizes
+    cells[head] = lengths
+    body = np.ones(len(cells), dtype=bool)
+    body[head] = False
+    if cs.faces is None:
+        cells[body] = cs.connectivity
+    else:
+        vals = np.empty(int(lengths.sum()), dtype=np.int64)
+        starts_v = cs.offsets - np.diff(np.concatenate([[0], cs.offsets]))
+        vv = np.diff(np.concatenate([[0], cs.offsets]))
+        nonpoly = np.flatnonzero(~poly)
+        vals[pieces_v] = cs.connectivity[np.repeat(starts_v[nonpoly], vv[nonpoly])
+                                         + (np.arange(vv[nonpoly].sum()) - np.repeat(np.cumsum(vv[nonpoly]) - vv[nonpoly], vv[nonpoly]))]
+        vals[~pieces_v] = cs.faces
+        cells[body] = vals
+    grid = pv.UnstructuredGrid(cells, cs.types, _points3(mesh))
+    for k, v in (point_data or {}).items():
+        grid.point_data[k] = _field(k, v, mesh.n_vertices, "point_data")
+    for k, v in (cell_data or {}).items():
+        grid.cell_data[k] = _field(k, v, mesh.n_cells, "cell_data")
+    return grid
+
+
+def pyvista_multiblock(grid):
+    """A ``.vtm`` of one block."""
+    import pyvista as pv
+
+    return pv.MultiBlock([grid])
