@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from polyfem.mesh.io import MESHIO_WEDGE, to_meshio
+from polyfem.mesh.io import to_meshio
+from polyfem.mesh.vtk_files import to_pyvista
 
 # VTK cell type numbers of the volume cells (the ``cell_type`` cell data)
 VTK_TYPES = {"tetra": 10, "hexahedron": 12, "wedge": 13, "pyramid": 14, "polyhedron": 42}
@@ -54,6 +55,10 @@ class LevelResult:
     field: str | None = None
     #: MPI ranks of a distributed solve (solver.method: petsc)
     ranks: int = 1
+    #: the linear solver's iterations (None for a direct solver) and the final true
+    #: relative residual |A x − b| / |b| of the solved system
+    iterations: int | None = None
+    residual: float | None = None
     #: a distributed solve on several ranks: this rank's part
     #: (:class:`~polyfem.mesh.partition.MeshPart`); ``mesh``, ``u``, ``exact`` and the
     #: fields are then those of the part (its own and its ghost cells), the errors, ``h``
@@ -115,7 +120,18 @@ class LevelResult:
                     "volume": mesh.cell_volumes, "faces": mesh.cells.lengths.astype(np.int32)}
         else:
             base = {"area": mesh.face_areas, "degree": mesh.faces.lengths.astype(np.int32)}
+        if mesh.cell_tags is not None:  # the file's cell tags, written back (NO_TAG: -1)
+            base["tag"] = mesh.cell_tags
         return base | self.cell_data
+
+    def component_names(self) -> dict:
+        """The names of the components of the fields that have them (VTU ``ComponentName``):
+        ``stress`` in VTK's symmetric-tensor order (XX, YY, ZZ, XY, YZ, XZ; 2D: XX, YY, XY)."""
+        out = {}
+        s = self.cell_data.get("stress")
+        if s is not None and np.ndim(s) == 2:
+            out["stress"] = {3: ["XX", "YY", "XY"], 6: ["XX", "YY", "ZZ", "XY", "YZ", "XZ"]}.get(np.shape(s)[1])
+        return {k: v for k, v in out.items() if v}
 
     def to_meshio(self):
         """The level as a ``meshio.Mesh``: its mesh with :meth:`point_fields` and
@@ -123,15 +139,9 @@ class LevelResult:
         return to_meshio(self.mesh, point_data=self.point_fields(), cell_data=self.cell_fields())
 
     def to_pyvista(self):
-        """The level as a pyvista ``UnstructuredGrid`` (through :meth:`to_meshio`; wedges
-        in VTK's vertex order, which pyvista's ``from_meshio`` does not convert to)."""
-        import pyvista as pv  # optional at import time: reading results needs no VTK
-
-        m = self.to_meshio()
-        for block in m.cells:
-            if block.type == "wedge":
-                block.data = block.data[:, MESHIO_WEDGE]
-        return pv.from_meshio(m)
+        """The level as a pyvista ``UnstructuredGrid``: its mesh (cells in mesh order, native
+        VTK types) with :meth:`point_fields` and :meth:`cell_fields`."""
+        return to_pyvista(self.mesh, self.point_fields(), self.cell_fields())
 
     def to_dict(self) -> dict:
         extra = {"probes": self.probes} if self.probes else {}
@@ -148,6 +158,8 @@ class LevelResult:
             "errors": {k: float(v) for k, v in self.errors.items()},
             "timings": {k: float(v) for k, v in self.timings.items()},
             "solver": self.solver,
+            "iterations": None if self.iterations is None else int(self.iterations),
+            "residual": None if self.residual is None else float(self.residual),
         }
 
 
@@ -248,6 +260,9 @@ def convergence_table(result, markdown: bool = False) -> str:
     # the timings the levels have (geometry problems have no assembly of their own)
     times = [t for t in ("assembly", "solve") if any(t in lv.timings for lv in result.levels)]
     head += [f"{t} s" for t in times]
+    its = any(lv.iterations is not None for lv in result.levels)
+    res = any(lv.residual is not None for lv in result.levels)
+    head += ["its"] * its + ["residual"] * res
     rates = {k: result.rates(k) for k in keys}
     rows = []
     for i, lv in enumerate(result.levels):
@@ -257,6 +272,8 @@ def convergence_table(result, markdown: bool = False) -> str:
         flat = probe_columns(lv.probes)
         row += ["" if flat.get(c) is None else f"{flat[c]:.6e}" for c in probe_cols]
         row += [f"{lv.timings.get(t, 0):.3f}" for t in times]
+        row += ["" if lv.iterations is None else str(lv.iterations)] * its
+        row += ["" if lv.residual is None else f"{lv.residual:.1e}"] * res
         rows.append(row)
     return render_table(head, rows, markdown)
 

@@ -399,15 +399,18 @@ class GradientOperator:
         return (self.G @ u).reshape(-1, self.dim)
 
 
-def elasticity_from_gradient(op: GradientOperator, lmbda: float, mu: float) -> sp.csr_matrix:
+def elasticity_from_gradient(op: GradientOperator, lmbda, mu) -> sp.csr_matrix:
     """Elasticity from a gradient operator, DoFs interleaved: with H = ∇u at the points
     (H_ic = ∂_c u_i), K = Σ_q w_q [λ (tr H)² + μ (H:H + H:Hᵀ)] (the form of
-    :func:`elasticity_blocks`)."""
+    :func:`elasticity_blocks`). ``lmbda``, ``mu``: numbers, or (n_cells,) arrays taken at
+    every point's cell (``op.cells``)."""
     d = op.dim
+    lam_q = np.asarray(lmbda, dtype=float)[op.cells] if np.ndim(lmbda) else lmbda
+    mu_q = np.asarray(mu, dtype=float)[op.cells] if np.ndim(mu) else mu
     # B maps interleaved u to H: row (q·d + c)·d + i, from G's row q·d + c and component i
     B = sp.kron(op.G, sp.identity(d), format="csr")
     nq = len(op.weights)
-    w = np.repeat(op.weights, d * d)
+    w = np.repeat(op.weights * mu_q, d * d)
     # S swaps (c, i) -> (i, c) within every point's d x d block
     q, c, i = np.meshgrid(np.arange(nq), np.arange(d), np.arange(d), indexing="ij")
     S = sp.coo_matrix((np.ones(nq * d * d), (((q * d + c) * d + i).ravel(), ((q * d + i) * d + c).ravel())),
@@ -415,5 +418,5 @@ def elasticity_from_gradient(op: GradientOperator, lmbda: float, mu: float) -> s
     diag = ((np.arange(nq)[:, None] * d + np.arange(d)) * d + np.arange(d)).ravel()  # rows with c == i
     Dv = sp.coo_matrix((np.ones(nq * d), (np.repeat(np.arange(nq), d), diag)), shape=(nq, nq * d * d)).tocsr() @ B
     BtW = scale_columns(B.T.tocsr(), w)  # CSR @ CSR products only (see restrict)
-    K = mu * (BtW @ B + BtW @ (S @ B)) + lmbda * (scale_columns(Dv.T.tocsr(), op.weights) @ Dv)
+    K = (BtW @ B + BtW @ (S @ B)) + scale_columns(Dv.T.tocsr(), op.weights * lam_q) @ Dv
     return K.tocsr()

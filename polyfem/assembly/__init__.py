@@ -9,12 +9,12 @@ discrete Laplacian is −M⁻¹K (libigl's cotmatrix is −K).
 
 from polyfem.assembly.material import MATERIAL_KEYS, PLANES, lame_parameters, law_name
 from polyfem.assembly.norms import energy_error, field_gradient_rules, gradient_error, mass_norms
-from polyfem.assembly.operators import (dof_positions, elasticity, gradient, load_vector, mass, mass_batches,
+from polyfem.assembly.operators import (dof_positions, elasticity, elasticity_by_cell, gradient, load_vector, mass, mass_batches,
                                         mass_product, resolve, stiffness)
 from polyfem.assembly.probes import (EXTRAPOLATE_LIMIT, TET10_EDGES, TRI6_EDGES, cell_gradients, point_interpolation,
                                      probe, sample_interpolation, simplex_geometry)
 
-__all__ = ["MATERIAL_KEYS", "PLANES", "lame_parameters", "law_name", "energy_error", "field_gradient_rules",
+__all__ = ["elasticity_by_cell", "MATERIAL_KEYS", "PLANES", "lame_parameters", "law_name", "energy_error", "field_gradient_rules",
            "gradient_error", "mass_norms", "dof_positions", "elasticity", "gradient", "load_vector", "mass",
            "mass_batches", "mass_product", "resolve", "stiffness", "EXTRAPOLATE_LIMIT", "TET10_EDGES", "TRI6_EDGES",
            "cell_gradients", "point_interpolation", "probe", "sample_interpolation", "simplex_geometry"]

@@ -217,7 +217,33 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, plane=N
     refuse_non_element(element, params)
     refuse_surface(mesh, "elasticity is defined on planar and volume meshes, not on surfaces")
     lam, m_ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=mesh.dim)
-    el = resolve(mesh, element, "elasticity", **params)
+    return _elasticity(mesh, resolve(mesh, element, "elasticity", **params), lam, m_)
+
+
+def elasticity_by_cell(mesh, element, lmbda, mu, **params) -> sp.csr_matrix:
+    """Linear-elasticity stiffness with a material per cell (regions of a tagged mesh).
+
+    Parameters
+    ----------
+    mesh : Mesh (planar or volume)
+    element : element name, spec or object
+    lmbda, mu : (n_cells,) arrays
+        The Lamé parameters of every cell (of the law used: see :func:`lame_parameters`).
+
+    Returns
+    -------
+    (n·d, n·d) scipy.sparse.csr_matrix, DoFs interleaved as :func:`elasticity`.
+    """
+    refuse_surface(mesh, "elasticity is defined on planar and volume meshes, not on surfaces")
+    lam, m_ = (np.asarray(v, dtype=float) for v in (lmbda, mu))
+    if lam.shape != (mesh.n_cells,) or m_.shape != (mesh.n_cells,):
+        raise ElementError(f"elasticity_by_cell: lmbda and mu need one value per cell ({mesh.n_cells}), got "
+                           f"{lam.shape} and {m_.shape}")
+    return _elasticity(mesh, resolve(mesh, element, "elasticity", **params), lam, m_)
+
+
+def _elasticity(mesh, el, lam, m_) -> sp.csr_matrix:
+    """The elasticity of a resolved element; λ, μ numbers or per-cell arrays."""
     if isinstance(el, AssembledElement):
         return el.global_elasticity(mesh, lam, m_)
     batches, n = el.gradient_batches(mesh), el.layout(mesh).n_dofs
@@ -225,7 +251,10 @@ def elasticity(mesh, element="p1", E=None, nu=None, lmbda=None, mu=None, plane=N
         raise ElementError(f"element {el.name!r} gives no basis gradients")
     d = mesh.dim
     dofs = [(b.dofs[:, :, None] * d + np.arange(d)).reshape(b.m, -1) for b in batches]
-    return scatter(dofs, [elasticity_form(b.weights, b.grad, lam, m_) for b in batches], n * d)
+    def at(v, b):
+        return v[b.cells] if np.ndim(v) else v
+
+    return scatter(dofs, [elasticity_form(b.weights, b.grad, at(lam, b), at(m_, b)) for b in batches], n * d)
 
 
 def refuse_surface(mesh, message: str) -> None:

@@ -133,7 +133,11 @@ MeshSpec = create_model("MeshSpec", __base__=_MeshSource, __doc__=_MeshSource.__
 
 
 class BoundaryPartSpec(Model):
+    """A part of the boundary: the facets that satisfy ``where`` (a condition in x, y, z)
+    and carry ``tag`` (a tag name or id of the mesh file, or a list of them); either or both."""
+
     where: Expr | None = None
+    tag: StrictStr | StrictInt | list[StrictStr | StrictInt] | None = None
     value: Expr | list[Expr] | None = None
 
 
@@ -143,48 +147,86 @@ class BoundarySpec(Model):
     constraint: Literal["mean"] | None = None
 
 
-class MaterialSpec(Model):
-    """``material:`` numbers, or expressions of the case's ``constants`` (resolved by the
-    case, so that a sweep over a constant moves the material and the exact solution together)."""
+class _Lame(Model):
+    """E and nu, or lambda and mu: numbers, or expressions of the case's ``constants``."""
 
     E: float | str | None = None
     nu: float | str | None = None
     lmbda: float | str | None = Field(None, alias="lambda")
     mu: float | str | None = None
-    plane: Literal["strain", "stress"] | None = None
 
-    @model_validator(mode="after")
-    def _pair(self):
+    def given(self) -> bool:
+        return any(v is not None for v in (self.E, self.nu, self.lmbda, self.mu))
+
+    def check_pair(self):
         en = self.E is not None or self.nu is not None
         lm = self.lmbda is not None or self.mu is not None
         if en == lm or (en and (self.E is None or self.nu is None)) or (lm and (self.lmbda is None or self.mu is None)):
             raise ValueError("give either E and nu, or lambda and mu")
         if not any(isinstance(v, str) for v in (self.E, self.nu, self.lmbda, self.mu)):
             self.check_values()
-        return self
 
-    def check_values(self):
+    def check_values(self, key: str = "material"):
         if self.lmbda is not None and self.mu is not None and self.mu > 0 and not self.lmbda > -self.mu:
             # the bulk modulus λ + 2μ/d must be positive (d = 2: λ > −μ; in 3D λ > −2μ/3 is needed)
-            raise ValueError(f"material.lambda: must exceed -mu (a positive bulk modulus), got {self.lmbda}")
+            raise ValueError(f"{key}.lambda: must exceed -mu (a positive bulk modulus), got {self.lmbda}")
         if self.E is not None and not self.E > 0:
-            raise ValueError(f"material.E: Young's modulus must be positive, got {self.E}")
+            raise ValueError(f"{key}.E: Young's modulus must be positive, got {self.E}")
         if self.mu is not None and not self.mu > 0:
-            raise ValueError(f"material.mu: the shear modulus must be positive, got {self.mu}")
+            raise ValueError(f"{key}.mu: the shear modulus must be positive, got {self.mu}")
         if self.nu is not None and not -1 < self.nu <= 0.5:
-            raise ValueError(f"material.nu: Poisson's ratio must lie in (-1, 0.5], got {self.nu}")
+            raise ValueError(f"{key}.nu: Poisson's ratio must lie in (-1, 0.5], got {self.nu}")
 
-    def resolve(self, constants: dict) -> None:
+    def resolve(self, constants: dict, key: str = "material") -> None:
         """Replace expression values by their numbers (``constants``: resolved constants)."""
-        for key in ("E", "nu", "lmbda", "mu"):
-            v = getattr(self, key)
+        for k in ("E", "nu", "lmbda", "mu"):
+            v = getattr(self, k)
             if isinstance(v, str):
-                name = "lambda" if key == "lmbda" else key
-                e = ex.parse(v, f"material.{name}", constants=constants, condition=False)
+                name = f"{key}.{'lambda' if k == 'lmbda' else k}"
+                e = ex.parse(v, name, constants=constants, condition=False)
                 if e.free_symbols or not e.is_number:
-                    raise ExpressionError(f"material.{name}: {v!r} must be a number (an expression of constants)")
-                setattr(self, key, ex.number(e, f"material.{name}"))
-        self.check_values()
+                    raise ExpressionError(f"{name}: {v!r} must be a number (an expression of constants)")
+                setattr(self, k, ex.number(e, name))
+        self.check_values(key)
+
+    def lame_args(self) -> dict:
+        return dict(E=self.E, nu=self.nu, lmbda=self.lmbda, mu=self.mu)
+
+
+class RegionMaterialSpec(_Lame):
+    """``material.regions.NAME``: the material of the cells with the cell tag NAME."""
+
+    @model_validator(mode="after")
+    def _pair(self):
+        self.check_pair()
+        return self
+
+
+class MaterialSpec(_Lame):
+    """``material:`` numbers, or expressions of the case's ``constants`` (resolved by the
+    case, so that a sweep over a constant moves the material and the exact solution together).
+    ``regions``: the material of the cells of each cell tag (a tag name or id of the mesh
+    file); E, nu (or lambda, mu) beside them are the material of the other cells."""
+
+    plane: Literal["strain", "stress"] | None = None
+    regions: dict[StrictStr | StrictInt, RegionMaterialSpec] | None = None
+
+    @model_validator(mode="after")
+    def _pair(self):
+        if self.regions is not None:
+            if not self.regions:
+                raise ValueError("regions: give at least one region (tag: {E: ..., nu: ...})")
+            if self.given():
+                self.check_pair()
+            return self
+        self.check_pair()
+        return self
+
+    def resolve(self, constants: dict, key: str = "material") -> None:
+        if self.given():
+            super().resolve(constants, key)
+        for name, r in (self.regions or {}).items():
+            r.resolve(constants, f"{key}.regions.{name}")
 
 
 class ProbeSpec(Model):

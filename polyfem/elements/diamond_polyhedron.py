@@ -18,6 +18,7 @@ import scipy.sparse as sp
 from polyfem.elements.base import AssembledElement, register
 from polyfem.elements.polyhedron import CHUNK, virtual_point_facet_batches, volume_virtual_points
 from polyfem.elements.virtual_vertex import virtual_vertex_param
+from polyfem.errors import ElementError
 from polyfem.sparse import GradientOperator, elasticity_from_gradient, restrict, scale_columns
 
 
@@ -182,6 +183,12 @@ class DiamondPolyhedron(AssembledElement):
     def global_elasticity(self, mesh, lmbda, mu):
         """Elasticity of the diamond gradients on the refined nodes (five per diamond), then
         restricted by P ⊗ I₃ (as the stiffness: far fewer products than from G = Ĝ P)."""
+        if np.ndim(lmbda) or np.ndim(mu):  # the refined gradients live on diamonds (face, cell pairs)
+            lam, mu_ = np.atleast_1d(lmbda), np.atleast_1d(mu)
+            if np.ptp(lam) or np.ptp(mu_):
+                raise ElementError("element 'diamond' on polyhedra takes one material; use vr or p1 for material "
+                                   "regions")
+            lmbda, mu = float(lam[0]), float(mu_[0])
         ops = self.operators_of(mesh)
         P3 = sp.kron(ops.P, sp.identity(3), format="csr")
         Kref = elasticity_from_gradient(GradientOperator(ops.Gh, ops.weights, ops.centres, ops.faces, 3), lmbda, mu)

@@ -35,7 +35,7 @@ def elasticity_form(weights: np.ndarray, grad: np.ndarray, lmbda: float, mu: flo
     ----------
     weights : (m, q)
     grad : (m, q, d, k)
-    lmbda, mu : Lamé parameters
+    lmbda, mu : Lamé parameters: numbers, or (m,) arrays (one material per cell)
 
     Returns
     -------
@@ -44,8 +44,9 @@ def elasticity_form(weights: np.ndarray, grad: np.ndarray, lmbda: float, mu: flo
     m, q, d, k = grad.shape
     div = np.einsum("mq,mqia,mqjb->maibj", weights, grad, grad, optimize=True)
     lap = np.einsum("mq,mqca,mqcb->mab", weights, grad, grad, optimize=True)
-    out = lmbda * div + mu * div.transpose(0, 1, 4, 3, 2)
-    out[:, :, np.arange(d), :, np.arange(d)] += mu * lap[None]
+    lam5, mu5 = (np.reshape(v, (-1, 1, 1, 1, 1)) if np.ndim(v) else v for v in (lmbda, mu))
+    out = lam5 * div + mu5 * div.transpose(0, 1, 4, 3, 2)
+    out[:, :, np.arange(d), :, np.arange(d)] += (np.reshape(mu, (-1, 1, 1)) if np.ndim(mu) else mu) * lap[None]
     return out.reshape(m, k * d, k * d)
 
 

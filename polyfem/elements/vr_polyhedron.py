@@ -124,7 +124,8 @@ def _pairs(ch: _Chunk, operator: str, lmbda: float = 0.0, mu: float = 0.0) -> np
     if operator == "stiffness":
         return (np.einsum("pdt,qdt->tpq", n, n) * scale[:, None, None])[..., None, None]
     # the shared elasticity form, one point per tet: (T, 12, 12) with DoF p·3 + i -> (T, p, q, i, j)
-    blocks = elasticity_form((np.abs(det) / 6.0)[:, None], np.transpose(n / det, (2, 1, 0))[:, None], lmbda, mu)
+    lam, mu_ = (np.asarray(v)[ch.cell] if np.ndim(v) else v for v in (lmbda, mu))  # per-cell materials
+    blocks = elasticity_form((np.abs(det) / 6.0)[:, None], np.transpose(n / det, (2, 1, 0))[:, None], lam, mu_)
     return np.transpose(blocks.reshape(-1, 4, 3, 4, 3), (0, 1, 3, 2, 4))
 
 

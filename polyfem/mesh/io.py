@@ -24,6 +24,7 @@ import numpy as np
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.tags import NO_TAG, TAG_ARRAYS, set_cell_tags, set_facet_tags, tag_values
 from polyfem.mesh.vtk_files import Polyhedra, file_order, pyvista_multiblock, read_vtk, to_pyvista, write_vtu
 from polyfem.mesh.xdmf import (CELL_GID, GHOST, GID, OWNER, is_polyfem_grid, read_xdmf_grid, uniform_grids,
                                write_xdmf_mesh, xdmf_pieces)
@@ -213,37 +214,101 @@ def _written_order(m, used: list[int]) -> np.ndarray | None:
 
 def from_meshio(m, source: str | None = None) -> Mesh:
     """Convert a ``meshio.Mesh`` (volume cells take precedence over polygons); a file
-    written by polyfem gets its cell order back from its ``cell`` array."""
+    written by polyfem gets its cell order back from its ``cell`` array. Tags (Gmsh physical
+    groups, an integer cell-data array named as in :data:`polyfem.mesh.tags.TAG_ARRAYS`) of
+    the cells become ``cell_tags``, those of the lower-dimensional elements (triangles and
+    quads of a volume mesh, lines of a polygon mesh) ``facet_tags``; Gmsh's names become
+    ``tag_names``."""
     blocks = [(c.type, c.data) for c in m.cells]
-    vol = [(t, d) for t, d in blocks if t in _VOL or t.startswith("polyhedron")]
-    poly = [(t, d) for t, d in blocks if t in _POLY2D or t.startswith("polygon")]
+    kinds = [t for t, _ in blocks]
+    vol_ids = [i for i, t in enumerate(kinds) if t in _VOL or t.startswith("polyhedron")]
+    poly_ids = [i for i, t in enumerate(kinds) if t in _POLY2D or t.startswith("polygon")]
+    vol = [blocks[i] for i in vol_ids]
+    poly = [blocks[i] for i in poly_ids]
     other = sorted({t for t, _ in blocks} - {t for t, _ in vol + poly} - set(_IGNORED))
     if other and not vol:
         raise MeshError(f"{source}: unsupported cell types {other}; polyfem reads polygons and 3D cells")
     points = np.asarray(m.points, dtype=np.float64)
-    kinds = [c.type for c in m.cells]
     if vol:
-        order = _written_order(m, [i for i, t in enumerate(kinds) if t in _VOL or t.startswith("polyhedron")])
+        used = vol_ids
+        order = _written_order(m, used)
         if all(t in _VOL for t, _ in vol) and (order is None or len(vol) == 1):
             if order is not None:  # one block: reorder its rows
                 vol = [(vol[0][0], np.asarray(vol[0][1])[np.argsort(order)])]
-            return Mesh(points, cells=[(t, np.asarray(d)) for t, d in vol], source=source)
-        return Mesh(points, cells=_volume_loops(vol, order, source), source=source)
-    if not poly:
-        raise MeshError(f"{source}: the file has no polygons or volume cells")
-    faces = []
-    for _, d in poly:
-        if isinstance(d, np.ndarray):
-            faces.extend(d.tolist())
+            mesh = Mesh(points, cells=[(t, np.asarray(d)) for t, d in vol], source=source)
         else:
-            faces.extend([list(map(int, f)) for f in d])
-    order = _written_order(m, [i for i, t in enumerate(kinds) if t in _POLY2D or t.startswith("polygon")])
+            mesh = Mesh(points, cells=_volume_loops(vol, order, source), source=source)
+        facets = [i for i in poly_ids if kinds[i] in ("triangle", "quad") or kinds[i].startswith("polygon")]
+    else:
+        if not poly:
+            gmsh = "gmsh:physical" in m.cell_data
+            raise MeshError(f"{source}: the file has no polygons or volume cells"
+                            + (" (Gmsh saves only the elements of physical groups: add a physical group of the "
+                               "surface or volume, or set Mesh.SaveAll = 1)" if gmsh else ""))
+        used = poly_ids
+        faces = []
+        for _, d in poly:
+            if isinstance(d, np.ndarray):
+                faces.extend(d.tolist())
+            else:
+                faces.extend([list(map(int, f)) for f in d])
+        order = _written_order(m, used)
+        if order is not None:
+            back = [None] * len(faces)
+            for i, f in zip(order, faces):
+                back[i] = f
+            faces = back
+        mesh = Mesh(points, faces, source=source)
+        facets = [i for i in range(len(kinds)) if kinds[i] == "line"]
+    _read_tags(mesh, m, blocks, used, order, facets, source)
+    return mesh
+
+
+def _read_tags(mesh, m, blocks, used, order, facets, source) -> None:
+    """Cell and facet tags of a meshio mesh (see :func:`from_meshio`)."""
+    name = next((n for n in TAG_ARRAYS if n in m.cell_data), None)
+    field = getattr(m, "field_data", None) or {}
+    if name is None:
+        return
+    gmsh = name == "gmsh:physical"
+    data = m.cell_data[name]
+    what = f"cell data {name!r}" if not gmsh else "the physical groups"
+
+    def values(i):
+        v = tag_values(data[i], what, source)
+        return np.where(v == 0, NO_TAG, v) if gmsh else v  # Gmsh numbers its physical groups from 1
+
+    cells = np.concatenate([values(i) for i in used])
     if order is not None:
-        back = [None] * len(faces)
-        for i, f in zip(order, faces):
-            back[i] = f
-        faces = back
-    return Mesh(points, faces, source=source)
+        cells = cells[np.argsort(order)]
+    if np.any(cells != NO_TAG):
+        set_cell_tags(mesh, cells)
+    if facets:
+        loops = Ragged.from_rows([list(map(int, row)) for i in facets for row in np.asarray(blocks[i][1])])
+        vals = np.concatenate([values(i) for i in facets])
+        keep = np.flatnonzero(vals != NO_TAG)
+        if len(keep):
+            set_facet_tags(mesh, Mesh._subset(loops, keep), vals[keep], what)
+    if gmsh:
+        dims = {"vertex": 0, "line": 1, "line3": 1, "triangle": 2, "quad": 2, "polygon": 2}
+        for i, (t, _) in enumerate(blocks):
+            d = dims.get(t, 3)
+            if d < mesh.tdim - 1 and i < len(data) and np.any(np.asarray(data[i]) > 0):
+                tag = int(np.asarray(data[i]).ravel()[np.asarray(data[i]).ravel() > 0][0])
+                named = next((n for n, (tid, dim) in _gmsh_groups(field) if tid == tag and dim == d), None)
+                raise MeshError(f"{source}: physical group {named + ' ' if named else ''}(id {tag}) has dimension {d}; "
+                                f"a {mesh.tdim}D mesh takes tags on its cells (dimension {mesh.tdim}) and boundary "
+                                f"{'faces' if mesh.tdim == 3 else 'edges'} ({mesh.tdim - 1}): remove the group or "
+                                "mesh its entities of those dimensions")
+        mesh.tag_names = {n: (dim, tid) for n, (tid, dim) in _gmsh_groups(field) if dim in (mesh.tdim, mesh.tdim - 1)}
+
+
+def _gmsh_groups(field: dict):
+    """(name, (id, dim)) of meshio's field_data of a Gmsh file."""
+    for n, v in field.items():
+        v = np.asarray(v).ravel()
+        if len(v) >= 2:
+            yield n, (int(v[0]), int(v[1]))
 
 
 def _volume_loops(blocks, order, source) -> CellLoops:

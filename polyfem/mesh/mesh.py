@@ -73,6 +73,11 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
         #: per-vertex arrays that came with the file (e.g. ``obj:vt``, ``source_vertex``);
         #: written with the mesh
         self.point_data: dict[str, np.ndarray] = {}
+        #: tags (see :mod:`polyfem.mesh.tags`): per cell, per facet (volume: faces, polygon
+        #: meshes: edges), and their names (name -> (dimension, id))
+        self.cell_tags: np.ndarray | None = None
+        self.facet_tags: np.ndarray | None = None
+        self.tag_names: dict[str, tuple[int, int]] = {}
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] not in (2, 3):
             raise self._error(f"points must be an (n, 2) or (n, 3) array, got shape {pts.shape}")
@@ -109,6 +114,9 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
         out.source = mesh.source
         out.point_data = {}
         out.kind = mesh.kind
+        out.tag_names = dict(mesh.tag_names)
+        out.cell_tags = None if mesh.cell_tags is None else mesh.cell_tags[cells]
+        out.facet_tags = None
         if mesh.kind == "volume":
             take = np.zeros(mesh.n_cells, dtype=bool)
             take[cells] = True
@@ -137,7 +145,12 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
             out.cell_face_signs = mesh.cell_face_signs[sel]
             out.cell_face_signs.setflags(write=False)
             out._cell_volumes = mesh.cell_volumes[cells]
+            if mesh.facet_tags is not None:
+                out.facet_tags = mesh.facet_tags[kept]
         out.points.setflags(write=False)
+        if mesh.facet_tags is not None and mesh.kind != "volume":  # the part's edges, found in the whole mesh
+            e = out.edges
+            out.facet_tags = mesh.facet_tags[mesh.edge_index(used[e[:, 0]], used[e[:, 1]])]
         return out, used
 
     # ------------------------------------------------------------------ basics

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyfem.mesh.tags import tag_table
+
 
 def face_planarity(mesh) -> np.ndarray:
     """(nf,) largest distance of a face's vertices from its vector-area plane, over the
@@ -91,6 +93,8 @@ def quality_summary(mesh) -> dict:
         out["euler_characteristic"] = int(mesh.n_vertices - mesh.n_edges + mesh.n_faces)
     for name, vals in mesh.point_data.items():
         out[f"point_data.{name}"] = list(np.shape(vals))
+    for kind, tid, name, count in tag_table(mesh):  # e.g. "cell_tag.steel (1)": 223 cells
+        out[f"{kind}_tag.{name + ' ' if name else ''}({tid})"] = count
     deg, cnt = np.unique(mesh.faces.lengths, return_counts=True)
     out["face_degrees"] = {int(d): int(c) for d, c in zip(deg, cnt)}
     out["boundary_vertices"] = int(len(mesh.boundary_vertices))

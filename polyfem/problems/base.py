@@ -20,6 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
+from polyfem.problems.tagged import tag_ids, tagged_dofs, tagged_facets
 from polyfem.solvers import solve as solve_linear
 from polyfem.sparse import principal_submatrix
 
@@ -32,6 +33,9 @@ class BoundaryPart:
     where: object = None
     value: list | None = None
     key: str = "boundary"
+    #: mesh tags (names or ids, see :mod:`polyfem.mesh.tags`) that select the part's
+    #: facets; with ``where`` both must hold
+    tag: object = None
 
 
 def warn_zero_data(b, u, fixed) -> None:
@@ -100,7 +104,7 @@ def _parsed_parts(parts, key, constants):
             value = [v if isinstance(v, sympy.Basic) else ex.parse(v, f"{k}.value", allow_normal=True, constants=constants,
                                                                     condition=False)
                      for v in vals]
-        out.append(BoundaryPart(where, value, k))
+        out.append(BoundaryPart(where, value, k, getattr(p, "tag", None)))
     return out
 
 
@@ -286,9 +290,14 @@ class LinearProblem(Problem):
                             "with constraint: mean")
         pos = layout.positions[bd]
         for part in parts:
-            sel = bd[_where_mask(part, pos)]
+            mask = _where_mask(part, pos)
+            if part.tag is not None:
+                mask &= tagged_dofs(mesh, layout, tag_ids(mesh, part.tag, part.key), part.key)[bd]
+            sel = bd[mask]
             if len(sel) == 0 and check:
-                raise CaseError(f"{part.key}: selects no boundary DoF (check the condition {part.where})")
+                what = " and ".join(([f"the condition {part.where}"] if part.where is not None else [])
+                                    + ([f"the tag {part.tag!r}"] if part.tag is not None else []))
+                raise CaseError(f"{part.key}: selects no boundary DoF (check {what})")
             if part.value is None:
                 values = self.exact if self.exact is not None else [sympy.Integer(0)] * c
             else:
@@ -329,6 +338,8 @@ class LinearProblem(Problem):
             nrm = bt.normals.reshape(m * r, -1)
             for part in self.neumann:
                 sel = _where_mask(part, cent) & ~claimed
+                if part.tag is not None:
+                    sel &= tagged_facets(mesh, bt, cent, tag_ids(mesh, part.tag, part.key), part.key)
                 if part.value is None and exact_flux is None:
                     raise CaseError(f"{part.key}: needs a value (there is no exact solution to derive it from)")
                 values = exact_flux if part.value is None else part.value

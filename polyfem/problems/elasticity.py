@@ -11,12 +11,13 @@ import numpy as np
 import sympy
 
 from polyfem import expressions as ex
-from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, energy_error, lame_parameters, law_name,
+from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, elasticity_by_cell, energy_error, lame_parameters, law_name,
                               resolve)
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.mixed import (bubble_blocks, bubble_load, cell_bubbles, cell_means, condense_bubbles, divergence,
                            pressure_mass, pressure_space, uses_bubbles)
 from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space, warn_zero_data
+from polyfem.problems.tagged import cell_regions
 from polyfem.solvers import solve_saddle
 from polyfem.sparse import principal_submatrix
 from polyfem.suggest import hint
@@ -48,6 +49,10 @@ class MixedSystem:
     mu: float
 
 FORMULATIONS = ("displacement", "mixed")
+
+
+#: the names of the stress components (2D and 3D), in the order of :meth:`Elasticity.cell_stresses`
+STRESS_COMPONENTS = {2: ["XX", "YY", "XY"], 3: ["XX", "YY", "ZZ", "XY", "YZ", "XZ"]}
 
 
 class Elasticity(LinearProblem):
@@ -84,7 +89,7 @@ class Elasticity(LinearProblem):
     """
 
     def __init__(self, exact=None, body_force=None, E=None, nu=None, lmbda=None, mu=None, plane=None,
-                 constants=None, formulation=None, exact_pressure=None, bubbles=None, **kw):
+                 constants=None, formulation=None, exact_pressure=None, bubbles=None, regions=None, **kw):
         unknown = [k for k in kw if k not in PROBLEM_KEYS]
         if unknown:
             keys = MATERIAL_KEYS + PROBLEM_KEYS + ("formulation", "bubbles")
@@ -99,8 +104,22 @@ class Elasticity(LinearProblem):
         if bubbles not in (None, True, False):
             raise CaseError(f"bubbles must be true or false, got {bubbles!r}")
         self.bubbles = bubbles
+        #: cell tag (name or id) -> dict(E, nu, lmbda, mu): the material of tagged regions
+        self.regions = dict(regions) if regions else None
+        has_default = any(v is not None for v in (E, nu, lmbda, mu))
+        if self.regions is not None:
+            if exact is not None or self.mixed:
+                raise CaseError("material.regions: " + ("an exact solution needs one material (give body_force and "
+                                                        "boundary values instead)" if exact is not None else
+                                                        "formulation: mixed takes one material"))
+            for name, r in self.regions.items():
+                try:
+                    lame_parameters(**r, plane=plane, dim=2)
+                except ElementError as exc:
+                    raise CaseError(f"material.regions.{name}: {str(exc).removeprefix('material: ')}") from None
         try:  # checks the values; the law needs the mesh
-            lam, _ = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)
+            lam = lame_parameters(E, nu, lmbda, mu, plane=plane, dim=2, incompressible=self.mixed)[0] \
+                if has_default or self.regions is None else 0.0
         except ElementError as exc:
             raise CaseError(str(exc)) from None
         if exact_pressure is not None and exact is None:
@@ -134,6 +153,17 @@ class Elasticity(LinearProblem):
         except ElementError as exc:
             raise CaseError(str(exc)) from None
 
+    def cell_lame(self, mesh) -> tuple[np.ndarray, np.ndarray]:
+        """(λ, μ) of every cell (n_cells,): the material of its region (``regions``), the
+        other cells the case's E, nu (or lmbda, mu)."""
+        plane = self.material["plane"]
+        has_default = any(self.material[k] is not None for k in ("E", "nu", "lmbda", "mu"))
+        owner = cell_regions(mesh, self.regions, "material.regions", has_default)
+        pairs = [lame_parameters(**r, plane=plane, dim=mesh.dim) for r in self.regions.values()]
+        pairs.append(lame_parameters(**self.material, dim=mesh.dim) if has_default else (0.0, 0.0))
+        table = np.array(pairs)  # row −1: the other cells
+        return table[owner, 0], table[owner, 1]
+
     def law(self, mesh) -> str:
         """'plane strain', 'plane stress' or '3D'."""
         return law_name(mesh.dim, self.material["plane"])
@@ -145,13 +175,19 @@ class Elasticity(LinearProblem):
     def _check_dim(self, mesh):
         if mesh.kind == "surface":
             raise CaseError("elasticity needs a planar (plane strain) or volume mesh, not a surface")
-        self.lame(mesh)
+        if self.regions is None:
+            self.lame(mesh)
         for name, v in (("exact", self.exact), ("body_force", self.source)):
             if v is not None and len(v) != mesh.dim:
                 raise CaseError(f"{name}: a {mesh.dim}D mesh needs {mesh.dim} components, got {len(v)}")
 
     def operator(self, mesh, element):
         self._check_dim(mesh)
+        if self.regions is not None:
+            try:
+                return elasticity_by_cell(mesh, element, *self.cell_lame(mesh))
+            except ElementError as exc:
+                raise CaseError(str(exc)) from None
         lam, mu = self.lame(mesh)
         return elasticity(mesh, element, lmbda=lam, mu=mu)
 
@@ -315,6 +351,8 @@ class Elasticity(LinearProblem):
         """A given exact pressure must be λ div u where λ is finite (else the manufactured
         problem has no solution of this formulation); ``skip_undefined``: points where an
         expression is not finite are left out (a cloud that may leave the domain)."""
+        if self.exact_pressure is None:
+            return
         try:
             lam, _ = lame_parameters(**self.material, dim=dim, incompressible=self.mixed)
         except ElementError as exc:
@@ -358,11 +396,13 @@ class Elasticity(LinearProblem):
 
         Returns
         -------
-        {"stress": (n_cells, 3) [σxx, σyy, σxy] in 2D or (n_cells, 6) [σxx, σyy, σzz, σyz,
-        σxz, σxy] in 3D, "von_mises": (n_cells,)}. In plane strain σzz = λ tr ε enters the
+        {"stress": (n_cells, 3) [σxx, σyy, σxy] in 2D or (n_cells, 6) [σxx, σyy, σzz, σxy,
+        σyz, σxz] in 3D (VTK's order of a symmetric tensor, as ParaView reads it; the names
+        are :data:`STRESS_COMPONENTS`), "von_mises": (n_cells,)}. In plane strain σzz = λ tr ε enters the
         von Mises stress; in plane stress σzz = 0.
         """
-        lam, mu = self.lame(mesh)
+        lam, mu = self.cell_lame(mesh) if self.regions is not None else self.lame(mesh)
+        mu = np.reshape(mu, (-1, 1, 1)) if np.ndim(mu) else mu
         G, _ = cell_gradients(mesh, element, U)  # (nc, d, c): ∂u_c/∂x_d
         grad = np.swapaxes(G, 1, 2)  # (nc, c, d): ∂u_i/∂x_j
         eps = 0.5 * (grad + np.swapaxes(grad, 1, 2))
@@ -382,7 +422,7 @@ class Elasticity(LinearProblem):
         else:
             sxx, syy, szz = sig[:, 0, 0], sig[:, 1, 1], sig[:, 2, 2]
             syz, sxz, sxy = sig[:, 1, 2], sig[:, 0, 2], sig[:, 0, 1]
-            voigt = np.stack([sxx, syy, szz, syz, sxz, sxy], axis=1)
+            voigt = np.stack([sxx, syy, szz, sxy, syz, sxz], axis=1)  # VTK's symmetric-tensor order
         vm = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3 * (sxy**2 + syz**2 + sxz**2))
         out = {"stress": voigt, "von_mises": vm}
         if pressure is not None:

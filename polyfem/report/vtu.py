@@ -12,7 +12,8 @@ from polyfem.mesh.io import CELL_GID, GHOST, GID, OWNER, write_mesh
 
 
 def write_level_vtu(path, level):
-    write_mesh(path, level.mesh, point_data=level.point_fields(), cell_data=level.cell_fields())
+    write_mesh(path, level.mesh, point_data=level.point_fields(), cell_data=level.cell_fields(),
+               component_names=level.component_names())
 
 
 def write_quadratic_vtu(path, level):
@@ -55,7 +56,7 @@ def write_piece(path, level, index: bool = False) -> list[str]:
     out = path.parent / piece_name(path, part.rank)
     cells = level.cell_fields() | {CELL_GID: part.cell_gid, GHOST: np.where(part.owned, 0, 1).astype(np.uint8)}
     m = write_mesh(out, part.mesh, point_data=level.point_fields() | {GID: part.gid, OWNER: part.owner},
-                   cell_data=cells)
+                   cell_data=cells, component_names=level.component_names())
     if not index:
         return [str(out)]
 

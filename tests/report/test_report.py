@@ -132,7 +132,14 @@ def test_tables_show_only_the_timings_a_problem_has():
     head = r.table().splitlines()[0].split()
     assert "assembly" not in head and "solve" in head
     r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1}, "exact": "x"}, write=False)
-    assert r.table().splitlines()[0].split()[-4:] == ["assembly", "s", "solve", "s"]
+    head = r.table().splitlines()[0].split()
+    assert head[-5:] == ["assembly", "s", "solve", "s", "residual"]  # a direct solve: no iterations column
+    r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1, "n": 4}, "exact": "x",
+                     "solver": {"method": "amg"}}, write=False)
+    assert r.table().splitlines()[0].split()[-2:] == ["its", "residual"]
+    lv = r.levels[0]
+    assert lv.iterations > 0 and lv.residual < 1e-9
+    assert r.to_dict()["levels"][0]["iterations"] == lv.iterations
 
 
 @pytest.mark.parametrize("fmt", ["pvtu", "xdmf"])

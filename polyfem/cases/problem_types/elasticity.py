@@ -44,6 +44,11 @@ class ElasticityType(LinearType):
             raise ValueError("material: nu = 0.5 with an exact displacement: the pressure of an incompressible "
                              "solution is not derived from it; give exact_pressure, use nu < 0.5, or body_force "
                              "instead of exact")
+        if m.regions is not None and case.exact is not None:
+            raise ValueError("material.regions: an exact solution needs one material (give body_force and boundary "
+                             "values instead)")
+        if m.regions is not None and case.formulation == "mixed":
+            raise ValueError("material.regions: formulation: mixed takes one material")
         if case.exact_pressure is not None and case.exact is None:
             raise ValueError("exact_pressure: goes with an exact displacement (its pressure)")
         if case.exact is not None and not isinstance(case.exact, list):
@@ -76,9 +81,10 @@ class ElasticityType(LinearType):
 
     def build(self, case):
         m = case.material
+        regions = None if m.regions is None else {k: r.lame_args() for k, r in m.regions.items()}
         return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
                           plane=m.plane, formulation=case.formulation, exact_pressure=case.exact_pressure,
-                          bubbles=case.bubbles, **boundary_args(case))
+                          bubbles=case.bubbles, regions=regions, **boundary_args(case))
 
     def distributed_solve(self, problem):
         return distributed_mixed.mixed_part if problem.mixed else super().distributed_solve(problem)
@@ -87,6 +93,11 @@ class ElasticityType(LinearType):
         return problem.cell_stresses(mesh, element, sol.u, pressure=sol.info.get("pressure"))
 
     def describe(self, case, problem, mesh) -> dict:
+        if problem.regions is not None:
+            lam, mu = problem.cell_lame(mesh)
+            return {"law": problem.law(mesh), "regions": {str(k): dict(v) for k, v in problem.regions.items()},
+                    "lambda": [float(lam.min()), float(lam.max())], "mu": [float(mu.min()), float(mu.max())],
+                    "formulation": problem.formulation}
         lam, mu = problem.lame(mesh)
         given = {k: v for k, v in problem.material.items() if v is not None and k != "plane"}
         # JSON has no infinity: an incompressible material (nu = 0.5) has lambda null

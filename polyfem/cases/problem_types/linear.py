@@ -32,7 +32,7 @@ def boundary_parts(spec, key: str) -> list[BoundaryPart]:
     out = []
     for i, p in enumerate(spec):
         value = None if p.value is None else (p.value if isinstance(p.value, list) else [p.value])
-        out.append(BoundaryPart(p.where, value, f"{key}[{i}]"))
+        out.append(BoundaryPart(p.where, value, f"{key}[{i}]", p.tag))
     return out
 
 
@@ -262,5 +262,6 @@ class LinearType(ProblemType):
             analytic_kind=sol.info.get("analytic_kind"), modes=sol.info.get("eigenvectors"),
             quadratic=None if split else quadratic_fields(problem, element, mesh, sol),
             probes=found, cell_data=self.cell_data(problem, mesh, element, sol),
-            pressure=vertex_pressure(sol, mesh), ranks=sol.info.get("ranks", 1), part=part if split else None)
+            pressure=vertex_pressure(sol, mesh), ranks=sol.info.get("ranks", 1), part=part if split else None,
+            iterations=sol.info.get("iterations"), residual=sol.info.get("residual"))
 
