@@ -430,7 +430,51 @@ def read_ovm(path) -> Mesh:
     sub = Mesh._subset(loops, hf // 2)
     # OVM half-faces of a cell point into it: reverse the even (as stored) ones
     cell_loops = sub.reversed_rows(hf % 2 == 0)
-    return Mesh(points, cells=CellLoops(cell_loops, cells_hf.row_of), source=src)
+    mesh = Mesh(points, cells=CellLoops(cell_loops, cells_hf.row_of), source=src)
+    _ovm_tags(mesh, lines[pos:], loops, src)
+    return mesh
+
+
+_OVM_PROP = re.compile(r'^(VProp|EProp|HEProp|FProp|HFProp|CProp|MProp)\s+(?:(\w+)\s+"([^"]*)"|"([^"]*)"\s+(\w+))$')
+_OVM_INT = ("int", "uint", "long", "ulong", "short", "ushort", "char", "uchar", "int32_t", "int64_t", "uint32_t",
+            "size_t", "bool")
+
+
+def _ovm_tags(mesh: Mesh, rest: list[str], face_loops: Ragged, src: str) -> None:
+    """Cell and face tags of an OVM file's properties: a ``CProp`` or ``FProp`` whose name
+    is a tag name (:data:`polyfem.mesh.tags.TAG_ARRAYS`), one value per polyhedron / face
+    (−1: untagged); the other properties are skipped."""
+    i = 0
+    counts = {"CProp": mesh.n_cells, "FProp": len(face_loops)}
+    while i < len(rest):
+        m = _OVM_PROP.match(rest[i])
+        if m is None:
+            i += 1
+            continue
+        kind, typ, name = m.group(1), m.group(2) or m.group(5), m.group(3) if m.group(3) is not None else m.group(4)
+        n = counts.get(kind)
+        if n is None or name not in TAG_ARRAYS:
+            i += 1
+            continue
+        rows = rest[i + 1 : i + 1 + n]
+        if len(rows) < n:
+            raise MeshError(f"{src}: property {kind} {name!r} lists {len(rows)} values for {n} entities")
+        try:
+            raw = np.array(rows, dtype=np.float64)
+        except ValueError:
+            raise MeshError(f"{src}: property {kind} {name!r} has a value that is not a number") from None
+        if typ not in _OVM_INT and np.any(raw != np.round(raw)):
+            bad = int(np.flatnonzero(raw != np.round(raw))[0])
+            raise MeshError(f"{src}: property {kind} {name!r} holds non-integer values (entity {bad}: {raw[bad]}); "
+                            "tags are integers")
+        vals = np.full(n, NO_TAG, dtype=np.int64)
+        keep = raw != -1
+        vals[keep] = tag_values(raw[keep], f"property {kind} {name!r}", src)
+        if kind == "CProp":
+            set_cell_tags(mesh, vals)
+        elif keep.any():
+            set_facet_tags(mesh, Mesh._subset(face_loops, np.flatnonzero(keep)), vals[keep], f"property {name!r}")
+        i += 1 + n
 
 
 def read_off(path) -> Mesh:
@@ -506,7 +550,7 @@ def read_obj(path) -> Mesh:
         raise MeshError(f"{src}: cannot read OBJ file ({exc})") from None
     fast = _obj_fast(text)
     if fast is not None:
-        return _obj_mesh(src, *fast)
+        return _with_obj_groups(_obj_mesh(src, *fast), text)
     pts, vts, faces, face_vt, face_line = [], [], [], [], []
     n_vn = 0
     for ln, raw in enumerate(text.splitlines(), start=1):
@@ -554,8 +598,8 @@ def read_obj(path) -> Mesh:
         raise MeshError(f"{src}: the file has no faces ({len(pts)} vertices)")
     points = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
     tv = np.array([t for ts in face_vt for t in ts], dtype=np.int64)
-    return _obj_mesh(src, points, Ragged.from_rows(faces), np.asarray(vts, dtype=np.float64).reshape(-1, 2), tv,
-                     face_line)
+    uv = np.asarray(vts, dtype=np.float64).reshape(-1, 2)
+    return _with_obj_groups(_obj_mesh(src, points, Ragged.from_rows(faces), uv, tv, face_line), text)
 
 
 _OBJ_CORNER = re.compile(r"(\S+?)(?:/(\S*?))?(?:/\S*)?(?=\s|$)")
@@ -612,6 +656,33 @@ def _obj_fast(text: str):
         return points.reshape(-1, 3), Ragged(vi - 1, offsets), uv.reshape(-1, 2), ti - 1, fl
     except (ValueError, IndexError, OverflowError):
         return None
+
+
+def _with_obj_groups(mesh: Mesh, text: str) -> Mesh:
+    """Cell tags of the OBJ's groups (``g``; without groups its materials, ``usemtl``): tag
+    ids 1, 2, ... in the order the names first appear, the names in ``tag_names``; faces
+    before the first group are untagged."""
+    if "g " not in text and "usemtl " not in text:
+        return mesh
+    by = {"g": [], "usemtl": []}
+    current = {"g": None, "usemtl": None}
+    for ln in text.splitlines():
+        key, _, rest = ln.partition(" ")
+        if key in current:
+            current[key] = rest.split("#", 1)[0].strip() or None
+        elif key == "f":
+            by["g"].append(current["g"])
+            by["usemtl"].append(current["usemtl"])
+    names = by["g"] if any(n is not None for n in by["g"]) else by["usemtl"]
+    if len(names) != mesh.n_faces or all(n is None for n in names):
+        return mesh
+    ids = {}
+    for n in names:
+        if n is not None and n not in ids:
+            ids[n] = len(ids) + 1
+    set_cell_tags(mesh, np.array([ids.get(n, NO_TAG) for n in names], dtype=np.int64))
+    mesh.tag_names = {n: (2, i) for n, i in ids.items()}
+    return mesh
 
 
 def _obj_mesh(src, points, loops, vts, tv, face_line) -> Mesh:
@@ -681,9 +752,16 @@ def write_obj(path, mesh: Mesh):
     uv = mesh.point_data.get("obj:vt")
     if uv is not None:
         lines += ["vt " + " ".join(repr(float(c)) for c in t[:2]) for t in np.asarray(uv)]
-        lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f.tolist()) for f in mesh.faces]
+        faces = ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f.tolist()) for f in mesh.faces]
     else:
-        lines += ["f " + " ".join(str(i + 1) for i in f.tolist()) for f in mesh.faces]
+        faces = ["f " + " ".join(str(i + 1) for i in f.tolist()) for f in mesh.faces]
+    if mesh.cell_tags is not None:  # the cell tags as groups, named as the mesh names them
+        names = {i: n for n, (d, i) in mesh.tag_names.items() if d == 2}
+        t = mesh.cell_tags
+        start = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
+        for k in start[::-1]:
+            faces.insert(int(k), "g" if t[k] == NO_TAG else f"g {names.get(int(t[k]), f'tag{int(t[k])}')}")
+    lines += faces
     Path(path).write_text("\n".join(lines) + "\n")
 
 
@@ -899,6 +977,10 @@ def write_ovm(path, mesh: Mesh) -> None:
     lines += ["Edges", str(len(e))] + [f"{a} {b}" for a, b in e.tolist()]
     lines += ["Faces", str(len(f))] + rows(Ragged(he, f.offsets))
     lines += ["Polyhedra", str(mesh.n_cells)] + rows(Ragged(hf, mesh.cells.offsets))
+    if mesh.cell_tags is not None:  # tags as OVM properties (−1: untagged), read back by read_ovm
+        lines += ['CProp int "tag"'] + [str(int(t)) for t in mesh.cell_tags]
+    if mesh.facet_tags is not None:
+        lines += ['FProp int "tag"'] + [str(int(t)) for t in mesh.facet_tags]
     Path(path).write_text("\n".join(lines) + "\n")
 
 
