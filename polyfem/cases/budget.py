@@ -97,14 +97,16 @@ def estimates(case) -> list[tuple[str, float, float, float]]:
     options = spec.family_options()
     domain = options.pop("domain", None)
     out = []
-    if spec.tetrahedralize is not None:
-        ts = spec.tetrahedralize
+    if spec.volume_fill is not None:
+        ts = spec.volume_fill
+        dual = spec.polyhedral is not None
         for lv in range(spec.levels):
             h = ts.edge_length * ts.ratio**lv
             cells = 8.0 * TETS_PER_H3 / h**3  # the surfaces of the families fit in a box of volume 8
-            verts = cells / 6
+            # the dual's vertices are the tetrahedra's centroids (and a few on the surface)
+            verts = cells if dual else cells / 6
             n = unknowns(case, cells, verts, 3)
-            out.append((f"{spec.generate}_tets{lv}", cells, n, memory(case, cells, n, 3)))
+            out.append((f"{spec.generate}_{'dual' if dual else 'tets'}{lv}", cells, n, memory(case, cells, n, 3)))
         return out
     dim = 3 if fam.kind == "volume" else 2
     for lv in range(spec.start_level, spec.start_level + spec.levels):
@@ -123,8 +125,9 @@ def check(case, limit: int | None = None) -> None:
             spec = case.mesh
             first = spec.start_level == 0 and label.endswith("_0")
             fix = ("a smaller n or cells" if first else "fewer levels, a lower start_level or a smaller n or cells")
-            if spec.tetrahedralize is not None:
-                fix = "a larger tetrahedralize.edge_length or fewer levels"
+            if spec.volume_fill is not None:
+                key = "tetrahedralize" if spec.tetrahedralize is not None else "polyhedral"
+                fix = f"a larger {key}.edge_length or fewer levels"
             raise CaseError(f"mesh: level {label} would have about {cells:.3g} cells and {n:.3g} unknowns and need "
                             f"{_gb(b)}, more than the {_gb(limit, '')} allowed (--max-memory); use {fix}")
 
@@ -133,13 +136,14 @@ def check_tetrahedralize(case, surface_bounds, level: int, limit: int | None = N
     """The tetrahedra of a surface read from a file, from its bounding box: CaseError as
     :func:`check` before fTetWild is called."""
     lo, hi = (np.asarray(b, dtype=float) for b in surface_bounds)
-    ts = case.mesh.tetrahedralize
+    ts = case.mesh.volume_fill
     h = ts.edge_length * ts.ratio**level
     cells = float(np.prod(np.maximum(hi - lo, 1e-300))) * TETS_PER_H3 / h**3
-    n = unknowns(case, cells, cells / 6, 3)
+    n = unknowns(case, cells, cells if case.mesh.polyhedral is not None else cells / 6, 3)
     b = memory(case, cells, n, 3)
     limit = memory_limit() if limit is None else limit
     if b > limit:
-        raise CaseError(f"mesh.tetrahedralize: level {level} (edge length {h:.3g}) would have about {cells:.3g} "
+        key = "tetrahedralize" if case.mesh.tetrahedralize is not None else "polyhedral"
+        raise CaseError(f"mesh.{key}: level {level} (edge length {h:.3g}) would have about {cells:.3g} "
                         f"tetrahedra and need {_gb(b)}, more than the {_gb(limit, '')} allowed (--max-memory); use a "
                         "larger edge_length or fewer levels")

@@ -15,7 +15,9 @@ from polyfem.cases.problem_types import Level, problem_type
 from polyfem.cases.schema import Case
 from polyfem.errors import PolyfemError
 from polyfem.mesh.distribute import read_part, scatter_part
-from polyfem.mesh.generate import generate, tetrahedralize
+from polyfem.mesh.generate import generate, polyhedral_mesh, tetrahedralize
+from polyfem.mesh.generate.tetrahedralize import decimated
+from polyfem.mesh.holes import fill_holes
 from polyfem.mesh.generate.families import FAMILIES
 from polyfem.mesh.generate.slab import SLAB_FAMILIES, slab_part
 from polyfem.mesh.io import mesh_pieces, read_mesh
@@ -27,8 +29,8 @@ from polyfem.results import Result
 def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     """(label, loader) per level of the case's mesh specification."""
     spec = case.mesh
-    if spec.tetrahedralize is not None:
-        ts = spec.tetrahedralize
+    if spec.volume_fill is not None:
+        ts = spec.volume_fill
         if spec.file is not None:
             stem = Path(spec.file).stem
 
@@ -36,11 +38,16 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
                 mesh = read_mesh(p)
                 for lv in range(spec.levels):  # the tetrahedra of every level, before fTetWild runs
                     budget.check_tetrahedralize(case, (mesh.points.min(axis=0), mesh.points.max(axis=0)), lv)
-                return mesh
+                return prepared(mesh, ts)
         else:
             stem = f"{spec.generate}_{spec.start_level}"
-            surface = (lambda: generated(spec, spec.start_level))
-        return [(f"{stem}_tets{lv}", lambda lv=lv: tetrahedralize(surface(), edge_length=ts.edge_length * ts.ratio**lv))
+            surface = (lambda: prepared(generated(spec, spec.start_level), ts))
+        if spec.polyhedral is not None:
+            return [(f"{stem}_dual{lv}", lambda lv=lv: polyhedral_mesh(surface(), ts.edge_length * ts.ratio**lv,
+                                                                     method=ts.method, **ts.ftetwild()))
+                    for lv in range(spec.levels)]
+        return [(f"{stem}_tets{lv}", lambda lv=lv: tetrahedralize(surface(), edge_length=ts.edge_length * ts.ratio**lv,
+                                                                  **ts.ftetwild()))
                 for lv in range(spec.levels)]
     if spec.file is not None:
         path = base / spec.file
@@ -49,6 +56,15 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
         return [(Path(f).stem, lambda p=base / f: read_mesh(p)) for f in spec.files]
     fam = spec.generate
     return [(f"{fam}_{lv}", lambda lv=lv: generated(spec, lv)) for lv in range(spec.start_level, spec.start_level + spec.levels)]
+
+
+def prepared(surface, fill):
+    """The surface as ``tetrahedralize`` / ``polyhedral`` asks: holes closed, decimated."""
+    if fill.fill_holes:
+        surface = fill_holes(surface, keep=None)
+    if fill.decimate:
+        surface = decimated(surface, fill.decimate)
+    return surface
 
 
 def generated(spec, level):
@@ -60,7 +76,7 @@ def checked_levels(case: Case, base: Path) -> list[tuple[str, object]]:
     """The levels ``validate`` reads: every file of a list of files, else the first level
     (generated and tetrahedralized levels differ in size only)."""
     levels = mesh_levels(case, base)
-    every = case.mesh.files is not None and case.mesh.tetrahedralize is None
+    every = case.mesh.files is not None and case.mesh.volume_fill is None
     return levels if every else levels[:1]
 
 
@@ -78,12 +94,12 @@ def level_part(c: Case, base: Path, i: int, load):
         return mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
     cut = metis_partition if how == "metis" else sfc_partition
     options = spec.family_options()
-    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.tetrahedralize is None and set(options) <= {"jitter"}:
+    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.volume_fill is None and set(options) <= {"jitter"}:
         n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
         if size <= n:
             return slab_part(spec.generate, n, comm.Get_rank(), size, jitter=options.get("jitter", 0.0),
                              seed=spec.seed)
-    if how == "auto" and spec.file is not None and spec.tetrahedralize is None \
+    if how == "auto" and spec.file is not None and spec.volume_fill is None \
             and Path(spec.file).suffix.lower() in (".pvtu", ".xdmf") and mesh_pieces(base / spec.file):
         return read_part(base / spec.file, comm)
     return scatter_part(comm, load, partition=cut)

@@ -45,10 +45,31 @@ class Model(BaseModel):
 
 class TetSpec(Model):
     """``mesh.tetrahedralize``: fill the closed triangle surface with fTetWild tetrahedra;
-    level l uses the target edge length ``edge_length · ratio^l``."""
+    level l uses the target edge length ``edge_length · ratio^l``; ``fill_holes`` and
+    ``decimate`` prepare a scanned surface first."""
 
     edge_length: float = Field(gt=0)
     ratio: float = Field(0.5, gt=0, lt=1)
+    #: close the surface's holes first (a fan of triangles in every boundary loop: scans)
+    fill_holes: bool = False
+    #: remove this fraction of the surface's triangles first (VTK's quadric decimation)
+    decimate: float = Field(0.0, ge=0, lt=1)
+    #: fTetWild may simplify the surface within its envelope of ``epsilon`` (relative to the
+    #: bounding-box diagonal): a detailed scan then no longer sets the cell size near it
+    simplify: bool = False
+    epsilon: float = Field(1e-3, gt=0, le=0.1)
+
+    def ftetwild(self) -> dict:
+        """The options handed to fTetWild."""
+        return {"simplify": self.simplify, "epsilon": self.epsilon}
+
+
+class PolyhedralSpec(TetSpec):
+    """``mesh.polyhedral``: fill the closed triangle surface with polyhedra, the dual of its
+    fTetWild tetrahedra of edge length ``edge_length · ratio^l`` cut at the surface
+    (:func:`polyfem.mesh.generate.polyhedral_mesh`); the surface's cell tags become boundary tags."""
+
+    method: Literal["dual"] = "dual"
 
 
 class DomainSpec(Model):
@@ -85,6 +106,12 @@ class _MeshSource(Model):
     start_level: int = Field(0, ge=0, le=30)
     seed: int = Field(0, ge=0, le=2**32 - 1)
     tetrahedralize: TetSpec | None = None
+    polyhedral: PolyhedralSpec | None = None
+
+    @property
+    def volume_fill(self) -> TetSpec | None:
+        """``tetrahedralize`` or ``polyhedral``: the surface is filled (None: it is the mesh)."""
+        return self.tetrahedralize if self.tetrahedralize is not None else self.polyhedral
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -93,10 +120,13 @@ class _MeshSource(Model):
             raise ValueError("give exactly one of file, files or generate" + (f" (got {', '.join(given)})" if given else ""))
         if self.files is not None and not self.files:
             raise ValueError("files: the list is empty")
-        if self.tetrahedralize is not None and self.files is not None:
-            raise ValueError("tetrahedralize takes one surface (file or generate), not files")
-        if self.file is not None and self.levels > 1 and self.tetrahedralize is None:
-            raise ValueError("levels > 1 needs files, generate or tetrahedralize (one file is one level)")
+        if self.tetrahedralize is not None and self.polyhedral is not None:
+            raise ValueError("give one of tetrahedralize (tetrahedra) or polyhedral (polyhedra) of the surface")
+        fill = "tetrahedralize" if self.tetrahedralize is not None else "polyhedral"
+        if self.volume_fill is not None and self.files is not None:
+            raise ValueError(f"{fill} takes one surface (file or generate), not files")
+        if self.file is not None and self.levels > 1 and self.volume_fill is None:
+            raise ValueError("levels > 1 needs files, generate, tetrahedralize or polyhedral (one file is one level)")
         options = [k for k in OPTIONS if getattr(self, k) is not None]
         if self.generate is None:
             extra = [k for k in ("domain", "cells", "n") if getattr(self, k) is not None] + options

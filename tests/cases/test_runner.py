@@ -21,12 +21,18 @@ def test_there_are_cases():
 # fTetWild's run time varies from seconds to minutes here: the torus case runs with -m slow;
 # the 3D locking sweep (30 combinations up to 35 000 unknowns) too (tests/cases/test_cantilever_3d.py
 # runs a part of it by default)
-SLOW_CASES = {"torus_tets", "cantilever_3d_locking"}
+SLOW_CASES = {"torus_tets", "cantilever_3d_locking", "bunny_polyhedral_vr"}
+# cases meshed by fTetWild (tetrahedra, or their polyhedral dual): the rates over the whole study
+FTETWILD_CASES = {"torus_tets", "sphere_polyhedral_vr", "bunny_polyhedral_vr"}
 # cases solved on PETSc: with the mpi extra (python -m pytest -m mpi)
 MPI_CASES = {p.stem for p in CASES if "method: petsc" in p.read_text()}
 _NO_PETSC = importlib.util.find_spec("petsc4py") is None or importlib.util.find_spec("mpi4py") is None
 _NO_SLEPC = _NO_PETSC or importlib.util.find_spec("slepc4py") is None  # eigenproblems on PETSc
+# cases on the models of ../shared beside the project: skipped where it is absent
+_SHARED = Path(__file__).resolve().parents[3] / "shared"
+NEEDS_SHARED = {p.stem for p in CASES if "../../shared/" in p.read_text()}
 CASE_PARAMS = [pytest.param(p, id=p.stem, marks=([pytest.mark.slow] if p.stem in SLOW_CASES else []) + (
+    [pytest.mark.skipif(not _SHARED.is_dir(), reason="../shared is not available")] if p.stem in NEEDS_SHARED else []) + (
     [pytest.mark.mpi, pytest.mark.skipif(_NO_SLEPC if "problem: eigen" in p.read_text() else _NO_PETSC,
                                          reason="the mpi extra is not installed")]
     if p.stem in MPI_CASES else [])) for p in CASES]
@@ -48,7 +54,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
             v = [np.ravel(lv.probes[name])[-1] for lv in r.levels]
             steps = np.abs(np.diff(v))
             assert np.all(steps[1:] < steps[:-1]), (name, v)
-    elif path.stem == "torus_tets":
+    elif path.stem in FTETWILD_CASES:
         # fTetWild meshes differ from run to run (also with one thread): the rates over the
         # whole study, not per step. Measured: nodal RMSE 1.57-2.11 and H1 0.98-1.10 over 7
         # runs, L2 1.69-2.32 over 3 of them (P1: 2, 2, 1); an O(h) method fails all three bounds
@@ -60,7 +66,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
         assert r.rates(key)[-1] > (1.3 if path.stem.startswith("voronoi_cube") else 1.7), r.table()
     degree = build_element(r.case).on(r.levels[-1].mesh).degree  # H1 converges at the basis degree
     if "h1" in r.levels[-1].errors:
-        if path.stem != "torus_tets":
+        if path.stem not in FTETWILD_CASES:
             assert r.rates("h1")[-1] == pytest.approx(float(degree), abs=0.2), r.table()
     elif r.case.problem != "eigen" and r.case.exact is not None:
         # no H1 error: aw11 has no basis gradients, idt's triangles are intrinsic (no gradient on the mesh)

@@ -38,7 +38,7 @@ def case(**kw):
         ({"mesh": {"file": "a.obj"}}, "problem: required key is missing"),
         (case(rhs_mode="lump"), r"rhs_mode: must be 'lumped', 'consistent' or 'mass'"),
         (case(mesh={"files": ["a.obj"], "tetrahedralize": {"edge_length": 0.1}}), "one surface"),
-        (case(mesh={"file": "a.obj", "levels": 3}), "levels > 1 needs files, generate or tetrahedralize"),
+        (case(mesh={"file": "a.obj", "levels": 3}), "levels > 1 needs files, generate, tetrahedralize or polyhedral"),
         (case(mesh={"generate": "torus", "tetrahedralize": {"edge_length": 0.1, "ratio": 1.5}}),
          r"mesh.tetrahedralize.ratio: .*less than 1"),
         (case(mesh={"file": "a.obj", "perturb": 0.1}), "perturb only applies to generated meshes"),

@@ -71,7 +71,7 @@ class ElasticityType(LinearType):
             spec = get_element(name)
             alias = {p.yaml: k for k, p in spec.parameters.items() if p.yaml}
             check_pair(name, {alias.get(k, k): v for k, v in params.items()},
-                       None if fam is None or case.mesh.tetrahedralize is not None else (fam.kind,))
+                       None if fam is None or case.mesh.volume_fill is not None else (fam.kind,))
         except ElementError as exc:
             raise ValueError(f"element: {exc}") from None
 

@@ -96,7 +96,7 @@ def check_probes(case, want: str, vector: bool, pressure: bool = False) -> None:
             raise ValueError(f"{key}.reference: the {p.field or want} is a scalar field; give one number, got {ref}")
         if ref is not None and not any(ref if isinstance(ref, list) else [ref]):
             raise ValueError(f"{key}.reference: the tables give the ratio to the reference; it must not be 0")
-        if fam is None or case.mesh.tetrahedralize is not None:
+        if fam is None or case.mesh.volume_fill is not None:
             continue
         if fam.kind == "surface":
             raise ValueError(f"{key}: probes need a planar or volume mesh; {fam.name!r} is a surface")

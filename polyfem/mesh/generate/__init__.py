@@ -4,7 +4,8 @@ One module per domain: :mod:`~polyfem.mesh.generate.square` (unit square),
 :mod:`~polyfem.mesh.generate.sphere` (unit sphere, torus), :mod:`~polyfem.mesh.generate.cube`
 (unit cube), :mod:`~polyfem.mesh.generate.ball` (unit ball), and
 :mod:`~polyfem.mesh.generate.tetrahedralize` (any closed triangle surface -> tetrahedra,
-fTetWild). :func:`generate` maps a family name (:data:`FAMILIES`, one :class:`Family`
+fTetWild) and :mod:`~polyfem.mesh.generate.polyhedral` (-> polyhedra: the dual of those
+tetrahedra, cut at the surface). :func:`generate` maps a family name (:data:`FAMILIES`, one :class:`Family`
 record each) and a refinement level to a mesh; each level halves the mesh size.
 :func:`perturb` moves interior vertices (non-planar faces).
 """
@@ -17,10 +18,11 @@ from polyfem.mesh.generate.families import FAMILIES, OPTIONS, Family, Option, fa
 from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
 from polyfem.mesh.generate.square import (concave_square, irregular_triangle_square, quad_square, triangle_square,
                                           voronoi_square)
+from polyfem.mesh.generate.polyhedral import polyhedral_mesh, tet_dual
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 
 __all__ = [
-    "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize",
+    "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize", "polyhedral_mesh", "tet_dual",
     "triangle_square", "irregular_triangle_square", "quad_square", "concave_square", "voronoi_square",
     "triangle_sphere", "quad_sphere", "concave_sphere", "hex_sphere", "voronoi_sphere", "torus_surface",
     "tet_cube", "hex_cube", "pyramid_cube", "prism_cube", "truncated_cube", "truncated_octahedra_cube", "voronoi_cube",

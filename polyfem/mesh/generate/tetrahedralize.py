@@ -94,3 +94,25 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
     remap = np.full(len(v), -1)
     remap[used] = np.arange(len(used))
     return Mesh(v[used], cells=remap[t].astype(np.int64))
+
+
+def decimated(surface: Mesh, reduction: float) -> Mesh:
+    """A triangle surface with about ``reduction`` (0..1) of its triangles removed by VTK's
+    quadric decimation (pyvista): a scanned model of 10⁵ triangles made small enough for
+    fTetWild at the sizes a solve needs. MeshError when it opens a closed surface."""
+    import pyvista as pv
+
+    if not 0 <= reduction < 1:
+        raise MeshError(f"decimate: the fraction of triangles to remove lies in [0, 1), got {reduction}")
+    if surface.kind != "surface" or np.any(surface.face_degrees != 3):
+        raise MeshError("decimate needs a triangle surface")
+    if reduction == 0:
+        return surface
+    tri = surface.faces.values.reshape(-1, 3)
+    poly = pv.PolyData(np.asarray(surface.points), np.column_stack([np.full(len(tri), 3), tri]).ravel())
+    out = poly.decimate(reduction)
+    mesh = Mesh(np.asarray(out.points), np.asarray(out.faces).reshape(-1, 4)[:, 1:], source=surface.source)
+    if len(mesh.boundary_vertices) and not len(surface.boundary_vertices):
+        raise MeshError(f"decimate: removing {reduction:.0%} of the triangles opened the surface; use a smaller "
+                        "fraction")
+    return mesh
