@@ -865,7 +865,7 @@ def _split_bounds(blocks):
 
 #: the cell types of the formats written through meshio that do not hold every polygon or
 #: volume cell (Gmsh 2.2, STL, PLY, Medit, Abaqus), as meshio's writers take them
-FORMAT_CELLS = {".msh": {"triangle", "quad", "tetra", "hexahedron", "wedge", "pyramid"}, ".stl": {"triangle"},
+FORMAT_CELLS = {".msh": {"line", "triangle", "quad", "tetra", "hexahedron", "wedge", "pyramid"}, ".stl": {"triangle"},
                 ".ply": {"triangle", "quad", "polygon"}, ".mesh": {"triangle", "quad", "tetra", "hexahedron"},
                 ".inp": {"triangle", "quad", "tetra", "hexahedron", "wedge"}}
 #: what write_mesh writes, by extension
@@ -912,7 +912,10 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None, component_name
     if suffix == ".ovm":
         return write_ovm(path, mesh)
     try:
-        point_data = {**mesh.point_data, **(point_data or {})}
+        if suffix in (".vtu", ".vtk", ".vtm", ".xdmf", ".xmf"):
+            point_data = {**mesh.point_data, **(point_data or {})}
+            if mesh.cell_tags is not None:  # the cell tags written back (read again as tags)
+                cell_data = {"tag": mesh.cell_tags, **(cell_data or {})}
         if suffix == ".vtu":
             return write_vtu(path, mesh, point_data, cell_data, component_names)
         if suffix in (".vtk", ".vtm"):
@@ -926,7 +929,7 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None, component_name
             return write_xdmf_mesh(path, mesh, point_data, cell_data)
     except OSError as exc:
         raise MeshError(f"{path}: cannot write mesh ({exc})") from None
-    m = to_meshio(mesh, point_data, cell_data)
+    m = to_meshio(mesh, point_data, cell_data) if suffix != ".msh" else _gmsh_meshio(mesh, point_data, cell_data)
     if mesh.kind == "volume" and any(c.type.startswith("polyhedron") for c in m.cells):
         raise MeshError(f"{path}: the {suffix} format has no general polyhedra; write the mesh as .vtu, .vtk, .ovm "
                         "or .xdmf")
@@ -942,7 +945,8 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None, component_name
     try:
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            meshio.write(str(path), m, file_format=fmt)
+            # Gmsh as text: meshio reads its own binary $ElementData wrongly
+            meshio.write(str(path), m, file_format=fmt, **({"binary": False} if fmt == "gmsh22" else {}))
     except Exception as exc:
         raise MeshError(f"{path}: cannot write mesh ({type(exc).__name__}: {exc})") from None
     # meshio's writers skip the cells their format has no type for with a printed note only
@@ -952,6 +956,34 @@ def write_mesh(path, mesh: Mesh, point_data=None, cell_data=None, component_name
         path.unlink(missing_ok=True)
         raise MeshError(f"{path}: the {suffix} format cannot hold this {mesh.kind} mesh's cells (meshio: "
                         f"{dropped[0].removeprefix('Warning: ')}); write it as .vtu, .vtk or .xdmf")
+    return m
+
+
+def _gmsh_meshio(mesh: Mesh, point_data, cell_data):
+    """The meshio mesh of a Gmsh file: the cell tags as physical groups of the cells, the
+    tagged facets as elements of their physical groups (triangles and quads of a volume
+    mesh, lines of a polygon mesh), the tag names as $PhysicalNames."""
+    tags = np.zeros(mesh.n_cells, dtype=np.int64) if mesh.cell_tags is None else \
+        np.where(mesh.cell_tags == NO_TAG, 0, mesh.cell_tags)
+    m = to_meshio(mesh, point_data, {**(cell_data or {}), "gmsh:physical": tags, "gmsh:geometrical": tags})
+    m.cell_data.pop("cell", None)  # Gmsh keeps the element order of every block
+    if mesh.facet_tags is not None:
+        on = np.flatnonzero(mesh.facet_tags != NO_TAG)
+        if mesh.kind == "volume":
+            loops = Mesh._subset(mesh.faces, on)
+            groups = [(k, on[rows], block) for k, (rows, block) in loops.groups().items()]
+            kinds = {3: "triangle", 4: "quad"}
+        else:
+            groups = [(2, on, mesh.edges[on])]
+            kinds = {2: "line"}
+        for k, ids, block in groups:
+            if k not in kinds:
+                raise MeshError(f"Gmsh .msh: a tagged face with {k} corners has no Gmsh element type")
+            m.cells.append(meshio.CellBlock(kinds[k], np.asarray(block)))
+            for name in m.cell_data:
+                m.cell_data[name].append(mesh.facet_tags[ids] if name.startswith("gmsh:")
+                                         else np.zeros((len(ids),) + np.shape(m.cell_data[name][0])[1:]))
+    m.field_data = {n: np.array([i, d]) for n, (d, i) in mesh.tag_names.items()}
     return m
 
 
@@ -999,7 +1031,11 @@ def _read_polyfem_xdmf(path: Path) -> Mesh | None:
     if len(grids) > 1:
         warnings.warn(f"{path}: {len(grids)} levels; the mesh of the last one ({grids[-1].get('Name')}) is read",
                       stacklevel=3)
-    return read_xdmf_grid(path, grids[-1])[0]
+    mesh, _, cells = read_xdmf_grid(path, grids[-1])
+    name = next((n for n in TAG_ARRAYS if n in cells), None)
+    if name is not None:  # the cell tags polyfem wrote (cells in mesh order)
+        set_cell_tags(mesh, tag_values(cells[name], f"cell data {name!r}", str(path)))
+    return mesh
 
 
 def mesh_pieces(path) -> list[Path]:

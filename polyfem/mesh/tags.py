@@ -31,8 +31,9 @@ TAG_ARRAYS = ("gmsh:physical", "medit:ref", "tag", "tags", "cell_tags", "CellEnt
 
 
 def tag_values(values, what: str, source) -> np.ndarray:
-    """Integer tags of a cell-data array; MeshError naming the array for values that are not
-    integers (floats that are whole numbers are taken) or negative."""
+    """Integer tags of a cell-data array (−1: untagged, as polyfem writes them); MeshError
+    naming the array for values that are not integers (floats that are whole numbers are
+    taken) or below −1."""
     v = np.asarray(values)
     if v.ndim > 1:
         if v.shape[1:] != (1,) * (v.ndim - 1):
@@ -47,10 +48,10 @@ def tag_values(values, what: str, source) -> np.ndarray:
     elif v.dtype.kind not in "iu":
         raise MeshError(f"{source}: {what} holds {v.dtype} values; tags are integers")
     v = v.astype(np.int64)
-    bad = np.flatnonzero(v < 0)
+    bad = np.flatnonzero(v < NO_TAG)
     if len(bad):
         raise MeshError(f"{source}: {what} has the negative tag {int(v[bad[0]])} (cell {int(bad[0])}); tags are "
-                        "non-negative integers")
+                        f"non-negative integers ({NO_TAG}: untagged)")
     return v
 
 

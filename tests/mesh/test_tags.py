@@ -105,8 +105,8 @@ def test_tags_of_the_wrong_type_are_refused_naming_the_array(tmp_path):
     polyfem.write_mesh(tmp_path / "f.vtu", m, cell_data={"region": np.linspace(0, 1, m.n_cells)})
     with pytest.raises(MeshError, match=r"f.vtu: cell data 'region' holds non-integer values \(cell 1: "):
         polyfem.read_mesh(tmp_path / "f.vtu")
-    polyfem.write_mesh(tmp_path / "n.vtu", m, cell_data={"tag": -np.ones(m.n_cells, dtype=int)})
-    with pytest.raises(MeshError, match=r"n.vtu: cell data 'tag' has the negative tag -1 \(cell 0\)"):
+    polyfem.write_mesh(tmp_path / "n.vtu", m, cell_data={"tag": -2 * np.ones(m.n_cells, dtype=int)})
+    with pytest.raises(MeshError, match=r"n.vtu: cell data 'tag' has the negative tag -2 \(cell 0\)"):
         polyfem.read_mesh(tmp_path / "n.vtu")
     polyfem.write_mesh(tmp_path / "w.vtu", m, cell_data={"tag": np.arange(m.n_cells) * 2.0})  # whole numbers
     assert polyfem.read_mesh(tmp_path / "w.vtu").cell_tags.dtype == np.int64
@@ -176,3 +176,16 @@ def test_tags_survive_a_part_of_the_mesh():
     assert np.array_equal(sub.cell_tags, m.cell_tags[cells])
     se = sub.edges
     assert np.array_equal(sub.facet_tags, m.facet_tags[m.edge_index(used[se[:, 0]], used[se[:, 1]])])
+
+
+@pytest.mark.parametrize("ext", ["msh", "vtu", "vtk", "xdmf", "ovm"])
+def test_tags_of_a_gmsh_model_survive_every_format_that_holds_them(tmp_path, ext):
+    bracket(tmp_path / "b.msh")
+    m = polyfem.read_mesh(tmp_path / "b.msh")
+    polyfem.write_mesh(tmp_path / f"w.{ext}", m)
+    back = polyfem.read_mesh(tmp_path / f"w.{ext}")
+    assert np.array_equal(back.cell_tags, m.cell_tags)
+    if ext in ("msh", "ovm"):  # boundary tags as Gmsh elements / OVM face properties
+        assert np.array_equal(back.facet_tags, m.facet_tags)
+    if ext == "msh":
+        assert back.tag_names == m.tag_names
