@@ -56,7 +56,7 @@ class LevelResult:
     #: MPI ranks of a distributed solve (solver.method: petsc)
     ranks: int = 1
     #: the linear solver's iterations (None for a direct solver) and the final true
-    #: relative residual |A x − b| / |b| of the solved system
+    #: relative residual ‖A x − b‖ / ‖b‖ of the solved system
     iterations: int | None = None
     residual: float | None = None
     #: a distributed solve on several ranks: this rank's part

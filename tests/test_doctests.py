@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 MODULES = ["polyfem.assembly.operators", "polyfem.mesh.mesh", "polyfem.elements.base", "polyfem.geometry.geodesics",
-           "polyfem.cases.schema", "polyfem.cases.problem_types.base"]
+           "polyfem.cases.schema", "polyfem.cases.problem_types.base", "polyfem.mesh.generate.polyhedral"]
 
 
 @pytest.mark.parametrize("name", MODULES)
