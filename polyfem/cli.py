@@ -120,7 +120,9 @@ def _cmd_run(args) -> int:
     if getattr(args, "verbose", False):
         for lv in result.levels:
             times = ", ".join(f"{k} {v:.3g} s" for k, v in lv.timings.items())
-            print(f"  {lv.label}: solver {lv.solver or '-'}; {times}")
+            its = "" if lv.iterations is None else f", {lv.iterations} iterations"
+            res = "" if lv.residual is None else f", residual {lv.residual:.2e}"
+            print(f"  {lv.label}: solver {lv.solver or '-'}{its}{res}; {times}")
     last = result.levels[-1] if result.levels else None
     if last is not None and last.analytic is not None:
         what = ("unit ball, Dirichlet: squared spherical Bessel zeros" if last.analytic_kind == "ball"

@@ -42,6 +42,8 @@ class SolveInfo:
     iterations: int | None = None
     residual: float | None = None
     extra: dict = field(default_factory=dict)
+    #: seconds of the factorization or the preconditioner's setup (part of ``seconds``)
+    setup: float | None = None
 
 
 def _cholmod(A, b, tol, **kw):
@@ -54,11 +56,12 @@ def _cholmod(A, b, tol, **kw):
     # than the fill it saves (a 13 000-unknown 3D quadratic system: 0.39 s of ordering for a
     # factorization of 0.33 s instead of 0.50 s; docs/performance.md)
     ordering = "amd" if A.shape[0] < AMD_ONLY else "default"
+    t = time.perf_counter()
     try:
         f = cholesky(A.tocsc(), ordering_method=ordering)
     except CholmodNotPositiveDefiniteError:
         raise SolverError("the system matrix is not positive definite (singular: are all components constrained?)") from None
-    return f(b), {}
+    return f(b), {"setup": time.perf_counter() - t}
 
 
 def splu(A, singular: str = "the system matrix is singular"):
@@ -79,7 +82,9 @@ def splu(A, singular: str = "the system matrix is singular"):
 
 
 def _superlu(A, b, tol, **kw):
-    return splu(A).solve(b), {}
+    t = time.perf_counter()
+    lu = splu(A)
+    return lu.solve(b), {"setup": time.perf_counter() - t}
 
 
 def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
@@ -108,7 +113,9 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
 
 
 def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
+    t = time.perf_counter()
     M = amg_preconditioner(A, near_null, coarse)
+    setup = time.perf_counter() - t
     what = "p-multigrid CG" if coarse is not None else "AMG-CG"
     its = []
     # CG on the symmetrically scaled system D^-1/2 A D^-1/2: quadratic elements on the short
@@ -126,7 +133,7 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     if flag != 0 and scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
         raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}; scaled residual {scaled:.1e}); "
                           "try solver.method: cholmod")
-    return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta}
+    return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta, "setup": setup}
 
 
 def _p_multigrid(A, coarse, near_null):
@@ -243,6 +250,7 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     kw = {"coarse": coarse} if coarse is not None and name == "amg" else {}
     x, extra = SOLVERS[name](A, b, tol, near_null=near_null, **kw)
     info = SolveInfo(name, time.perf_counter() - t, extra.get("iterations"))
+    info.setup = extra.get("setup")
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the system is singular")
     r = A @ x - b

@@ -10,6 +10,15 @@ from polyfem.mesh.io import write_mesh
 
 GOOD = "problem: poisson\nmesh: {generate: triangles, n: 2, levels: 1}\nexact: x*y\n"
 
+#: an ASCII VTU of four points (a tetrahedron's corners) and one cell
+_VTU = ('<?xml version="1.0"?><VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">'
+        '<UnstructuredGrid><Piece NumberOfPoints="4" NumberOfCells="1"><Points>'
+        '<DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>'
+        '<Cells><DataArray type="Int64" Name="connectivity" format="ascii">{conn}</DataArray>'
+        '<DataArray type="Int64" Name="offsets" format="ascii">{off}</DataArray>'
+        '<DataArray type="UInt8" Name="types" format="ascii">{types}</DataArray>{faces}</Cells>'
+        '<CellData>{cells}</CellData></Piece></UnstructuredGrid></VTKFile>')
+
 # (name, case text, files to write {name: text}, needle of the message)
 MESH_FILES = [
     ("obj short vertex", "f.obj", "v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "f.obj:2: a vertex needs 3 coordinates"),
@@ -41,6 +50,20 @@ MESH_FILES = [
     ("ovm header", "f.ovm", "NOT OVM\n", "f.ovm"),
     ("ovm truncated", "f.ovm", "OVM ASCII\nVertices\n2\n0 0 0\n", "f.ovm"),
     ("unknown extension", "f.xyz123", "1 2 3", "f.xyz123"),
+    ("vtu float tags", "f.vtu", _VTU.format(types="10", conn="0 1 2 3", off="4", faces="",
+                                            cells='<DataArray type="Float64" Name="tag" format="ascii">1.5</DataArray>'),
+     "f.vtu: cell data 'tag' holds non-integer values (cell 0: 1.5)"),
+    ("vtu negative tags", "f.vtu", _VTU.format(types="10", conn="0 1 2 3", off="4", faces="",
+                                               cells='<DataArray type="Int64" Name="MaterialIds" format="ascii">-4'
+                                                     '</DataArray>'), "has the negative tag -4"),
+    ("vtu open polyhedron", "f.vtu", _VTU.format(
+        types="42", conn="0 1 2 3", off="4", cells="",
+        faces='<DataArray type="Int64" Name="faces" format="ascii">3 3 0 2 1 3 0 1 3 3 0 3 2</DataArray>'
+              '<DataArray type="Int64" Name="faceoffsets" format="ascii">13</DataArray>'),
+     "cell 0 has 3 faces; a closed polyhedron needs at least 4"),
+    ("msh physical point", "f.msh", "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n2\n0 5 \"tip\"\n"
+     "3 1 \"body\"\n$EndPhysicalNames\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n2\n"
+     "1 15 2 5 1 1\n2 4 2 1 1 1 2 3 4\n$EndElements\n", "physical group tip (id 5) has dimension 0"),
 ]
 
 CASES = [
@@ -104,6 +127,16 @@ CASES = [
     ("element, expressions and a where at once", "problem: poisson\nmesh: {generate: triangles}\n"
      "element: {name: vr, virtual_vertx: area}\nexact: 'x*y +'\nboundary: {dirichlet: [{where: 'x <'}]}\n",
      "3 problems"),
+    ("tag of a generated mesh", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
+     "boundary: {dirichlet: [{tag: clamp}]}\n", "boundary.dirichlet[0].tag: 'clamp' is not a tag name"),
+    ("tag of the wrong type", "problem: poisson\nmesh: {generate: triangles, levels: 1}\nexact: x\n"
+     "boundary: {dirichlet: [{tag: 1.5}]}\n", "tag"),
+    ("regions on an untagged mesh", "problem: elasticity\nmesh: {generate: quads, levels: 1}\nelement: vr\n"
+     "body_force: [0, 1]\nmaterial: {regions: {steel: {E: 1, nu: 0.3}}}\n", "the mesh has no cell tags"),
+    ("region material nu", "problem: elasticity\nmesh: {generate: quads, levels: 1}\nelement: vr\n"
+     "body_force: [0, 1]\nmaterial: {regions: {steel: {E: 1, nu: 0.7}}}\n", "nu"),
+    ("polyhedral of a planar mesh", "problem: poisson\nmesh: {generate: triangles, polyhedral: {edge_length: 0.1}}\n"
+     "exact: x\n", "closed surface"),
     ("closed surface dirichlet", "problem: poisson\nmesh: {generate: sphere_triangles, levels: 1}\nsurface: "
      "'x^2+y^2+z^2-1'\nexact: x\n", "no boundary"),
 ]

@@ -230,6 +230,8 @@ class LinearProblem(Problem):
                                degree=el.degree, coarse=vertex_space(mesh, layout, c, free))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
+        if info.setup is not None:  # the factorization or AMG setup, part of the solve
+            timings["solver_setup"] = info.setup
         if shift is not None:
             u = shift(u)
         U = u.reshape(n, c) if c > 1 else u
