@@ -43,8 +43,9 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
             stem = f"{spec.generate}_{spec.start_level}"
             surface = (lambda: prepared(generated(spec, spec.start_level), ts))
         if spec.polyhedral is not None:
-            return [(f"{stem}_dual{lv}", lambda lv=lv: polyhedral_mesh(surface(), ts.edge_length * ts.ratio**lv,
-                                                                     method=ts.method, **ts.ftetwild()))
+            opts = ts.ftetwild() if ts.method == "dual" else {"seed": spec.seed}
+            return [(f"{stem}_{ts.method}{lv}", lambda lv=lv: polyhedral_mesh(surface(), ts.edge_length * ts.ratio**lv,
+                                                                            method=ts.method, **opts))
                     for lv in range(spec.levels)]
         return [(f"{stem}_tets{lv}", lambda lv=lv: tetrahedralize(surface(), edge_length=ts.edge_length * ts.ratio**lv,
                                                                   **ts.ftetwild()))

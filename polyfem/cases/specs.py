@@ -65,11 +65,13 @@ class TetSpec(Model):
 
 
 class PolyhedralSpec(TetSpec):
-    """``mesh.polyhedral``: fill the closed triangle surface with polyhedra, the dual of its
-    fTetWild tetrahedra of edge length ``edge_length · ratio^l`` cut at the surface
-    (:func:`polyfem.mesh.generate.polyhedral_mesh`); the surface's cell tags become boundary tags."""
+    """``mesh.polyhedral``: fill the closed triangle surface with polyhedra
+    (:func:`polyfem.mesh.generate.polyhedral_mesh`): ``dual``, the dual of its fTetWild
+    tetrahedra of edge length ``edge_length · ratio^l`` cut at the surface, or ``voronoi``,
+    Voronoi cells of width ``edge_length · ratio^l`` bounded by the surface's tangent planes
+    (seeds from ``mesh.seed``); the surface's cell tags become boundary tags."""
 
-    method: Literal["dual"] = "dual"
+    method: Literal["dual", "voronoi"] = "dual"
 
 
 class DomainSpec(Model):

@@ -63,7 +63,7 @@ def test_every_case_runs_and_converges(path, tmp_path):
         assert rate["l2"] > 1.6 and rate["rmse"] > 1.45 and rate["h1"] > 0.8, r.table()
     else:
         # generated Voronoi polyhedra are pre-asymptotic at test sizes (rates about 1.4-1.6)
-        assert r.rates(key)[-1] > (1.3 if path.stem.startswith("voronoi_cube") else 1.7), r.table()
+        assert r.rates(key)[-1] > (1.3 if path.stem.startswith(("voronoi_cube", "sphere_voronoi_polyhedral")) else 1.7), r.table()
     degree = build_element(r.case).on(r.levels[-1].mesh).degree  # H1 converges at the basis degree
     if "h1" in r.levels[-1].errors:
         if path.stem not in FTETWILD_CASES:

@@ -8,6 +8,7 @@ import pytest
 import polyfem
 from polyfem.errors import MeshError
 from polyfem.mesh.generate import generate, polyhedral_mesh, tet_dual
+from polyfem.mesh.generate.polyhedral import voronoi_polyhedra
 from polyfem.mesh.tags import NO_TAG
 
 
@@ -99,5 +100,35 @@ def test_surface_tags_become_boundary_tags_of_the_polyhedra(tmp_path):
 def test_the_dual_refuses_other_cells_and_open_surfaces():
     with pytest.raises(MeshError, match="tet_dual needs a mesh of tetrahedra"):
         tet_dual(generate("hexes", 0))
-    with pytest.raises(MeshError, match="polyhedral: unknown method 'voronoi'"):
-        polyhedral_mesh(generate("sphere_triangles", 1), method="voronoi")
+    with pytest.raises(MeshError, match="polyhedral: unknown method 'cvt'"):
+        polyhedral_mesh(generate("sphere_triangles", 1), method="cvt")
+    with pytest.raises(MeshError, match="voronoi polyhedra need a closed triangle surface"):
+        voronoi_polyhedra(generate("voronoi", 1), 0.2)
+
+
+def test_voronoi_polyhedra_of_a_sphere_approach_the_ball():
+    """Seeds reflected across the tangent planes: the cells' boundary faces lie in tangent
+    planes of the sphere (an outer polyhedron), the volume approaches 4π/3 as O(h²) or
+    faster, linear solutions are reproduced by vr."""
+    from polyfem.problems import Poisson
+
+    s = generate("sphere_triangles", 4)
+    err = []
+    for h in (0.4, 0.25):
+        m = voronoi_polyhedra(s, h, seed=2)
+        assert np.all(m.cell_volumes > 0) and m.info()["nonplanar_faces"] == 0
+        err.append(m.cell_volumes.sum() / (4 * np.pi / 3) - 1)
+        f = m.faces
+        bf = m.boundary_faces
+        cent = np.stack([np.bincount(f.row_of, m.points[f.values][:, k]) for k in range(3)], 1) / f.lengths[:, None]
+        assert np.all(np.linalg.norm(cent[bf], axis=1) > 0.97)  # on the sphere, within the sampling
+        assert Poisson(exact="1 + x - 2*y + 3*z").solve(m, "vr").errors["max"] < 1e-8
+    assert 0 < err[1] < err[0] * (0.25 / 0.4) ** 2
+
+
+def test_voronoi_cells_take_the_surface_tags():
+    s = generate("sphere_triangles", 3)
+    s.cell_tags = np.where(np.asarray(s.face_centroids)[:, 0] > 0, 5, 6)
+    m = polyhedral_mesh(s, 0.35, method="voronoi")
+    bf = m.boundary_faces
+    assert set(np.unique(m.facet_tags[bf])) == {5, 6}

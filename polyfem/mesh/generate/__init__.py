@@ -18,11 +18,11 @@ from polyfem.mesh.generate.families import FAMILIES, OPTIONS, Family, Option, fa
 from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
 from polyfem.mesh.generate.square import (concave_square, irregular_triangle_square, quad_square, triangle_square,
                                           voronoi_square)
-from polyfem.mesh.generate.polyhedral import polyhedral_mesh, tet_dual
+from polyfem.mesh.generate.polyhedral import polyhedral_mesh, tet_dual, voronoi_polyhedra
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 
 __all__ = [
-    "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize", "polyhedral_mesh", "tet_dual",
+    "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize", "polyhedral_mesh", "tet_dual", "voronoi_polyhedra",
     "triangle_square", "irregular_triangle_square", "quad_square", "concave_square", "voronoi_square",
     "triangle_sphere", "quad_sphere", "concave_sphere", "hex_sphere", "voronoi_sphere", "torus_surface",
     "tet_cube", "hex_cube", "pyramid_cube", "prism_cube", "truncated_cube", "truncated_octahedra_cube", "voronoi_cube",

@@ -17,9 +17,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import Voronoi, cKDTree
 
 from polyfem.errors import MeshError
+from polyfem.mesh.generate.common import voronoi_cells
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.mesh.mesh import CellLoops, Mesh
@@ -209,7 +210,7 @@ def _carry_tags(dual: Mesh, quads: np.ndarray, tags: np.ndarray) -> None:
                    "the surface's tags")
 
 
-def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "dual", **opts) -> Mesh:
+def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "dual", seed: int = 0, **opts) -> Mesh:
     """A polyhedral mesh of the volume inside a closed triangle surface.
 
     Parameters
@@ -217,12 +218,17 @@ def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "du
     surface : Mesh, path or (points, triangles)
         A closed triangle surface (see :func:`~polyfem.mesh.generate.tetrahedralize`).
     edge_length : float, optional
-        The tetrahedra's target edge length (absolute; default 5 % of the bounding-box
-        diagonal); the polyhedra are about twice as wide.
-    method : "dual"
-        The dual of the tetrahedral mesh, cut at the surface (:func:`tet_dual`).
+        ``dual``: the tetrahedra's target edge length (absolute; default 5 % of the
+        bounding-box diagonal); the polyhedra are about twice as wide. ``voronoi``: the
+        cells' mean width (required).
+    method : "dual" or "voronoi"
+        The dual of the tetrahedral mesh, cut at the surface (:func:`tet_dual`), or Voronoi
+        cells of seeds inside, bounded by the surface's tangent planes
+        (:func:`voronoi_polyhedra`).
+    seed : int
+        ``voronoi``: the random seed of the seeds.
     **opts
-        Passed to fTetWild.
+        ``dual``: passed to fTetWild (``simplify``, ``epsilon``, ...).
 
     Returns
     -------
@@ -239,10 +245,19 @@ def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "du
     >>> bool(abs(cells.cell_volumes.sum() - 4 / 3 * 3.14159) < 0.3)
     True
     """
-    if method != "dual":
-        raise MeshError(f"polyhedral: unknown method {method!r} (available: dual)")
+    if method not in ("dual", "voronoi"):
+        raise MeshError(f"polyhedral: unknown method {method!r} (available: dual, voronoi)")
     if isinstance(surface, (str, Path)):
         surface = read_mesh(surface)
+    if method == "voronoi":
+        if edge_length is None or not isinstance(surface, Mesh):
+            raise MeshError("polyhedral: method voronoi needs a surface Mesh and the cell size (edge_length)")
+        cells = voronoi_polyhedra(surface, edge_length, seed=seed)
+        if surface.cell_tags is not None:
+            _nearest_tags(cells, surface)
+        cells.tag_names = {n: (2, i) for n, (d, i) in surface.tag_names.items() if d == 2}
+        cells.source = surface.source
+        return cells
     tets = tetrahedralize(surface, edge_length=edge_length, **opts)
     tags = None
     if isinstance(surface, Mesh) and surface.cell_tags is not None:
@@ -252,6 +267,21 @@ def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "du
         dual.tag_names = {n: (2, i) for n, (d, i) in surface.tag_names.items() if d == 2}
         dual.source = surface.source
     return dual
+
+
+def _nearest_tags(cells: Mesh, surface: Mesh) -> None:
+    """Boundary tags of ``cells``: every boundary face takes the cell tag of the surface
+    triangle nearest to its centroid."""
+    bf = cells.boundary_faces
+    f = cells.faces
+    cent = np.stack([np.bincount(f.row_of, cells.points[f.values][:, k]) for k in range(3)], 1) / f.lengths[:, None]
+    sf = surface.faces
+    theirs = np.stack([np.bincount(sf.row_of, surface.points[sf.values][:, k]) for k in range(3)], 1) \
+        / sf.lengths[:, None]
+    _, nearest = cKDTree(theirs).query(cent[bf])
+    tags = np.full(cells.n_faces, NO_TAG, dtype=np.int64)
+    tags[bf] = surface.cell_tags[nearest]
+    cells.facet_tags = tags
 
 
 def _surface_tags(surface: Mesh, tets: Mesh) -> np.ndarray:
@@ -265,3 +295,95 @@ def _surface_tags(surface: Mesh, tets: Mesh) -> np.ndarray:
     _, nearest = cKDTree(theirs).query(mine)
     out[bf] = surface.cell_tags[nearest]
     return out
+
+
+def voronoi_polyhedra(surface: Mesh, size: float, seed: int = 0, lloyd: int = 5) -> Mesh:
+    """Voronoi polyhedra of seeds inside a closed triangle surface, bounded by the surface's
+    tangent planes: every seed near the surface is reflected across the tangent plane at its
+    nearest surface point, so that the bisector between a seed and its image — a face of its
+    cell — is that plane (the reflection construction of PolyMesher, Talischi, Paulino,
+    Pereira & Menezes 2012, in 3D). The cells' boundary faces approximate the surface to
+    O(size²) where it is smooth; features thinner than the cell size are not resolved.
+
+    Parameters
+    ----------
+    surface : Mesh
+        A closed, consistently oriented triangle surface.
+    size : float
+        The cells' mean width: about volume / size³ seeds.
+    seed : int
+        Random seed of the initial points.
+    lloyd : int
+        Lloyd steps (every seed moved to the mean of its cell's Voronoi vertices).
+
+    Returns
+    -------
+    Mesh
+        The cells; their boundary faces lie in the tangent planes (``boundary_faces``).
+    """
+    import pyvista as pv
+
+    if surface.kind != "surface" or np.any(surface.face_degrees != 3) or len(surface.boundary_vertices):
+        raise MeshError("voronoi polyhedra need a closed triangle surface")
+    tri = surface.faces.values.reshape(-1, 3)
+    p = surface.points
+    x = p[tri]
+    cr = np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
+    volume = np.einsum("ij,ij->i", x[:, 0], cr).sum() / 6
+    if volume < 0:  # inward: flip to outward normals
+        tri, cr, volume = tri[:, ::-1], -cr, -volume
+    poly = pv.PolyData(np.asarray(p), np.column_stack([np.full(len(tri), 3), tri]).ravel())
+    rng = np.random.default_rng(seed)
+
+    def distance(q):  # signed distance to the surface, negative inside
+        d = pv.PolyData(np.asarray(q, dtype=float)).compute_implicit_distance(poly)["implicit_distance"]
+        return np.asarray(d)
+
+    # surface samples with their outward normals: the nearest one stands for the closest point
+    area = 0.5 * np.linalg.norm(cr, axis=1)
+    k = np.maximum(1, np.ceil(area / (size / 6) ** 2).astype(np.int64))
+    owner = np.repeat(np.arange(len(tri)), k)
+    u, v = rng.random(len(owner)), rng.random(len(owner))
+    flip = u + v > 1
+    u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+    xs = x[owner]
+    samples = xs[:, 0] + u[:, None] * (xs[:, 1] - xs[:, 0]) + v[:, None] * (xs[:, 2] - xs[:, 0])
+    normals = (cr / np.linalg.norm(cr, axis=1, keepdims=True))[owner]
+    tree = cKDTree(samples)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    n = max(2, int(round(volume / size**3)))
+    seeds = np.zeros((0, 3))
+    while len(seeds) < n:  # rejection sampling of the interior, away from the surface
+        cand = lo + rng.random((4 * n, 3)) * (hi - lo)
+        seeds = np.concatenate([seeds, cand[distance(cand) < -0.25 * size]])[:n]
+    # far images bound the diagram; no cell may reach them
+    g = np.arange(lo.min() - 6 * size, hi.max() + 6 * size + 1e-12, 3 * size)
+    guard = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    guard = guard[distance(guard) > 4 * size]
+    for step in range(lloyd + 1):
+        d = distance(seeds)
+        near = np.flatnonzero(d > -2.5 * size)
+        _, j = tree.query(seeds[near])
+        s_n = normals[j]
+        off = np.einsum("ij,ij->i", seeds[near] - samples[j], s_n)
+        images = seeds[near] - 2 * off[:, None] * s_n
+        images = images[distance(images) > 0]  # an image inside (a thin part) would cut the interior
+        allp = np.concatenate([seeds, images, guard])
+        vor = Voronoi(allp)
+        if step == lloyd:
+            break
+        regs = [vor.regions[r] for r in vor.point_region[: len(seeds)]]
+        lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=len(regs))
+        flat = np.fromiter((q for r in regs for q in r), dtype=np.int64, count=int(lens.sum()))
+        o = np.repeat(np.arange(len(seeds)), lens)
+        moved = np.stack([np.bincount(o, vor.vertices[flat, c], minlength=len(seeds)) for c in range(3)], 1) \
+            / lens[:, None]
+        ok = (distance(moved) < -0.1 * size) & np.isfinite(moved).all(axis=1)
+        seeds = np.where(ok[:, None], moved, seeds)
+    own = np.asarray(vor.ridge_points)
+    reach = (own[:, 0] < len(seeds)) & (own[:, 1] >= len(seeds) + len(images)) | \
+            (own[:, 1] < len(seeds)) & (own[:, 0] >= len(seeds) + len(images))
+    if reach.any():
+        raise MeshError(f"voronoi polyhedra: a cell reaches past the surface (the surface has parts thinner than the "
+                        f"cell size {size:g}); use a smaller size or method: dual")
+    return voronoi_cells(vor, len(seeds), vor.vertices)
