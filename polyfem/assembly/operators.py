@@ -281,13 +281,15 @@ def dof_positions(mesh, element="p1", **params) -> np.ndarray:
     return get_element(element, mesh, **params).layout(mesh).positions
 
 
-def load_vector(mesh, element, f: Callable[[np.ndarray], np.ndarray], **params) -> np.ndarray:
+def load_vector(mesh, element, f: Callable[[np.ndarray], np.ndarray], cells=None, **params) -> np.ndarray:
     """b_i = ∫ f φ_i by the element's value quadrature.
 
     Parameters
     ----------
     f : callable
         (N, D) points -> (N,) values.
+    cells : (n_cells,) bool array, optional
+        Integrate over these cells only (a region of a tagged mesh).
 
     Returns
     -------
@@ -301,6 +303,7 @@ def load_vector(mesh, element, f: Callable[[np.ndarray], np.ndarray], **params) 
     b = np.zeros(n)
     for bt in batches:
         fv = np.asarray(f(bt.points.reshape(-1, bt.points.shape[-1]))).reshape(bt.weights.shape)
-        loc = np.einsum("mr,mr,mrk->mk", bt.weights, fv, bt.values)
+        w = bt.weights if cells is None else bt.weights * np.asarray(cells)[bt.cells][:, None]
+        loc = np.einsum("mr,mr,mrk->mk", w, fv, bt.values)
         b += np.bincount(bt.dofs.ravel(), loc.ravel(), minlength=n)
     return b

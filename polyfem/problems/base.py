@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
-from polyfem.problems.tagged import tag_ids, tagged_dofs, tagged_facets
+from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_facets
 from polyfem.solvers import solve as solve_linear
 from polyfem.sparse import principal_submatrix
 
@@ -132,6 +132,8 @@ class LinearProblem(Problem):
     ``sources``, ``fluxes``."""
 
     operator_name = "stiffness"
+    #: the case key of the source (in messages)
+    source_key = "rhs"
 
     def __init__(self, exact=None, source=None, dirichlet="all", neumann=(), rhs_mode="lumped",
                  constraint=None, surface=None, constants=None):
@@ -151,6 +153,9 @@ class LinearProblem(Problem):
         self.rhs_mode = rhs_mode
         self.constraint = constraint
         self.surface = surface
+        #: cell tag (name or id) -> per-component source expressions of that region; their
+        #: loads ∫ f φ are added over the region's cells (beside ``sources``)
+        self.source_regions = None
 
     # -- hooks ----------------------------------------------------------------------------
     ncomp_of = staticmethod(lambda mesh: 1)
@@ -264,6 +269,8 @@ class LinearProblem(Problem):
         n = layout.n_dofs
         f = self.sources(mesh)
         b = np.zeros((n, c))
+        if self.source_regions is not None:
+            b += self._region_loads(mesh, el, n, c, self.source_key)
         for i, fi in enumerate(f):
             if fi == 0:
                 continue
@@ -276,6 +283,23 @@ class LinearProblem(Problem):
                 except ElementError as exc:
                     raise CaseError(str(exc)) from None
         return b.reshape(-1)
+
+    def _region_loads(self, mesh, el, n, c, key: str = "rhs"):
+        """∫ f_r φ over the cells of every region r of ``source_regions`` (the consistent load:
+        a nodal source has no single value where regions meet)."""
+        owner = cell_regions(mesh, self.source_regions, key, default=True)
+        b = np.zeros((n, c))
+        for j, (name, values) in enumerate(self.source_regions.items()):
+            if len(values) != c:
+                raise CaseError(f"{key}.{name}: needs {c} component(s), got {len(values)}")
+            for i, fi in enumerate(values):
+                if fi != 0:
+                    try:
+                        b[:, i] += load_vector(mesh, el, lambda pts, fi=fi: ex.evaluate(fi, pts, key=f"{key}.{name}"),
+                                               cells=owner == j)
+                    except ElementError as exc:
+                        raise CaseError(str(exc)) from None
+        return b
 
     def _dirichlet(self, mesh, layout, c, check: bool = True):
         """Boolean mask of fixed DoFs (interleaved) and their values. ``check=False`` (a

@@ -56,6 +56,7 @@ STRESS_COMPONENTS = {2: ["XX", "YY", "XY"], 3: ["XX", "YY", "ZZ", "XY", "YZ", "X
 
 
 class Elasticity(LinearProblem):
+    source_key = "body_force"
     """Displacement problem with Dirichlet displacement and Neumann traction (σ n) parts.
 
     Parameters
@@ -131,9 +132,15 @@ class Elasticity(LinearProblem):
         consts = ex.constants(constants)
         ex_ = None if exact is None else [ex.parse(e, f"exact[{i}]", constants=consts, condition=False)
                                           for i, e in enumerate(_as_list(exact, "exact"))]
+        regions_f = None
+        if isinstance(body_force, dict):  # a body force per cell tag: {tag: [components]}
+            regions_f = {k: [ex.parse(e, f"body_force.{k}[{i}]", constants=consts, condition=False)
+                             for i, e in enumerate(_as_list(v, f"body_force.{k}"))] for k, v in body_force.items()}
+            body_force = None
         bf = None if body_force is None else [ex.parse(e, f"body_force[{i}]", constants=consts, condition=False)
                                               for i, e in enumerate(_as_list(body_force, "body_force"))]
         super().__init__(exact=ex_, source=bf, constants=consts, **kw)
+        self.source_regions = regions_f
         self.exact_pressure = None if exact_pressure is None else ex.parse(exact_pressure, "exact_pressure",
                                                                            constants=consts, condition=False)
         if self.exact_pressure is not None:  # before a mesh exists (validate): a cloud about the origin

@@ -18,7 +18,9 @@ class Poisson(LinearProblem):
     ----------
     exact : sympy expression or str, optional
         Manufactured solution; f = −Δu, Dirichlet values and fluxes are derived from it.
-    rhs : sympy expression or str, optional
+    rhs : sympy expression or str, or dict, optional
+        The source f; a dict maps cell tags (names or ids) to the source of their region
+        (loaded as ∫ f φ over the region's cells; cells of no listed region: 0).
         f when there is no exact solution.
     dirichlet : "all", "none" or list of BoundaryPart
     neumann : list of BoundaryPart (value: the flux ∂u/∂n, may use nx, ny, nz)
@@ -36,12 +38,19 @@ class Poisson(LinearProblem):
             raise CaseError(f"Poisson: unknown keyword {unknown[0]!r}{hint(unknown[0], PROBLEM_KEYS)}")
         consts = ex.constants(constants)
         exact = None if exact is None else [ex.parse(exact, "exact", constants=consts, condition=False)]
+        regions = None
+        if isinstance(rhs, dict):  # a source per cell tag: {tag: expression}
+            if exact is not None:
+                raise CaseError("rhs: a source per region goes without an exact solution")
+            regions = {k: [ex.parse(v, f"rhs.{k}", constants=consts, condition=False)] for k, v in rhs.items()}
+            rhs = None
         source = None if rhs is None else ex.parse(rhs, "rhs", constants=consts, condition=False)
         if exact is None and source is None:
             source = sympy.Integer(0)
         surface = kw.pop("surface", None)
         surface = None if surface is None else ex.parse(surface, "surface", constants=consts, condition=False)
         super().__init__(exact=exact, source=source, surface=surface, constants=consts, **kw)
+        self.source_regions = regions
 
     def operator(self, mesh, element):
         return stiffness(mesh, element)

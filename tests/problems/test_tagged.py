@@ -146,3 +146,34 @@ def test_material_regions_on_polyhedra_are_the_submeshes_stiffness():
         assert abs(K[idx][:, idx] - Ks).max() < 1e-12 * abs(Ks).max()
         rest = np.setdiff1d(np.arange(K.shape[0]), idx)
         assert abs(K[rest]).max() == 0
+
+
+def test_a_source_per_region_is_loaded_over_its_cells(tmp_path):
+    """rhs per cell tag: the regions' solutions add up to the solution of the sum (and each
+    region's load integrates f over its own cells only)."""
+    from polyfem.assembly import load_vector
+
+    plate_with_hole(tmp_path / "plate.msh", h=0.15)
+    mesh = polyfem.read_mesh(tmp_path / "plate.msh")
+    steel = mesh.cell_tags == 1
+    b = load_vector(mesh, "vr", lambda p: np.ones(len(p)), cells=steel)
+    assert b.sum() == pytest.approx(mesh.face_areas[steel].sum(), rel=1e-12)
+    base = {"problem": "poisson", "mesh": {"file": str(tmp_path / "plate.msh")}, "element": "vr",
+            "rhs_mode": "consistent", "boundary": {"dirichlet": [{"tag": "clamp"}]}}
+
+    def u(rhs):
+        return polyfem.run({**base, "rhs": rhs}, write=False).levels[0].u
+
+    both = u({"steel": "1 + x", "rubber": "2*y"})
+    assert np.abs(both).max() > 0
+    assert np.allclose(u({"steel": "1 + x"}) + u({2: "2*y"}), both, atol=1e-12)
+    el = {"problem": "elasticity", "mesh": {"file": str(tmp_path / "plate.msh")}, "element": "p1",
+          "material": {"E": 1, "nu": 0.3}, "boundary": {"dirichlet": [{"tag": "clamp", "value": [0, 0]}]}}
+    f = polyfem.run({**el, "body_force": {"steel": [0, -1], "rubber": [1, 0]}}, write=False).levels[0].u
+    g = polyfem.run({**el, "body_force": {"steel": [0, -1]}}, write=False).levels[0].u \
+        + polyfem.run({**el, "body_force": {"rubber": [1, 0]}}, write=False).levels[0].u
+    assert np.allclose(f, g, atol=1e-12) and np.abs(f).max() > 0
+    with pytest.raises(polyfem.PolyfemError, match=r"rhs.iron.tag: 'iron' is not a tag name"):
+        check_case({**base, "rhs": {"iron": 1}})
+    with pytest.raises(polyfem.PolyfemError, match=r"body_force.steel: needs 2 component\(s\), got 3"):
+        polyfem.run({**el, "body_force": {"steel": [0, 1, 0]}}, write=False)

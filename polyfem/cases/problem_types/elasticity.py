@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Literal
 
+from pydantic import StrictInt, StrictStr
+
 import numpy as np
 
 from polyfem import expressions as ex
@@ -22,7 +24,7 @@ from polyfem.problems import Elasticity, distributed_mixed
 class ElasticityType(LinearType):
     name = "elasticity"
     summary = "linear elasticity: plane strain / stress or 3D, displacement or mixed u–p formulation"
-    keys = {"exact": (list[Expr] | Expr | None, None), "body_force": (list[Expr] | None, None), **RHS_MODE,
+    keys = {"exact": (list[Expr] | Expr | None, None), "body_force": (list[Expr] | dict[StrictStr | StrictInt, list[Expr]] | None, None), **RHS_MODE,
             "material": (MaterialSpec | None, None),
             "formulation": (Literal["displacement", "mixed"], "displacement"),
             "exact_pressure": (Expr | None, None), "bubbles": (bool | None, None), **BOUNDARY_KEYS, **PROBE_KEYS}

@@ -45,9 +45,12 @@ def boundary_args(case) -> dict:
 
 
 def listed(key: str, value) -> list[tuple[str, object, bool]]:
-    """(key, expression, False) of one expression key (a list: one per component)."""
+    """(key, expression, False) of one expression key (a list: one per component; a dict:
+    one per region)."""
     if value is None:
         return []
+    if isinstance(value, dict):
+        return [e for k, v in value.items() for e in listed(f"{key}.{k}", v)]
     if isinstance(value, list):
         return [(f"{key}[{i}]", v, False) for i, v in enumerate(value)]
     return [(key, value, False)]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Literal
 
+from pydantic import StrictInt, StrictStr
+
 from polyfem.cases.problem_types.linear import (BOUNDARY_KEYS, PROBE_KEYS, LinearType, boundary_args,
                                                 boundary_expressions, check_probes, listed)
 from polyfem.cases.specs import Expr
@@ -16,7 +18,7 @@ RHS_MODE = {"rhs_mode": (Literal["lumped", "consistent", "mass"], "lumped")}
 class PoissonType(LinearType):
     name = "poisson"
     summary = "-Δu = f: Dirichlet, Neumann or mean-value boundaries, errors against an exact solution"
-    keys = {"exact": (Expr | None, None), "rhs": (Expr | None, None), "surface": (str | None, None),
+    keys = {"exact": (Expr | None, None), "rhs": (Expr | dict[StrictStr | StrictInt, Expr] | None, None), "surface": (str | None, None),
             **RHS_MODE, **BOUNDARY_KEYS, **PROBE_KEYS}
     outputs = ("solution", "exact", "error")
 
