@@ -138,9 +138,10 @@ def describe_tags(mesh, kind: str) -> str:
     return ", ".join(f"{n} ({i})" if n else str(i) for _, i, n, _ in rows) or "none"
 
 
-def resolve_tag(mesh, tag, kind: str, key: str) -> int:
+def resolve_tag(mesh, tag, kind: str, key: str, require: bool = True) -> int:
     """The id of ``tag`` (a name or an id) among the mesh's ``kind`` ("cell" or
-    "boundary") tags; MeshError naming ``key`` and the tags the mesh has."""
+    "boundary") tags; MeshError naming ``key`` and the tags the mesh has. ``require=False``:
+    a known name or an id that no cell or facet carries is no error (a part of a mesh)."""
     dim = mesh.tdim if kind == "cell" else mesh.tdim - 1
     tags = mesh.cell_tags if kind == "cell" else mesh.facet_tags
     src = f" of {mesh.source}" if mesh.source else ""
@@ -154,6 +155,6 @@ def resolve_tag(mesh, tag, kind: str, key: str) -> int:
         tid = hit[1]
     else:
         tid = int(tag)
-    if tags is None or not np.any(tags == tid):
+    if require and (tags is None or not np.any(tags == tid)):
         raise MeshError(f"{key}: no {'cell' if kind == 'cell' else 'boundary facet'} has the tag {tag!r}{src} ({have})")
     return tid

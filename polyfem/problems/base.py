@@ -253,7 +253,7 @@ class LinearProblem(Problem):
         Returns (b, u with the Dirichlet values, fixed mask, shift (the mean constraint's
         correction, or None), free DoF indices)."""
         fixed, ufix = self._dirichlet(mesh, layout, c, check=check)
-        b = b + self._neumann(mesh, el, layout, c, fixed)
+        b = b + self._neumann(mesh, el, layout, c, fixed, check=check)
         u = np.zeros(layout.n_dofs * c)
         u[fixed] = ufix[fixed]
         if not check:
@@ -317,8 +317,9 @@ class LinearProblem(Problem):
         pos = layout.positions[bd]
         for part in parts:
             mask = _where_mask(part, pos)
-            if part.tag is not None:
-                mask &= tagged_dofs(mesh, layout, tag_ids(mesh, part.tag, part.key), part.key)[bd]
+            if part.tag is not None:  # a rank's part (check=False) may have none of the tagged facets
+                mask &= tagged_dofs(mesh, layout, tag_ids(mesh, part.tag, part.key, require=check), part.key,
+                                    require=check)[bd]
             sel = bd[mask]
             if len(sel) == 0 and check:
                 what = " and ".join(([f"the condition {part.where}"] if part.where is not None else [])
@@ -343,7 +344,7 @@ class LinearProblem(Problem):
             return [BoundaryPart(None, None, "boundary.dirichlet")]
         return list(self.dirichlet)
 
-    def _neumann(self, mesh, el, layout, c, fixed):
+    def _neumann(self, mesh, el, layout, c, fixed, check: bool = True):
         """Neumann load: explicit parts (selected at facet centroids), then (with an exact
         solution) the exact flux on the other facets."""
         n = layout.n_dofs
@@ -365,7 +366,8 @@ class LinearProblem(Problem):
             for part in self.neumann:
                 sel = _where_mask(part, cent) & ~claimed
                 if part.tag is not None:
-                    sel &= tagged_facets(mesh, bt, cent, tag_ids(mesh, part.tag, part.key), part.key)
+                    sel &= tagged_facets(mesh, bt, cent, tag_ids(mesh, part.tag, part.key, require=check), part.key,
+                                         require=check)
                 if part.value is None and exact_flux is None:
                     raise CaseError(f"{part.key}: needs a value (there is no exact solution to derive it from)")
                 values = exact_flux if part.value is None else part.value

@@ -12,17 +12,18 @@ from polyfem.errors import CaseError, MeshError
 from polyfem.mesh.tags import NO_TAG, describe_tags, resolve_tag
 
 
-def tag_ids(mesh, tags, key: str, kind: str = "boundary") -> np.ndarray:
+def tag_ids(mesh, tags, key: str, kind: str = "boundary", require: bool = True) -> np.ndarray:
     """The ids of a part's ``tag`` (a name, an id, or a list of them) on ``mesh``;
-    CaseError naming ``key`` and the mesh's tags when one is unknown."""
+    CaseError naming ``key`` and the mesh's tags when one is unknown. ``require=False`` (a
+    rank's part of a mesh): a tag that no facet of the part carries is no error."""
     tags = tags if isinstance(tags, (list, tuple)) else [tags]
     try:
-        return np.array([resolve_tag(mesh, t, kind, f"{key}.tag") for t in tags], dtype=np.int64)
+        return np.array([resolve_tag(mesh, t, kind, f"{key}.tag", require=require) for t in tags], dtype=np.int64)
     except MeshError as exc:
         raise CaseError(str(exc)) from None
 
 
-def _tagged_boundary_facets(mesh, ids, key) -> np.ndarray:
+def _tagged_boundary_facets(mesh, ids, key, require: bool = True) -> np.ndarray:
     """Boolean mask over the facets (volume: faces, polygon meshes: edges) on the boundary
     with a tag in ``ids``."""
     if mesh.kind == "volume":
@@ -30,17 +31,17 @@ def _tagged_boundary_facets(mesh, ids, key) -> np.ndarray:
         on[mesh.boundary_faces] = True
     else:
         on = mesh.edge_face_counts == 1
-    sel = on & np.isin(mesh.facet_tags, ids)
-    if not sel.any():
+    sel = on & np.isin(mesh.facet_tags, ids) if mesh.facet_tags is not None else np.zeros(len(on), dtype=bool)
+    if not sel.any() and require:
         raise CaseError(f"{key}.tag: the tag names only interior {'faces' if mesh.kind == 'volume' else 'edges'}; a "
                         f"boundary part needs boundary facets (the boundary tags: {describe_tags(mesh, 'boundary')})")
     return sel
 
 
-def tagged_dofs(mesh, layout, ids, key: str) -> np.ndarray:
+def tagged_dofs(mesh, layout, ids, key: str, require: bool = True) -> np.ndarray:
     """(n_dofs,) bool: the DoFs on boundary facets tagged with ``ids`` (their vertices,
     edges and, in volumes, the DoFs inside the faces)."""
-    sel = _tagged_boundary_facets(mesh, ids, key)
+    sel = _tagged_boundary_facets(mesh, ids, key, require)
     vmask = np.zeros(mesh.n_vertices, dtype=bool)
     emask = np.zeros(mesh.n_edges, dtype=bool)
     fmask = np.zeros(mesh.n_faces, dtype=bool)
@@ -61,14 +62,16 @@ def tagged_dofs(mesh, layout, ids, key: str) -> np.ndarray:
     return out
 
 
-def tagged_facets(mesh, bt, centroids, ids, key: str) -> np.ndarray:
+def tagged_facets(mesh, bt, centroids, ids, key: str, require: bool = True) -> np.ndarray:
     """(m,) bool: the facets of a FacetBatch ``bt`` whose mesh facet carries a tag in
     ``ids``. Volume batches name their mesh faces (``bt.cells``); on polygon meshes a
     facet is found by its centroid (an edge's midpoint)."""
-    sel = _tagged_boundary_facets(mesh, ids, key)
+    sel = _tagged_boundary_facets(mesh, ids, key, require)
     if mesh.kind == "volume":
         return sel[bt.cells]
     e = np.flatnonzero(sel)
+    if len(e) == 0:
+        return np.zeros(len(centroids), dtype=bool)
     mid = mesh.points[mesh.edges[e]].mean(axis=1)
     dist, _ = cKDTree(mid).query(centroids)
     return dist <= 1e-9 * max(float(mesh.mean_edge_length), 1e-300)
