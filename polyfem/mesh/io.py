@@ -284,7 +284,9 @@ def _read_tags(mesh, m, blocks, used, order, facets, source) -> None:
     if np.any(cells != NO_TAG):
         set_cell_tags(mesh, cells)
     if facets:
-        loops = Ragged.from_rows([list(map(int, row)) for i in facets for row in np.asarray(blocks[i][1])])
+        arrays = [np.asarray(blocks[i][1], dtype=np.int64) for i in facets]  # fixed-size element blocks
+        lengths = np.concatenate([np.full(len(b), b.shape[1]) for b in arrays])
+        loops = Ragged(np.concatenate([b.ravel() for b in arrays]), np.r_[0, np.cumsum(lengths)])
         vals = np.concatenate([values(i) for i in facets])
         keep = np.flatnonzero(vals != NO_TAG)
         if len(keep):
