@@ -211,3 +211,28 @@ def test_a_polyhedron_whose_faces_do_not_close_is_named(tmp_path):
     pv.UnstructuredGrid(np.array([len(stream), *stream]), np.array([42], np.uint8), pts).save(tmp_path / "gap.vtu")
     with pytest.raises(MeshError, match=r"gap.vtu: .*cell 0"):
         polyfem.read_mesh(tmp_path / "gap.vtu")
+
+
+@pytest.mark.parametrize("version", ["0.1", "1.0", "2.0", "2.1", "2.2", "2.3"])
+def test_vtu_of_every_xml_version_with_old_layout_polyhedra_reads(tmp_path, meshes, version):
+    """polyfem's VTU (polyhedra as faces/faceoffsets, the layout of every VTK release) with its
+    version attribute set as other writers set it: meshio reads up to 1.0, VTK the rest."""
+    m = meshes["polyhedra"]
+    polyfem.write_mesh(tmp_path / "a.vtu", m)
+    text = (tmp_path / "a.vtu").read_text().replace('version="1.0"', f'version="{version}"', 1)
+    (tmp_path / "b.vtu").write_text(text)
+    back = polyfem.read_mesh(tmp_path / "b.vtu")
+    assert np.allclose(back.cell_volumes, m.cell_volumes)
+
+
+@pytest.mark.parametrize("header", ["UInt32", "UInt64"])
+def test_vtk_writes_with_either_header_type_read(tmp_path, meshes, header):
+    import vtk
+
+    m = meshes["mixed"]
+    w = vtk.vtkXMLUnstructuredGridWriter()
+    w.SetFileName(str(tmp_path / "h.vtu"))
+    w.SetInputData(_pyvista_polyhedra(m))
+    (w.SetHeaderTypeToUInt32 if header == "UInt32" else w.SetHeaderTypeToUInt64)()
+    assert w.Write() == 1
+    assert _same_cells(m, polyfem.read_mesh(tmp_path / "h.vtu"), ordered=False)
