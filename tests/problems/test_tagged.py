@@ -2,6 +2,7 @@
 (polyfem.problems.tagged), against scikit-fem on the same Gmsh mesh and tags."""
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 from gmsh_models import bracket, plate_with_hole
 
@@ -177,3 +178,41 @@ def test_a_source_per_region_is_loaded_over_its_cells(tmp_path):
         check_case({**base, "rhs": {"iron": 1}})
     with pytest.raises(polyfem.PolyfemError, match=r"body_force.steel: needs 2 component\(s\), got 3"):
         polyfem.run({**el, "body_force": {"steel": [0, 1, 0]}}, write=False)
+
+
+@pytest.mark.parametrize("model", ["plate", "bracket"])
+def test_a_ranks_rows_with_tags_and_regions_are_the_rows_of_the_whole_mesh(tmp_path, model):
+    """solver.method: petsc cuts a tagged mesh into parts that carry their cells' and facets'
+    tags: on every part (its cells and halo) the owned rows of the operator with per-region
+    materials, the tagged Neumann load and the tagged Dirichlet DoFs are the whole mesh's."""
+    from polyfem.assembly import resolve
+    from polyfem.mesh.partition import mesh_part, sfc_partition
+    from polyfem.problems import Elasticity
+    from polyfem.problems.distributed import dof_keys, dof_map
+
+    (plate_with_hole if model == "plate" else bracket)(tmp_path / "m.msh")
+    m = polyfem.read_mesh(tmp_path / "m.msh")
+    d = m.dim
+    problem = Elasticity(E=1.0, nu=0.3, regions={"steel": {"E": 210.0, "nu": 0.3}}, body_force={"rubber": [1.0] * d},
+                         dirichlet=[polyfem.problems.BoundaryPart(None, [0] * d, "boundary.dirichlet[0]", "clamp")],
+                         neumann=[polyfem.problems.BoundaryPart(None, [0.5] * d, "boundary.neumann[0]", "load")])
+    el = resolve(m, "p1")
+    layout = el.layout(m)
+    K, b, u, fixed, *_ = problem.system(m, el)
+    cut = sfc_partition(m, 3)
+    for rank in range(3):
+        part = mesh_part(m, cut, rank)
+        sel = resolve(part.mesh, "p1")
+        sub = sel.layout(part.mesh)
+        Ks, bs, us, fixed_s, *_ = problem.system(part.mesh, sel, part=True)
+        g = dof_map(m, layout, part.mesh, sub, part.gid)
+        _, owner = dof_keys(part, sub)
+        s = np.flatnonzero(owner == rank)
+        rows_s = (s[:, None] * d + np.arange(d)).ravel()
+        rows_g = (g[s][:, None] * d + np.arange(d)).ravel()
+        cols = np.repeat(g, d) * d + np.tile(np.arange(d), len(g))
+        Kr = sp.csr_matrix(Ks)[rows_s].tocoo()
+        mapped = sp.csr_matrix((Kr.data, (rows_g[Kr.row], cols[Kr.col])), shape=K.shape)
+        assert abs(mapped[rows_g] - sp.csr_matrix(K)[rows_g]).max() <= 1e-12 * abs(K).max()
+        assert np.allclose(bs[rows_s], b[rows_g], rtol=1e-12, atol=1e-14 * np.abs(b).max())
+        assert np.array_equal(fixed_s[rows_s], fixed[rows_g])
