@@ -16,6 +16,7 @@ Kinds
 from __future__ import annotations
 
 import warnings
+from types import MappingProxyType
 
 import numpy as np
 
@@ -67,6 +68,11 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
     ...
     polyfem.errors.MeshError: face 0 has zero area (its vertices are collinear or repeated)
     """
+
+    # defaults of meshes made without __init__ (set per instance by every constructor)
+    cell_tags = None
+    facet_tags = None
+    tag_names = MappingProxyType({})
 
     def __init__(self, points, faces=None, cells=None, *, source: str | None = None):
         self.source = source
