@@ -379,32 +379,23 @@ def to_pyvista(mesh, point_data=None, cell_data=None):
     import pyvista as pv
 
     cs = cell_stream(mesh)
-    lengths = np.diff(np.concatenate([[0], cs.offsets]))
-    if cs.faces is not None:  # a polyhedron's entry is its face stream, the others their vertices
-        fo = cs.faceoffsets
-        poly = fo >= 0
-        ends = fo[poly]
-        starts = np.concatenate([[0], ends[:-1]])
-        lengths = lengths.copy()
-        lengths[poly] = ends - starts
-        pieces_v = np.repeat(~poly, lengths)
-    sizes = lengths + 1
-    cells = np.empty(int(sizes.sum()), dtype=np.int64)
-    head = np.cumsum(sizes) - sizes
+    lengths = np.diff(np.r_[0, cs.offsets])
+    if cs.faces is None:
+        entries = cs.connectivity
+    else:  # a polyhedron's entry is its face stream, another cell's its vertices
+        poly = cs.faceoffsets >= 0
+        lengths[poly] = np.diff(np.r_[0, cs.faceoffsets[poly]])
+        vertex_items = np.repeat(~poly, lengths)
+        entries = np.empty(int(lengths.sum()), dtype=np.int64)
+        entries[vertex_items] = cs.connectivity[_segments(cs.offsets, np.flatnonzero(~poly))[0]]
+        entries[~vertex_items] = cs.faces
+    # VTK's legacy cell array: per cell its entry's length, then the entry
+    head = np.cumsum(lengths + 1) - (lengths + 1)
+    cells = np.empty(int(lengths.sum()) + len(lengths), dtype=np.int64)
     cells[head] = lengths
     body = np.ones(len(cells), dtype=bool)
     body[head] = False
-    if cs.faces is None:
-        cells[body] = cs.connectivity
-    else:
-        vals = np.empty(int(lengths.sum()), dtype=np.int64)
-        starts_v = cs.offsets - np.diff(np.concatenate([[0], cs.offsets]))
-        vv = np.diff(np.concatenate([[0], cs.offsets]))
-        nonpoly = np.flatnonzero(~poly)
-        vals[pieces_v] = cs.connectivity[np.repeat(starts_v[nonpoly], vv[nonpoly])
-                                         + (np.arange(vv[nonpoly].sum()) - np.repeat(np.cumsum(vv[nonpoly]) - vv[nonpoly], vv[nonpoly]))]
-        vals[~pieces_v] = cs.faces
-        cells[body] = vals
+    cells[body] = entries
     grid = pv.UnstructuredGrid(cells, cs.types, _points3(mesh))
     for k, v in (point_data or {}).items():
         grid.point_data[k] = _field(k, v, mesh.n_vertices, "point_data")
