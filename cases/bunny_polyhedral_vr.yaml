@@ -13,4 +13,4 @@ element: vr
 constants: {k: 20}
 exact: "sin(k*x)*exp(k*y/2)*cos(k*z)"
 rhs_mode: consistent
-output: {dir: ../out/bunny_polyhedral_vr, view: [0, 0, 1], up: [0, 1, 0]}
+output: {dir: ../out/bunny_polyhedral_vr, view: [1, 0.6, 1], up: [0, 1, 0]}

@@ -24,4 +24,4 @@ level = result.levels[0]
 cells = level.mesh
 print(f"{cells.n_cells} polyhedra (mean {cells.cells.lengths.mean():.1f} faces), {level.n_dofs} unknowns, "
       f"max u = {level.u.max():.4g}")
-show(level, title="vr Poisson on the dual polyhedra, f = 1, u = 0 on the surface", view=[0, 0, 1], up=[0, 1, 0])
+show(level, title="vr Poisson on the dual polyhedra, f = 1, u = 0 on the surface", view=[1, 0.6, 1], up=[0, 1, 0])
