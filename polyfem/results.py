@@ -250,7 +250,9 @@ def render_table(head: list[str], rows: list[list[str]], markdown: bool = False)
 
 
 def convergence_table(result, markdown: bool = False) -> str:
-    """Level, DoFs, h, every error with its observed rate, assembly and solve seconds."""
+    """Level, DoFs, h, every error with its observed rate, the seconds of assembly, of the
+    solver's setup (factorization, AMG hierarchy) and of the whole solve, the iterations and
+    the true residual."""
     keys = [k for k in ERROR_KEYS if any(k in lv.errors for lv in result.levels)]
     head = ["level", "DoFs", "h"]
     for k in keys:
@@ -258,8 +260,8 @@ def convergence_table(result, markdown: bool = False) -> str:
     probe_cols = list(probe_columns(result.levels[0].probes)) if result.levels else []
     head += probe_cols
     # the timings the levels have (geometry problems have no assembly of their own)
-    times = [t for t in ("assembly", "solve") if any(t in lv.timings for lv in result.levels)]
-    head += [f"{t} s" for t in times]
+    times = [t for t in ("assembly", "solver_setup", "solve") if any(t in lv.timings for lv in result.levels)]
+    head += [f"{'setup' if t == 'solver_setup' else t} s" for t in times]
     its = any(lv.iterations is not None for lv in result.levels)
     res = any(lv.residual is not None for lv in result.levels)
     head += ["its"] * its + ["residual"] * res

@@ -133,7 +133,7 @@ def test_tables_show_only_the_timings_a_problem_has():
     assert "assembly" not in head and "solve" in head
     r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1}, "exact": "x"}, write=False)
     head = r.table().splitlines()[0].split()
-    assert head[-5:] == ["assembly", "s", "solve", "s", "residual"]  # a direct solve: no iterations column
+    assert head[-7:] == ["assembly", "s", "setup", "s", "solve", "s", "residual"]  # direct: no iterations
     r = polyfem.run({"problem": "poisson", "mesh": {"generate": "triangles", "levels": 1, "n": 4}, "exact": "x",
                      "solver": {"method": "amg"}}, write=False)
     assert r.table().splitlines()[0].split()[-2:] == ["its", "residual"]
