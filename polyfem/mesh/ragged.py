@@ -13,6 +13,14 @@ from functools import cached_property
 import numpy as np
 
 
+def spread(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """starts[i] + 0, 1, ..., counts[i] − 1 for every i, concatenated: the flat positions of
+    rows that start at ``starts`` and have ``counts`` entries (a gather of ragged rows)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    return np.repeat(np.asarray(starts, dtype=np.int64) - (np.cumsum(counts) - counts), counts) \
+        + np.arange(int(counts.sum()))
+
+
 def unique(a: np.ndarray) -> np.ndarray:
     """Sorted unique values of a 1D array: a sort and a mask (numpy 2's ``np.unique`` is much
     slower on large integer arrays of wide range)."""

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, spread
 
 #: VTK cell type -> (meshio block type, vertex permutation VTK -> meshio or None)
 #: (vtkCellType.h; VTK_PIXEL and VTK_VOXEL number their corners lexicographically, the
@@ -188,10 +188,9 @@ def _polyhedra(grid, rows: np.ndarray, src: str) -> Polyhedra:
     empty = np.flatnonzero(nf == 0)
     if len(empty):
         raise MeshError(f"{src}: cell {int(rows[empty[0]])} is a polyhedron without faces")
-    faces = lconn[np.repeat(loff[rows], nf) + (np.arange(nf.sum()) - np.repeat(np.cumsum(nf) - nf, nf))]
+    faces = lconn[spread(loff[rows], nf)]
     lengths = foff[faces + 1] - foff[faces]
-    starts = np.repeat(foff[faces], lengths) + (np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths))
-    return Polyhedra(Ragged(fconn[starts], np.concatenate([[0], np.cumsum(lengths)])), nf)
+    return Polyhedra(Ragged(fconn[spread(foff[faces], lengths)], np.concatenate([[0], np.cumsum(lengths)])), nf)
 
 
 # ------------------------------------------------------------------ writing
@@ -252,8 +251,7 @@ def cell_stream(mesh) -> CellStream:
     first = np.concatenate([[0], np.cumsum(nf)[:-1]])
     stream[pos[first] - 1] = nf
     stream[pos] = ll
-    items = np.repeat(pos + 1, ll) + (np.arange(ll.sum()) - np.repeat(np.cumsum(ll) - ll, ll))
-    stream[items] = loops.values[np.repeat(loops.offsets[lr], ll) + (np.arange(ll.sum()) - np.repeat(np.cumsum(ll) - ll, ll))]
+    stream[spread(pos + 1, ll)] = loops.values[spread(loops.offsets[lr], ll)]
     ends = np.full(mesh.n_cells, -1, dtype=np.int64)
     ends[poly] = np.concatenate([pos[first[1:]] - 1, [len(stream)]])
     return CellStream(types, conn, offsets, stream, ends)
@@ -264,7 +262,7 @@ def _segments(ends: np.ndarray, order: np.ndarray):
     new ends."""
     starts = ends - np.diff(np.concatenate([[0], ends]))
     n = (ends - starts)[order]
-    idx = np.repeat(starts[order], n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    idx = spread(starts[order], n)
     return idx, np.cumsum(n)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, spread
 from xml.sax.saxutils import quoteattr
 
 #: the grid's Information naming the HDF5 dataset of the cells' starts in the topology
@@ -168,17 +168,11 @@ def read_xdmf_grid(path, grid: ET.Element | None = None):
     return mesh, point_data, cell_data
 
 
-def _spread(offsets: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """offsets[i] + 0, 1, ..., counts[i]−1 for every i, concatenated."""
-    total = int(counts.sum())
-    return np.repeat(offsets - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(total)
-
-
 def _polygons(path, topo, starts, codes) -> Ragged:
     head = np.where(codes == 3, 2, 1)
     k = np.select([codes == 4, codes == 5], [3, 4], topo[np.minimum(starts + 1, len(topo) - 1)])
     _check_within(path, topo, starts + head + k, np.arange(len(codes)))
-    return Ragged(topo[_spread(starts + head, k)], np.concatenate([[0], np.cumsum(k)]))
+    return Ragged(topo[spread(starts + head, k)], np.concatenate([[0], np.cumsum(k)]))
 
 
 def _check_within(path, topo, ends, cells):
@@ -226,13 +220,13 @@ def _volume_loops(path, topo, starts, codes) -> CellLoops:
         face_cell, face_rank = np.concatenate(face_cell), np.concatenate(face_rank)
         order = np.lexsort((face_rank, face_cell))
         face_start, face_len, face_cell = face_start[order], face_len[order], face_cell[order]
-        values.append(topo[_spread(face_start, face_len)])
+        values.append(topo[spread(face_start, face_len)])
         lengths.append(face_len)
         owner.append(face_cell)
     owner = np.concatenate(owner)
     by = np.argsort(owner, kind="stable")  # the loops grouped by cell, each cell's faces in file order
     lengths = np.concatenate(lengths)
-    values = np.concatenate(values)[_spread((np.cumsum(lengths) - lengths)[by], lengths[by])]
+    values = np.concatenate(values)[spread((np.cumsum(lengths) - lengths)[by], lengths[by])]
     return CellLoops(Ragged(values, np.concatenate([[0], np.cumsum(lengths[by])])), owner[by])
 
 

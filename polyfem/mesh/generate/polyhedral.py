@@ -24,17 +24,12 @@ from polyfem.mesh.generate.common import voronoi_cells
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 from polyfem.mesh.io import read_mesh
 from polyfem.mesh.mesh import CellLoops, Mesh
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, spread
 from polyfem.mesh.tags import NO_TAG, set_facet_tags
 
 # the six edges and, per edge, the two other vertices of a tetrahedron (a, b, c, d)
 _EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
 _OTHER = np.array([[2, 3], [1, 3], [1, 2], [0, 3], [0, 2], [0, 1]])
-
-
-def _spread(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """starts[i] + 0..counts[i]-1 for every i, concatenated."""
-    return np.repeat(starts, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
 
 
 def tet_dual(tets: Mesh, facet_tags: np.ndarray | None = None) -> Mesh:
@@ -136,7 +131,7 @@ def tet_dual(tets: Mesh, facet_tags: np.ndarray | None = None) -> Mesh:
     length = ecount + extra
     loop_off = np.r_[0, np.cumsum(length)]
     vals = np.empty(loop_off[-1], dtype=np.int64)
-    body = np.repeat(loop_off[:-1] + np.where(isb, 2, 0), ecount) + (np.arange(len(e_o)) - np.repeat(estart, ecount))
+    body = spread(loop_off[:-1] + np.where(isb, 2, 0), ecount)
     vals[body] = tet[order]
     bi = np.flatnonzero(isb)
     vals[loop_off[bi]] = be_id[eid[bi]]
