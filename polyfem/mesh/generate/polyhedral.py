@@ -249,7 +249,7 @@ def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "du
             raise MeshError("polyhedral: method voronoi needs a surface Mesh and the cell size (edge_length)")
         cells = voronoi_polyhedra(surface, edge_length, seed=seed)
         if surface.cell_tags is not None:
-            _nearest_tags(cells, surface)
+            cells.facet_tags = _surface_tags(surface, cells)
         cells.tag_names = {n: (2, i) for n, (d, i) in surface.tag_names.items() if d == 2}
         cells.source = surface.source
         return cells
@@ -264,30 +264,13 @@ def polyhedral_mesh(surface, edge_length: float | None = None, method: str = "du
     return dual
 
 
-def _nearest_tags(cells: Mesh, surface: Mesh) -> None:
-    """Boundary tags of ``cells``: every boundary face takes the cell tag of the surface
-    triangle nearest to its centroid."""
-    bf = cells.boundary_faces
-    f = cells.faces
-    cent = np.stack([np.bincount(f.row_of, cells.points[f.values][:, k]) for k in range(3)], 1) / f.lengths[:, None]
-    sf = surface.faces
-    theirs = np.stack([np.bincount(sf.row_of, surface.points[sf.values][:, k]) for k in range(3)], 1) \
-        / sf.lengths[:, None]
-    _, nearest = cKDTree(theirs).query(cent[bf])
-    tags = np.full(cells.n_faces, NO_TAG, dtype=np.int64)
-    tags[bf] = surface.cell_tags[nearest]
-    cells.facet_tags = tags
-
-
-def _surface_tags(surface: Mesh, tets: Mesh) -> np.ndarray:
-    """(n_faces,) of ``tets``: on its boundary triangles the cell tag of the nearest
-    triangle of ``surface`` (by centroid; fTetWild keeps the surface within its envelope)."""
-    out = np.full(tets.n_faces, NO_TAG, dtype=np.int64)
-    bf = tets.boundary_faces
-    mine = tets.points[tets.faces.values.reshape(-1, 3)[bf]].mean(axis=1)
-    f = surface.faces
-    theirs = np.stack([np.bincount(f.row_of, surface.points[f.values][:, k]) for k in range(3)], 1) / f.lengths[:, None]
-    _, nearest = cKDTree(theirs).query(mine)
+def _surface_tags(surface: Mesh, mesh: Mesh) -> np.ndarray:
+    """(n_faces,) of a volume ``mesh``: on its boundary faces the cell tag of the surface
+    face whose centroid is nearest to theirs (fTetWild keeps the surface within its
+    envelope; Voronoi cells end in its tangent planes), untagged elsewhere."""
+    out = np.full(mesh.n_faces, NO_TAG, dtype=np.int64)
+    bf = mesh.boundary_faces
+    _, nearest = cKDTree(surface.face_centroids).query(mesh.face_centroids[bf])
     out[bf] = surface.cell_tags[nearest]
     return out
 
