@@ -106,7 +106,8 @@ def estimates(case) -> list[tuple[str, float, float, float]]:
             # the dual's vertices are the tetrahedra's centroids (and a few on the surface)
             verts = cells if dual else cells / 6
             n = unknowns(case, cells, verts, 3)
-            out.append((f"{spec.generate}_{'dual' if dual else 'tets'}{lv}", cells, n, memory(case, cells, n, 3)))
+            label = spec.polyhedral.method if dual else "tets"
+            out.append((f"{spec.generate}_{label}{lv}", cells, n, memory(case, cells, n, 3)))
         return out
     dim = 3 if fam.kind == "volume" else 2
     for lv in range(spec.start_level, spec.start_level + spec.levels):
