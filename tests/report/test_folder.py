@@ -225,7 +225,7 @@ def test_sigint_at_any_moment_leaves_a_complete_run_or_none(tmp_path):
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=120)
         assert "Traceback" not in err, err
-        assert not _leftovers(out) if out.exists() else True
+        assert not _leftovers(out) if out.exists() else True, (delay, _leftovers(out), err)
         if out.exists() and (out / "results.json").exists():
             data = _complete(out)
             seen.add(data["status"])
