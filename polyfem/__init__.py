@@ -4,20 +4,43 @@ Sign convention: ``stiffness`` is symmetric positive semi-definite, K_ij = ∫ �
 the discrete Laplacian is −M⁻¹K.
 """
 
-from polyfem import elements, mixed
-from polyfem.assembly import dof_positions, elasticity, gradient, lame_parameters, mass, probe, stiffness
-from polyfem.elements import (Element, available_elements, get_element, point_cloud_laplacian, register,
-                               tufted_laplacian)
+from importlib import import_module
+
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, OutputError, PolyfemError, SolverError
-from polyfem.mesh import Mesh, read_mesh, write_mesh
-from polyfem.mesh import generate as generators
-from polyfem.results import LevelResult, Result
+
+#: the package's names and the module each comes from: loaded when first used, so that
+#: ``polyfem --version`` or a script that needs only the mesh layer does not load the
+#: element, assembly and solver modules
+_LAZY = {
+    "elements": ("polyfem.elements", None), "mixed": ("polyfem.mixed", None),
+    **{n: ("polyfem.assembly", n) for n in ("dof_positions", "elasticity", "gradient", "lame_parameters", "mass",
+                                             "probe", "stiffness")},
+    **{n: ("polyfem.elements", n) for n in ("Element", "available_elements", "get_element", "point_cloud_laplacian",
+                                             "register", "tufted_laplacian")},
+    **{n: ("polyfem.mesh", n) for n in ("Mesh", "read_mesh", "write_mesh")},
+    "generators": ("polyfem.mesh.generate", None),
+    **{n: ("polyfem.results", n) for n in ("LevelResult", "Result")},
+}
+
+
+def __getattr__(name):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'polyfem' has no attribute {name!r}")
+    module, attr = _LAZY[name]
+    value = import_module(module) if attr is None else getattr(import_module(module), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __version__ = "0.1.0"
 
 
 def run(case, outdir=None, progress=None, overrides=None, write: bool = True, jobs: int | None = None,
-        executor: str | None = None, overwrite: bool = False) -> Result:
+        executor: str | None = None, overwrite: bool = False) -> "Result":
     """Run a case and write its files.
 
     Parameters

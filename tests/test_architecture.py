@@ -23,7 +23,7 @@ LAYERS = [
     ["polyfem.results", "polyfem.geometry"],
     ["polyfem.cases"],
     ["polyfem.report", "polyfem.benchmarks"],
-    ["polyfem.cli", "polyfem.__main__", "polyfem"],
+    ["polyfem.cli", "polyfem.commands", "polyfem.__main__", "polyfem"],
 ]
 
 
@@ -67,6 +67,11 @@ def imports(path: Path, name: str):
             for a in node.names:
                 if a.name.split(".")[0] == "polyfem":
                     yield a.name, [], node.lineno, id(node) in top
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", None)) == "import_module" \
+                and node.args and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("polyfem"):
+            # a module loaded when first used (start-up time) is an import all the same: it
+            # must point down and must not close a cycle
+            yield node.args[0].value, [], node.lineno, True
 
 
 ALL = dict(modules())

@@ -4,6 +4,7 @@ import sys
 
 import pytest
 
+import polyfem
 from polyfem.cli import main
 from polyfem.mesh.generate import hex_cube
 from polyfem.mesh.io import write_mesh
@@ -123,13 +124,28 @@ def test_validate_agrees_with_run_on_broken_inputs(tmp_path):
 
 
 def test_version_and_debug_anywhere(tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["--version"])
+    assert main(["--version"]) == 0 and capsys.readouterr().out.startswith("polyfem 0.")
+    with pytest.raises(SystemExit) as e:  # after a global option too, through argparse
+        main(["-q", "--version"])
     assert e.value.code == 0 and capsys.readouterr().out.startswith("polyfem 0.")
     bad = tmp_path / "bad.obj"
     bad.write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
     p = subprocess.run([sys.executable, "-m", "polyfem", "info", str(bad), "--debug"], capture_output=True, text=True)
     assert "Traceback" in p.stderr and "bad.obj:3: vertex index 3 is out of range" in p.stderr
+
+
+def test_version_loads_neither_numpy_nor_the_commands():
+    """Start-up: ``polyfem --version`` answers from the package's ``__init__`` and
+    ``polyfem.cli``; ``import polyfem`` loads the element and solver modules only when one
+    of its names is used."""
+    code = ("import sys; from polyfem.cli import main; main(['--version']); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numpy', 'scipy', 'meshio', 'pydantic', 'sympy') "
+            "or m in ('polyfem.commands', 'polyfem.elements', 'polyfem.mesh')))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert p.stdout.splitlines() == [f"polyfem {polyfem.__version__}", "[]"]
+    code = "import sys, polyfem; polyfem.Mesh; print('polyfem.elements' in sys.modules, 'polyfem.mesh' in sys.modules)"
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert p.stdout.split() == ["False", "True"]
 
 
 def test_all_zero_data_warns_in_run_validate_and_results(tmp_path):

@@ -65,16 +65,34 @@ def unique_rows(a: np.ndarray):
     return order[new], inverse, counts
 
 
+#: half-edges per chunk of :func:`fan_cross` (its temporaries are a few (chunk, 3) arrays)
+CHUNK = 1 << 20
+
+
 def fan_cross(points, loops: Ragged, centers):
-    """Sum over each loop of (x_i - c) x (x_{i+1} - c) (twice the vector area)."""
-    c = centers[loops.row_of]
-    a = points[loops.values] - c
-    b = points[loops.values[loops.next_index]] - c
-    if points.shape[1] == 2:
-        cr = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        return np.bincount(loops.row_of, cr, minlength=len(loops))
-    cr = np.cross(a, b)
-    return np.stack([np.bincount(loops.row_of, cr[:, i], minlength=len(loops)) for i in range(3)], axis=1)
+    """Sum over each loop of (x_i - c) x (x_{i+1} - c) (twice the vector area), computed in
+    chunks of loops so that the per-half-edge temporaries stay small on large meshes."""
+    out = np.zeros((len(loops),) if points.shape[1] == 2 else (len(loops), 3))
+    off = loops.offsets
+    start = 0
+    while start < len(loops):
+        stop = max(start + 1, int(np.searchsorted(off, off[start] + CHUNK, side="right")) - 1)
+        stop = min(stop, len(loops))
+        lo, hi = off[start], off[stop]
+        vals = loops.values[lo:hi]
+        nxt = loops.next_index[lo:hi] - lo
+        row = loops.row_of[lo:hi] - start
+        c = centers[start:stop][row]
+        a = points[vals] - c
+        b = points[vals[nxt]] - c
+        if points.shape[1] == 2:
+            out[start:stop] = np.bincount(row, a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], minlength=stop - start)
+        else:
+            cr = np.cross(a, b)
+            for i in range(3):
+                out[start:stop, i] = np.bincount(row, cr[:, i], minlength=stop - start)
+        start = stop
+    return out
 
 
 def loop_means(points, loops: Ragged):

@@ -218,8 +218,8 @@ class MeshValidation:
             if still.any():
                 raise self._error("a cell's faces cannot be oriented consistently (the cell surface is not orientable)")
         # signed volume; inverted cells are flipped
-        vol = self._signed_volumes(loops, owner, ncell)
-        cscale = np.bincount(owner, np.linalg.norm(fan_cross(self.points, loops, loop_means(self.points, loops)), axis=1) * 0.5, minlength=ncell)
+        vol, area = self._signed_volumes(loops, owner, ncell)
+        cscale = np.bincount(owner, np.linalg.norm(area, axis=1) * 0.5, minlength=ncell)
         zero = np.flatnonzero(np.abs(vol) <= REL_TOL * cscale**1.5)
         if len(zero):
             raise self._error(f"cell {zero[0]} has zero volume ({len(zero)} such cells)")
@@ -315,15 +315,18 @@ class MeshValidation:
         return loops.reversed_rows(flip)
 
     def _signed_volumes(self, loops: Ragged, owner, ncell):
-        ref = np.stack([np.bincount(owner, loop_means(self.points, loops)[:, i], minlength=ncell) for i in range(3)], axis=1)
-        ref /= np.bincount(owner, minlength=ncell)[:, None]
+        """The signed volume of every cell and twice the vector area of every face loop.
+
+        The volume is the sum of the tetrahedra (r, c_f, x_i, x_i+1) over the faces f and
+        their edges, r the mean of the cell's face centres c_f: (c_f - r) · F_f / 6 with
+        F_f = Σ (x_i - c_f) × (x_i+1 - c_f) (exact for non-planar faces split into the
+        triangles of their fan about c_f)."""
         centers = loop_means(self.points, loops)
-        r = ref[owner[loops.row_of]]
-        c = centers[loops.row_of] - r
-        x0 = self.points[loops.values] - r
-        x1 = self.points[loops.values[loops.next_index]] - r
-        det = np.einsum("ij,ij->i", c, np.cross(x0, x1)) / 6.0
-        return np.bincount(owner[loops.row_of], det, minlength=ncell)
+        ref = np.stack([np.bincount(owner, centers[:, i], minlength=ncell) for i in range(3)], axis=1)
+        ref /= np.maximum(np.bincount(owner, minlength=ncell), 1)[:, None]
+        area = fan_cross(self.points, loops, centers)
+        det = np.einsum("ij,ij->i", centers - ref[owner], area) / 6.0
+        return np.bincount(owner, det, minlength=ncell), area
 
     def _dedupe_faces(self, loops: Ragged, owner, ncell):
         """Store every face once; ``cell_face_signs`` is +1 where the stored loop points out of the cell."""

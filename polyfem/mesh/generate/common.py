@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.mesh import CellLoops, Mesh, unique_rows
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.mesh import CellLoops, Mesh
 
 
 def grid_points(n: int, dim: int) -> np.ndarray:
@@ -80,59 +79,3 @@ def perturb(mesh: Mesh, amount: float, seed: int = 0) -> Mesh:
         loops, owner = mesh.cell_face_loops
         return Mesh(p, cells=CellLoops(loops, owner))
     return Mesh(p, faces=mesh.faces)
-
-def voronoi_cells(vor, cells: int, verts: np.ndarray) -> Mesh:
-    """The Voronoi cells of the first ``cells`` points of a ``scipy.spatial.Voronoi`` as a
-    volume mesh, with the diagram's vertices at ``verts`` (``vor.vertices``, or clipped). The
-    other points are images (mirrors, reflections) that bound the cells: a face between a
-    cell and an image is a boundary face. Coincident vertices (cospherical points, e.g. a
-    lattice) are merged; MeshError when a cell reaches infinity (too few images)."""
-    allp = vor.points
-    own = np.asarray(vor.ridge_points)
-    keep = np.flatnonzero((own < cells).any(axis=1))
-    # coincident Voronoi vertices (cospherical seeds, e.g. a lattice) are merged
-    first, inv, _ = unique_rows(np.round(verts / 1e-9).astype(np.int64))
-    verts = verts[first]
-    rv = [vor.ridge_vertices[r] for r in keep]
-    if any(-1 in r for r in rv):
-        raise MeshError("Voronoi cells: a cell reaches infinity (too few images around the seeds)")
-    lens = np.fromiter((len(r) for r in rv), dtype=np.int64, count=len(rv))
-    ridges = Ragged(inv[np.fromiter((v for r in rv for v in r), dtype=np.int64, count=int(lens.sum()))],
-                    np.concatenate([[0], np.cumsum(lens)]))
-    # drop repeated vertices left by the merge (consecutive in the loop, cyclically)
-    vals = ridges.values
-    dup = vals == vals[ridges.next_index]
-    row = ridges.row_of
-    kept = ~dup
-    counts = np.bincount(row[kept], minlength=len(lens))
-    good = counts >= 3
-    kept &= good[row]
-    loops = Ragged(vals[kept], np.concatenate([[0], np.cumsum(counts[good])]))
-    pairs = own[keep][good]
-    # orient every ridge loop from its first seed towards its second (Newell normal)
-    lv = verts[loops.values]
-    nrm = np.stack([np.bincount(loops.row_of, np.cross(lv, lv[loops.next_index])[:, d], minlength=len(loops))
-                    for d in range(3)], 1)
-    flip = np.einsum("rd,rd->r", nrm, allp[pairs[:, 1]] - allp[pairs[:, 0]]) < 0
-    fwd = loops.reversed_rows(flip)  # outward for pairs[:, 0]
-    bwd = fwd.reversed_rows(np.ones(len(fwd), dtype=bool))  # outward for pairs[:, 1]
-    # every ridge is a face of each of its (one or two) own cells
-    side = [np.flatnonzero(pairs[:, k] < cells) for k in (0, 1)]
-    both = Ragged(np.concatenate([Mesh._subset(fwd, side[0]).values, Mesh._subset(bwd, side[1]).values]),
-                  np.concatenate([[0], np.cumsum(np.concatenate([fwd.lengths[side[0]], bwd.lengths[side[1]]]))]))
-    owner = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
-    order = np.argsort(owner, kind="stable")
-    sub = Mesh._subset(both, order)
-    owner = owner[order]
-    used = _first_appearance(sub.values)  # vertices numbered cell by cell: local in memory
-    remap = np.full(len(verts), -1)
-    remap[used] = np.arange(len(used))
-    return Mesh(verts[used], cells=CellLoops(Ragged(remap[sub.values], sub.offsets), owner))
-
-
-def _first_appearance(values: np.ndarray) -> np.ndarray:
-    """The distinct values in the order of their first occurrence."""
-    order = np.argsort(values, kind="stable")
-    s = values[order]
-    new = np.r_[True, s[1:] != s[:-1]]
-    return s[new][np.argsort(order[new], kind="stable")]

@@ -8,11 +8,10 @@ import warnings
 from itertools import permutations
 
 import numpy as np
-from scipy.spatial import Voronoi
 
 from polyfem.errors import MeshError
-from polyfem.mesh.generate.common import (HEX_EDGES, HEX_FACES, check_n, grid_points, hex_rows, jitter_points,
-                                         voronoi_cells)
+from polyfem.mesh.generate.common import HEX_EDGES, HEX_FACES, check_n, grid_points, hex_rows, jitter_points
+from polyfem.mesh.generate.voronoi3d import morton_order, voronoi_cells, voronoi_diagram
 from polyfem.mesh.mesh import CellLoops, Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged
 
@@ -111,23 +110,11 @@ def _clipped_voronoi(seeds: np.ndarray, extent=(1.0, 1.0, 1.0)) -> Mesh:
     """Voronoi polyhedra of ``seeds`` (inside the box [0, extent]) clipped to the box: the
     seeds are mirrored at the six sides, so the bisectors with the mirror images are the sides."""
     ext = np.asarray(extent, dtype=float)
-    vor = Voronoi(_mirror6(seeds, extent=ext))
-    return voronoi_cells(vor, len(seeds), np.clip(vor.vertices, 0.0, ext))
+    d = voronoi_diagram(mirror_images(seeds, extent=ext), len(seeds))
+    return voronoi_cells(d, np.clip(d.vertices, 0.0, ext))
 
 
-def _morton_order(p: np.ndarray) -> np.ndarray:
-    """Permutation sorting points of the unit cube along a Z-order (Morton) curve: cells
-    numbered along it have neighbours close in memory (assembly and solver matvecs touch
-    nearby rows), as mesh generators usually number them."""
-    q = np.clip((p * 1024).astype(np.int64), 0, 1023)
-    code = np.zeros(len(p), dtype=np.int64)
-    for bit in range(10):
-        for ax in range(3):
-            code |= ((q[:, ax] >> bit) & 1) << (3 * bit + ax)
-    return np.argsort(code, kind="stable")
-
-
-def _mirror6(p, band: float | None = None, extent=(1.0, 1.0, 1.0)):
+def mirror_images(p, band: float | None = None, extent=(1.0, 1.0, 1.0)) -> np.ndarray:
     """The seeds and their mirror images at the six sides of the unit cube (seeds on a side
     are their own image: not repeated). Only seeds within ``band`` of a side are mirrored
     (default: 4 mean seed spacings), the others' cells cannot reach it."""
@@ -155,14 +142,8 @@ def voronoi_cube(cells: int, seed: int = 0, lloyd: int = 5, extent=(1.0, 1.0, 1.
     rng = np.random.default_rng(seed)
     p = (rng.random((cells, 3)) * 0.96 + 0.02) * ext
     for _ in range(lloyd):
-        vor = Voronoi(_mirror6(p, extent=ext))
-        verts = np.clip(vor.vertices, 0, ext)
-        regs = [vor.regions[r] for r in vor.point_region[:cells]]
-        lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=cells)
-        flat = np.fromiter((v for r in regs for v in r), dtype=np.int64, count=int(lens.sum()))
-        owner = np.repeat(np.arange(cells), lens)
-        p = np.stack([np.bincount(owner, verts[flat, k], minlength=cells) for k in range(3)], 1) / lens[:, None]
-    return _clipped_voronoi(p[_morton_order(p / ext.max())], ext)
+        p = voronoi_diagram(mirror_images(p, extent=ext), cells).cell_means(clip=ext)
+    return _clipped_voronoi(p[morton_order(p, 0.0, ext.max())], ext)
 
 
 def truncated_cube(n: int, jitter: float = 0.0, seed: int = 0) -> Mesh:

@@ -17,11 +17,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import Voronoi, cKDTree
+from scipy.spatial import cKDTree
 
 from polyfem.errors import MeshError
-from polyfem.mesh.generate.common import voronoi_cells
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
+from polyfem.mesh.generate.voronoi3d import voronoi_cells, voronoi_diagram
 from polyfem.mesh.io import read_mesh
 from polyfem.mesh.mesh import CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged, spread
@@ -347,21 +347,16 @@ def voronoi_polyhedra(surface: Mesh, size: float, seed: int = 0, lloyd: int = 5)
         images = seeds[near] - 2 * off[:, None] * s_n
         images = images[distance(images) > 0]  # an image inside (a thin part) would cut the interior
         allp = np.concatenate([seeds, images, guard])
-        vor = Voronoi(allp)
+        diagram = voronoi_diagram(allp, len(seeds))
         if step == lloyd:
             break
-        regs = [vor.regions[r] for r in vor.point_region[: len(seeds)]]
-        lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=len(regs))
-        flat = np.fromiter((q for r in regs for q in r), dtype=np.int64, count=int(lens.sum()))
-        o = np.repeat(np.arange(len(seeds)), lens)
-        moved = np.stack([np.bincount(o, vor.vertices[flat, c], minlength=len(seeds)) for c in range(3)], 1) \
-            / lens[:, None]
+        moved = diagram.cell_means()
         ok = (distance(moved) < -0.1 * size) & np.isfinite(moved).all(axis=1)
         seeds = np.where(ok[:, None], moved, seeds)
-    own = np.asarray(vor.ridge_points)
+    own = diagram.pairs
     reach = (own[:, 0] < len(seeds)) & (own[:, 1] >= len(seeds) + len(images)) | \
             (own[:, 1] < len(seeds)) & (own[:, 0] >= len(seeds) + len(images))
     if reach.any():
         raise MeshError(f"voronoi polyhedra: a cell reaches past the surface (the surface has parts thinner than the "
                         f"cell size {size:g}); use a smaller size or method: dual")
-    return voronoi_cells(vor, len(seeds), vor.vertices)
+    return voronoi_cells(diagram)

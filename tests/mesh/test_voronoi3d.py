@@ -1,0 +1,96 @@
+"""The 3D Voronoi diagram built from Delaunay tetrahedra (polyfem.mesh.generate.voronoi3d)
+against scipy's Qhull Voronoi, and its slabs on threads against one tetrahedralization."""
+
+import numpy as np
+import pytest
+from scipy.spatial import Voronoi
+
+from polyfem.errors import MeshError
+from polyfem.mesh.generate import truncated_octahedra_cube, voronoi_cube
+from polyfem.mesh.generate import voronoi3d
+from polyfem.mesh.generate.cube import mirror_images
+
+
+def _rows(a):
+    return {tuple(r) for r in np.round(a, 9).tolist()}
+
+
+def test_a_single_cell_is_the_bisector_box():
+    """One seed in the middle of its 6 mirror images: the cell is the cube [0, 1]³ around
+    it (8 vertices, 6 square faces), a hand-checkable case."""
+    seed = np.array([[0.5, 0.5, 0.5]])
+    images = np.array([[-0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [0.5, -0.5, 0.5], [0.5, 1.5, 0.5], [0.5, 0.5, -0.5],
+                       [0.5, 0.5, 1.5]])
+    far = 10 * np.array([[1, 1, 1], [-1, 1, 1], [1, -1, 1], [1, 1, -1], [-1, -1, 1], [-1, 1, -1], [1, -1, -1],
+                         [-1, -1, -1]], dtype=float)
+    d = voronoi3d.voronoi_diagram(np.concatenate([seed, images, far]), 1)
+    m = voronoi3d.voronoi_cells(d)
+    assert m.n_cells == 1 and m.n_vertices == 8
+    assert _rows(m.points) == _rows(np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T)
+    assert np.isclose(m.cell_volumes.sum(), 1.0)
+    loops, _ = m.cell_face_loops
+    assert sorted(loops.lengths.tolist()) == [4] * 6
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_diagram_has_qhulls_vertices_and_ridges(seed):
+    p = np.random.default_rng(seed).random((400, 3))
+    allp = mirror_images(p)
+    d = voronoi3d.voronoi_diagram(allp, len(p))
+    vor = Voronoi(allp)
+    own = np.sort(np.asarray(vor.ridge_points), axis=1)
+
+    def faces(pairs, loops, verts):
+        # a ridge whose vertices coincide (cospherical images: a diagonal of Qhull's
+        # triangulation, or a merged facet) has no area: only ridges of 3+ distinct vertices
+        return {tuple(pr) for pr, r in zip(pairs.tolist(), loops) if len(_rows(verts[list(r)])) >= 3}
+
+    seeds = (own < len(p)).any(axis=1)
+    want = faces(own[seeds], [vor.ridge_vertices[i] for i in np.flatnonzero(seeds)], vor.vertices)
+    assert faces(d.pairs, d.ridges, d.vertices) == want
+    # every seed's cell has Qhull's vertices
+    for i in (0, 17, 399):
+        assert _rows(d.vertices[d.regions[i]]) == _rows(vor.vertices[vor.regions[vor.point_region[i]]])
+
+
+def test_the_meshes_are_qhulls_cells():
+    """voronoi_cube built through the Delaunay tetrahedra has the cells of scipy's Voronoi
+    (the same vertices, every cell's volume)."""
+    m = voronoi_cube(300, seed=3, lloyd=0)
+    rng = np.random.default_rng(3)
+    p = rng.random((300, 3)) * 0.96 + 0.02
+    p = p[voronoi3d.morton_order(p, 0.0, 1.0)]
+    vor = Voronoi(mirror_images(p))
+    v = np.clip(vor.vertices, 0, 1)
+    assert _rows(m.points) == _rows(np.concatenate([v[vor.regions[vor.point_region[i]]] for i in range(300)]))
+    assert np.isclose(m.cell_volumes.sum(), 1.0, atol=1e-12)
+
+
+def test_slabs_on_threads_give_the_same_cells(monkeypatch):
+    a = voronoi_cube(3000, seed=5, lloyd=1)
+    monkeypatch.setattr(voronoi3d, "SLAB_MIN", 500)
+    monkeypatch.setattr(voronoi3d, "SLAB_POINTS", 1200)
+    calls = []
+    slab = voronoi3d._slab_tets
+    monkeypatch.setattr(voronoi3d, "_slab_tets", lambda *a: calls.append(a[2]) or slab(*a))
+    b = voronoi_cube(3000, seed=5, lloyd=1)
+    assert calls and min(calls) >= 2
+    assert _rows(a.points) == _rows(b.points)
+    assert np.allclose(np.sort(a.cell_volumes), np.sort(b.cell_volumes), rtol=1e-12, atol=0)
+
+
+def test_a_lattice_merges_its_cospherical_vertices():
+    """A body-centred cubic lattice: Qhull's triangulated output has flat tetrahedra and
+    many tetrahedra per Voronoi vertex; the truncated octahedra still come out whole."""
+    m = truncated_octahedra_cube(3)
+    assert m.n_cells == 27 + 64 and np.isclose(m.cell_volumes.sum(), 1.0)
+    loops, owner = m.cell_face_loops
+    # cell 13 is the seed at the cube's centre (the 3³ cell centres come first)
+    assert sorted(loops.lengths[owner == 13].tolist()) == [4] * 6 + [6] * 8  # a truncated octahedron
+    assert np.isclose(m.cell_volumes[13], 1 / 54)
+
+
+def test_an_unbounded_cell_is_an_error():
+    p = np.random.default_rng(0).random((50, 3))
+    with pytest.raises(MeshError, match="reaches infinity"):
+        voronoi3d.voronoi_diagram(p, 50)
