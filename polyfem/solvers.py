@@ -1,6 +1,9 @@
 """Linear solvers for symmetric positive definite systems, chosen by name or ``auto``.
 
 - ``cholmod``: sparse Cholesky of scikit-sparse (needs Debian's libsuitesparse-dev);
+- ``pardiso``: Intel MKL PARDISO's sparse Cholesky through pypardiso (a dependency on
+  x86-64: the wheels bring MKL), as fast as CHOLMOD on these systems
+  (``scripts/bench_direct.py``, docs/performance.md);
 - ``amg``: conjugate gradients preconditioned by pyamg: classical Ruge–Stüben AMG for
   scalar problems, smoothed aggregation with the rigid motions for elasticity (the fast
   choice for large 3D problems); for quadratic elements (given their vertex space) a
@@ -9,14 +12,16 @@
 - ``superlu``: scipy's sparse LU, always available.
 
 ``auto`` picks AMG-CG for 3D systems above ``AMG_THRESHOLD_3D`` unknowns (and any system
-above ``AMG_THRESHOLD``), else CHOLMOD when installed, else SuperLU (AMG-CG instead for 3D
-systems above ``SUPERLU_MAX_3D`` unknowns). New backends register
+above ``AMG_THRESHOLD``), else CHOLMOD when installed, else PARDISO when installed, else
+SuperLU (AMG-CG instead for 3D systems above ``SUPERLU_MAX_3D`` unknowns). New backends register
 with :func:`register_solver`.
 """
 
 from __future__ import annotations
 
+import glob
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -33,6 +38,8 @@ AMG_THRESHOLD_3D = 30_000
 AMG_THRESHOLD = 2_000_000
 AMD_ONLY = 20_000
 SUPERLU_MAX_3D = 3_000
+#: 2D systems up to this size go to SuperLU when CHOLMOD is not installed (docs/performance.md)
+SUPERLU_SMALL = 5_000
 
 
 @dataclass
@@ -62,6 +69,93 @@ def _cholmod(A, b, tol, **kw):
     except CholmodNotPositiveDefiniteError:
         raise SolverError("the system matrix is not positive definite (singular: are all components constrained?)") from None
     return f(b), {"setup": time.perf_counter() - t}
+
+
+#: ‖A‖∞ ‖x‖∞ / ‖b‖∞ above this: PARDISO's solution of a singular matrix
+SINGULAR = 1e15
+
+
+class PardisoFactor:
+    """MKL PARDISO's Cholesky factor of a symmetric positive definite ``A`` (its upper
+    triangle, matrix type 2), called as ``factor(b)`` for b (n,) or (n, c). The factor
+    lives in MKL's memory until this object is collected.
+
+    Raises SolverError when A is not positive definite (PARDISO's zero pivot, error -4).
+    """
+
+    def __init__(self, A):
+        try:
+            from pypardiso import PyPardisoSolver
+            from pypardiso.pardiso_wrapper import PyPardisoError
+        except ImportError:
+            raise SolverError("solver 'pardiso' needs pypardiso (pip install pypardiso; x86-64 only: it brings "
+                              "Intel MKL)") from None
+        self._error = PyPardisoError
+        _locate_mkl()
+        # size_limit_storage 0: pypardiso keeps a hash of the factorized matrix, not a copy
+        self._solver = PyPardisoSolver(mtype=2, size_limit_storage=0)
+        A = sp.csr_matrix(A)
+        self._norm = abs(A).sum(axis=1).max() if A.nnz else 0.0
+        self._upper = sp.triu(A, format="csr")
+        self._upper.sort_indices()
+        try:
+            self._solver.factorize(self._upper)
+        except PyPardisoError as exc:
+            self._solver = None
+            raise SolverError("the system matrix is not positive definite (singular: are all components "
+                              f"constrained?) (PARDISO: {exc.value})") from None
+
+    def __call__(self, b):
+        b = np.asarray(b, dtype=float)
+        # phase 33: back-substitution with the stored factor (pypardiso's solve() would
+        # first hash the whole matrix again to check that it is the factorized one)
+        self._solver.set_phase(33)
+        x = self._solver._call_pardiso(self._upper, np.asfortranarray(b)).reshape(b.shape)
+        # PARDISO perturbs tiny pivots instead of failing: on a singular (semi-definite)
+        # matrix it returns a solution of size |b| / eps. ‖A‖ ‖x‖ / ‖b‖ bounds the condition
+        # number from below; beyond 1/eps the matrix is singular in double precision
+        big = np.abs(x).max(initial=0.0) * self._norm
+        if not np.isfinite(big) or big > SINGULAR * np.abs(b).max(initial=0.0):
+            raise SolverError("the system matrix is singular (PARDISO's pivots vanish: are all components "
+                              "constrained?)")
+        return x
+
+    solve = __call__
+
+    def __del__(self):
+        if getattr(self, "_solver", None) is not None:
+            try:
+                self._solver.free_memory(everything=True)
+            except Exception:  # interpreter shutdown: MKL may be gone already
+                pass
+
+
+def _locate_mkl():
+    """Point pypardiso at MKL's runtime library of this environment (the ``mkl`` wheel puts
+    it in ``sys.prefix/lib``): without PYPARDISO_MKL_RT, every solver object looks it up
+    with ``ctypes.util.find_library``, which runs ``ldconfig`` and a compiler (a fifth
+    of a second per factorization)."""
+    if "PYPARDISO_MKL_RT" in os.environ:
+        return
+    found = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len) \
+        or sorted(glob.glob(os.path.join(sys.prefix, "Library", "bin", "mkl_rt*.dll")), key=len)
+    if found:
+        os.environ["PYPARDISO_MKL_RT"] = found[0]
+
+
+def _pardiso(A, b, tol, **kw):
+    t = time.perf_counter()
+    factor = PardisoFactor(A)
+    setup = time.perf_counter() - t
+    return factor(b), {"setup": setup}
+
+
+def pardiso_available() -> bool:
+    try:
+        import pypardiso  # noqa: F401
+    except (ImportError, OSError):  # OSError: mkl_rt not loadable
+        return False
+    return True
 
 
 def splu(A, singular: str = "the system matrix is singular"):
@@ -172,14 +266,14 @@ def _p_multigrid(A, coarse, near_null):
     return spla.LinearOperator(A.shape, cycle, dtype=float)
 
 
-SOLVERS = {"cholmod": _cholmod, "amg": _amg, "superlu": _superlu}
+SOLVERS = {"cholmod": _cholmod, "pardiso": _pardiso, "amg": _amg, "superlu": _superlu}
 
 
 def factorized(A: sp.spmatrix):
     """A solver of A x = b factorized once, for many right-hand sides (geometry processing:
-    each handle move, each geodesic query is a back-substitution): CHOLMOD's Cholesky when
-    installed and A is symmetric positive definite, else SuperLU. Returns ``solve(b)`` for b (n,)
-    or (n, c). Raises SolverError on a singular A."""
+    each handle move, each geodesic query is a back-substitution): when A is symmetric
+    positive definite, CHOLMOD's Cholesky when installed, else PARDISO's, else SuperLU.
+    Returns ``solve(b)`` for b (n,) or (n, c). Raises SolverError on a singular A."""
     A = A.tocsc()
     # CHOLMOD reads one triangle only: a non-symmetric A (mean value, uniform weights) goes to LU
     symmetric = abs(A - A.T).max() <= 1e-14 * abs(A).max() if A.nnz else True
@@ -190,6 +284,11 @@ def factorized(A: sp.spmatrix):
             return cholesky(A, ordering_method="amd" if A.shape[0] < AMD_ONLY else "default")
         except CholmodNotPositiveDefiniteError:
             pass  # not definite (a non-symmetric or indefinite operator): LU below
+    elif symmetric and A.shape[0] > SUPERLU_SMALL and pardiso_available():
+        try:
+            return PardisoFactor(A)
+        except SolverError:
+            pass  # indefinite: LU below
     return splu(A).solve
 
 
@@ -221,6 +320,11 @@ def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
         return "amg"
     if cholmod_available():
         return "cholmod"
+    # below these sizes SuperLU is as fast as PARDISO (whose call costs a few milliseconds)
+    if n <= (SUPERLU_MAX_3D if dim == 3 else SUPERLU_SMALL):
+        return "superlu"
+    if pardiso_available():
+        return "pardiso"
     # SuperLU's fill on 3D systems grows fast (3D elasticity with 13 000 unknowns: 9.6 s)
     return "amg" if dim == 3 and n > SUPERLU_MAX_3D else "superlu"
 
@@ -283,7 +387,7 @@ SADDLE_DIRECT_MAX = {2: 10_000, 3: SUPERLU_MAX_3D}
 
 def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None) -> str:
     """The method :func:`solve_saddle` uses: SuperLU for small systems, then FGMRES with
-    the CHOLMOD factor of the displacement block when installed (below the AMG sizes of
+    the CHOLMOD (else PARDISO) factor of the displacement block when installed (below the AMG sizes of
     :func:`choose`), else FGMRES with its AMG cycle."""
     if method != "auto":
         if method not in SOLVERS:
@@ -292,7 +396,9 @@ def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None
         return method
     if n <= SADDLE_DIRECT_MAX[3 if dim == 3 else 2]:
         return "superlu"
-    return "cholmod" if choose(n_u or n, dim, "auto", degree=2) == "cholmod" else "amg"
+    if choose(n_u or n, dim, "auto", degree=2) == "amg":
+        return "amg"
+    return "cholmod" if cholmod_available() else "pardiso" if pardiso_available() else "amg"
 
 
 #: the Krylov vectors of the saddle-point iteration may take this many bytes (the cycle length)
@@ -337,9 +443,9 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
 
     - ``superlu``: one sparse LU of the whole matrix (partial pivoting handles the zero
       block), judged by its normwise backward error;
-    - ``cholmod`` and ``amg``: flexible GMRES (:func:`polyfem.krylov.fgmres`) on the
+    - ``cholmod``, ``pardiso`` and ``amg``: flexible GMRES (:func:`polyfem.krylov.fgmres`) on the
       symmetrically scaled system D⁻¹ K D⁻¹ (D² the diagonal of A and ``schur_diagonal``),
-      right-preconditioned by the block upper triangle [Â Bᵀ; 0 −Ŝ]: Â the CHOLMOD factor
+      right-preconditioned by the block upper triangle [Â Bᵀ; 0 −Ŝ]: Â the CHOLMOD (PARDISO) factor
       of A or the AMG cycle of A (:func:`amg_preconditioner`, with ``near_null`` and
       ``coarse``), Ŝ = ``schur_diagonal`` (n_p,), a diagonal spectrally equivalent to the
       Schur complement B A⁻¹ Bᵀ + C: for u–p elasticity (1/(2μ) + 1/λ) times the pressure
@@ -361,7 +467,7 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
     t = time.perf_counter()
     if name == "superlu":
         x, info = _saddle_direct(K, rhs)
-    elif name in ("cholmod", "amg"):
+    elif name in ("cholmod", "pardiso", "amg"):
         d = np.asarray(schur_diagonal, dtype=float)
         if d.shape != (np_,) or not np.all(d > 0):
             raise SolverError("the pressure block of the preconditioner needs a positive diagonal")
@@ -374,12 +480,13 @@ def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float
                         f"; SuperLU would need about {need / 2**30:.0f} GiB ({have / 2**30:.0f} GiB available)")
                 raise SolverError(f"{tried}{more}: try solver.tol: {max(tol * 100, 1e-8):.0e}, a coarser mesh"
                                   + (", solver.method: superlu" if method != "auto" else "")
-                                  + ("" if name == "cholmod" else ", or CHOLMOD (pip install -e \".[cholmod]\")"))
+                                  + ("" if name in ("cholmod", "pardiso") else ", or CHOLMOD (pip install -e \".[cholmod]\")"))
             x, info = _saddle_direct(K, rhs)
             info.extra["fallback_from"] = tried
             info.method = f"superlu (after {name})"
     else:
-        raise SolverError(f"solver {name!r} does not solve saddle-point systems (use auto, superlu, cholmod or amg)")
+        raise SolverError(f"solver {name!r} does not solve saddle-point systems (use auto, superlu, cholmod, pardiso "
+                          "or amg)")
     info.seconds = time.perf_counter() - t
     return (x[:nu_], x[nu_:]), info
 
@@ -419,6 +526,12 @@ def _saddle_iterative(name, K, A, B, rhs, d, tol, near_null, coarse, maxiter):
         except CholmodNotPositiveDefiniteError:
             raise SolverError("the displacement block is not positive definite (a rigid motion is free)") from None
         what = "the CHOLMOD factor of the displacement block"
+    elif name == "pardiso":
+        try:
+            solve_a = PardisoFactor(A)
+        except SolverError:
+            raise SolverError("the displacement block is not positive definite (a rigid motion is free)") from None
+        what = "the PARDISO factor of the displacement block"
     else:
         solve_a = amg_preconditioner(A, near_null, coarse).matvec
         what = "AMG on the displacement block"

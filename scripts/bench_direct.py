@@ -54,9 +54,8 @@ def vr_3d():
 
 def vr2_3d():
     m = voronoi_cube(1000, seed=1, lloyd=2)
-    el = {"name": "vr", "order": 2}
-    K = polyfem.stiffness(m, el)
-    x = polyfem.dof_positions(m, el)
+    K = polyfem.stiffness(m, "vr", order=2)
+    x = polyfem.dof_positions(m, "vr", order=2)
     on = np.isclose(x, 0).any(axis=1) | np.isclose(x, 1).any(axis=1)
     return interior(K, ~on)
 

@@ -4,18 +4,22 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from polyfem import SolverError
-from polyfem.solvers import (SOLVERS, choose, cholmod_available, factorized, register_solver,
-                             solve)
+from polyfem.solvers import (SOLVERS, PardisoFactor, choose, cholmod_available, factorized, pardiso_available,
+                             register_solver, solve)
+
+needs_pardiso = pytest.mark.skipif(not pardiso_available(), reason="pypardiso (MKL) is not installed")
 
 
 def laplace_1d(n):
     return sp.diags([-np.ones(n - 1), 2 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1], format="csr")
 
 
-@pytest.mark.parametrize("method", ["superlu", "amg", "cholmod", "auto"])
+@pytest.mark.parametrize("method", ["superlu", "amg", "cholmod", "pardiso", "auto"])
 def test_methods_agree(method):
     if method == "cholmod" and not cholmod_available():
         pytest.skip("scikit-sparse is not installed")
+    if method == "pardiso" and not pardiso_available():
+        pytest.skip("pypardiso is not installed")
     A = laplace_1d(400)
     x0 = np.sin(np.linspace(0, 3, 400))
     x, info = solve(A, A @ x0, method=method, tol=1e-12)
@@ -25,16 +29,48 @@ def test_methods_agree(method):
 
 def test_auto_prefers_amg_for_large_3d():
     assert choose(10**6, 3) == "amg"
-    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "amg")
-    assert choose(1000, 2) in ("cholmod", "superlu")
+    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "pardiso", "amg")
+    assert choose(1000, 2) in ("cholmod", "pardiso", "superlu")
 
 
 def test_auto_never_gives_large_3d_systems_to_superlu(monkeypatch):
     import polyfem.solvers as S
 
     monkeypatch.setattr(S, "cholmod_available", lambda: False)
+    monkeypatch.setattr(S, "pardiso_available", lambda: False)
     assert choose(13_000, 3) == "amg" and choose(13_000, 3, degree=2) == "amg"
     assert choose(2_000, 3) == "superlu" and choose(13_000, 2) == "superlu"
+
+
+def test_auto_prefers_cholmod_then_pardiso(monkeypatch):
+    import polyfem.solvers as S
+
+    monkeypatch.setattr(S, "cholmod_available", lambda: True)
+    assert choose(13_000, 3) == "cholmod" and S.choose_saddle(50_000, 3, n_u=40_000) == "cholmod"
+    monkeypatch.setattr(S, "cholmod_available", lambda: False)
+    monkeypatch.setattr(S, "pardiso_available", lambda: True)
+    assert choose(13_000, 3) == "pardiso" and choose(13_000, 2) == "pardiso"
+    assert choose(2_000, 3) == "superlu" and choose(4_000, 2) == "superlu"  # small: SuperLU is as fast
+    assert S.choose_saddle(50_000, 3, n_u=40_000) == "pardiso"
+    assert choose(10**6, 3) == "amg"
+
+
+@needs_pardiso
+def test_a_pardiso_factor_solves_many_right_hand_sides():
+    A = laplace_1d(300) + sp.identity(300) * 1e-3
+    X0 = np.random.default_rng(0).standard_normal((300, 4))
+    f = PardisoFactor(A)
+    assert np.allclose(f(A @ X0), X0, rtol=0, atol=1e-9)
+    assert f(A @ X0[:, 0]).shape == (300,)
+    assert np.allclose(f.solve(A @ X0[:, 1]), X0[:, 1], atol=1e-9)
+
+
+@needs_pardiso
+def test_pardiso_refuses_an_indefinite_matrix_and_factorized_falls_back_to_lu():
+    A = sp.csr_matrix(np.array([[1.0, 2, 0], [2, 1, 0], [0, 0, 1]]))
+    with pytest.raises(SolverError, match="not positive definite"):
+        solve(A, np.ones(3), method="pardiso")
+    assert np.allclose(factorized(A)(np.ones(3)), np.linalg.solve(A.toarray(), np.ones(3)))
 
 
 def test_unknown_method():
@@ -47,7 +83,7 @@ def test_singular_matrix_is_reported():
     A[0, 0] = 1
     A[4, 4] = 1  # pure Neumann: constants in the kernel
     A = A.tocsr()
-    for m in ["superlu"] + (["cholmod"] if cholmod_available() else []):
+    for m in ["superlu"] + (["cholmod"] if cholmod_available() else []) + (["pardiso"] if pardiso_available() else []):
         with pytest.raises(SolverError, match="singular|positive definite"):
             solve(A, np.arange(5.0), method=m)
 
@@ -120,8 +156,9 @@ def test_a_failed_saddle_iteration_falls_back_to_superlu_or_says_what_was_tried(
     exact = spla.spsolve(K, np.concatenate([f, g]))
     monkeypatch.setattr(S, "SADDLE_DIRECT_MAX", {2: 10, 3: 10})  # auto iterates on this small system
     (u, p), info = S.solve_saddle(A, B, C, f, g, schur, method="auto", dim=3, maxiter=2)
-    # auto iterates with CHOLMOD's factor where it is installed, else with AMG
-    assert info.method == f"superlu (after {'cholmod' if cholmod_available() else 'amg'})"
+    # auto iterates with CHOLMOD's factor where it is installed, else PARDISO's, else with AMG
+    first = "cholmod" if cholmod_available() else "pardiso" if pardiso_available() else "amg"
+    assert info.method == f"superlu (after {first})"
     assert "FGMRES" in info.extra["fallback_from"]
     assert np.allclose(np.concatenate([u, p]), exact, atol=1e-10 * np.abs(exact).max())
     with pytest.raises(SolverError, match=r"FGMRES with AMG .* after 2 iterations .*try solver.tol: 1e-08.*superlu"):

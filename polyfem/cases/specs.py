@@ -301,7 +301,7 @@ class SolverSpec(Model):
     other meshes along a Morton curve), ``morton``, ``metis`` (METIS on the cells' dual graph;
     both on rank 0, which then sends every rank its part)."""
 
-    method: Literal["auto", "cholmod", "amg", "superlu", "petsc"] = "auto"
+    method: Literal["auto", "cholmod", "pardiso", "amg", "superlu", "petsc"] = "auto"
     tol: float = Field(1e-10, gt=0, lt=1)
     ksp: str = "cg"
     pc: str = "gamg"

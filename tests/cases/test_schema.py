@@ -25,7 +25,7 @@ def case(**kw):
         (case(mesh={"generate": "quads", "levls": 3}), r"mesh.levls: unknown key; did you mean 'levels'\?"),
         (case(mesh={"generate": "quads", "levels": 0}), r"mesh.levels: .*greater than or equal to 1"),
         (case(boundary={"dirichlet": [{"wher": "x < 0"}]}), r"boundary.dirichlet\[0\].wher: unknown key; did you mean 'where'"),
-        (case(solver={"method": "chol"}), r"solver.method: must be 'auto', 'cholmod', 'amg', 'superlu' or 'petsc'"),
+        (case(solver={"method": "chol"}), r"solver.method: must be 'auto', 'cholmod', 'pardiso', 'amg', 'superlu' or 'petsc'"),
         (case(solver={"method": "amg", "pc": "gamg"}), r"solver: pc: applies to method: petsc, not amg"),
         (case(problem="curvature", solver={"method": "petsc"}),
          "solver.method: petsc solves poisson, elasticity, eigen, not problem curvature"),
