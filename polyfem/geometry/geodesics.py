@@ -8,6 +8,7 @@ and the P1 gradient of the intrinsic Delaunay triangulation.
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
 from polyfem.assembly import gradient, mass, stiffness
 from polyfem.elements import get_element
@@ -49,11 +50,12 @@ class HeatGeodesics:
         self.n_vertices = mesh.n_vertices
         self.heat = factorized((M + self.t * K).tocsc())
         self.K = K.tocsr()
-        self._poisson = {}
+        self._poisson = None
 
     def distance(self, sources, all_dofs: bool = False) -> np.ndarray:
         """(n,) distance per mesh vertex from the vertex set ``sources`` (zero at the nearest
-        source); ``all_dofs``: at every DoF (a refined ``idt``'s inserted vertices follow)."""
+        source, ``inf`` on the connected pieces of the mesh without a source); ``all_dofs``:
+        at every DoF (a refined ``idt``'s inserted vertices follow)."""
         src = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
         if len(src) == 0 or src.min() < 0 or src.max() >= self.n_vertices:
             raise ElementError(f"heat_geodesics: sources must be vertex indices in [0, {self.n_vertices - 1}], "
@@ -65,14 +67,20 @@ class HeatGeodesics:
         norm = np.linalg.norm(g, axis=1, keepdims=True)
         X = -g / np.where(norm > 0, norm, 1.0)
         b = self.G.T @ (self.Wd * X.ravel())  # ∫ X·∇φ_i: K φ = b fits ∇φ to X
-        pin = int(src[0])
-        if pin not in self._poisson:
-            free = np.setdiff1d(np.arange(self.n), [pin])
-            self._poisson[pin] = (free, factorized(self.K[free][:, free].tocsc()))
-        free, solve = self._poisson[pin]
+        if self._poisson is None:
+            # φ is fixed up to a constant per connected piece: one pinned DoF each, the same
+            # for every query, so that the Poisson matrix is factorized once
+            _, piece = connected_components(self.K, directed=False)
+            pins = np.unique(piece, return_index=True)[1]
+            free = np.setdiff1d(np.arange(self.n), pins)
+            self._poisson = (free, piece, factorized(self.K[free][:, free].tocsc()))
+        free, piece, solve = self._poisson
         phi = np.zeros(self.n)
         phi[free] = solve(b[free])
-        d = phi - phi[src].min()
+        # zero at the nearest source of each piece; a piece without a source is unreachable
+        low = np.full(piece.max() + 1, np.inf)
+        np.minimum.at(low, piece[src], phi[src])
+        d = np.where(np.isfinite(low[piece]), phi - low[piece], np.inf)
         return d if all_dofs else d[:self.n_vertices]
 
 
