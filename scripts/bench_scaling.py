@@ -1,87 +1,158 @@
-"""Scaling of polyhedral assembly and an end-to-end Poisson solve on generated Voronoi cubes.
+"""Whole Poisson runs on Voronoi polyhedra from 10⁴ to 10⁶ cells: every phase's time and
+the peak memory, against peers measured in the same run.
 
-    python scripts/bench_scaling.py [--cells 1000 10000 100000] [--methods vr diamond] [--repeat 2]
+    python scripts/bench_scaling.py [--cells 10000 100000] [--methods vr diamond vr2 p1]
+                                    [--generate-only 1000000] [--repeat 1]
 
-For each size: the stiffness build time per cell of every method (cold: the element's
-cache is cleared before each build), and its ratio to the smallest size (target: within
-±30 %). On the largest mesh: Poisson with vr end to end (assembly, load, Dirichlet
-elimination, solve with ``solver: auto``, errors; mesh generation excluded) — target
-under a minute on 2 cores, with AMG-CG chosen automatically. Peer in the same run:
-P1 on the Kuhn tetrahedra of a hex grid with as many vertices (the cost of the simplest
-element on the same number of unknowns).
+Per size, each run in a fresh process (its peak is its own):
+- ``generate``: ``voronoi_cube(cells, lloyd=2)`` (mesh validated), and the peer: the
+  same three diagrams (two Lloyd steps and the final one) through ``scipy.spatial.Voronoi``
+  alone — Qhull's own Voronoi output with its regions and ridges read from Python lists,
+  which the generator used before, without building the mesh from them;
+- ``vr``, ``diamond``, ``vr2`` (vr order 2): Poisson end to end on those cells, with
+  ``solver: auto`` — assembly (operators and load), solve (with the AMG or factorization
+  setup), errors, and writing the VTU;
+- ``p1``: the peer of the linear methods, P1 on the Kuhn tetrahedra of a hex grid with
+  about as many vertices as the Voronoi mesh has (as many unknowns), end to end the same way.
+
+Printed: seconds per phase, the peak resident memory of the process (``VmHWM``) and per
+Voronoi cell (for P1: per cell of the Voronoi mesh with as many unknowns), CG iterations,
+and the ratio of each method's whole run to P1's. ``--generate-only``
+sizes run the generator (and, unless --no-peer, its peer) only.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import polyfem  # noqa: E402
-from polyfem.mesh.cache import clear_cache  # noqa: E402
-from polyfem.sparse import CLIQUE_PATTERNS  # noqa: E402
-from polyfem.mesh.generate import tet_cube, voronoi_cube  # noqa: E402
-from polyfem.problems import Poisson  # noqa: E402
+
+def peak_gb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM"):
+                return int(line.split()[1]) / 1e6
+    return float("nan")
 
 
-def build_seconds(mesh, element, repeat):
-    best = float("inf")
-    for _ in range(repeat):
-        clear_cache(keep=lambda key: key == CLIQUE_PATTERNS)
+def child(kind: str, cells: int) -> dict:
+    """One measurement in this (fresh) process; returns its figures."""
+    import numpy as np
+
+    from polyfem.elements import get_element
+    from polyfem.mesh.generate import tet_cube, voronoi_cube
+    from polyfem.mesh.generate.cube import mirror_images
+    from polyfem.mesh.io import write_mesh
+    from polyfem.problems import Poisson
+
+    out = {"kind": kind, "cells": cells}
+    if kind == "scipy_voronoi":
+        from scipy.spatial import Voronoi
+
+        rng = np.random.default_rng(1)
+        p = (rng.random((cells, 3)) * 0.96 + 0.02)
         t = time.perf_counter()
-        polyfem.stiffness(mesh, element)
-        best = min(best, time.perf_counter() - t)
-    return best
+        for step in range(3):
+            vor = Voronoi(mirror_images(p))
+            regs = [vor.regions[r] for r in vor.point_region[:cells]]
+            if step < 2:  # the Lloyd step of voronoi_cube: the mean of each cell's clipped vertices
+                v = np.clip(vor.vertices, 0, 1)
+                lens = np.fromiter((len(r) for r in regs), dtype=np.int64, count=cells)
+                flat = np.fromiter((i for r in regs for i in r), dtype=np.int64, count=int(lens.sum()))
+                owner = np.repeat(np.arange(cells), lens)
+                p = np.stack([np.bincount(owner, v[flat, k], minlength=cells) for k in range(3)], 1) / lens[:, None]
+        rv = [vor.ridge_vertices[i] for i in range(len(vor.ridge_points))]
+        out.update(generate=time.perf_counter() - t, ridges=len(rv))
+        out["peak_gb"] = peak_gb()
+        return out
+    t = time.perf_counter()
+    if kind == "p1":
+        # as many vertices as the Voronoi mesh of `cells` cells has (about 6.3 per cell)
+        n = max(2, round((6.3 * cells) ** (1 / 3)) - 1)
+        mesh = tet_cube(n)
+    else:
+        mesh = voronoi_cube(cells, seed=1, lloyd=2)
+    out["generate"] = time.perf_counter() - t
+    out["vertices"], out["mesh_cells"] = mesh.n_vertices, mesh.n_cells
+    if kind == "generate":
+        out["peak_gb"] = peak_gb()
+        return out
+    name, params = {"vr2": ("vr", {"order": 2})}.get(kind, (kind, {}))
+    prob = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z")
+    t = time.perf_counter()
+    sol = prob.solve(mesh, get_element(name, mesh, **params))
+    out["run"] = time.perf_counter() - t
+    out.update(assembly=sol.timings.get("assembly"), solve=sol.timings.get("solve"),
+               setup=sol.timings.get("solver_setup"), solver=sol.solver, iterations=sol.info.get("iterations"),
+               l2=sol.errors.get("l2"), dofs=int(len(sol.u)))
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        write_mesh(Path(d) / "u.vtu", mesh, point_data={"u": sol.u[: mesh.n_vertices]})
+        out["write"] = time.perf_counter() - t
+    out["peak_gb"] = peak_gb()
+    return out
+
+
+def measure(kind: str, cells: int) -> dict:
+    p = subprocess.run([sys.executable, __file__, "--child", kind, str(cells)], capture_output=True, text=True)
+    if p.returncode != 0:
+        tail = (p.stderr.strip().splitlines() or ["killed (out of memory?)"])[-1]
+        return {"kind": kind, "cells": cells, "error": tail[:120] or f"exit {p.returncode}"}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def fmt(x, spec=".1f"):
+    return "—" if x is None else format(x, spec)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cells", type=int, nargs="*", default=[1000, 10000, 100000])
-    ap.add_argument("--methods", nargs="*", default=["vr", "diamond"], choices=["vr", "diamond", "harmonic"])
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--cells", type=int, nargs="*", default=[10_000, 100_000])
+    ap.add_argument("--methods", nargs="*", default=["vr", "diamond", "vr2", "p1"],
+                    choices=["vr", "diamond", "vr2", "p1", "harmonic"])
+    ap.add_argument("--vr2-max", type=int, default=100_000, help="largest size for vr order 2 (its memory)")
+    ap.add_argument("--generate-only", type=int, nargs="*", default=[])
+    ap.add_argument("--no-peer", action="store_true", help="leave out scipy.spatial.Voronoi")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if not args.cells or min(args.cells) < 2:
-        ap.error("--cells needs one or more sizes of at least 2 cells")
-
-    meshes = {}
-    print(f"{'cells':>8} {'vertices':>9} {'generate s':>10}")
+    if args.child:
+        print(json.dumps(child(args.child[0], int(args.child[1]))))
+        return 0
+    print(f"{'cells':>8} {'generate s':>11} {'peak GB':>8} {'kB/cell':>8} {'scipy Voronoi s':>16} {'peak GB':>8} "
+          f"{'ratio':>6}")
+    for c in sorted(set(args.cells) | set(args.generate_only)):
+        g = measure("generate", c)
+        peer = {} if args.no_peer else measure("scipy_voronoi", c)
+        if "error" in g:
+            print(f"{c:>8} {g['error']}")
+            continue
+        ratio = f"{peer['generate'] / g['generate']:.2f}x" if "generate" in peer else peer.get("error", "—")[:30]
+        print(f"{c:>8} {g['generate']:>11.1f} {g['peak_gb']:>8.2f} {g['peak_gb'] * 1e6 / c:>8.1f} "
+              f"{fmt(peer.get('generate')):>16} {fmt(peer.get('peak_gb'), '.2f'):>8} {ratio:>6}", flush=True)
+    print(f"\n{'method':>8} {'cells':>8} {'unknowns':>9} {'generate':>9} {'assembly':>9} {'setup':>6} {'solve':>7} "
+          f"{'write':>6} {'whole s':>8} {'its':>4} {'peak GB':>8} {'kB/cell':>8} {'/ P1':>6}")
     for c in args.cells:
-        t = time.perf_counter()
-        meshes[c] = voronoi_cube(c, seed=1, lloyd=2)
-        print(f"{c:>8} {meshes[c].n_vertices:>9} {time.perf_counter() - t:>10.1f}", flush=True)
-
-    print(f"\nstiffness build, µs per cell (ratio to {args.cells[0]} cells; target 0.7-1.3)")
-    print(f"{'method':>10}" + "".join(f" {c:>16}" for c in args.cells))
-    worst = 0.0
-    for el in args.methods:
-        per = [build_seconds(meshes[c], el, args.repeat) / c * 1e6 for c in args.cells]
-        dev = max(abs(p / per[0] - 1) for p in per)
-        worst = max(worst, dev)
-        print(f"{el:>10}" + "".join(f" {p:>8.1f} ({p / per[0]:.2f}x)" for p in per)
-              + f"   {'met' if dev <= 0.3 else 'NOT met'}", flush=True)
-    print(f"largest deviation from the smallest size: {worst:.0%} ({'met' if worst <= 0.3 else 'NOT met'}: ±30 %)")
-
-    big = meshes[args.cells[-1]]
-    prob = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z")
-    clear_cache(keep=lambda key: key == CLIQUE_PATTERNS)
-    t = time.perf_counter()
-    sol = prob.solve(big, "vr")
-    total = time.perf_counter() - t
-    print(f"\nPoisson, vr, {args.cells[-1]} Voronoi cells ({big.n_vertices} unknowns): {total:.1f} s end to end "
-          f"(assembly {sol.timings.get('assembly', float('nan')):.1f} s, solve {sol.timings.get('solve', float('nan')):.1f} s, "
-          f"solver {sol.solver}, {sol.info.get('iterations')} iterations); rmse {sol.errors['rmse']:.3e}; target < 60 s: {'met' if total < 60 else 'NOT met'}")
-    # peer: P1 on a tet grid with about as many vertices
-    n = max(2, round(big.n_vertices ** (1 / 3)) - 1)
-    tets = tet_cube(n)
-    t = time.perf_counter()
-    ps = prob.solve(tets, "p1")
-    tp = time.perf_counter() - t
-    print(f"peer: P1, {tets.n_cells} Kuhn tetrahedra ({tets.n_vertices} unknowns): {tp:.1f} s end to end "
-          f"(solver {ps.solver}); polyfem vr / P1 time: {total / tp:.2f}x")
+        rows = {m: measure(m, c) for m in args.methods if not (m == "vr2" and c > args.vr2_max)}
+        p1 = rows.get("p1", {})
+        p1_whole = p1.get("generate", 0) + p1["run"] + p1["write"] if "run" in p1 else None
+        for m, r in rows.items():
+            if "error" in r:
+                print(f"{m:>8} {c:>8} {r['error']}")
+                continue
+            whole = r["generate"] + r["run"] + r["write"]
+            ratio = f"{whole / p1_whole:.2f}x" if p1_whole and m != "p1" else ""
+            print(f"{m:>8} {r['mesh_cells']:>8} {r['dofs']:>9} {r['generate']:>9.1f} {fmt(r['assembly']):>9} "
+                  f"{fmt(r['setup']):>6} {fmt(r['solve']):>7} {r['write']:>6.1f} {whole:>8.1f} "
+                  f"{fmt(r['iterations'], 'd'):>4} {r['peak_gb']:>8.2f} {r['peak_gb'] * 1e6 / c:>8.1f} "
+                  f"{ratio:>6}", flush=True)
     return 0
 
 

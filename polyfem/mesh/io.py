@@ -9,6 +9,7 @@ too, naming the file and line of every malformed statement.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import os
 import re
@@ -17,17 +18,20 @@ import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import meshio
-import meshio._vtk_common as meshio_vtk
 import numpy as np
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
 from polyfem.mesh.tags import NO_TAG, TAG_ARRAYS, set_cell_tags, set_facet_tags, tag_values
 from polyfem.mesh.vtk_files import Polyhedra, file_order, pyvista_multiblock, read_vtk, to_pyvista, write_vtu
 from polyfem.mesh.xdmf import (CELL_GID, GHOST, GID, OWNER, is_polyfem_grid, read_xdmf_grid, uniform_grids,
                                write_xdmf_mesh, xdmf_pieces)
+
+# meshio (and its VTK tables) load with the first file read or written: scripts and
+# commands that generate their meshes do not pay for them
+meshio = lazy_module("meshio")
 
 _POLY2D = ("triangle", "quad", "polygon")
 _VOL = ("tetra", "hexahedron", "wedge", "pyramid")
@@ -164,7 +168,7 @@ def _unknown_vtk_types():
     """{VTK type: cell count} of the cells a VTK/VTU read meets and meshio does not know:
     meshio skips them with a printed note only, and a mesh without them would be silently
     another mesh. Wraps meshio's cell decoding for the duration of one read."""
-    common = meshio_vtk
+    common = importlib.import_module("meshio._vtk_common")
     found: dict[int, int] = {}
     original = common.vtk_cells_from_data
 

@@ -17,13 +17,15 @@ import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged, spread
 from xml.sax.saxutils import quoteattr
+
+h5py = lazy_module("h5py")  # loaded with the first XDMF file read or written
 
 #: the grid's Information naming the HDF5 dataset of the cells' starts in the topology
 OFFSETS = "polyfem_cell_offsets"

@@ -1,0 +1,38 @@
+"""scripts/bench_scaling.py and scripts/bench_direct.py: their measurements on small sizes."""
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_scaling_child_reports_every_phase_and_its_peak():
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr", "300"],
+                         capture_output=True, text=True, check=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    assert r["mesh_cells"] == 300 and r["dofs"] == r["vertices"]
+    assert all(r[k] >= 0 for k in ("generate", "assembly", "solve", "write", "run")) and 0.05 < r["peak_gb"] < 4
+    assert r["l2"] < 1e-2
+
+
+def test_every_installed_direct_solver_solves_the_same_system():
+    bench = load("bench_direct")
+    n = 200
+    A = sp.diags([-np.ones(n - 1), 2.01 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1], format="csr")
+    x0 = np.linspace(0, 1, n) ** 2
+    for name, factor in bench.SOLVERS.items():
+        if bench.available(name):
+            assert np.allclose(factor(A)(A @ x0), x0, atol=1e-10), name
