@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 #: the normwise backward error |r|∞ / (|K|∞ |x|∞ + |b|∞) below which a residual is rounding
 #: (Higham, Accuracy and Stability of Numerical Algorithms, §7.1): the iteration then has
@@ -36,10 +37,34 @@ class KrylovResult:
     reason: str = ""
 
 
+#: stored entries per block of :func:`abs_row_sums` (its temporaries are two such arrays)
+ROW_BLOCK = 1 << 22
+
+
+def abs_row_sums(K, scale: np.ndarray | None = None) -> np.ndarray:
+    """(n,): Σ_j |K_ij| scale_j (scale default 1) of a CSR matrix, in blocks of rows, without
+    the copy of K that ``abs(K).sum(axis=1)`` makes (at 10⁶ polyhedra K has 5·10⁸ entries)."""
+    K = sp.csr_matrix(K)
+    out = np.zeros(K.shape[0])
+    ptr = K.indptr
+    start = 0
+    while start < K.shape[0]:
+        stop = max(start + 1, int(np.searchsorted(ptr, ptr[start] + ROW_BLOCK, side="right")) - 1)
+        stop = min(stop, K.shape[0])
+        lo, hi = ptr[start], ptr[stop]
+        v = np.abs(K.data[lo:hi])
+        if scale is not None:
+            v *= scale[K.indices[lo:hi]]
+        rows = np.repeat(np.arange(stop - start), np.diff(ptr[start:stop + 1]))
+        out[start:stop] = np.bincount(rows, v, minlength=stop - start)
+        start = stop
+    return out
+
+
 def backward_error(K, x: np.ndarray, b: np.ndarray, r: np.ndarray, norm_K: float | None = None) -> float:
     """The normwise backward error |r|∞ / (|K|∞ |x|∞ + |b|∞) of x for K x = b, r = b − K x."""
     if norm_K is None:
-        norm_K = float(abs(K).sum(axis=1).max())
+        norm_K = float(abs_row_sums(K).max(initial=0.0))
     scale = norm_K * np.abs(x).max() + np.abs(b).max()
     return float(np.abs(r).max() / scale) if scale > 0 else 0.0
 
@@ -66,7 +91,7 @@ def fgmres(K, b: np.ndarray, prec, rtol: float, restart: int = 60, maxiter: int 
     n = len(b)
     x = np.zeros(n)
     bn = float(np.linalg.norm(b))
-    norm_K = float(abs(K).sum(axis=1).max()) if hasattr(K, "multiply") else None
+    norm_K = float(abs_row_sums(K).max(initial=0.0)) if sp.issparse(K) else None
     if bn == 0.0:
         return KrylovResult(x, 0, True, 0.0, 0.0, "tolerance")
     its, last = 0, np.inf

@@ -31,7 +31,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
-from polyfem.krylov import ROUNDING, backward_error, fgmres
+from polyfem.krylov import ROUNDING, abs_row_sums, backward_error, fgmres
 from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
@@ -95,7 +95,7 @@ class PardisoFactor:
         # size_limit_storage 0: pypardiso keeps a hash of the factorized matrix, not a copy
         self._solver = PyPardisoSolver(mtype=2, size_limit_storage=0)
         A = sp.csr_matrix(A)
-        self._norm = abs(A).sum(axis=1).max() if A.nnz else 0.0
+        self._norm = abs_row_sums(A).max(initial=0.0)
         self._upper = sp.triu(A, format="csr")
         self._upper.sort_indices()
         try:
@@ -215,15 +215,16 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     # CG on the symmetrically scaled system D^-1/2 A D^-1/2: quadratic elements on the short
     # edges of Voronoi cells have diagonal entries 10⁷× the others, and the unscaled relative
     # residual is rounding (10⁻⁵ for an exact solve) long before the solution is accurate
+    # (as an operator: a scaled copy of A would double the memory of the largest matrix)
     dh = np.sqrt(A.diagonal())
-    As = (sp.diags(1.0 / dh) @ A @ sp.diags(1.0 / dh)).tocsr()
+    As = spla.LinearOperator(A.shape, matvec=lambda y: (A @ (np.ravel(y) / dh)) / dh, dtype=float)
     Ms = spla.LinearOperator(A.shape, matvec=lambda r: M.matvec(np.ravel(r) * dh) * dh, dtype=float)
     y, flag = spla.cg(As, b / dh, rtol=tol, maxiter=maxiter, M=Ms, callback=lambda xk: its.append(1))
     x = y / dh
     rs = b / dh - As @ y
     bs = np.linalg.norm(b / dh)
     scaled = float(np.linalg.norm(rs) / bs) if bs > 0 else 0.0
-    eta = backward_error(As, y, b / dh, rs)
+    eta = backward_error(As, y, b / dh, rs, norm_K=float((abs_row_sums(A, 1.0 / dh) / dh).max(initial=0.0)))
     if flag != 0 and scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
         raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}; scaled residual {scaled:.1e}); "
                           "try solver.method: cholmod")
@@ -371,7 +372,7 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     # Accuracy and Stability of Numerical Algorithms, §7.1): on stiff systems (nearly
     # incompressible elasticity, quadratic elements on short edges) the relative residual
     # of an exact-to-round-off solution is eps·|A||x|/|b|, far above eps
-    scale = abs(A).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max()
+    scale = abs_row_sums(A).max(initial=0.0) * np.abs(x).max() + np.abs(b).max()
     eta = np.abs(r).max() / scale if scale > 0 else 0.0
     info.extra["backward_error"] = float(eta)
     if eta > 1e-10:

@@ -76,6 +76,10 @@ def field_gradient_rules(mesh, el, U, keep=None):
     yield from el.field_gradients(mesh, U, keep)
 
 
+#: quadrature points per block of :func:`gradient_error`
+POINT_BLOCK = 1 << 20
+
+
 def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable], keep: np.ndarray | None = None,
                    **params) -> float | None:
     """Σ_components ∫ |∇u_h − ∇u|² by the element's quadrature (the squared H1 seminorm
@@ -95,8 +99,13 @@ def gradient_error(mesh, element, U: np.ndarray, exact_gradients: list[Callable]
     for w, p, gh in field_gradient_rules(mesh, el, U, keep):
         found = True
         m, q = w.shape
-        pts = p.reshape(m * q, -1)
-        for i, grad in enumerate(exact_gradients):
-            gx = np.asarray(grad(pts)).reshape(m, q, -1)
-            total += float(np.einsum("mq,mqd->", w, (gh[..., i] - gx[..., : gh.shape[2]]) ** 2))
+        pts, w, gh = p.reshape(m * q, -1), w.reshape(m * q), gh.reshape(m * q, *gh.shape[2:])
+        d = gh.shape[1]
+        # the exact gradients in blocks of points: at 10⁵ polyhedra the virtual refinement
+        # has 10⁷ points, and every (N, 3) temporary of the expression is 0.2 GB
+        for lo in range(0, len(w), POINT_BLOCK):
+            hi = min(lo + POINT_BLOCK, len(w))
+            for i, grad in enumerate(exact_gradients):
+                gx = np.asarray(grad(pts[lo:hi])).reshape(hi - lo, -1)[:, :d]
+                total += float(np.einsum("n,nd->", w[lo:hi], (gh[lo:hi, :, i] - gx) ** 2))
     return total if found else None
