@@ -10,6 +10,8 @@ import polyfem
 from polyfem import mixed
 from polyfem.errors import ElementError
 from polyfem.mesh.generate import generate
+from polyfem.mesh.mesh import CellLoops
+from polyfem.mesh.ragged import Ragged
 
 VR2 = {"name": "vr", "order": 2}
 
@@ -129,11 +131,26 @@ def test_inf_sup_constant_in_3d():
 
 @pytest.mark.slow
 def test_inf_sup_constant_on_voronoi_polyhedra():
+    """Bounded away from zero, with and without the bubbles. The values themselves depend
+    on the vertex numbering (see the next test), so only bounds are pinned."""
     meshes = [generate("voronoi_cube", lv) for lv in (0, 1)]
     plain = [mixed.inf_sup_constant(m, _el(m, VR2), bubbles=False) for m in meshes]
-    assert np.allclose(plain, (0.0588, 0.0840), atol=2e-3)
+    assert min(plain) > 0.05
     enriched = [mixed.inf_sup_constant(m, _el(m, VR2)) for m in meshes]
-    assert enriched[0] == pytest.approx(0.1868, abs=2e-3) and min(enriched) > 0.15
+    assert min(enriched) > 0.15
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the vr order 2 / vr order 1 pair's inf-sup spectrum on Voronoi "
+                                       "polyhedra changes with the vertex numbering (0.054-0.073 for the same mesh)")
+def test_inf_sup_spectrum_does_not_depend_on_the_vertex_numbering():
+    m = generate("voronoi_cube", 0)
+    loops, owner = m.cell_face_loops
+    perm = np.random.default_rng(0).permutation(m.n_vertices)
+    renumbered = polyfem.Mesh(m.points[perm], cells=CellLoops(Ragged(np.argsort(perm)[loops.values], loops.offsets),
+                                                              owner))
+    a = mixed.inf_sup_spectrum(m, _el(m, VR2), bubbles=False, k=3)
+    b = mixed.inf_sup_spectrum(renumbered, _el(renumbered, VR2), bubbles=False, k=3)
+    assert np.allclose(a, b, rtol=1e-8)
 
 
 def test_inf_sup_refuses_large_meshes():
