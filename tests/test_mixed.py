@@ -140,8 +140,9 @@ def test_inf_sup_constant_on_voronoi_polyhedra():
     assert min(enriched) > 0.15
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: the vr order 2 / vr order 1 pair's inf-sup spectrum on Voronoi "
-                                       "polyhedra changes with the vertex numbering (0.054-0.073 for the same mesh)")
+@pytest.mark.xfail(strict=True, reason="known defect: on Voronoi polyhedra the pressure space of the vr order 2 / "
+                                       "vr order 1 pair (its mass matrix already) changes with the vertex numbering, and "
+                                       "β_h with it (0.054-0.073 for one mesh)")
 def test_inf_sup_spectrum_does_not_depend_on_the_vertex_numbering():
     m = generate("voronoi_cube", 0)
     loops, owner = m.cell_face_loops
