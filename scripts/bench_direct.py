@@ -4,11 +4,11 @@ against CHOLMOD (scikit-sparse, needs Debian's libsuitesparse-dev) and scipy's S
     python scripts/bench_direct.py [--systems all] [--solvers all] [--repeat 2]
 
 Systems (Dirichlet-reduced, symmetric positive definite):
-- ``p1_2d``: Poisson, P1 on a triangle grid (about 260 000 unknowns);
-- ``vr_3d``: Poisson, vr on 3000 Voronoi polyhedra (about 18 000 unknowns);
-- ``vr2_3d``: Poisson, quadratic vr on 1000 Voronoi polyhedra (about 26 000 unknowns);
-- ``elast_2d``: elasticity, P1 on a triangle grid (about 130 000 unknowns);
-- ``elast_3d``: elasticity, P1 on Kuhn tetrahedra (about 40 000 unknowns);
+- ``p1_2d``: Poisson, P1 on a triangle grid (588 289 unknowns);
+- ``vr_3d``: Poisson, vr on 3000 Voronoi polyhedra (16 401 unknowns);
+- ``vr2_3d``: Poisson, quadratic vr on 1000 Voronoi polyhedra (15 400 unknowns);
+- ``elast_2d``: elasticity, P1 on a triangle grid (293 378 unknowns);
+- ``elast_3d``: elasticity, P1 on Kuhn tetrahedra (20 577 unknowns);
 - ``heat``: the heat-geodesics system M + t K of the cotan Laplacian on the unit sphere
   of 1.3 M triangles (655 362 unknowns): one factorization, one solve, as potpourri3d's
   ``MeshHeatMethodDistanceSolver`` does per query set.
