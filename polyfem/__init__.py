@@ -5,8 +5,12 @@ the discrete Laplacian is −M⁻¹K.
 """
 
 from importlib import import_module
+from typing import TYPE_CHECKING
 
 from polyfem.errors import CaseError, ElementError, ExpressionError, MeshError, OutputError, PolyfemError, SolverError
+
+if TYPE_CHECKING:  # for the annotations only: the names load lazily (below)
+    from polyfem.results import Result
 
 #: the package's names and the module each comes from: loaded when first used, so that
 #: ``polyfem --version`` or a script that needs only the mesh layer does not load the
