@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from polyfem.mesh.cache import mesh_cache
 
@@ -284,27 +285,114 @@ def clique_pattern(mesh, dofs_list, n: int):
     return entry.pattern
 
 
-def principal_submatrix(A: sp.csr_matrix, idx: np.ndarray) -> sp.csr_matrix:
+#: entries per block of the passes over a matrix's arrays (principal_submatrix)
+BLOCK = 1 << 22
+
+
+def components(A: sp.csr_matrix) -> tuple[int, np.ndarray]:
+    """(count, labels) of the connected components of the graph of a structurally symmetric
+    sparse matrix A. For a symmetric pattern the strongly connected components are the
+    undirected ones, and scipy finds them on A's own index arrays, where its undirected
+    search first builds the transpose (a copy of A's pattern and values)."""
+    return connected_components(A.tocsr(), directed=True, connection="strong")
+
+
+def summed_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape) -> sp.csr_matrix:
+    """The CSR matrix of rows that may repeat a column, the repeats summed, in the arrays
+    ``data`` and ``indices`` themselves (which the caller hands over): sorted and summed in
+    place, then shrunk to the summed length in place (a reallocation of the block, not a
+    second copy of the largest arrays of an assembly)."""
+    out = sp.csr_matrix((data, indices, indptr), shape=shape)
+    out.has_canonical_format = False
+    out.sum_duplicates()
+    nnz = out.nnz
+    own = (out.data.base is data and out.indices.base is indices and data.flags.owndata and indices.flags.owndata
+           and nnz < len(data))
+    if not own:
+        return out
+    indptr = out.indptr
+    del out  # its views of data and indices are the only other references
+    data.resize(nnz, refcheck=False)
+    indices.resize(nnz, refcheck=False)
+    out = sp.csr_matrix((data, indices, indptr), shape=shape)
+    out.has_canonical_format = True
+    return out
+
+
+def _shrunk(views: list, i: int, k: int) -> np.ndarray:
+    """The first ``k`` entries of ``views[i]`` (which is dropped from the list): the block
+    that holds them shrunk in place when nothing else refers to it, else a view."""
+    a = views[i]
+    views[i] = None
+    base = a if a.base is None else a.base
+    whole = (isinstance(base, np.ndarray) and base.flags.owndata and base.ndim == 1 and base.dtype == a.dtype
+             and base.size == a.size and base.ctypes.data == a.ctypes.data)
+    if not whole:
+        return a[:k]
+    del a
+    try:
+        base.resize(k)  # numpy refuses while another array or name refers to the block
+    except ValueError:
+        return base[:k]
+    return base
+
+
+def principal_submatrix(A: sp.csr_matrix, idx: np.ndarray, overwrite: bool = False) -> sp.csr_matrix:
     """A[idx][:, idx] for CSR A with sorted indices and sorted ``idx``, in one pass over A's
     entries: no intermediate row slice (at 10⁸ nonzeros that slice is as large as the
-    result)."""
+    result).
+
+    ``overwrite=True`` builds the result in A's own data and index arrays (the kept entries
+    moved to the front block by block, the arrays then shrunk in place): A is destroyed, and
+    at no time are both matrices in memory. Only for a caller that holds the sole reference."""
     A = A.tocsr()
     n = A.shape[0]
     ix = A.indices.dtype
     new = np.full(n, -1, dtype=ix)
     new[idx] = np.arange(len(idx), dtype=ix)
-    cols = new[A.indices]
     keep_row = np.zeros(n, dtype=bool)
     keep_row[idx] = True
-    mask = (cols >= 0) & np.repeat(keep_row, np.diff(A.indptr))
-    cnt = np.empty(len(mask) + 1, dtype=np.int64 if len(mask) >= 2**31 - 1 else ix)
-    cnt[0] = 0
-    np.cumsum(mask, out=cnt[1:])
-    per_row = cnt[A.indptr[idx + 1]] - cnt[A.indptr[idx]]
-    indptr = np.zeros(len(idx) + 1, dtype=cnt.dtype)
+    nnz = A.indptr[-1]
+    mask = np.empty(nnz, dtype=bool)
+    rows = np.repeat(keep_row, np.diff(A.indptr))
+    for s in range(0, nnz, BLOCK):
+        e = min(s + BLOCK, nnz)
+        np.logical_and(new[A.indices[s:e]] >= 0, rows[s:e], out=mask[s:e])
+    del rows
+    lengths = np.diff(A.indptr)[idx]
+    per_row = np.zeros(len(idx), dtype=np.int64)
+    some = lengths > 0  # reduceat would give an empty row the entry at its start
+    if some.any():  # a segment runs on over the left-out rows, whose entries are all masked
+        per_row[some] = np.add.reduceat(mask, A.indptr[idx[some]], dtype=np.int64)
+    kept = int(per_row.sum())
+    indptr = np.zeros(len(idx) + 1, dtype=np.int64 if kept >= 2**31 - 1 else ix)
     np.cumsum(per_row, out=indptr[1:])
-    del cnt
-    out = sp.csr_matrix((A.data[mask], cols[mask], indptr), shape=(len(idx), len(idx)))
+    if overwrite:
+        views, ordered = [A.data, A.indices], A.has_sorted_indices
+        w = 0
+        for s in range(0, nnz, BLOCK):  # w <= s: every write lands on entries already read
+            e = min(s + BLOCK, nnz)
+            m = mask[s:e]
+            v, c = views[0][s:e][m], new[views[1][s:e][m]]
+            views[0][w:w + len(v)], views[1][w:w + len(v)] = v, c
+            w += len(v)
+        del mask
+        # the destroyed A keeps empty arrays (no view into the shrunk blocks is left)
+        A.data, A.indices = np.zeros(0), np.zeros(0, dtype=ix)
+        A.indptr = np.zeros(n + 1, dtype=ix)
+        del A
+        data, indices = (_shrunk(views, i, kept) for i in range(2))
+        out = sp.csr_matrix((data, indices, indptr), shape=(len(idx), len(idx)))
+        out.has_sorted_indices = ordered
+        return out
+    out_indices = np.empty(kept, dtype=ix)
+    w = 0
+    for s in range(0, nnz, BLOCK):
+        e = min(s + BLOCK, nnz)
+        c = new[A.indices[s:e][mask[s:e]]]
+        out_indices[w:w + len(c)] = c
+        w += len(c)
+    out = sp.csr_matrix((A.data[mask], out_indices, indptr), shape=(len(idx), len(idx)))
     out.has_sorted_indices = A.has_sorted_indices
     return out
 
@@ -373,6 +461,9 @@ class GradientOperator:
     matvec: object = None
     build: object = None
     n_dofs: int | None = None
+    #: optional ``blocks(U)`` for U (n, c): yields (weights (k,), points (k, D), cells (k,),
+    #: gradients (k, d, c)) chunk by chunk, so that error norms need no whole-mesh arrays
+    blocks: object = None
 
     @property
     def G(self) -> sp.csr_matrix:

@@ -129,3 +129,62 @@ def test_principal_submatrix_equals_two_slices():
     B = principal_submatrix(A, idx)
     assert B.shape == (170, 170) and abs(B - A[idx][:, idx]).max() == 0
     assert np.array_equal(B.indices, A[idx][:, idx].sorted_indices().indices)
+
+
+@pytest.mark.parametrize("block", [3, 1 << 22])
+def test_principal_submatrix_in_place_equals_the_copy_and_shrinks_the_arrays(monkeypatch, block):
+    import polyfem.sparse as ps
+
+    monkeypatch.setattr(ps, "BLOCK", block)  # blocks smaller than a row, and one block
+    rng = np.random.default_rng(7)
+    for t in range(40):
+        n = int(rng.integers(1, 40))
+        A = sp.random(n, n, density=rng.random(), random_state=t, format="csr")
+        A.sort_indices()
+        idx = np.flatnonzero(rng.random(n) < 0.6)
+        want = A[idx][:, idx]
+        copy = ps.principal_submatrix(A, idx)
+        B = sp.csr_matrix((A.data.copy(), A.indices.copy(), A.indptr.copy()), shape=A.shape)  # arrays of its own
+        block = B.data.ctypes.data
+        inplace = ps.principal_submatrix(B, idx, overwrite=True)
+        for got in (copy, inplace):
+            got.check_format(full_check=True)
+            assert got.shape == want.shape and np.array_equal(got.indptr, want.indptr)
+            assert np.array_equal(got.indices, want.indices) and np.array_equal(got.data, want.data)
+        # the result lives in B's own block, shrunk in place; B is left empty, not dangling
+        held = inplace.data if inplace.data.base is None else inplace.data.base
+        assert held.size == want.nnz and (want.nnz == 0 or inplace.data.ctypes.data == block)
+        assert B.nnz == 0 and len(B.data) == 0
+
+
+def test_summed_csr_sums_the_repeats_and_keeps_no_unsummed_tail():
+    from polyfem.sparse import summed_csr
+
+    rng = np.random.default_rng(8)
+    n, m = 50, 2000
+    r, c, v = rng.integers(0, n, m), rng.integers(0, n, m), rng.random(m)
+    order = np.argsort(r, kind="stable")  # rows grouped, columns in any order and repeated
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))]).astype(np.int32)
+    data, indices = v[order].copy(), c[order].astype(np.int32)
+    out = summed_csr(data, indices, indptr, (n, n))
+    want = sp.coo_matrix((v, (r, c)), shape=(n, n)).tocsr()
+    assert out.has_canonical_format and out.nnz == want.nnz < m
+    assert len(out.data) == out.nnz and len(out.indices) == out.nnz  # shrunk, not a view of the m entries
+    assert abs(out - want).max() < 1e-14
+
+
+def test_components_of_a_symmetric_matrix_are_the_undirected_ones():
+    from scipy.sparse.csgraph import connected_components
+
+    from polyfem.sparse import components
+
+    rng = np.random.default_rng(9)
+    n = 300
+    r, c = rng.integers(0, n, 250), rng.integers(0, n, 250)
+    A = sp.coo_matrix((np.ones(250), (r, c)), shape=(n, n)).tocsr()
+    A = (A + A.T).tocsr()
+    k, labels = components(A)
+    k0, labels0 = connected_components(A, directed=False)
+    assert k == k0 > 1
+    # the same partition, whatever the labels
+    assert len({(a, b) for a, b in zip(labels, labels0)}) == k

@@ -68,6 +68,10 @@ def field_gradient_rules(mesh, el, U, keep=None):
     ``keep``: the entities whose points count (the others get weight 0)."""
     if isinstance(el, AssembledElement) and "gradient" in el.operators:
         op = el.global_gradient(mesh)
+        if op.n_cols == U.shape[0] and op.blocks is not None:
+            for w, p, cells, g in op.blocks(U):
+                yield (w if keep is None else w * keep[cells])[None, :], p[None], g[None]
+            return
         if op.n_cols == U.shape[0]:
             g = np.stack([op.apply(U[:, i]) for i in range(U.shape[1])], axis=-1)  # (N, d, c)
             w = op.weights if keep is None else op.weights * keep[op.cells]

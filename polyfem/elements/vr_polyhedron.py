@@ -11,6 +11,8 @@ chunks of refined tetrahedra, in memory linear in the mesh; on tetrahedra this i
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -23,7 +25,7 @@ from polyfem.elements.quadrature import TET_DEGREE2_BARY
 from polyfem.elements.sampling import polyhedron_fans
 from polyfem.elements.simplex import tet_gradients
 from polyfem.elements.virtual_vertex import virtual_vertex_param
-from polyfem.sparse import GradientOperator
+from polyfem.sparse import GradientOperator, summed_csr
 
 
 def _face_rows(mesh, vp, cells, kc, nf):
@@ -242,10 +244,66 @@ def condensed(mesh, vp: "VolumePoints", operator: str, lmbda: float = 0.0, mu: f
     for rng in cell_chunks(mesh, vp.loops, CHUNK // (4 if d > 1 else 1)):
         ch = _Chunk(mesh, vp, *rng)
         _condense_chunk(mesh, vp, ch, _pairs(ch, operator, lmbda, mu), boff, dest, data, indices)
-    out = sp.csr_matrix((data, indices, indptr), shape=(nv * d, nv * d))
-    out.has_canonical_format = False
-    out.sum_duplicates()
-    return out
+    return summed_csr(data, indices, indptr, (nv * d, nv * d))
+
+
+def _gradient_blocks(mesh, vp, U):
+    """Per chunk of cells: (volumes, centroids, cells, gradients (T, 3, c)) of the refined
+    tetrahedra for the columns of U (n, c): the vr gradient is constant on each of them."""
+    ur = vp.P @ np.asarray(U, dtype=float).reshape(mesh.n_vertices, -1)
+    for rng in cell_chunks(mesh, vp.loops):
+        ch = _Chunk(mesh, vp, *rng)
+        grad, _ = tet_gradients(ch.corners)
+        yield ch.volumes(), ch.corners.mean(axis=1), ch.cell, np.einsum("mdk,mkc->mdc", grad, ur[ch.nodes(mesh)])
+
+
+class _RefinedGradient(GradientOperator):
+    """The vr gradient operator, its one point per refined tetrahedron (weights, points,
+    cells) gathered on first use: the error norms read it chunk by chunk (``blocks``). It
+    refers to its mesh weakly: it lives in that mesh's cache, which is freed with the mesh."""
+
+    def __init__(self, mesh, vp):
+        self._mesh, self._vp, self._rule = weakref.ref(mesh), vp, None
+        super().__init__(None, None, None, None, 3, matvec=self._apply, build=self._matrix, n_dofs=mesh.n_vertices,
+                         blocks=self._blocks)
+
+    def _apply(self, u):
+        return _refined_gradient(self._mesh(), self._vp, u)
+
+    def _matrix(self):
+        return _gradient_matrix(self._mesh(), self._vp)
+
+    def _blocks(self, U):
+        return _gradient_blocks(self._mesh(), self._vp, U)
+
+    def _gathered(self):
+        if self._rule is None:
+            mesh, vp = self._mesh(), self._vp
+            vol, centres, cells = [], [], []
+            for rng in cell_chunks(mesh, vp.loops):
+                ch = _Chunk(mesh, vp, *rng)
+                vol.append(ch.volumes())
+                centres.append(ch.corners.mean(axis=1))
+                cells.append(ch.cell)
+            self._rule = (np.concatenate(vol), np.concatenate(centres), np.concatenate(cells))
+        return self._rule
+
+    # the dataclass's __init__ assigns these fields: the setters ignore it
+    weights = property(lambda self: self._gathered()[0], lambda self, v: None)
+    points = property(lambda self: self._gathered()[1], lambda self, v: None)
+    cells = property(lambda self: self._gathered()[2], lambda self, v: None)
+
+
+def _gradient_matrix(mesh, vp):
+    """G_ref P as a matrix: rows 3t..3t+2 the gradient on refined tetrahedron t."""
+    nv, nf, nc = mesh.n_vertices, mesh.n_faces, mesh.n_cells
+    nodes = np.concatenate([_Chunk(mesh, vp, *rng).nodes(mesh) for rng in cell_chunks(mesh, vp.loops)])
+    X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
+    grad, _ = tet_gradients(X[nodes])
+    T = len(nodes)
+    r = np.broadcast_to((np.arange(T)[:, None] * 3 + np.arange(3))[:, :, None], (T, 3, 4)).ravel()
+    c = np.broadcast_to(nodes[:, None, :], (T, 3, 4)).ravel()
+    return (sp.coo_matrix((grad.ravel(), (r, c)), shape=(3 * T, nv + nf + nc)).tocsr() @ vp.P).tocsr()
 
 
 def _refined_gradient(mesh, vp, u):
@@ -293,25 +351,7 @@ def volume_vr_operators(mesh, method: str = "area", operator: str = "stiffness")
             np.add.at(md, ch.nodes(mesh).ravel(), np.repeat(ch.volumes() / 4.0, 4))
         return P.T @ md
     if operator == "gradient":
-        vol, centres, cells = [], [], []
-        for rng in cell_chunks(mesh, vp.loops):
-            ch = _Chunk(mesh, vp, *rng)
-            vol.append(ch.volumes())
-            centres.append(ch.corners.mean(axis=1))
-            cells.append(ch.cell)
-
-        def build():
-            nodes = np.concatenate([_Chunk(mesh, vp, *rng).nodes(mesh) for rng in cell_chunks(mesh, vp.loops)])
-            X = np.concatenate([mesh.points, vp.face_points, vp.cell_points])
-            grad, _ = tet_gradients(X[nodes])
-            T = len(nodes)
-            r = np.broadcast_to((np.arange(T)[:, None] * 3 + np.arange(3))[:, :, None], (T, 3, 4)).ravel()
-            c = np.broadcast_to(nodes[:, None, :], (T, 3, 4)).ravel()
-            return (sp.coo_matrix((grad.ravel(), (r, c)), shape=(3 * T, nv + nf + nc)).tocsr() @ P).tocsr()
-
-        # one point per refined tetrahedron: the gradient is constant there
-        return GradientOperator(None, np.concatenate(vol), np.concatenate(centres), np.concatenate(cells), 3,
-                                matvec=lambda u: _refined_gradient(mesh, vp, u), build=build, n_dofs=nv)
+        return _RefinedGradient(mesh, vp)
     raise ValueError(f"unknown operator {operator!r}")
 
 

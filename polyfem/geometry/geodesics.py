@@ -8,13 +8,13 @@ and the P1 gradient of the intrinsic Delaunay triangulation.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
 from polyfem.assembly import gradient, mass, stiffness
 from polyfem.elements import get_element
 from polyfem.elements.idt import IntrinsicDelaunayLaplacian
 from polyfem.errors import ElementError
 from polyfem.solvers import factorized
+from polyfem.sparse import components
 
 
 class HeatGeodesics:
@@ -70,7 +70,7 @@ class HeatGeodesics:
         if self._poisson is None:
             # φ is fixed up to a constant per connected piece: one pinned DoF each, the same
             # for every query, so that the Poisson matrix is factorized once
-            _, piece = connected_components(self.K, directed=False)
+            _, piece = components(self.K)
             pins = np.unique(piece, return_index=True)[1]
             free = np.setdiff1d(np.arange(self.n), pins)
             self._poisson = (free, piece, factorized(self.K[free][:, free].tocsc()))

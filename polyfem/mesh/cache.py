@@ -40,6 +40,17 @@ def cached(mesh, key: Hashable, build: Callable[[], Any]):
     return store[key]
 
 
+def forget(mesh, value) -> bool:
+    """Drop the entries of ``mesh``'s cache that hold ``value`` itself (by identity): a caller
+    that is done with a large cached object frees it when nothing else refers to it. Returns
+    whether any entry held it."""
+    store = _STORE.get(mesh, {})
+    keys = [k for k, v in store.items() if v is value]
+    for k in keys:
+        del store[k]
+    return bool(keys)
+
+
 def clear_cache(mesh=None, keep: Callable[[Hashable], bool] | None = None) -> None:
     """Drop what is cached for ``mesh`` (every mesh when None), except the keys for which
     ``keep(key)`` is true."""

@@ -8,6 +8,7 @@ the exact solution when there is one. DoFs of vector problems are interleaved pe
 
 from __future__ import annotations
 
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -15,14 +16,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import sympy
-from scipy.sparse.csgraph import connected_components
 
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
+from polyfem.mesh.cache import forget
 from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_facets
 from polyfem.solvers import solve as solve_linear
-from polyfem.sparse import principal_submatrix
+from polyfem.sparse import components, principal_submatrix
 
 
 @dataclass
@@ -85,6 +86,10 @@ def vertex_space(mesh, layout, c, free):
     keep = np.flatnonzero(pos[fine_of_coarse] >= 0)  # vertex unknowns that are free
     return V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]]
 
+
+# an operator of this many nonzeros (about 120 MB) is dropped from the mesh's cache once its
+# Dirichlet-reduced copy exists: at 10⁶ cells the two side by side are a fifth of the machine
+RELEASE_NNZ = 10_000_000
 
 PROBLEM_KEYS = ("dirichlet", "neumann", "rhs_mode", "constraint", "surface")
 
@@ -229,8 +234,14 @@ class LinearProblem(Problem):
         if dry:
             return None
         t1 = time.perf_counter()
-        A = principal_submatrix(K, free)
         rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]  # the fixed columns by one product, not a slice
+        # a large K is dropped from the mesh's cache (rebuilt if asked for again): the solve
+        # needs A only, and when nothing else refers to K (its arrays neither), A is built in
+        # K's own arrays, so that the two are never side by side in memory
+        sole = (K.nnz >= RELEASE_NNZ and forget(mesh, K) and sp.isspmatrix_csr(K)
+                and sys.getrefcount(K) == 2 and sys.getrefcount(K.data) == 2 and sys.getrefcount(K.indices) == 2)
+        A = principal_submatrix(K, free, overwrite=sole)
+        del K
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
                                degree=el.degree, coarse=vertex_space(mesh, layout, c, free))
         u[free] = x
@@ -398,7 +409,7 @@ class LinearProblem(Problem):
             v = int(unused[0]) // c
             raise SolverError(f"vertex {v} (at {np.round(layout.positions[v], 6).tolist()}) is used by no element "
                               f"({len(unused) // c} such vertices): remove unused vertices from the mesh")
-        ncomp, labels = connected_components(K, directed=False)
+        ncomp, labels = components(K)
         has = np.bincount(labels, fixed.astype(np.int64), minlength=ncomp) > 0
         if has.all():
             self.check_kernel(mesh, layout.positions, fixed, labels, ncomp)

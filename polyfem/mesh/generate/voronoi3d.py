@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import Delaunay
 
 from polyfem.errors import MeshError
+from polyfem.memory import release_free_memory
 from polyfem.mesh.cells import fan_cross, unique_rows
 from polyfem.mesh.mesh import CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
@@ -128,6 +129,7 @@ def voronoi_diagram(points: np.ndarray, cells: int, threads: int | None = None) 
             tets = _slab_tets(points, cells, slabs, threads, band)
             if tets is not None:
                 break
+        release_free_memory()  # the slab threads' malloc arenas: no other thread reuses them
     if tets is None:
         order = morton_order(points)
         tri = Delaunay(points[order])
@@ -227,7 +229,9 @@ def voronoi_cells(diagram: Diagram, verts: np.ndarray | None = None) -> Mesh:
     used = _first_appearance(loops.values)  # vertices numbered cell by cell: local in memory
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
-    return Mesh(verts[used], cells=CellLoops(Ragged(remap[loops.values], loops.offsets), owner))
+    mesh = Mesh(verts[used], cells=CellLoops(Ragged(remap[loops.values], loops.offsets), owner))
+    release_free_memory()  # the generation's temporaries: a third of its peak stays resident otherwise
+    return mesh
 
 
 def _ridge_loops(diagram, verts):
