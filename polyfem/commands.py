@@ -9,8 +9,6 @@ import sys
 import warnings
 from pathlib import Path
 
-from tqdm import tqdm
-
 from polyfem import __version__, run
 from polyfem.cases.budget import parse_memory
 from polyfem.cases import yaml_text
@@ -20,11 +18,14 @@ from polyfem.cases.problem_types import problem_types
 from polyfem.cases.levels import mesh_levels
 from polyfem.cases.load import load_case
 from polyfem.errors import CaseError, PolyfemError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.io import read_mesh
 from polyfem.problems.distributed import world_rank
 from polyfem.report import catalog
 from polyfem.results import SweepResult, value_label
 from polyfem.text import clip, shorten_lists
+
+tqdm = lazy_module("tqdm")  # the progress bar of run only
 
 
 def _overrides(args) -> dict:
@@ -76,7 +77,7 @@ def _cmd_run(args) -> int:
         return 0
     bar = None
     if not args.quiet:
-        bar = tqdm(total=None, desc="polyfem", unit="level", file=sys.stderr, leave=False, disable=None)
+        bar = tqdm.tqdm(total=None, desc="polyfem", unit="level", file=sys.stderr, leave=False, disable=None)
 
     def progress(done, total, label):
         if bar is None:

@@ -24,4 +24,7 @@ def lazy_module(name: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     loader.exec_module(module)
+    parent, _, child = name.rpartition(".")
+    if parent and parent in sys.modules:  # as an import would: ``scipy.spatial`` reachable from ``scipy``
+        setattr(sys.modules[parent], child, module)
     return module

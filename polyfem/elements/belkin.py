@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from polyfem.elements.base import OperatorElement, register
 from polyfem.elements.params import Param
 from polyfem.elements.polygon import vertex_areas
 from polyfem.errors import ElementError
+from polyfem.lazy import lazy_module
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 
 @register
@@ -57,7 +59,7 @@ class BelkinLaplacian(OperatorElement):
         if n_est > 5e8:
             raise ElementError(f"element 'belkin': t = {t:.3g} couples about {n_est:.2g} vertex pairs; "
                                "give a smaller t (or cutoff)")
-        pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
+        pairs = spatial.cKDTree(X).query_pairs(r, output_type="ndarray")
         i, j = pairs[:, 0], pairs[:, 1]
         d2 = ((X[i] - X[j]) ** 2).sum(axis=1)
         w = A[i] * A[j] * np.exp(-d2 / (4 * t)) / (4 * np.pi * t**2)

@@ -20,12 +20,15 @@ import time
 
 import numpy as np
 import scipy.sparse.linalg as spla
-from scipy.optimize import brentq
-from scipy.special import spherical_jn
 
 from polyfem.assembly import mass, resolve, stiffness
 from polyfem.errors import CaseError, SolverError
+from polyfem.lazy import lazy_module
 from polyfem.problems.base import Problem, Solution
+
+# the exact eigenvalues of the ball only: loaded on first use (start-up of the polyfem command)
+optimize = lazy_module("scipy.optimize")
+special = lazy_module("scipy.special")
 
 
 def sphere_eigenvalues(n: int) -> np.ndarray:
@@ -47,9 +50,9 @@ def ball_eigenvalues(n: int) -> np.ndarray:
         vals = []
         x = np.linspace(1e-6, xmax, int(200 * xmax))
         for band in range(int(xmax) + 1):
-            f = spherical_jn(band, x)
+            f = special.spherical_jn(band, x)
             for i in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
-                z = brentq(lambda t: spherical_jn(band, t), x[i], x[i + 1], xtol=1e-14)
+                z = optimize.brentq(lambda t: special.spherical_jn(band, t), x[i], x[i + 1], xtol=1e-14)
                 vals += [z * z] * (2 * band + 1)
         vals.sort()
         # every eigenvalue below xmax² is found; make sure the n-th one is among them

@@ -6,10 +6,12 @@ tagged regions."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from polyfem.errors import CaseError, MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.tags import NO_TAG, describe_tags, resolve_tag
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 
 def tag_ids(mesh, tags, key: str, kind: str = "boundary", require: bool = True) -> np.ndarray:
@@ -73,7 +75,7 @@ def tagged_facets(mesh, bt, centroids, ids, key: str, require: bool = True) -> n
     if len(e) == 0:
         return np.zeros(len(centroids), dtype=bool)
     mid = mesh.points[mesh.edges[e]].mean(axis=1)
-    dist, _ = cKDTree(mid).query(centroids)
+    dist, _ = spatial.cKDTree(mid).query(centroids)
     return dist <= 1e-9 * max(float(mesh.mean_edge_length), 1e-300)
 
 

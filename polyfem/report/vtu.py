@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import meshio
 import numpy as np
 
+from polyfem.lazy import lazy_module
 from polyfem.mesh.io import CELL_GID, GHOST, GID, OWNER, write_mesh
+
+meshio = lazy_module("meshio")  # loaded when a file is written (start-up of the polyfem command)
 
 
 def write_level_vtu(path, level):

@@ -27,10 +27,13 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-import h5py
 import numpy as np
 
+from polyfem.lazy import lazy_module
 from polyfem.mesh.xdmf import CELL_GID, GHOST, GID, OWNER, grid_xml, xdmf_document
+
+h5py = lazy_module("h5py")  # loaded when a file is written (start-up of the polyfem command)
+
 
 def write_xdmf(path, levels) -> list[str]:
     """Write ``levels`` (LevelResult) to ``path`` (``.xdmf``) and its ``.h5``; returns both

@@ -100,6 +100,12 @@ def test_sparse_product_operators_equal_the_batches(chunk, monkeypatch):
     assert np.allclose((G @ v).reshape(-1, 3), gv)
     assert abs(G.T @ W @ G - Kb).max() < 1e-10 * abs(Kb).max()
     assert np.isclose(op.weights @ (gv**2).sum(axis=1), v @ (Kb @ v))
+    # the error norms read the same rule chunk by chunk: (weights, points, cells, gradients)
+    blocks = list(op.blocks(np.stack([v, u], axis=1)))
+    assert len(blocks) == len(list(ph.cell_chunks(m, m.cell_face_loops[0])))
+    w, p, cells, g = (np.concatenate(x) for x in zip(*blocks))
+    assert np.array_equal(w, op.weights) and np.array_equal(p, op.points) and np.array_equal(cells, op.cells)
+    assert np.allclose(g[:, :, 0], gv) and np.allclose(g[:, :, 1], [0.5, -1.0, 2.0])
     # elasticity condensed with 3x3 blocks = elasticity from the batches' gradients
     E = polyfem.elasticity(m, el, lmbda=1.3, mu=0.7)
     Eb = scatter([(b.dofs[:, :, None] * 3 + np.arange(3)).reshape(b.m, -1) for b in gs],

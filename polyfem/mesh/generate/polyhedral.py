@@ -17,15 +17,17 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 from polyfem.mesh.generate.voronoi3d import voronoi_cells, voronoi_diagram
 from polyfem.mesh.io import read_mesh
 from polyfem.mesh.mesh import CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged, spread
 from polyfem.mesh.tags import NO_TAG, set_facet_tags
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 # the six edges and, per edge, the two other vertices of a tetrahedron (a, b, c, d)
 _EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
@@ -270,7 +272,7 @@ def _surface_tags(surface: Mesh, mesh: Mesh) -> np.ndarray:
     envelope; Voronoi cells end in its tangent planes), untagged elsewhere."""
     out = np.full(mesh.n_faces, NO_TAG, dtype=np.int64)
     bf = mesh.boundary_faces
-    _, nearest = cKDTree(surface.face_centroids).query(mesh.face_centroids[bf])
+    _, nearest = spatial.cKDTree(surface.face_centroids).query(mesh.face_centroids[bf])
     out[bf] = surface.cell_tags[nearest]
     return out
 
@@ -327,7 +329,7 @@ def voronoi_polyhedra(surface: Mesh, size: float, seed: int = 0, lloyd: int = 5)
     xs = x[owner]
     samples = xs[:, 0] + u[:, None] * (xs[:, 1] - xs[:, 0]) + v[:, None] * (xs[:, 2] - xs[:, 0])
     normals = (cr / np.linalg.norm(cr, axis=1, keepdims=True))[owner]
-    tree = cKDTree(samples)
+    tree = spatial.cKDTree(samples)
     lo, hi = p.min(axis=0), p.max(axis=0)
     n = max(2, int(round(volume / size**3)))
     seeds = np.zeros((0, 3))

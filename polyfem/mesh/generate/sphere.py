@@ -4,13 +4,15 @@ cube-sphere quads and chevrons, Goldberg hexagons, spherical Voronoi cells) and 
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import SphericalVoronoi
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.generate.common import check_n
 from polyfem.mesh.generate.square import concave_square, quad_square
 from polyfem.mesh.mesh import Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged, unique
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 
 _ICO_PHI = (1 + 5**0.5) / 2
@@ -139,7 +141,7 @@ def voronoi_sphere(cells: int, seed: int = 0, lloyd: int = 10) -> Mesh:
     p = rng.normal(size=(cells, 3))
     p /= np.linalg.norm(p, axis=1, keepdims=True)
     for it in range(lloyd + 1):
-        sv = SphericalVoronoi(p, radius=1.0, threshold=1e-10)
+        sv = spatial.SphericalVoronoi(p, radius=1.0, threshold=1e-10)
         sv.sort_vertices_of_regions()
         loops = Ragged.from_rows(sv.regions)
         if it == lloyd:

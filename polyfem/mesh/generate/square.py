@@ -6,12 +6,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import Delaunay, Voronoi
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.generate.common import check_n, grid_points, jitter_inside
 from polyfem.mesh.mesh import Mesh, unique_rows
 from polyfem.mesh.ragged import Ragged, unique
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 
 def _rect_grid(n: int, extent):
@@ -87,7 +89,7 @@ def irregular_triangle_square(n: int, seed: int = 0, extent=(1.0, 1.0)) -> Mesh:
              np.stack([0 * sy0, sy0], 1)]
     corners = np.array([[0, 0], [ext[0], 0], [ext[0], ext[1]], [0, ext[1]]])
     pts = np.concatenate([corners, *edges, inner])
-    tri = Delaunay(pts).simplices
+    tri = spatial.Delaunay(pts).simplices
     return Mesh(pts, tri)
 
 
@@ -145,7 +147,7 @@ def _voronoi_regions(seeds, extent=(1.0, 1.0)):
         for near, img in ((x < band, np.stack([-x, y], 1)), (x > a - band, np.stack([2 * a - x, y], 1)),
                           (y < band, np.stack([x, -y], 1)), (y > b - band, np.stack([x, 2 * b - y], 1))):
             mirrored.append(img[near])
-        vor = Voronoi(np.concatenate(mirrored))
+        vor = spatial.Voronoi(np.concatenate(mirrored))
         regions = [vor.regions[r] for r in vor.point_region[:m]]
         loops = Ragged.from_rows(regions)
         if not np.any(loops.values < 0):

@@ -23,13 +23,15 @@ from functools import cached_property
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from scipy.spatial import Delaunay
 
 from polyfem.errors import MeshError
+from polyfem.lazy import lazy_module
 from polyfem.memory import release_free_memory
 from polyfem.mesh.cells import fan_cross, unique_rows
 from polyfem.mesh.mesh import CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged
+
+spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
 #: point sets of at least twice this size are tetrahedralized in slabs on threads, each
 #: of about SLAB_POINTS points (at least one slab per thread)
@@ -132,7 +134,7 @@ def voronoi_diagram(points: np.ndarray, cells: int, threads: int | None = None) 
         release_free_memory()  # the slab threads' malloc arenas: no other thread reuses them
     if tets is None:
         order = morton_order(points)
-        tri = Delaunay(points[order])
+        tri = spatial.Delaunay(points[order])
         tets = order[tri.simplices]
         if (_hull_vertices(tri, tets) < cells).any():
             raise MeshError("Voronoi cells: a cell reaches infinity (too few images around the seeds)")
@@ -171,7 +173,7 @@ def _slab_tets(points, cells, slabs, threads, band):
         lo, hi = cuts[k] - band, cuts[k + 1] + band
         ids = np.flatnonzero((x >= lo) & (x <= hi))
         ids = ids[morton_order(points[ids])]
-        tri = Delaunay(points[ids])
+        tri = spatial.Delaunay(points[ids])
         hull = ids[_hull_vertices(tri, tri.simplices)]
         if (owner[hull[hull < cells]] == k).any():
             return None
