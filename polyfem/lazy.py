@@ -1,30 +1,41 @@
 """Third-party modules loaded when first used (start-up time of the ``polyfem`` command).
 
-``lazy_module("meshio")`` returns the module object at once and runs its code at the
-first attribute access (the standard library's :class:`importlib.util.LazyLoader`), so
-that a module-level ``meshio = lazy_module("meshio")`` costs nothing until a file is
-read. A module that is missing raises ImportError here, as a plain import would.
+``lazy_module("meshio")`` returns a stand-in at once and imports the module at the first
+attribute access, so that a module-level ``meshio = lazy_module("meshio")`` costs nothing
+until a file is read. A module that is missing raises ImportError here, as a plain import
+would.
+
+The stand-in is not put in ``sys.modules``: other code imports the module as usual, and
+the first access goes through the import system's per-module lock, so that two threads
+touching it at once (the Voronoi generator's slabs) both see the whole module. (The
+standard library's ``LazyLoader`` hands the second thread a half-executed module on
+Python 3.11.)
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import sys
+import types
+
+
+class _Deferred(types.ModuleType):
+    """A module's stand-in: the first attribute not found on it imports the module."""
+
+    def __getattr__(self, attr):
+        module = self.__dict__.get("_module")
+        if module is None:
+            module = importlib.import_module(self.__name__)
+            self.__dict__["_module"] = module
+        return getattr(module, attr)
 
 
 def lazy_module(name: str):
-    """The module ``name``, its code run when an attribute is first read."""
+    """The module ``name`` (itself if already imported), imported when an attribute is
+    first read."""
     if name in sys.modules:
         return sys.modules[name]
-    spec = importlib.util.find_spec(name)
-    if spec is None:
+    if importlib.util.find_spec(name) is None:  # (imports the parent package of a submodule)
         raise ImportError(f"No module named {name!r}", name=name)
-    loader = importlib.util.LazyLoader(spec.loader)
-    spec.loader = loader
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    loader.exec_module(module)
-    parent, _, child = name.rpartition(".")
-    if parent and parent in sys.modules:  # as an import would: ``scipy.spatial`` reachable from ``scipy``
-        setattr(sys.modules[parent], child, module)
-    return module
+    return _Deferred(name)
