@@ -8,5 +8,5 @@ problem: poisson
 mesh: {generate: voronoi_cube, levels: 3}
 element: vr
 exact: "sin(x)*exp(y)*z"
-solver: {method: petsc, ksp: cg, pc: gamg, tol: 1.0e-10, partition: metis}
+solver: {method: petsc, ksp: cg, pc: auto, tol: 1.0e-10, partition: metis}
 output: {dir: ../out/poisson_voronoi_petsc}

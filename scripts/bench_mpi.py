@@ -57,7 +57,7 @@ def worker(source: str, element: str, tol: float):
     row = {"rank": comm.Get_rank(), "ranks": comm.Get_size(), "read": t_read, "assembly":
                       sol.timings["assembly"], "solve": sol.timings["solve"], "total": t_total, "peak_mib": peak,
                       "errors": sol.timings.get("errors", 0.0), "iterations": sol.info["iterations"],
-                      "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "part_cells": int(part.mesh.n_cells)}
+                      "l2": sol.errors.get("l2"), "dofs": sol.n_dofs, "solver": sol.solver, "part_cells": int(part.mesh.n_cells)}
     rows = comm.gather(row, root=0)  # printed by rank 0: the ranks' lines would interleave
     if comm.Get_rank() == 0:
         for r in rows:
@@ -154,7 +154,7 @@ def main():
                     worst = {k: max(r[k] for r in rows) for k in ("read", "assembly", "solve", "errors", "total", "peak_mib")}
                     peaks = ", ".join("%.0f" % r["peak_mib"] for r in sorted(rows, key=lambda r: r["rank"]))
                     cells = ", ".join(str(r["part_cells"]) for r in sorted(rows, key=lambda r: r["rank"]))
-                    print(f"  {n} rank(s), GAMG-CG ({how}: {worst['read']:.2f} s; cells per rank {cells}): assembly "
+                    print(f"  {n} rank(s), {rows[0]['solver'].split(' on ')[0]} ({how}: {worst['read']:.2f} s; cells per rank {cells}): assembly "
                           f"{worst['assembly']:.2f} s, solve {worst['solve']:.2f} s "
                           f"({rows[0]['iterations']} iterations; errors {worst['errors']:.2f} s; serial/this: {s['total'] / worst['total']:.2f}); peak {peaks} MiB per rank; "
                           f"l2 {rows[0]['l2']:.3e} (serial {s['l2']:.3e})", flush=True)

@@ -295,7 +295,8 @@ class ProbeSpec(Model):
 
 class SolverSpec(Model):
     """``solver:``. ``petsc``: distributed assembly and solve (``mpirun -n N polyfem run``)
-    with the Krylov method ``ksp`` and preconditioner ``pc``, or any PETSc options in
+    with the Krylov method ``ksp`` and preconditioner ``pc`` (``auto``: hypre's BoomerAMG
+    for scalar problems on wide stencils where PETSc has hypre, else GAMG), or any PETSc options in
     ``petsc_options`` (e.g. ``"-ksp_type cg -pc_type hypre"``); ``partition``: how the cells
     are cut into one part per rank — ``auto`` (grid families in slabs generated per rank,
     other meshes along a Morton curve), ``morton``, ``metis`` (METIS on the cells' dual graph;
@@ -304,7 +305,7 @@ class SolverSpec(Model):
     method: Literal["auto", "cholmod", "pardiso", "amg", "superlu", "petsc"] = "auto"
     tol: float = Field(1e-10, gt=0, lt=1)
     ksp: str = "cg"
-    pc: str = "gamg"
+    pc: str = "auto"
     petsc_options: str | None = None
     partition: Literal["auto", "morton", "metis"] = "auto"
 

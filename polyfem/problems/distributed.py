@@ -67,7 +67,9 @@ WIDE_STENCIL = 50
 @dataclass
 class PetscSettings:
     ksp: str = "cg"
-    pc: str = "gamg"
+    #: ``auto``: hypre's BoomerAMG for scalar problems on wide stencils where PETSc has
+    #: hypre, else GAMG (the mixed and eigen solves: GAMG)
+    pc: str = "auto"
     options: str = ""
     tol: float = 1e-10
     max_it: int = 10_000
@@ -336,6 +338,12 @@ def part_errors(comm, problem, part, element, el, layout, numbering, U, **gradie
     return (exact if c > 1 else exact[:, 0]), out
 
 
+def concrete_pc(pc: str) -> str:
+    """The PETSc preconditioner of ``solver.pc`` where ``auto`` does not choose by the
+    stencil (the mixed and eigen solves): GAMG."""
+    return "gamg" if pc == "auto" else pc
+
+
 def set_options(PETSc, obj, options: str, example: str = "-ksp_type cg -pc_type gamg",
                 defaults: dict | None = None) -> list[str]:
     """Apply the PETSc options string ``options`` (``solver.petsc_options``) to the KSP or
@@ -488,22 +496,33 @@ def _petsc_solve(PETSc, MPI, comm, Kr, b_loc, u_loc, fix_loc, near, sizes, setti
         ksp.setType(settings.ksp)
     except PETSc.Error:
         raise SolverError(f"solver.ksp: PETSc has no Krylov method {settings.ksp!r} (e.g. cg, gmres, minres)") from None
-    if coarse is not None and settings.pc == "gamg":
+    wide = coarse is None and comm.allreduce(Kr.nnz) > WIDE_STENCIL * c * max(N, 1)
+    pc_type = settings.pc
+    if pc_type == "auto":
+        # vr and diamond on polyhedra couple every vertex of a cell (70-450 entries per row):
+        # there GAMG's aggregation needs 60-100 CG iterations, hypre's classical AMG about 10
+        # (docs/distributed.md); elasticity keeps GAMG with the rigid motions
+        pc_type = "hypre" if wide and c == 1 and PETSc.Sys.hasExternalPackage("hypre") else "gamg"
+    if coarse is not None and pc_type == "gamg":
         p_multigrid(PETSc, MPI, comm, ksp.getPC(), A, coarse)
     else:
         try:
-            ksp.getPC().setType(settings.pc)
+            ksp.getPC().setType(pc_type)
         except PETSc.Error:
-            raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre, "
+            raise SolverError(f"solver.pc: PETSc has no preconditioner {pc_type!r} (e.g. auto, gamg, hypre, "
                               "jacobi)") from None
     ksp.setTolerances(rtol=settings.tol, atol=0.0, max_it=settings.max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
     defaults = {}
-    if coarse is None and settings.pc == "gamg" and comm.allreduce(Kr.nnz) > WIDE_STENCIL * c * max(N, 1):
-        # vr and diamond on polyhedra couple every vertex of a cell (hundreds of entries per
-        # row): GAMG's aggressive (squared-graph) first coarsening then takes 1.5-2x more CG
-        # iterations and time; on narrow stencils (P1) it is the faster choice
+    if wide and pc_type == "gamg":
+        # on wide stencils GAMG's aggressive (squared-graph) first coarsening takes 1.5-2x
+        # more CG iterations and time; on narrow stencils (P1) it is the faster choice
         defaults["pc_gamg_aggressive_coarsening"] = "0"
+    if pc_type == "hypre" and settings.pc == "auto":
+        # BoomerAMG with the coarsening and interpolation meant for 3D (HMIS, extended+i,
+        # strength 0.5: Yang 2006, Appl. Numer. Math. 56): a third of the default's setup
+        defaults |= {"pc_hypre_type": "boomeramg", "pc_hypre_boomeramg_coarsen_type": "HMIS",
+                     "pc_hypre_boomeramg_interp_type": "ext+i", "pc_hypre_boomeramg_strong_threshold": "0.5"}
     inserted = set_options(PETSc, ksp, settings.options, defaults=defaults)
     ksp.setInitialGuessNonzero(False)
     sol = x.duplicate()

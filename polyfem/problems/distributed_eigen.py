@@ -23,8 +23,8 @@ from polyfem.assembly import mass, stiffness
 from polyfem.errors import SolverError
 from polyfem.mesh.distribute import on_every_rank
 from polyfem.problems.base import Solution
-from polyfem.problems.distributed import (MPI_EXTRA, DofNumbering, PetscSettings, aij, mean_edge_length, owned_rows,
-                                          part_layout, petsc, set_options, world)
+from polyfem.problems.distributed import (MPI_EXTRA, DofNumbering, PetscSettings, aij, concrete_pc, mean_edge_length,
+                                          owned_rows, part_layout, petsc, set_options, world)
 from polyfem.problems.eigen import BALL_TOL, SPHERE_TOL, Eigen, ball_radii
 
 
@@ -105,7 +105,7 @@ def eigen_part(problem: Eigen, part, element, settings: PetscSettings, comm=None
     inner = st.getKSP()
     try:
         inner.setType(settings.ksp)
-        inner.getPC().setType(settings.pc)
+        inner.getPC().setType(concrete_pc(settings.pc))
     except PETSc.Error:
         raise SolverError(f"solver.ksp/pc: PETSc has no {settings.ksp!r}/{settings.pc!r} for the inner solves "
                           "(e.g. cg/gamg)") from None

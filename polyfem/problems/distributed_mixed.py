@@ -32,8 +32,9 @@ from polyfem import expressions as ex
 from polyfem.errors import SolverError
 from polyfem.mesh.distribute import on_every_rank
 from polyfem.problems.base import Solution
-from polyfem.problems.distributed import (DofNumbering, PetscSettings, aij, coarse_space, mean_edge_length, p_multigrid,
-                                          part_errors, part_layout, petsc, set_near_null_space, set_options, world)
+from polyfem.problems.distributed import (DofNumbering, PetscSettings, aij, coarse_space, concrete_pc, mean_edge_length,
+                                          p_multigrid, part_errors, part_layout, petsc, set_near_null_space, set_options,
+                                          world)
 
 
 def _combined(comm, num_u, num_p, c):
@@ -158,14 +159,15 @@ def mixed_part(problem, part, element, settings: PetscSettings, comm=None) -> So
     ksp_p.getPC().setType("jacobi")
     near = problem.near_null(mesh, layout.positions, np.arange(layout.n_dofs * c))
     Au = ksp_u.getOperators()[1]
-    coarse = coarse_space(comm, part, layout, num_u, c, near) if settings.pc == "gamg" else None
+    pc_type = concrete_pc(settings.pc)
+    coarse = coarse_space(comm, part, layout, num_u, c, near) if pc_type == "gamg" else None
     if coarse is not None:  # quadratic displacements: p-multigrid, GAMG on the vertex space
         p_multigrid(PETSc, MPI, comm, ksp_u.getPC(), Au, coarse)
     else:
         try:
-            ksp_u.getPC().setType(settings.pc)
+            ksp_u.getPC().setType(pc_type)
         except PETSc.Error:
-            raise SolverError(f"solver.pc: PETSc has no preconditioner {settings.pc!r} (e.g. gamg, hypre)") from None
+            raise SolverError(f"solver.pc: PETSc has no preconditioner {pc_type!r} (e.g. gamg, hypre)") from None
         # the rigid-body modes on the displacement block, for GAMG
         set_near_null_space(PETSc, MPI, comm, Au, None if near is None else np.asarray(near)[rows_u])
     sol = x.duplicate()
@@ -200,7 +202,7 @@ def mixed_part(problem, part, element, settings: PetscSettings, comm=None) -> So
     U = num_u.all_values(comm, own_u)
     pressure = num_p.all_values(comm, own_p)
     timings["solve"] = time.perf_counter() - t1
-    u_pc = "p-multigrid(gamg)" if coarse is not None else settings.pc
+    u_pc = "p-multigrid(gamg)" if coarse is not None else pc_type
     out = Solution(U, N, layout.positions, timings=timings, solver=f"petsc minres/fieldsplit ({u_pc}, jacobi) "
                    f"(u-p) on {size} rank{'s' if size > 1 else ''}", n_dirichlet=n_fixed,
                    info={"iterations": int(its), "residual": float(residual), "pressure": pressure,

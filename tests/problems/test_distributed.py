@@ -139,6 +139,20 @@ CASES = {
 }
 
 
+# what ``pc: auto`` takes: hypre's BoomerAMG for scalar problems on polyhedral vr (wide
+# stencils, more than WIDE_STENCIL entries per row), GAMG otherwise, the p-multigrid cycle for
+# quadratic elements
+AUTO_PC = {"poisson_neumann_mean_hexes": "gamg", "poisson_vr_metis": "hypre", "poisson_dirichlet_one_side_tets": "gamg",
+           "poisson_vr_voronoi_cube": "hypre", "elasticity_vr_hexes": "gamg", "poisson_diamond_mixed": "gamg",
+           "poisson_p1_jittered_tets": "gamg", "elasticity_vr2_voronoi_cube": "p-multigrid(gamg)"}
+
+
+def petsc_has(package: str) -> bool:
+    from petsc4py import PETSc
+
+    return bool(PETSc.Sys.hasExternalPackage(package))
+
+
 @needs_petsc
 @pytest.mark.parametrize("name", case_names())
 def test_one_rank_gives_the_serial_solution(name):
@@ -148,8 +162,8 @@ def test_one_rank_gives_the_serial_solution(name):
                       write=False)
     u, v = serial.levels[0].u, par.levels[0].u
     assert np.abs(u - v).max() <= 1e-8 * np.abs(u).max()
-    quadratic = isinstance(CASES[name]["element"], dict) and CASES[name]["element"].get("order") == 2
-    assert par.levels[0].solver.startswith(f"petsc cg/{'p-multigrid(gamg)' if quadratic else 'gamg'} on 1 rank")
+    want = AUTO_PC[name] if AUTO_PC[name] != "hypre" or petsc_has("hypre") else "gamg"
+    assert par.levels[0].solver == f"petsc cg/{want} on 1 rank"
     assert np.isclose(par.levels[0].errors["l2"], serial.levels[0].errors["l2"], rtol=1e-6)
 
 
@@ -186,7 +200,7 @@ def test_petsc_options_and_a_bad_preconditioner():
     with pytest.raises(polyfem.SolverError, match="'pc_type' is not an option"):
         polyfem.run(case, write=False)
     ok = polyfem.run({**case, "solver": {"method": "petsc"}}, write=False)  # nothing left in PETSc's options
-    assert "cg/gamg" in ok.levels[0].solver
+    assert f"cg/{'hypre' if petsc_has('hypre') else 'gamg'} " in ok.levels[0].solver
     case["solver"] = {"method": "petsc", "pc": "nosuchpc"}
     with pytest.raises(polyfem.SolverError, match="solver.pc: PETSc has no preconditioner 'nosuchpc'"):
         polyfem.run(case, write=False)
@@ -328,3 +342,19 @@ def test_an_error_stops_every_rank_with_one_message(mpirun):
     p, _ = mpirun(case, timeout=300)
     assert p.returncode != 0 and "no DoF has a Dirichlet condition" in p.stderr and "constraint: mean" in p.stderr
     assert "Traceback" not in p.stderr and p.stderr.count("the system is singular") == 1
+
+
+@needs_petsc
+def test_auto_pc_takes_hypre_on_vr_polyhedra_with_a_tenth_of_gamgs_iterations():
+    """vr on Voronoi polyhedra couples all vertices of a cell (about 75 entries per row):
+    GAMG's aggregation needs 60-100 CG iterations there, BoomerAMG about 10 (pyamg's
+    classical AMG: 20-30)."""
+    if not petsc_has("hypre"):
+        pytest.skip("this PETSc has no hypre")
+    case = {"problem": "poisson", "mesh": {"generate": "voronoi_cube", "levels": 1, "start_level": 2},
+            "element": "vr", "exact": "sin(x)*exp(y)*z"}
+    auto = polyfem.run({**case, "solver": {"method": "petsc", "tol": 1e-10}}, write=False).levels[0]
+    gamg = polyfem.run({**case, "solver": {"method": "petsc", "pc": "gamg", "tol": 1e-10}}, write=False).levels[0]
+    assert auto.solver == "petsc cg/hypre on 1 rank" and gamg.solver == "petsc cg/gamg on 1 rank"
+    assert auto.iterations <= 15 and gamg.iterations >= 3 * auto.iterations, (auto.iterations, gamg.iterations)
+    assert np.isclose(auto.errors["l2"], gamg.errors["l2"], rtol=1e-6)
