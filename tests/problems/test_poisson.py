@@ -117,3 +117,27 @@ def test_unused_vertex_is_named():
     m2 = Mesh(np.vstack([m.points, [[0.5, 0.5 + 1e-3]]]), m.faces)
     with pytest.raises(SolverError, match="vertex 9 .* is used by no element"):
         Poisson(exact="x").solve(m2, "p1")
+
+
+def test_a_large_operator_is_reduced_in_place_only_when_nobody_else_holds_it(monkeypatch):
+    """Above RELEASE_NNZ the solve drops K from the mesh's cache and builds the reduced
+    system in K's own arrays; a K that the caller holds is left as it was."""
+    import polyfem.problems.base as pb
+    from polyfem.elements import get_element
+    from polyfem.mesh.generate import voronoi_cube
+
+    monkeypatch.setattr(pb, "RELEASE_NNZ", 1000)
+    calls = []
+    real = pb.principal_submatrix
+    monkeypatch.setattr(pb, "principal_submatrix", lambda K, free, overwrite=False: calls.append(overwrite)
+                        or real(K, free, overwrite))
+    m = voronoi_cube(60, seed=2, lloyd=1)
+    prob = Poisson(exact="sin(x)*exp(y)*z + x")
+    el = get_element("vr", m)
+    first = prob.solve(m, el)
+    K = el.global_stiffness(m)  # rebuilt: the first solve dropped it from the cache
+    before = K.copy()
+    second = prob.solve(m, el)
+    assert calls == [True, False]
+    assert K.nnz == before.nnz and abs(K - before).max() == 0
+    assert np.array_equal(first.u, second.u)
