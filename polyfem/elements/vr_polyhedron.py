@@ -247,14 +247,21 @@ def condensed(mesh, vp: "VolumePoints", operator: str, lmbda: float = 0.0, mu: f
     return summed_csr(data, indices, indptr, (nv * d, nv * d))
 
 
-def _gradient_blocks(mesh, vp, U):
-    """Per chunk of cells: (volumes, centroids, cells, gradients (T, 3, c)) of the refined
-    tetrahedra for the columns of U (n, c): the vr gradient is constant on each of them."""
-    ur = vp.P @ np.asarray(U, dtype=float).reshape(mesh.n_vertices, -1)
+def _rule_chunks(mesh, vp):
+    """Per chunk of cells: (chunk, volumes, centroids, cells) of the refined tetrahedra, the
+    one-point rule of the vr gradient (constant on each of them)."""
     for rng in cell_chunks(mesh, vp.loops):
         ch = _Chunk(mesh, vp, *rng)
+        yield ch, ch.volumes(), ch.corners.mean(axis=1), ch.cell
+
+
+def _gradient_blocks(mesh, vp, U):
+    """Per chunk of cells: (volumes, centroids, cells, gradients (T, 3, c)) of the refined
+    tetrahedra for the columns of U (n, c)."""
+    ur = vp.P @ np.asarray(U, dtype=float).reshape(mesh.n_vertices, -1)
+    for ch, vol, centres, cells in _rule_chunks(mesh, vp):
         grad, _ = tet_gradients(ch.corners)
-        yield ch.volumes(), ch.corners.mean(axis=1), ch.cell, np.einsum("mdk,mkc->mdc", grad, ur[ch.nodes(mesh)])
+        yield vol, centres, cells, np.einsum("mdk,mkc->mdc", grad, ur[ch.nodes(mesh)])
 
 
 class _RefinedGradient(GradientOperator):
@@ -278,14 +285,8 @@ class _RefinedGradient(GradientOperator):
 
     def _gathered(self):
         if self._rule is None:
-            mesh, vp = self._mesh(), self._vp
-            vol, centres, cells = [], [], []
-            for rng in cell_chunks(mesh, vp.loops):
-                ch = _Chunk(mesh, vp, *rng)
-                vol.append(ch.volumes())
-                centres.append(ch.corners.mean(axis=1))
-                cells.append(ch.cell)
-            self._rule = (np.concatenate(vol), np.concatenate(centres), np.concatenate(cells))
+            parts = [r[1:] for r in _rule_chunks(self._mesh(), self._vp)]
+            self._rule = tuple(np.concatenate(x) for x in zip(*parts))
         return self._rule
 
     # the dataclass's __init__ assigns these fields: the setters ignore it
