@@ -7,8 +7,8 @@
 - ``amg``: conjugate gradients preconditioned by pyamg: classical Ruge–Stüben AMG for
   scalar problems, smoothed aggregation with the rigid motions for elasticity (the fast
   choice for large 3D problems); for quadratic elements (given their vertex space) a
-  p-multigrid cycle: Gauss-Seidel on the quadratic system, smoothed-aggregation AMG on
-  the vertex space;
+  p-multigrid cycle: Gauss-Seidel on the quadratic system, an AMG V-cycle on the vertex
+  space (coarsened as the linear element's operator);
 - ``superlu``: scipy's sparse LU, always available.
 
 ``auto`` picks AMG-CG for 3D systems above ``AMG_THRESHOLD_3D`` unknowns (and any system
@@ -24,6 +24,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -184,8 +185,8 @@ def _superlu(A, b, tol, **kw):
 def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
     """The AMG preconditioner of the SPD matrix ``A`` that ``amg`` uses: classical
     (Ruge–Stüben) AMG for scalar problems, smoothed aggregation with the rigid motions
-    ``near_null`` for elasticity, and with ``coarse`` = (P, rows) the p-multigrid cycle of
-    quadratic elements. The cycle is symmetric (a CG preconditioner)."""
+    ``near_null`` for elasticity, and with ``coarse`` (a :class:`VertexSpace`) the
+    p-multigrid cycle of quadratic elements. The cycle is symmetric (a CG preconditioner)."""
     import pyamg
 
     if coarse is not None:
@@ -231,40 +232,99 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta, "setup": setup}
 
 
+class VertexSpace(NamedTuple):
+    """The coarse level of p-multigrid for quadratic elements.
+
+    Attributes
+    ----------
+    P : (n, n_c) CSR
+        the free unknowns from the free vertex unknowns (the linear interpolation of the
+        edge DoFs from their ends)
+    rows : (n_c,)
+        the unknown of each vertex unknown
+    linear : (n_c, n_c) CSR, a function returning it, or None
+        the same problem's operator of the linear element on the same vertices (vr order 1
+        for vr order 2, P1 for P2) at the free vertex unknowns: the operator whose
+        Ruge–Stüben hierarchy coarsens the vertex space (scalar problems)
+    """
+
+    P: sp.csr_matrix
+    rows: np.ndarray
+    linear: sp.csr_matrix | None = None
+
+
 def _p_multigrid(A, coarse, near_null):
     """A two-level p-multigrid cycle for quadratic elements: Gauss-Seidel sweeps on the
-    quadratic system, two AMG V-cycles on the linear (vertex) space Pᵀ A P.
+    quadratic system, an AMG V-cycle on the linear (vertex) space Aᶜ = Pᵀ A P.
 
     The vertex-space operator of quadratic virtual refinement couples all vertices of a cell
-    (about 70 entries per row) and has positive off-diagonal entries (about 12 %), so
-    classical AMG coarsens it badly (its V-cycle, not the two-level method, made the
-    iteration count grow with the mesh: with an exact coarse solve the count stays at
-    20-35). Smoothed aggregation with the evolution strength measure and energy-minimizing
-    prolongation (Olson, Schroder, Tuminaro, SIAM J. Sci. Comput. 32(1), 2010) keeps it
-    close to that (docs/performance.md) for scalar problems."""
+    (about 75 entries per row) and about 19 % of its off-diagonal entries are positive: AMG
+    built on Aᶜ itself coarsens it badly (smoothed aggregation alone needs ~200 CG
+    iterations on Aᶜ, Ruge–Stüben more), and the two-level method's count then grows with
+    the mesh. With an exact coarse solve it does not: 42, 43 CG iterations at 3·10³, 10⁴
+    Voronoi cells. Scalar problems therefore take the Ruge–Stüben hierarchy of the linear
+    element's operator (``coarse.linear``, an operator with few positive entries on which
+    classical AMG works) as the hierarchy's interpolations and apply it to Aᶜ by Galerkin
+    products; one V-cycle is then as good as the exact coarse solve (43, 48, 46 iterations
+    at 3·10³, 10⁴, 3·10⁴ cells; docs/performance.md). This is AMG with an auxiliary
+    operator for the coarsening only (as in the auxiliary-space methods of Xu 1996, Computing
+    56; here the spaces coincide, the operators differ). Without ``linear``, smoothed
+    aggregation with the evolution strength measure and energy-minimizing prolongation
+    (Olson, Schroder, Tuminaro, SIAM J. Sci. Comput. 32(1), 2010) on Aᶜ, two V-cycles."""
     import pyamg
     from pyamg.relaxation.relaxation import gauss_seidel
 
-    P, rows = coarse
+    coarse = VertexSpace(*coarse)
+    P = coarse.P
     PT = P.T.tocsr()
     Ac = (PT @ (A @ P)).tocsr()
-    if near_null is None:
-        ml = pyamg.smoothed_aggregation_solver(Ac, strength="evolution", smooth=("energy", {"degree": 2}),
-                                               max_coarse=500, coarse_solver="splu")
-    else:  # elasticity: the rigid motions at the coarse (vertex) unknowns, where P is the identity.
+    cycles = 2
+    if near_null is not None:  # elasticity: the rigid motions at the coarse (vertex) unknowns, where P is the identity.
         # Plain smoothed aggregation converges as fast there (10 CG iterations on a 23 400-
         # unknown vr order 2 system) at a tenth of the evolution/energy setup
-        ml = pyamg.smoothed_aggregation_solver(Ac, B=near_null[rows], max_coarse=500, coarse_solver="splu")
+        ml = pyamg.smoothed_aggregation_solver(Ac, B=near_null[coarse.rows], max_coarse=500, coarse_solver="splu")
+    elif coarse.linear is not None:
+        linear = coarse.linear() if callable(coarse.linear) else coarse.linear
+        ml = galerkin_hierarchy(Ac, pyamg.ruge_stuben_solver(linear, max_coarse=500))
+        del linear
+        cycles = 1
+    else:
+        ml = pyamg.smoothed_aggregation_solver(Ac, strength="evolution", smooth=("energy", {"degree": 2}),
+                                               max_coarse=500, coarse_solver="splu")
 
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
         x = np.zeros_like(r)
         gauss_seidel(A, x, r, iterations=2, sweep="forward")
-        x += P @ ml.solve(PT @ (r - A @ x), maxiter=2, cycle="V", tol=1e-30)
+        x += P @ ml.solve(PT @ (r - A @ x), maxiter=cycles, cycle="V", tol=1e-30)
         gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
         return x
 
     return spla.LinearOperator(A.shape, cycle, dtype=float)
+
+
+def galerkin_hierarchy(A, template):
+    """The multilevel solver of ``A`` with the interpolations of the pyamg solver
+    ``template`` (built on another operator of the same unknowns) and the Galerkin coarse
+    operators Pₗᵀ Aₗ Pₗ: forward Gauss-Seidel before, backward after the coarse correction
+    (a symmetric cycle), a sparse LU on the coarsest level."""
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    levels = []
+    for t in template.levels[:-1]:
+        lev = MultilevelSolver.Level()
+        lev.A, lev.P = A, t.P.tocsr()
+        lev.R = lev.P.T.tocsr()
+        levels.append(lev)
+        A = (lev.R @ (A @ lev.P)).tocsr()
+    last = MultilevelSolver.Level()
+    last.A = A
+    levels.append(last)
+    ml = MultilevelSolver(levels, coarse_solver="splu")
+    change_smoothers(ml, presmoother=("gauss_seidel", {"sweep": "forward"}),
+                     postsmoother=("gauss_seidel", {"sweep": "backward"}))
+    return ml
 
 
 SOLVERS = {"cholmod": _cholmod, "pardiso": _pardiso, "amg": _amg, "superlu": _superlu}
@@ -334,9 +394,8 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
           degree: int = 1, coarse=None):
     """Solve the SPD system A x = b; returns ``(x, SolveInfo)``.
 
-    ``coarse``: (P, rows) for quadratic elements, P (n, n_c) CSR the unknowns from the
-    vertex unknowns and ``rows`` (n_c,) the unknown of each vertex unknown; ``amg`` then
-    runs p-multigrid CG.
+    ``coarse``: the :class:`VertexSpace` (P, rows[, linear]) of quadratic elements; ``amg``
+    then runs p-multigrid CG.
 
     Raises SolverError on a singular or indefinite matrix, a non-converged iteration or a
     non-finite result.

@@ -310,6 +310,12 @@ class Element:
         (:mod:`polyfem.mixed`); None for a family without one."""
         return None
 
+    def linear_pair(self) -> tuple[str, dict] | None:
+        """Quadratic families: the linear element (name, parameters) on the same vertices
+        (P1 for P2, vr order 1 for vr order 2), whose operator coarsens the vertex space of
+        the p-multigrid solver (:class:`polyfem.solvers.VertexSpace`); None otherwise."""
+        return None
+
     def plot_simplices(self, mesh):
         """Quadratic families: the simplices on which the FE function is P2, for output.
 

@@ -64,6 +64,9 @@ class _P2(Element):
 
     def pressure_pair(self):
         """Taylor–Hood P2–P1."""
+        return self.linear_pair()
+
+    def linear_pair(self):
         return "p1", {}
 
     def local_gradients(self, mesh):

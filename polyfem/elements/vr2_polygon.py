@@ -72,6 +72,9 @@ class QuadraticVirtualRefinementPolygon(Element):
 
     def pressure_pair(self):
         """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
+        return self.linear_pair()
+
+    def linear_pair(self):
         return "vr", {"order": 1, "virtual_vertex": self.params["virtual_vertex"]}
 
     def _cells(self, mesh) -> list[PolygonChunk]:

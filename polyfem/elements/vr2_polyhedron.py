@@ -316,7 +316,6 @@ class _Refinement:
         self.has_dof = has_dof
         self.base["cvseg"] = self.base["cpoint"] + nc
         self.base["cfseg"] = self.base["cvseg"] + len(cv.values)
-        h = np.arange(len(loops.values))
         l = loops.row_of
         a, b = loops.values, loops.values[loops.next_index]
         face = mesh.cells.values[l]
@@ -332,13 +331,22 @@ class _Refinement:
         pb = np.searchsorted(keys, cell.astype(np.int64) * nv + b)
         B = self.base
         # P2 nodes of the tetrahedron (a, b, p_f, c): corners, then TET_EDGES
-        self.nodes = np.stack([a, b, self.fpoint[face], B["cpoint"] + cell,
-                               B["edge"] + mesh.edge_index(a, b), B["spoke"] + f.offsets[face] + sb,
-                               B["spoke"] + f.offsets[face] + sa, B["cvseg"] + pa, B["cvseg"] + pb, B["cfseg"] + l], axis=1)
-        self.cell, self.face, self.h = cell, face, h
-        X = mesh.points
-        self.cell_points = cpoints
-        self.corners = np.stack([X[a], X[b], face_points[face], self.cell_points[cell]], axis=1)  # (T, 4, 3)
+        nodes = np.stack([a, b, self.fpoint[face], B["cpoint"] + cell,
+                          B["edge"] + mesh.edge_index(a, b), B["spoke"] + f.offsets[face] + sb,
+                          B["spoke"] + f.offsets[face] + sa, B["cvseg"] + pa, B["cvseg"] + pb, B["cfseg"] + l], axis=1)
+        # kept for the mesh's lifetime (10 ids per refined tet): int32 where the ids fit
+        small = B["cfseg"] + len(loops.values) < 2**31
+        self.nodes = nodes.astype(np.int32) if small else nodes
+        self.cell = cell.astype(np.int32) if small else cell
+        self.face = face.astype(np.int32) if small else face
+        self.points, self.face_points, self.cell_points = mesh.points, face_points, cpoints
+
+    def corners(self, tets: np.ndarray) -> np.ndarray:
+        """(..., 4, 3) the corners (a, b, face point, cell point) of the refined tets
+        ``tets`` (computed, not kept: they would take more than the node ids)."""
+        nd = self.nodes[tets]
+        return np.stack([self.points[nd[..., 0]], self.points[nd[..., 1]], self.face_points[self.face[tets]],
+                         self.cell_points[self.cell[tets]]], axis=-2)
 
 
 class RefinementContext(NamedTuple):
@@ -363,7 +371,8 @@ class CellChunk:
     dofs : (m, nb) coarse DoFs (vertices, edges, the face points that are DoFs)
     local : (m, T, 10) the tets' P2 nodes in the cell's local node order
     X : (m, nfine, nb) the fine nodes' rows (the jump minimizer)
-    K, M : (m, nb, nb) stiffness and mass blocks
+    K : (m, nb, nb) stiffness blocks, until :meth:`local_stiffness` takes them (then None)
+    M : None (the mass blocks are computed when asked for)
     glob : (m, N) global node ids in local order
     """
 
@@ -470,6 +479,9 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def pressure_pair(self):
         """vr order 2 – vr order 1 on the same virtual points (:mod:`polyfem.mixed`)."""
+        return self.linear_pair()
+
+    def linear_pair(self):
         return "vr", {"order": 1, "virtual_vertex": self.params["virtual_vertex"]}
 
     def _faces(self, mesh):
@@ -572,10 +584,21 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        return [BlockBatch(c.dofs, c.cells, c.K) for c in self._compact(mesh)]
+        """The cell blocks, handed over: the kept chunks give their stiffness blocks up (the
+        assembled matrix is cached; the blocks, as large as it, are recomputed if asked for
+        again, without the least-jump solve)."""
+        ctx = self._context(mesh)
+        out = []
+        for c in self._compact(mesh):
+            K = c.K if c.K is not None else _chunk_blocks(ctx, c, "K")
+            c.K = None
+            out.append(BlockBatch(c.dofs, c.cells, K))
+        return out
 
     def local_mass(self, mesh):
-        return [BlockBatch(c.dofs, c.cells, c.M) for c in self._compact(mesh)]
+        """Computed on every call from the kept chunks (the assembled mass is cached)."""
+        ctx = self._context(mesh)
+        return [BlockBatch(c.dofs, c.cells, _chunk_blocks(ctx, c, "M")) for c in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -705,29 +728,57 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
     glob = ulist & ((1 << 40) - 1)  # (m, N) global ids in local order
     dofs = glob[:, :nb].copy()  # vertices, edges (nv + edge id), face points (their DoF numbers)
     x, G, vol = _tet_geometry(ref, tets)
-    # Dirichlet energy and mass of the cell's P2 tets, in local nodes
     S = np.matmul(np.swapaxes(G, 2, 3), G)  # (m, T, 4, 4)
-    Kt = (S.reshape(m * T, 16) @ TET_STIFFNESS).reshape(m, T, 10, 10) * vol[:, :, None, None]
     # every tet's 10 P2 nodes in terms of the reduced nodes (its face's corners and
     # edges, whose face rows give the face point and spokes, and its 4 fine nodes):
     # the energies are reduced tet by tet, never as (m, N, N) arrays
     Q, cols, k = _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup)
     C = nb + nfine
-    Kr, Mr = _reduced([Kt, vol[:, :, None, None] * TET_MASS], Q, cols, k, C)
+    Kr, = _reduced([_tet_stiffness(S, vol)], Q, cols, k, C)
     JP = _jump_rows(nodes, S, vol, Q, cols, C)
     Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
     X = least_jump_rows(Er, Kr, nb)
-    # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X], the same for M
-    IX = np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
-    return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(IX, Kr, nb),
-                     restricted(IX, Mr, nb), glob)
+    # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X]; the mass blocks when asked for
+    return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(_identity_over(X), Kr, nb),
+                     None, glob)
+
+
+def _tet_stiffness(S, vol):
+    """(m, T, 10, 10) the Dirichlet energy of the P2 tets, in their local nodes, from the
+    Gram matrices S (m, T, 4, 4) of their barycentric gradients."""
+    m, T = vol.shape
+    return (S.reshape(m * T, 16) @ TET_STIFFNESS).reshape(m, T, 10, 10) * vol[:, :, None, None]
+
+
+def _identity_over(X):
+    """[I; X] (m, nb + nfine, nb): the reduced nodes' values of the coarse functions."""
+    m, _, nb = X.shape
+    return np.concatenate([np.broadcast_to(np.eye(nb), (m, nb, nb)), X], axis=1)
+
+
+def _chunk_blocks(ctx, c: CellChunk, which: str) -> np.ndarray:
+    """The stiffness (``which`` "K") or mass ("M") blocks (m, nb, nb) of a kept chunk,
+    recomputed from its node maps and fine rows X (the least-jump solve is not repeated)."""
+    ref, face_row, lookup = ctx
+    m, nb = c.dofs.shape
+    nfine = c.X.shape[1]
+    nodes = ref.nodes[c.tets]
+    local = c.local.astype(np.int64)
+    Q, cols, k = _tet_maps(nodes, local, c.glob, nb, c.glob.shape[1] - nb - nfine, face_row, lookup)
+    _, G, vol = _tet_geometry(ref, c.tets)
+    if which == "K":
+        tet = _tet_stiffness(np.matmul(np.swapaxes(G, 2, 3), G), vol)
+    else:
+        tet = vol[:, :, None, None] * TET_MASS
+    R, = _reduced([tet], Q, cols, k, nb + nfine)
+    return restricted(_identity_over(c.X), R, nb)
 
 
 def _tet_geometry(ref, tets):
     """Corners (m, T, 4, 3), barycentric gradients (m, T, 3, 4) and volumes (m, T) of the
     refined tets ``tets`` (m, T)."""
     m, T = tets.shape
-    x = ref.corners[tets]
+    x = ref.corners(tets)
     G, vol = tet_gradients(x.reshape(m * T, 4, 3))
     return x, G.reshape(m, T, 3, 4), vol.reshape(m, T)
 

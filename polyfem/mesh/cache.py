@@ -10,6 +10,7 @@ builds by clearing it).
 from __future__ import annotations
 
 import weakref
+from contextlib import contextmanager
 from typing import Any, Callable, Hashable
 
 _STORE: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
@@ -49,6 +50,21 @@ def forget(mesh, value) -> bool:
     for k in keys:
         del store[k]
     return bool(keys)
+
+
+@contextmanager
+def transient(mesh):
+    """Inside the block, what is cached for ``mesh`` under new keys is dropped at its end: a
+    computation whose by-products are not worth keeping (the linear operator that only
+    coarsens a quadratic element's solver) leaves the cache as it found it. Entries that
+    existed before are kept, even if the block used them."""
+    store = mesh_cache(mesh)
+    before = set(store)
+    try:
+        yield
+    finally:
+        for key in [k for k in store if k not in before]:
+            del store[key]
 
 
 def clear_cache(mesh=None, keep: Callable[[Hashable], bool] | None = None) -> None:

@@ -20,8 +20,10 @@ import sympy
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
-from polyfem.mesh.cache import forget
+from polyfem.elements import get_element
+from polyfem.mesh.cache import forget, transient
 from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_facets
+from polyfem.solvers import VertexSpace
 from polyfem.solvers import solve as solve_linear
 from polyfem.sparse import components, principal_submatrix
 
@@ -71,9 +73,11 @@ def _where_mask(part: BoundaryPart, points, normals=None):
     return v
 
 
-def vertex_space(mesh, layout, c, free):
+def vertex_space(mesh, layout, c, free, linear=None) -> VertexSpace | None:
     """(P, rows) of the free unknowns of a quadratic layout from its free vertex unknowns (the
-    coarse space of p-multigrid, :func:`polyfem.solvers.solve`); None for vertex layouts."""
+    coarse space of p-multigrid, :class:`polyfem.solvers.VertexSpace`); None for vertex
+    layouts. ``linear``: a function returning the linear element's operator (vertex order) of
+    a scalar problem, called only if the AMG solver runs."""
     V = layout.vertex_interpolation(mesh)
     if V is None:
         return None
@@ -84,7 +88,11 @@ def vertex_space(mesh, layout, c, free):
     pos = np.full(layout.n_dofs * c, -1)
     pos[free] = np.arange(len(free))
     keep = np.flatnonzero(pos[fine_of_coarse] >= 0)  # vertex unknowns that are free
-    return V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]]
+    restricted = None
+    if linear is not None and c == 1:  # keep: the free vertices
+        def restricted():
+            return linear()[keep][:, keep].tocsr()
+    return VertexSpace(V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]], restricted)
 
 
 # an operator of this many nonzeros (about 120 MB) is dropped from the mesh's cache once its
@@ -243,7 +251,7 @@ class LinearProblem(Problem):
         A = principal_submatrix(K, free, overwrite=sole)
         del K
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
-                               degree=el.degree, coarse=vertex_space(mesh, layout, c, free))
+                               degree=el.degree, coarse=vertex_space(mesh, layout, c, free, self.linear_operator(mesh, el)))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
         if info.setup is not None:  # the factorization or AMG setup, part of the solve
@@ -256,6 +264,24 @@ class LinearProblem(Problem):
         if self.exact is not None:
             sol.exact, sol.errors = self.errors(mesh, el, u)
         return sol
+
+    def linear_operator(self, mesh, el):
+        """For a quadratic ``el`` with a linear pair (:meth:`Element.linear_pair`): a function
+        returning this problem's operator of the linear element on ``mesh`` in vertex order,
+        which coarsens the p-multigrid solver's vertex space. It leaves the mesh's cache as it
+        was (the operator and the linear element's data are not kept). None otherwise."""
+        pair = el.linear_pair()
+        if pair is None:
+            return None
+
+        def build():
+            with transient(mesh):
+                lin = get_element(pair[0], mesh, **pair[1])
+                K = self.operator(mesh, lin)
+                vd = lin.layout(mesh).vertex_dofs
+            return K if np.array_equal(vd, np.arange(len(vd))) else K[vd][:, vd]
+
+        return build
 
     def _constrain(self, mesh, el, layout, c, K, b, check: bool = True):
         """The boundary conditions of the operator ``K`` and load ``b``: the Neumann load
