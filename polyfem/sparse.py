@@ -112,6 +112,54 @@ def _scatter_by_rows(dofs_list, blocks_list, n_rows, n_cols, T, idx) -> sp.csr_m
     return K
 
 
+def clique_csr(dofs_list, n: int) -> sp.csr_matrix:
+    """The (n, n) CSR matrix of zeros with the pattern of the DoF blocks ``dofs_list`` (each
+    row of a (m, k) array couples its k DoFs with each other), indices sorted: Cᵀ C of the
+    incidence matrix C (blocks × DoFs), one sparse product that needs no triplets (the
+    pattern of :func:`add_blocks`)."""
+    dofs = [np.asarray(d) for d in dofs_list if d.size]
+    if not dofs:
+        return sp.csr_matrix((n, n))
+    idx = np.int32 if n < 2**31 - 1 else np.int64
+    cols = np.concatenate([d.ravel() for d in dofs]).astype(idx)
+    lengths = np.concatenate([np.full(d.shape[0], d.shape[1]) for d in dofs])
+    indptr = np.concatenate([[0], np.cumsum(lengths)])
+    C = sp.csr_matrix((np.ones(len(cols)), cols, indptr), shape=(len(lengths), n))
+    K = (C.T.tocsr() @ C).tocsr()
+    del C
+    K.sort_indices()
+    K.data[:] = 0.0
+    return K
+
+
+def add_blocks(K: sp.csr_matrix, dofs: np.ndarray, blocks: np.ndarray) -> None:
+    """K += the blocks (m, k, k) at their DoFs (m, k), in K's own data (K CSR with sorted
+    indices whose pattern holds every pair of a block's DoFs: :func:`clique_csr`). The
+    positions are found among the rows the blocks touch only (memory of the order of the
+    blocks, not of K)."""
+    m, k = dofs.shape
+    if m == 0:
+        return
+    n = K.shape[1]
+    rows, inv = np.unique(dofs, return_inverse=True)
+    starts = K.indptr[rows].astype(np.int64)
+    lengths = K.indptr[rows + 1].astype(np.int64) - starts
+    offsets = np.concatenate([[0], np.cumsum(lengths)])
+    at = np.repeat(starts - offsets[:-1], lengths) + np.arange(offsets[-1])  # K's positions of those rows
+    keys = np.repeat(np.arange(len(rows), dtype=np.int64) * n, lengths) + K.indices[at]  # increasing
+    query = (inv.reshape(m, k).astype(np.int64)[:, :, None] * n + dofs[:, None, :]).ravel()
+    found = np.searchsorted(keys, query)
+    if found.max(initial=0) >= len(keys) or not np.array_equal(keys[np.minimum(found, len(keys) - 1)], query):
+        raise ValueError("add_blocks: a block couples DoFs outside the matrix's pattern")
+    pos = at[found]
+    del keys, at, found, query
+    # blocks of one batch share entries (cells that share DoFs): summed first
+    order = np.argsort(pos, kind="stable")
+    ps = pos[order]
+    first = np.flatnonzero(np.r_[True, ps[1:] != ps[:-1]])
+    K.data[ps[first]] += np.add.reduceat(np.asarray(blocks).reshape(-1)[order], first)
+
+
 def scratch_views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
     """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf`` (aligned if the
     dtypes come in order of decreasing item size)."""

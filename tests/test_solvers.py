@@ -169,3 +169,75 @@ def test_a_failed_saddle_iteration_falls_back_to_superlu_or_says_what_was_tried(
     (u, p), info = S.solve_saddle(A, B, C, f, g, schur, method="amg", dim=3)  # enough iterations
     assert info.extra["stopped_by"] in ("tolerance", "rounding") and info.extra["krylov"] == "fgmres"
     assert np.allclose(np.concatenate([u, p]), exact, atol=1e-7 * np.abs(exact).max())
+
+
+def test_galerkin_hierarchy_takes_the_template_interpolations_and_is_symmetric():
+    """The hierarchy of A on another operator's interpolations: every coarse operator is
+    Pᵀ A P of the level above, and the cycle is a symmetric positive definite operator
+    (a CG preconditioner)."""
+    import pyamg
+
+    from polyfem.solvers import galerkin_hierarchy
+
+    B = pyamg.gallery.poisson((30, 30), format="csr")  # the template's operator
+    rng = np.random.default_rng(3)
+    # A: the same unknowns, another SPD operator (positive off-diagonal entries as well)
+    A = (B + sp.diags(rng.uniform(0.1, 1.0, B.shape[0])) + 0.05 * sp.eye(B.shape[0], k=3) +
+         0.05 * sp.eye(B.shape[0], k=-3)).tocsr()
+    template = pyamg.ruge_stuben_solver(B, max_coarse=50)
+    ml = galerkin_hierarchy(A, template)
+    assert len(ml.levels) == len(template.levels) > 2
+    for lev, t, nxt in zip(ml.levels[:-1], template.levels[:-1], ml.levels[1:]):
+        assert (lev.P != t.P).nnz == 0
+        assert abs(nxt.A - (lev.P.T @ lev.A @ lev.P)).max() < 1e-12
+    assert ml.levels[0].A is A
+    M = ml.aspreconditioner()
+    x, y = rng.normal(size=(2, A.shape[0]))
+    assert np.isclose(x @ M.matvec(y), y @ M.matvec(x), rtol=1e-10)
+    assert x @ M.matvec(x) > 0
+
+
+def test_p_multigrid_coarsens_the_vertex_space_as_the_linear_element():
+    """Scalar quadratic problems hand the linear element's operator to the solver
+    (VertexSpace.linear: vr order 1 for vr order 2, P1 for P2), in vertex order at the free
+    vertices; vector problems do not."""
+    import polyfem
+    from polyfem.assembly import stiffness
+    from polyfem.mesh.generate import generate, tet_cube
+    from polyfem.problems import Poisson
+    from polyfem.problems.base import vertex_space
+
+    for mesh, el, lin in [(generate("voronoi_cube", 0, cells=60, seed=1), polyfem.get_element("vr", order=2),
+                           polyfem.get_element("vr", order=1)),
+                          (tet_cube(3, jitter=0.1, seed=1), polyfem.get_element("p2"), polyfem.get_element("p1"))]:
+        prob = Poisson(exact="exp(x) * sin(2*y) + z^2")
+        el = polyfem.assembly.resolve(mesh, el)
+        K, b, u, fixed, shift, free = prob.system(mesh, el)
+        layout = el.layout(mesh)
+        before = set(polyfem.mesh.cache.mesh_cache(mesh))
+        vs = vertex_space(mesh, layout, 1, free, prob.linear_operator(mesh, el))
+        L = vs.linear()
+        assert set(polyfem.mesh.cache.mesh_cache(mesh)) == before  # nothing of the linear element kept
+        vertices = np.flatnonzero(~fixed[layout.vertex_dofs])
+        K1 = stiffness(mesh, lin)
+        assert abs(L - K1[vertices][:, vertices]).max() < 1e-12 * abs(K1).max()
+        assert np.array_equal(vs.rows, np.searchsorted(free, layout.vertex_dofs[vertices]))
+        assert vertex_space(mesh, layout, 3, np.arange(3 * layout.n_dofs), prob.linear_operator(mesh, el)).linear is None
+
+
+@pytest.mark.slow
+def test_p_multigrid_iterations_do_not_grow_with_the_mesh():
+    """vr order 2 on Voronoi cubes of 3·10³ and 10⁴ cells: CG with the p-multigrid cycle
+    takes 43 and 48 iterations (the exact coarse solve: 42, 43); smoothed aggregation on
+    the vertex space itself took 52 and 64 (and 99 at 3·10⁴ cells)."""
+    import polyfem
+    from polyfem.mesh.generate import voronoi_cube
+    from polyfem.problems import Poisson
+
+    its = []
+    for n in (3000, 10000):
+        mesh = voronoi_cube(n, seed=1, lloyd=2)
+        sol = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z").solve(mesh, polyfem.get_element("vr", order=2), solver="amg")
+        assert sol.errors["l2"] < 2e-5
+        its.append(sol.info["iterations"])
+    assert max(its) <= 52 and max(its) <= 1.15 * min(its), its

@@ -188,3 +188,53 @@ def test_components_of_a_symmetric_matrix_are_the_undirected_ones():
     assert k == k0 > 1
     # the same partition, whatever the labels
     assert len({(a, b) for a, b in zip(labels, labels0)}) == k
+
+
+def test_blocks_added_into_the_clique_pattern_equal_scatter():
+    """clique_csr + add_blocks batch by batch (the streamed assembly) gives scatter's matrix:
+    the same pattern (sorted), the same values, shared DoFs within and across batches."""
+    from polyfem.sparse import add_blocks, clique_csr
+
+    rng = np.random.default_rng(5)
+    n = 40
+    dofs = [np.array([rng.choice(n, 5, replace=False) for _ in range(30)]),
+            np.array([rng.choice(n, 3, replace=False) for _ in range(25)])]
+    blocks = [rng.normal(size=(len(d), d.shape[1], d.shape[1])) for d in dofs]
+    ref = scatter(dofs, blocks, n)
+    K = clique_csr(dofs, n)
+    assert K.nnz == ref.nnz and K.has_sorted_indices and not K.data.any()
+    for d, b in zip(dofs, blocks):
+        add_blocks(K, d, b)
+    assert np.array_equal(K.indptr, ref.indptr) and np.array_equal(K.indices, ref.indices)
+    assert np.allclose(K.data, ref.data, rtol=0, atol=1e-13)
+    # a block outside the pattern is refused, not written elsewhere
+    with pytest.raises(ValueError, match="outside the matrix's pattern"):
+        add_blocks(clique_csr(dofs[1:], n), dofs[0][:1], blocks[0][:1])
+
+
+def test_imap_chunks_keeps_the_order_and_runs_ahead_boundedly():
+    """Results in job order; at most two per thread computed ahead of the consumer."""
+    import os
+    import threading
+    import time
+
+    from polyfem.elements.threads import imap_chunks
+
+    started = [0]
+    lock = threading.Lock()
+
+    def work(i):
+        with lock:
+            started[0] += 1
+        time.sleep(0.001 * (i % 3))
+        return i * i
+
+    done, ahead = [], []
+    for r in imap_chunks(work, range(40)):
+        done.append(r)
+        with lock:
+            ahead.append(started[0] - len(done))
+        time.sleep(0.002)
+    assert done == [i * i for i in range(40)]
+    workers = min(40, os.cpu_count() or 1)
+    assert max(ahead) <= 2 * workers

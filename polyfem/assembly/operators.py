@@ -19,10 +19,10 @@ import scipy.sparse as sp
 
 from polyfem.assembly.material import MATERIAL_KEYS, lame_parameters
 from polyfem.elements.base import AssembledElement, get_element
-from polyfem.elements.batches import BlockBatch, DiagonalBatch
+from polyfem.elements.batches import BlockBatch, BlockStream, DiagonalBatch
 from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
 from polyfem.errors import ElementError
-from polyfem.sparse import GradientOperator, clique_pattern, gram_product, scatter
+from polyfem.sparse import GradientOperator, add_blocks, clique_csr, clique_pattern, gram_product, scatter
 from polyfem.suggest import hint
 
 
@@ -34,15 +34,32 @@ def resolve(mesh, element="p1", operator: str | None = None, **params):
     return el
 
 
+def _refuse_non_finite(b, blocks) -> None:
+    bad = ~np.isfinite(np.asarray(blocks).reshape(len(blocks), -1)).all(axis=1)
+    if bad.any():
+        c = int(np.asarray(b.cells)[np.flatnonzero(bad)[0]])
+        raise ElementError(f"the matrix of cell {c} (the face of a polygon mesh) is not finite ({int(bad.sum())} "
+                           "such cells): the cell is degenerate (remove it, or merge its near-coincident vertices)")
+
+
+def assemble_blocks(mesh, batches, n) -> sp.csr_matrix:
+    """The matrix of BlockBatch records: a :class:`BlockStream` is added batch by batch into
+    its preallocated pattern (the blocks are never all in memory), a list goes through
+    :func:`scatter_batches`."""
+    if not isinstance(batches, BlockStream):
+        return scatter_batches(mesh, batches, [b.blocks for b in batches], n)
+    K = clique_csr(batches.dofs, n)
+    for b in batches:
+        _refuse_non_finite(b, b.blocks)
+        add_blocks(K, b.dofs, b.blocks)
+    return K
+
+
 def scatter_batches(mesh, batches, blocks_list, n) -> sp.csr_matrix:
     """scatter() of per-batch blocks; through the mesh's clique pattern of these DoF blocks
     once it exists. Non-finite cell blocks (a degenerate cell) are refused, naming the cell."""
     for b, blocks in zip(batches, blocks_list):
-        bad = ~np.isfinite(np.asarray(blocks).reshape(len(blocks), -1)).all(axis=1)
-        if bad.any():
-            c = int(np.asarray(b.cells)[np.flatnonzero(bad)[0]])
-            raise ElementError(f"the matrix of cell {c} (the face of a polygon mesh) is not finite ({int(bad.sum())} "
-                               "such cells): the cell is degenerate (remove it, or merge its near-coincident vertices)")
+        _refuse_non_finite(b, blocks)
     pat = clique_pattern(mesh, [b.dofs for b in batches], n)
     if pat is not None:
         return pat.assemble(blocks_list)
@@ -87,7 +104,7 @@ def stiffness(mesh, element="p1", **params) -> sp.csr_matrix:
     n = el.layout(mesh).n_dofs
     blocks = el.stiffness_batches(mesh)
     if blocks is not None:
-        return scatter_batches(mesh, blocks, [b.blocks for b in blocks], n)
+        return assemble_blocks(mesh, blocks, n)
     grads = el.gradient_batches(mesh)
     if not grads:
         raise ElementError(f"element {el.name!r} gives neither stiffness blocks nor basis gradients")
@@ -135,8 +152,7 @@ def mass(mesh, element="p1", lumped: bool = False, **params) -> sp.csr_matrix:
         return el.global_mass(mesh, lumped=lumped)
     n = el.layout(mesh).n_dofs
     if not lumped:
-        blocks = mass_batches(el, mesh)
-        return scatter_batches(mesh, blocks, [b.blocks for b in blocks], n)
+        return assemble_blocks(mesh, mass_batches(el, mesh), n)
     own = el.lumped_batches(mesh)
     if own is not None and any(isinstance(b, BlockBatch) for b in own):
         # a lumped mass that is not diagonal (lumped before a prolongation): blocks

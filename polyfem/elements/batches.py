@@ -16,6 +16,8 @@ BlockBatch         ``blocks`` (m, k, k): local matrices (stiffness, mass, a lump
                    is not diagonal); ``blocks[cell, i, j]`` couples dofs[cell, i] and
                    dofs[cell, j]. May be the (m, k, k) view of a (k, k, m) array.
 DiagonalBatch      ``diagonal`` (m, k): a diagonal local matrix (a lumped mass).
+BlockStream        a sequence of BlockBatch computed one at a time when iterated (blocks
+                   as large as the assembled matrix are never all in memory).
 FacetBatch         boundary facets: ``values``, ``weights``, ``points`` as ValueBatch and
                    outward unit ``normals`` (m, r, D) (conormals on surfaces).
 =================  ====================================================================
@@ -27,6 +29,7 @@ ambient dimension of the mesh points, ``d`` that of the gradients (``d == D``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,3 +152,36 @@ class DiagonalBatch(_Cells):
     def __post_init__(self):
         super().__post_init__()
         _check("DiagonalBatch", "diagonal", self.diagonal, self.dofs.shape)
+
+
+class BlockStream(Sequence):
+    """BlockBatch records computed when iterated, in order, for a family whose blocks would
+    take as much memory as the assembled matrix (quadratic virtual refinement of
+    polyhedra): the assembler adds each into a preallocated pattern and drops it.
+
+    Parameters
+    ----------
+    dofs : list of (m, k) arrays
+        The DoFs of every batch, known without computing the blocks (the pattern).
+    batches : callable
+        ``batches()`` yields the BlockBatch records, one per entry of ``dofs``, in order.
+    """
+
+    def __init__(self, dofs: list, batches):
+        self.dofs = dofs
+        self._batches = batches
+
+    def __len__(self) -> int:
+        return len(self.dofs)
+
+    def __iter__(self):
+        for d, b in zip(self.dofs, self._batches(), strict=True):
+            if b.dofs is not d and not np.array_equal(b.dofs, d):
+                raise ValueError("BlockStream: a batch's DoFs differ from the announced ones")
+            yield b
+
+    def __getitem__(self, i):
+        for j, b in enumerate(self):
+            if j == i % len(self):
+                return b
+        raise IndexError(i)

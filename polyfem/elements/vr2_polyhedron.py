@@ -26,14 +26,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem.elements.base import DofLayout, Element, register
-from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
+from polyfem.elements.batches import BlockBatch, BlockStream, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
 from polyfem.elements.forms import hrz_diagonal
 from polyfem.elements.lagrange import (TET_EDGES, TRI_EDGES, p2_gradient_coefficients, p2_gradients, p2_stiffness_tensor,
                                        p2_values)
 from polyfem.elements.params import Param
 from polyfem.elements.quadrature import (TET_DEGREE2_BARY, TET_GAUSS14_BARY, TET_GAUSS14_W, TRI_GAUSS6_BARY, TRI_GAUSS6_W)
 from polyfem.elements.simplex import tet_gradients
-from polyfem.elements.threads import map_chunks
+from polyfem.elements.threads import imap_chunks, map_chunks
 from polyfem.elements.virtual_vertex import virtual_vertex_param, virtual_vertex_weights
 from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained_polygons, fan_nodes, least_jump_rows,
                                                    non_planar, quadratic_prolongation, restricted)
@@ -371,8 +371,8 @@ class CellChunk:
     dofs : (m, nb) coarse DoFs (vertices, edges, the face points that are DoFs)
     local : (m, T, 10) the tets' P2 nodes in the cell's local node order
     X : (m, nfine, nb) the fine nodes' rows (the jump minimizer)
-    K : (m, nb, nb) stiffness blocks, until :meth:`local_stiffness` takes them (then None)
-    M : None (the mass blocks are computed when asked for)
+    K, M : (m, nb, nb) stiffness and mass blocks, or None on a mesh whose blocks are
+        computed when assembled (more than KEEP_BLOCKS_BYTES of them)
     glob : (m, N) global node ids in local order
     """
 
@@ -533,7 +533,32 @@ class QuadraticVirtualRefinementPolyhedron(Element):
 
     def _build(self, mesh):
         ctx = self._context(mesh)
-        return map_chunks(lambda job: _cell_chunk(ctx, *job), _cell_groups(mesh, ctx.ref))
+        groups = list(_cell_groups(mesh, ctx.ref))
+        # the stiffness and mass blocks of a large mesh would take more than its assembled
+        # matrices: they are computed again, chunk by chunk, when assembled (BlockStream)
+        nbytes = sum(len(cells) * (kc + nec + nw) ** 2 * 8 for cells, _, kc, _, _, nec, nw in groups)
+        keep = nbytes <= KEEP_BLOCKS_BYTES
+        return map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
+
+    def _streamed(self, mesh, which: str):
+        """A :class:`BlockStream` of the stiffness ("K") or mass ("M") blocks of a mesh whose
+        chunks keep none, else None."""
+        chunks = self._compact(mesh)
+        if all(c.K is not None for c in chunks):
+            return None
+        ctx = self._context(mesh)
+
+        def batches():
+            blocks = imap_chunks(lambda c: _chunk_blocks(ctx, c, which), chunks)
+            return (BlockBatch(c.dofs, c.cells, b) for c, b in zip(chunks, blocks))
+
+        return BlockStream([c.dofs for c in chunks], batches)
+
+    def stiffness_batches(self, mesh):
+        return self._streamed(mesh, "K") or super().stiffness_batches(mesh)
+
+    def mass_batches(self, mesh):
+        return self._streamed(mesh, "M") or super().mass_batches(mesh)
 
     def _rule(self, mesh, bary, weights, with_values):
         out = []
@@ -584,21 +609,14 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        """The cell blocks, handed over: the kept chunks give their stiffness blocks up (the
-        assembled matrix is cached; the blocks, as large as it, are recomputed if asked for
-        again, without the least-jump solve)."""
         ctx = self._context(mesh)
-        out = []
-        for c in self._compact(mesh):
-            K = c.K if c.K is not None else _chunk_blocks(ctx, c, "K")
-            c.K = None
-            out.append(BlockBatch(c.dofs, c.cells, K))
-        return out
+        return [BlockBatch(c.dofs, c.cells, c.K if c.K is not None else _chunk_blocks(ctx, c, "K"))
+                for c in self._compact(mesh)]
 
     def local_mass(self, mesh):
-        """Computed on every call from the kept chunks (the assembled mass is cached)."""
         ctx = self._context(mesh)
-        return [BlockBatch(c.dofs, c.cells, _chunk_blocks(ctx, c, "M")) for c in self._compact(mesh)]
+        return [BlockBatch(c.dofs, c.cells, c.M if c.M is not None else _chunk_blocks(ctx, c, "M"))
+                for c in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -694,14 +712,16 @@ def _split_by_dof(fp: FaceProlongations):
 
 # the expanded chunks (prolongations, tet geometry) of a mesh are kept up to this size
 EXPANDED_CACHE_BYTES = 256 * 2**20
+# the stiffness and mass blocks of a mesh are kept up to this size (each)
+KEEP_BLOCKS_BYTES = 256 * 2**20
 TET_MASS = p2_tet_reference_mass()
 TET_STIFFNESS = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
 
 
-def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
-    """The prolongation and cell blocks of one chunk of cells of one signature (see
-    :meth:`QuadraticVirtualRefinementPolyhedron._build`); ``nw`` faces of each cell have a
-    DoF at their point."""
+def _cell_chunk(ctx, keep_blocks, cells, tets, kc, T, nfc, nec, nw):
+    """The prolongation and (``keep_blocks``) the cell blocks of one chunk of cells of one
+    signature (see :meth:`QuadraticVirtualRefinementPolyhedron._build`); ``nw`` faces of
+    each cell have a DoF at their point."""
     ref, face_row, lookup = ctx
     m = len(cells)
     nodes = ref.nodes[tets]  # (m, T, 10) global node ids
@@ -734,13 +754,21 @@ def _cell_chunk(ctx, cells, tets, kc, T, nfc, nec, nw):
     # the energies are reduced tet by tet, never as (m, N, N) arrays
     Q, cols, k = _tet_maps(nodes, local, glob, nb, nmid, face_row, lookup)
     C = nb + nfine
-    Kr, = _reduced([_tet_stiffness(S, vol)], Q, cols, k, C)
+    Kt = _tet_stiffness(S, vol)
+    if keep_blocks:
+        Kr, Mr = _reduced([Kt, vol[:, :, None, None] * TET_MASS], Q, cols, k, C)
+    else:
+        Kr, = _reduced([Kt], Q, cols, k, C)
+    del Kt
     JP = _jump_rows(nodes, S, vol, Q, cols, C)
     Er = np.matmul(np.swapaxes(JP, 1, 2), JP)
     X = least_jump_rows(Er, Kr, nb)
-    # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X]; the mass blocks when asked for
-    return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, restricted(_identity_over(X), Kr, nb),
-                     None, glob)
+    # the cell blocks Pᵀ K P = [I; X]ᵀ K_r [I; X], the same for M
+    K = M = None
+    if keep_blocks:
+        IX = _identity_over(X)
+        K, M = restricted(IX, Kr, nb), restricted(IX, Mr, nb)
+    return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, K, M, glob)
 
 
 def _tet_stiffness(S, vol):

@@ -246,8 +246,11 @@ class LinearProblem(Problem):
         # a large K is dropped from the mesh's cache (rebuilt if asked for again): the solve
         # needs A only, and when nothing else refers to K (its arrays neither), A is built in
         # K's own arrays, so that the two are never side by side in memory
-        sole = (K.nnz >= RELEASE_NNZ and forget(mesh, K) and sp.isspmatrix_csr(K)
-                and sys.getrefcount(K) == 2 and sys.getrefcount(K.data) == 2 and sys.getrefcount(K.indices) == 2)
+        sole = K.nnz >= RELEASE_NNZ
+        if sole:
+            forget(mesh, K)  # the families that cache their assembled matrix
+            sole = (sp.isspmatrix_csr(K) and sys.getrefcount(K) == 2 and sys.getrefcount(K.data) == 2
+                    and sys.getrefcount(K.indices) == 2)
         A = principal_submatrix(K, free, overwrite=sole)
         del K
         x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),

@@ -260,3 +260,29 @@ def test_bent_boundary_faces_carry_dirichlet_and_neumann_data():
     lower = BoundaryPart(parse("z < 0", "where"), None, "lower")
     sol = Poisson(exact=QUADRATIC, rhs_mode="consistent", dirichlet=[lower]).solve(m, VR2)
     assert sol.errors["max"] < 1e-9 and sol.errors["h1"] < 1e-8
+
+
+def test_large_meshes_stream_their_blocks(monkeypatch):
+    """Above KEEP_BLOCKS_BYTES the cell chunks keep no stiffness or mass blocks: they are
+    computed again chunk by chunk into the assembled matrix (a BlockStream). The matrices
+    (stiffness, consistent and HRZ-lumped mass, the load) equal those of kept blocks."""
+    import polyfem
+    import polyfem.elements.vr2_polyhedron as V
+    from polyfem.assembly import resolve
+    from polyfem.elements.batches import BlockStream
+    from polyfem.mesh.cache import clear_cache
+    from polyfem.mesh.generate import generate
+
+    mesh = generate("voronoi_cube", 0, cells=120, seed=2)
+    el = resolve(mesh, polyfem.get_element("vr", order=2))
+    kept = [polyfem.stiffness(mesh, el), polyfem.mass(mesh, el), polyfem.mass(mesh, el, lumped=True)]
+    assert not isinstance(el.stiffness_batches(mesh), BlockStream)
+    clear_cache(mesh)
+    monkeypatch.setattr(V, "KEEP_BLOCKS_BYTES", 0)
+    assert isinstance(el.stiffness_batches(mesh), BlockStream)
+    assert all(c.K is None and c.M is None for c in el._compact(mesh))
+    streamed = [polyfem.stiffness(mesh, el), polyfem.mass(mesh, el), polyfem.mass(mesh, el, lumped=True)]
+    for a, b in zip(kept, streamed):
+        assert abs(a - b).max() <= 1e-14 * abs(a).max()
+    v = np.sin(el.layout(mesh).positions[:, 0])
+    assert np.allclose(polyfem.assembly.mass_product(mesh, el, v), kept[1] @ v, rtol=0, atol=1e-13 * abs(kept[1] @ v).max())

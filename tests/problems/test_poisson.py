@@ -141,3 +141,24 @@ def test_a_large_operator_is_reduced_in_place_only_when_nobody_else_holds_it(mon
     assert calls == [True, False]
     assert K.nnz == before.nnz and abs(K - before).max() == 0
     assert np.array_equal(first.u, second.u)
+
+
+def test_an_operator_that_no_cache_holds_is_reduced_in_place(monkeypatch):
+    """vr order 2 does not cache its assembled stiffness: the solve owns K alone and builds
+    the reduced system in its arrays as well, with the same solution."""
+    import polyfem.problems.base as pb
+    from polyfem.elements import get_element
+    from polyfem.mesh.generate import voronoi_cube
+
+    m = voronoi_cube(40, seed=2, lloyd=1)
+    prob = Poisson(exact="sin(x)*exp(y)*z + x")
+    el = get_element("vr", order=2)
+    copied = prob.solve(m, el)
+    monkeypatch.setattr(pb, "RELEASE_NNZ", 1000)
+    calls = []
+    real = pb.principal_submatrix
+    monkeypatch.setattr(pb, "principal_submatrix", lambda K, free, overwrite=False: calls.append(overwrite)
+                        or real(K, free, overwrite))
+    in_place = prob.solve(m, el)
+    assert calls == [True]
+    assert np.allclose(in_place.u, copied.u, rtol=0, atol=1e-12)
