@@ -33,6 +33,7 @@ from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
 from polyfem.krylov import ROUNDING, abs_row_sums, backward_error, fgmres
+from polyfem.sparse import galerkin_product
 from polyfem.suggest import hint
 
 AMG_THRESHOLD_3D = 30_000
@@ -277,7 +278,7 @@ def _p_multigrid(A, coarse, near_null):
     coarse = VertexSpace(*coarse)
     P = coarse.P
     PT = P.T.tocsr()
-    Ac = (PT @ (A @ P)).tocsr()
+    Ac = galerkin_product(A, P)
     cycles = 2
     if near_null is not None:  # elasticity: the rigid motions at the coarse (vertex) unknowns, where P is the identity.
         # Plain smoothed aggregation converges as fast there (10 CG iterations on a 23 400-

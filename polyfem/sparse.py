@@ -160,6 +160,23 @@ def add_blocks(K: sp.csr_matrix, dofs: np.ndarray, blocks: np.ndarray) -> None:
     K.data[ps[first]] += np.add.reduceat(np.asarray(blocks).reshape(-1)[order], first)
 
 
+#: rows of A per block of :func:`galerkin_product`
+GALERKIN_ROWS = 1 << 17
+
+
+def galerkin_product(A: sp.csr_matrix, P: sp.csr_matrix) -> sp.csr_matrix:
+    """Pᵀ A P (CSR), by blocks of A's rows: A P of all rows at once, the largest
+    intermediate, would have as many entries as A has rows times P's couplings (for
+    quadratic virtual refinement more than A itself)."""
+    A, P = A.tocsr(), P.tocsr()
+    out = None
+    for s in range(0, A.shape[0], GALERKIN_ROWS):
+        rows = slice(s, min(s + GALERKIN_ROWS, A.shape[0]))
+        part = (P[rows].T.tocsr() @ (A[rows] @ P)).tocsr()
+        out = part if out is None else out + part
+    return sp.csr_matrix((P.shape[1], P.shape[1])) if out is None else out.tocsr()
+
+
 def scratch_views(buf: np.ndarray, n: int, dtypes) -> list[np.ndarray]:
     """Consecutive (n,) arrays of the given dtypes in the byte buffer ``buf`` (aligned if the
     dtypes come in order of decreasing item size)."""

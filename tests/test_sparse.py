@@ -238,3 +238,18 @@ def test_imap_chunks_keeps_the_order_and_runs_ahead_boundedly():
     assert done == [i * i for i in range(40)]
     workers = min(40, os.cpu_count() or 1)
     assert max(ahead) <= 2 * workers
+
+
+def test_galerkin_product_by_row_blocks(monkeypatch):
+    import polyfem.sparse as ps
+
+    rng = np.random.default_rng(2)
+    A = sp.random(300, 300, density=0.05, random_state=3, format="csr")
+    A = (A + A.T).tocsr()
+    P = sp.random(300, 40, density=0.08, random_state=4, format="csr")
+    monkeypatch.setattr(ps, "GALERKIN_ROWS", 64)  # five blocks, the last one short
+    G = ps.galerkin_product(A, P)
+    assert G.shape == (40, 40) and sp.isspmatrix_csr(G)
+    assert abs(G - (P.T @ A @ P)).max() < 1e-13
+    x = rng.normal(size=40)
+    assert np.allclose(G @ x, P.T @ (A @ (P @ x)))

@@ -71,21 +71,30 @@ class FaceRows:
     Attributes
     ----------
     faces : (m,) face indices; weights : (m, k) the affine weights of their virtual points
-    P : (m, 3k+1, 2k+1) fan-node values of the coarse functions (corners, edges, the face
-        point; its column is zero where the face has no DoF)
-    tri : (m, k, 3, 3) fan triangles; G : (m, k, 3, 3) their barycentric gradients;
-    area : (m, k)
+    tail : (m, k+1, 2k+1) the values of the coarse functions (corners, edges, the face
+        point; its column is zero where the face has no DoF) at the face point and the
+        spokes. At the corners and edges they are the identity (Lagrange property), which is
+        not stored: :meth:`fan_rows` gives the whole fan.
+    tri : (m, k, 3, 3) fan triangles; area : (m, k)
     """
 
     faces: np.ndarray
     weights: np.ndarray
-    P: np.ndarray
+    tail: np.ndarray
     tri: np.ndarray
-    G: np.ndarray
     area: np.ndarray
 
+    def fan_rows(self, sel=slice(None)) -> np.ndarray:
+        """(m, 3k+1, 2k+1) the values of the coarse functions at all fan nodes (corners,
+        edges, face point, spokes) of the faces ``sel``."""
+        tail = self.tail[sel]
+        m, _, c = tail.shape
+        head = np.zeros((m, c - 1, c))
+        head[:, np.arange(c - 1), np.arange(c - 1)] = 1.0
+        return np.concatenate([head, tail], axis=1)
+
     def subset(self, sel: np.ndarray) -> "FaceRows":
-        return FaceRows(*(a[sel] for a in (self.faces, self.weights, self.P, self.tri, self.G, self.area)))
+        return FaceRows(*(a[sel] for a in (self.faces, self.weights, self.tail, self.tri, self.area)))
 
 
 @dataclass
@@ -144,10 +153,10 @@ def face_prolongations(mesh, method: str, linear_precision: str = "never", face_
     def solve(job):
         k, flag, sel, x, w, c = job
         fan = quadratic_prolongation(x[sel], w[sel], c[sel], face_point=flag)  # not the fans' K and M
-        P, tri, G, area = fan.P, fan.tri, fan.G, fan.area
+        P = fan.P[:, 2 * k:, :]  # the corners' and edges' rows are the identity (FaceRows)
         if not flag:
             P = np.concatenate([P, np.zeros(P.shape[:2] + (1,))], axis=2)
-        return sel, (P, tri, G, area)
+        return sel, (np.ascontiguousarray(P), fan.tri, fan.area)
 
     parts = map_chunks(solve, jobs)
     rows = {}
@@ -503,11 +512,11 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         # edges and point (−1 where the point is not a DoF: its column is zero)
         face_row = {}  # degree -> (faces, P rows of the face nodes (m, k+1, 2k+1), coarse global ids (m, 2k+1))
         for k, r in fp.rows.items():
-            faces, P = r.faces, r.P
+            faces = r.faces
             block = f.values[f.offsets[faces][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[faces][:, None] + np.arange(k)]
             point = np.where(has_dof[faces], ref.fpoint[faces], -1)
-            face_row[k] = (faces, P[:, 2 * k:, :], np.concatenate([block, nv + edges, point[:, None]], axis=1))
+            face_row[k] = (faces, r.tail, np.concatenate([block, nv + edges, point[:, None]], axis=1))
         return RefinementContext(ref, face_row, _face_row_lookup(face_row, ref, f))
 
     def _compact(self, mesh) -> list[CellChunk]:
@@ -678,17 +687,18 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         out = []
         vals6 = p2_values(TRI_GAUSS6_BARY, TRI_EDGES)
         for (k, with_dof), r in _split_by_dof(fp):
-            faces, P, tri, area = r.faces, r.P, r.tri, r.area
+            faces, tri, area = r.faces, r.tri, r.area
             sel = np.flatnonzero(onb[faces])
             if not len(sel):
                 continue
+            P = r.fan_rows(sel)
             fs = faces[sel]
             m = len(sel)
             C = 2 * k + with_dof
             block = f.values[f.offsets[fs][:, None] + np.arange(k)]
             edges = mesh.face_edges[f.offsets[fs][:, None] + np.arange(k)]
             dofs = np.concatenate([block, mesh.n_vertices + edges] + [ref.fpoint[fs][:, None]] * with_dof, axis=1)
-            Pt = P[sel][:, fan_nodes(k).ravel(), :C].reshape(m, k, 6, C)
+            Pt = P[:, fan_nodes(k).ravel(), :C].reshape(m, k, 6, C)
             vals = np.matmul(vals6[None, None], Pt).reshape(m, k * len(TRI_GAUSS6_W), C)
             t = tri[sel]
             nrm = np.cross(t[:, :, 1] - t[:, :, 0], t[:, :, 2] - t[:, :, 0])
