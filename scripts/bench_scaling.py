@@ -2,7 +2,7 @@
 the peak memory, against peers measured in the same run.
 
     python scripts/bench_scaling.py [--cells 10000 100000] [--methods vr diamond vr2 p1]
-                                    [--generate-only 1000000] [--repeat 1]
+                                    [--generate-only 1000000] [--solver auto]
 
 Per size, each run in a fresh process (its peak is its own):
 - ``generate``: ``voronoi_cube(cells, lloyd=2)`` (mesh validated), and the peer: the
@@ -10,7 +10,8 @@ Per size, each run in a fresh process (its peak is its own):
   alone — Qhull's own Voronoi output with its regions and ridges read from Python lists,
   which the generator used before, without building the mesh from them;
 - ``vr``, ``diamond``, ``vr2`` (vr order 2): Poisson end to end on those cells, with
-  ``solver: auto`` — assembly (operators and load), solve (with the AMG or factorization
+  ``solver: auto`` (or ``--solver``, e.g. ``amg``: p-multigrid CG for vr order 2 at
+  every size) — assembly (operators and load), solve (with the AMG or factorization
   setup), errors, and writing the VTU;
 - ``p1``: the peer of the linear methods, P1 on the Kuhn tetrahedra of a hex grid with
   about as many vertices as the Voronoi mesh has (as many unknowns), end to end the same way.
@@ -43,7 +44,7 @@ def peak_gb() -> float:
     return float("nan")
 
 
-def child(kind: str, cells: int) -> dict:
+def child(kind: str, cells: int, solver: str = "auto") -> dict:
     """One measurement in this (fresh) process; returns its figures."""
     import numpy as np
 
@@ -88,7 +89,7 @@ def child(kind: str, cells: int) -> dict:
     name, params = {"vr2": ("vr", {"order": 2})}.get(kind, (kind, {}))
     prob = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z")
     t = time.perf_counter()
-    sol = prob.solve(mesh, get_element(name, mesh, **params))
+    sol = prob.solve(mesh, get_element(name, mesh, **params), solver=solver)
     out["run"] = time.perf_counter() - t
     out.update(assembly=sol.timings.get("assembly"), solve=sol.timings.get("solve"),
                setup=sol.timings.get("solver_setup"), solver=sol.solver, iterations=sol.info.get("iterations"),
@@ -101,8 +102,8 @@ def child(kind: str, cells: int) -> dict:
     return out
 
 
-def measure(kind: str, cells: int) -> dict:
-    p = subprocess.run([sys.executable, __file__, "--child", kind, str(cells)], capture_output=True, text=True)
+def measure(kind: str, cells: int, solver: str = "auto") -> dict:
+    p = subprocess.run([sys.executable, __file__, "--child", kind, str(cells), solver], capture_output=True, text=True)
     if p.returncode != 0:
         tail = (p.stderr.strip().splitlines() or ["killed (out of memory?)"])[-1]
         return {"kind": kind, "cells": cells, "error": tail[:120] or f"exit {p.returncode}"}
@@ -121,14 +122,16 @@ def main(argv=None) -> int:
     ap.add_argument("--vr2-max", type=int, default=100_000, help="largest size for vr order 2 (its memory)")
     ap.add_argument("--generate-only", type=int, nargs="*", default=[])
     ap.add_argument("--no-peer", action="store_true", help="leave out scipy.spatial.Voronoi")
-    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--solver", default="auto", help="solver.method of the Poisson runs (auto, amg, pardiso, ...)")
+    ap.add_argument("--no-generation", action="store_true", help="leave out the generator's own table")
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child[0], int(args.child[1]))))
+        print(json.dumps(child(args.child[0], int(args.child[1]), args.child[2])))
         return 0
     print(f"{'cells':>8} {'generate s':>11} {'peak GB':>8} {'kB/cell':>8} {'scipy Voronoi s':>16} {'peak GB':>8} "
           f"{'ratio':>6}")
-    for c in sorted(set(args.cells) | set(args.generate_only)):
+    for c in sorted(set([] if args.no_generation else args.cells) | set(args.generate_only)):
         g = measure("generate", c)
         peer = {} if args.no_peer else measure("scipy_voronoi", c)
         if "error" in g:
@@ -140,7 +143,7 @@ def main(argv=None) -> int:
     print(f"\n{'method':>8} {'cells':>8} {'unknowns':>9} {'generate':>9} {'assembly':>9} {'setup':>6} {'solve':>7} "
           f"{'write':>6} {'whole s':>8} {'its':>4} {'peak GB':>8} {'kB/cell':>8} {'/ P1':>6}")
     for c in args.cells:
-        rows = {m: measure(m, c) for m in args.methods if not (m == "vr2" and c > args.vr2_max)}
+        rows = {m: measure(m, c, args.solver) for m in args.methods if not (m == "vr2" and c > args.vr2_max)}
         p1 = rows.get("p1", {})
         p1_whole = p1.get("generate", 0) + p1["run"] + p1["write"] if "run" in p1 else None
         for m, r in rows.items():

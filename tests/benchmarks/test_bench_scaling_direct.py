@@ -20,12 +20,19 @@ def load(name):
 
 
 def test_a_scaling_child_reports_every_phase_and_its_peak():
-    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr", "300"],
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr", "300", "auto"],
                          capture_output=True, text=True, check=True).stdout
     r = json.loads(out.strip().splitlines()[-1])
     assert r["mesh_cells"] == 300 and r["dofs"] == r["vertices"]
     assert all(r[k] >= 0 for k in ("generate", "assembly", "solve", "write", "run")) and 0.05 < r["peak_gb"] < 4
     assert r["l2"] < 1e-2
+
+
+def test_a_scaling_child_runs_the_solver_asked_for():
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr2", "200", "amg"],
+                         capture_output=True, text=True, check=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    assert r["solver"] == "amg" and r["iterations"] > 0 and r["l2"] < 1e-3
 
 
 def test_every_installed_direct_solver_solves_the_same_system():
