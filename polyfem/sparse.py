@@ -424,11 +424,7 @@ def principal_submatrix(A: sp.csr_matrix, idx: np.ndarray, overwrite: bool = Fal
         e = min(s + BLOCK, nnz)
         np.logical_and(new[A.indices[s:e]] >= 0, rows[s:e], out=mask[s:e])
     del rows
-    lengths = np.diff(A.indptr)[idx]
-    per_row = np.zeros(len(idx), dtype=np.int64)
-    some = lengths > 0  # reduceat would give an empty row the entry at its start
-    if some.any():  # a segment runs on over the left-out rows, whose entries are all masked
-        per_row[some] = np.add.reduceat(mask, A.indptr[idx[some]], dtype=np.int64)
+    per_row = np.diff(_prefix_counts(mask, A.indptr))[idx]  # kept entries of every kept row
     kept = int(per_row.sum())
     indptr = np.zeros(len(idx) + 1, dtype=np.int64 if kept >= 2**31 - 1 else ix)
     np.cumsum(per_row, out=indptr[1:])
@@ -459,6 +455,24 @@ def principal_submatrix(A: sp.csr_matrix, idx: np.ndarray, overwrite: bool = Fal
         w += len(c)
     out = sp.csr_matrix((A.data[mask], out_indices, indptr), shape=(len(idx), len(idx)))
     out.has_sorted_indices = A.has_sorted_indices
+    return out
+
+
+def _prefix_counts(mask: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """(len(positions),) the number of true entries of ``mask`` before each of the sorted
+    ``positions``, block by block (a cumulative sum of the whole mask, or numpy's reduceat
+    with a wider dtype, would make an 8-byte copy of it)."""
+    out = np.empty(len(positions), dtype=np.int64)
+    total, j0 = 0, 0
+    for s in range(0, len(mask), BLOCK):
+        e = min(s + BLOCK, len(mask))
+        j1 = int(np.searchsorted(positions, e, side="left"))
+        cs = np.cumsum(mask[s:e], dtype=np.int64)
+        p = positions[j0:j1].astype(np.int64) - s
+        out[j0:j1] = total + np.where(p > 0, cs[np.maximum(p - 1, 0)], 0)
+        total += int(cs[-1])
+        j0 = j1
+    out[j0:] = total
     return out
 
 

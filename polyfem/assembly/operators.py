@@ -22,6 +22,7 @@ from polyfem.elements.base import AssembledElement, get_element
 from polyfem.elements.batches import BlockBatch, BlockStream, DiagonalBatch
 from polyfem.elements.forms import elasticity_form, mass_form, stiffness_form
 from polyfem.errors import ElementError
+from polyfem.memory import release_free_memory
 from polyfem.sparse import GradientOperator, add_blocks, clique_csr, clique_pattern, gram_product, scatter
 from polyfem.suggest import hint
 
@@ -52,6 +53,7 @@ def assemble_blocks(mesh, batches, n) -> sp.csr_matrix:
     for b in batches:
         _refuse_non_finite(b, b.blocks)
         add_blocks(K, b.dofs, b.blocks)
+    release_free_memory()  # the blocks were computed on threads: their arenas keep the pages
     return K
 
 

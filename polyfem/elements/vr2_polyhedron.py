@@ -39,6 +39,7 @@ from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained
                                                    non_planar, quadratic_prolongation, restricted)
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
+from polyfem.memory import release_free_memory
 from polyfem.mesh.ragged import unique
 
 
@@ -547,7 +548,10 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         # matrices: they are computed again, chunk by chunk, when assembled (BlockStream)
         nbytes = sum(len(cells) * (kc + nec + nw) ** 2 * 8 for cells, _, kc, _, _, nec, nw in groups)
         keep = nbytes <= KEEP_BLOCKS_BYTES
-        return map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
+        chunks = map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
+        # the threads' freed work arrays stay in their malloc arenas otherwise
+        release_free_memory()
+        return chunks
 
     def _streamed(self, mesh, which: str):
         """A :class:`BlockStream` of the stiffness ("K") or mass ("M") blocks of a mesh whose
