@@ -88,11 +88,10 @@ def vertex_space(mesh, layout, c, free, linear=None) -> VertexSpace | None:
     pos = np.full(layout.n_dofs * c, -1)
     pos[free] = np.arange(len(free))
     keep = np.flatnonzero(pos[fine_of_coarse] >= 0)  # vertex unknowns that are free
-    restricted = None
+    at_free = None
     if linear is not None and c == 1:  # keep: the free vertices
-        def restricted():
-            return linear()[keep][:, keep].tocsr()
-    return VertexSpace(V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]], restricted)
+        at_free = lambda: linear()[keep][:, keep].tocsr()  # noqa: E731 (called only if AMG runs)
+    return VertexSpace(V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]], at_free)
 
 
 # an operator of this many nonzeros (about 120 MB) is dropped from the mesh's cache once its
