@@ -367,17 +367,19 @@ def cholmod_available() -> bool:
     return True
 
 
-def choose(n: int, dim: int, method: str = "auto", degree: int = 1) -> str:
+def choose(n: int, dim: int, method: str = "auto", degree: int = 1, scalar: bool = True) -> str:
     """The solver ``auto`` picks: AMG-CG for large systems (3D above AMG_THRESHOLD_3D
     unknowns, else above AMG_THRESHOLD), CHOLMOD if installed, else SuperLU, but AMG-CG for
-    3D systems above SUPERLU_MAX_3D unknowns. Quadratic elements (``degree`` 2) stay with
-    the direct solver ten times longer."""
+    3D systems above SUPERLU_MAX_3D unknowns. Vector problems of quadratic elements
+    (``degree`` 2, not ``scalar``: elasticity, the displacement block of the mixed form) stay
+    with the direct solver ten times longer; scalar ones do not, since their p-multigrid
+    cycle beats PARDISO from about 2·10⁴ 3D unknowns on (docs/performance.md)."""
     if method != "auto":
         if method not in SOLVERS:
             raise SolverError(f"unknown solver {method!r}{hint(method, list(SOLVERS) + ['auto'])} "
                               f"(available: auto, {', '.join(SOLVERS)})")
         return method
-    scale = 1 if degree <= 1 else 10
+    scale = 1 if degree <= 1 or scalar else 10
     if (dim == 3 and n > scale * AMG_THRESHOLD_3D) or n > scale * AMG_THRESHOLD:
         return "amg"
     if cholmod_available():
@@ -410,7 +412,7 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
     if len(empty):
         raise SolverError(f"unknown {empty[0]} has a {'zero' if diag[empty[0]] == 0 else 'negative'} diagonal entry: "
                           "it belongs to no element (unused vertex?) or the matrix is not positive definite")
-    name = choose(n, dim, method, degree)
+    name = choose(n, dim, method, degree, scalar=near_null is None)
     t = time.perf_counter()
     kw = {"coarse": coarse} if coarse is not None and name == "amg" else {}
     x, extra = SOLVERS[name](A, b, tol, near_null=near_null, **kw)
@@ -457,7 +459,7 @@ def choose_saddle(n: int, dim: int, method: str = "auto", n_u: int | None = None
         return method
     if n <= SADDLE_DIRECT_MAX[3 if dim == 3 else 2]:
         return "superlu"
-    if choose(n_u or n, dim, "auto", degree=2) == "amg":
+    if choose(n_u or n, dim, "auto", degree=2, scalar=False) == "amg":
         return "amg"
     return "cholmod" if cholmod_available() else "pardiso" if pardiso_available() else "amg"
 

@@ -29,7 +29,10 @@ def test_methods_agree(method):
 
 def test_auto_prefers_amg_for_large_3d():
     assert choose(10**6, 3) == "amg"
-    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) in ("cholmod", "pardiso", "amg")
+    assert choose(100_000, 3) == "amg" and choose(100_000, 3, degree=2) == "amg"
+    # vector quadratic problems (elasticity) stay direct ten times longer
+    assert choose(100_000, 3, degree=2, scalar=False) in ("cholmod", "pardiso", "amg")
+    assert choose(20_000, 3, degree=2) != "amg"
     assert choose(1000, 2) in ("cholmod", "pardiso", "superlu")
 
 
