@@ -181,7 +181,10 @@ class BlockStream(Sequence):
             yield b
 
     def __getitem__(self, i):
+        """Batch ``i``, computed with all batches before it (iterate instead)."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"BlockStream index {i} out of range ({len(self)} batches)")
+        i %= len(self)
         for j, b in enumerate(self):
-            if j == i % len(self):
+            if j == i:
                 return b
-        raise IndexError(i)

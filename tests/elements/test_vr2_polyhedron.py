@@ -286,3 +286,24 @@ def test_large_meshes_stream_their_blocks(monkeypatch):
         assert abs(a - b).max() <= 1e-14 * abs(a).max()
     v = np.sin(el.layout(mesh).positions[:, 0])
     assert np.allclose(polyfem.assembly.mass_product(mesh, el, v), kept[1] @ v, rtol=0, atol=1e-13 * abs(kept[1] @ v).max())
+
+
+def test_a_block_stream_is_a_sequence_of_its_batches():
+    from polyfem.elements.batches import BlockBatch, BlockStream
+
+    dofs = [np.array([[0, 1], [1, 2]]), np.array([[2, 3]])]
+    made = []
+
+    def batches():
+        for d in dofs:
+            made.append(len(d))
+            yield BlockBatch(d, np.arange(len(d)), np.ones((len(d), 2, 2)))
+
+    s = BlockStream(dofs, batches)
+    assert len(s) == 2 and [b.dofs.shape for b in s] == [(2, 2), (1, 2)]
+    assert s[-1].dofs is dofs[1] and s[0].dofs is dofs[0]
+    with pytest.raises(IndexError):
+        s[2]
+    bad = BlockStream([dofs[1], dofs[0]], batches)
+    with pytest.raises(ValueError, match="differ from the announced"):
+        list(bad)
