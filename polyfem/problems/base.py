@@ -104,6 +104,11 @@ PROBLEM_KEYS = ("dirichlet", "neumann", "rhs_mode", "constraint", "surface")
 def _parsed_parts(parts, key, constants):
     """Boundary parts with their ``where`` and ``value`` as sympy (strings and numbers are
     parsed with the constants)."""
+    if isinstance(parts, (str, dict, BoundaryPart)) or \
+            not all(all(hasattr(p, a) for a in ("where", "value", "key")) for p in parts):
+        raise CaseError(f"{key}: expected a list of polyfem.problems.BoundaryPart(where, value), e.g. "
+                        f"[BoundaryPart(where='x < 1e-9')] (got {type(parts).__name__}); in a case file "
+                        f"`{key}:` takes a list of {{where:, value:}} entries")
     out = []
     for i, p in enumerate(parts):
         k = p.key if p.key != "boundary" else f"{key}[{i}]"
@@ -158,7 +163,11 @@ class LinearProblem(Problem):
         self.constants = consts  # name -> sympy number, substituted into every expression
         self.exact = exact  # list of sympy expressions (one per component) or None
         self.source = source
-        if not isinstance(dirichlet, str):
+        if isinstance(dirichlet, str):
+            if dirichlet not in ("all", "none"):
+                raise CaseError(f"dirichlet: 'all', 'none' or a list of BoundaryPart(where, value), got {dirichlet!r} "
+                                "(a condition goes in BoundaryPart(where=...))")
+        elif dirichlet is not None:
             dirichlet = _parsed_parts(dirichlet, "dirichlet", consts)
         self.dirichlet = dirichlet
         self.neumann = _parsed_parts(neumann, "neumann", consts)

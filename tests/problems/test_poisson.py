@@ -162,3 +162,17 @@ def test_an_operator_that_no_cache_holds_is_reduced_in_place(monkeypatch):
     in_place = prob.solve(m, el)
     assert calls == [True]
     assert np.allclose(in_place.u, copied.u, rtol=0, atol=1e-12)
+
+
+def test_boundary_parts_of_the_wrong_type_are_named():
+    """A condition string where a BoundaryPart list belongs gets a CaseError that says what
+    to pass, not an AttributeError from inside the parser."""
+    from polyfem.errors import CaseError
+    from polyfem.problems import BoundaryPart
+
+    with pytest.raises(CaseError, match="dirichlet: 'all', 'none' or a list of BoundaryPart"):
+        Poisson(exact="x", dirichlet="x < 1e-9")
+    for bad in ("x > 0", [{"where": "x > 0"}], BoundaryPart(where="x > 0")):
+        with pytest.raises(CaseError, match="neumann: expected a list of polyfem.problems.BoundaryPart"):
+            Poisson(exact="x", neumann=bad)
+    assert Poisson(exact="x", dirichlet=[BoundaryPart(where="x < 1e-9")], neumann=[BoundaryPart(where="x > 1e-9")])
