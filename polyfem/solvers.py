@@ -261,7 +261,8 @@ def _p_multigrid(A, coarse, near_null):
     The vertex-space operator of quadratic virtual refinement couples all vertices of a cell
     (about 75 entries per row) and about 19 % of its off-diagonal entries are positive: AMG
     built on Aᶜ itself coarsens it badly (smoothed aggregation alone needs ~200 CG
-    iterations on Aᶜ, Ruge–Stüben more), and the two-level method's count then grows with
+    iterations on Aᶜ; Ruge–Stüben on Aᶜ as the coarse level, 134 of the whole system at
+    3·10³ cells), and the two-level method's count then grows with
     the mesh. With an exact coarse solve it does not: 42, 43 CG iterations at 3·10³, 10⁴
     Voronoi cells. Scalar problems therefore take the Ruge–Stüben hierarchy of the linear
     element's operator (``coarse.linear``, an operator with few positive entries on which
