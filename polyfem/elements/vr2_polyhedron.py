@@ -622,14 +622,16 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         return self._rule(mesh, TET_GAUSS14_BARY, TET_GAUSS14_W, with_values=True)
 
     def local_stiffness(self, mesh):
-        ctx = self._context(mesh)
-        return [BlockBatch(c.dofs, c.cells, c.K if c.K is not None else _chunk_blocks(ctx, c, "K"))
-                for c in self._compact(mesh)]
+        return self._blocks(mesh, "K")
 
     def local_mass(self, mesh):
+        return self._blocks(mesh, "M")
+
+    def _blocks(self, mesh, which: str) -> list[BlockBatch]:
+        """The kept stiffness ("K") or mass ("M") blocks, else computed chunk by chunk."""
         ctx = self._context(mesh)
-        return [BlockBatch(c.dofs, c.cells, c.M if c.M is not None else _chunk_blocks(ctx, c, "M"))
-                for c in self._compact(mesh)]
+        return [BlockBatch(c.dofs, c.cells, kept if (kept := getattr(c, which)) is not None else
+                           _chunk_blocks(ctx, c, which)) for c in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
