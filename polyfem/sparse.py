@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from polyfem import sorting
 from polyfem.mesh.cache import mesh_cache
 
 def _flat_blocks(blocks):
@@ -154,7 +155,7 @@ def add_blocks(K: sp.csr_matrix, dofs: np.ndarray, blocks: np.ndarray) -> None:
     pos = at[found]
     del keys, at, found, query
     # blocks of one batch share entries (cells that share DoFs): summed first
-    order = np.argsort(pos, kind="stable")
+    order = sorting.argsort(pos)
     ps = pos[order]
     first = np.flatnonzero(np.r_[True, ps[1:] != ps[:-1]])
     K.data[ps[first]] += np.add.reduceat(np.asarray(blocks).reshape(-1)[order], first)
@@ -279,7 +280,7 @@ class CliquePattern:
         if n * n * max(T, 1) < 2**62:
             order = np.sort(key * T + np.arange(T)) % T
         else:
-            order = np.argsort(key, kind="stable")
+            order = sorting.argsort(key)
         ks_sorted = key[order]
         new = np.empty(T, dtype=bool)
         new[:1] = True

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from polyfem import sorting
 from polyfem.elements.facets import linear_facet_batches
 from polyfem.elements.virtual_vertex import virtual_vertex_weights
 from polyfem.mesh.cache import cached
@@ -120,7 +121,7 @@ class VolumePoints:
         wl = np.zeros(len(loops))  # the weight of every loop's face point in its cell point
         self.wc = np.zeros(len(cv.values))  # cell weights over the sorted cell vertex lists
         usig, ginv = np.unique(sig, axis=0, return_inverse=True)
-        gorder = np.argsort(ginv.ravel(), kind="stable")
+        gorder = sorting.argsort(ginv.ravel())
         gstart = np.concatenate([[0], np.cumsum(np.bincount(ginv.ravel(), minlength=len(usig)))])
         for g_i, (kc, T, nf) in enumerate(usig):
             cells = gorder[gstart[g_i]:gstart[g_i + 1]]  # one sort for all groups: linear in the mesh

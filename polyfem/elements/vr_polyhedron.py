@@ -16,6 +16,7 @@ import weakref
 import numpy as np
 import scipy.sparse as sp
 
+from polyfem import sorting
 from polyfem.elements.base import AssembledElement, register
 from polyfem.elements.batches import GradientBatch, ValueBatch
 from polyfem.elements.forms import elasticity_form
@@ -233,7 +234,7 @@ def condensed(mesh, vp: "VolumePoints", operator: str, lmbda: float = 0.0, mu: f
     # no COO triplets are sorted by row; the duplicates within a row are summed at the end
     brow = (cv.values[:, None] * d + np.arange(d)).ravel()
     blen = np.repeat(kc[cv.row_of] * d, d)
-    order = np.argsort(brow, kind="stable")
+    order = sorting.argsort(brow)
     dest = np.empty(len(order), dtype=np.int64)
     dest[order] = np.concatenate([[0], np.cumsum(blen[order])[:-1]])
     n = int(boff[-1])

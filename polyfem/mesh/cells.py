@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyfem import sorting
 from polyfem.mesh.ragged import Ragged
 
 # Local faces of the standard cell types, VTK vertex ordering, outward for positive cells.
@@ -44,18 +45,21 @@ def unique_rows(a: np.ndarray):
     if len(a) == 0:
         e = np.zeros(0, dtype=np.int64)
         return e, e, e
-    new = np.ones(len(a), dtype=bool)
+    a = a.reshape(len(a), -1)
     lo, hi = a.min(axis=0).astype(np.int64), a.max(axis=0).astype(np.int64)
     span = hi - lo + 1
     if a.dtype.kind in "iu" and np.prod(span.astype(float)) < 2.0**62:
-        # one int64 key per row: a single argsort instead of a lexsort over the columns
-        stride = np.concatenate([np.cumprod(span[::-1])[::-1][1:], [1]])
-        key = (a.astype(np.int64) - lo) @ stride
-        order = np.argsort(key, kind="stable")
-        ks = key[order]
-        new[1:] = ks[1:] != ks[:-1]
+        # one int64 key per row: one sort instead of a sort per column
+        key = np.subtract(a[:, 0], lo[0], dtype=np.int64)
+        for j in range(1, a.shape[1]):
+            key *= span[j]
+            key += a[:, j]
+            key -= lo[j]
+        order, new = sorting.group_starts(key)
+        del key
     else:
-        order = np.lexsort(a.T[::-1])
+        new = np.ones(len(a), dtype=bool)
+        order = sorting.lexsort_rows(a) if a.dtype.kind in "iu" else np.lexsort(a.T[::-1])
         s = a[order]
         new[1:] = np.any(s[1:] != s[:-1], axis=1)
     ids = np.cumsum(new) - 1

@@ -12,6 +12,8 @@ from functools import cached_property
 
 import numpy as np
 
+from polyfem import sorting
+
 
 def spread(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """starts[i] + 0, 1, ..., counts[i] − 1 for every i, concatenated: the flat positions of
@@ -122,7 +124,7 @@ class Ragged:
             rows.setflags(write=False)
             block.setflags(write=False)
             return {k: (rows, block)}
-        order = np.argsort(lengths, kind="stable")
+        order = sorting.argsort(lengths)
         bounds = np.flatnonzero(np.diff(lengths[order])) + 1
         for rows in np.split(order, bounds) if len(order) else []:
             k = int(lengths[rows[0]])

@@ -8,6 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
+from polyfem import sorting
 from polyfem.errors import MeshError
 from polyfem.mesh.ragged import Ragged, unique
 from polyfem.mesh.cells import SIGNATURES, unique_rows
@@ -44,7 +45,7 @@ class MeshTopology:
         """Sorted keys min·nv + max of the edges and the edge of each (for :meth:`edge_index`)."""
         e = self.edges.astype(np.int64)
         key = e[:, 0] * self.n_vertices + e[:, 1]
-        order = np.argsort(key, kind="stable")
+        order = sorting.argsort(key)
         return key[order], order
 
     def edge_index(self, a, b) -> np.ndarray:

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
+from polyfem import sorting
 from polyfem.mesh.ragged import Ragged
 from polyfem.mesh.cells import CELL_FACES, NODES_TO_TYPE, REL_TOL, CellLoops, fan_cross, loop_means, unique_rows
 
@@ -150,7 +151,7 @@ class MeshValidation:
         a, b = self._halfedges()
         nxt = f.next_index  # the corner at b of the half-edge a -> b
         _, inv, counts = unique_rows(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
-        order = np.argsort(inv, kind="stable")
+        order = sorting.argsort(inv)
         inner = np.flatnonzero(counts == 2)
         starts = np.concatenate([[0], np.cumsum(counts)])[inner]
         h0, h1 = order[starts], order[starts + 1]  # the two half-edges of an interior edge, opposite
@@ -168,7 +169,7 @@ class MeshValidation:
         """Faces to flip so that the two faces at every interior edge agree (BFS per component)."""
         nf = len(self.faces)
         a, b = self._halfedges()
-        order = np.argsort(inv, kind="stable")
+        order = sorting.argsort(inv)
         inner = np.flatnonzero(counts == 2)
         starts = np.concatenate([[0], np.cumsum(counts)])[inner]
         h0, h1 = order[starts], order[starts + 1]
@@ -362,7 +363,7 @@ class MeshValidation:
         if len(clash):
             cs = np.unique(owner[face_id == clash[0]]).tolist()
             raise self._error(f"cells {cs} overlap: they lie on the same side of their shared face {self.faces[clash[0]].tolist()}")
-        order = np.argsort(owner, kind="stable")  # faces of a cell keep their input order
+        order = sorting.argsort(owner)  # faces of a cell keep their input order
         counts = np.bincount(owner, minlength=ncell)
         coff = np.zeros(ncell + 1, dtype=np.int64)
         np.cumsum(counts, out=coff[1:])

@@ -38,6 +38,13 @@ def test_unique_helpers_match_numpy():
     first, inv, counts = unique_rows(a)
     ref, ref_inv, ref_counts = np.unique(a, axis=0, return_inverse=True, return_counts=True)
     assert np.array_equal(a[first], ref) and np.array_equal(inv, ref_inv.ravel()) and np.array_equal(counts, ref_counts)
+    # rows whose packed key would not fit in 62 bits take the column-by-column sort
+    wide = rng.integers(-5, 7, size=(500, 3)) * (2**40)
+    first, inv, counts = unique_rows(wide)
+    ref, ref_inv, ref_counts = np.unique(wide, axis=0, return_inverse=True, return_counts=True)
+    assert np.array_equal(wide[first], ref) and np.array_equal(inv, ref_inv.ravel()) and np.array_equal(counts, ref_counts)
+    first, inv, counts = unique_rows(a[:, 0])  # one column given as a 1-D array
+    assert np.array_equal(a[first, 0], np.unique(a[:, 0])) and counts.sum() == len(a)
     v = rng.integers(0, 10**9, size=10_000)
     assert np.array_equal(unique(v), np.unique(v)) and len(unique(np.zeros(0, int))) == 0
 

@@ -24,6 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from polyfem import sorting
 from polyfem.errors import MeshError
 from polyfem.lazy import lazy_module
 from polyfem.memory import release_free_memory
@@ -68,7 +69,7 @@ class Diagram:
         self.vertices = _circumcentres(points, tets)
         seed = tets.ravel()
         at = np.flatnonzero(seed < cells)
-        o = np.argsort(seed[at], kind="stable")
+        o = sorting.argsort(seed[at])
         self.regions = Ragged(at[o] // 4, np.concatenate([[0], np.cumsum(np.bincount(seed[at], minlength=cells))]))
 
     def cell_means(self, clip=None) -> np.ndarray:
@@ -103,7 +104,7 @@ class Diagram:
         w = np.cross(axis / np.linalg.norm(axis, axis=1)[:, None], u)
         d = c - mid[edge_of]
         angle = np.arctan2(np.einsum("ij,ij->i", d, w[edge_of]), np.einsum("ij,ij->i", d, u[edge_of]))
-        order = np.lexsort((angle, edge_of))
+        order = sorting.lexsort((sorting.float_key(angle), edge_of))
         return pairs, Ragged(tet_of[order], np.concatenate([[0], np.cumsum(counts)]))
 
     @property
@@ -154,7 +155,7 @@ def morton_order(points, lo=None, hi=None) -> np.ndarray:
     for bit in range(10):
         for ax in range(3):
             code |= ((q[:, ax] >> bit) & 1) << (3 * bit + ax)
-    return np.argsort(code, kind="stable")
+    return sorting.argsort(code)
 
 
 def _slab_tets(points, cells, slabs, threads, band):
@@ -265,13 +266,13 @@ def _cell_faces(points, verts, loops, pairs, cells):
     both = Ragged(np.concatenate([a.values, b.values]),
                   np.concatenate([[0], np.cumsum(np.concatenate([a.lengths, b.lengths]))]))
     owner = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
-    order = np.argsort(owner, kind="stable")
+    order = sorting.argsort(owner)
     return Mesh._subset(both, order), owner[order]
 
 
 def _first_appearance(values: np.ndarray) -> np.ndarray:
     """The distinct values in the order of their first occurrence."""
-    order = np.argsort(values, kind="stable")
+    order = sorting.argsort(values)
     s = values[order]
     new = np.r_[True, s[1:] != s[:-1]]
-    return s[new][np.argsort(order[new], kind="stable")]
+    return s[new][sorting.argsort(order[new])]
