@@ -183,6 +183,72 @@ def _superlu(A, b, tol, **kw):
     return lu.solve(b), {"setup": time.perf_counter() - t}
 
 
+#: hierarchies of scalar systems with at least this many unknowns cycle in single precision
+SINGLE_PRECISION_MIN = 100_000
+
+
+class VCycle:
+    """One symmetric V-cycle of a pyamg hierarchy from a zero initial guess, as a CG
+    preconditioner: forward Gauss-Seidel before and backward Gauss-Seidel after each
+    coarse correction (the adjoint, so the cycle is symmetric), the hierarchy's coarse
+    solver on the coarsest level.
+
+    pyamg's own preconditioner (``MultilevelSolver.solve`` with one iteration) also forms
+    the residual norm before and after the cycle: two products with the finest matrix that
+    the result does not use, a third of the cycle's work on the wide stencils of polyhedral
+    elements. With ``dtype=np.float32`` every level's matrices (the finest one as a
+    float32 copy of its values, sharing the index arrays) and the cycle's vectors are in
+    single precision: the cycle reads half the bytes, and CG, which keeps its own vectors
+    and the product with the matrix in double precision, needs the same number of
+    iterations (an approximation of A⁻¹ is all a preconditioner must be; docs/performance.md).
+
+    Parameters
+    ----------
+    ml : pyamg.MultilevelSolver
+    sweeps : int
+        Gauss-Seidel sweeps before and after the coarse correction on every level.
+    dtype : np.float64 or np.float32
+    """
+
+    def __init__(self, ml, sweeps: int = 1, dtype=np.float64):
+        self.dtype = np.dtype(dtype)
+        self.sweeps = sweeps
+        self.levels = [(self._cast(lev.A), self._cast(lev.P), self._cast(lev.R)) for lev in ml.levels[:-1]]
+        self.coarsest = ml.levels[-1].A
+        self.coarse_solver = ml.coarse_solver
+        self.shape = ml.levels[0].A.shape
+        from pyamg.relaxation.relaxation import gauss_seidel
+
+        self._smooth = gauss_seidel
+
+    def _cast(self, M):
+        M = M.tocsr()
+        if M.dtype == self.dtype:
+            return M
+        # the values only: the index arrays are shared with the double-precision matrix
+        return sp.csr_matrix((M.data.astype(self.dtype), M.indices, M.indptr), shape=M.shape)
+
+    def __call__(self, r):
+        b = np.asarray(r).ravel().astype(self.dtype)
+        x = self._cycle(0, b) if self.levels else self._coarse(b)
+        return x.astype(np.float64, copy=False)
+
+    def _coarse(self, b):
+        return np.asarray(self.coarse_solver(self.coarsest, b.astype(self.coarsest.dtype)), dtype=self.dtype).ravel()
+
+    def _cycle(self, lvl, b):
+        A, P, R = self.levels[lvl]
+        x = np.zeros_like(b)
+        self._smooth(A, x, b, iterations=self.sweeps, sweep="forward")
+        rc = R @ (b - A @ x)
+        x += P @ (self._cycle(lvl + 1, rc) if lvl + 1 < len(self.levels) else self._coarse(rc))
+        self._smooth(A, x, b, iterations=self.sweeps, sweep="backward")
+        return x
+
+    def operator(self) -> spla.LinearOperator:
+        return spla.LinearOperator(self.shape, self, dtype=float)
+
+
 def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
     """The AMG preconditioner of the SPD matrix ``A`` that ``amg`` uses: classical
     (Ruge–Stüben) AMG for scalar problems, smoothed aggregation with the rigid motions
@@ -192,20 +258,20 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
 
     if coarse is not None:
         return _p_multigrid(A, coarse, near_null)
-    # forward Gauss-Seidel before and backward after the coarse correction keeps the V-cycle
-    # symmetric (CG) at half the smoothing cost of symmetric sweeps on both sides, for a few
-    # more iterations (docs/performance.md)
-    smooth = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
-                  postsmoother=("gauss_seidel", {"sweep": "backward"}))
+    # the cycle (VCycle): forward Gauss-Seidel before and backward after the coarse
+    # correction keeps it symmetric (CG) at half the smoothing cost of symmetric sweeps on
+    # both sides, for a few more iterations (docs/performance.md)
     if near_null is None:
         # scalar problems: classical (Ruge-Stüben) AMG; on polyhedral operators with ~70
         # entries per row it needs ~20 CG iterations where smoothed aggregation needs ~150
-        ml = pyamg.ruge_stuben_solver(A, max_coarse=500, **smooth)
+        ml = pyamg.ruge_stuben_solver(A, max_coarse=500)
+        dtype = np.float32 if A.shape[0] >= SINGLE_PRECISION_MIN else np.float64
     else:  # elasticity: smoothed aggregation with the rigid motions as near-null space
         # a sparse LU on the coarsest level: with six rigid modes per aggregate it can stay at
         # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
-        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu", **smooth)
-    return ml.aspreconditioner()
+        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu")
+        dtype = np.float64
+    return VCycle(ml, dtype=dtype).operator()
 
 
 def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
@@ -294,11 +360,19 @@ def _p_multigrid(A, coarse, near_null):
         ml = pyamg.smoothed_aggregation_solver(Ac, strength="evolution", smooth=("energy", {"degree": 2}),
                                                max_coarse=500, coarse_solver="splu")
 
+    vcycle = VCycle(ml)
+
+    def coarse_solve(rc):
+        xc = vcycle(rc)
+        for _ in range(cycles - 1):
+            xc += vcycle(rc - Ac @ xc)
+        return xc
+
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
         x = np.zeros_like(r)
         gauss_seidel(A, x, r, iterations=2, sweep="forward")
-        x += P @ ml.solve(PT @ (r - A @ x), maxiter=cycles, cycle="V", tol=1e-30)
+        x += P @ coarse_solve(PT @ (r - A @ x))
         gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
         return x
 

@@ -244,3 +244,50 @@ def test_p_multigrid_iterations_do_not_grow_with_the_mesh():
         assert sol.errors["l2"] < 2e-5
         its.append(sol.info["iterations"])
     assert max(its) <= 52 and max(its) <= 1.15 * min(its), its
+
+
+def test_vcycle_is_pyamgs_cycle_without_its_residual_norms():
+    """VCycle in double precision gives pyamg's one-cycle preconditioner (the same smoothers,
+    interpolations and coarse solver) to rounding, and is symmetric positive definite."""
+    import pyamg
+
+    from polyfem.solvers import VCycle
+
+    A = pyamg.gallery.poisson((40, 40), format="csr")
+    smooth = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
+                  postsmoother=("gauss_seidel", {"sweep": "backward"}))
+    ml = pyamg.ruge_stuben_solver(A, max_coarse=50, **smooth)
+    assert len(ml.levels) > 2
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(size=(2, A.shape[0]))
+    V = VCycle(ml)
+    assert np.allclose(V(y), ml.aspreconditioner().matvec(y), rtol=1e-12, atol=1e-12)
+    assert np.isclose(x @ V(y), y @ V(x), rtol=1e-10) and x @ V(x) > 0
+    # single precision: the same cycle to float32 rounding, index arrays shared
+    V32 = VCycle(ml, dtype=np.float32)
+    assert V32(y).dtype == np.float64
+    assert np.linalg.norm(V32(y) - V(y)) < 1e-5 * np.linalg.norm(V(y))
+    assert V32.levels[0][0].dtype == np.float32 and np.shares_memory(V32.levels[0][0].indices, A.indices)
+    one = VCycle(pyamg.ruge_stuben_solver(A, max_coarse=5000))  # one level: the coarse solver alone
+    assert not one.levels and np.allclose(A @ one(y), y)
+
+
+def test_single_precision_cycle_needs_the_iterations_of_double(monkeypatch):
+    """AMG-CG with the single-precision hierarchy (large scalar systems) converges in the
+    iterations of the double-precision one to the same tolerance, on a 3D vr system."""
+    import polyfem.solvers as solvers
+    from polyfem.mesh.generate import voronoi_cube
+    from polyfem.problems import Poisson
+    from polyfem.elements import get_element
+    from polyfem.sparse import principal_submatrix
+
+    m = voronoi_cube(400, lloyd=2)
+    K, b, u, fixed, _, free = Poisson(exact="sin(2*x)*exp(y)*cos(z)").system(m, get_element("vr", m))
+    A = principal_submatrix(K, free)
+    rhs = b[free] - (K @ np.where(fixed, u, 0.0))[free]
+    x64, i64 = solvers._amg(A, rhs, 1e-10)
+    monkeypatch.setattr(solvers, "SINGLE_PRECISION_MIN", 0)
+    x32, i32 = solvers._amg(A, rhs, 1e-10)
+    assert abs(i32["iterations"] - i64["iterations"]) <= 2
+    assert i32["scaled_residual"] < 1e-10
+    assert np.linalg.norm(x32 - x64) < 1e-8 * np.linalg.norm(x64)
