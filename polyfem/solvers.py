@@ -208,15 +208,24 @@ class VCycle:
     sweeps : int
         Gauss-Seidel sweeps before and after the coarse correction on every level.
     dtype : np.float64 or np.float32
+    release : bool
+        Drop ``ml``'s own matrices below the finest level once cast (``ml`` is unusable
+        afterwards): both copies of the hierarchy are then never held at once.
     """
 
-    def __init__(self, ml, sweeps: int = 1, dtype=np.float64):
+    def __init__(self, ml, sweeps: int = 1, dtype=np.float64, release: bool = False):
         self.dtype = np.dtype(dtype)
         self.sweeps = sweeps
-        self.levels = [(self._cast(lev.A), self._cast(lev.P), self._cast(lev.R)) for lev in ml.levels[:-1]]
+        self.levels = []
+        for i, lev in enumerate(ml.levels[:-1]):
+            self.levels.append((self._cast(lev.A), self._cast(lev.P), self._cast(lev.R)))
+            if release:
+                lev.P = lev.R = None
+                if i:
+                    lev.A = None
         self.coarsest = ml.levels[-1].A
         self.coarse_solver = ml.coarse_solver
-        self.shape = ml.levels[0].A.shape
+        self.shape = self.levels[0][0].shape if self.levels else self.coarsest.shape
         from pyamg.relaxation.relaxation import gauss_seidel
 
         self._smooth = gauss_seidel
@@ -271,7 +280,7 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
         # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
         ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu")
         dtype = np.float64
-    return VCycle(ml, dtype=dtype).operator()
+    return VCycle(ml, dtype=dtype, release=True).operator()
 
 
 def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):

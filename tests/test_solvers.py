@@ -268,6 +268,11 @@ def test_vcycle_is_pyamgs_cycle_without_its_residual_norms():
     assert V32(y).dtype == np.float64
     assert np.linalg.norm(V32(y) - V(y)) < 1e-5 * np.linalg.norm(V(y))
     assert V32.levels[0][0].dtype == np.float32 and np.shares_memory(V32.levels[0][0].indices, A.indices)
+    # release: the hierarchy's own coarse matrices are dropped once cast, the cycle is unchanged
+    ml2 = pyamg.ruge_stuben_solver(A, max_coarse=50, **smooth)
+    V32r = VCycle(ml2, dtype=np.float32, release=True)
+    assert ml2.levels[1].A is None and ml2.levels[0].A is A
+    assert np.array_equal(V32r(y), V32(y))
     one = VCycle(pyamg.ruge_stuben_solver(A, max_coarse=5000))  # one level: the coarse solver alone
     assert not one.levels and np.allclose(A @ one(y), y)
 
