@@ -187,6 +187,13 @@ def _superlu(A, b, tol, **kw):
 SINGLE_PRECISION_MIN = 100_000
 
 
+def _fits_single(A) -> bool:
+    """Whether A's largest entry is well inside float32's range (a mesh in extreme units
+    could overflow it), so that the cycle may run in single precision."""
+    big = float(np.abs(A.data).max(initial=0.0)) if A.nnz else 0.0
+    return 1e-30 < big < 1e30
+
+
 class VCycle:
     """One symmetric V-cycle of a pyamg hierarchy from a zero initial guess, as a CG
     preconditioner: forward Gauss-Seidel before and backward Gauss-Seidel after each
@@ -274,7 +281,7 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
         # scalar problems: classical (Ruge-Stüben) AMG; on polyhedral operators with ~70
         # entries per row it needs ~20 CG iterations where smoothed aggregation needs ~150
         ml = pyamg.ruge_stuben_solver(A, max_coarse=500)
-        dtype = np.float32 if A.shape[0] >= SINGLE_PRECISION_MIN else np.float64
+        dtype = np.float32 if A.shape[0] >= SINGLE_PRECISION_MIN and _fits_single(A) else np.float64
     else:  # elasticity: smoothed aggregation with the rigid motions as near-null space
         # a sparse LU on the coarsest level: with six rigid modes per aggregate it can stay at
         # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
@@ -302,6 +309,9 @@ def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
     bs = np.linalg.norm(b / dh)
     scaled = float(np.linalg.norm(rs) / bs) if bs > 0 else 0.0
     eta = backward_error(As, y, b / dh, rs, norm_K=float((abs_row_sums(A, 1.0 / dh) / dh).max(initial=0.0)))
+    if not np.isfinite(scaled):
+        raise SolverError(f"{what} produced non-finite values (residual {scaled}): the system or its "
+                          "preconditioner overflowed; try solver.method: cholmod")
     if flag != 0 and scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
         raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}; scaled residual {scaled:.1e}); "
                           "try solver.method: cholmod")

@@ -296,3 +296,6 @@ def test_single_precision_cycle_needs_the_iterations_of_double(monkeypatch):
     assert abs(i32["iterations"] - i64["iterations"]) <= 2
     assert i32["scaled_residual"] < 1e-10
     assert np.linalg.norm(x32 - x64) < 1e-8 * np.linalg.norm(x64)
+    # entries beyond float32's range (a mesh in extreme units): the cycle stays in double
+    big, ib = solvers._amg(A * 1e39, rhs * 1e39, 1e-10)
+    assert ib["iterations"] == i64["iterations"] and np.allclose(big, x64, rtol=1e-8, atol=1e-8 * abs(x64).max())
