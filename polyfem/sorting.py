@@ -60,9 +60,7 @@ def group_starts(key: np.ndarray):
     pos_bits = max(1, int(n - 1).bit_length())
     if int(k.max()).bit_length() <= _WORD - pos_bits:
         # one pass: the sorted keys are the high bits of the packed words, no gather needed
-        d = k << np.uint64(pos_bits)
-        d |= np.arange(n, dtype=np.uint64)
-        d.sort()
+        d = _packed_sort(k.copy(), pos_bits)
         hi = d >> np.uint64(pos_bits)
         np.not_equal(hi[1:], hi[:-1], out=new[1:])
         del hi
@@ -150,9 +148,7 @@ def _passes(k: np.ndarray, order: np.ndarray | None) -> np.ndarray:
         d = k >> np.uint64(shift) if shift else k.copy()
         if shift + digit < width:
             d &= np.uint64((1 << digit) - 1)
-        d <<= np.uint64(pos_bits)
-        d |= pos
-        d.sort()
+        d = _packed_sort(d, pos_bits, pos)
         d &= mask_pos
         p = d.view(np.int64)
         order = p if order is None else order[p]
@@ -160,3 +156,12 @@ def _passes(k: np.ndarray, order: np.ndarray | None) -> np.ndarray:
         if shift < width:
             k = k[p]
     return order
+
+
+def _packed_sort(d: np.ndarray, pos_bits: int, pos: np.ndarray | None = None) -> np.ndarray:
+    """``d`` (uint64 digits, overwritten) packed with the positions below ``pos_bits`` and
+    sorted in place: ``d << pos_bits | position``, ascending."""
+    d <<= np.uint64(pos_bits)
+    d |= np.arange(len(d), dtype=np.uint64) if pos is None else pos
+    d.sort()
+    return d
