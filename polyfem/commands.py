@@ -6,7 +6,9 @@ import argparse
 import json
 import os
 import sys
+import threading
 import warnings
+from importlib import import_module
 from pathlib import Path
 
 from polyfem import __version__, run
@@ -26,6 +28,7 @@ from polyfem.results import SweepResult, value_label
 from polyfem.text import clip, shorten_lists
 
 tqdm = lazy_module("tqdm")  # the progress bar of run only
+webbrowser = lazy_module("webbrowser")  # edit only
 
 
 def _overrides(args) -> dict:
@@ -185,6 +188,47 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _cmd_edit(args) -> int:
+    """``polyfem edit MESH``: the editor's page on 127.0.0.1 until Ctrl-C (its modules load
+    here, not at every command's start)."""
+    ed = import_module("polyfem.editor")
+    mesh = read_mesh(args.mesh)
+    out = args.output if args.output is not None else Path("polyfem-out") / f"edit-{Path(args.mesh).stem}"
+    check_output_dir(out, key="-o")
+    session = ed.EditSession(mesh, source=args.mesh, outdir=out)
+    start = None
+    if args.selection is not None:
+        start = ed.read_selection(args.selection, mesh.n_vertices)
+    elif args.element or args.weights or args.rotations:
+        session.selection.update({k: v for k, v in (("element", args.element), ("rotations", args.rotations)) if v})
+    if args.weights:
+        w = args.weights
+        session.selection["weights"] = None if w == "hard" else (w if w == "geodesic" else float(w))
+        if start is not None:
+            start["weights"] = session.selection["weights"]
+    server = ed.make_server(session, port=args.port)
+    if start is not None:
+        session.status = {"state": "building", "stage": "starting", "elapsed": 0.0, "message": ""}
+        threading.Thread(target=_apply_quietly, args=(session, start), daemon=True).start()
+    address = ed.url(server)
+    print(f"polyfem edit: {args.mesh} ({mesh.n_vertices} vertices) at {address} — saves into {out}; Ctrl-C stops",
+          flush=True)
+    if not args.no_browser:
+        webbrowser.open(address)
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
+    return 0
+
+
+def _apply_quietly(session, selection) -> None:
+    try:
+        session.select(selection)
+    except PolyfemError as exc:  # the page shows it; the terminal too
+        print(f"polyfem: error: {exc}", file=sys.stderr)
+
+
 def _cmd_list(args) -> int:
     """``polyfem list elements | families | problems``: the table made from the registry
     (the same Markdown as README.md and docs/)."""
@@ -239,6 +283,17 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--json", action="store_true")
     i.add_argument("--max-memory", metavar="SIZE", help=MAX_MEMORY_HELP)
     i.set_defaults(func=_cmd_info)
+    e = sub.add_parser("edit", help="edit a surface interactively in the browser: paint the region, anchors and "
+                                     "handles, drag the handles (Laplacian editing, ARAP)")
+    e.add_argument("mesh", help="a surface mesh file (OBJ, OFF, PLY, VTK, ...)")
+    e.add_argument("--selection", type=Path, metavar="FILE", help="a selection JSON (as Save writes it): applied at start")
+    e.add_argument("-o", "--output", type=Path, help="where Save writes (default polyfem-out/edit-MESH)")
+    e.add_argument("--port", type=int, default=0, help="the port on 127.0.0.1 (default: a free one)")
+    e.add_argument("--element", help="the operator: cotan (default), uniform, mean_value or an element name")
+    e.add_argument("--weights", help="hard (default), a positive number (soft) or geodesic")
+    e.add_argument("--rotations", choices=["none", "arap"])
+    e.add_argument("--no-browser", action="store_true", help="do not open a browser; print the address only")
+    e.set_defaults(func=_cmd_edit)
     ls = sub.add_parser("list", help="the element families, mesh families or problem types (with plug-ins), as a "
                                      "Markdown table")
     ls.add_argument("what", choices=["elements", "classes", "families", "problems"])

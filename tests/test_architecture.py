@@ -22,7 +22,7 @@ LAYERS = [
     ["polyfem.problems"],
     ["polyfem.results", "polyfem.geometry"],
     ["polyfem.cases"],
-    ["polyfem.report", "polyfem.benchmarks"],
+    ["polyfem.report", "polyfem.benchmarks", "polyfem.editor"],
     ["polyfem.cli", "polyfem.commands", "polyfem.__main__", "polyfem"],
 ]
 

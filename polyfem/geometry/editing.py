@@ -116,8 +116,12 @@ class LaplacianEditor:
             X = self._solve(rhs)
         return X
 
-    def deform(self, handle_positions) -> np.ndarray:
-        """(n, D) new positions with the handles at ``handle_positions`` (len(handles), D)."""
+    def deform(self, handle_positions, start=None, iterations: int | None = None) -> np.ndarray:
+        """(n, D) new positions with the handles at ``handle_positions`` (len(handles), D).
+
+        With ``rotations="arap"``, ``start`` (n, D) is the first guess of the local–global
+        iteration (default: the linear edit) and ``iterations`` overrides the editor's count:
+        an interactive drag continues from the previous frame with a few iterations."""
         H = np.asarray(handle_positions, dtype=float)
         if H.shape != (len(self.handles), self.X.shape[1]):
             raise ElementError(f"LaplacianEditor.deform: handle_positions must be ({len(self.handles)}, "
@@ -125,10 +129,29 @@ class LaplacianEditor:
         C = np.concatenate([self.X[self.anchors], H])
         if self.rotations == "none":
             return self._least_squares(self.delta, C)
-        X = self._least_squares(self.L @ self.X, C)
-        for _ in range(self.iterations):
+        if start is None:
+            X = self._least_squares(self.L @ self.X, C)
+        else:
+            X = np.asarray(start, dtype=float)
+            if X.shape != self.X.shape:
+                raise ElementError(f"LaplacianEditor.deform: start must be {self.X.shape}, got {X.shape}")
+        for _ in range(self.iterations if iterations is None else int(iterations)):
             X = self._least_squares(self._arap_rhs(X), C)
         return X
+
+    def translation_field(self) -> np.ndarray:
+        """(n,) the displacement of every vertex per unit translation of all handles together.
+
+        Linear editing (``rotations="none"``) is linear in the constraint positions and acts on
+        each coordinate alike, so moving every handle by d gives ``X + field[:, None] * d``
+        (the anchors' entries are 0, the handles' 1): one back-substitution for the whole
+        drag, each frame an O(n) update."""
+        if self.rotations != "none":
+            raise ElementError("LaplacianEditor.translation_field: ARAP editing is not linear in the handles' "
+                               "positions; call deform")
+        C = np.zeros((len(self.c), 1))
+        C[len(self.anchors):] = 1.0
+        return self._least_squares(np.zeros((self.X.shape[0], 1)), C)[:, 0]
 
     def _arap_rhs(self, Y: np.ndarray) -> np.ndarray:
         """The right-hand side Σ_j w_ij/2 (R_i + R_j)(x_i − x_j) of ARAP's global step, with
