@@ -15,6 +15,8 @@ path           method  answer
 ``/info``      GET     JSON: counts, bounding sphere, camera, selection, status
 ``/triangles`` GET     uint32 (t, 3) triangles, little-endian
 ``/positions`` GET     float32 (n, 3) current positions
+``/field``     GET     float32 (n,) the translation field of linear editing (404 for
+                       ARAP): the page draws ``rest + field d`` itself while dragging
 ``/status``    GET     JSON: state (none, building, ready, error), stage, elapsed, message
 ``/select``    POST    JSON selection (see :mod:`polyfem.editor.session`): builds the
                        editor in the background; poll ``/status``
@@ -86,6 +88,11 @@ class _Handler(BaseHTTPRequestHandler):
             return self._json(s.status)
         if path == "/triangles":
             return self._binary(s.triangles())
+        if path == "/field":
+            f = s.field
+            if f is None:
+                return self._json({"error": "no translation field: apply a linear (rotations none) selection"}, 404)
+            return self._binary(f.astype(np.float32))
         if path == "/favicon.ico":
             return self._send(204, b"", "image/x-icon")
         if path == "/positions":

@@ -148,6 +148,12 @@ class EditSession:
                 "elements": ["cotan", *OPERATOR_NAMES, "diamond", "vr", "harmonic", "aw11", "degoes20", "idt"],
                 "status": dict(self.status)}
 
+    @property
+    def field(self):
+        """(n,) the displacement per unit handle translation of the applied linear edit, or
+        None (no selection, or ARAP)."""
+        return self._field
+
     # -- selection and moves -----------------------------------------------------------------
     def select(self, data: dict) -> None:
         """Build the editor of a selection (the factorization; for linear editing also the

@@ -244,6 +244,7 @@ async function waitReady() {
 async function apply() {
   try {
     state.ready = false;
+    state.field = null;
     await post("/select", selection());
     state.move = [0, 0, 0];
     const ok = await waitReady();
@@ -255,11 +256,51 @@ async function apply() {
 async function fetchPositions() {
   const r = await fetch("/positions");
   state.pos = new Float32Array(await r.arrayBuffer());
+  const f = await fetch("/field");
+  state.field = f.ok ? new Float32Array(await f.arrayBuffer()) : null;
   uploadPositions();
   draw();
 }
 
+function localMove(d) {
+  // linear editing: rest + field d, the server's formula, drawn without waiting for it
+  const P = state.pos, R = state.rest, F = state.field;
+  for (let i = 0; i < F.length; i++) {
+    const f = F[i];
+    P[3 * i] = R[3 * i] + f * d[0]; P[3 * i + 1] = R[3 * i + 1] + f * d[1]; P[3 * i + 2] = R[3 * i + 2] + f * d[2];
+  }
+  uploadPositions();
+  draw();
+  state.moves++; state.lastMove = d; state.move = d;
+}
+
 async function sendMove(d, final) {
+  if (state.field) {
+    localMove(d);
+    if (!final) { tellServer(d); return; }
+    state.lastFinal = false;
+    await tellServer(d, true);
+    state.lastFinal = true;
+    return;
+  }
+  return serverMove(d, final);
+}
+
+async function tellServer(d, final) {
+  // the server keeps the move (Save writes it): one request in flight, the newest waits;
+  // a final move is always sent and awaited
+  if (state.telling && !final) { state.tellNext = d; return; }
+  if (final) state.tellNext = null;  // a stale drag frame must not overwrite the final move
+  while (state.telling) await state.telling;
+  state.telling = (async () => {
+    try { await post("/move", { d, final: !!final }); } catch (e) { setStatus(e.message, "error"); }
+  })();
+  await state.telling;
+  state.telling = null;
+  if (state.tellNext && !final) { const n = state.tellNext; state.tellNext = null; return tellServer(n); }
+}
+
+async function serverMove(d, final) {
   // one request in flight; a move asked for meanwhile waits, a newer one replaces it
   if (state.inflight) {
     if (state.pending && state.pending.final && !final) return new Promise((res) => state.waiters.push(res));
@@ -275,7 +316,7 @@ async function sendMove(d, final) {
     state.moves++; state.lastMove = d; state.lastFinal = final; state.move = d;
   } catch (e) { setStatus(e.message, "error"); }
   state.inflight = false;
-  if (state.pending) { const p = state.pending; state.pending = null; return sendMove(p.d, p.final); }
+  if (state.pending) { const p = state.pending; state.pending = null; return serverMove(p.d, p.final); }
   const w = state.waiters; state.waiters = []; w.forEach((res) => res());
 }
 
