@@ -16,7 +16,8 @@ The sign convention is the package's: ``stiffness`` is positive semi-definite an
 Laplacian is L = −M⁻¹K, so L x ≈ Δx = −2 H n on a surface.
 """
 
-from polyfem.geometry.curvature import gaussian_curvature, mean_curvature, mean_curvature_normal, vertex_normals
+from polyfem.geometry.curvature import (gaussian_curvature, mean_curvature, mean_curvature_normal, principal_curvatures,
+                                        tangent_frames, vertex_normals)
 from polyfem.geometry.editing import LaplacianEditor
 from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
@@ -30,6 +31,6 @@ __all__ = [
     "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "boundary_loops",
     "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
     "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
-    "mean_curvature", "mean_curvature_normal", "mean_value_laplacian", "operator_properties", "parameterize",
+    "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "mean_value_laplacian", "operator_properties", "parameterize",
     "property_table", "smooth", "uniform_laplacian", "vertex_normals",
 ]

@@ -194,6 +194,21 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
     def n_edges(self) -> int:
         return len(self.edges)
 
+    def faces_array(self) -> np.ndarray:
+        """(m, k) int64 corner indices of the faces when every face has k corners (a
+        triangle mesh: (m, 3), as libigl, potpourri3d and pyvista's ``faces`` reshaped take
+        it); the faces of a volume mesh are its (unique) faces. MeshError naming the face
+        degrees otherwise: :attr:`faces` (a ragged array) holds any polygons."""
+        f = self.faces
+        if not len(f):
+            return np.zeros((0, 3), dtype=np.int64)
+        k = np.unique(f.lengths)
+        if len(k) != 1:
+            counts = ", ".join(f"{int((f.lengths == d).sum())} with {int(d)} corners" for d in k[:4])
+            raise self._error(f"faces_array: the faces have {len(k)} different degrees ({counts}"
+                              f"{', ...' if len(k) > 4 else ''}); use mesh.faces (ragged) or triangulate")
+        return f.values.reshape(-1, int(k[0]))
+
     def __repr__(self) -> str:
         extra = f", {self.n_cells} cells" if self.kind == "volume" else ""
         return f"Mesh({self.kind}, {self.n_vertices} vertices, {self.n_faces} faces{extra})"
