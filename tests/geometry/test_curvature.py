@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from polyfem.errors import ElementError, MeshError
-from polyfem.geometry import gaussian_curvature, principal_curvatures
+from polyfem.geometry import gaussian_curvature, principal_curvatures, vertex_normals
 from polyfem.mesh import Mesh
 from polyfem.mesh.generate import generate
 from polyfem.mesh.generate.sphere import torus_surface
@@ -43,8 +43,9 @@ def test_principal_curvatures_of_the_unit_sphere_with_any_element():
             # cotan's H at the icosphere's valence-5 vertices is off by 0.15 (the barycentric
             # mass): pointwise maxima do not converge there; the bulk does
             assert np.median(err) < 0.006 and np.quantile(err, 0.95) < 0.03, (name, element)
-            n = np.asarray(m.points) / np.linalg.norm(m.points, axis=1, keepdims=True)
+            n = vertex_normals(m)
             np.testing.assert_allclose(np.einsum("nd,nd->n", d1, n), 0, atol=1e-12)  # tangent
+            np.testing.assert_allclose(np.einsum("nd,nd->n", d2, n), 0, atol=1e-12)
 
 
 def test_gaussian_curvature_boundary_conventions_and_libigl():
