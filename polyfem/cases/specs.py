@@ -362,6 +362,7 @@ class GeometrySpec(Model):
 
     sources: str | list[int] | None = None  # geodesics
     t: float | None = Field(None, gt=0)  # geodesics (heat time; default h²), smoothing (step)
+    t_unit: Literal["absolute", "h2"] = "absolute"  # smoothing: t in length² or in mean edge lengths²
     steps: int = Field(1, ge=1, le=10_000)  # smoothing
     flow: bool = True  # smoothing: mean-curvature flow (operators rebuilt every step)
     kind: Literal["mean", "gaussian"] = "mean"  # curvature

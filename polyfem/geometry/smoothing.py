@@ -14,12 +14,23 @@ from polyfem.mesh import Mesh
 from polyfem.solvers import factorized
 
 
-def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_boundary: bool = True, **params) -> Mesh:
+def mean_edge_length(mesh) -> float:
+    """The mean length of the mesh's edges (the h of ``t_unit="h2"``)."""
+    e = mesh.edges
+    return float(np.linalg.norm(mesh.points[e[:, 1]] - mesh.points[e[:, 0]], axis=1).mean())
+
+
+def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_boundary: bool = True,
+           t_unit: str = "absolute", **params) -> Mesh:
     """Smooth a surface (or planar) mesh by ``steps`` implicit steps of time ``t``.
 
     Parameters
     ----------
-    t : step (units of length²; t ≈ h² smooths at the scale of the edges)
+    t : step; with ``t_unit="absolute"`` in units of length² (t ≈ h² smooths at the scale of
+        the edges), with ``t_unit="h2"`` in units of the mean edge length squared, so that
+        the same number smooths a model alike at any size (the bunny, 0.15 units tall with
+        h = 1.5e-3, loses its ears at t = 1e-4 absolute, which is 46 h²)
+    t_unit : "absolute" or "h2"
     element : "cotan" (p1) or any element with stiffness and mass
     flow : rebuild K and M on the new positions every step (mean-curvature flow)
     fix_boundary : keep boundary vertices in place
@@ -32,6 +43,10 @@ def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_
         raise ElementError("smooth: a surface or planar mesh is smoothed (got a volume mesh; smooth its boundary surface)")
     if not (isinstance(t, (int, float)) and np.isfinite(t) and t > 0):
         raise ElementError(f"smooth: t must be a positive number, got {t!r}")
+    if t_unit not in ("absolute", "h2"):
+        raise ElementError(f"smooth: t_unit must be 'absolute' or 'h2', got {t_unit!r}")
+    if t_unit == "h2":
+        t = t * mean_edge_length(mesh) ** 2
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):
         raise ElementError(f"smooth: steps must be a positive integer, got {steps!r}")
     name = "p1" if element == "cotan" else element

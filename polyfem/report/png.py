@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from polyfem.geometry.camera import principal_camera
 from polyfem.mesh.io import to_meshio
 
 
@@ -21,6 +22,35 @@ def colour_range(v: np.ndarray) -> list[float] | None:
         return None
     q = 10.0 ** (np.floor(np.log10(scale)) - 2)
     return [np.floor(lo / q) * q, np.ceil(hi / q) * q]
+
+
+SIGNED_FIELDS = ("mean_curvature", "gaussian_curvature")  # drawn symmetric about 0, diverging map
+
+
+def robust_range(v: np.ndarray, signed: bool = False, percent: float = 1.0) -> tuple[list[float] | None, str]:
+    """The colour range of a field and a note for the colour bar.
+
+    Where a few values stretch the range (the full range more than twice that of the
+    ``percent``–(100 − ``percent``) percentiles: the spikes of a scanned model's curvature)
+    the range is that of the percentiles and the note says so with the full extent; a
+    ``signed`` field that takes both signs gets a range symmetric about 0. Rounded as
+    :func:`colour_range`."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return None, ""
+    lo, hi = np.percentile(v, [percent, 100 - percent])
+    vmin, vmax = float(v.min()), float(v.max())
+    note = ""
+    if vmax - vmin > 2 * (hi - lo):
+        note = f"{percent:g}–{100 - percent:g} % of values; all: {vmin:.3g} to {vmax:.3g}"
+    else:
+        lo, hi = vmin, vmax
+    if signed and lo < 0 < hi:
+        m = max(-lo, hi)
+        lo, hi = -m, m
+    clim = colour_range(np.array([lo, hi]))
+    return clim, note
 
 
 def _pyvista():
@@ -52,6 +82,10 @@ def _frame(p, mesh, title: str | None, bar: bool = True, view=None, up=None):
         # faces turn to on average, not edge-on
         up = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 * np.linalg.norm(n) else [0, 1.0, 0])
         p.view_vector(n, viewup=up)
+    elif mesh.kind == "surface":
+        # a closed surface from its broad side, upright (Spot, the bunny: y up in their files)
+        v, u = principal_camera(mesh.points)
+        p.view_vector(v, viewup=u if up is None else up)
     else:
         p.view_isometric()
         if up is not None:
@@ -151,8 +185,12 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800), view
         p.add_text(f"the (u, v) plane{fold}", font_size=10, color="black")
         p.subplot(0, 0)
     else:
-        p.add_mesh(grid, scalars=scalars, cmap="viridis", scalar_bar_args=bar,
-                   clim=colour_range(np.asarray(grid[scalars])), **edges)
+        signed = level.field in SIGNED_FIELDS
+        clim, note = robust_range(np.asarray(grid[scalars]), signed=signed)
+        if note:  # the bar says that its ends are not the field's extremes
+            bar["title"] += "\n(" + note.replace("; ", ";\n") + ")"
+        p.add_mesh(grid, scalars=scalars, cmap="coolwarm" if signed else "viridis", scalar_bar_args=bar,
+                   clim=clim, **edges)
     if level.field == "distance":  # geodesic distance: isolines
         lines = grid.contour(isosurfaces=12, scalars="distance")
         if lines.n_points:

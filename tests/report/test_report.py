@@ -206,3 +206,18 @@ def test_pieces_of_a_distributed_level_are_read_back_as_the_mesh(tmp_path, famil
     bad.write_text(index.replace(f"level_rank0.{ext}", f"gone.{ext}"))
     with pytest.raises(polyfem.MeshError, match=f"gone.{ext}: piece file missing"):
         read_mesh(bad)
+
+
+def test_robust_colour_range_clips_spikes_and_says_so():
+    from polyfem.report.png import robust_range
+    rng = np.random.default_rng(0)
+    v = rng.normal(10.0, 1.0, 10_000)
+    clim, note = robust_range(v)  # no outliers: the whole range
+    assert note == "" and clim[0] <= v.min() and clim[1] >= v.max()
+    v[:5] = [-1500, 1250, 900, -800, 700]  # a scan's curvature spikes
+    clim, note = robust_range(v)
+    assert 5 < clim[0] < 10 < clim[1] < 15
+    assert "1–99 % of values" in note and "-1.5e+03 to 1.25e+03" in note
+    w = np.r_[rng.normal(0.2, 1.0, 10_000), [-400.0, 300.0]]
+    clim, note = robust_range(w, signed=True)
+    assert clim[0] == -clim[1] and 1 < clim[1] < 5 and note

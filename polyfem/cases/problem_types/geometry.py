@@ -133,14 +133,14 @@ class Curvature(GeometryType):
 class Smoothing(GeometryType):
     name = "smoothing"
     summary = "implicit Laplacian smoothing or mean-curvature flow"
-    geometry_keys = ("t", "steps", "flow")
+    geometry_keys = ("t", "t_unit", "steps", "flow")
     required = ("t",)
     outputs = ("displacement", "displacement_magnitude")
 
     def field(self, case, mesh, element, consts):
         g = case.geometry
-        return geo.smooth(mesh, g.t, element, steps=g.steps, flow=g.flow).points - mesh.points, "displacement", {}, \
-            mesh
+        return geo.smooth(mesh, g.t, element, steps=g.steps, flow=g.flow, t_unit=g.t_unit).points - mesh.points, \
+            "displacement", {}, mesh
 
 
 class Editing(GeometryType):
