@@ -371,7 +371,8 @@ class GeometrySpec(Model):
     move: list[float] | None = None  # editing: the handles' translation
     rotations: Literal["none", "arap"] = "none"  # editing
     weights: float | None = Field(None, gt=0)  # editing: soft constraints (None: hard)
-    boundary: Literal["circle", "square"] = "circle"  # parameterization
+    method: Literal["harmonic", "lscm", "spectral"] = "harmonic"  # parameterization: fixed or free boundary
+    boundary: Literal["circle", "square"] = "circle"  # parameterization (harmonic)
     fill_holes: bool = False  # parameterization: close every boundary loop but the longest
     patch: PatchSpec | None = None  # parameterization: a geodesic disk cut out of a closed surface
 

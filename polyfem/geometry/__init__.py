@@ -7,6 +7,9 @@ uniform and mean value weights that have no weak form).
 - :func:`smooth`: implicit fairing and mean-curvature flow;
 - :func:`heat_geodesics`, :class:`HeatGeodesics`: the heat method;
 - :func:`parameterize`, :func:`fold_overs`: harmonic (Tutte, Floater, cotan) maps of disks;
+- :func:`lscm`, :func:`spectral_conformal`, :func:`conformal_energy`, :func:`distortion`:
+  free-boundary conformal maps with any element, and their angle and area distortion;
+- :func:`principal_curvatures`: κ1, κ2 and their directions;
 - :func:`boundary_loops`, :func:`fill_holes`, :func:`disk_patch`, :func:`geodesic_disk`,
   :func:`submesh`: disks cut out of surfaces (a geodesic ball, a scan with its holes filled);
 - :func:`eigenfunctions`, :func:`heat_kernel_signature`: manifold harmonics;
@@ -21,7 +24,8 @@ from polyfem.geometry.curvature import (gaussian_curvature, mean_curvature, mean
 from polyfem.geometry.editing import LaplacianEditor
 from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
-from polyfem.geometry.parameterization import boundary_loop, fold_overs, parameterize
+from polyfem.geometry.parameterization import (boundary_loop, conformal_energy, distortion, fold_overs, lscm,
+                                               parameterize, spectral_conformal)
 from polyfem.geometry.patches import boundary_loops, disk_patch, face_components, fill_holes, geodesic_disk, submesh
 from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
 from polyfem.geometry.smoothing import smooth
@@ -32,5 +36,5 @@ __all__ = [
     "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
     "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
     "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "mean_value_laplacian", "operator_properties", "parameterize",
-    "property_table", "smooth", "uniform_laplacian", "vertex_normals",
+    "property_table", "smooth", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
 ]

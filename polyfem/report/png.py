@@ -182,6 +182,8 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800), view
         p.view_xy()
         p.camera.zoom(0.8)
         fold = f", {int(level.probes['fold_overs'])} fold-overs" if "fold_overs" in level.probes else ""
+        if "conformal_median" in level.probes:  # the angle distortion beside the area's colours
+            fold += f", median angle distortion s1/s2 {level.probes['conformal_median']:.4f}"
         p.add_text(f"the (u, v) plane{fold}", font_size=10, color="black")
         p.subplot(0, 0)
     else:

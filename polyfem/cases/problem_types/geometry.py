@@ -169,10 +169,21 @@ class Editing(GeometryType):
 
 class Parameterization(GeometryType):
     name = "parameterization"
-    summary = "harmonic map of a disk-like surface onto a circle or a square (fold-overs counted)"
-    geometry_keys = ("boundary", "fill_holes", "patch")
+    summary = ("harmonic map of a disk onto a circle or a square, or a free-boundary conformal map (LSCM, "
+               "spectral); fold-overs and distortion")
+    geometry_keys = ("method", "boundary", "fill_holes", "patch")
     operators = True
     outputs = ("uv", "u_coordinate", "v_coordinate")
+
+    def check(self, case) -> None:
+        super().check(case)
+        g = case.geometry
+        if g.method != "harmonic" and "boundary" in g.model_fields_set:
+            raise ValueError(f"geometry.boundary applies to method harmonic (a fixed boundary); method {g.method} "
+                             "leaves the boundary free")
+        if g.method != "harmonic" and case.element_name_params()[0] in geo.OPERATOR_NAMES:
+            raise ValueError(f"element: {case.element_name_params()[0]} has no stiffness; method {g.method} needs an "
+                             "element (cotan, diamond, vr, ...)")
 
     def field(self, case, mesh, element, consts):
         g = case.geometry
@@ -183,8 +194,17 @@ class Parameterization(GeometryType):
             mesh = geo.geodesic_disk(mesh, g.patch.source, g.patch.radius)[0]
         if g.fill_holes:
             mesh = geo.fill_holes(mesh)
-        u = geo.parameterize(mesh, element, boundary=g.boundary)
-        return u, "uv", {"fold_overs": float(geo.fold_overs(mesh, u))}, mesh
+        if g.method == "lscm":
+            u = geo.lscm(mesh, element)
+        elif g.method == "spectral":
+            u = geo.spectral_conformal(mesh, element)
+        else:
+            u = geo.parameterize(mesh, element, boundary=g.boundary)
+        d = geo.distortion(mesh, u)
+        ratio = np.log10(np.maximum(np.abs(d["area"]), 1e-300))
+        probes = {"fold_overs": float(geo.fold_overs(mesh, u)), "conformal_median": float(np.median(d["conformal"])),
+                  "log10_area_p1": float(np.quantile(ratio, 0.01)), "log10_area_p99": float(np.quantile(ratio, 0.99))}
+        return u, "uv", probes, mesh
 
 
 GEOMETRY_TYPES = (Geodesics, Curvature, Smoothing, Editing, Parameterization)
