@@ -371,6 +371,7 @@ class GeometrySpec(Model):
     move: list[float] | None = None  # editing: the handles' translation
     rotations: Literal["none", "arap"] = "none"  # editing
     weights: float | None = Field(None, gt=0)  # editing: soft constraints (None: hard)
+    k: int | None = Field(None, ge=1, le=5)  # editing: k-harmonic deformation (1 harmonic, 2 biharmonic, ...)
     method: Literal["harmonic", "lscm", "spectral"] = "harmonic"  # parameterization: fixed or free boundary
     boundary: Literal["circle", "square"] = "circle"  # parameterization (harmonic)
     fill_holes: bool = False  # parameterization: close every boundary loop but the longest

@@ -13,7 +13,8 @@ uniform and mean value weights that have no weak form).
 - :func:`boundary_loops`, :func:`fill_holes`, :func:`disk_patch`, :func:`geodesic_disk`,
   :func:`submesh`: disks cut out of surfaces (a geodesic ball, a scan with its holes filled);
 - :func:`eigenfunctions`, :func:`heat_kernel_signature`: manifold harmonics;
-- :class:`LaplacianEditor`: Laplacian editing, optionally as-rigid-as-possible.
+- :class:`LaplacianEditor`: Laplacian editing, optionally as-rigid-as-possible;
+- :func:`k_harmonic`, :func:`k_harmonic_deformation`: harmonic, biharmonic, ... interpolation.
 
 The sign convention is the package's: ``stiffness`` is positive semi-definite and the
 Laplacian is L = −M⁻¹K, so L x ≈ Δx = −2 H n on a surface.
@@ -21,6 +22,7 @@ Laplacian is L = −M⁻¹K, so L x ≈ Δx = −2 H n on a surface.
 
 from polyfem.geometry.curvature import (gaussian_curvature, mean_curvature, mean_curvature_normal, principal_curvatures,
                                         tangent_frames, vertex_normals)
+from polyfem.geometry.deformation import k_harmonic, k_harmonic_deformation, k_harmonic_operator
 from polyfem.geometry.editing import LaplacianEditor
 from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
@@ -36,5 +38,5 @@ __all__ = [
     "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
     "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
     "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "mean_value_laplacian", "operator_properties", "parameterize",
-    "property_table", "smooth", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
+    "property_table", "smooth", "k_harmonic", "k_harmonic_deformation", "k_harmonic_operator", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
 ]

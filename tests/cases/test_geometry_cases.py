@@ -87,6 +87,20 @@ def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models
      r"geometry.fill_holes does not apply to problem geodesics \(its keys: sources, t\)"),
     ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "geometry": {"steps": 2}},
      "geometry.steps does not apply to problem curvature"),
+    ({"problem": "editing", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"anchors": "z < 0", "handles": "z > 0.8", "move": [0, 0, 1], "k": 2, "rotations": "arap"}},
+     "geometry.rotations is of Laplacian editing; geometry.k"),
+    ({"problem": "editing", "mesh": {"generate": "sphere_triangles"}, "element": "uniform",
+      "geometry": {"anchors": "z < 0", "handles": "z > 0.8", "move": [0, 0, 1], "k": 2}}, "uniform has no stiffness"),
+    ({"problem": "editing", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"anchors": "z < 0", "handles": "z > 0.8", "move": [0, 0, 1], "k": 9}}, "geometry.k"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
+      "geometry": {"method": "lscm", "boundary": "square", "patch": {"source": 0, "radius": 1}}},
+     "geometry.boundary applies to method harmonic"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"}, "element": "mean_value",
+      "geometry": {"method": "spectral", "patch": {"source": 0, "radius": 1}}}, "mean_value has no stiffness"),
+    ({"problem": "smoothing", "mesh": {"generate": "sphere_triangles"}, "geometry": {"t": 1, "t_unit": "edges"}},
+     "geometry.t_unit"),
 ])
 def test_validate_refuses_what_run_refuses(case, needle):
     with pytest.raises(polyfem.PolyfemError, match=needle):
@@ -108,3 +122,20 @@ def test_refined_idt_from_yaml(tmp_path):
     for call in (check_case, lambda c: polyfem.run(c, write=False)):
         with pytest.raises(polyfem.ElementError, match="mean_curvature: element 'idt' has .* DoFs besides"):
             call(case)
+
+
+def test_k_harmonic_editing_and_conformal_maps_from_yaml():
+    base = {"problem": "editing", "mesh": {"generate": "sphere_triangles", "start_level": 3}, "element": "cotan",
+            "geometry": {"anchors": "z < -0.5", "handles": "z > 0.8", "move": [0, 0, 0.3], "k": 2}}
+    r = polyfem.run(base, write=False).levels[0]
+    X = r.mesh.points
+    d = np.asarray(r.u)
+    np.testing.assert_allclose(d[X[:, 2] > 0.8] - [0, 0, 0.3], 0, atol=1e-12)
+    np.testing.assert_allclose(d[X[:, 2] < -0.5], 0, atol=1e-12)
+    assert 0 < d[np.abs(X[:, 2]) < 0.1, 2].mean() < 0.3
+    for method in ("lscm", "spectral"):
+        case = {"problem": "parameterization", "mesh": {"generate": "sphere_quads", "start_level": 3},
+                "element": "diamond", "geometry": {"method": method, "patch": {"source": 0, "radius": 1.2}}}
+        p = polyfem.run(case, write=False).levels[0].probes
+        assert p["fold_overs"] == 0 and p["conformal_median"] < 1.01
+        assert p["log10_area_p99"] - p["log10_area_p1"] > 0.1  # a sphere's cap cannot keep areas

@@ -146,15 +146,24 @@ class Smoothing(GeometryType):
 class Editing(GeometryType):
     name = "editing"
     summary = "Laplacian surface editing: anchors, handles moved by a translation, optional ARAP rotations"
-    geometry_keys = ("anchors", "handles", "move", "rotations", "weights")
+    geometry_keys = ("anchors", "handles", "move", "rotations", "weights", "k")
     required = ("anchors", "handles", "move")
     operators = True
     outputs = ("displacement", "displacement_magnitude")
 
     def check(self, case) -> None:
         super().check(case)
-        if len(case.geometry.move) not in (2, 3):
-            raise ValueError(f"geometry.move: a translation of 2 or 3 components, got {case.geometry.move}")
+        g = case.geometry
+        if len(g.move) not in (2, 3):
+            raise ValueError(f"geometry.move: a translation of 2 or 3 components, got {g.move}")
+        if g.k is not None:
+            both = [key for key in ("rotations", "weights") if key in g.model_fields_set]
+            if both:
+                raise ValueError(f"geometry.{both[0]} is of Laplacian editing; geometry.k asks for the k-harmonic "
+                                 "deformation (anchors and handles fixed exactly): drop one of them")
+            if case.element_name_params()[0] in geo.OPERATOR_NAMES:
+                raise ValueError(f"element: {case.element_name_params()[0]} has no stiffness; geometry.k needs an "
+                                 "element (cotan, diamond, vr, ...)")
 
     def field(self, case, mesh, element, consts):
         g = case.geometry
@@ -162,8 +171,13 @@ class Editing(GeometryType):
         handles = vertex_set(mesh, g.handles, "geometry.handles", consts)
         if len(g.move) != mesh.dim:
             raise CaseError(f"geometry.move: the mesh is {mesh.dim}D, the translation has {len(g.move)} components")
-        ed = geo.LaplacianEditor(mesh, np.setdiff1d(anchors, handles), handles, element, weights=g.weights,
-                                 rotations=g.rotations)
+        anchors = np.setdiff1d(anchors, handles)
+        if g.k is not None:  # k-harmonic deformation (Botsch & Kobbelt 2004)
+            fixed = np.r_[anchors, handles]
+            targets = np.r_[mesh.points[anchors], mesh.points[handles] + np.asarray(g.move)]
+            Y = geo.k_harmonic_deformation(mesh, fixed, targets, g.k, element)
+            return Y - mesh.points, "displacement", {}, mesh
+        ed = geo.LaplacianEditor(mesh, anchors, handles, element, weights=g.weights, rotations=g.rotations)
         return ed.deform(mesh.points[handles] + np.asarray(g.move)) - mesh.points, "displacement", {}, mesh
 
 
