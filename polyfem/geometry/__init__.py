@@ -6,6 +6,8 @@ uniform and mean value weights that have no weak form).
 - :func:`mean_curvature`, :func:`mean_curvature_normal`, :func:`gaussian_curvature`;
 - :func:`smooth`: implicit fairing and mean-curvature flow;
 - :func:`heat_geodesics`, :class:`HeatGeodesics`: the heat method;
+- :class:`VectorHeat`, :func:`transport_vector`, :func:`log_map`: the vector heat method
+  (parallel transport, logarithmic map) on triangle and polygon meshes;
 - :func:`parameterize`, :func:`fold_overs`: harmonic (Tutte, Floater, cotan) maps of disks;
 - :func:`lscm`, :func:`spectral_conformal`, :func:`conformal_energy`, :func:`distortion`:
   free-boundary conformal maps with any element, and their angle and area distortion;
@@ -32,11 +34,12 @@ from polyfem.geometry.patches import boundary_loops, disk_patch, face_components
 from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
 from polyfem.geometry.smoothing import smooth
 from polyfem.geometry.spectral import eigenfunctions, heat_kernel_signature
+from polyfem.geometry.vector_heat import VectorHeat, log_map, transport_vector
 
 __all__ = [
     "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "boundary_loops",
     "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
     "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
     "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "mean_value_laplacian", "operator_properties", "parameterize",
-    "property_table", "smooth", "k_harmonic", "k_harmonic_deformation", "k_harmonic_operator", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
+    "property_table", "smooth", "VectorHeat", "log_map", "transport_vector", "k_harmonic", "k_harmonic_deformation", "k_harmonic_operator", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
 ]
