@@ -6,6 +6,8 @@ uniform and mean value weights that have no weak form).
 - :func:`mean_curvature`, :func:`mean_curvature_normal`, :func:`gaussian_curvature`;
 - :func:`smooth`: implicit fairing and mean-curvature flow;
 - :func:`heat_geodesics`, :class:`HeatGeodesics`: the heat method;
+- :func:`exact_geodesics`: exact polyhedral distance (MMP, the reference);
+  :class:`PointCloudGeodesics`: the heat method on point clouds;
 - :class:`VectorHeat`, :func:`transport_vector`, :func:`log_map`: the vector heat method
   (parallel transport, logarithmic map) on triangle and polygon meshes;
 - :func:`parameterize`, :func:`fold_overs`: harmonic (Tutte, Floater, cotan) maps of disks;
@@ -26,10 +28,12 @@ from polyfem.geometry.curvature import (gaussian_curvature, mean_curvature, mean
                                         tangent_frames, vertex_normals)
 from polyfem.geometry.deformation import k_harmonic, k_harmonic_deformation, k_harmonic_operator
 from polyfem.geometry.editing import LaplacianEditor
+from polyfem.geometry.exact_geodesics import exact_geodesics
 from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
 from polyfem.geometry.parameterization import (boundary_loop, conformal_energy, distortion, fold_overs, lscm,
                                                parameterize, spectral_conformal)
+from polyfem.geometry.point_cloud import PointCloudGeodesics, point_cloud_geodesics, tangent_gradient
 from polyfem.geometry.patches import boundary_loops, disk_patch, face_components, fill_holes, geodesic_disk, submesh
 from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
 from polyfem.geometry.smoothing import smooth
@@ -41,5 +45,6 @@ __all__ = [
     "convergence_rate", "disk_patch", "eigenfunctions", "face_components", "fill_holes", "fold_overs", "geodesic_disk",
     "submesh", "gaussian_curvature", "heat_geodesics", "heat_kernel_signature", "laplacian",
     "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "mean_value_laplacian", "operator_properties", "parameterize",
-    "property_table", "smooth", "VectorHeat", "log_map", "transport_vector", "k_harmonic", "k_harmonic_deformation", "k_harmonic_operator", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
+    "property_table", "smooth", "exact_geodesics", "PointCloudGeodesics", "point_cloud_geodesics", "tangent_gradient",
+    "VectorHeat", "log_map", "transport_vector", "k_harmonic", "k_harmonic_deformation", "k_harmonic_operator", "conformal_energy", "distortion", "lscm", "spectral_conformal", "uniform_laplacian", "vertex_normals",
 ]

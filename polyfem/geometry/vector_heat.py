@@ -181,7 +181,6 @@ class VectorHeat:
         boundary at right angles)."""
         s = int(self._sources([source])[0])
         n = self.mesh.n_vertices
-        X = self._X
         h0 = np.zeros(n, dtype=complex)
         h0[s] = 1.0  # e1 at the source
         H = self._solve_vector(self._mass * h0)
