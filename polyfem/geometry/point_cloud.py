@@ -13,7 +13,7 @@ L is the weak (stiffness-like, positive semi-definite) Laplacian, M the lumped m
 Measured against potpourri3d's ``PointCloudHeatSolver`` (which runs the heat method on the
 tufted triangulation itself, so that its gradient and divergence are those of one mesh):
 mean error 3.7 times larger on the unit sphere (1.0e-2 of π at 10 242 points against
-2.8e-3), 2.5 times on the bunny's vertices against the exact distance on its mesh;
+2.8e-3), 3.8 times on the bunny's vertices against the exact distance on its mesh;
 first order in h for both. The distances come out short by 1–2 %: the fitted gradient of
 the heat solution next to the sources underestimates the flux out of them.
 """
