@@ -365,14 +365,15 @@ class GeometrySpec(Model):
     t_unit: Literal["absolute", "h2"] = "absolute"  # smoothing: t in length² or in mean edge lengths²
     steps: int = Field(1, ge=1, le=10_000)  # smoothing
     flow: bool = True  # smoothing: mean-curvature flow (operators rebuilt every step)
-    kind: Literal["mean", "gaussian"] = "mean"  # curvature
+    kind: Literal["mean", "gaussian", "k1", "k2"] = "mean"  # curvature (k1 ≥ k2: the principal curvatures)
     anchors: str | list[int] | None = None  # editing
     handles: str | list[int] | None = None  # editing
     move: list[float] | None = None  # editing: the handles' translation
     rotations: Literal["none", "arap"] = "none"  # editing
     weights: float | None = Field(None, gt=0)  # editing: soft constraints (None: hard)
     k: int | None = Field(None, ge=1, le=5)  # editing: k-harmonic deformation (1 harmonic, 2 biharmonic, ...)
-    method: Literal["harmonic", "lscm", "spectral"] = "harmonic"  # parameterization: fixed or free boundary
+    # parameterization: harmonic (default), lscm, spectral; geodesics: heat (default), exact, point_cloud
+    method: Literal["harmonic", "lscm", "spectral", "heat", "exact", "point_cloud"] | None = None
     boundary: Literal["circle", "square"] = "circle"  # parameterization (harmonic)
     fill_holes: bool = False  # parameterization: close every boundary loop but the longest
     patch: PatchSpec | None = None  # parameterization: a geodesic disk cut out of a closed surface

@@ -24,7 +24,7 @@ def colour_range(v: np.ndarray) -> list[float] | None:
     return [np.floor(lo / q) * q, np.ceil(hi / q) * q]
 
 
-SIGNED_FIELDS = ("mean_curvature", "gaussian_curvature")  # drawn symmetric about 0, diverging map
+SIGNED_FIELDS = ("mean_curvature", "gaussian_curvature", "k1_curvature", "k2_curvature")  # drawn symmetric about 0, diverging map
 
 
 def robust_range(v: np.ndarray, signed: bool = False, percent: float = 1.0) -> tuple[list[float] | None, str]:
@@ -176,6 +176,15 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800), view
         ratio = np.log10(np.maximum(a_uv / a_uv.sum(), 1e-300) / (a_3d / a_3d.sum()))
         flat.cell_data["distortion"] = ratio[_cell_order(grid)]
         top = max(float(np.quantile(np.abs(ratio), 0.98)), 1e-3)  # the colour range of 98 % of the faces
+        # faces torn across a cut (a closed surface's log map: the faces around the cut locus
+        # span the disk) are left out of the plane: edges 20 times longer than on the surface,
+        # relative to the median stretch
+        e_uv = np.linalg.norm(nxt - uv[f.values], axis=1)
+        e_3d = np.linalg.norm(mesh.points[f.values[f.next_index]] - mesh.points[f.values], axis=1)
+        stretch = np.maximum.reduceat(e_uv / np.maximum(e_3d, 1e-300), f.offsets[:-1])
+        torn = stretch > 20 * np.median(stretch)
+        if torn.any():
+            flat = flat.extract_cells(np.flatnonzero(~torn[_cell_order(grid)]))
         p.add_mesh(flat, scalars="distortion", cmap="coolwarm", clim=[-top, top],
                    scalar_bar_args=_bar("log10 area ratio"), show_edges=mesh.n_cells <= 6000, edge_color="#333333",
                    line_width=0.3)

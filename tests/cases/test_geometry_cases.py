@@ -84,7 +84,7 @@ def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models
     ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"},
       "geometry": {"patch": {"source": 0}}}, "geometry.patch.radius"),
     ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": [0], "fill_holes": True}},
-     r"geometry.fill_holes does not apply to problem geodesics \(its keys: sources, t\)"),
+     r"geometry.fill_holes does not apply to problem geodesics \(its keys: sources, t, method\)"),
     ({"problem": "curvature", "mesh": {"generate": "sphere_triangles"}, "geometry": {"steps": 2}},
      "geometry.steps does not apply to problem curvature"),
     ({"problem": "editing", "mesh": {"generate": "sphere_triangles"},
@@ -101,6 +101,16 @@ def test_a_geodesic_cap_and_a_scan_with_holes_are_parameterized(tmp_path, models
       "geometry": {"method": "spectral", "patch": {"source": 0, "radius": 1}}}, "mean_value has no stiffness"),
     ({"problem": "smoothing", "mesh": {"generate": "sphere_triangles"}, "geometry": {"t": 1, "t_unit": "edges"}},
      "geometry.t_unit"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": [0], "method": "lscm"}},
+     "geometry.method: 'lscm' is not a method of problem geodesics"),
+    ({"problem": "parameterization", "mesh": {"generate": "sphere_triangles"}, "geometry": {"method": "exact"}},
+     "geometry.method: 'exact' is not a method of problem parameterization"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_triangles"}, "element": "diamond",
+      "geometry": {"sources": [0], "method": "exact"}}, "uses no element"),
+    ({"problem": "geodesics", "mesh": {"generate": "sphere_quads"}, "geometry": {"sources": [0], "method": "exact"}},
+     "4 corners"),
+    ({"problem": "log_map", "mesh": {"generate": "sphere_triangles"}, "geometry": {"sources": "z > 0"}},
+     "the log map has one source vertex"),
 ])
 def test_validate_refuses_what_run_refuses(case, needle):
     with pytest.raises(polyfem.PolyfemError, match=needle):
@@ -139,3 +149,23 @@ def test_k_harmonic_editing_and_conformal_maps_from_yaml():
         p = polyfem.run(case, write=False).levels[0].probes
         assert p["fold_overs"] == 0 and p["conformal_median"] < 1.01
         assert p["log10_area_p99"] - p["log10_area_p1"] > 0.1  # a sphere's cap cannot keep areas
+
+
+def test_exact_and_point_cloud_geodesics_log_map_and_principal_curvature_from_yaml():
+    base = {"problem": "geodesics", "mesh": {"generate": "sphere_triangles", "start_level": 3},
+            "geometry": {"sources": [0]}, "exact": "acos(min(max(x * X0 + y * Y0 + z * Z0, -1), 1))"}
+    import polyfem.mesh.generate as gen
+    X = np.asarray(gen.generate("sphere_triangles", level=3).points)
+    base["constants"] = {"X0": float(X[0, 0]), "Y0": float(X[0, 1]), "Z0": float(X[0, 2])}
+    errs = {}
+    for method in ("heat", "exact", "point_cloud"):
+        case = {**base, "geometry": {"sources": [0], "method": method}}
+        errs[method] = polyfem.run(case, write=False).levels[0].errors["rmse"]
+    assert errs["exact"] < 5e-3 < errs["heat"] < errs["point_cloud"] < 0.2  # 642 vertices
+    lm = polyfem.run({"problem": "log_map", "mesh": {"generate": "sphere_quads", "start_level": 3}, "element": "vr",
+                      "geometry": {"sources": [0]}}, write=False).levels[0]
+    r = np.linalg.norm(lm.u, axis=1)
+    assert r[0] == 0 and 2.5 < r.max() < 3.3  # the antipode: π
+    k1 = polyfem.run({"problem": "curvature", "mesh": {"generate": "sphere_triangles", "start_level": 3},
+                      "geometry": {"kind": "k1"}}, write=False).levels[0]
+    assert np.median(np.abs(k1.u - 1)) < 0.01

@@ -103,30 +103,75 @@ class GeometryType(ProblemType):
             vertex_dofs=np.arange(mesh.n_vertices), probes=found, field=field_name)
 
 
+def _check_method(case, name: str, allowed: tuple[str, ...]) -> None:
+    m = case.geometry.method
+    if m is not None and m not in allowed:
+        raise ValueError(f"geometry.method: {m!r} is not a method of problem {name} (its methods: "
+                         f"{', '.join(allowed)})")
+
+
 class Geodesics(GeometryType):
     name = "geodesics"
-    summary = "heat-method geodesic distance from source vertices, with any Laplacian"
-    geometry_keys = ("sources", "t")
+    summary = ("geodesic distance from source vertices: the heat method with any Laplacian, exact (MMP) or on the "
+               "vertices as a point cloud")
+    geometry_keys = ("sources", "t", "method")
     required = ("sources",)
     keys = {**GeometryType.keys, "exact": (Expr | None, None)}  # the exact distance
     outputs = ("distance", "exact", "error")
 
+    def check(self, case) -> None:
+        super().check(case)
+        _check_method(case, self.name, ("heat", "exact", "point_cloud"))
+        if case.geometry.method in ("exact", "point_cloud") and "element" in case.model_fields_set:
+            raise ValueError(f"element: geometry.method {case.geometry.method} uses no element; drop element: "
+                             "(or use method heat)")
+        if case.geometry.method == "exact" and case.geometry.t is not None:
+            raise ValueError("geometry.t is the heat method's time; method exact has none")
+
     def field(self, case, mesh, element, consts):
         g = case.geometry
         src = vertex_set(mesh, g.sources, "geometry.sources", consts)
+        if g.method == "exact":
+            return geo.exact_geodesics(mesh, src), "distance", {}, mesh
+        if g.method == "point_cloud":
+            if mesh.kind != "surface":
+                raise CaseError(f"geometry.method point_cloud: the vertices of a surface are the cloud, got a "
+                                f"{mesh.kind} mesh")
+            return geo.PointCloudGeodesics(mesh.points, t=g.t).distance(src), "distance", {}, mesh
         return geo.heat_geodesics(mesh, src, element, t=g.t), "distance", {}, mesh
+
+
+class LogMap(GeometryType):
+    name = "log_map"
+    summary = "logarithmic map at a source vertex (the vector heat method), with any Laplacian, pictured as a texture"
+    geometry_keys = ("sources", "t")
+    required = ("sources",)
+    outputs = ("uv", "u_coordinate", "v_coordinate")
+
+    def field(self, case, mesh, element, consts):
+        g = case.geometry
+        src = vertex_set(mesh, g.sources, "geometry.sources", consts)
+        if len(src) != 1:
+            raise CaseError(f"geometry.sources: the log map has one source vertex, the condition selects {len(src)} "
+                            "(give a list of one index)")
+        uv = geo.VectorHeat(mesh, element, t=g.t).log_map(int(src[0]))
+        return uv, "uv", {}, mesh
 
 
 class Curvature(GeometryType):
     name = "curvature"
-    summary = "mean curvature (from the Laplacian of the positions) or Gaussian curvature (angle defect)"
+    summary = ("mean curvature (from the Laplacian of the positions), Gaussian curvature (angle defect) or a principal "
+               "curvature")
     geometry_keys = ("kind",)
     keys = {**GeometryType.keys, "exact": (Expr | None, None)}  # the exact curvature
-    outputs = ("mean_curvature", "gaussian_curvature", "exact", "error")
+    outputs = ("mean_curvature", "gaussian_curvature", "k1_curvature", "k2_curvature", "exact", "error")
 
     def field(self, case, mesh, element, consts):
         kind = case.geometry.kind
-        u = geo.mean_curvature(mesh, element) if kind == "mean" else geo.gaussian_curvature(mesh)
+        if kind in ("k1", "k2"):  # principal curvatures, the larger or the smaller
+            u = geo.principal_curvatures(mesh, element)[0 if kind == "k1" else 1]
+        else:
+            u = geo.mean_curvature(mesh, element) if kind == "mean" else geo.gaussian_curvature(mesh)
         return u, f"{kind}_curvature", {}, mesh
 
 
@@ -191,12 +236,14 @@ class Parameterization(GeometryType):
 
     def check(self, case) -> None:
         super().check(case)
+        _check_method(case, self.name, ("harmonic", "lscm", "spectral"))
         g = case.geometry
-        if g.method != "harmonic" and "boundary" in g.model_fields_set:
-            raise ValueError(f"geometry.boundary applies to method harmonic (a fixed boundary); method {g.method} "
+        method = g.method or "harmonic"
+        if method != "harmonic" and "boundary" in g.model_fields_set:
+            raise ValueError(f"geometry.boundary applies to method harmonic (a fixed boundary); method {method} "
                              "leaves the boundary free")
-        if g.method != "harmonic" and case.element_name_params()[0] in geo.OPERATOR_NAMES:
-            raise ValueError(f"element: {case.element_name_params()[0]} has no stiffness; method {g.method} needs an "
+        if method != "harmonic" and case.element_name_params()[0] in geo.OPERATOR_NAMES:
+            raise ValueError(f"element: {case.element_name_params()[0]} has no stiffness; method {method} needs an "
                              "element (cotan, diamond, vr, ...)")
 
     def field(self, case, mesh, element, consts):
@@ -221,4 +268,4 @@ class Parameterization(GeometryType):
         return u, "uv", probes, mesh
 
 
-GEOMETRY_TYPES = (Geodesics, Curvature, Smoothing, Editing, Parameterization)
+GEOMETRY_TYPES = (Geodesics, Curvature, Smoothing, Editing, Parameterization, LogMap)
