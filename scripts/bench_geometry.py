@@ -35,7 +35,7 @@ from polyfem.geometry import HeatGeodesics, LaplacianEditor
 from polyfem.mesh.generate import generate
 
 
-def best(fn, repeat):
+def best(fn, repeat=2):
     out, ts = None, []
     for _ in range(repeat):
         t = time.perf_counter()

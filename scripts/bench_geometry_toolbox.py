@@ -10,48 +10,23 @@ principal curvatures, and the shared models (the Stanford bunny, Spot).
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+from bench_geometry import best  # noqa: E402  (the scripts folder is on sys.path)
 
 from polyfem.geometry import (PointCloudGeodesics, VectorHeat, exact_geodesics, fill_holes, gaussian_curvature,
                               heat_geodesics, k_harmonic, lscm, principal_curvatures, spectral_conformal, distortion)
 from polyfem.geometry.patches import boundary_loops
+from polyfem.geometry.sphere_exact import sphere_log_map, sphere_transport
 from polyfem.mesh.generate import generate
 from polyfem.mesh.generate.sphere import torus_surface
 from polyfem.mesh.io import read_mesh
 
 
-def best(fn, repeat=2):
-    out, ts = None, []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t)
-    return out, min(ts)
-
-
 def row(what, ours, theirs, t_ours, t_theirs, peer):
     print(f"| {what} | {ours} | {theirs} ({peer}) | {t_ours:.3g} | {t_theirs:.3g} |")
-
-
-def exact_transport(X, p, v):
-    q = X / np.linalg.norm(X, axis=1, keepdims=True)
-    ax = np.cross(p, q)
-    s = np.linalg.norm(ax, axis=1)
-    ax = ax / np.where(s > 0, s, 1)[:, None]
-    a = np.arctan2(s, q @ p)[:, None]
-    return v * np.cos(a) + np.cross(ax, v) * np.sin(a) + ax * (ax @ v)[:, None] * (1 - np.cos(a))
-
-
-def exact_log(X, p, e1, e2):
-    q = X / np.linalg.norm(X, axis=1, keepdims=True)
-    d = np.arccos(np.clip(q @ p, -1, 1))
-    t = q - (q @ p)[:, None] * p
-    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-    return np.c_[d * (t @ e1), d * (t @ e2)]
 
 
 def main() -> None:
@@ -136,8 +111,8 @@ def main() -> None:
         T3 = Tp[:, :1] * bx + Tp[:, 1:] * by
         L3 = Lp[:, :1] * bx[s] + Lp[:, 1:] * by[s]
         L2 = np.c_[L3 @ vh.e1[s], L3 @ vh.e2[s]]
-        ex = exact_transport(X, p, v)
-        el = exact_log(X, p, vh.e1[s], vh.e2[s])
+        ex = sphere_transport(X, p, v)
+        el = sphere_log_map(X, p, vh.e1[s], vh.e2[s])
         row(f"vector heat transport, sphere {len(X)}, mean error (hemisphere); build",
             f"{np.linalg.norm(T - ex, axis=1)[near].mean():.2e}", f"{np.linalg.norm(T3 - ex, axis=1)[near].mean():.2e}",
             t0, t1, "potpourri3d")

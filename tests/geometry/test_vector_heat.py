@@ -6,26 +6,8 @@ import pytest
 
 from polyfem.errors import ElementError
 from polyfem.geometry import VectorHeat, heat_geodesics, log_map, transport_vector
+from polyfem.geometry.sphere_exact import sphere_log_map, sphere_transport
 from polyfem.mesh.generate import generate
-
-
-def exact_transport(X, p, v):
-    """Unit sphere: v at p carried along the great circle to each q (a rotation about p × q)."""
-    q = X / np.linalg.norm(X, axis=1, keepdims=True)
-    ax = np.cross(p, q)
-    s = np.linalg.norm(ax, axis=1)
-    c = q @ p
-    ax = ax / np.where(s > 0, s, 1)[:, None]
-    a = np.arctan2(s, c)[:, None]
-    return v * np.cos(a) + np.cross(ax, v) * np.sin(a) + ax * (ax @ v)[:, None] * (1 - np.cos(a))
-
-
-def exact_log(X, p, e1, e2):
-    q = X / np.linalg.norm(X, axis=1, keepdims=True)
-    d = np.arccos(np.clip(q @ p, -1, 1))
-    t = q - (q @ p)[:, None] * p
-    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-    return np.c_[d * (t @ e1), d * (t @ e2)]
 
 
 def _errors(mesh, element):
@@ -40,8 +22,8 @@ def _errors(mesh, element):
     near = np.arccos(np.clip(X @ p / np.linalg.norm(X, axis=1), -1, 1)) < 0.5 * np.pi
     T = vh.transport([src], [vh.e1[src]])
     L = vh.log_map(src)
-    et = np.linalg.norm(T - exact_transport(X, p, vh.e1[src]), axis=1)[near].mean()
-    el = np.linalg.norm(L - exact_log(X, p, vh.e1[src], vh.e2[src]), axis=1)[near].mean()
+    et = np.linalg.norm(T - sphere_transport(X, p, vh.e1[src]), axis=1)[near].mean()
+    el = np.linalg.norm(L - sphere_log_map(X, p, vh.e1[src], vh.e2[src]), axis=1)[near].mean()
     return et, el
 
 
@@ -113,7 +95,7 @@ def test_side_by_side_with_potpourri3d():
     Tp = s.transport_tangent_vector(src, [v @ bx[src], v @ by[src]])
     T3 = Tp[:, :1] * bx + Tp[:, 1:] * by
     near = np.arccos(np.clip(X @ p, -1, 1)) < 0.5 * np.pi
-    exact = exact_transport(X, p, v)
+    exact = sphere_transport(X, p, v)
     ours = np.linalg.norm(vh.transport([src], [v]) - exact, axis=1)[near].mean()
     theirs = np.linalg.norm(T3 - exact, axis=1)[near].mean()
     # extrinsic chord directions against its intrinsic (rescaled) angles: within 3x
