@@ -120,7 +120,12 @@ class EditSession:
         self.outdir = Path(outdir)
         self.rest = np.array(mesh.points, dtype=float)
         self.positions = self.rest.copy()
-        self.selection = check_selection({}, mesh.n_vertices)
+        triangles = bool((mesh.faces.lengths == 3).all())
+        # the operators LaplacianEditor takes on this mesh (a diagonal lumped mass: not
+        # diamond; cotan on triangles only)
+        self.elements = (["cotan"] if triangles else []) + [*OPERATOR_NAMES, "vr", "harmonic", "aw11", "degoes20",
+                                                             "idt", "tufted", "belkin", "graph"]
+        self.selection = check_selection({"element": "cotan" if triangles else "vr"}, mesh.n_vertices)
         self.editor = None
         self._field = None
         self._lock = threading.Lock()
@@ -145,7 +150,7 @@ class EditSession:
         return {"source": self.source.name, "vertices": int(self.mesh.n_vertices), "faces": int(self.mesh.n_faces),
                 "center": ((lo + hi) / 2).tolist(), "radius": float(np.linalg.norm(hi - lo) / 2),
                 "view": self.view.tolist(), "up": self.up.tolist(), "selection": self.selection,
-                "elements": ["cotan", *OPERATOR_NAMES, "diamond", "vr", "harmonic", "aw11", "degoes20", "idt"],
+                "elements": self.elements,
                 "status": dict(self.status)}
 
     @property

@@ -165,3 +165,16 @@ def test_server_refuses_bad_requests(server, path, body, host, code, message):
                 break
             threading.Event().wait(0.02)
         assert s.status["state"] == "error" and "handles has vertex -1" in s.status["message"]
+
+
+def test_polygon_meshes_default_to_vr_and_every_listed_operator_builds():
+    quads = generate("sphere_quads", level=2)
+    s = EditSession(quads)
+    assert s.selection["element"] == "vr" and "cotan" not in s.elements and "diamond" not in s.elements
+    sel = _selection(quads)
+    for element in s.elements:
+        s.select(sel | {"element": element})
+        assert s.status["state"] == "ready", element
+        X = s.move([0.0, 0.0, 0.1])
+        np.testing.assert_allclose(X[sel["handles"]] - np.asarray(quads.points)[sel["handles"]], [[0, 0, 0.1]] * len(
+            sel["handles"]), atol=1e-12)
