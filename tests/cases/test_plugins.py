@@ -175,7 +175,7 @@ def test_registry_refuses_what_would_break_the_schema():
 
 
 def test_unknown_problem_names_the_registered_ones():
-    with pytest.raises(CaseError, match=r"problem: must be 'poisson', .* or 'parameterization', got 'poison'; "
+    with pytest.raises(CaseError, match=r"problem: must be 'poisson', .* or 'log_map', got 'poison'; "
                                         r"did you mean 'poisson'\?"):
         parse_case({"problem": "poison", "mesh": {"generate": "quads"}})
 

@@ -22,6 +22,7 @@ CASES = {
     "smoothing": {"geometry": {"t": 1e-3}, "mesh": SPHERE},
     "editing": {"geometry": {"anchors": "z < -0.5", "handles": "z > 0.8", "move": [0, 0, 0.1]}, "mesh": SPHERE},
     "parameterization": {"mesh": {**SPHERE, "cap": 0.2}, "element": "mean_value"},
+    "log_map": {"geometry": {"sources": [0]}, "mesh": SPHERE},
 }
 
 
