@@ -8,21 +8,21 @@ folder.
 
 API (all paths fixed; errors are ``400 {"error": message}``):
 
-=============  ======  ===============================================================
-path           method  answer
-=============  ======  ===============================================================
-``/``          GET     the page; ``/editor.js`` its script
-``/info``      GET     JSON: counts, bounding sphere, camera, selection, status
-``/triangles`` GET     uint32 (t, 3) triangles, little-endian
-``/positions`` GET     float32 (n, 3) current positions
-``/field``     GET     float32 (n,) the translation field of linear editing (404 for
-                       ARAP): the page draws ``rest + field d`` itself while dragging
-``/status``    GET     JSON: state (none, building, ready, error), stage, elapsed, message
-``/select``    POST    JSON selection (see :mod:`polyfem.editor.session`): builds the
-                       editor in the background; poll ``/status``
-``/move``      POST    JSON ``{"d": [dx, dy, dz], "final": bool}``: float32 positions
-``/save``      POST    JSON ``{"files": [...]}``: the edited OBJ and the selection
-=============  ======  ===============================================================
+===============  ======  ===============================================================
+path             method  answer
+===============  ======  ===============================================================
+``/``            GET     the page; ``/editor.js`` its script
+``/info``        GET     JSON: counts, bounding sphere, camera, selection, status
+``/triangles``   GET     uint32 (t, 3) triangles, little-endian
+``/positions``   GET     float32 (n, 3) current positions
+``/field``       GET     float32 (n,) the translation field of linear editing (404 for
+                         ARAP): the page draws ``rest + field d`` itself while dragging
+``/status``      GET     JSON: state (none, building, ready, error), stage, elapsed, message
+``/select``      POST    JSON selection (see :mod:`polyfem.editor.session`): builds the
+                         editor in the background; poll ``/status``
+``/move``        POST    JSON ``{"d": [dx, dy, dz], "final": bool}``: float32 positions
+``/save``        POST    JSON ``{"files": [...]}``: the edited OBJ and the selection
+===============  ======  ===============================================================
 """
 
 from __future__ import annotations

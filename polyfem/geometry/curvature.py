@@ -95,7 +95,7 @@ def principal_curvatures(mesh, element="p1", **params):
 
     The second fundamental form B is fitted, per vertex, to the normal curvatures along the
     edges to its neighbours (Meyer, Desbrun, Schröder & Barr 2003, Sec. 5.2; Taubin 1995):
-    κ_ij = −2 (x_j − x_i)·n_i / |x_j − x_i|² ≈ tᵀ B t, t the edge's unit direction in the
+    κ_ij = −2 (x_j − x_i)·n_i / ‖x_j − x_i‖² ≈ tᵀ B t, t the edge's unit direction in the
     tangent plane, least squares weighted by the edge length squared; on polygons the
     chords to the face's other corners count too (on a quad mesh the four edge directions
     alone leave the off-diagonal of B undetermined). Its eigenvectors are

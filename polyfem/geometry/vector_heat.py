@@ -171,7 +171,7 @@ class VectorHeat:
         (e1, e2)) whose exponential is each vertex.
 
         As in Sec. 8.2 of the paper, the angle is that of the radial direction against the
-        transport H of e1 from the source, log(x) = r R conj(H) / |R H|. The radius r is the
+        transport H of e1 from the source, log(x) = r R conj(H) / ‖R H‖. The radius r is the
         heat-method distance of the same element and R the direction of its gradient (a
         least-squares fit over the couplings of K), so that radius and direction come from
         one distance function. The paper diffuses the one-ring's outward vectors for R;
