@@ -206,7 +206,11 @@ def _cmd_edit(args) -> int:
         session.selection["weights"] = None if w == "hard" else (w if w == "geodesic" else float(w))
         if start is not None:
             start["weights"] = session.selection["weights"]
-    server = ed.make_server(session, port=args.port)
+    try:
+        server = ed.make_server(session, port=args.port)
+    except OSError as exc:  # a port in use, or one below 1024 without the right
+        raise CaseError(f"--port {args.port}: cannot listen on 127.0.0.1:{args.port} ({exc.strerror or exc}); "
+                        "choose another port, or 0 for a free one") from None
     if start is not None:
         session.status = {"state": "building", "stage": "starting", "elapsed": 0.0, "message": ""}
         threading.Thread(target=_apply_quietly, args=(session, start), daemon=True).start()
@@ -217,6 +221,8 @@ def _cmd_edit(args) -> int:
         webbrowser.open(address)
     try:
         server.serve_forever()
+    except KeyboardInterrupt:  # Ctrl-C is how the editor is closed
+        print("polyfem edit: stopped", file=sys.stderr)
     finally:
         server.server_close()
     return 0
