@@ -43,13 +43,19 @@ def _red_centroid(png: bytes) -> np.ndarray:
     return np.array([x.mean(), y.mean()])
 
 
-def test_dragging_the_bunny_in_the_browser_is_the_python_edit(page, models, tmp_path):
-    mesh = read_mesh(models / "stanford-bunny.obj")
+def _drag(page, mesh, axis, tmp_path):
+    """Anchors: the lowest 20 % of the vertices along ``axis`` (an index, or "camera": up and
+    towards the default camera), handles: the top 5 %; a scripted mouse drag; the saved mesh
+    and the screenshot against LaplacianEditor."""
     X = np.asarray(mesh.points)
-    y = X[:, 1]
+    if axis == "camera":
+        probe = EditSession(mesh)
+        y = X @ (probe.up + probe.view)
+    else:
+        y = X[:, axis]
     lo, hi = np.quantile(y, [0.2, 0.95])
     sel = {"anchors": np.flatnonzero(y <= lo).tolist(), "handles": np.flatnonzero(y >= hi).tolist()}
-    session = EditSession(mesh, source="stanford-bunny.obj", outdir=tmp_path)
+    session = EditSession(mesh, source="model.obj", outdir=tmp_path)
     session.select(sel)  # as `polyfem edit --selection` does before the page asks
     srv = make_server(session)
     threading.Thread(target=srv.serve_forever, daemon=True).start()
@@ -73,8 +79,10 @@ def test_dragging_the_bunny_in_the_browser_is_the_python_edit(page, models, tmp_
         pg.click("#save")
         pg.wait_for_function("window.polyfem.state.saved")
         assert not errors
-        # the move the page sent is a drag to the right and up in the picture, of the size dragged
-        assert np.linalg.norm(d) > 0.02 and d[0] > 0 and d[1] > 0
+        # the move the page sent: right and up in the picture (the camera's right and up)
+        right = np.array(pg.evaluate("(() => { const b = window.polyfem.cameraBasis(); return b.right; })()"))
+        up = np.array(pg.evaluate("(() => { const b = window.polyfem.cameraBasis(); return b.up; })()"))
+        assert d @ right > 0 and d @ up > 0 and np.linalg.norm(d) > 0.05 * np.ptp(X, axis=0).max()
         ref = LaplacianEditor(mesh, sel["anchors"], sel["handles"]).deform(X[sel["handles"]] + d)
         saved = read_mesh(Path(pg.evaluate("window.polyfem.state.saved[0]")))
         np.testing.assert_allclose(saved.points, ref, atol=1e-9)
@@ -83,11 +91,20 @@ def test_dragging_the_bunny_in_the_browser_is_the_python_edit(page, models, tmp_
         expected = np.array(pg.evaluate(f"window.polyfem.project({ref[sel['handles']].mean(0).tolist()})"))
         shift = _red_centroid(after) - _red_centroid(before)
         np.testing.assert_allclose(shift, expected - np.array(start), atol=4.0)
-        assert np.linalg.norm(shift) > 40  # pixels: the ears moved visibly
+        assert np.linalg.norm(shift) > 40  # pixels: the handles moved visibly
         pg.close()
     finally:
         srv.shutdown()
         srv.server_close()
+
+
+def test_dragging_the_bunny_in_the_browser_is_the_python_edit(page, models, tmp_path):
+    _drag(page, read_mesh(models / "stanford-bunny.obj"), 1, tmp_path)
+
+
+def test_dragging_a_sphere_in_the_browser_is_the_python_edit(page, tmp_path):
+    from polyfem.mesh.generate import generate
+    _drag(page, generate("sphere_triangles", level=4), "camera", tmp_path)
 
 
 def test_painting_and_apply_in_the_browser(page, tmp_path):

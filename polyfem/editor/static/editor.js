@@ -430,4 +430,4 @@ async function benchmark(n, step) {
   return n / s;
 }
 
-window.polyfem = { state, ready: start(), project, handleCentroid, apply, sendMove, benchmark, setMode, draw };
+window.polyfem = { state, ready: start(), project, handleCentroid, cameraBasis, apply, sendMove, benchmark, setMode, draw };
