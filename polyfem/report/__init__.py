@@ -78,6 +78,11 @@ def write_outputs(result, outdir: Path):
         warnings.warn(f"output.png: {result.name} was solved on {result.levels[-1].part.parts} ranks, and no rank holds "
                       f"the whole mesh; open the pieces' index (.{index}) in ParaView (or run on one rank for the "
                       "picture)")
+    elif spec.png and result.levels and result.status == "interrupted":
+        # an interrupt may have come while VTK was being imported: its half-initialized
+        # modules crash the process at the next import, so an interrupted run's files are
+        # the numbers (VTU, results.json) without pictures
+        warnings.warn(f"output.png: {result.name} was interrupted; its pictures are left out")
     elif spec.png and result.levels:
         p = outdir / f"{result.name}_solution.png"
         try:
@@ -88,6 +93,8 @@ def write_outputs(result, outdir: Path):
             if isinstance(exc, OSError) and exc.errno in DISK_ERRORS:
                 raise  # the folder, not the renderer: the run's files cannot be written
             warnings.warn(f"could not render {p} ({type(exc).__name__}: {exc})")
+    if result.status == "interrupted":
+        return files, ("results.json" if spec.json_ else None), result.to_dict()
     if spec.plot and len(result.levels) > 1 and result.levels[0].errors:
         p = outdir / f"{result.name}_convergence.png"
         convergence_plot(result, p)
