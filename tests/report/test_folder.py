@@ -180,6 +180,30 @@ def test_an_interrupt_while_writing_leaves_no_file(tmp_path, monkeypatch):
     assert list(out.iterdir()) == []
 
 
+def test_an_interrupted_run_keeps_its_levels_without_pictures(tmp_path, monkeypatch):
+    """An interrupt in the second level: the first is written (VTU, results.json with status
+    interrupted) and no picture is drawn (VTK may be half imported)."""
+    from polyfem.problems.poisson import Poisson
+
+    solve = Poisson.solve
+    calls = []
+
+    def second_interrupted(self, mesh, *a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return solve(self, mesh, *a, **k)
+
+    monkeypatch.setattr(Poisson, "solve", second_interrupted)
+    out = tmp_path / "o"
+    with pytest.raises(KeyboardInterrupt), pytest.warns(UserWarning, match="interrupted; its pictures are left out"):
+        polyfem.run(CASE, outdir=out)
+    data = _complete(out)
+    assert data["status"] == "interrupted" and len(data["levels"]) == 1
+    assert not [f for f in data["files"] if f.endswith(".png")] and not list(out.glob("*.png"))
+    assert [f for f in data["files"] if f.endswith(".vtu")] and not _leftovers(out)
+
+
 def test_a_failing_level_keeps_the_finished_ones(tmp_path, monkeypatch, capsys):
     from polyfem.problems.poisson import Poisson
 
