@@ -11,6 +11,8 @@ import warnings
 from importlib import import_module
 from pathlib import Path
 
+import numpy as np
+
 from polyfem import __version__, run
 from polyfem.cases.budget import parse_memory
 from polyfem.cases import yaml_text
@@ -203,7 +205,14 @@ def _cmd_edit(args) -> int:
         session.selection.update({k: v for k, v in (("element", args.element), ("rotations", args.rotations)) if v})
     if args.weights:
         w = args.weights
-        session.selection["weights"] = None if w == "hard" else (w if w == "geodesic" else float(w))
+        if w not in ("hard", "geodesic"):
+            try:
+                w = float(w)
+            except ValueError:
+                raise CaseError(f"--weights {args.weights!r}: expected hard, geodesic or a positive number") from None
+            if not (np.isfinite(w) and w > 0):
+                raise CaseError(f"--weights {args.weights}: a soft weight must be a positive number")
+        session.selection["weights"] = None if w == "hard" else w
         if start is not None:
             start["weights"] = session.selection["weights"]
     try:

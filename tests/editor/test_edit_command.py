@@ -21,6 +21,9 @@ def test_edit_refuses_a_volume_mesh_and_a_bad_selection(tmp_path, capsys):
     assert str(sel) in err and "handles has vertex 1000000" in err
     assert main(["edit", str(surf), "-o", "/proc/x", "--no-browser"]) == 2
     assert "-o: /proc/x is under /proc" in capsys.readouterr().err
+    for bad, message in (("strong", "expected hard, geodesic or a positive number"), ("-1", "positive number")):
+        assert main(["edit", str(surf), "--weights", bad, "--no-browser"]) == 2
+        assert message in capsys.readouterr().err
 
 
 def test_edit_names_a_port_in_use(tmp_path, capsys):
