@@ -29,7 +29,7 @@ from polyfem.mesh import Mesh
 from polyfem.mesh.io import write_mesh
 
 SELECTION_KEYS = ("anchors", "handles", "roi", "element", "weights", "rotations", "move")
-DRAG_ITERATIONS = 2  # ARAP local–global steps per frame while dragging (warm-started)
+DRAG_ITERATIONS = 1  # ARAP local–global steps per frame while dragging (warm-started from the last frame)
 
 
 def _weights(value):

@@ -103,10 +103,18 @@ function computeNormals() {
   }
 }
 
+let allocated = 0;
 function uploadPositions() {
   computeNormals();
-  gl.bindBuffer(gl.ARRAY_BUFFER, bufPos); gl.bufferData(gl.ARRAY_BUFFER, state.pos, gl.DYNAMIC_DRAW);
-  gl.bindBuffer(gl.ARRAY_BUFFER, bufNrm); gl.bufferData(gl.ARRAY_BUFFER, state.normals, gl.DYNAMIC_DRAW);
+  // the buffers are allocated once; a frame only overwrites them
+  if (allocated !== state.pos.length) {
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufPos); gl.bufferData(gl.ARRAY_BUFFER, state.pos, gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufNrm); gl.bufferData(gl.ARRAY_BUFFER, state.normals, gl.DYNAMIC_DRAW);
+    allocated = state.pos.length;
+    return;
+  }
+  gl.bindBuffer(gl.ARRAY_BUFFER, bufPos); gl.bufferSubData(gl.ARRAY_BUFFER, 0, state.pos);
+  gl.bindBuffer(gl.ARRAY_BUFFER, bufNrm); gl.bufferSubData(gl.ARRAY_BUFFER, 0, state.normals);
 }
 
 function uploadColours() {
