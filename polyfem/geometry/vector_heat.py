@@ -21,9 +21,10 @@ its null space, as constants are in K's.
 Algorithm 1 of the paper: with M the lumped mass and t = h²,
     (M + t L∇) Y = Y0,  (M + t K) u = |Y0|,  (M + t K) φ = 1_sources,
     X = (Y / |Y|) (u / φ).
-The logarithmic map (Sec. 8.2): the radial direction R is the diffusion of the outward
-unit vectors at the source's neighbours, the reference H the transport of e1 from the
-source, the radius r the heat-method distance; log(x) = r R conj(H) in the source's frame.
+The logarithmic map (after Sec. 8.2): the reference H is the transport of e1 from the
+source, the radius r the heat-method distance of the element and the radial direction R
+that of its gradient (see :meth:`VectorHeat.log_map` for why not the paper's diffused
+one-ring); log(x) = r R conj(H) / ‖R H‖ in the source's frame.
 """
 
 from __future__ import annotations
