@@ -91,7 +91,6 @@ class VectorHeat:
         r[off] = np.exp(1j * (theta_ij - theta_ji + np.pi))
         n = mesh.n_vertices
         self.connection = sp.csr_matrix((k * r, (i, j)), shape=(n, n))
-        self._rotation = sp.csr_matrix((r, (i, j)), shape=(n, n))  # r_ij alone (K_ij may be < 0)
         self.t = float(mesh.mean_edge_length) ** 2 if t is None else float(t)
         if not (np.isfinite(self.t) and self.t > 0):
             raise ElementError(f"vector heat: t must be a positive number, got {t!r}")
