@@ -6,6 +6,7 @@ Schröder & Barr 2003, *Discrete differential-geometry operators for triangulate
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from polyfem.elements.polygon import vertex_areas
 from polyfem.elements.polygon import corner_angles
@@ -74,6 +75,41 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e1 = axis - np.einsum("nd,nd->n", axis, n)[:, None] * n
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
     return e1, np.cross(n, e1)
+
+
+def tangent_gradient_operator(X, e1, e2, i, j) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The least-squares gradient in tangent planes from differences along pairs.
+
+    At each point p the gradient g_p in its frame (e1_p, e2_p) minimizes
+    Σ_(i = p) w (g·t_ij − (f_j − f_p))², t_ij the projection of x_j − x_i into the frame,
+    w = 1 / |t_ij|² (each neighbour's direction counts alike).
+
+    Parameters
+    ----------
+    X : (n, 3) points; e1, e2 : (n, 3) tangent frames
+    i, j : (m,) the pairs (i the point whose gradient uses j)
+
+    Returns
+    -------
+    G : (2n, n) CSR, rows 2p and 2p + 1 the gradient at p in (e1_p, e2_p)
+    degenerate : (n,) bool, points whose pairs span fewer than two directions (their rows
+        are 0)
+    """
+    n = len(X)
+    v = X[j] - X[i]
+    a, b = np.einsum("nd,nd->n", v, e1[i]), np.einsum("nd,nd->n", v, e2[i])
+    w = 1.0 / np.maximum(a * a + b * b, 1e-300)
+    A11, A12, A22 = (np.bincount(i, w * x, minlength=n) for x in (a * a, a * b, b * b))
+    det = A11 * A22 - A12 * A12
+    degenerate = det <= 1e-12 * (A11 + A22) ** 2
+    det = np.where(degenerate, np.inf, det)
+    # g_p = A_p⁻¹ Σ w t_pj (f_j − f_p)
+    ca = (A22[i] * a - A12[i] * b) * w / det[i]
+    cb = (A11[i] * b - A12[i] * a) * w / det[i]
+    rows = np.concatenate([2 * i, 2 * i + 1, 2 * i, 2 * i + 1])
+    cols = np.concatenate([j, j, i, i])
+    G = sp.csr_matrix((np.concatenate([ca, cb, -ca, -cb]), (rows, cols)), shape=(2 * n, n))
+    return G, degenerate
 
 
 def _face_pairs(mesh) -> tuple[np.ndarray, np.ndarray]:

@@ -21,11 +21,10 @@ the heat solution next to the sources underestimates the flux out of them.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from polyfem.errors import ElementError
-from polyfem.geometry.curvature import tangent_frames
+from polyfem.geometry.curvature import tangent_frames, tangent_gradient_operator
 from polyfem.lazy import lazy_module
 from polyfem.solvers import factorized
 
@@ -66,21 +65,10 @@ def tangent_gradient(points, k: int = 10):
     _, vec = np.linalg.eigh(C)
     normal = vec[:, :, 0]
     e1, e2 = tangent_frames(normal)
-    a, b = np.einsum("nkd,nd->nk", D, e1), np.einsum("nkd,nd->nk", D, e2)
-    w = 1.0 / np.maximum(a * a + b * b, 1e-300)
-    A11, A12, A22 = (w * a * a).sum(1), (w * a * b).sum(1), (w * b * b).sum(1)
-    det = A11 * A22 - A12 * A12
-    if (det <= 1e-12 * (A11 + A22) ** 2).any():
-        bad = int(np.flatnonzero(det <= 1e-12 * (A11 + A22) ** 2)[0])
+    G, degenerate = tangent_gradient_operator(P, e1, e2, np.repeat(np.arange(n), k), nb.ravel())
+    if degenerate.any():
+        bad = int(np.flatnonzero(degenerate)[0])
         raise ElementError(f"point cloud: the neighbours of point {bad} lie on a line; raise k or remove duplicates")
-    # g_i = A_i⁻¹ Σ_j w_ij t_ij (u_j − u_i)
-    ca = (A22[:, None] * a - A12[:, None] * b) * w / det[:, None]
-    cb = (A11[:, None] * b - A12[:, None] * a) * w / det[:, None]
-    rows = np.concatenate([np.repeat(2 * np.arange(n), k), np.repeat(2 * np.arange(n) + 1, k),
-                           2 * np.arange(n), 2 * np.arange(n) + 1])
-    cols = np.concatenate([nb.ravel(), nb.ravel(), np.arange(n), np.arange(n)])
-    vals = np.concatenate([ca.ravel(), cb.ravel(), -ca.sum(1), -cb.sum(1)])
-    G = sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, n))
     return G, (e1, e2, normal)
 
 
@@ -99,14 +87,14 @@ class PointCloudGeodesics:
     def __init__(self, points, t: float | None = None, neighbors: int = 30, gradient_neighbors: int = 10):
         P = _cloud(points)
         self.points = P
-        L, M = robust_laplacian.point_cloud_laplacian(P, n_neighbors=int(neighbors))
+        self.G, self.frames = tangent_gradient(P, gradient_neighbors)  # refuses collinear neighbourhoods first
+        L, M = robust_laplacian.point_cloud_laplacian(P, n_neighbors=int(min(neighbors, len(P) - 1)))
         self.L, self.M = L.tocsr(), M.tocsr()
         d, _ = cKDTree(P).query(P, k=2)
         h = float(d[:, 1].mean())
         self.t = h * h if t is None else float(t)
         if not (np.isfinite(self.t) and self.t > 0):
             raise ElementError(f"point cloud geodesics: t must be a positive number, got {t!r}")
-        self.G, self.frames = tangent_gradient(P, gradient_neighbors)
         self._m = self.M.diagonal()
         self._heat = factorized((self.M + self.t * self.L).tocsc())
         # L is singular (constants): a tiny mass term makes it definite; φ is shifted anyway

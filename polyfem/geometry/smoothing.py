@@ -14,12 +14,6 @@ from polyfem.mesh import Mesh
 from polyfem.solvers import factorized
 
 
-def mean_edge_length(mesh) -> float:
-    """The mean length of the mesh's edges (the h of ``t_unit="h2"``)."""
-    e = mesh.edges
-    return float(np.linalg.norm(mesh.points[e[:, 1]] - mesh.points[e[:, 0]], axis=1).mean())
-
-
 def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_boundary: bool = True,
            t_unit: str = "absolute", **params) -> Mesh:
     """Smooth a surface (or planar) mesh by ``steps`` implicit steps of time ``t``.
@@ -46,7 +40,7 @@ def smooth(mesh, t: float, element="p1", steps: int = 1, flow: bool = True, fix_
     if t_unit not in ("absolute", "h2"):
         raise ElementError(f"smooth: t_unit must be 'absolute' or 'h2', got {t_unit!r}")
     if t_unit == "h2":
-        t = t * mean_edge_length(mesh) ** 2
+        t = t * float(mesh.mean_edge_length) ** 2
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):
         raise ElementError(f"smooth: steps must be a positive integer, got {steps!r}")
     name = "p1" if element == "cotan" else element

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 
 from polyfem.assembly import mass, stiffness
 from polyfem.errors import ElementError
-from polyfem.geometry.curvature import tangent_frames, vertex_normals
+from polyfem.geometry.curvature import tangent_frames, tangent_gradient_operator, vertex_normals
 from polyfem.geometry.geodesics import HeatGeodesics
 from polyfem.geometry.laplacians import vertex_element
 from polyfem.solvers import factorized
@@ -101,6 +101,7 @@ class VectorHeat:
         A = sp.diags(d.astype(complex)) + self.t * self.connection
         self._vector = factorized(sp.bmat([[A.real, -A.imag], [A.imag, A.real]]).tocsc())
         self._geodesics = None
+        self._gradient = None
 
     def _solve_vector(self, y0: np.ndarray) -> np.ndarray:
         n = len(y0)
@@ -150,21 +151,13 @@ class VectorHeat:
 
     def _tangent_gradient(self, f: np.ndarray) -> np.ndarray:
         """(n,) complex: the gradient of a vertex function in each tangent frame, fitted by
-        least squares to the differences along the couplings of K (weights 1/|t|²)."""
-        C = self.connection.tocoo()
-        i, j = C.row, C.col
-        keep = i != j
-        i, j = i[keep], j[keep]
-        v = self._X[j] - self._X[i]
-        a, b = np.einsum("nd,nd->n", v, self.e1[i]), np.einsum("nd,nd->n", v, self.e2[i])
-        w = 1.0 / np.maximum(a * a + b * b, 1e-300)
-        df = f[j] - f[i]
-        n = len(f)
-        s = lambda x: np.bincount(i, w * x, minlength=n)  # noqa: E731
-        A11, A12, A22, r1, r2 = s(a * a), s(a * b), s(b * b), s(a * df), s(b * df)
-        det = A11 * A22 - A12 * A12
-        det = np.where(np.abs(det) > 0, det, 1.0)
-        return ((A22 * r1 - A12 * r2) + 1j * (A11 * r2 - A12 * r1)) / det
+        least squares over the couplings of K (built once)."""
+        if self._gradient is None:
+            C = self.connection.tocoo()
+            keep = C.row != C.col
+            self._gradient = tangent_gradient_operator(self._X, self.e1, self.e2, C.row[keep], C.col[keep])[0]
+        g = (self._gradient @ f).reshape(-1, 2)
+        return g[:, 0] + 1j * g[:, 1]
 
     def log_map(self, source: int) -> np.ndarray:
         """(n, 2) the logarithmic map at vertex ``source``: the point of T_source (in its frame

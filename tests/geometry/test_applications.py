@@ -166,14 +166,13 @@ def test_volume_meshes_are_refused_by_smoothing_and_parameterization():
 
 
 def test_smoothing_time_in_units_of_the_edges_is_scale_invariant():
-    from polyfem.geometry.smoothing import mean_edge_length
     from polyfem.mesh import Mesh
     noisy = perturb(generate("sphere_triangles", level=3), 0.3, seed=1)
     big = Mesh(100.0 * np.asarray(noisy.points), noisy.faces)
     a = smooth(noisy, t=0.5, t_unit="h2", steps=2)
     b = smooth(big, t=0.5, t_unit="h2", steps=2)
     np.testing.assert_allclose(100.0 * np.asarray(a.points), b.points, rtol=1e-9, atol=1e-9)
-    h = mean_edge_length(noisy)
+    h = noisy.mean_edge_length
     np.testing.assert_allclose(a.points, smooth(noisy, t=0.5 * h * h, steps=2).points, atol=1e-12)
     with pytest.raises(polyfem.ElementError, match="t_unit must be"):
         smooth(noisy, t=1.0, t_unit="edges")

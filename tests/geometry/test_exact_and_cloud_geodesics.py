@@ -95,3 +95,16 @@ def test_point_cloud_errors():
     P[5] = np.nan
     with pytest.raises(ElementError, match="point 5 is not finite"):
         PointCloudGeodesics(P)
+    line = np.c_[np.linspace(0, 1, 20), np.zeros(20), np.zeros(20)]
+    with pytest.raises(ElementError, match="neighbours of point 0 lie on a line"):
+        PointCloudGeodesics(line)
+
+
+def test_the_tangent_gradient_of_a_linear_function_is_exact():
+    from polyfem.geometry import tangent_gradient
+    rng = np.random.default_rng(3)
+    P = np.c_[rng.random((200, 2)), np.zeros(200)]
+    G, (e1, e2, _) = tangent_gradient(P)
+    g = (G @ (2 * P[:, 0] - 3 * P[:, 1])).reshape(-1, 2)
+    grad = np.c_[np.einsum("nd,d->n", e1, [2, -3, 0]), np.einsum("nd,d->n", e2, [2, -3, 0])]
+    np.testing.assert_allclose(g, grad, atol=1e-10)
