@@ -198,11 +198,8 @@ def _cmd_edit(args) -> int:
     out = args.output if args.output is not None else Path("polyfem-out") / f"edit-{Path(args.mesh).stem}"
     check_output_dir(out, key="-o")
     session = ed.EditSession(mesh, source=args.mesh, outdir=out)
-    start = None
-    if args.selection is not None:
-        start = ed.read_selection(args.selection, mesh.n_vertices)
-    elif args.element or args.weights or args.rotations:
-        session.selection.update({k: v for k, v in (("element", args.element), ("rotations", args.rotations)) if v})
+    # the command line's options are the session's; they win over a selection file's
+    options = {k: v for k, v in (("element", args.element), ("rotations", args.rotations)) if v}
     if args.weights:
         w = args.weights
         if w not in ("hard", "geodesic"):
@@ -212,9 +209,11 @@ def _cmd_edit(args) -> int:
                 raise CaseError(f"--weights {args.weights!r}: expected hard, geodesic or a positive number") from None
             if not (np.isfinite(w) and w > 0):
                 raise CaseError(f"--weights {args.weights}: a soft weight must be a positive number")
-        session.selection["weights"] = None if w == "hard" else w
-        if start is not None:
-            start["weights"] = session.selection["weights"]
+        options["weights"] = None if w == "hard" else w
+    session.selection.update(options)
+    start = None
+    if args.selection is not None:
+        start = {**ed.read_selection(args.selection, mesh.n_vertices, defaults=session.selection), **options}
     try:
         server = ed.make_server(session, port=args.port)
     except OSError as exc:  # a port in use, or one below 1024 without the right

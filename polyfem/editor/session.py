@@ -53,8 +53,10 @@ def _indices(value, key: str, n: int) -> np.ndarray:
     return v
 
 
-def read_selection(path, n_vertices: int) -> dict:
-    """The selection in a JSON file, checked against a mesh of ``n_vertices`` vertices.
+def read_selection(path, n_vertices: int, defaults: dict | None = None) -> dict:
+    """The selection in a JSON file, checked against a mesh of ``n_vertices`` vertices;
+    ``element``, ``weights`` and ``rotations`` missing from the file are taken from
+    ``defaults`` (a session's selection) when given.
 
     Raises
     ------
@@ -67,6 +69,8 @@ def read_selection(path, n_vertices: int) -> dict:
         raise ElementError(f"{path}: cannot read the selection ({exc.__class__.__name__}: {exc})") from None
     except json.JSONDecodeError as exc:
         raise ElementError(f"{path}: line {exc.lineno}: not JSON ({exc.msg})") from None
+    if isinstance(data, dict) and defaults:
+        data = {**{k: defaults[k] for k in ("element", "weights", "rotations") if k in defaults}, **data}
     try:
         return check_selection(data, n_vertices)
     except ElementError as exc:
@@ -166,7 +170,10 @@ class EditSession:
         t0 = time.perf_counter()
         with self._lock:
             try:
-                sel = check_selection(data, self.mesh.n_vertices)
+                # options the selection leaves out keep the session's (vr on polygon meshes)
+                given = data if isinstance(data, dict) else {}
+                keep = {k: self.selection[k] for k in ("element", "weights", "rotations") if k not in given}
+                sel = check_selection({**keep, **given} if isinstance(data, dict) else data, self.mesh.n_vertices)
                 self.status = {"state": "building", "stage": f"factorizing ({sel['element']})", "elapsed": 0.0,
                                "message": ""}
                 editor = LaplacianEditor(self.mesh, sel["anchors"], sel["handles"], element=sel["element"],

@@ -54,7 +54,7 @@ def test_edit_serves_the_selection_file_and_stops_on_ctrl_c(tmp_path):
     sel.write_text(json.dumps({"anchors": [int(i) for i in (z < -0.5).nonzero()[0]],
                                "handles": [int(i) for i in (z > 0.8).nonzero()[0]], "move": [0, 0, 0.2]}))
     proc = subprocess.Popen([sys.executable, "-m", "polyfem", "edit", str(surf), "--selection", str(sel),
-                             "--no-browser", "-o", str(tmp_path / "out")], stdout=subprocess.PIPE,
+                             "--no-browser", "-o", str(tmp_path / "out"), "--weights", "2", "--element", "uniform"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
@@ -67,6 +67,8 @@ def test_edit_serves_the_selection_file_and_stops_on_ctrl_c(tmp_path):
         assert status["state"] == "ready", status
         info = json.loads(urllib.request.urlopen(address + "info", timeout=10).read())
         assert info["selection"]["move"] == [0, 0, 0.2] and info["vertices"] == mesh.n_vertices
+        # the command line's options win over the file's (which names none)
+        assert info["selection"]["weights"] == 2.0 and info["selection"]["element"] == "uniform"
     finally:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)

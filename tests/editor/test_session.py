@@ -167,11 +167,16 @@ def test_server_refuses_bad_requests(server, path, body, host, code, message):
         assert s.status["state"] == "error" and "handles has vertex -1" in s.status["message"]
 
 
-def test_polygon_meshes_default_to_vr_and_every_listed_operator_builds():
+def test_polygon_meshes_default_to_vr_and_every_listed_operator_builds(tmp_path):
     quads = generate("sphere_quads", level=2)
     s = EditSession(quads)
     assert s.selection["element"] == "vr" and "cotan" not in s.elements and "diamond" not in s.elements
     sel = _selection(quads)
+    s.select(sel)  # a selection that names no element keeps the session's vr
+    assert s.status["state"] == "ready" and s.selection["element"] == "vr"
+    f = tmp_path / "sel.json"
+    f.write_text(json.dumps(sel))
+    assert read_selection(f, quads.n_vertices, defaults=s.selection)["element"] == "vr"
     for element in s.elements:
         s.select(sel | {"element": element})
         assert s.status["state"] == "ready", element
