@@ -23,14 +23,14 @@ from polyfem.cases.levels import mesh_levels
 from polyfem.cases.load import load_case
 from polyfem.errors import CaseError, PolyfemError
 from polyfem.lazy import lazy_module
-from polyfem.mesh.io import read_mesh
-from polyfem.problems.distributed import world_rank
-from polyfem.report import catalog
-from polyfem.results import SweepResult, value_label
 from polyfem.text import clip, shorten_lists
 
+# loaded when first used (start-up time of the command)
 tqdm = lazy_module("tqdm")  # the progress bar of run only
 webbrowser = lazy_module("webbrowser")  # edit only
+mesh_io = lazy_module("polyfem.mesh.io")
+distributed = lazy_module("polyfem.problems.distributed")
+results = lazy_module("polyfem.results")
 
 
 def _overrides(args) -> dict:
@@ -59,7 +59,7 @@ def _each_case(fn):
             except PolyfemError as exc:
                 if args.debug:
                     raise
-                if world_rank() == 0:  # under mpirun an error is raised on every rank: said once
+                if distributed.world_rank() == 0:  # under mpirun an error is raised on every rank: said once
                     # with several cases, every message names its case
                     msg = str(exc) if str(exc).startswith(str(case)) else f"{case}: {exc}"
                     print(f"polyfem: error: {shorten_lists(msg)}", file=sys.stderr)
@@ -77,7 +77,7 @@ def _cmd_run(args) -> int:
     if out is None:
         out = (base / case.output.dir).resolve() if case.output.dir else Path("polyfem-out") / (case.name or Path(args.case).stem)
     check_output_dir(out, case_file=Path(args.case), key="-o" if args.output is not None else "output.dir")
-    if world_rank() != 0:  # under mpirun every rank computes, rank 0 reports and writes
+    if distributed.world_rank() != 0:  # under mpirun every rank computes, rank 0 reports and writes
         run(args.case, outdir=out, overrides=overrides, jobs=args.jobs, executor=args.executor)
         return 0
     bar = None
@@ -107,15 +107,15 @@ def _cmd_run(args) -> int:
         raise
     if bar is not None:
         bar.close()
-    if isinstance(result, SweepResult):
+    if isinstance(result, results.SweepResult):
         n, bad = len(result.runs), result.failed
         print(f"{result.name}: sweep over {', '.join(result.keys)}, {n} combination(s), {n - len(bad)} solved")
         print(result.table())
         for r in bad:
-            combo = ", ".join(f"{k}={value_label(v)}" for k, v in r.values.items())
+            combo = ", ".join(f"{k}={results.value_label(v)}" for k, v in r.values.items())
             print(f"polyfem: error: sweep combination {combo}: {r.error}", file=sys.stderr)
         for values in result.died:
-            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            combo = ", ".join(f"{k}={results.value_label(v)}" for k, v in values.items())
             again = "failed again" if any(r.values == values for r in bad) else "completed"
             print(f"polyfem: error: sweep combination {combo}: a worker process died while it ran (killed or crashed); "
                   f"it was run again alone and {again}", file=sys.stderr)
@@ -177,7 +177,7 @@ def _cmd_info_case(args) -> int:
 def _cmd_info(args) -> int:
     if Path(args.mesh).suffix.lower() in (".yaml", ".yml"):
         return _cmd_info_case(args)
-    mesh = read_mesh(args.mesh)
+    mesh = mesh_io.read_mesh(args.mesh)
     info = mesh.info()
     if args.json:
         print(json.dumps(info, indent=2))
@@ -194,7 +194,7 @@ def _cmd_edit(args) -> int:
     """``polyfem edit MESH``: the editor's page on 127.0.0.1 until Ctrl-C (its modules load
     here, not at every command's start)."""
     ed = import_module("polyfem.editor")
-    mesh = read_mesh(args.mesh)
+    mesh = mesh_io.read_mesh(args.mesh)
     out = args.output if args.output is not None else Path("polyfem-out") / f"edit-{Path(args.mesh).stem}"
     check_output_dir(out, key="-o")
     session = ed.EditSession(mesh, source=args.mesh, outdir=out)
@@ -246,7 +246,7 @@ def _apply_quietly(session, selection) -> None:
 def _cmd_list(args) -> int:
     """``polyfem list elements | families | problems``: the table made from the registry
     (the same Markdown as README.md and docs/)."""
-    print(catalog.markdown({"elements": "elements", "classes": "element-classes", "families": "families",
+    print(import_module("polyfem.report.catalog").markdown({"elements": "elements", "classes": "element-classes", "families": "families",
                             "problems": "problems"}[args.what]))
     return 0
 
@@ -361,7 +361,7 @@ def _main(args) -> int:
                 f"polyfem: warning: {msg}" + (f" [{cat.__name__}, {fn}:{ln}]" if verbose else ""), file=sys.stderr))
             return args.func(args)
     except PolyfemError as exc:
-        if world_rank() == 0:  # under mpirun an error is raised on every rank (see problems.distributed)
+        if distributed.world_rank() == 0:  # under mpirun an error is raised on every rank (see problems.distributed)
             print(f"polyfem: error: {shorten_lists(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into head & co.

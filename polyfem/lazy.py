@@ -39,3 +39,36 @@ def lazy_module(name: str):
     if importlib.util.find_spec(name) is None:  # (imports the parent package of a submodule)
         raise ImportError(f"No module named {name!r}", name=name)
     return _Deferred(name)
+
+
+def lazy_names(package: str, table: dict[str, list[str]]):
+    """``(__getattr__, __dir__)`` for a package whose public names load with their submodule
+    (PEP 562): ``table`` maps a submodule's name (relative to ``package``) to the names it
+    gives. ``import polyfem.geometry.curvature`` then runs no other submodule, and
+    ``polyfem.geometry.lscm`` imports the one that defines it. A name that is also a
+    submodule's name (``tetrahedralize``) must be imported eagerly: importing the submodule
+    binds the module under that name on the package.
+
+    Examples
+    --------
+    In a package's ``__init__.py``::
+
+        __getattr__, __dir__ = lazy_names(__name__, {"curvature": ["mean_curvature"]})
+    """
+    where = {name: f"{package}.{sub}" for sub, names in table.items() for name in names}
+    clash = sorted(set(where) & set(table))
+    if clash:  # importing the submodule binds its name on the package, hiding the lazy name
+        raise ValueError(f"lazy_names({package!r}): {clash[0]!r} is also a submodule's name; import it eagerly")
+
+    def __getattr__(name):
+        module = where.get(name)
+        if module is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(module), name)
+        sys.modules[package].__dict__[name] = value
+        return value
+
+    def __dir__():
+        return sorted(set(sys.modules[package].__dict__) | set(where))
+
+    return __getattr__, __dir__

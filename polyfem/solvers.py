@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
+from polyfem.memory import available_memory  # noqa: F401 (re-exported: polyfem.solvers.available_memory)
 from polyfem.krylov import ROUNDING, abs_row_sums, backward_error, fgmres
 from polyfem.sparse import galerkin_product
 from polyfem.suggest import hint
@@ -570,22 +571,6 @@ def superlu_bytes(n: int, dim: int) -> float:
     4 GB for the 35 000-unknown system of quadratic elements on Voronoi polyhedra, growing
     as n^1.6 in 3D (nested-dissection fill), n^1.2 in 2D."""
     return 4e9 * (n / 35_000) ** 1.6 if dim == 3 else 3e8 * (n / 50_000) ** 1.2
-
-
-def available_memory() -> float:
-    """The memory available now (bytes): Linux's ``MemAvailable`` (free plus reclaimable
-    caches), else the free physical pages, else inf where the system does not say."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(int(line.split()[1]) * 1024)
-    except (OSError, ValueError):
-        pass
-    try:
-        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-    except (ValueError, OSError, AttributeError):
-        return float("inf")
 
 
 def solve_saddle(A, B, C, f, g, schur_diagonal, method: str = "auto", tol: float = 1e-10, dim: int = 2,

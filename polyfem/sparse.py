@@ -14,10 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from polyfem import sorting
+from polyfem.lazy import lazy_module
 from polyfem.mesh.cache import mesh_cache
+
+csgraph = lazy_module("scipy.sparse.csgraph")  # it loads scipy.sparse.linalg (start-up time)
 
 def _flat_blocks(blocks):
     """(corner_major, flat data) of (m, k, k) blocks: the (m, k, k) view of a C-contiguous
@@ -360,7 +362,7 @@ def components(A: sp.csr_matrix) -> tuple[int, np.ndarray]:
     sparse matrix A. For a symmetric pattern the strongly connected components are the
     undirected ones, and scipy finds them on A's own index arrays, where its undirected
     search first builds the transpose (a copy of A's pattern and values)."""
-    return connected_components(A.tocsr(), directed=True, connection="strong")
+    return csgraph.connected_components(A.tocsr(), directed=True, connection="strong")
 
 
 def summed_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape) -> sp.csr_matrix:

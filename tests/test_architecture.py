@@ -50,6 +50,10 @@ def modules():
         yield name, p
 
 
+#: the calls that load a module by name later (polyfem.lazy, importlib)
+LOADERS = ("import_module", "lazy_module")
+
+
 def imports(path: Path, name: str):
     """(imported module, names, line, top level?) of every polyfem import in a file."""
     tree = ast.parse(path.read_text())
@@ -67,7 +71,7 @@ def imports(path: Path, name: str):
             for a in node.names:
                 if a.name.split(".")[0] == "polyfem":
                     yield a.name, [], node.lineno, id(node) in top
-        elif isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", None)) == "import_module" \
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", None)) in LOADERS \
                 and node.args and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("polyfem"):
             # a module loaded when first used (start-up time) is an import all the same: it
             # must point down and must not close a cycle

@@ -148,6 +148,32 @@ def test_version_loads_neither_numpy_nor_the_commands():
     assert p.stdout.split() == ["False", "True"]
 
 
+def test_validate_loads_only_what_the_case_uses(tmp_path):
+    """Start-up: ``polyfem validate`` of a P1 Poisson case on generated tetrahedra loads
+    the P1 element, the Poisson problem and the generator, not the other element families,
+    problem types, file formats, report writers, geometry processing or the solvers
+    (``scripts/bench_startup.py`` times it)."""
+    case = tmp_path / "p1.yaml"
+    case.write_text("problem: poisson\nmesh: {generate: tets, n: 2}\nelement: p1\nexact: x*y + z\n"
+                    "boundary: {dirichlet: all}\n")
+    code = ("import sys, io, contextlib; from polyfem.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    assert main(['validate', {str(case)!r}]) == 0\n"
+            "print(' '.join(sorted(m for m in sys.modules if m.startswith(('polyfem', 'scipy.spatial', 'meshio', "
+            "'matplotlib', 'pyvista', 'h5py', 'pyamg', 'multiprocessing', 'urllib.request')))))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-800:]
+    loaded = set(p.stdout.split())
+    assert {"polyfem.elements.p1", "polyfem.problems.poisson", "polyfem.mesh.generate.cube"} <= loaded
+    unwanted = {"polyfem.elements.vr_polyhedron", "polyfem.elements.vr2_polyhedron", "polyfem.elements.diamond_polygon",
+                "polyfem.elements.harmonic_polyhedron", "polyfem.elements.tufted", "polyfem.problems.elasticity",
+                "polyfem.problems.eigen", "polyfem.problems.distributed", "polyfem.mixed", "polyfem.mesh.io",
+                "polyfem.mesh.xdmf", "polyfem.report", "polyfem.results", "polyfem.cases.runner",
+                "polyfem.geometry.curvature", "polyfem.geometry.point_cloud", "polyfem.solvers", "scipy.spatial",
+                "meshio", "matplotlib", "pyvista", "h5py", "pyamg", "multiprocessing", "urllib.request"}
+    assert not loaded & unwanted, sorted(loaded & unwanted)
+
+
 def test_all_zero_data_warns_in_run_validate_and_results(tmp_path):
     c = tmp_path / "zero.yaml"
     c.write_text("problem: poisson\nmesh: {generate: triangles, levels: 2}\n")

@@ -26,7 +26,7 @@ import numpy as np
 from polyfem.errors import CaseError
 from polyfem.cases.problem_types import problem_type
 from polyfem.mesh.generate.families import FAMILIES
-from polyfem.solvers import available_memory
+from polyfem.memory import available_memory
 
 BASE = 2.0e8
 #: bytes per cell, by dimension
@@ -47,7 +47,7 @@ def parse_memory(text: str, key: str = "--max-memory") -> int:
 
 
 def memory_limit() -> int:
-    """``POLYFEM_MAX_MEMORY``, else the available memory (:func:`polyfem.solvers.available_memory`),
+    """``POLYFEM_MAX_MEMORY``, else the available memory (:func:`polyfem.memory.available_memory`),
     else 1/2 of RAM."""
     given = os.environ.get("POLYFEM_MAX_MEMORY")
     if given:

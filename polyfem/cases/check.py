@@ -10,9 +10,12 @@ from polyfem.cases.problem_types import problem_type
 from polyfem.cases.schema import Case, parse_case
 from polyfem.cases.sweep import children
 from polyfem.errors import CaseError, PolyfemError
-from polyfem.mesh.partition import metis
-from polyfem.problems import distributed
-from polyfem.results import value_label
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+partition = lazy_module("polyfem.mesh.partition")
+distributed = lazy_module("polyfem.problems.distributed")
+results = lazy_module("polyfem.results")
 
 
 def check_case(case, overrides: dict | None = None) -> list[str]:
@@ -35,7 +38,7 @@ def check_case(case, overrides: dict | None = None) -> list[str]:
     if c.sweep:
         checked = []
         for values, child in children(c.raw):
-            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            combo = ", ".join(f"{k}={results.value_label(v)}" for k, v in values.items())
             try:
                 checked += check_one(parse_case(child), base)
             except PolyfemError as exc:
@@ -53,7 +56,7 @@ def check_one(c: Case, base: Path) -> list[str]:
     if c.solver.method == "petsc":
         distributed.petsc()  # the extra is installed
         if c.solver.partition == "metis":
-            metis()
+            partition.metis()
     checked = []
     problems: list[PolyfemError] = []
     for i, (label, load) in enumerate(checked_levels(c, base)):

@@ -10,14 +10,16 @@ in a pool of its own, and only the one that kills its worker is reported.
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-import multiprocessing
 import os
 
 from polyfem.errors import CaseError, PolyfemError
+from polyfem.lazy import lazy_module
 from polyfem.text import clip
+
+# the process pool loads with the first sweep run on workers (start-up time of the command)
+multiprocessing = lazy_module("multiprocessing")
+process = lazy_module("concurrent.futures.process")
 
 #: the most local worker processes (each holds a whole case)
 MAX_JOBS = max(64, 4 * (os.cpu_count() or 1))
@@ -91,12 +93,12 @@ def run_tasks(fn, tasks: list[tuple], spec: ExecutorSpec, done=None, rerun: list
             _collect(client.get_executor(), fn, tasks, out, done)
         return out
     ctx = multiprocessing.get_context("spawn")  # fresh interpreters: no state forked from the parent's threads
-    with ProcessPoolExecutor(max_workers=spec.jobs, mp_context=ctx) as pool:
+    with process.ProcessPoolExecutor(max_workers=spec.jobs, mp_context=ctx) as pool:
         broken = _collect(pool, fn, tasks, out, done)
     if rerun is not None:
         rerun.extend(broken)
     for i in broken:  # a dead worker took these down: each once more, alone
-        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        with process.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             _collect(pool, fn, [tasks[i]], out, done, index=[i])
     return out
 
@@ -109,7 +111,7 @@ def _collect(pool, fn, tasks, out, done, index=None) -> list[int]:
     for i, f in futures:
         try:
             out[i] = (f.result(), None)
-        except BrokenProcessPool:
+        except process.BrokenProcessPool:
             if len(futures) == 1:
                 out[i] = (None, "the worker process died running it (a crash or the memory limit)")
             else:

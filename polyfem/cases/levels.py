@@ -14,16 +14,19 @@ import polyfem.cases.budget as budget
 from polyfem.cases.problem_types import Level, problem_type
 from polyfem.cases.schema import Case
 from polyfem.errors import PolyfemError
-from polyfem.mesh.distribute import read_part, scatter_part
-from polyfem.mesh.generate import generate, polyhedral_mesh, tetrahedralize
-from polyfem.mesh.generate.tetrahedralize import decimated
-from polyfem.mesh.holes import fill_holes
-from polyfem.mesh.generate.families import FAMILIES
-from polyfem.mesh.generate.slab import SLAB_FAMILIES, slab_part
-from polyfem.mesh.io import mesh_pieces, read_mesh
-from polyfem.mesh.partition import mesh_part, metis_partition, sfc_partition
-from polyfem.problems import distributed
-from polyfem.results import Result
+from polyfem.lazy import lazy_module
+from polyfem.mesh.generate.tetrahedralize import decimated, tetrahedralize
+from polyfem.mesh.generate.families import FAMILIES, generate
+
+# loaded when first used (start-up time of the command)
+distribute = lazy_module("polyfem.mesh.distribute")
+holes = lazy_module("polyfem.mesh.holes")
+slab = lazy_module("polyfem.mesh.generate.slab")
+mesh_io = lazy_module("polyfem.mesh.io")
+partition = lazy_module("polyfem.mesh.partition")
+distributed = lazy_module("polyfem.problems.distributed")
+results = lazy_module("polyfem.results")
+polyhedral = lazy_module("polyfem.mesh.generate.polyhedral")
 
 
 def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
@@ -35,7 +38,7 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
             stem = Path(spec.file).stem
 
             def surface(p=base / spec.file):
-                mesh = read_mesh(p)
+                mesh = mesh_io.read_mesh(p)
                 for lv in range(spec.levels):  # the tetrahedra of every level, before fTetWild runs
                     budget.check_tetrahedralize(case, (mesh.points.min(axis=0), mesh.points.max(axis=0)), lv)
                 return prepared(mesh, ts)
@@ -44,7 +47,7 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
             surface = (lambda: prepared(generated(spec, spec.start_level), ts))
         if spec.polyhedral is not None:
             opts = ts.ftetwild() if ts.method == "dual" else {"seed": spec.seed}
-            return [(f"{stem}_{ts.method}{lv}", lambda lv=lv: polyhedral_mesh(surface(), ts.edge_length * ts.ratio**lv,
+            return [(f"{stem}_{ts.method}{lv}", lambda lv=lv: polyhedral.polyhedral_mesh(surface(), ts.edge_length * ts.ratio**lv,
                                                                             method=ts.method, **opts))
                     for lv in range(spec.levels)]
         return [(f"{stem}_tets{lv}", lambda lv=lv: tetrahedralize(surface(), edge_length=ts.edge_length * ts.ratio**lv,
@@ -52,9 +55,9 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
                 for lv in range(spec.levels)]
     if spec.file is not None:
         path = base / spec.file
-        return [(Path(spec.file).stem, lambda p=path: read_mesh(p))]
+        return [(Path(spec.file).stem, lambda p=path: mesh_io.read_mesh(p))]
     if spec.files is not None:
-        return [(Path(f).stem, lambda p=base / f: read_mesh(p)) for f in spec.files]
+        return [(Path(f).stem, lambda p=base / f: mesh_io.read_mesh(p)) for f in spec.files]
     fam = spec.generate
     return [(f"{fam}_{lv}", lambda lv=lv: generated(spec, lv)) for lv in range(spec.start_level, spec.start_level + spec.levels)]
 
@@ -62,7 +65,7 @@ def mesh_levels(case: Case, base: Path) -> list[tuple[str, object]]:
 def prepared(surface, fill):
     """The surface as ``tetrahedralize`` / ``polyhedral`` asks: holes closed, decimated."""
     if fill.fill_holes:
-        surface = fill_holes(surface, keep=None)
+        surface = holes.fill_holes(surface, keep=None)
     if fill.decimate:
         surface = decimated(surface, fill.decimate)
     return surface
@@ -92,21 +95,21 @@ def level_part(c: Case, base: Path, i: int, load):
     size, spec, how = comm.Get_size(), c.mesh, c.solver.partition
     if size == 1:
         mesh = load()
-        return mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
-    cut = metis_partition if how == "metis" else sfc_partition
+        return partition.mesh_part(mesh, np.zeros(mesh.n_cells, dtype=np.int64), 0)
+    cut = partition.metis_partition if how == "metis" else partition.sfc_partition
     options = spec.family_options()
-    if how == "auto" and spec.generate in SLAB_FAMILIES and spec.volume_fill is None and set(options) <= {"jitter"}:
+    if how == "auto" and spec.generate in slab.SLAB_FAMILIES and spec.volume_fill is None and set(options) <= {"jitter"}:
         n = FAMILIES[spec.generate].size_at(spec.start_level + i, spec.cells, spec.n)
         if size <= n:
-            return slab_part(spec.generate, n, comm.Get_rank(), size, jitter=options.get("jitter", 0.0),
+            return slab.slab_part(spec.generate, n, comm.Get_rank(), size, jitter=options.get("jitter", 0.0),
                              seed=spec.seed)
     if how == "auto" and spec.file is not None and spec.volume_fill is None \
-            and Path(spec.file).suffix.lower() in (".pvtu", ".xdmf") and mesh_pieces(base / spec.file):
-        return read_part(base / spec.file, comm)
-    return scatter_part(comm, load, partition=cut)
+            and Path(spec.file).suffix.lower() in (".pvtu", ".xdmf") and mesh_io.mesh_pieces(base / spec.file):
+        return distribute.read_part(base / spec.file, comm)
+    return distribute.scatter_part(comm, load, partition=cut)
 
 
-def run_levels(c: Case, base: Path, result: Result, progress=None) -> Result:
+def run_levels(c: Case, base: Path, result: results.Result, progress=None) -> results.Result:
     """Solve the case's levels in order into ``result``: per level the mesh is loaded (or
     this rank's part of it), the problem type solves it
     (:meth:`~polyfem.cases.problem_types.ProblemType.solve`) and its
@@ -151,7 +154,7 @@ def run_levels(c: Case, base: Path, result: Result, progress=None) -> Result:
     return result
 
 
-def warn_non_finite(result: Result) -> None:
+def warn_non_finite(result: results.Result) -> None:
     """A NaN or infinity in a level's solution, errors or probes is said, never passed on
     silently (results.json writes them as null)."""
     for lv in result.levels:

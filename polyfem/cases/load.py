@@ -13,8 +13,11 @@ from polyfem.cases.problem_types import problem_type
 from polyfem.cases.schema import Case, parse_case
 from polyfem.cases.sweep import children, set_key
 from polyfem.errors import CaseError, PolyfemError
-from polyfem.results import value_label
 from polyfem.text import clip
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+results = lazy_module("polyfem.results")
 
 
 def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | None]:
@@ -41,7 +44,7 @@ def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | No
     where = f"{source}: " if source else ""
     # every combination of a sweep is checked here, so that run refuses what validate refuses
     # before anything is solved
-    combos = [("", c)] if not c.sweep else [(", ".join(f"{k}={value_label(v)}" for k, v in values.items()),
+    combos = [("", c)] if not c.sweep else [(", ".join(f"{k}={results.value_label(v)}" for k, v in values.items()),
                                              parse_case(kid)) for values, kid in children(c.raw)]
     for combo, child in combos:
         problems = case_problems(child) + input_problems(child, base)

@@ -18,9 +18,12 @@ from polyfem.cases.problem_types import ProblemType, problem_type, problem_types
 from polyfem.cases.specs import ElementCaseSpec, Expr, MeshSpec, Model, OutputSpec, SolverSpec
 from polyfem.cases.sweep import children
 from polyfem.errors import CaseError
-from polyfem.results import value_label
 from polyfem.suggest import closest
 from polyfem.text import clip
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+results = lazy_module("polyfem.results")
 
 #: the keys every case takes, whatever its problem (the problem types add their own)
 SHARED_KEYS = ("problem", "name", "description", "mesh", "element", "solver", "output", "constants", "sweep",
@@ -193,7 +196,7 @@ def _parse_sweep(data: dict, where: str) -> Case:
         try:
             parse_case(child)
         except CaseError as exc:
-            combo = ", ".join(f"{k}={value_label(v)}" for k, v in values.items())
+            combo = ", ".join(f"{k}={results.value_label(v)}" for k, v in values.items())
             raise CaseError(f"{where}sweep combination {combo}: {exc}") from None
     try:
         base = parse_case({k: v for k, v in data.items() if k not in ("sweep", "sweep_exclude")})

@@ -12,30 +12,27 @@ graph, belkin, tufted and idt are Laplace–Beltrami discretizations of geometry
 (stiffness and mass, no gradient); :func:`point_cloud_laplacian` needs no mesh.
 """
 
-from polyfem.elements.aw11 import AW11
-from polyfem.elements.belkin import BelkinLaplacian
-from polyfem.elements.base import (MESH_KINDS, OPERATORS, REGISTRY, AssembledElement, DofLayout, Element, ElementSpec,
-                                   Param, available_elements, element_classes, get_element, kinds_of, register)
+from polyfem.elements.base import (BUILTIN_FAMILIES, MESH_KINDS, OPERATORS, REGISTRY, AssembledElement, DofLayout,
+                                   Element, ElementSpec, Param, available_elements, element_classes, get_element,
+                                   kinds_of, load_families, register)
 from polyfem.elements.batches import BlockBatch, DiagonalBatch, FacetBatch, GradientBatch, ValueBatch
-from polyfem.elements.degoes20 import DeGoes20
-from polyfem.elements.diamond_polygon import DiamondPolygon
-from polyfem.elements.diamond_polyhedron import DiamondPolyhedron
-from polyfem.elements.graph import GraphLaplacian
-from polyfem.elements.harmonic_polygon import HarmonicPolygon
-from polyfem.elements.harmonic_polyhedron import HarmonicPolyhedron
-from polyfem.elements.idt import IntrinsicDelaunayLaplacian
-from polyfem.elements.p1 import P1Tetrahedra, P1Triangles
-from polyfem.elements.p2 import P2Tetrahedra, P2Triangles
-from polyfem.elements.tufted import TuftedLaplacian, point_cloud_laplacian, tufted_laplacian
-from polyfem.elements.vr2_polygon import QuadraticVirtualRefinementPolygon
-from polyfem.elements.vr2_polyhedron import QuadraticVirtualRefinementPolyhedron
-from polyfem.elements.vr_polygon import VirtualRefinementPolygon
-from polyfem.elements.vr_polyhedron import VirtualRefinementPolyhedron
+from polyfem.lazy import lazy_names
+
+# the families' classes load with their module, when a name is first used (start-up time)
+__getattr__, __dir__ = lazy_names(__name__, {
+    "aw11": ["AW11"], "belkin": ["BelkinLaplacian"], "degoes20": ["DeGoes20"],
+    "diamond_polygon": ["DiamondPolygon"], "diamond_polyhedron": ["DiamondPolyhedron"], "graph": ["GraphLaplacian"],
+    "harmonic_polygon": ["HarmonicPolygon"], "harmonic_polyhedron": ["HarmonicPolyhedron"],
+    "idt": ["IntrinsicDelaunayLaplacian"], "p1": ["P1Tetrahedra", "P1Triangles"], "p2": ["P2Tetrahedra", "P2Triangles"],
+    "tufted": ["TuftedLaplacian", "point_cloud_laplacian", "tufted_laplacian"],
+    "vr2_polygon": ["QuadraticVirtualRefinementPolygon"], "vr2_polyhedron": ["QuadraticVirtualRefinementPolyhedron"],
+    "vr_polygon": ["VirtualRefinementPolygon"], "vr_polyhedron": ["VirtualRefinementPolyhedron"],
+})
 
 __all__ = [
     "AW11", "BelkinLaplacian", "GraphLaplacian", "IntrinsicDelaunayLaplacian", "TuftedLaplacian", "point_cloud_laplacian", "tufted_laplacian", "DeGoes20", "DiamondPolygon", "DiamondPolyhedron", "HarmonicPolygon", "HarmonicPolyhedron",
     "P1Tetrahedra", "P1Triangles", "P2Tetrahedra", "P2Triangles", "VirtualRefinementPolygon", "VirtualRefinementPolyhedron", "QuadraticVirtualRefinementPolygon", "QuadraticVirtualRefinementPolyhedron",
     "AssembledElement", "DofLayout", "Element", "ElementSpec", "Param", "REGISTRY", "MESH_KINDS", "OPERATORS",
     "BlockBatch", "DiagonalBatch", "FacetBatch", "GradientBatch", "ValueBatch",
-    "available_elements", "element_classes", "get_element", "kinds_of", "register",
+    "available_elements", "element_classes", "get_element", "kinds_of", "load_families", "register", "BUILTIN_FAMILIES",
 ]

@@ -35,9 +35,10 @@ discrete Laplacian is −M⁻¹K.
 
 from __future__ import annotations
 
-import importlib.metadata
+import threading
 import warnings
 from dataclasses import dataclass
+from importlib import import_module
 from typing import ClassVar
 
 import numpy as np
@@ -49,9 +50,12 @@ from polyfem.elements.params import Param, checked_value, unknown_parameter_mess
 from polyfem.elements.sampling import SampleSimplices, polygon_fans, polyhedron_fans
 from polyfem.mesh.quality import degenerate_cell_note
 from polyfem.errors import ElementError
+from polyfem.lazy import lazy_module
 from polyfem.mesh.cache import cached
 from polyfem.sparse import elasticity_from_gradient
 from polyfem.suggest import hint
+
+metadata = lazy_module("importlib.metadata")  # the plug-ins' entry points, read when first needed
 
 OPERATORS = ("stiffness", "mass", "gradient", "elasticity")
 MESH_KINDS = ("planar", "surface", "volume")
@@ -188,6 +192,7 @@ class Element:
     def variant(cls, params: dict) -> "type[Element]":
         """The class of this name and mesh kinds that implements ``params``: the one whose
         ``selects`` all match (a parameter not given counts with its default)."""
+        load_family(cls.name)
         default = REGISTRY.get(cls.name, {}).get(cls.kinds[0], cls)
         for c in VARIANTS.get((cls.name, cls.kinds[0]), []):
             # a parameter not given takes the default class's default
@@ -395,12 +400,14 @@ class Element:
     def check(self, mesh, operator: str | None = None):
         """Refuse an unsupported mesh kind or operator with a message listing what works."""
         if mesh.kind not in self.kinds:
+            load_family(self.name)
             other = REGISTRY.get(self.name, {}).get(mesh.kind)
             raise ElementError(
                 f"{type(self).__name__} ({self.name!r}) handles {', '.join(self.kinds)} meshes, not {mesh.kind} ones"
                 + (f"; use {other.__name__} or the name {self.name!r}" if other is not None
                    else f" (element {self.name!r} supports: {', '.join(kinds_of(self.name))})"))
         if operator is not None and operator not in self.operators:
+            load_families()
             others = sorted(n for n, by_kind in REGISTRY.items()
                             if mesh.kind in by_kind and operator in by_kind[mesh.kind].operators)
             raise ElementError(
@@ -474,6 +481,37 @@ REGISTRY: dict[str, dict[str, type[Element]]] = {}
 
 VARIANTS: dict[tuple[str, str], list[type[Element]]] = {}
 
+#: the built-in families: user-facing name -> the modules (in this package) whose classes
+#: register it. A name's modules are imported when the name is first looked up, so that a
+#: run or ``polyfem validate`` loads only the families it uses (start-up time).
+BUILTIN_FAMILIES: dict[str, tuple[str, ...]] = {
+    "p1": ("p1",), "p2": ("p2",), "aw11": ("aw11",), "degoes20": ("degoes20",),
+    "vr": ("vr_polygon", "vr_polyhedron", "vr2_polygon", "vr2_polyhedron"),
+    "diamond": ("diamond_polygon", "diamond_polyhedron"), "harmonic": ("harmonic_polygon", "harmonic_polyhedron"),
+    "graph": ("graph",), "belkin": ("belkin",), "idt": ("idt",), "tufted": ("tufted",),
+}
+_families_loaded: set[str] = set()
+_family_lock = threading.RLock()  # a name's classes all registered before another thread reads them
+
+
+def load_family(name: str) -> None:
+    """Import the modules of the built-in family ``name`` (once; nothing for other names)."""
+    if name in _families_loaded or name not in BUILTIN_FAMILIES:
+        return
+    with _family_lock:
+        if name in _families_loaded:
+            return
+        for module in BUILTIN_FAMILIES[name]:
+            import_module(f"{__package__}.{module}")
+        _families_loaded.add(name)
+
+
+def load_families() -> None:
+    """Every built-in family and the plug-ins (what a full listing needs)."""
+    for name in BUILTIN_FAMILIES:
+        load_family(name)
+    load_plugins()
+
 
 def register(cls: type[Element]) -> type[Element]:
     """Class decorator adding an element class under ``cls.name`` for each of its ``kinds``
@@ -503,7 +541,7 @@ def load_plugins() -> None:
     if _plugins_loaded:
         return
     _plugins_loaded = True
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         try:
             obj = ep.load()
         except Exception as exc:  # a broken plug-in must not break polyfem: said, and skipped
@@ -521,18 +559,20 @@ def load_plugins() -> None:
 
 def available_elements() -> list[str]:
     """The registered user-facing names (plug-ins included)."""
-    load_plugins()
+    load_families()
     return sorted(REGISTRY)
 
 
 def kinds_of(name: str) -> list[str]:
     """The mesh kinds for which ``name`` has a class."""
+    load_family(name)
     return [k for k in MESH_KINDS if k in REGISTRY.get(name, {})]
 
 
 def element_classes(name: str, variants: bool = False) -> list[type[Element]]:
     """The distinct default classes registered under ``name`` (in mesh-kind order), and with
     ``variants`` those chosen by parameters too."""
+    load_family(name)
     out = []
     for k in kinds_of(name):
         for c in ([REGISTRY[name][k]] + (VARIANTS.get((name, k), []) if variants else [])):
@@ -556,6 +596,7 @@ def _refuse_unknown(name: str, params: dict) -> None:
 
 def _on_kind(name: str, kind: str, params: dict) -> Element:
     """The element of ``name`` for meshes of ``kind`` (the class its parameters select)."""
+    load_family(name)
     cls = REGISTRY[name].get(kind)
     if cls is None:
         raise ElementError(f"element {name!r} does not support {kind} meshes (it supports: {', '.join(kinds_of(name))})")
@@ -643,9 +684,11 @@ def get_element(element, mesh=None, **params):
         return el
     if not isinstance(element, str):
         raise ElementError(f"element must be a name or an Element, got {type(element).__name__}")
+    load_family(element)
     if element not in REGISTRY:
         load_plugins()
     if element not in REGISTRY:
+        load_families()  # for the hint
         raise ElementError(f"unknown element {element!r}{hint(element, REGISTRY)} "
                            f"(available: {', '.join(available_elements())})")
     if mesh is None:

@@ -24,21 +24,24 @@ The sign convention is the package's: ``stiffness`` is positive semi-definite an
 Laplacian is L = −M⁻¹K, so L x ≈ Δx = −2 H n on a surface.
 """
 
-from polyfem.geometry.curvature import (gaussian_curvature, mean_curvature, mean_curvature_normal, principal_curvatures,
-                                        tangent_frames, vertex_normals)
-from polyfem.geometry.deformation import k_harmonic, k_harmonic_deformation, k_harmonic_operator
-from polyfem.geometry.editing import LaplacianEditor
-from polyfem.geometry.exact_geodesics import exact_geodesics
-from polyfem.geometry.geodesics import HeatGeodesics, heat_geodesics
-from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, mean_value_laplacian, uniform_laplacian
-from polyfem.geometry.parameterization import (boundary_loop, conformal_energy, distortion, fold_overs, lscm,
-                                               parameterize, spectral_conformal)
-from polyfem.geometry.point_cloud import PointCloudGeodesics, point_cloud_geodesics, tangent_gradient
-from polyfem.geometry.patches import boundary_loops, disk_patch, face_components, fill_holes, geodesic_disk, submesh
-from polyfem.geometry.properties import PROPERTY_KEYS, convergence_rate, operator_properties, property_table
-from polyfem.geometry.smoothing import smooth
-from polyfem.geometry.spectral import eigenfunctions, heat_kernel_signature
-from polyfem.geometry.vector_heat import VectorHeat, log_map, transport_vector
+from polyfem.geometry.exact_geodesics import exact_geodesics  # (the submodule's name: bound eagerly)
+from polyfem.lazy import lazy_names
+
+# each name loads with its submodule when first used (start-up time)
+__getattr__, __dir__ = lazy_names(__name__, {
+    "curvature": ["gaussian_curvature", "mean_curvature", "mean_curvature_normal", "principal_curvatures", "tangent_frames", "vertex_normals"],
+    "deformation": ["k_harmonic", "k_harmonic_deformation", "k_harmonic_operator"],
+    "editing": ["LaplacianEditor"],
+    "geodesics": ["HeatGeodesics", "heat_geodesics"],
+    "laplacians": ["OPERATOR_NAMES", "laplacian", "mean_value_laplacian", "uniform_laplacian"],
+    "parameterization": ["boundary_loop", "conformal_energy", "distortion", "fold_overs", "lscm", "parameterize", "spectral_conformal"],
+    "point_cloud": ["PointCloudGeodesics", "point_cloud_geodesics", "tangent_gradient"],
+    "patches": ["boundary_loops", "disk_patch", "face_components", "fill_holes", "geodesic_disk", "submesh"],
+    "properties": ["PROPERTY_KEYS", "convergence_rate", "operator_properties", "property_table"],
+    "smoothing": ["smooth"],
+    "spectral": ["eigenfunctions", "heat_kernel_signature"],
+    "vector_heat": ["VectorHeat", "log_map", "transport_vector"],
+})
 
 __all__ = [
     "OPERATOR_NAMES", "PROPERTY_KEYS", "HeatGeodesics", "LaplacianEditor", "boundary_loop", "boundary_loops",

@@ -21,12 +21,13 @@ the heat solution next to the sources underestimates the flux out of them.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from polyfem.errors import ElementError
 from polyfem.geometry.curvature import tangent_frames, tangent_gradient_operator
 from polyfem.lazy import lazy_module
 from polyfem.solvers import factorized
+
+spatial = lazy_module("scipy.spatial")
 
 robust_laplacian = lazy_module("robust_laplacian")
 
@@ -58,7 +59,7 @@ def tangent_gradient(points, k: int = 10):
     P = _cloud(points)
     n = len(P)
     k = int(min(k, n - 1))
-    _, nb = cKDTree(P).query(P, k=k + 1)
+    _, nb = spatial.cKDTree(P).query(P, k=k + 1)
     nb = nb[:, 1:]
     D = P[nb] - P[:, None, :]  # (n, k, 3)
     C = np.einsum("nka,nkb->nab", D, D)
@@ -90,7 +91,7 @@ class PointCloudGeodesics:
         self.G, self.frames = tangent_gradient(P, gradient_neighbors)  # refuses collinear neighbourhoods first
         L, M = robust_laplacian.point_cloud_laplacian(P, n_neighbors=int(min(neighbors, len(P) - 1)))
         self.L, self.M = L.tocsr(), M.tocsr()
-        d, _ = cKDTree(P).query(P, k=2)
+        d, _ = spatial.cKDTree(P).query(P, k=2)
         h = float(d[:, 1].mean())
         self.t = h * h if t is None else float(t)
         if not (np.isfinite(self.t) and self.t > 0):

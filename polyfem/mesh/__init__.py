@@ -1,7 +1,12 @@
 """Meshes: data model, I/O and generators."""
 
-from polyfem.mesh.io import from_meshio, read_mesh, read_ovm, to_meshio, write_mesh
-from polyfem.mesh.mesh import Mesh
-from polyfem.mesh.ragged import Ragged
+from polyfem.lazy import lazy_names
+
+# each name loads with its submodule when first used (start-up time)
+__getattr__, __dir__ = lazy_names(__name__, {
+    "io": ["from_meshio", "read_mesh", "read_ovm", "to_meshio", "write_mesh"],
+    "mesh": ["Mesh"],
+    "ragged": ["Ragged"],
+})
 
 __all__ = ["Mesh", "Ragged", "read_mesh", "read_ovm", "write_mesh", "to_meshio", "from_meshio"]

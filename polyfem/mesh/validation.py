@@ -9,11 +9,14 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from polyfem import sorting
+from polyfem.lazy import lazy_module
 from polyfem.mesh.ragged import Ragged
 from polyfem.mesh.cells import CELL_FACES, NODES_TO_TYPE, REL_TOL, CellLoops, fan_cross, loop_means, unique_rows
+
+# the graph searches are needed by surface meshes only (pinched vertices, orientation repair)
+csgraph = lazy_module("scipy.sparse.csgraph")
 
 
 class MeshValidation:
@@ -160,7 +163,7 @@ class MeshValidation:
         j = np.concatenate([nxt[h1], h1])
         n = len(a)
         g = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
-        _, labels = connected_components(g, directed=False)
+        _, labels = csgraph.connected_components(g, directed=False)
         pairs = np.unique(a.astype(np.int64) * (int(labels.max()) + 1) + labels)  # one per (vertex, fan)
         many = np.bincount(pairs // (int(labels.max()) + 1), minlength=len(self.points)) > 1
         return np.flatnonzero(many)
@@ -177,14 +180,14 @@ class MeshValidation:
         same = (a[h0] < b[h0]) == (a[h1] < b[h1])  # same direction: one of the two must flip
         g = sp.coo_matrix((same.astype(float) + 1.0, (f0, f1)), shape=(nf, nf)).tocsr()
         g = g + g.T
-        ncomp, labels = connected_components(g, directed=False)
+        ncomp, labels = csgraph.connected_components(g, directed=False)
         flip = np.zeros(nf, dtype=bool)
         rel = {}
         for x, y, s in zip(f0.tolist(), f1.tolist(), same.tolist()):
             rel[(x, y)] = rel[(y, x)] = s
         for c in range(ncomp):
             root = int(np.flatnonzero(labels == c)[0])
-            nodes, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
+            nodes, pred = csgraph.breadth_first_order(g, root, directed=False, return_predecessors=True)
             for n in nodes[1:].tolist():
                 p = int(pred[n])
                 flip[n] = flip[p] ^ rel[(n, p)]

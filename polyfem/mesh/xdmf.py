@@ -13,6 +13,7 @@ operations. XDMF files of other programs are read by meshio (:func:`polyfem.mesh
 
 from __future__ import annotations
 
+import html
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -23,7 +24,6 @@ from polyfem.errors import MeshError
 from polyfem.lazy import lazy_module
 from polyfem.mesh.mesh import CELL_FACES, CellLoops, Mesh
 from polyfem.mesh.ragged import Ragged, spread
-from xml.sax.saxutils import quoteattr
 
 h5py = lazy_module("h5py")  # loaded with the first XDMF file read or written
 
@@ -37,6 +37,12 @@ POLYGON_CODES = (3, 4, 5)
 _XI = "{http://www.w3.org/2001/XInclude}include"
 #: the arrays of a piece written by a distributed polyfem run (besides the fields)
 GID, OWNER, CELL_GID, GHOST = "polyfem_gid", "polyfem_owner", "polyfem_cell_gid", "vtkGhostType"
+
+
+def _quoted(text: str) -> str:
+    """An XML attribute value in double quotes (xml.sax.saxutils.quoteattr would load
+    urllib.request at start-up)."""
+    return f'"{html.escape(text, quote=True)}"'
 
 
 def _parse(path: Path) -> ET.Element:
@@ -320,7 +326,7 @@ def _attribute(h5, group: str, name: str, values, center: str, fname: str) -> st
         a = a.astype(np.float64)
         ntype = 'NumberType="Float" Precision="8"'
     h5[f"{group}/{center.lower()}/{name}"] = a
-    return (f'      <Attribute Name={quoteattr(name)} AttributeType="{kind}" Center="{center}">\n'
+    return (f'      <Attribute Name={_quoted(name)} AttributeType="{kind}" Center="{center}">\n'
             f'        <DataItem Dimensions="{dims}" {ntype} Format="HDF">{fname}:/{group}/{center.lower()}/{name}'
             "</DataItem>\n      </Attribute>\n")
 
@@ -337,7 +343,7 @@ def grid_xml(h5, g: str, h5name: str, mesh, point_fields: dict, cell_fields: dic
     h5[f"{g}/cell_starts"] = starts.astype(np.int64)
     attrs = "".join(_attribute(h5, g, n, v, "Node", h5name) for n, v in point_fields.items())
     attrs += "".join(_attribute(h5, g, n, v, "Cell", h5name) for n, v in cell_fields.items())
-    return (f'    <Grid Name={quoteattr(name)} GridType="Uniform">\n'
+    return (f'    <Grid Name={_quoted(name)} GridType="Uniform">\n'
             + (f'      <Time Value="{time}"/>\n' if time is not None else "")
             + f'      <Information Name="{OFFSETS}" Value="{h5name}:/{g}/cell_starts"/>\n'
             f'      <Topology TopologyType="Mixed" NumberOfElements="{mesh.n_cells}">\n'

@@ -3,8 +3,13 @@
 What a case's ``problem:`` names is a problem type (:mod:`polyfem.cases.problem_types`),
 which builds these."""
 
-from polyfem.problems.base import BoundaryPart, LinearProblem, Problem, Solution
-from polyfem.problems.elasticity import Elasticity
-from polyfem.problems.poisson import Poisson
+from polyfem.lazy import lazy_names
+
+# each name loads with its submodule when first used (start-up time)
+__getattr__, __dir__ = lazy_names(__name__, {
+    "base": ["BoundaryPart", "LinearProblem", "Problem", "Solution"],
+    "elasticity": ["Elasticity"],
+    "poisson": ["Poisson"],
+})
 
 __all__ = ["BoundaryPart", "LinearProblem", "Problem", "Solution", "Poisson", "Elasticity"]

@@ -20,12 +20,13 @@ import sympy
 from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
+from polyfem.lazy import lazy_module
 from polyfem.elements import get_element
 from polyfem.mesh.cache import forget, transient
 from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_facets
-from polyfem.solvers import VertexSpace
-from polyfem.solvers import solve as solve_linear
 from polyfem.sparse import components, principal_submatrix
+
+solvers = lazy_module("polyfem.solvers")  # loaded with the first solve (start-up time of validate)
 
 
 @dataclass
@@ -73,7 +74,7 @@ def _where_mask(part: BoundaryPart, points, normals=None):
     return v
 
 
-def vertex_space(mesh, layout, c, free, linear=None) -> VertexSpace | None:
+def vertex_space(mesh, layout, c, free, linear=None) -> solvers.VertexSpace | None:
     """(P, rows) of the free unknowns of a quadratic layout from its free vertex unknowns (the
     coarse space of p-multigrid, :class:`polyfem.solvers.VertexSpace`); None for vertex
     layouts. ``linear``: a function returning the linear element's operator (vertex order) of
@@ -91,7 +92,7 @@ def vertex_space(mesh, layout, c, free, linear=None) -> VertexSpace | None:
     at_free = None
     if linear is not None and c == 1:  # keep: the free vertices
         at_free = lambda: linear()[keep][:, keep].tocsr()  # noqa: E731 (called only if AMG runs)
-    return VertexSpace(V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]], at_free)
+    return solvers.VertexSpace(V[free][:, keep].tocsr(), pos[fine_of_coarse[keep]], at_free)
 
 
 # an operator of this many nonzeros (about 120 MB) is dropped from the mesh's cache once its
@@ -261,7 +262,7 @@ class LinearProblem(Problem):
                     and sys.getrefcount(K.indices) == 2)
         A = principal_submatrix(K, free, overwrite=sole)
         del K
-        x, info = solve_linear(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
+        x, info = solvers.solve(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
                                degree=el.degree, coarse=vertex_space(mesh, layout, c, free, self.linear_operator(mesh, el)))
         u[free] = x
         timings["solve"] = time.perf_counter() - t1

@@ -40,3 +40,35 @@ print(seen.count("Delaunay"))
 """
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "8", p.stderr[-500:]
+
+
+@pytest.mark.parametrize("package", ["polyfem.cases", "polyfem.elements", "polyfem.geometry", "polyfem.mesh",
+                                     "polyfem.mesh.generate", "polyfem.problems"])
+def test_every_public_name_of_a_lazy_package_loads(package):
+    """The packages whose names load with their submodule: every name of ``__all__`` is
+    found, is listed by ``dir`` and is the object the submodule defines."""
+    import importlib
+
+    mod = importlib.import_module(package)
+    for name in mod.__all__:
+        value = getattr(mod, name)
+        assert name in dir(mod)
+        assert not isinstance(value, type(mod)), (package, name)  # not a submodule hiding the name
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        getattr(mod, "no_such_name")
+
+
+def test_a_lazy_name_that_is_also_a_submodule_is_refused():
+    from polyfem.lazy import lazy_names
+
+    with pytest.raises(ValueError, match="'tetrahedralize' is also a submodule's name"):
+        lazy_names("polyfem.mesh.generate", {"tetrahedralize": ["tetrahedralize"]})
+
+
+def test_a_submodule_import_runs_none_of_its_siblings():
+    code = ("import sys, polyfem.geometry.camera, polyfem.elements.p1, polyfem.mesh.mesh; "
+            "print(sorted(m for m in sys.modules if m.startswith(('polyfem.geometry.', 'polyfem.elements.vr', "
+            "'polyfem.mesh.io', 'polyfem.report'))))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-500:]
+    assert p.stdout.strip() == "['polyfem.geometry.camera', 'polyfem.geometry.exact_geodesics']"

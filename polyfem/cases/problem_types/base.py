@@ -16,16 +16,18 @@ or with :func:`register_problem` at run time.
 
 from __future__ import annotations
 
-import importlib.metadata
 import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from polyfem.elements.base import get_element
 from polyfem.errors import CaseError, ElementError, PolyfemError
+from polyfem.lazy import lazy_module
 from polyfem.suggest import closest
 
 ENTRY_POINT_GROUP = "polyfem.problems"
+
+metadata = lazy_module("importlib.metadata")  # read when a name is not a built-in one
 
 
 @dataclass
@@ -172,7 +174,7 @@ def _load_entry_points() -> None:
     if _loaded:
         return
     _loaded = True
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in _REGISTRY:
             continue
         try:
@@ -200,6 +202,8 @@ def problem_types() -> dict[str, ProblemType]:
 def problem_type(name) -> ProblemType:
     """The problem type ``name``; a :class:`~polyfem.errors.CaseError` naming the
     registered ones (and the closest) otherwise."""
+    if isinstance(name, str) and name in _REGISTRY:  # a built-in: the plug-ins are not looked up
+        return _REGISTRY[name]
     types = problem_types()
     if isinstance(name, str) and name in types:
         return types[name]

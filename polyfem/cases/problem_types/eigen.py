@@ -9,8 +9,11 @@ from typing import Literal
 from pydantic import Field
 
 from polyfem.cases.problem_types.linear import BOUNDARY_KEYS, LinearType
-from polyfem.problems import distributed_eigen
-from polyfem.problems.eigen import Eigen
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+distributed_eigen = lazy_module("polyfem.problems.distributed_eigen")
+eigen = lazy_module("polyfem.problems.eigen")
 
 
 class EigenType(LinearType):
@@ -29,7 +32,7 @@ class EigenType(LinearType):
 
     def build(self, case):
         dirichlet = "boundary" in case.model_fields_set and case.boundary.dirichlet == "all"
-        return Eigen(n_eigen=case.n_eigen or 10, mass_kind=case.mass or "lumped", dirichlet=dirichlet)
+        return eigen.Eigen(n_eigen=case.n_eigen or 10, mass_kind=case.mass or "lumped", dirichlet=dirichlet)
 
     def check_level(self, case, problem, element, mesh, index: int) -> None:
         if index == 0 and case.solver.method == "petsc":

@@ -17,8 +17,12 @@ from polyfem.cases.specs import Expr, MaterialSpec
 from polyfem.elements.base import get_element
 from polyfem.errors import ElementError, ExpressionError
 from polyfem.mesh.generate.families import FAMILIES
-from polyfem.mixed import check_pair, uses_bubbles
-from polyfem.problems import Elasticity, distributed_mixed
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+mixed = lazy_module("polyfem.mixed")
+elasticity = lazy_module("polyfem.problems.elasticity")
+distributed_mixed = lazy_module("polyfem.problems.distributed_mixed")
 
 
 class ElasticityType(LinearType):
@@ -72,7 +76,7 @@ class ElasticityType(LinearType):
         try:
             spec = get_element(name)
             alias = {p.yaml: k for k, p in spec.parameters.items() if p.yaml}
-            check_pair(name, {alias.get(k, k): v for k, v in params.items()},
+            mixed.check_pair(name, {alias.get(k, k): v for k, v in params.items()},
                        None if fam is None or case.mesh.volume_fill is not None else (fam.kind,))
         except ElementError as exc:
             raise ValueError(f"element: {exc}") from None
@@ -84,7 +88,7 @@ class ElasticityType(LinearType):
     def build(self, case):
         m = case.material
         regions = None if m.regions is None else {k: r.lame_args() for k, r in m.regions.items()}
-        return Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
+        return elasticity.Elasticity(exact=case.exact, body_force=case.body_force, E=m.E, nu=m.nu, lmbda=m.lmbda, mu=m.mu,
                           plane=m.plane, formulation=case.formulation, exact_pressure=case.exact_pressure,
                           bubbles=case.bubbles, regions=regions, **boundary_args(case))
 
@@ -105,7 +109,7 @@ class ElasticityType(LinearType):
         # JSON has no infinity: an incompressible material (nu = 0.5) has lambda null
         return {"law": problem.law(mesh), **given, "lambda": lam if np.isfinite(lam) else None, "mu": mu,
                 "formulation": problem.formulation,
-                **({"bubbles": uses_bubbles(mesh, problem.bubbles)} if problem.mixed else {})}
+                **({"bubbles": mixed.uses_bubbles(mesh, problem.bubbles)} if problem.mixed else {})}
 
     def unknowns(self, case, dim: int) -> tuple[int, int]:
         return dim, (1 if case.formulation == "mixed" else 0)

@@ -13,7 +13,10 @@ from polyfem import geometry as geo
 from polyfem.cases.problem_types.base import Level, ProblemType
 from polyfem.cases.specs import Expr, GeometrySpec
 from polyfem.errors import CaseError
-from polyfem.results import LevelResult
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+results = lazy_module("polyfem.results")
 
 
 def vertex_set(mesh, spec, key: str, consts) -> np.ndarray:
@@ -89,14 +92,14 @@ class GeometryType(ProblemType):
         if index == 0:  # validate = the first level's field (cheap), every file read
             self.level_field(case, mesh, element)
 
-    def solve(self, case, problem, element, level: Level) -> LevelResult:
+    def solve(self, case, problem, element, level: Level) -> results.LevelResult:
         t0 = time.perf_counter()
         u, field_name, found, exact, mesh = self.level_field(case, level.mesh, element)
         errors = {}
         if exact is not None:
             e = u - exact
             errors = {"rmse": float(np.sqrt(np.mean(e**2))), "max": float(np.abs(e).max())}
-        return LevelResult(
+        return results.LevelResult(
             label=level.label, mesh=mesh, n_dofs=mesh.n_vertices, h=mesh.mean_edge_length, u=u,
             dof_positions=mesh.points, errors=errors,
             timings={"mesh": level.t_mesh, "solve": time.perf_counter() - t0}, exact=exact,

@@ -15,10 +15,13 @@ from polyfem.cases.specs import BoundarySpec, ProbeSpec
 from polyfem.elements.base import get_element
 from polyfem.errors import CaseError, ElementError
 from polyfem.mesh.generate.families import FAMILIES
-from polyfem.mixed import pressure_interpolation, sample_node_values
 from polyfem.problems import BoundaryPart
-from polyfem.problems import distributed
-from polyfem.results import LevelResult
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+mixed = lazy_module("polyfem.mixed")
+distributed = lazy_module("polyfem.problems.distributed")
+results = lazy_module("polyfem.results")
 
 #: the keys of the boundary (poisson, elasticity, eigen)
 BOUNDARY_KEYS = {"boundary": (BoundarySpec, BoundarySpec())}
@@ -143,7 +146,7 @@ def part_probes(case, element, part, sol) -> dict:
     for p in case.probes:
         try:
             if p.field == "pressure":  # the mixed formulation's pressure on the part
-                E = pressure_interpolation(part.mesh, element, sol.info["pressure_space"], [p.at])
+                E = mixed.pressure_interpolation(part.mesh, element, sol.info["pressure_space"], [p.at])
                 found[p.name] = float((E @ sol.info["pressure"])[0])
                 continue
             E, _ = point_interpolation(part.mesh, element, np.asarray([p.at], dtype=float))
@@ -173,7 +176,7 @@ def probes(case, element, mesh, sol, label) -> dict:
     out = {p.name: (vals[i].tolist() if vals.ndim == 2 else float(vals[i])) for i, p in enumerate(case.probes)}
     on_p = [i for i, p in enumerate(case.probes) if p.field == "pressure"]
     if on_p:  # the mixed formulation's pressure, P1 on the displacement's simplices
-        Ep = pressure_interpolation(mesh, element, sol.info["pressure_space"], [case.probes[i].at for i in on_p])
+        Ep = mixed.pressure_interpolation(mesh, element, sol.info["pressure_space"], [case.probes[i].at for i in on_p])
         for i, v in zip(on_p, Ep @ sol.info["pressure"]):
             out[case.probes[i].name] = float(v)
     return out
@@ -195,7 +198,7 @@ def quadratic_fields(problem, element, mesh, sol) -> dict | None:
         u = interp @ np.asarray(sol.u)
         data["displacement" if u.ndim == 2 else "solution"] = u
         if "pressure" in sol.info and len(points) == len(get_element(element, mesh).samples(mesh).points):
-            data["pressure"] = sample_node_values(mesh, element, sol.info["pressure_space"], sol.info["pressure"])
+            data["pressure"] = mixed.sample_node_values(mesh, element, sol.info["pressure_space"], sol.info["pressure"])
         if getattr(problem, "exact", None) is not None:
             exact = np.stack([ex.evaluate(e, points, key="exact") for e in problem.exact], axis=1)
             exact = exact[:, 0] if u.ndim == 1 else exact
@@ -245,7 +248,7 @@ class LinearType(ProblemType):
         """Per-cell fields of a level (elasticity: the stresses)."""
         return {}
 
-    def solve(self, case, problem, element, level: Level) -> LevelResult:
+    def solve(self, case, problem, element, level: Level) -> results.LevelResult:
         mesh, part = level.mesh, level.part
         if level.index == 0:
             self.warn_lumped(case, get_element(element, mesh))
@@ -257,7 +260,7 @@ class LinearType(ProblemType):
             sol = problem.solve(mesh, element, solver=case.solver.method, tol=case.solver.tol)
         split = part is not None and part.parts > 1
         found = part_probes(case, element, part, sol) if split else probes(case, element, mesh, sol, level.label)
-        return LevelResult(
+        return results.LevelResult(
             label=level.label, mesh=mesh, n_dofs=sol.n_dofs, h=sol.info["h"] if split else mesh.mean_edge_length,
             u=sol.u, dof_positions=sol.dof_positions, errors=sol.errors, timings={"mesh": level.t_mesh, **sol.timings},
             exact=sol.exact, solver=sol.solver, vertex_dofs=element.layout(mesh).vertex_dofs,

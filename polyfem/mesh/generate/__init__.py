@@ -10,16 +10,19 @@ record each) and a refinement level to a mesh; each level halves the mesh size.
 :func:`perturb` moves interior vertices (non-planar faces).
 """
 
-from polyfem.mesh.generate.ball import hex_ball, tet_ball
-from polyfem.mesh.generate.common import perturb
-from polyfem.mesh.generate.cube import (hex_cube, mixed_cube, prism_cube, pyramid_cube, tet_cube, truncated_cube,
-                                        truncated_octahedra_cube, voronoi_cube)
-from polyfem.mesh.generate.families import FAMILIES, OPTIONS, Family, Option, family, generate
-from polyfem.mesh.generate.sphere import concave_sphere, hex_sphere, quad_sphere, torus_surface, triangle_sphere, voronoi_sphere
-from polyfem.mesh.generate.square import (concave_square, irregular_triangle_square, quad_square, triangle_square,
-                                          voronoi_square)
-from polyfem.mesh.generate.polyhedral import polyhedral_mesh, tet_dual, voronoi_polyhedra
-from polyfem.mesh.generate.tetrahedralize import tetrahedralize
+from polyfem.lazy import lazy_names
+from polyfem.mesh.generate.tetrahedralize import tetrahedralize  # (the submodule's name: bound eagerly)
+
+# each name loads with its submodule when first used (start-up time)
+__getattr__, __dir__ = lazy_names(__name__, {
+    "ball": ["hex_ball", "tet_ball"],
+    "common": ["perturb"],
+    "cube": ["hex_cube", "mixed_cube", "prism_cube", "pyramid_cube", "tet_cube", "truncated_cube", "truncated_octahedra_cube", "voronoi_cube"],
+    "families": ["FAMILIES", "OPTIONS", "Family", "Option", "family", "generate"],
+    "sphere": ["concave_sphere", "hex_sphere", "quad_sphere", "torus_surface", "triangle_sphere", "voronoi_sphere"],
+    "square": ["concave_square", "irregular_triangle_square", "quad_square", "triangle_square", "voronoi_square"],
+    "polyhedral": ["polyhedral_mesh", "tet_dual", "voronoi_polyhedra"],
+})
 
 __all__ = [
     "FAMILIES", "OPTIONS", "Family", "Option", "family", "generate", "perturb", "tetrahedralize", "polyhedral_mesh", "tet_dual", "voronoi_polyhedra",

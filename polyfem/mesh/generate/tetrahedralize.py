@@ -9,9 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.mesh.io import read_mesh
 from polyfem.mesh.mesh import Mesh, unique_rows
 from polyfem.mesh.ragged import unique
+from polyfem.lazy import lazy_module
+
+# loaded when first used (start-up time of the command)
+io_ = lazy_module("polyfem.mesh.io")
 
 
 def _peel_flat_tets(v, t, rel=1e-3):
@@ -47,7 +50,7 @@ def tetrahedralize(surface, edge_length: float | None = None, edge_length_fac: f
     except ImportError as exc:  # pragma: no cover - it is a dependency
         raise MeshError("tetrahedralize needs pytetwild (pip install pytetwild)") from exc
     if isinstance(surface, (str, Path)):
-        surface = read_mesh(surface)
+        surface = io_.read_mesh(surface)
     if isinstance(surface, Mesh):
         if surface.kind != "surface":
             raise MeshError(f"tetrahedralize needs a closed surface mesh, got a {surface.kind} mesh")
