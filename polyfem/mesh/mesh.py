@@ -111,6 +111,29 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
         self.points.setflags(write=False)
 
     @classmethod
+    def from_oriented_faces(cls, points, faces: Ragged, cells: Ragged, signs) -> "Mesh | None":
+        """A volume mesh from its distinct faces (vertex loops) and every cell's face ids with
+        orientation signs (+1: the loop points out of the cell), for generators whose cells
+        are closed and oriented by construction (the Voronoi generator): the checks of
+        :meth:`MeshValidation._build_oriented` run on the distinct faces instead of every
+        cell's loops. The mesh equals ``Mesh(points, cells=CellLoops(...))`` of the same
+        cells given as oriented loops (faces numbered and stored alike). Returns None when a
+        check fails; build the mesh from the loops then, for the message that names the
+        defect."""
+        out = cls.__new__(cls)
+        out.source, out.point_data, out.kind = None, {}, "volume"
+        out.cell_tags, out.facet_tags, out.tag_names = None, None, {}
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3 or not np.isfinite(pts).all() or \
+                (len(pts) and np.abs(pts).max() > MAX_COORDINATE):
+            return None
+        out.points = pts
+        if not out._build_oriented(faces, cells, np.asarray(signs)):
+            return None
+        out.points.setflags(write=False)
+        return out
+
+    @classmethod
     def of_cells(cls, mesh: "Mesh", cells: np.ndarray) -> tuple["Mesh", np.ndarray]:
         """The cells ``cells`` (sorted indices; faces of a polygon mesh) of a mesh that is
         already valid, as a mesh of their own, without validating them again (a subset of

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from polyfem import sorting
+from polyfem.errors import MeshError
 from polyfem.lazy import lazy_module
 from polyfem.mesh.ragged import Ragged
 from polyfem.mesh.cells import CELL_FACES, NODES_TO_TYPE, REL_TOL, CellLoops, fan_cross, loop_means, unique_rows
@@ -48,21 +49,25 @@ class MeshValidation:
         pinched at a point) make every family's cell matrices singular: refused, naming the
         face. "The same point": closer than 1e-12 of the face's longest edge."""
         for k, (rows, block) in loops.groups().items():
-            for lo in range(0, len(rows), max(1, 4_000_000 // (k * k))):  # bounded pairwise arrays
-                x = self.points[block[lo:lo + max(1, 4_000_000 // (k * k))]]  # (m, k, D)
-                d = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=3)  # (m, k, k)
-                scale = np.linalg.norm(x - np.roll(x, -1, axis=1), axis=2).max(axis=1)
-                d[:, np.arange(k), np.arange(k)] = np.inf
-                close = d <= 1e-12 * scale[:, None, None]
-                hit = np.flatnonzero(close.any(axis=(1, 2)))
-                if len(hit):
-                    j = hit[0]
-                    a, b = np.argwhere(close[j])[0]
-                    i = rows[lo + j]
-                    kind = "has a zero-length edge" if (b - a) % k in (1, k - 1) else "is pinched at a point"
-                    raise self._error(f"{self._name(what, i, owner)} {kind}: vertices {int(block[lo + j, a])} and "
-                                      f"{int(block[lo + j, b])} are at the same point {x[j, a].tolist()} (merge them "
-                                      "or remove the face)")
+            step = max(1, 8_000_000 // k)  # bounded (m, k, D) temporaries
+            for lo in range(0, len(rows), step):
+                x = self.points[block[lo:lo + step]]  # (m, k, D)
+                scale2 = np.einsum("mkd,mkd->mk", *(2 * [x - np.roll(x, -1, axis=1)])).max(axis=1)
+                tol2 = 1e-24 * scale2
+                # every pair (i, i + s) once: the offsets s = 1 .. k // 2 (squared distances)
+                for shift in range(1, k // 2 + 1):
+                    e = x - np.roll(x, -shift, axis=1)
+                    close = np.einsum("mkd,mkd->mk", e, e) <= tol2[:, None]
+                    hit = np.flatnonzero(close.any(axis=1))
+                    if len(hit):
+                        j = hit[0]
+                        a = int(np.flatnonzero(close[j])[0])
+                        b = (a + shift) % k
+                        i = rows[lo + j]
+                        kind = "has a zero-length edge" if shift == 1 else "is pinched at a point"
+                        raise self._error(f"{self._name(what, i, owner)} {kind}: vertices {int(block[lo + j, a])} and "
+                                          f"{int(block[lo + j, b])} are at the same point {x[j, a].tolist()} (merge "
+                                          "them or remove the face)")
 
     @staticmethod
     def _name(what, i, owner):
@@ -235,6 +240,88 @@ class MeshValidation:
             vol = np.abs(vol)
         self._dedupe_faces(loops, owner, ncell)
         self._cell_volumes = vol
+
+    def _build_oriented(self, faces: Ragged, cells: Ragged, signs: np.ndarray) -> bool:
+        """The volume mesh of distinct ``faces`` and every cell's face ids ``cells`` with
+        ``signs`` (+1: the face's loop is oriented out of the cell), for a generator whose
+        cells are closed and oriented by construction. The checks: face sizes, vertex
+        indices, repeated and coincident vertices, every face in one or two cells (then with
+        opposite signs), every cell closed and consistently oriented (through the faces'
+        edges: each edge of a cell in two of its faces, traversed once each way), positive
+        volumes. The faces are numbered and stored as :meth:`_build_volume` would store the
+        same cells given as face loops. Returns False when a check fails (nothing is set):
+        the caller then gives the cells as loops, and the full validation names the defect."""
+        n = len(self.points)
+        lengths = faces.lengths
+        if not len(faces) or not len(cells) or lengths.min() < 3 or faces.values.min() < 0 \
+                or faces.values.max() >= n or len(signs) != len(cells.values):
+            return False
+        try:
+            self._check_coincident(faces, "face")
+        except MeshError:
+            return False
+        # the numbering of _dedupe_faces: by size, then by the sorted vertex set
+        new_id = np.empty(len(faces), dtype=np.int64)
+        base = 0
+        for k, (rows, block) in faces.groups().items():
+            srt = np.sort(block, axis=1)
+            if np.any(srt[:, 1:] == srt[:, :-1]):
+                return False  # a repeated vertex
+            first, inv, counts = unique_rows(srt)
+            if counts.max() > 1:
+                return False  # two faces on the same vertices
+            new_id[rows] = base + inv
+            base += len(rows)
+        f, sgn = cells.values, np.asarray(signs, dtype=np.int64)
+        use = np.bincount(f, minlength=len(faces))
+        if use.min() < 1 or use.max() > 2 or np.any(np.bincount(f, sgn, minlength=len(faces))[use == 2] != 0):
+            return False
+        # closed and consistently oriented cells, through global edge ids of the faces' half-edges
+        a = faces.values.astype(np.int64)
+        b = a[faces.next_index]
+        order, start = sorting.group_starts(np.minimum(a, b) * n + np.maximum(a, b))
+        edge = np.empty(len(a), dtype=np.int64)
+        edge[order] = np.cumsum(start) - 1
+        ne = int(edge.max()) + 1
+        fwd = a < b
+        occ = np.repeat(np.arange(len(f)), lengths[f])  # every half-edge of every (cell, face)
+        ends = np.cumsum(lengths[f])
+        he = faces.offsets[f][occ] + np.arange(len(occ)) - np.repeat(ends - lengths[f], lengths[f])
+        del ends
+        cell_of = cells.row_of[occ]
+        order2, start2 = sorting.group_starts(cell_of * ne + edge[he])
+        group = np.empty(len(he), dtype=np.int64)
+        group[order2] = np.cumsum(start2) - 1
+        del order2, start2
+        ng = int(group.max()) + 1
+        if np.any(np.bincount(group, minlength=ng) != 2):
+            return False
+        along = fwd[he] == (sgn[occ] > 0)  # the half-edge as the cell traverses it
+        if np.any(np.bincount(group, along.astype(np.int64), minlength=ng) != 1):
+            return False
+        del occ, he, cell_of, group, along
+        # volumes: as _signed_volumes, each face's vector area computed once
+        ncell = len(cells)
+        centers = loop_means(self.points, faces)
+        area = fan_cross(self.points, faces, centers)
+        owner = cells.row_of
+        counts = cells.lengths
+        ref = np.stack([np.bincount(owner, centers[f, i], minlength=ncell) for i in range(3)], axis=1)
+        ref /= np.maximum(counts, 1)[:, None]
+        det = sgn * np.einsum("ij,ij->i", centers[f] - ref[owner], area[f]) / 6.0
+        vol = np.bincount(owner, det, minlength=ncell)
+        cscale = np.bincount(owner, np.linalg.norm(area, axis=1)[f] * 0.5, minlength=ncell)
+        if np.any(vol <= REL_TOL * cscale**1.5):
+            return False
+        # stored as _dedupe_faces stores them
+        perm = np.empty(len(faces), dtype=np.int64)
+        perm[new_id] = np.arange(len(faces))
+        self.faces = self._subset(faces, perm)
+        self.cells = Ragged(new_id[f], cells.offsets)
+        self.cell_face_signs = sgn
+        self.cell_face_signs.setflags(write=False)
+        self._cell_volumes = vol
+        return True
 
     def _cell_loops(self, cells):
         """Turn the accepted cell inputs into one Ragged of face loops and the cell of each loop."""

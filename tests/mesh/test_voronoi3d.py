@@ -9,6 +9,8 @@ from polyfem.errors import MeshError
 from polyfem.mesh.generate import truncated_octahedra_cube, voronoi_cube
 from polyfem.mesh.generate import voronoi3d
 from polyfem.mesh.generate.cube import mirror_images
+from polyfem.mesh.mesh import Mesh
+from polyfem.mesh.ragged import Ragged
 
 
 def _rows(a):
@@ -94,3 +96,54 @@ def test_an_unbounded_cell_is_an_error():
     p = np.random.default_rng(0).random((50, 3))
     with pytest.raises(MeshError, match="reaches infinity"):
         voronoi3d.voronoi_diagram(p, 50)
+
+
+def _from_loops(monkeypatch, make, *args):
+    """The mesh the generator gave before it built meshes from the distinct faces: every
+    cell's face loops through the full validation."""
+    with monkeypatch.context() as m:
+        m.setattr(Mesh, "from_oriented_faces", classmethod(lambda cls, *a, **k: None))
+        return make(*args)
+
+
+@pytest.mark.parametrize("make, args", [(voronoi_cube, (40, 0, 0)), (voronoi_cube, (1500, 2, 2)),
+                                        (truncated_octahedra_cube, (3,))])
+def test_the_mesh_of_the_distinct_faces_is_the_validated_mesh(monkeypatch, make, args):
+    """Mesh.from_oriented_faces numbers, orients and stores the faces as the full
+    validation of the cells' loops does: the same arrays, the same volumes."""
+    new, old = make(*args), _from_loops(monkeypatch, make, *args)
+    assert np.array_equal(new.points, old.points)
+    for a, b in ((new.faces, old.faces), (new.cells, old.cells)):
+        assert np.array_equal(a.values, b.values) and np.array_equal(a.offsets, b.offsets)
+    assert np.array_equal(new.cell_face_signs, old.cell_face_signs)
+    assert np.allclose(new.cell_volumes, old.cell_volumes, rtol=1e-13, atol=0)
+    assert np.isclose(new.cell_volumes.sum(), 1.0)
+
+
+def _cube_faces():
+    """The unit cube as 6 distinct faces, oriented out of it."""
+    pts = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+    loops = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+    return pts, Ragged.from_rows(loops)
+
+
+def test_the_oriented_faces_are_checked():
+    pts, faces = _cube_faces()
+    one = Ragged(np.arange(6), np.array([0, 6]))
+    good = Mesh.from_oriented_faces(pts, faces, one, np.ones(6))
+    assert good is not None and np.isclose(good.cell_volumes[0], 1.0)
+    ref = Mesh(pts, cells=np.array([[0, 1, 3, 2, 4, 5, 7, 6]]))
+    assert np.isclose(ref.cell_volumes[0], good.cell_volumes[0])
+    flipped = np.ones(6)
+    flipped[2] = -1  # one face pointing in: not consistently oriented
+    assert Mesh.from_oriented_faces(pts, faces, one, flipped) is None
+    assert Mesh.from_oriented_faces(pts, faces, one, -np.ones(6)) is None  # inverted: negative volume
+    open_cell = Ragged(np.arange(5), np.array([0, 5]))
+    assert Mesh.from_oriented_faces(pts, faces, open_cell, np.ones(5)) is None
+    thrice = Ragged(np.r_[np.arange(6), 0, 0], np.array([0, 6, 7, 8]))
+    assert Mesh.from_oriented_faces(pts, faces, thrice, np.ones(8)) is None
+    repeated = Ragged.from_rows([[0, 2, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]])
+    assert Mesh.from_oriented_faces(pts, repeated, one, np.ones(6)) is None
+    squashed = pts.copy()
+    squashed[1] = squashed[0]  # a zero-length edge
+    assert Mesh.from_oriented_faces(squashed, faces, one, np.ones(6)) is None

@@ -224,17 +224,59 @@ def voronoi_cells(diagram: Diagram, verts: np.ndarray | None = None) -> Mesh:
     """The seeds' Voronoi cells of ``diagram`` as a volume mesh, with the Voronoi vertices
     at ``verts`` (default the diagram's; clipped ones for a box). A face between a seed
     and an image is a boundary face. Coincident vertices (cospherical seeds) are merged;
-    faces left with fewer than 3 vertices are dropped."""
+    faces left with fewer than 3 vertices are dropped.
+
+    Every ridge is one face, oriented out of its first seed's cell, so the mesh is built
+    from the distinct faces (:meth:`Mesh.from_oriented_faces`); a diagram that fails its
+    checks is given to the full validation as every cell's face loops, which names the
+    defect."""
     # each step in its own function: its temporaries are freed before the next one (at
     # 10⁶ cells a half-edge array is 100 MB)
     verts, loops, pairs = _ridge_loops(diagram, diagram.vertices if verts is None else verts)
-    loops, owner = _cell_faces(diagram.points, verts, loops, pairs, diagram.cells)
-    used = _first_appearance(loops.values)  # vertices numbered cell by cell: local in memory
+    fwd = _oriented(diagram.points, verts, loops, pairs)
+    ridge, cell, reverse = _occurrences(pairs, diagram.cells)
+    values, offsets = _occurrence_loops(fwd, ridge, reverse)
+    used = _first_appearance(values)  # vertices numbered cell by cell: local in memory
     remap = np.full(len(verts), -1)
     remap[used] = np.arange(len(used))
-    mesh = Mesh(verts[used], cells=CellLoops(Ragged(remap[loops.values], loops.offsets), owner))
+    coff = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=diagram.cells))])
+    mesh = Mesh.from_oriented_faces(verts[used], Ragged(remap[fwd.values], fwd.offsets), Ragged(ridge, coff),
+                                    np.where(reverse, -1, 1))
+    if mesh is None:
+        mesh = Mesh(verts[used], cells=CellLoops(Ragged(remap[values], offsets), cell))
     release_free_memory()  # the generation's temporaries: a third of its peak stays resident otherwise
     return mesh
+
+
+def _oriented(points, verts, loops, pairs) -> Ragged:
+    """Every ridge loop oriented from its first point towards its second (Newell normal):
+    outward for the cell of ``pairs[:, 0]``."""
+    nrm = fan_cross(verts, loops, np.zeros((len(loops), 3)))
+    flip = np.einsum("rd,rd->r", nrm, points[pairs[:, 1]] - points[pairs[:, 0]]) < 0
+    return loops.reversed_rows(flip)
+
+
+def _occurrences(pairs, cells):
+    """Every ridge as a face of each of its (one or two) seeds' cells, grouped by cell:
+    (ridge, cell, reversed?) per occurrence; within a cell, the ridges of its first seed
+    side, then those of its second, each in ridge order."""
+    side = [np.flatnonzero(pairs[:, k] < cells) for k in (0, 1)]
+    ridge = np.concatenate(side)
+    cell = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
+    reverse = np.concatenate([np.zeros(len(side[0]), dtype=bool), np.ones(len(side[1]), dtype=bool)])
+    order = sorting.argsort(cell)
+    return ridge[order], cell[order], reverse[order]
+
+
+def _occurrence_loops(fwd: Ragged, ridge, reverse):
+    """The loops of the occurrences, reversed where the cell is the ridge's second seed:
+    (values, offsets)."""
+    lengths = fwd.lengths[ridge]
+    offsets = np.zeros(len(ridge) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    t = np.arange(offsets[-1]) - np.repeat(offsets[:-1], lengths)  # position in the occurrence
+    t = np.where(np.repeat(reverse, lengths), np.repeat(lengths - 1, lengths) - t, t)
+    return fwd.values[np.repeat(fwd.offsets[ridge], lengths) + t], offsets
 
 
 def _ridge_loops(diagram, verts):
@@ -251,23 +293,6 @@ def _ridge_loops(diagram, verts):
     good = counts >= 3
     kept &= good[row]
     return verts, Ragged(vals[kept], np.concatenate([[0], np.cumsum(counts[good])])), diagram.pairs[good]
-
-
-def _cell_faces(points, verts, loops, pairs, cells):
-    """Every ridge as a face of each of its (one or two) seeds' cells, oriented out of
-    the cell, grouped by cell: (loops, owner)."""
-    # orient every ridge loop from its first point towards its second (Newell normal)
-    nrm = fan_cross(verts, loops, np.zeros((len(loops), 3)))
-    flip = np.einsum("rd,rd->r", nrm, points[pairs[:, 1]] - points[pairs[:, 0]]) < 0
-    fwd = loops.reversed_rows(flip)  # outward for pairs[:, 0]
-    bwd = fwd.reversed_rows(np.ones(len(fwd), dtype=bool))  # outward for pairs[:, 1]
-    side = [np.flatnonzero(pairs[:, k] < cells) for k in (0, 1)]
-    a, b = Mesh._subset(fwd, side[0]), Mesh._subset(bwd, side[1])
-    both = Ragged(np.concatenate([a.values, b.values]),
-                  np.concatenate([[0], np.cumsum(np.concatenate([a.lengths, b.lengths]))]))
-    owner = np.concatenate([pairs[side[0], 0], pairs[side[1], 1]])
-    order = sorting.argsort(owner)
-    return Mesh._subset(both, order), owner[order]
 
 
 def _first_appearance(values: np.ndarray) -> np.ndarray:
