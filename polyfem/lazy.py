@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import pkgutil
 import sys
 import types
 
@@ -56,7 +57,9 @@ def lazy_names(package: str, table: dict[str, list[str]]):
         __getattr__, __dir__ = lazy_names(__name__, {"curvature": ["mean_curvature"]})
     """
     where = {name: f"{package}.{sub}" for sub, names in table.items() for name in names}
-    clash = sorted(set(where) & set(table))
+    here = getattr(sys.modules.get(package), "__path__", None)
+    submodules = set(table) | {m.name for m in pkgutil.iter_modules(here)} if here else set(table)
+    clash = sorted(set(where) & submodules)
     if clash:  # importing the submodule binds its name on the package, hiding the lazy name
         raise ValueError(f"lazy_names({package!r}): {clash[0]!r} is also a submodule's name; import it eagerly")
 

@@ -124,10 +124,14 @@ def main(argv=None) -> int:
     ap.add_argument("--no-peer", action="store_true", help="leave out scipy.spatial.Voronoi")
     ap.add_argument("--solver", default="auto", help="solver.method of the Poisson runs (auto, amg, pardiso, ...)")
     ap.add_argument("--no-generation", action="store_true", help="leave out the generator's own table")
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--child", nargs="+", metavar=("KIND", "CELLS"),
+                    help="one measurement in this process: KIND (vr, diamond, vr2, p1, generate) CELLS [SOLVER]; "
+                         "prints its JSON row")
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child[0], int(args.child[1]), args.child[2])))
+        if len(args.child) not in (2, 3):
+            ap.error("--child takes KIND CELLS [SOLVER]")
+        print(json.dumps(child(args.child[0], int(args.child[1]), *args.child[2:])))
         return 0
     print(f"{'cells':>8} {'generate s':>11} {'peak GB':>8} {'kB/cell':>8} {'scipy Voronoi s':>16} {'peak GB':>8} "
           f"{'ratio':>6}")

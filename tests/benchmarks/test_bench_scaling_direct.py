@@ -1,4 +1,4 @@
-"""scripts/bench_scaling.py and scripts/bench_direct.py: their measurements on small sizes."""
+"""scripts/bench_scaling.py, bench_direct.py and bench_startup.py: their measurements on small sizes."""
 
 import importlib.util
 import json
@@ -20,7 +20,7 @@ def load(name):
 
 
 def test_a_scaling_child_reports_every_phase_and_its_peak():
-    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr", "300", "auto"],
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr", "300"],  # solver: auto
                          capture_output=True, text=True, check=True).stdout
     r = json.loads(out.strip().splitlines()[-1])
     assert r["mesh_cells"] == 300 and r["dofs"] == r["vertices"]
@@ -43,3 +43,14 @@ def test_every_installed_direct_solver_solves_the_same_system():
     for name, factor in bench.SOLVERS.items():
         if bench.available(name):
             assert np.allclose(factor(A)(A @ x0), x0, atol=1e-10), name
+
+
+def test_the_startup_benchmark_times_each_command_against_the_floor():
+    bench = load("bench_startup")
+    imports, wall, modules = bench.one(["-m", "polyfem.cli", "--version"])
+    assert 0 < imports < wall and modules >= 1
+    p = subprocess.run([sys.executable, str(SCRIPTS / "bench_startup.py"), "--repeat", "1", "cases/poisson_tets.yaml"],
+                       capture_output=True, text=True, check=True, cwd=SCRIPTS.parent)
+    rows = [line for line in p.stdout.splitlines()[1:] if line.strip()]
+    assert [r.split()[0] for r in rows] == ["third-party", "polyfem", "import", "validate"]
+    assert rows[0].split()[-2] == "1.00x"
