@@ -174,6 +174,18 @@ def test_validate_loads_only_what_the_case_uses(tmp_path):
     assert not loaded & unwanted, sorted(loaded & unwanted)
 
 
+def test_a_case_without_expressions_does_not_load_sympy(tmp_path):
+    case = tmp_path / "eigen.yaml"
+    case.write_text("problem: eigen\nmesh: {generate: triangles}\nelement: p1\nn_eigen: 4\n")
+    code = ("import sys, io, contextlib; from polyfem.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    assert main(['validate', {str(case)!r}]) == 0\n"
+            "print('sympy' in sys.modules, 'polyfem.expressions' in sys.modules)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-800:]
+    assert p.stdout.split() == ["False", "False"]
+
+
 def test_all_zero_data_warns_in_run_validate_and_results(tmp_path):
     c = tmp_path / "zero.yaml"
     c.write_text("problem: poisson\nmesh: {generate: triangles, levels: 2}\n")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from polyfem import expressions as ex
 import polyfem.cases.budget as budget
 from polyfem.cases.paths import check_mesh_file
 import polyfem.cases.yaml_text as yaml_text
@@ -18,6 +17,7 @@ from polyfem.lazy import lazy_module
 
 # loaded when first used (start-up time of the command)
 results = lazy_module("polyfem.results")
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
 
 
 def load_case(case, overrides: dict | None = None) -> tuple[Case, Path, str | None]:
@@ -111,7 +111,7 @@ def case_problems(c: Case) -> list[str]:
     out = []
     _collect(out, ptype.element, c)
     n = len(out)
-    consts = _collect(out, ex.constants, c.constants)
+    consts = _collect(out, ex.constants, c.constants) if c.constants else {}  # (no sympy without expressions)
     if len(out) == n:
         for key, expr, normal in ptype.expressions(c):
             _collect(out, lambda e=expr, k=key, nm=normal: ex.parse(e, k, allow_normal=nm, constants=consts,

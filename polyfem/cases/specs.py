@@ -11,9 +11,11 @@ from typing import Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr, create_model, field_validator, model_validator
 
-from polyfem import expressions as ex
 from polyfem.errors import ExpressionError, MeshError
 from polyfem.mesh.generate.families import FAMILIES, OPTIONS, family_hint
+from polyfem.lazy import lazy_module
+
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
 
 # strict: YAML's true/false are not numbers (pydantic would read true as 1)
 Expr = Union[StrictStr, StrictInt, StrictFloat]

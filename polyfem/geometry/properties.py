@@ -18,15 +18,17 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-import sympy
 import scipy.sparse.linalg as spla
 
-from polyfem import expressions as ex
 from polyfem.assembly import mass, stiffness
 from polyfem.elements import get_element
 from polyfem.errors import PolyfemError
 from polyfem.geometry.laplacians import OPERATOR_NAMES, laplacian, vertex_element
 from polyfem.problems import Poisson
+from polyfem.lazy import lazy_module
+
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
+sympy = lazy_module("sympy")  # loaded with the first expression (start-up time)
 
 PROPERTY_KEYS = ("SYM", "LOC", "LIN", "POS", "PSD")
 

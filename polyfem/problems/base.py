@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-import sympy
 
-from polyfem import expressions as ex
 from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass_product, resolve
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.lazy import lazy_module
@@ -27,6 +25,8 @@ from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_f
 from polyfem.sparse import components, principal_submatrix
 
 solvers = lazy_module("polyfem.solvers")  # loaded with the first solve (start-up time of validate)
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
+sympy = lazy_module("sympy")  # loaded with the first expression (start-up time)
 
 
 @dataclass

@@ -8,9 +8,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import sympy
 
-from polyfem import expressions as ex
 from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, elasticity_by_cell, energy_error, lame_parameters, law_name,
                               resolve)
 from polyfem.errors import CaseError, ElementError, SolverError
@@ -20,7 +18,11 @@ from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_
 from polyfem.problems.tagged import cell_regions
 from polyfem.solvers import solve_saddle
 from polyfem.sparse import principal_submatrix
+from polyfem.lazy import lazy_module
 from polyfem.suggest import hint
+
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
+sympy = lazy_module("sympy")  # loaded with the first expression (start-up time)
 
 
 @dataclass

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-import sympy
 
-from polyfem import expressions as ex
 from polyfem.assembly import stiffness
 from polyfem.errors import CaseError
 from polyfem.problems.base import PROBLEM_KEYS, LinearProblem
+from polyfem.lazy import lazy_module
 from polyfem.suggest import hint
+
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
+sympy = lazy_module("sympy")  # loaded with the first expression (start-up time)
 
 
 class Poisson(LinearProblem):

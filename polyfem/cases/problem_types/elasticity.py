@@ -9,7 +9,6 @@ from pydantic import StrictInt, StrictStr
 
 import numpy as np
 
-from polyfem import expressions as ex
 from polyfem.cases.problem_types.linear import (BOUNDARY_KEYS, PROBE_KEYS, LinearType, boundary_args,
                                                 boundary_expressions, check_probes, listed)
 from polyfem.cases.problem_types.poisson import RHS_MODE
@@ -23,6 +22,7 @@ from polyfem.lazy import lazy_module
 mixed = lazy_module("polyfem.mixed")
 elasticity = lazy_module("polyfem.problems.elasticity")
 distributed_mixed = lazy_module("polyfem.problems.distributed_mixed")
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
 
 
 class ElasticityType(LinearType):

@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 
-from polyfem import expressions as ex
 from polyfem import geometry as geo
 from polyfem.cases.problem_types.base import Level, ProblemType
 from polyfem.cases.specs import Expr, GeometrySpec
@@ -17,6 +16,7 @@ from polyfem.lazy import lazy_module
 
 # loaded when first used (start-up time of the command)
 results = lazy_module("polyfem.results")
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
 
 
 def vertex_set(mesh, spec, key: str, consts) -> np.ndarray:

@@ -8,7 +8,6 @@ import warnings
 
 import numpy as np
 
-from polyfem import expressions as ex
 from polyfem.assembly import point_interpolation, resolve
 from polyfem.cases.problem_types.base import Level, ProblemType
 from polyfem.cases.specs import BoundarySpec, ProbeSpec
@@ -22,6 +21,7 @@ from polyfem.lazy import lazy_module
 mixed = lazy_module("polyfem.mixed")
 distributed = lazy_module("polyfem.problems.distributed")
 results = lazy_module("polyfem.results")
+ex = lazy_module("polyfem.expressions")  # loaded with the first expression (start-up time)
 
 #: the keys of the boundary (poisson, elasticity, eigen)
 BOUNDARY_KEYS = {"boundary": (BoundarySpec, BoundarySpec())}
