@@ -8,7 +8,8 @@ Rows (seconds; "first" includes every factorization, "again" is one more call on
 built object where the method has one):
 
 - heat geodesics from one vertex: ``HeatGeodesics`` against potpourri3d's
-  ``MeshHeatMethodDistanceSolver`` (same t = h², same cotan Laplacian);
+  ``MeshHeatMethodDistanceSolver`` (same t = h², same cotan Laplacian); the mean error
+  within distance 1 of the source (beyond it the heat underflows at level 8, for both);
 - smoothing, one implicit step of t = 1 h² (``smooth(..., flow=False)``) against libigl's
   cotangent and Voronoi mass matrices solved by scipy (``factorized``: what a libigl user
   in Python writes; libigl's Python bindings have no smoothing solver);
@@ -70,9 +71,14 @@ def main(argv=None) -> int:
     solver, p1 = timed(lambda: pp3d.MeshHeatMethodDistanceSolver(V, F))
     dp, p2 = timed(lambda: solver.compute_distance(src))
     _, p3 = timed(lambda: solver.compute_distance(int(np.argmin(V[:, 0]))))
-    exact = np.arccos(np.clip(V @ V[src] / np.linalg.norm(V[src]), -1, 1))
+    unit = V / np.linalg.norm(V, axis=1)[:, None]
+    exact = np.arccos(np.clip(unit @ unit[src], -1, 1))
+    # within distance 1: farther out the heat of t = h² underflows at this resolution (about
+    # 1 000 edges to the antipode), for potpourri3d's solver as for this one
+    near = exact < 1.0
     rows.append(("heat geodesics, first", t1 + t2, p1 + p2,
-                 f"mean error {np.abs(d - exact).mean():.2e} / potpourri3d {np.abs(dp - exact).mean():.2e}"))
+                 f"mean error (d < 1) {np.abs(d - exact)[near].mean():.2e} / potpourri3d "
+                 f"{np.abs(dp - exact)[near].mean():.2e}"))
     rows.append(("heat geodesics, again", t3, p3, ""))
 
     sm, t = timed(lambda: smooth(mesh, 1.0, t_unit="h2", flow=False, fix_boundary=False))
