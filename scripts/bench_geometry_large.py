@@ -114,10 +114,10 @@ def main(argv=None) -> int:
                  "peer: igl.harmonic k = 1 (libigl has no Laplacian editing)"))
     rows.append(("Laplacian editing: another handle position", t3, peer_k1, "igl.harmonic factorizes again"))
 
-    print(f"{'task':<40} {'polyfem s':>10} {'peer s':>9} {'ratio':>7}  note")
+    print(f"{'task':<44} {'polyfem s':>10} {'peer s':>9} {'ratio':>7}  note")
     for name, ours, peer, note in rows:
         ratio = f"{ours / peer:6.2f}x" if peer else "      —"
-        print(f"{name:<40} {ours:>10.2f} {peer if peer is not None else float('nan'):>9.2f} {ratio}  {note}")
+        print(f"{name:<44} {ours:>10.2f} {peer if peer is not None else float('nan'):>9.2f} {ratio}  {note}")
     return 0
 
 

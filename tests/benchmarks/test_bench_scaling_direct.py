@@ -54,3 +54,18 @@ def test_the_startup_benchmark_times_each_command_against_the_floor():
     rows = [line for line in p.stdout.splitlines()[1:] if line.strip()]
     assert [r.split()[0] for r in rows] == ["third-party", "polyfem", "import", "validate"]
     assert rows[0].split()[-2] == "1.00x"
+
+
+def test_the_large_geometry_benchmark_compares_the_same_results():
+    """scripts/bench_geometry_large.py on a small sphere: every row has a peer time, and
+    the k-harmonic deformation equals libigl's (k = 1) to round-off."""
+    import pytest
+
+    pytest.importorskip("igl")
+    pytest.importorskip("potpourri3d")
+    p = subprocess.run([sys.executable, str(SCRIPTS / "bench_geometry_large.py"), "--level", "3"],
+                       capture_output=True, text=True, check=True)
+    rows = {line[:44].strip(): line[44:].split() for line in p.stdout.splitlines()[2:] if line.strip()}
+    assert len(rows) == 7 and all(float(r[1]) >= 0 and r[2].endswith("x") for r in rows.values())
+    k1 = rows["k-harmonic deformation, k = 1"]
+    assert float(k1[k1.index("igl|") + 1]) < 1e-10
