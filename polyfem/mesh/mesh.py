@@ -116,10 +116,11 @@ class Mesh(MeshValidation, MeshTopology, MeshGeometry):
         orientation signs (+1: the loop points out of the cell), for generators whose cells
         are closed and oriented by construction (the Voronoi generator): the checks of
         :meth:`MeshValidation._build_oriented` run on the distinct faces instead of every
-        cell's loops. The mesh equals ``Mesh(points, cells=CellLoops(...))`` of the same
-        cells given as oriented loops (faces numbered and stored alike). Returns None when a
-        check fails; build the mesh from the loops then, for the message that names the
-        defect."""
+        cell's loops. The faces are stored as given; when each is given as it appears in the
+        first cell that lists it (sign +1 there), the mesh equals
+        ``Mesh(points, cells=CellLoops(...))`` of the same cells given as oriented loops
+        (faces numbered and stored alike). Returns None when a check fails; build the mesh
+        from the loops then, for the message that names the defect."""
         out = cls.__new__(cls)
         out.source, out.point_data, out.kind = None, {}, "volume"
         out.cell_tags, out.facet_tags, out.tag_names = None, None, {}

@@ -248,8 +248,10 @@ class MeshValidation:
         indices, repeated and coincident vertices, every face in one or two cells (then with
         opposite signs), every cell closed and consistently oriented (through the faces'
         edges: each edge of a cell in two of its faces, traversed once each way), positive
-        volumes. The faces are numbered and stored as :meth:`_build_volume` would store the
-        same cells given as face loops. Returns False when a check fails (nothing is set):
+        volumes. The faces are numbered as :meth:`_build_volume` numbers them (by size, then
+        by their sorted vertices) and stored as given (a face given as it appears in the first
+        cell that lists it is stored as :meth:`_build_volume` stores it). Returns False when
+        a check fails (nothing is set):
         the caller then gives the cells as loops, and the full validation names the defect."""
         n = len(self.points)
         lengths = faces.lengths
