@@ -14,10 +14,13 @@ Python 3.11.)
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
 import pkgutil
+import signal
 import sys
+import threading
 import types
 
 
@@ -75,3 +78,37 @@ def lazy_names(package: str, table: dict[str, list[str]]):
         return sorted(set(sys.modules[package].__dict__) | set(where))
 
     return __getattr__, __dir__
+
+
+@contextlib.contextmanager
+def interrupts_held():
+    """Inside the block a Ctrl-C (SIGINT) is held and raised as KeyboardInterrupt when the
+    block ends. An extension module whose initialization is interrupted is left half-built
+    (VTK's: the next import of it crashes the interpreter), so that imports of such
+    modules, and the work that imports more of them on demand (pyvista's rendering), run
+    inside this block. Outside the main thread (where Python runs signal handlers) it does
+    nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got = []
+    previous = signal.signal(signal.SIGINT, lambda sig, frame: got.append(sig))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if got:
+        if callable(previous):
+            previous(signal.SIGINT, None)  # Python's default handler raises KeyboardInterrupt
+        elif previous != signal.SIG_IGN:
+            raise KeyboardInterrupt
+
+
+def import_held(name: str):
+    """``importlib.import_module(name)`` with a Ctrl-C held until the import is done
+    (:func:`interrupts_held`)."""
+    module = sys.modules.get(name)
+    if module is not None:
+        return module
+    with interrupts_held():
+        return importlib.import_module(name)

@@ -18,6 +18,7 @@ import numpy as np
 
 from polyfem.errors import MeshError
 from polyfem.mesh.ragged import Ragged, spread
+from polyfem.lazy import import_held
 
 #: VTK cell type -> (meshio block type, vertex permutation VTK -> meshio or None)
 #: (vtkCellType.h; VTK_PIXEL and VTK_VOXEL number their corners lexicographically, the
@@ -79,7 +80,7 @@ def read_vtk(path: Path, merge_points: bool = False) -> Blocks:
     blocks are not meshes, cell types polyfem has no use for (strips, quadratic cells), a
     polyhedron without its faces.
     """
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     src = str(path)
     try:
@@ -374,7 +375,7 @@ def write_vtu(path, mesh, point_data=None, cell_data=None, component_names=None)
 def to_pyvista(mesh, point_data=None, cell_data=None):
     """The mesh and its fields as a ``pyvista.UnstructuredGrid`` (cells in mesh order,
     native VTK types as :func:`cell_stream`)."""
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     cs = cell_stream(mesh)
     lengths = np.diff(np.r_[0, cs.offsets])
@@ -404,6 +405,6 @@ def to_pyvista(mesh, point_data=None, cell_data=None):
 
 def pyvista_multiblock(grid):
     """A ``.vtm`` of one block."""
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     return pv.MultiBlock([grid])

@@ -8,6 +8,7 @@ import numpy as np
 
 from polyfem.geometry.camera import principal_camera
 from polyfem.mesh.io import to_meshio
+from polyfem.lazy import import_held, interrupts_held
 
 
 def colour_range(v: np.ndarray) -> list[float] | None:
@@ -57,7 +58,7 @@ def _pyvista():
     if not os.environ.get("DISPLAY"):
         # no X server: render through EGL directly (VTK's X window would warn, then fall back)
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     pv.OFF_SCREEN = True
     return pv
@@ -115,7 +116,14 @@ def solution_png(level, path, title: str | None = None, window=(1000, 800), view
     volumes clipped to show the inside; elasticity warped by the displacement. Eigenmodes
     side by side (up to six); editing and smoothing as a before/after pair. ``view``: the
     direction towards the camera (default isometric; an open patch from its mean normal),
-    ``up``: the picture's up direction."""
+    ``up``: the picture's up direction. A Ctrl-C while it renders is raised when the
+    picture is done: pyvista imports VTK's modules on demand, and one whose import is
+    interrupted crashes the process (:func:`polyfem.lazy.interrupts_held`)."""
+    with interrupts_held():
+        _solution_png(level, path, title, window, view, up)
+
+
+def _solution_png(level, path, title, window, view, up):
     pv = _pyvista()
     mesh = level.mesh
     fields = level.point_fields()

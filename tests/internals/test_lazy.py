@@ -72,3 +72,31 @@ def test_a_submodule_import_runs_none_of_its_siblings():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-500:]
     assert p.stdout.strip() == "['polyfem.geometry.camera', 'polyfem.geometry.exact_geodesics']"
+
+
+def test_a_ctrl_c_inside_interrupts_held_is_raised_when_the_block_ends():
+    code = """
+import os, signal
+from polyfem.lazy import interrupts_held
+steps = []
+try:
+    with interrupts_held():
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10 ** 5):
+            pass
+        steps.append("block finished")
+except KeyboardInterrupt:
+    steps.append("interrupted after")
+print(steps, signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-500:]
+    assert p.stdout.strip() == "['block finished', 'interrupted after'] True"
+
+
+def test_import_held_returns_the_module():
+    from polyfem.lazy import import_held
+
+    assert import_held("json") is sys.modules["json"]
+    with pytest.raises(ImportError):
+        import_held("no_such_module_here")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from polyfem.errors import MeshError
-from polyfem.lazy import lazy_module
+from polyfem.lazy import import_held, lazy_module
 from polyfem.mesh.generate.tetrahedralize import tetrahedralize
 from polyfem.mesh.generate.voronoi3d import voronoi_cells, voronoi_diagram
 from polyfem.mesh.io import read_mesh
@@ -301,7 +301,7 @@ def voronoi_polyhedra(surface: Mesh, size: float, seed: int = 0, lloyd: int = 5)
     Mesh
         The cells; their boundary faces lie in the tangent planes (``boundary_faces``).
     """
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     if surface.kind != "surface" or np.any(surface.face_degrees != 3) or len(surface.boundary_vertices):
         raise MeshError("voronoi polyhedra need a closed triangle surface")

@@ -11,7 +11,7 @@ import numpy as np
 from polyfem.errors import MeshError
 from polyfem.mesh.mesh import Mesh, unique_rows
 from polyfem.mesh.ragged import unique
-from polyfem.lazy import lazy_module
+from polyfem.lazy import import_held, lazy_module
 
 # loaded when first used (start-up time of the command)
 io_ = lazy_module("polyfem.mesh.io")
@@ -103,7 +103,7 @@ def decimated(surface: Mesh, reduction: float) -> Mesh:
     """A triangle surface with about ``reduction`` (0..1) of its triangles removed by VTK's
     quadric decimation (pyvista): a scanned model of 10⁵ triangles made small enough for
     fTetWild at the sizes a solve needs. MeshError when it opens a closed surface."""
-    import pyvista as pv
+    pv = import_held("pyvista")  # a Ctrl-C during VTK's import would leave it half-built
 
     if not 0 <= reduction < 1:
         raise MeshError(f"decimate: the fraction of triangles to remove lies in [0, 1), got {reduction}")
