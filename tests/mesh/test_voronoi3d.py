@@ -147,3 +147,20 @@ def test_the_oriented_faces_are_checked():
     squashed = pts.copy()
     squashed[1] = squashed[0]  # a zero-length edge
     assert Mesh.from_oriented_faces(squashed, faces, one, np.ones(6)) is None
+
+
+def test_a_diagram_that_fails_the_face_checks_goes_through_the_full_validation(monkeypatch):
+    """One ridge oriented the wrong way: the distinct-face checks refuse it, and the cells'
+    loops go through the full validation, which repairs the orientation and says so."""
+    oriented = voronoi3d._oriented
+
+    def one_flipped(*args):
+        loops = oriented(*args)
+        flip = np.zeros(len(loops), dtype=bool)
+        flip[0] = True
+        return loops.reversed_rows(flip)
+
+    monkeypatch.setattr(voronoi3d, "_oriented", one_flipped)
+    with pytest.warns(UserWarning, match="re-oriented faces of"):
+        mesh = voronoi_cube(60, seed=3, lloyd=1)
+    assert mesh.n_cells == 60 and np.isclose(mesh.cell_volumes.sum(), 1.0)
