@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from polyfem import sorting
 from polyfem.errors import MeshError
 from polyfem.lazy import lazy_module
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, spread
 from polyfem.mesh.cells import CELL_FACES, NODES_TO_TYPE, REL_TOL, CellLoops, fan_cross, loop_means, unique_rows
 
 # the graph searches are needed by surface meshes only (pinched vertices, orientation repair)
@@ -287,9 +287,7 @@ class MeshValidation:
         ne = int(edge.max()) + 1
         fwd = a < b
         occ = np.repeat(np.arange(len(f)), lengths[f])  # every half-edge of every (cell, face)
-        ends = np.cumsum(lengths[f])
-        he = faces.offsets[f][occ] + np.arange(len(occ)) - np.repeat(ends - lengths[f], lengths[f])
-        del ends
+        he = spread(faces.offsets[f], lengths[f])
         cell_of = cells.row_of[occ]
         order2, start2 = sorting.group_starts(cell_of * ne + edge[he])
         group = np.empty(len(he), dtype=np.int64)
@@ -307,11 +305,7 @@ class MeshValidation:
         centers = loop_means(self.points, faces)
         area = fan_cross(self.points, faces, centers)
         owner = cells.row_of
-        counts = cells.lengths
-        ref = np.stack([np.bincount(owner, centers[f, i], minlength=ncell) for i in range(3)], axis=1)
-        ref /= np.maximum(counts, 1)[:, None]
-        det = sgn * np.einsum("ij,ij->i", centers[f] - ref[owner], area[f]) / 6.0
-        vol = np.bincount(owner, det, minlength=ncell)
+        vol = _cell_volumes(centers[f], sgn[:, None] * area[f], owner, ncell)
         cscale = np.bincount(owner, np.linalg.norm(area, axis=1)[f] * 0.5, minlength=ncell)
         if np.any(vol <= REL_TOL * cscale**1.5):
             return False
@@ -415,11 +409,8 @@ class MeshValidation:
         F_f = Σ (x_i - c_f) × (x_i+1 - c_f) (exact for non-planar faces split into the
         triangles of their fan about c_f)."""
         centers = loop_means(self.points, loops)
-        ref = np.stack([np.bincount(owner, centers[:, i], minlength=ncell) for i in range(3)], axis=1)
-        ref /= np.maximum(np.bincount(owner, minlength=ncell), 1)[:, None]
         area = fan_cross(self.points, loops, centers)
-        det = np.einsum("ij,ij->i", centers - ref[owner], area) / 6.0
-        return np.bincount(owner, det, minlength=ncell), area
+        return _cell_volumes(centers, area, owner, ncell), area
 
     def _dedupe_faces(self, loops: Ragged, owner, ncell):
         """Store every face once; ``cell_face_signs`` is +1 where the stored loop points out of the cell."""
@@ -464,3 +455,13 @@ class MeshValidation:
         self.cell_face_signs.setflags(write=False)
 
     # ------------------------------------------------------------------ connectivity
+
+
+def _cell_volumes(centers, area, owner, ncell) -> np.ndarray:
+    """Σ over a cell's faces of (c_f − r) · F_f / 6: ``centers`` c_f and outward vector areas
+    F_f (twice the area) of every face loop of a cell, ``owner`` its cell, r the mean of the
+    cell's face centres (:meth:`MeshValidation._signed_volumes`)."""
+    ref = np.stack([np.bincount(owner, centers[:, i], minlength=ncell) for i in range(3)], axis=1)
+    ref /= np.maximum(np.bincount(owner, minlength=ncell), 1)[:, None]
+    det = np.einsum("ij,ij->i", centers - ref[owner], area) / 6.0
+    return np.bincount(owner, det, minlength=ncell)

@@ -30,7 +30,7 @@ from polyfem.lazy import lazy_module
 from polyfem.memory import release_free_memory
 from polyfem.mesh.cells import fan_cross, unique_rows
 from polyfem.mesh.mesh import CellLoops, Mesh
-from polyfem.mesh.ragged import Ragged
+from polyfem.mesh.ragged import Ragged, spread
 
 spatial = lazy_module("scipy.spatial")  # loaded on first use (start-up of the polyfem command)
 
@@ -274,9 +274,10 @@ def _occurrence_loops(fwd: Ragged, ridge, reverse):
     lengths = fwd.lengths[ridge]
     offsets = np.zeros(len(ridge) + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    t = np.arange(offsets[-1]) - np.repeat(offsets[:-1], lengths)  # position in the occurrence
-    t = np.where(np.repeat(reverse, lengths), np.repeat(lengths - 1, lengths) - t, t)
-    return fwd.values[np.repeat(fwd.offsets[ridge], lengths) + t], offsets
+    src = spread(fwd.offsets[ridge], lengths)
+    back = np.repeat(reverse, lengths)  # the reversed rows read from their other end
+    src[back] = np.repeat(2 * fwd.offsets[ridge] + lengths - 1, lengths)[back] - src[back]
+    return fwd.values[src], offsets
 
 
 def _ridge_loops(diagram, verts):
