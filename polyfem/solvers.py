@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
 from polyfem.errors import SolverError
+from polyfem.halves import SymmetricHalves
 from polyfem.memory import available_memory  # noqa: F401 (re-exported: polyfem.solvers.available_memory)
 from polyfem.krylov import ROUNDING, abs_row_sums, backward_error, fgmres
 from polyfem.sparse import galerkin_product
@@ -201,14 +202,18 @@ class VCycle:
     coarse correction (the adjoint, so the cycle is symmetric), the hierarchy's coarse
     solver on the coarsest level.
 
-    pyamg's own preconditioner (``MultilevelSolver.solve`` with one iteration) also forms
-    the residual norm before and after the cycle: two products with the finest matrix that
-    the result does not use, a third of the cycle's work on the wide stencils of polyhedral
-    elements. With ``dtype=np.float32`` every level's matrices (the finest one as a
-    float32 copy of its values, sharing the index arrays) and the cycle's vectors are in
-    single precision: the cycle reads half the bytes, and CG, which keeps its own vectors
-    and the product with the matrix in double precision, needs the same number of
-    iterations (an approximation of A⁻¹ is all a preconditioner must be; docs/performance.md).
+    Every level's matrix is held as :class:`polyfem.halves.SymmetricHalves`: pyamg's
+    backward sweep over a CSR matrix reads it from the last row to the first, against the
+    processor's prefetching, and takes 4–5× its forward sweep on wide stencils; over the
+    halves both sweeps read forward, and the residual after the forward sweep is one
+    product with the upper triangle. pyamg's own preconditioner (``MultilevelSolver.solve``
+    with one iteration) also forms the residual norm before and after the cycle: two
+    products with the finest matrix that the result does not use; they are left out. With
+    ``dtype=np.float32`` every level's values (the finest one's as a float32 copy sharing
+    the index arrays) and the cycle's vectors are in single precision: the cycle reads
+    fewer bytes, and CG, which keeps its own vectors and the product with the matrix in
+    double precision, needs the same number of iterations (an approximation of A⁻¹ is all a
+    preconditioner must be; docs/performance.md).
 
     Parameters
     ----------
@@ -217,26 +222,33 @@ class VCycle:
         Gauss-Seidel sweeps before and after the coarse correction on every level.
     dtype : np.float64 or np.float32
     release : bool
-        Drop ``ml``'s own matrices below the finest level once cast (``ml`` is unusable
-        afterwards): both copies of the hierarchy are then never held at once.
+        Drop ``ml``'s own matrices below the finest level once converted (their halves are
+        built in their arrays; ``ml`` is unusable afterwards): both copies of the hierarchy
+        are then never held at once.
+    finest : SymmetricHalves, optional
+        The finest matrix's halves in double precision (built by the caller, e.g. in the
+        arrays of its CSR matrix); else they are built as a copy of ``ml.levels[0].A``.
     """
 
-    def __init__(self, ml, sweeps: int = 1, dtype=np.float64, release: bool = False):
+    def __init__(self, ml, sweeps: int = 1, dtype=np.float64, release: bool = False, finest=None):
         self.dtype = np.dtype(dtype)
         self.sweeps = sweeps
         self.levels = []
         for i, lev in enumerate(ml.levels[:-1]):
-            self.levels.append((self._cast(lev.A), self._cast(lev.P), self._cast(lev.R)))
+            if i == 0:
+                H = finest if finest is not None else SymmetricHalves.from_csr(lev.A.tocsr().astype(float, copy=False))
+                if finest is not None and release:
+                    lev.A = None
+            else:
+                H = SymmetricHalves.from_csr(lev.A.tocsr(), overwrite=release)
+            self.levels.append((H.astype(self.dtype), self._cast(lev.P), self._cast(lev.R)))
+            del H
             if release:
                 lev.P = lev.R = None
-                if i:
-                    lev.A = None
+                lev.A = lev.A if i == 0 else None
         self.coarsest = ml.levels[-1].A
         self.coarse_solver = ml.coarse_solver
         self.shape = self.levels[0][0].shape if self.levels else self.coarsest.shape
-        from pyamg.relaxation.relaxation import gauss_seidel
-
-        self._smooth = gauss_seidel
 
     def _cast(self, M):
         M = M.tocsr()
@@ -254,12 +266,11 @@ class VCycle:
         return np.asarray(self.coarse_solver(self.coarsest, b.astype(self.coarsest.dtype)), dtype=self.dtype).ravel()
 
     def _cycle(self, lvl, b):
-        A, P, R = self.levels[lvl]
-        x = np.zeros_like(b)
-        self._smooth(A, x, b, iterations=self.sweeps, sweep="forward")
-        rc = R @ (b - A @ x)
+        H, P, R = self.levels[lvl]
+        x, r = H.forward(b, self.sweeps)
+        rc = R @ r
         x += P @ (self._cycle(lvl + 1, rc) if lvl + 1 < len(self.levels) else self._coarse(rc))
-        self._smooth(A, x, b, iterations=self.sweeps, sweep="backward")
+        H.backward(x, b, self.sweeps)
         return x
 
     def operator(self) -> spla.LinearOperator:
@@ -271,10 +282,19 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
     (Ruge–Stüben) AMG for scalar problems, smoothed aggregation with the rigid motions
     ``near_null`` for elasticity, and with ``coarse`` (a :class:`VertexSpace`) the
     p-multigrid cycle of quadratic elements. The cycle is symmetric (a CG preconditioner)."""
+    return amg_cycle(A, near_null, coarse)[0]
+
+
+def amg_cycle(A, near_null=None, coarse=None, overwrite: bool = False):
+    """(the preconditioner of :func:`amg_preconditioner`, A as :class:`SymmetricHalves`).
+
+    ``overwrite=True``: the halves are built in A's own arrays once the hierarchy exists
+    (A is destroyed; only for a caller that holds the sole reference), so that the solve
+    holds one copy of the finest matrix, which CG's products and the smoother share."""
     import pyamg
 
     if coarse is not None:
-        return _p_multigrid(A, coarse, near_null)
+        return _p_multigrid(A, coarse, near_null, overwrite)
     # the cycle (VCycle): forward Gauss-Seidel before and backward after the coarse
     # correction keeps it symmetric (CG) at half the smoothing cost of symmetric sweeps on
     # both sides, for a few more iterations (docs/performance.md)
@@ -288,35 +308,48 @@ def amg_preconditioner(A, near_null=None, coarse=None) -> spla.LinearOperator:
         # a few thousand unknowns, where pyamg's default dense pseudo-inverse takes seconds
         ml = pyamg.smoothed_aggregation_solver(A, B=near_null, max_coarse=500, coarse_solver="splu")
         dtype = np.float64
-    return VCycle(ml, dtype=dtype, release=True).operator()
+    # A's halves in its own arrays (overwrite): the hierarchy's finest level is A itself,
+    # which the cycle reads through the halves from now on
+    if len(ml.levels) > 1:
+        ml.levels[0].A = None  # (no reference to A's arrays may be left for them to be reused)
+    # one level (a few hundred unknowns): A is the coarse solver's matrix, kept
+    H = SymmetricHalves.from_csr(A, overwrite=overwrite and len(ml.levels) > 1)
+    cycle = VCycle(ml, dtype=dtype, release=True, finest=H)
+    return cycle.operator(), H
 
 
-def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, **kw):
+def _amg(A, b, tol, near_null=None, maxiter=2000, coarse=None, overwrite=False, **kw):
     t = time.perf_counter()
-    M = amg_preconditioner(A, near_null, coarse)
-    setup = time.perf_counter() - t
     what = "p-multigrid CG" if coarse is not None else "AMG-CG"
-    its = []
     # CG on the symmetrically scaled system D^-1/2 A D^-1/2: quadratic elements on the short
     # edges of Voronoi cells have diagonal entries 10⁷× the others, and the unscaled relative
     # residual is rounding (10⁻⁵ for an exact solve) long before the solution is accurate
     # (as an operator: a scaled copy of A would double the memory of the largest matrix)
     dh = np.sqrt(A.diagonal())
-    As = spla.LinearOperator(A.shape, matvec=lambda y: (A @ (np.ravel(y) / dh)) / dh, dtype=float)
-    Ms = spla.LinearOperator(A.shape, matvec=lambda r: M.matvec(np.ravel(r) * dh) * dh, dtype=float)
+    norm_K = float((abs_row_sums(A, 1.0 / dh) / dh).max(initial=0.0))
+    M, H = amg_cycle(A, near_null, coarse, overwrite=overwrite)
+    del A  # destroyed when overwrite: CG's products and the smoother share its halves H
+    setup = time.perf_counter() - t
+    its = []
+    As = spla.LinearOperator(H.shape, matvec=lambda y: (H @ (np.ravel(y) / dh)) / dh, dtype=float)
+    Ms = spla.LinearOperator(H.shape, matvec=lambda r: M.matvec(np.ravel(r) * dh) * dh, dtype=float)
     y, flag = spla.cg(As, b / dh, rtol=tol, maxiter=maxiter, M=Ms, callback=lambda xk: its.append(1))
     x = y / dh
     rs = b / dh - As @ y
     bs = np.linalg.norm(b / dh)
     scaled = float(np.linalg.norm(rs) / bs) if bs > 0 else 0.0
-    eta = backward_error(As, y, b / dh, rs, norm_K=float((abs_row_sums(A, 1.0 / dh) / dh).max(initial=0.0)))
+    eta = backward_error(As, y, b / dh, rs, norm_K=norm_K)
     if not np.isfinite(scaled):
         raise SolverError(f"{what} produced non-finite values (residual {scaled}): the system or its "
                           "preconditioner overflowed; try solver.method: cholmod")
     if flag != 0 and scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
         raise SolverError(f"{what} did not converge in {maxiter} iterations (rtol {tol}; scaled residual {scaled:.1e}); "
                           "try solver.method: cholmod")
-    return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta, "setup": setup}
+    r = H @ x - b
+    bn = np.linalg.norm(b)
+    residual = float(np.linalg.norm(r) / bn) if bn > 0 else float(np.linalg.norm(r))
+    return x, {"iterations": len(its), "scaled_residual": scaled, "backward_error": eta, "setup": setup,
+               "residual": residual}
 
 
 class VertexSpace(NamedTuple):
@@ -340,7 +373,7 @@ class VertexSpace(NamedTuple):
     linear: sp.csr_matrix | None = None
 
 
-def _p_multigrid(A, coarse, near_null):
+def _p_multigrid(A, coarse, near_null, overwrite=False):
     """A two-level p-multigrid cycle for quadratic elements: Gauss-Seidel sweeps on the
     quadratic system, an AMG V-cycle on the linear (vertex) space Aᶜ = Pᵀ A P.
 
@@ -360,7 +393,6 @@ def _p_multigrid(A, coarse, near_null):
     aggregation with the evolution strength measure and energy-minimizing prolongation
     (Olson, Schroder, Tuminaro, SIAM J. Sci. Comput. 32(1), 2010) on Aᶜ, two V-cycles."""
     import pyamg
-    from pyamg.relaxation.relaxation import gauss_seidel
 
     coarse = VertexSpace(*coarse)
     P = coarse.P
@@ -379,24 +411,36 @@ def _p_multigrid(A, coarse, near_null):
     else:
         ml = pyamg.smoothed_aggregation_solver(Ac, strength="evolution", smooth=("energy", {"degree": 2}),
                                                max_coarse=500, coarse_solver="splu")
-
-    vcycle = VCycle(ml)
+    one_level = len(ml.levels) == 1
+    Hc = None
+    if not one_level:  # the hierarchy's finest matrix (Aᶜ, or pyamg's copy of it) is its own
+        fine, ml.levels[0].A = ml.levels[0].A, None
+        if fine is not Ac:
+            Ac = None
+        Hc = SymmetricHalves.from_csr(fine, overwrite=True)
+        del fine
+    vcycle = VCycle(ml, release=True, finest=Hc)
+    Ac_op = Ac if one_level else Hc
+    del Ac
+    # the quadratic system's halves (in A's arrays with overwrite), read by the smoother
+    # and by CG: its Gauss-Seidel sweeps run forward over both triangles (VCycle)
+    H = SymmetricHalves.from_csr(A, overwrite=overwrite)
+    del A
 
     def coarse_solve(rc):
         xc = vcycle(rc)
         for _ in range(cycles - 1):
-            xc += vcycle(rc - Ac @ xc)
+            xc += vcycle(rc - Ac_op @ xc)
         return xc
 
     def cycle(r):
         r = np.asarray(r, dtype=float).ravel()
-        x = np.zeros_like(r)
-        gauss_seidel(A, x, r, iterations=2, sweep="forward")
-        x += P @ coarse_solve(PT @ (r - A @ x))
-        gauss_seidel(A, x, r, iterations=2, sweep="backward")  # the adjoint: the cycle is symmetric
+        x, res = H.forward(r, 2)
+        x += P @ coarse_solve(PT @ res)
+        H.backward(x, r, 2)  # the adjoint: the cycle is symmetric
         return x
 
-    return spla.LinearOperator(A.shape, cycle, dtype=float)
+    return spla.LinearOperator(H.shape, cycle, dtype=float), H
 
 
 def galerkin_hierarchy(A, template):
@@ -489,16 +533,18 @@ def choose(n: int, dim: int, method: str = "auto", degree: int = 1, scalar: bool
 
 
 def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-10, dim: int = 2, near_null=None,
-          degree: int = 1, coarse=None):
+          degree: int = 1, coarse=None, overwrite: bool = False):
     """Solve the SPD system A x = b; returns ``(x, SolveInfo)``.
 
     ``coarse``: the :class:`VertexSpace` (P, rows[, linear]) of quadratic elements; ``amg``
-    then runs p-multigrid CG.
+    then runs p-multigrid CG. ``overwrite=True`` lets ``amg`` build the matrix's triangles
+    (:class:`polyfem.halves.SymmetricHalves`) in A's own arrays: A is destroyed. Only for a
+    caller that holds the sole reference to a CSR A.
 
     Raises SolverError on a singular or indefinite matrix, a non-converged iteration or a
     non-finite result.
     """
-    A = sp.csr_matrix(A)
+    A = A if sp.isspmatrix_csr(A) else sp.csr_matrix(A)  # the caller's object itself (overwrite)
     n = A.shape[0]
     if n == 0:
         return np.zeros(0), SolveInfo("none")
@@ -509,22 +555,27 @@ def solve(A: sp.spmatrix, b: np.ndarray, method: str = "auto", tol: float = 1e-1
                           "it belongs to no element (unused vertex?) or the matrix is not positive definite")
     name = choose(n, dim, method, degree, scalar=near_null is None)
     t = time.perf_counter()
-    kw = {"coarse": coarse} if coarse is not None and name == "amg" else {}
+    kw = {}
+    if name == "amg":
+        kw["overwrite"] = overwrite
+        if coarse is not None:
+            kw["coarse"] = coarse
     x, extra = SOLVERS[name](A, b, tol, near_null=near_null, **kw)
     info = SolveInfo(name, time.perf_counter() - t, extra.get("iterations"))
     info.setup = extra.get("setup")
     if not np.all(np.isfinite(x)):
         raise SolverError(f"solver {name!r} returned non-finite values: the system is singular")
-    r = A @ x - b
-    bn, res = np.linalg.norm(b), np.linalg.norm(r)
-    info.residual = float(res / bn) if bn > 0 else float(res)
     if name == "amg":  # CG's tolerance is on the relative residual of the scaled system
+        info.residual = extra["residual"]  # from A's halves (A itself may be destroyed)
         scaled, eta = extra["scaled_residual"], extra["backward_error"]
         info.extra.update(scaled_residual=scaled, backward_error=eta)
         if scaled > max(1e3 * tol, 1e-6) and eta > ROUNDING:
             raise SolverError(f"solver {name!r} left a relative residual of {scaled:.2e} (scaled by the diagonal): "
                               "the system is singular or badly conditioned")
         return x, info
+    r = A @ x - b
+    bn, res = np.linalg.norm(b), np.linalg.norm(r)
+    info.residual = float(res / bn) if bn > 0 else float(res)
     # a direct solve is judged by its normwise backward error |r| / (|A| |x| + |b|) (Higham,
     # Accuracy and Stability of Numerical Algorithms, §7.1): on stiff systems (nearly
     # incompressible elasticity, quadratic elements on short edges) the relative residual

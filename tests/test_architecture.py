@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1] / "polyfem"
 LAYERS = [
     ["polyfem.errors", "polyfem.suggest", "polyfem.text", "polyfem.lazy", "polyfem.memory", "polyfem.sorting"],
     ["polyfem.mesh"],
-    ["polyfem.sparse", "polyfem.krylov"],
+    ["polyfem.sparse", "polyfem.krylov", "polyfem.halves"],
     ["polyfem.elements"],
     ["polyfem.assembly", "polyfem.solvers", "polyfem.expressions", "polyfem.expression_parser", "polyfem.mixed"],
     ["polyfem.problems"],

@@ -251,6 +251,7 @@ def test_vcycle_is_pyamgs_cycle_without_its_residual_norms():
     interpolations and coarse solver) to rounding, and is symmetric positive definite."""
     import pyamg
 
+    from polyfem.halves import SymmetricHalves
     from polyfem.solvers import VCycle
 
     A = pyamg.gallery.poisson((40, 40), format="csr")
@@ -263,11 +264,16 @@ def test_vcycle_is_pyamgs_cycle_without_its_residual_norms():
     V = VCycle(ml)
     assert np.allclose(V(y), ml.aspreconditioner().matvec(y), rtol=1e-12, atol=1e-12)
     assert np.isclose(x @ V(y), y @ V(x), rtol=1e-10) and x @ V(x) > 0
-    # single precision: the same cycle to float32 rounding, index arrays shared
+    # single precision: the same cycle to float32 rounding
     V32 = VCycle(ml, dtype=np.float32)
     assert V32(y).dtype == np.float64
     assert np.linalg.norm(V32(y) - V(y)) < 1e-5 * np.linalg.norm(V(y))
-    assert V32.levels[0][0].dtype == np.float32 and np.shares_memory(V32.levels[0][0].indices, A.indices)
+    assert V32.levels[0][0].dtype == np.float32
+    # the finest matrix's halves given (as amg builds them in A's arrays): the same cycle,
+    # its float32 copy sharing their index arrays
+    H = SymmetricHalves.from_csr(A)
+    Vf = VCycle(ml, dtype=np.float32, finest=H)
+    assert np.array_equal(Vf(y), V32(y)) and np.shares_memory(Vf.levels[0][0].lower.indices, H.lower.indices)
     # release: the hierarchy's own coarse matrices are dropped once cast, the cycle is unchanged
     ml2 = pyamg.ruge_stuben_solver(A, max_coarse=50, **smooth)
     V32r = VCycle(ml2, dtype=np.float32, release=True)

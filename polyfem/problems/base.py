@@ -263,7 +263,8 @@ class LinearProblem(Problem):
         A = principal_submatrix(K, free, overwrite=sole)
         del K
         x, info = solvers.solve(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),
-                               degree=el.degree, coarse=vertex_space(mesh, layout, c, free, self.linear_operator(mesh, el)))
+                               degree=el.degree, coarse=vertex_space(mesh, layout, c, free, self.linear_operator(mesh, el)),
+                               overwrite=True)  # A is this call's own (built in K's arrays, or a new matrix)
         u[free] = x
         timings["solve"] = time.perf_counter() - t1
         if info.setup is not None:  # the factorization or AMG setup, part of the solve
