@@ -32,17 +32,29 @@ class SymmetricHalves:
     ----------
     lower : (n, n) CSR
         L + D, rows in order, sorted columns.
-    upper : (n, n) CSR
-        R (D + Lᵀ) R with R the reversal of the numbering: row k holds row n−1−k of A's
-        upper triangle with its columns j as n−1−j (a lower triangle, sorted columns).
+    parts : list of (CSR (n, n), r0, r1)
+        The upper triangle R (D + Lᵀ) R, with R the reversal of the numbering: row k holds
+        row n−1−k of A's upper triangle with its columns j as n−1−j (a lower triangle,
+        sorted columns), in pieces of consecutive rows [r0, r1) (each piece's other rows
+        empty): the first one where A's arrays had room behind the lower triangle, the last
+        rows (about n entries, one stored diagonal per row more than A has room for) in
+        arrays of their own.
     diagonal : (n,)
         D, in the values' dtype.
     """
 
-    def __init__(self, lower: sp.csr_matrix, upper: sp.csr_matrix, diagonal: np.ndarray):
-        self.lower, self.upper, self.diagonal = lower, upper, diagonal
+    def __init__(self, lower: sp.csr_matrix, parts: list, diagonal: np.ndarray):
+        self.lower, self.parts, self.diagonal = lower, parts, diagonal
         self.shape = lower.shape
         self.dtype = lower.dtype
+
+    @property
+    def upper(self) -> sp.csr_matrix:
+        """The upper triangle's pieces as one CSR matrix (a copy, for checks)."""
+        out = self.parts[0][0]
+        for M, _, _ in self.parts[1:]:
+            out = out + M
+        return out.tocsr()
 
     @property
     def nnz(self) -> int:
@@ -114,18 +126,22 @@ class SymmetricHalves:
         del A, ptr, src_data, src_indices
         low_ptr = np.zeros(n + 1, dtype=ix)
         np.cumsum(low_count, out=low_ptr[1:])
-        # the upper triangle in new arrays, transposed from the lower one; then the arrays
-        # that held A shrink (in place) to the lower triangle
-        up_data = np.empty(hl, dtype=data.dtype)
-        up_indices = np.empty(hl, dtype=ix)
-        up_ptr = _transpose_reversed(data, indices, low_ptr, n, up_data, up_indices)
-        arrays = [data, indices]
-        del data, indices
-        data, indices = _shrunk(arrays, 0, hl), _shrunk(arrays, 1, hl)
-        lower = sp.csr_matrix((data, indices, low_ptr), shape=(n, n), copy=False)
-        upper = sp.csr_matrix((up_data, up_indices, up_ptr), shape=(n, n), copy=False)
-        lower.has_sorted_indices = upper.has_sorted_indices = True
-        return cls(lower, upper, diagonal)
+        # the upper triangle, transposed from the lower one, behind it in the same arrays;
+        # the rows that do not fit (about n entries: A stores its diagonal once) in arrays
+        # of their own
+        up_ptr = _upper_pointer(indices, low_ptr, n)
+        room = len(data) - hl
+        k = int(np.searchsorted(up_ptr, room, side="right")) - 1
+        cut = int(up_ptr[k])
+        tail_data = np.empty(hl - cut, dtype=data.dtype)
+        tail_indices = np.empty(hl - cut, dtype=ix)
+        _transpose_reversed(data, indices, low_ptr, n, up_ptr, [(data[hl:hl + cut], indices[hl:hl + cut], 0),
+                                                                 (tail_data, tail_indices, cut)])
+        lower = _csr(data[:hl], indices[:hl], low_ptr, n)
+        parts = [(_csr(data[hl:hl + cut], indices[hl:hl + cut], np.minimum(up_ptr, cut).astype(ix), n), 0, k)]
+        if k < n:
+            parts.append((_csr(tail_data, tail_indices, np.maximum(up_ptr - cut, 0).astype(ix), n), k, n))
+        return cls(lower, parts, diagonal)
 
     def astype(self, dtype) -> "SymmetricHalves":
         """The halves with their values (and diagonal) cast to ``dtype``; the index arrays
@@ -135,16 +151,22 @@ class SymmetricHalves:
             return self
 
         def cast(M):
-            out = sp.csr_matrix((M.data.astype(dtype), M.indices, M.indptr), shape=M.shape, copy=False)
-            out.has_sorted_indices = True
-            return out
+            return _csr(M.data.astype(dtype), M.indices, M.indptr, M.shape[0])
 
-        return SymmetricHalves(cast(self.lower), cast(self.upper), self.diagonal.astype(dtype))
+        return SymmetricHalves(cast(self.lower), [(cast(M), r0, r1) for M, r0, r1 in self.parts],
+                               self.diagonal.astype(dtype))
 
     # -- products --------------------------------------------------------------------------
+    def _upper_reversed(self, xr: np.ndarray) -> np.ndarray:
+        """R (D + Lᵀ) R xr: the product with the upper triangle in reversed numbering."""
+        y = self.parts[0][0] @ xr
+        for M, _, _ in self.parts[1:]:
+            y += M @ xr
+        return y
+
     def upper_product(self, x: np.ndarray) -> np.ndarray:
-        """Lᵀ x (the strict upper triangle), by a forward pass over ``upper``."""
-        return (self.upper @ x[::-1])[::-1] - self.diagonal * x
+        """Lᵀ x (the strict upper triangle), by a forward pass over the upper triangle."""
+        return self._upper_reversed(x[::-1])[::-1] - self.diagonal * x
 
     def lower_product(self, x: np.ndarray) -> np.ndarray:
         """L x (the strict lower triangle)."""
@@ -154,7 +176,7 @@ class SymmetricHalves:
         x = np.asarray(x)
         if x.ndim != 1:
             return np.stack([self @ x[:, k] for k in range(x.shape[1])], axis=1)
-        return self.lower @ x + (self.upper @ x[::-1])[::-1] - self.diagonal * x
+        return self.lower @ x + self._upper_reversed(x[::-1])[::-1] - self.diagonal * x
 
     def matvec(self, x):
         return self @ np.ravel(x)
@@ -192,12 +214,12 @@ class SymmetricHalves:
         :meth:`forward`): (D + Lᵀ) x' = b − L x, by forward substitution over ``upper`` in
         the reversed numbering."""
         gs = _kernel()
-        up = self.upper
         n = self.shape[0]
         xr = np.empty(n, dtype=self.dtype)
         for _ in range(sweeps):
             c = np.ascontiguousarray((b - self.lower_product(x))[::-1], dtype=self.dtype)
-            gs(up.indptr, up.indices, up.data, xr, c, 0, n, 1)
+            for M, r0, r1 in self.parts:  # consecutive rows: one substitution
+                gs(M.indptr, M.indices, M.data, xr, c, r0, r1, 1)
             x[:] = xr[::-1]
         return x
 
@@ -206,6 +228,16 @@ def _kernel():
     from pyamg.amg_core import gauss_seidel
 
     return gauss_seidel
+
+
+def _csr(data, indices, indptr, n: int) -> sp.csr_matrix:
+    """The n × n CSR matrix of these arrays, used as they are: scipy's constructor copies an
+    array that views less than half of its block (to free the rest), which would copy both
+    triangles out of the block that holds them."""
+    M = sp.csr_matrix((n, n), dtype=data.dtype)
+    M.data, M.indices, M.indptr = data, indices, indptr
+    M.has_sorted_indices = True
+    return M
 
 
 def _row_blocks(ptr: np.ndarray, block: int):
@@ -229,54 +261,52 @@ def _owner(a: np.ndarray):
     return None
 
 
-def _shrunk(arrays: list, i: int, k: int) -> np.ndarray:
-    """The first ``k`` entries of ``arrays[i]`` (dropped from the list, so that the caller
-    holds no reference that would make numpy refuse): its block shrunk in place (the freed
-    tail goes back to the system), else a copy."""
-    a = arrays[i]
-    arrays[i] = None
-    if a.base is None and a.flags.owndata:
-        try:
-            a.resize(k, refcheck=True)
-            return a
-        except ValueError:
-            pass
-    return a[:k].copy()
-
-
-def _transpose_reversed(data, indices, low_ptr, n: int, up_data, up_indices) -> np.ndarray:
-    """Write (L + D)ᵀ in reversed numbering into ``up_data`` / ``up_indices`` from the
-    lower triangle (the first entries of ``data`` / ``indices``, rows ``low_ptr``); returns
-    its row pointer.
-
-    The entry (i, j) of the lower triangle is the entry (j, i) of the upper one: row j of
-    the upper triangle takes, in order of i, the lower triangle's column j. Reversed, it
-    is row n−1−j with column n−1−i, stored at position h − 1 − p where p is its position
-    in the upper triangle in row order (h entries). The lower triangle is transposed block
-    of rows by block (scipy's counting sort per block), so no temporary of all entries is
-    made."""
-    ix = indices.dtype
-    h = len(up_data)
+def _upper_pointer(indices, low_ptr, n: int) -> np.ndarray:
+    """(n + 1,) int64: the row pointer of the upper triangle (L + D)ᵀ in reversed
+    numbering, from the lower triangle's column counts."""
     col_count = np.zeros(n, dtype=np.int64)
     for r0, r1 in _row_blocks(low_ptr, BLOCK):
         col_count += np.bincount(indices[low_ptr[r0]:low_ptr[r1]], minlength=n)
-    u_ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(col_count, out=u_ptr[1:])
-    # the reversed position of the next entry of every upper row
-    last = (h - 1) - u_ptr[:-1]
-    for r0, r1 in _row_blocks(low_ptr, TRANSPOSE_BLOCK):
+    # reversed row k is upper row n−1−k: its length is column n−1−k's count
+    up_ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(col_count[::-1], out=up_ptr[1:])
+    return up_ptr
+
+
+def _transpose_reversed(data, indices, low_ptr, n: int, up_ptr, targets) -> None:
+    """Write (L + D)ᵀ in reversed numbering (row pointer ``up_ptr``) from the lower
+    triangle (the first entries of ``data`` / ``indices``, rows ``low_ptr``) into
+    ``targets``: (values, indices, p0) each, taking the positions p0… of the upper
+    triangle's entries (consecutive ranges, in order).
+
+    The entry (i, j) of the lower triangle is the entry (j, i) of the upper one, which in
+    reversed numbering is row n−1−j, column n−1−i: row n−1−j takes the lower triangle's
+    column j in decreasing order of i. The lower triangle is transposed block of rows by
+    block (scipy's counting sort per block), from its last block to its first, so that every
+    reversed row fills from its start, and no temporary of all entries is made."""
+    # the next free position of every reversed row, indexed by the lower triangle's column j
+    nxt = up_ptr[:-1][::-1].copy()  # row n−1−j starts at up_ptr[n−1−j]
+    blocks = list(_row_blocks(low_ptr, TRANSPOSE_BLOCK))
+    for r0, r1 in reversed(blocks):
         s, e = int(low_ptr[r0]), int(low_ptr[r1])
         # the block's columns lie in [c0, r1) (a lower triangle): its transpose costs
         # O(r1 − c0), not O(n), per block
         c0 = int(indices[s:e].min())
         blk = sp.csr_matrix((data[s:e], indices[s:e] - c0, low_ptr[r0:r1 + 1] - s), shape=(r1 - r0, r1 - c0),
                             copy=False)
-        csc = blk.tocsc()  # columns j, their entries in order of row
+        csc = blk.tocsc()  # columns j, their entries in increasing order of row
         counts = np.diff(csc.indptr)
-        dest = np.repeat(last[c0:r1] + csc.indptr[:-1], counts)
+        # within a column, the entries go in decreasing order of row: position
+        # nxt[j] + (the column's end − 1 − the entry's place)
+        dest = np.repeat(nxt[c0:r1] + csc.indptr[1:] - 1, counts)
         dest -= np.arange(csc.nnz)
-        last[c0:r1] -= counts
-        up_data[dest] = csc.data
-        up_indices[dest] = (n - 1 - r0) - csc.indices
-        del csc, dest
-    return (h - u_ptr[::-1]).astype(ix)
+        nxt[c0:r1] += counts
+        cols = (n - 1 - r0) - csc.indices
+        for values, idx, p0 in targets:
+            sel = slice(None)
+            if len(targets) > 1:
+                p1 = p0 + len(values)
+                sel = np.flatnonzero((dest >= p0) & (dest < p1))
+            values[dest[sel] - p0] = csc.data[sel]
+            idx[dest[sel] - p0] = cols[sel]
+        del csc, dest, cols

@@ -14,7 +14,10 @@ from polyfem.halves import SymmetricHalves
 
 
 def spd(n, density=0.3, seed=1):
-    B = sp.random(n, n, density=density, random_state=seed)
+    """A random sparse SPD matrix (diagonally dominant) with about density·n² entries."""
+    rng = np.random.default_rng(seed)
+    m = max(1, int(density * n * n / 2))
+    B = sp.coo_matrix((rng.random(m), (rng.integers(0, n, m), rng.integers(0, n, m))), shape=(n, n))
     return (B + B.T + sp.identity(n) * n).tocsr()
 
 
@@ -64,7 +67,8 @@ def test_single_precision_shares_the_index_arrays():
     H = SymmetricHalves.from_csr(A)
     H32 = H.astype(np.float32)
     assert H32.dtype == np.float32 and H32.diagonal.dtype == np.float32
-    assert np.shares_memory(H32.lower.indices, H.lower.indices) and np.shares_memory(H32.upper.indices, H.upper.indices)
+    assert np.shares_memory(H32.lower.indices, H.lower.indices)
+    assert all(np.shares_memory(a[0].indices, b[0].indices) for a, b in zip(H32.parts, H.parts))
     b = np.arange(30, dtype=np.float32)
     y, r = H32.forward(b)
     assert y.dtype == np.float32
@@ -86,23 +90,23 @@ def traced_peak(f):
         tracemalloc.stop()
 
 
-def test_overwrite_builds_the_lower_triangle_in_the_matrix_arrays(monkeypatch):
-    """With overwrite, the lower triangle stays in A's arrays (shrunk in place) and the build
-    allocates the upper triangle and blocks of temporaries only; without, a copy of both.
-    (tracemalloc counts the arrays shrunk in place, allocated before it started, once more.)"""
+def test_overwrite_builds_both_triangles_in_the_matrix_arrays(monkeypatch):
+    """With overwrite, both triangles are built in A's arrays: the build allocates the upper
+    triangle's last rows (about n entries) and blocks of temporaries only; without, arrays of
+    A's size."""
     monkeypatch.setattr(halves, "BLOCK", 1 << 14)
     monkeypatch.setattr(halves, "TRANSPOSE_BLOCK", 1 << 14)
-    ref = spd(3000, density=0.01)
+    ref = spd(30000, density=0.001)  # 9·10⁵ entries: the blocks' temporaries are a few % of them
     size = ref.data.nbytes + ref.indices.nbytes
     A = owning(ref)
     H, peak = traced_peak(lambda: SymmetricHalves.from_csr(A, overwrite=True))
     assert A.nnz == 0  # destroyed
-    assert peak < 1.2 * size, peak / size
-    x = np.linspace(0, 1, 3000)
+    assert peak < 0.4 * size, peak / size  # (the per-row arrays: diagonal, counts, pointers)
+    x = np.linspace(0, 1, 30000)
     np.testing.assert_allclose(H @ x, ref @ x, rtol=1e-14)
     B = owning(ref)
     H, peak = traced_peak(lambda: SymmetricHalves.from_csr(B))
-    assert B.nnz == ref.nnz and peak > 1.45 * size, peak / size
+    assert B.nnz == ref.nnz and peak > 1.0 * size, peak / size
     # arrays that view a larger block are not reused: the halves are then a copy
     V = owning(ref)
     V.data = np.r_[V.data, 0.0][:-1]
