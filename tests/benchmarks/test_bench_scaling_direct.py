@@ -69,3 +69,12 @@ def test_the_large_geometry_benchmark_compares_the_same_results():
     assert len(rows) == 7 and all(float(r[1]) >= 0 and r[2].endswith("x") for r in rows.values())
     k1 = rows["k-harmonic deformation, k = 1"]
     assert float(k1[k1.index("igl|") + 1]) < 1e-10
+
+
+def test_the_sweeps_benchmark_prints_every_row(capsys):
+    """bench_sweeps.py on small systems: every row, and the solve's check that polyfem's AMG-CG
+    and CG with pyamg's preconditioner agree (an assertion in the script)."""
+    assert load("bench_sweeps").main(["--cells", "300", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    for what in ("product", "forward sweep + residual", "backward sweep", "build in A arrays", "AMG-CG solve"):
+        assert out.count(what) == (1 if what == "AMG-CG solve" else 2), what
