@@ -21,8 +21,11 @@ import scipy.sparse as sp
 #: entries of A handled per block when the halves are built (bounds the temporaries)
 BLOCK = 1 << 24
 #: entries per block of the transposition: its temporaries (about 24 bytes per entry) stay
-#: below glibc's mmap threshold and are reused instead of mapped afresh for every block
+#: below glibc's mmap threshold and are reused instead of mapped afresh for every block ...
 TRANSPOSE_BLOCK = 1 << 20
+#: ... unless that makes more blocks than this: a block also costs O(its column range),
+#: which for a row block of a lower triangle reaches back to the first columns
+TRANSPOSE_BLOCKS = 16
 
 
 class SymmetricHalves:
@@ -31,7 +34,7 @@ class SymmetricHalves:
     Attributes
     ----------
     lower : (n, n) CSR
-        L + D, rows in order, sorted columns.
+        L + D, rows in order (columns in A's order within a row).
     parts : list of (CSR (n, n), r0, r1)
         The upper triangle R (D + Lᵀ) R, with R the reversal of the numbering: row k holds
         row n−1−k of A's upper triangle with its columns j as n−1−j (a lower triangle,
@@ -79,10 +82,18 @@ class SymmetricHalves:
         n = A.shape[0]
         if A.shape != (n, n):
             raise ValueError(f"SymmetricHalves: the matrix is {A.shape[0]} × {A.shape[1]}, not square")
-        if not A.has_canonical_format:
+        if not A.has_sorted_indices and not _single_diagonals(A):
+            # a repeated diagonal entry (unsummed duplicates): sum them first. Unsorted
+            # columns need no sorting (pyamg's coarse operators come unsorted): the sweeps
+            # and products take a row's entries in any order
             if not overwrite:
                 A = A.copy()
             A.sum_duplicates()
+        elif A.has_sorted_indices and not A.has_canonical_format:
+            if not overwrite:
+                A = A.copy()
+            A.sum_duplicates()
+        ordered = bool(A.has_sorted_indices)
         ptr = A.indptr
         nnz = int(ptr[-1])
         ix = A.indices.dtype
@@ -103,7 +114,7 @@ class SymmetricHalves:
         src_data, src_indices = (data, indices) if own else (A.data, A.indices)
         w = 0
         for r0, r1 in _row_blocks(ptr, BLOCK):
-            # one pass per block: the lower entries (columns up to the row's, sorted) moved
+            # one pass per block: the lower entries (columns up to the row's) moved
             # to the front; in A's own arrays every write lands on entries already read
             s, e = int(ptr[r0]), int(ptr[r1])
             row_of = np.repeat(rows[r0:r1], lens[r0:r1])
@@ -114,10 +125,11 @@ class SymmetricHalves:
                 seen[row_of[on] - r0] = True
                 bad = r0 + int(np.flatnonzero(~seen)[0]) if not seen.all() else r0
                 raise ValueError(f"SymmetricHalves: row {bad} has no (or a repeated) stored diagonal entry")
-            low_count[r0:r1] = on - (ptr[r0:r1] - s) + 1
             diagonal[r0:r1] = src_data[s:e][on]
             m = c <= row_of
             del row_of
+            ends = np.cumsum(m, dtype=np.int64)[ptr[r0 + 1:r1 + 1] - s - 1]  # lower entries up to each row's end
+            low_count[r0:r1] = np.diff(ends, prepend=0)
             v, c = src_data[s:e][m], c[m]
             k = len(v)
             data[w:w + k], indices[w:w + k] = v, c
@@ -137,7 +149,7 @@ class SymmetricHalves:
         tail_indices = np.empty(hl - cut, dtype=ix)
         _transpose_reversed(data, indices, low_ptr, n, up_ptr, [(data[hl:hl + cut], indices[hl:hl + cut], 0),
                                                                  (tail_data, tail_indices, cut)])
-        lower = _csr(data[:hl], indices[:hl], low_ptr, n)
+        lower = _csr(data[:hl], indices[:hl], low_ptr, n, ordered)
         parts = [(_csr(data[hl:hl + cut], indices[hl:hl + cut], np.minimum(up_ptr, cut).astype(ix), n), 0, k)]
         if k < n:
             parts.append((_csr(tail_data, tail_indices, np.maximum(up_ptr - cut, 0).astype(ix), n), k, n))
@@ -151,7 +163,7 @@ class SymmetricHalves:
             return self
 
         def cast(M):
-            return _csr(M.data.astype(dtype), M.indices, M.indptr, M.shape[0])
+            return _csr(M.data.astype(dtype), M.indices, M.indptr, M.shape[0], M.has_sorted_indices)
 
         return SymmetricHalves(cast(self.lower), [(cast(M), r0, r1) for M, r0, r1 in self.parts],
                                self.diagonal.astype(dtype))
@@ -230,14 +242,28 @@ def _kernel():
     return gauss_seidel
 
 
-def _csr(data, indices, indptr, n: int) -> sp.csr_matrix:
+def _csr(data, indices, indptr, n: int, ordered: bool = True) -> sp.csr_matrix:
     """The n × n CSR matrix of these arrays, used as they are: scipy's constructor copies an
     array that views less than half of its block (to free the rest), which would copy both
     triangles out of the block that holds them."""
     M = sp.csr_matrix((n, n), dtype=data.dtype)
     M.data, M.indices, M.indptr = data, indices, indptr
-    M.has_sorted_indices = True
+    M.has_sorted_indices = ordered
     return M
+
+
+def _single_diagonals(A) -> bool:
+    """Whether every row of the CSR matrix A stores its diagonal entry exactly once."""
+    rows = np.arange(A.shape[0], dtype=A.indices.dtype)
+    lens = np.diff(A.indptr)
+    count = 0
+    for r0, r1 in _row_blocks(A.indptr, BLOCK):
+        row_of = np.repeat(rows[r0:r1], lens[r0:r1])
+        on = A.indices[A.indptr[r0]:A.indptr[r1]] == row_of
+        if np.count_nonzero(on) != r1 - r0 or not np.array_equal(row_of[on], rows[r0:r1]):
+            return False
+        count += r1 - r0
+    return count == A.shape[0]
 
 
 def _row_blocks(ptr: np.ndarray, block: int):
@@ -286,7 +312,7 @@ def _transpose_reversed(data, indices, low_ptr, n: int, up_ptr, targets) -> None
     reversed row fills from its start, and no temporary of all entries is made."""
     # the next free position of every reversed row, indexed by the lower triangle's column j
     nxt = up_ptr[:-1][::-1].copy()  # row n−1−j starts at up_ptr[n−1−j]
-    blocks = list(_row_blocks(low_ptr, TRANSPOSE_BLOCK))
+    blocks = list(_row_blocks(low_ptr, max(TRANSPOSE_BLOCK, -(-int(low_ptr[-1]) // TRANSPOSE_BLOCKS))))
     for r0, r1 in reversed(blocks):
         s, e = int(low_ptr[r0]), int(low_ptr[r1])
         # the block's columns lie in [c0, r1) (a lower triangle): its transpose costs

@@ -37,6 +37,7 @@ def sweeps(A, b, k, x=None, backward=False):
 def blocks(request, monkeypatch):
     monkeypatch.setattr(halves, "BLOCK", request.param)
     monkeypatch.setattr(halves, "TRANSPOSE_BLOCK", request.param)
+    monkeypatch.setattr(halves, "TRANSPOSE_BLOCKS", 10**9)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 60])
@@ -96,6 +97,7 @@ def test_overwrite_builds_both_triangles_in_the_matrix_arrays(monkeypatch):
     A's size."""
     monkeypatch.setattr(halves, "BLOCK", 1 << 14)
     monkeypatch.setattr(halves, "TRANSPOSE_BLOCK", 1 << 14)
+    monkeypatch.setattr(halves, "TRANSPOSE_BLOCKS", 10**9)
     ref = spd(30000, density=0.001)  # 9·10⁵ entries: the blocks' temporaries are a few % of them
     size = ref.data.nbytes + ref.indices.nbytes
     A = owning(ref)
@@ -143,6 +145,38 @@ def test_duplicates_and_unsorted_columns_are_summed_first():
     dup.has_canonical_format = False
     H = SymmetricHalves.from_csr(dup)
     np.testing.assert_allclose(H.tocsr().toarray(), A.toarray(), rtol=1e-15)
+
+
+def test_unsorted_columns_are_taken_as_they_are(blocks):
+    """pyamg's coarse operators come with unsorted columns: they are not sorted (the sweeps
+    and products take a row's entries in any order); a repeated diagonal entry is summed."""
+    A = spd(40)
+    rng = np.random.default_rng(3)
+    U = A.copy()
+    for i in range(40):  # shuffle every row's entries
+        s, e = U.indptr[i], U.indptr[i + 1]
+        p = rng.permutation(e - s)
+        U.indices[s:e], U.data[s:e] = U.indices[s:e][p], U.data[s:e][p]
+    U.has_sorted_indices = False
+    b, x = rng.random(40), rng.random(40)
+    for overwrite in (False, True):
+        H = SymmetricHalves.from_csr(U.copy(), overwrite=overwrite)
+        assert not H.lower.has_sorted_indices
+        np.testing.assert_allclose(H @ x, A @ x, rtol=1e-14)
+        np.testing.assert_allclose(H.forward(b, 2)[0], sweeps(A, b, 2), rtol=1e-13)
+        np.testing.assert_allclose(H.backward(x.copy(), b, 2), sweeps(A, b, 2, x, backward=True), rtol=1e-13)
+    # the diagonal of row 5 stored twice (its two halves), columns unsorted
+    s5 = U.indptr[6]
+    data = np.insert(U.data, s5, 0.0)
+    indices = np.insert(U.indices, s5, 5)
+    ptr = U.indptr.copy()
+    ptr[6:] += 1
+    d5 = np.flatnonzero(indices[ptr[5]:ptr[6]] == 5) + ptr[5]
+    data[d5] = A[5, 5] / 2
+    D = sp.csr_matrix((data, indices, ptr), shape=U.shape)
+    D.has_sorted_indices = False
+    H = SymmetricHalves.from_csr(D)
+    np.testing.assert_allclose(H.tocsr().toarray(), A.toarray(), rtol=1e-14)
 
 
 def test_bad_matrices_are_named():
