@@ -7,9 +7,10 @@ Per system, in one run (best of ``--repeat``): the product with the CSR matrix a
 halves; pyamg's forward and backward sweep (``amg_core.gauss_seidel``, the kernel of its
 smoothers; the forward sweep with the residual b − A x that the cycle restricts) against
 the halves' forward sweep (which returns that residual) and backward sweep; the build of the halves in the matrix's own arrays. For order 1 also the whole
-AMG-CG solve: polyfem's (``solvers.solve``, the cycle over halves) against CG with pyamg's
-own preconditioner on the same Ruge–Stüben hierarchy (forward Gauss-Seidel before, backward
-after the coarse correction).
+AMG-CG solve, its setup and its CG part: polyfem's (``solvers.solve``, the cycle over
+halves; single precision from 10⁵ unknowns) against CG with pyamg's own preconditioner on
+the same Ruge–Stüben hierarchy (forward Gauss-Seidel before, backward after the coarse
+correction), both on the diagonally scaled system.
 """
 
 from __future__ import annotations
@@ -103,6 +104,7 @@ def main(argv=None) -> int:
             ml = pyamg.ruge_stuben_solver(A, max_coarse=500,
                                           presmoother=("gauss_seidel", {"sweep": "forward"}),
                                           postsmoother=("gauss_seidel", {"sweep": "backward"}))
+            peer_setup = time.perf_counter() - t
             its = []
             dh = np.sqrt(A.diagonal())  # the same symmetric scaling as polyfem's CG
             M = ml.aspreconditioner()
@@ -111,6 +113,9 @@ def main(argv=None) -> int:
             y, _ = spla.cg(As, b / dh, rtol=1e-10, M=Ms, callback=lambda xk: its.append(1))
             peer = time.perf_counter() - t
             assert np.linalg.norm(y / dh - xs) <= 1e-6 * np.linalg.norm(xs)
+            for what, a, h in (("AMG setup", peer_setup, info.setup),
+                               ("CG (iterations)", peer - peer_setup, ours - info.setup)):
+                print(f"{order:>5} {n:>9} {A.nnz:>10} {what:>28} {a:>14.2f} {h:>9.2f} {h / a:>12.2f}")
             print(f"{order:>5} {n:>9} {A.nnz:>10} {'AMG-CG solve (iterations)':>28} "
                   f"{f'{peer:.2f} ({len(its)})':>14} {f'{ours:.2f} ({info.iterations})':>9} {ours / peer:>12.2f}")
         del A, H

@@ -76,5 +76,7 @@ def test_the_sweeps_benchmark_prints_every_row(capsys):
     and CG with pyamg's preconditioner agree (an assertion in the script)."""
     assert load("bench_sweeps").main(["--cells", "300", "--repeat", "1"]) == 0
     out = capsys.readouterr().out
-    for what in ("product", "forward sweep + residual", "backward sweep", "build in A arrays", "AMG-CG solve"):
-        assert out.count(what) == (1 if what == "AMG-CG solve" else 2), what
+    for what in ("product", "forward sweep + residual", "backward sweep", "build in A arrays"):
+        assert out.count(what) == 2, what
+    for what in ("AMG setup", "CG (iterations)", "AMG-CG solve"):  # order 1 only
+        assert out.count(what) == 1, what
