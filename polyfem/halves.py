@@ -4,7 +4,7 @@ Gauss-Seidel sweep reads it.
 A backward Gauss-Seidel sweep over a CSR matrix visits the rows from the last to the first
 and so reads the arrays against the direction in which the processor prefetches them: on
 the wide stencils of polyhedral elements (70–170 entries per row) pyamg's backward sweep
-takes 4–5× the time of its forward sweep (docs/performance.md). The symmetric cycles of
+takes 3–5× the time of its forward sweep (docs/performance.md). The symmetric cycles of
 the AMG and p-multigrid preconditioners need both. :class:`SymmetricHalves` keeps the lower
 triangle in row order (forward sweeps, forward substitution) and the upper triangle in
 reversed numbering (row k is row n−1−k, column j is n−1−j), which makes backward sweeps

@@ -204,7 +204,7 @@ class VCycle:
 
     Every level's matrix is held as :class:`polyfem.halves.SymmetricHalves`: pyamg's
     backward sweep over a CSR matrix reads it from the last row to the first, against the
-    processor's prefetching, and takes 4–5× its forward sweep on wide stencils; over the
+    processor's prefetching, and takes 3–5× its forward sweep on wide stencils; over the
     halves both sweeps read forward, and the residual after the forward sweep is one
     product with the upper triangle. pyamg's own preconditioner (``MultilevelSolver.solve``
     with one iteration) also forms the residual norm before and after the cycle: two
