@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from polyfem.sparse import block_owner
+
 #: entries of A handled per block when the halves are built (bounds the temporaries)
 BLOCK = 1 << 24
 #: entries per block of the transposition: its temporaries (about 24 bytes per entry) stay
@@ -103,9 +105,9 @@ class SymmetricHalves:
         lens = np.diff(ptr)
         low_count = np.empty(n, dtype=np.int64)
         diagonal = np.empty(n, dtype=A.dtype)
-        own = overwrite and _owner(A.data) is not None and _owner(A.indices) is not None
+        own = overwrite and block_owner(A.data) is not None and block_owner(A.indices) is not None
         if own:
-            data, indices = _owner(A.data), _owner(A.indices)
+            data, indices = block_owner(A.data), block_owner(A.indices)
             A.data, A.indices = np.zeros(0, dtype=A.dtype), np.zeros(0, dtype=ix)
             A.indptr = np.zeros(n + 1, dtype=ix)
         else:
@@ -275,16 +277,6 @@ def _row_blocks(ptr: np.ndarray, block: int):
         r1 = min(max(r1, r0 + 1), n)
         yield r0, r1
         r0 = r1
-
-
-def _owner(a: np.ndarray):
-    """The array that owns ``a``'s whole block (``a`` itself, or the array it views: scipy's
-    constructors wrap the arrays they are given in views), or None."""
-    base = a if a.base is None else a.base
-    if (isinstance(base, np.ndarray) and base.base is None and base.flags.owndata and base.ndim == 1
-            and base.dtype == a.dtype and base.size == a.size and base.ctypes.data == a.ctypes.data):
-        return base
-    return None
 
 
 def _upper_pointer(indices, low_ptr, n: int) -> np.ndarray:

@@ -387,15 +387,24 @@ def summed_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape)
     return out
 
 
+def block_owner(a: np.ndarray) -> np.ndarray | None:
+    """The 1-D array that owns the whole memory block of ``a`` (``a`` itself, or the array
+    it views whole: scipy's sparse constructors wrap the arrays they are given in views),
+    or None. Only such a block can be reused, and resized, in place."""
+    base = a if a.base is None else a.base
+    if (isinstance(base, np.ndarray) and base.base is None and base.flags.owndata and base.ndim == 1
+            and base.dtype == a.dtype and base.size == a.size and base.ctypes.data == a.ctypes.data):
+        return base
+    return None
+
+
 def _shrunk(views: list, i: int, k: int) -> np.ndarray:
     """The first ``k`` entries of ``views[i]`` (which is dropped from the list): the block
     that holds them shrunk in place when nothing else refers to it, else a view."""
     a = views[i]
     views[i] = None
-    base = a if a.base is None else a.base
-    whole = (isinstance(base, np.ndarray) and base.flags.owndata and base.ndim == 1 and base.dtype == a.dtype
-             and base.size == a.size and base.ctypes.data == a.ctypes.data)
-    if not whole:
+    base = block_owner(a)
+    if base is None:
         return a[:k]
     del a
     try:
