@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from polyfem.sparse import block_owner
+from polyfem.sparse import block_owner, row_blocks
 
 #: entries of A handled per block when the halves are built (bounds the temporaries)
 BLOCK = 1 << 24
@@ -115,7 +115,7 @@ class SymmetricHalves:
             indices = np.empty(nnz, dtype=ix)
         src_data, src_indices = (data, indices) if own else (A.data, A.indices)
         w = 0
-        for r0, r1 in _row_blocks(ptr, BLOCK):
+        for r0, r1 in row_blocks(ptr, BLOCK):
             # one pass per block: the lower entries (columns up to the row's) moved
             # to the front; in A's own arrays every write lands on entries already read
             s, e = int(ptr[r0]), int(ptr[r1])
@@ -259,7 +259,7 @@ def _single_diagonals(A) -> bool:
     rows = np.arange(A.shape[0], dtype=A.indices.dtype)
     lens = np.diff(A.indptr)
     count = 0
-    for r0, r1 in _row_blocks(A.indptr, BLOCK):
+    for r0, r1 in row_blocks(A.indptr, BLOCK):
         row_of = np.repeat(rows[r0:r1], lens[r0:r1])
         on = A.indices[A.indptr[r0]:A.indptr[r1]] == row_of
         if np.count_nonzero(on) != r1 - r0 or not np.array_equal(row_of[on], rows[r0:r1]):
@@ -268,22 +268,11 @@ def _single_diagonals(A) -> bool:
     return count == A.shape[0]
 
 
-def _row_blocks(ptr: np.ndarray, block: int):
-    """(r0, r1) ranges of rows holding about ``block`` entries each."""
-    n = len(ptr) - 1
-    r0 = 0
-    while r0 < n:
-        r1 = int(np.searchsorted(ptr, ptr[r0] + block, side="right")) - 1
-        r1 = min(max(r1, r0 + 1), n)
-        yield r0, r1
-        r0 = r1
-
-
 def _upper_pointer(indices, low_ptr, n: int) -> np.ndarray:
     """(n + 1,) int64: the row pointer of the upper triangle (L + D)ᵀ in reversed
     numbering, from the lower triangle's column counts."""
     col_count = np.zeros(n, dtype=np.int64)
-    for r0, r1 in _row_blocks(low_ptr, BLOCK):
+    for r0, r1 in row_blocks(low_ptr, BLOCK):
         col_count += np.bincount(indices[low_ptr[r0]:low_ptr[r1]], minlength=n)
     # reversed row k is upper row n−1−k: its length is column n−1−k's count
     up_ptr = np.zeros(n + 1, dtype=np.int64)
@@ -304,7 +293,7 @@ def _transpose_reversed(data, indices, low_ptr, n: int, up_ptr, targets) -> None
     reversed row fills from its start, and no temporary of all entries is made."""
     # the next free position of every reversed row, indexed by the lower triangle's column j
     nxt = up_ptr[:-1][::-1].copy()  # row n−1−j starts at up_ptr[n−1−j]
-    blocks = list(_row_blocks(low_ptr, max(TRANSPOSE_BLOCK, -(-int(low_ptr[-1]) // TRANSPOSE_BLOCKS))))
+    blocks = list(row_blocks(low_ptr, max(TRANSPOSE_BLOCK, -(-int(low_ptr[-1]) // TRANSPOSE_BLOCKS))))
     for r0, r1 in reversed(blocks):
         s, e = int(low_ptr[r0]), int(low_ptr[r1])
         # the block's columns lie in [c0, r1) (a lower triangle): its transpose costs

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from polyfem.sparse import row_blocks
+
 #: the normwise backward error |r|∞ / (|K|∞ |x|∞ + |b|∞) below which a residual is rounding
 #: (Higham, Accuracy and Stability of Numerical Algorithms, §7.1): the iteration then has
 #: the accuracy of a backward-stable direct solve, whatever the relative residual says
@@ -47,17 +49,13 @@ def abs_row_sums(K, scale: np.ndarray | None = None) -> np.ndarray:
     K = sp.csr_matrix(K)
     out = np.zeros(K.shape[0])
     ptr = K.indptr
-    start = 0
-    while start < K.shape[0]:
-        stop = max(start + 1, int(np.searchsorted(ptr, ptr[start] + ROW_BLOCK, side="right")) - 1)
-        stop = min(stop, K.shape[0])
+    for start, stop in row_blocks(ptr, ROW_BLOCK):
         lo, hi = ptr[start], ptr[stop]
         v = np.abs(K.data[lo:hi])
         if scale is not None:
             v *= scale[K.indices[lo:hi]]
         rows = np.repeat(np.arange(stop - start), np.diff(ptr[start:stop + 1]))
         out[start:stop] = np.bincount(rows, v, minlength=stop - start)
-        start = stop
     return out
 
 

@@ -387,6 +387,18 @@ def summed_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape)
     return out
 
 
+def row_blocks(ptr: np.ndarray, block: int):
+    """(r0, r1) ranges of consecutive rows of a CSR row pointer ``ptr`` holding about
+    ``block`` entries each (at least one row each)."""
+    n = len(ptr) - 1
+    r0 = 0
+    while r0 < n:
+        r1 = int(np.searchsorted(ptr, ptr[r0] + block, side="right")) - 1
+        r1 = min(max(r1, r0 + 1), n)
+        yield r0, r1
+        r0 = r1
+
+
 def block_owner(a: np.ndarray) -> np.ndarray | None:
     """The 1-D array that owns the whole memory block of ``a`` (``a`` itself, or the array
     it views whole: scipy's sparse constructors wrap the arrays they are given in views),
