@@ -17,7 +17,7 @@ import scipy.sparse as sp
 
 from polyfem import sorting
 from polyfem.lazy import lazy_module
-from polyfem.mesh.cache import mesh_cache
+from polyfem.mesh.cache import cached
 
 csgraph = lazy_module("scipy.sparse.csgraph")  # it loads scipy.sparse.linalg (start-up time)
 
@@ -340,7 +340,7 @@ def clique_pattern(mesh, dofs_list, n: int):
     PATTERN_MAX_TRIPLETS triplets: the slots take 8 bytes each."""
     if not dofs_list:
         return None
-    entries = mesh_cache(mesh).setdefault(CLIQUE_PATTERNS, [])
+    entries = cached(mesh, CLIQUE_PATTERNS, list)
     entry = next((e for e in entries if e.matches(dofs_list, n)), None)
     if entry is None:
         entry = _PatternEntry(dofs_list, n)

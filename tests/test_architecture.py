@@ -14,7 +14,7 @@ PKG = Path(__file__).resolve().parents[1] / "polyfem"
 
 # lower layers first; a module may import its own layer and the layers below
 LAYERS = [
-    ["polyfem.errors", "polyfem.suggest", "polyfem.text", "polyfem.lazy", "polyfem.memory", "polyfem.sorting"],
+    ["polyfem.errors", "polyfem.suggest", "polyfem.text", "polyfem.lazy", "polyfem.memory", "polyfem.sorting", "polyfem.spill"],
     ["polyfem.mesh"],
     ["polyfem.sparse", "polyfem.krylov", "polyfem.halves"],
     ["polyfem.elements"],

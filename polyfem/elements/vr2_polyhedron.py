@@ -40,6 +40,7 @@ from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
 from polyfem.memory import release_free_memory
+from polyfem.spill import SpillFile, load_fields, spill_fields
 from polyfem.mesh.ragged import unique
 
 
@@ -530,7 +531,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         EXPANDED_CACHE_BYTES (a run's errors, outputs and probes then do not rebuild them),
         else rebuilt chunk by chunk on every call."""
         chunks = self._compact(mesh)
-        size = sum(c.glob.size * (c.X.shape[2] + 1) + c.tets.size * 25 for c in chunks) * 8
+        size = sum(np.prod(c.glob.shape) * (c.X.shape[2] + 1) + np.prod(c.tets.shape) * 25 for c in chunks) * 8
         if size <= EXPANDED_CACHE_BYTES:
             return self._memo(mesh, "expanded", lambda mesh: list(self._expand(mesh, chunks)))
         return self._expand(mesh, chunks)
@@ -538,6 +539,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
     def _expand(self, mesh, chunks):
         ctx = self._context(mesh)
         for c in chunks:
+            c = load_fields(c)
             x, G, vol = _tet_geometry(ctx.ref, c.tets)
             yield ExpandedChunk(c, _prolongation(ctx, c.glob, c.X), x, G, vol)
 
@@ -548,7 +550,13 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         # matrices: they are computed again, chunk by chunk, when assembled (BlockStream)
         nbytes = sum(len(cells) * (kc + nec + nw) ** 2 * 8 for cells, _, kc, _, _, nec, nw in groups)
         keep = nbytes <= KEEP_BLOCKS_BYTES
-        chunks = map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
+        # the kept arrays: X (m, 1 + kc + nfc, nb), glob (m, N), tets and local (m, T, 11) int32
+        kept = sum(len(cells) * ((1 + kc + nfc) * (kc + nec + nw) + 2 * kc + 2 * nfc + T + nec + 1 + 5.5 * T) * 8
+                   for cells, _, kc, T, nfc, nec, nw in groups)
+        if keep or kept <= SPILL_CHUNKS_BYTES:
+            chunks = map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
+        else:
+            chunks = _spilled(imap_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups))
         # the threads' freed work arrays stay in their malloc arenas otherwise
         release_free_memory()
         return chunks
@@ -562,7 +570,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         ctx = self._context(mesh)
 
         def batches():
-            blocks = imap_chunks(lambda c: _chunk_blocks(ctx, c, which), chunks)
+            blocks = imap_chunks(lambda c: _chunk_blocks(ctx, load_fields(c), which), chunks)
             return (BlockBatch(c.dofs, c.cells, b) for c, b in zip(chunks, blocks))
 
         return BlockStream([c.dofs for c in chunks], batches)
@@ -631,7 +639,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         """The kept stiffness ("K") or mass ("M") blocks, else computed chunk by chunk."""
         ctx = self._context(mesh)
         return [BlockBatch(c.dofs, c.cells, kept if (kept := getattr(c, which)) is not None else
-                           _chunk_blocks(ctx, c, which)) for c in self._compact(mesh)]
+                           _chunk_blocks(ctx, load_fields(c), which)) for c in self._compact(mesh)]
 
     def local_lumped_mass(self, mesh):
         """The HRZ diagonal of every cell's mass (row sums of a quadratic mass are not a
@@ -730,6 +738,12 @@ def _split_by_dof(fp: FaceProlongations):
 EXPANDED_CACHE_BYTES = 256 * 2**20
 # the stiffness and mass blocks of a mesh are kept up to this size (each)
 KEEP_BLOCKS_BYTES = 256 * 2**20
+# the cell chunks of a mesh whose blocks are not kept are written to a temporary file
+# (polyfem.spill) when they take more than this: the assembly, errors and outputs read them
+# one chunk at a time, so they are never all in memory
+SPILL_CHUNKS_BYTES = 512 * 2**20
+# the arrays of a chunk that go to the file (cells and dofs stay: the matrix pattern reads them)
+SPILLED_FIELDS = ("tets", "local", "X", "glob")
 TET_MASS = p2_tet_reference_mass()
 TET_STIFFNESS = p2_stiffness_tensor(TET_DEGREE2_BARY, np.full(4, 0.25), TET_EDGES)
 
@@ -785,6 +799,25 @@ def _cell_chunk(ctx, keep_blocks, cells, tets, kc, T, nfc, nec, nw):
         IX = _identity_over(X)
         K, M = restricted(IX, Kr, nb), restricted(IX, Mr, nb)
     return CellChunk(cells, tets.astype(np.int32), dofs, local.astype(np.int32), X, K, M, glob)
+
+
+def _spilled(chunks) -> list[CellChunk]:
+    """The chunks with their SPILLED_FIELDS in a temporary file, written as they come (read
+    back by :func:`polyfem.spill.load_fields`); those that cannot be written (no room on
+    the disk) stay in memory."""
+    out, file = [], None
+    try:
+        file = SpillFile()
+    except OSError:
+        pass
+    for c in chunks:
+        if file is not None:
+            try:
+                c = spill_fields(c, file, SPILLED_FIELDS)
+            except OSError:
+                file = None
+        out.append(c)
+    return out
 
 
 def _tet_stiffness(S, vol):

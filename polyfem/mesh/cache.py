@@ -9,11 +9,24 @@ builds by clearing it).
 
 from __future__ import annotations
 
+import sys
+import threading
 import weakref
 from contextlib import contextmanager
 from typing import Any, Callable, Hashable
 
+import numpy as np
+
+from polyfem.memory import release_free_memory
+from polyfem.spill import Parked, SpillFile, out_of_band_buffers
+
 _STORE: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
+_LOAD_LOCK = threading.Lock()
+
+#: an entry is parked when its arrays take at least this many bytes ...
+PARK_ENTRY_BYTES = 32 << 20
+#: ... and the parked entries of a mesh at least this many together
+PARK_TOTAL_BYTES = 256 << 20
 
 
 def mesh_cache(mesh) -> dict:
@@ -36,9 +49,111 @@ def cached(mesh, key: Hashable, build: Callable[[], Any]):
         Called without arguments when the key is missing.
     """
     store = mesh_cache(mesh)
-    if key not in store:
-        store[key] = build()
-    return store[key]
+    value = store.get(key, _MISSING)
+    if value is _MISSING:
+        value = store[key] = build()
+    elif type(value) is _Parked:
+        value = value.restore(store)[key]
+    return value
+
+
+_MISSING = object()
+
+
+class _Parked:
+    """The stand-in of a parked cache entry: the entries that share arrays are parked
+    together (:class:`polyfem.spill.Parked` of a dict key -> value) and read back together,
+    so that they share them again."""
+
+    def __init__(self, group: Parked):
+        self.group = group
+        self.loaded = None
+
+    def restore(self, store) -> dict:
+        with _LOAD_LOCK:  # two threads asking at once read it once
+            if self.loaded is None:
+                self.loaded = self.group.load()
+                for k, v in self.loaded.items():
+                    if store.get(k) is self:
+                        store[k] = v
+            return self.loaded
+
+
+def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -> int:
+    """Move the large entries of ``mesh``'s cache to a temporary file
+    (:mod:`polyfem.spill`): a phase that does not read them (the solve, after the assembly)
+    then runs without them in memory. An entry is read back when it is next asked for
+    (:func:`cached`), with the entries it shares arrays with.
+
+    Parked are the entries whose arrays take at least ``entry_bytes`` (default
+    PARK_ENTRY_BYTES), when those take ``total_bytes`` (PARK_TOTAL_BYTES) together; an entry
+    that cannot be pickled or that is referred to from outside the cache stays (parking it
+    would free nothing), and so do all when the file cannot be written (a full disk). The mesh, its arrays and the entries that stay are written as references, so the
+    entries read back refer to the same objects as before. Returns the bytes parked.
+    """
+    store = _STORE.get(mesh)
+    if not store:
+        return 0
+    entry_bytes = PARK_ENTRY_BYTES if entry_bytes is None else entry_bytes
+    total_bytes = PARK_TOTAL_BYTES if total_bytes is None else total_bytes
+    live = [mesh]
+    for v in vars(mesh).values():
+        if isinstance(v, np.ndarray):
+            live.append(v)
+        elif isinstance(getattr(v, "offsets", None), np.ndarray):  # a Ragged and its arrays
+            live += [v, v.offsets, v.values]
+    buffers = {}
+    for key in list(store):
+        # an entry that something else refers to would stay in memory, and come back as a copy
+        if type(store[key]) is not _Parked and sys.getrefcount(store[key]) <= 2:
+            found = out_of_band_buffers(store[key], _shared(live, store, key))
+            if found is not None and sum(n for _, n in found) >= entry_bytes:
+                buffers[key] = found
+    if sum(n for found in buffers.values() for _, n in found) < total_bytes:
+        return 0
+    groups = _sharing(buffers)
+    try:
+        file = SpillFile()
+        parked = [Parked({k: store[k] for k in g}, file, _shared(live, store, g, buffers)) for g in groups]
+    except OSError:  # no room for the file: everything stays in memory
+        return 0
+    for g, p in zip(groups, parked):
+        stand_in = _Parked(p)
+        store.update((k, stand_in) for k in g)
+    # the arrays were mostly allocated by worker threads, whose malloc arenas keep freed
+    # pages unless told to give them back
+    release_free_memory()
+    return sum(p.nbytes for p in parked)
+
+
+def _sharing(buffers: dict) -> list[list]:
+    """The keys grouped so that entries holding a common array are in one group."""
+    parent = {k: k for k in buffers}
+
+    def root(k):
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    owner = {}
+    for k, found in buffers.items():
+        for addr, n in found:
+            if n and addr in owner:
+                parent[root(k)] = root(owner[addr])
+            else:
+                owner.setdefault(addr, k)
+    groups: dict = {}
+    for k in buffers:
+        groups.setdefault(root(k), []).append(k)
+    return list(groups.values())
+
+
+def _shared(live, store, keys, parked=()):
+    """What parked entries refer to by reference: the mesh, its arrays and the entries that
+    stay in memory (``keys``: the entry or entries being parked)."""
+    keys = set(keys) if isinstance(keys, list) else {keys}
+    return dict(enumerate([*live, *(v for k, v in store.items() if k not in keys and k not in parked)]))
 
 
 def forget(mesh, value) -> bool:

@@ -20,7 +20,7 @@ from polyfem.assembly import gradient_error, load_vector, mass, mass_norms, mass
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.lazy import lazy_module
 from polyfem.elements import get_element
-from polyfem.mesh.cache import forget, transient
+from polyfem.mesh.cache import forget, park, transient
 from polyfem.problems.tagged import cell_regions, tag_ids, tagged_dofs, tagged_facets
 from polyfem.sparse import components, principal_submatrix
 
@@ -260,6 +260,10 @@ class LinearProblem(Problem):
             forget(mesh, K)  # the families that cache their assembled matrix
             sole = (sp.isspmatrix_csr(K) and sys.getrefcount(K) == 2 and sys.getrefcount(K.data) == 2
                     and sys.getrefcount(K.indices) == 2)
+        # what the mesh's cache holds (the element's virtual points and cell data) is not read
+        # by the reduction and the solve: a large cache waits in a temporary file
+        # (polyfem.spill) until the errors and outputs ask for it
+        park(mesh)
         A = principal_submatrix(K, free, overwrite=sole)
         del K
         x, info = solvers.solve(A, rhs, method=solver, tol=tol, dim=mesh.tdim, near_null=self.near_null(mesh, pos, free),

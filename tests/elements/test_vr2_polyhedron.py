@@ -288,6 +288,43 @@ def test_large_meshes_stream_their_blocks(monkeypatch):
     assert np.allclose(polyfem.assembly.mass_product(mesh, el, v), kept[1] @ v, rtol=0, atol=1e-13 * abs(kept[1] @ v).max())
 
 
+@pytest.mark.parametrize("room", [True, False])
+def test_large_meshes_keep_their_cell_chunks_in_a_file(monkeypatch, room):
+    """Above SPILL_CHUNKS_BYTES the cell chunks' arrays go to a temporary file as they are
+    built (polyfem.spill) and are read back chunk by chunk: the matrices, a solve and its
+    errors equal those of chunks in memory. Without room for the file they stay in memory."""
+    import errno
+
+    import polyfem
+    import polyfem.elements.vr2_polyhedron as V
+    from polyfem.assembly import resolve
+    from polyfem.mesh.generate import generate
+    from polyfem.problems import Poisson
+    from polyfem.spill import SpilledArray
+
+    def build():
+        mesh = generate("voronoi_cube", 0, cells=150, seed=4)
+        el = resolve(mesh, polyfem.get_element("vr", order=2))
+        sol = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z").solve(mesh, el)
+        return mesh, el, [polyfem.stiffness(mesh, el), polyfem.mass(mesh, el)], sol
+
+    monkeypatch.setattr(V, "KEEP_BLOCKS_BYTES", 0)
+    _, _, ref, ref_sol = build()
+    monkeypatch.setattr(V, "SPILL_CHUNKS_BYTES", 0)
+    if not room:
+        def full(*args, **kwargs):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        monkeypatch.setattr(V, "SpillFile", full)
+    mesh, el, got, sol = build()
+    chunks = el._compact(mesh)
+    assert len(chunks) > 1
+    assert all(isinstance(getattr(c, f), SpilledArray) == room for c in chunks for f in V.SPILLED_FIELDS)
+    assert all(isinstance(c.dofs, np.ndarray) and isinstance(c.cells, np.ndarray) for c in chunks)
+    for a, b in zip(ref, got):
+        assert abs(a - b).max() <= 1e-14 * abs(a).max()
+    assert np.allclose(sol.u, ref_sol.u, rtol=0, atol=1e-12) and sol.errors == pytest.approx(ref_sol.errors, rel=1e-10)
+
+
 def test_a_block_stream_is_a_sequence_of_its_batches():
     from polyfem.elements.batches import BlockBatch, BlockStream
 

@@ -67,3 +67,96 @@ def test_a_mesh_and_its_caches_are_freed_after_a_solve(mesh, element, params):
     del m, sol
     gc.collect()
     assert gone() is None
+
+
+# parking: the large entries of a mesh's cache in a temporary file while a phase does not
+# read them (polyfem.spill)
+
+def test_parked_entries_come_back_when_asked_for():
+    import numpy as np
+
+    from polyfem.mesh.cache import park
+    m = quad_square(3)
+    big = np.arange(10_000.0)
+    cached(m, "big", lambda: {"values": big, "mesh": m, "points": m.points})
+    cached(m, "small", lambda: np.ones(3))
+    cached(m, "function", lambda: [lambda: 1, np.zeros(5000)])  # cannot be pickled: stays
+    cached(m, "held", lambda: [np.zeros(5000)])
+    held = mesh_cache(m)["held"]  # referred to from outside the cache: stays
+    assert park(m, entry_bytes=1000, total_bytes=1000) >= big.nbytes
+    store = mesh_cache(m)
+    assert type(store["big"]).__name__ == "_Parked" and type(store["function"]) is list and store["held"] is held
+    assert isinstance(store["small"], np.ndarray)  # under entry_bytes
+    back = cached(m, "big", lambda: pytest.fail("a parked entry is read back, not built again"))
+    assert np.array_equal(back["values"], big) and back["values"] is not big
+    assert back["mesh"] is m and back["points"] is m.points  # the mesh and its arrays by reference
+    assert mesh_cache(m)["big"] is back
+
+
+def test_entries_that_share_arrays_are_parked_and_read_back_together():
+    import numpy as np
+
+    from polyfem.mesh.cache import park
+    m = quad_square(2)
+    shared = np.arange(5000.0)
+    cached(m, "a", lambda: {"x": shared, "own": np.zeros(2000)})
+    cached(m, "b", lambda: [shared])
+    cached(m, "c", lambda: np.ones(3000))
+    park(m, entry_bytes=1, total_bytes=1)
+    store = mesh_cache(m)
+    assert store["a"] is store["b"] and store["c"] is not store["a"]  # one stand-in for the sharing pair
+    a = cached(m, "a", None)
+    assert type(mesh_cache(m)["b"]) is list and mesh_cache(m)["b"][0] is a["x"]  # shared again
+    assert type(mesh_cache(m)["c"]).__name__ == "_Parked"  # not read: still parked
+
+
+def test_nothing_is_parked_below_the_threshold_or_without_room(monkeypatch):
+    import errno
+
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+    m = quad_square(2)
+    cached(m, "a", lambda: np.ones(1000))
+    assert C.park(m, entry_bytes=1, total_bytes=10**6) == 0 and isinstance(mesh_cache(m)["a"], np.ndarray)
+    assert C.park(quad_square(2)) == 0  # an empty cache
+
+    class Full:
+        def __init__(self, *args):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(C, "SpillFile", Full)
+    assert C.park(m, entry_bytes=1, total_bytes=1) == 0 and isinstance(mesh_cache(m)["a"], np.ndarray)
+
+
+@pytest.mark.parametrize("family, params, generator", [("vr", {}, "voronoi_cube"), ("vr", {"order": 2}, "voronoi_cube"),
+                                                       ("p2", {}, "tets"), ("diamond", {}, "voronoi_cube")])
+def test_a_solve_with_its_cache_parked_equals_one_without(monkeypatch, family, params, generator):
+    """Problem.solve parks the cache before the reduction and the solve; with the thresholds
+    at zero every picklable entry goes to the file, and the solution, its errors and a
+    second solve on the same mesh are unchanged."""
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+    from polyfem.mesh.generate import generate
+    from polyfem.problems import Poisson
+
+    def run():
+        mesh = generate(generator, 0, **({"n": 3} if generator == "tets" else {"cells": 60, "seed": 3}))
+        el = polyfem.get_element(family, mesh, **params)
+        prob = Poisson(exact="sin(2*x)*exp(y)*cos(z) + x*y*z")
+        return mesh, prob.solve(mesh, el, solver="amg"), prob, el
+
+    _, ref, _, _ = run()
+    monkeypatch.setattr(C, "PARK_ENTRY_BYTES", 0)
+    monkeypatch.setattr(C, "PARK_TOTAL_BYTES", 0)
+    parked = []
+    real = C.park
+    monkeypatch.setattr(C, "park", lambda mesh: parked.append(real(mesh)) or parked[-1])
+    import polyfem.problems.base as B
+    monkeypatch.setattr(B, "park", C.park)
+    mesh, sol, prob, el = run()
+    assert parked and parked[0] > 0
+    assert np.allclose(sol.u, ref.u, rtol=0, atol=1e-12) and sol.errors == pytest.approx(ref.errors, rel=1e-9)
+    again = prob.solve(mesh, el, solver="amg")
+    assert np.allclose(again.u, ref.u, rtol=0, atol=1e-12)
