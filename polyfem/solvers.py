@@ -34,6 +34,7 @@ from threadpoolctl import threadpool_limits
 from polyfem.errors import SolverError
 from polyfem.halves import SymmetricHalves
 from polyfem.memory import available_memory  # noqa: F401 (re-exported: polyfem.solvers.available_memory)
+from polyfem.memory import release_free_memory
 from polyfem.krylov import ROUNDING, abs_row_sums, backward_error, fgmres
 from polyfem.sparse import galerkin_product
 from polyfem.suggest import hint
@@ -192,7 +193,8 @@ SINGLE_PRECISION_MIN = 100_000
 def _fits_single(A) -> bool:
     """Whether A's largest entry is well inside float32's range (a mesh in extreme units
     could overflow it), so that the cycle may run in single precision."""
-    big = float(np.abs(A.data).max(initial=0.0)) if A.nnz else 0.0
+    # the largest magnitude from the extremes: np.abs(A.data) would be a copy of A's values
+    big = max(float(A.data.max()), -float(A.data.min())) if A.nnz else 0.0
     return 1e-30 < big < 1e30
 
 
@@ -315,6 +317,9 @@ def amg_cycle(A, near_null=None, coarse=None, overwrite: bool = False):
     # one level (a few hundred unknowns): A is the coarse solver's matrix, kept
     H = SymmetricHalves.from_csr(A, overwrite=overwrite and len(ml.levels) > 1)
     cycle = VCycle(ml, dtype=dtype, release=True, finest=H)
+    # the setup's temporaries (strength matrix, splitting, the levels' double-precision
+    # values) are freed now; malloc keeps their pages in the middle of its heap otherwise
+    release_free_memory()
     return cycle.operator(), H
 
 
