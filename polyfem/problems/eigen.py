@@ -24,6 +24,7 @@ import scipy.sparse.linalg as spla
 from polyfem.assembly import mass, resolve, stiffness
 from polyfem.errors import CaseError, SolverError
 from polyfem.lazy import lazy_module
+from polyfem.mesh.cache import park
 from polyfem.problems.base import Problem, Solution
 
 # the exact eigenvalues of the ball only: loaded on first use (start-up of the polyfem command)
@@ -163,6 +164,7 @@ class Eigen(Problem):
         # clusters of 2l+1 and a cluster at the cut must not lose a member
         kk = min(n - 1, k + 8)
         ncv = min(n, max(2 * kk + 1, 5 * k))
+        park(mesh)  # the mesh's cache waits in a file during the solve (LinearProblem.solve)
         try:
             vals, vecs = spla.eigsh(K.tocsc(), k=kk, M=M.tocsc(), sigma=shift, which="LM", ncv=ncv, tol=max(tol, 1e-12))
         except (RuntimeError, spla.ArpackError) as exc:

@@ -14,6 +14,7 @@ from polyfem.assembly import (MATERIAL_KEYS, cell_gradients, elasticity, elastic
 from polyfem.errors import CaseError, ElementError, SolverError
 from polyfem.mixed import (bubble_blocks, bubble_load, cell_bubbles, cell_means, condense_bubbles, divergence,
                            pressure_mass, pressure_space, uses_bubbles)
+from polyfem.mesh.cache import park
 from polyfem.problems.base import PROBLEM_KEYS, LinearProblem, Solution, vertex_space, warn_zero_data
 from polyfem.problems.tagged import cell_regions
 from polyfem.solvers import solve_saddle
@@ -287,6 +288,7 @@ class Elasticity(LinearProblem):
         Af = principal_submatrix(A, free)
         f = b[free] - (A @ ud)[free]
         schur = (0.5 / mu + inv_lam) * Mp.diagonal()[keep]
+        park(mesh)  # the mesh's cache waits in a file during the solve (LinearProblem.solve)
         (x, p), info = solve_saddle(Af, Bf, C, f, g, schur, method=solver, tol=tol, dim=mesh.tdim,
                                     near_null=self.near_null(mesh, pos, free), coarse=vertex_space(mesh, layout, c, free))
         u[free] = x

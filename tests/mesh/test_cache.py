@@ -160,3 +160,33 @@ def test_a_solve_with_its_cache_parked_equals_one_without(monkeypatch, family, p
     assert np.allclose(sol.u, ref.u, rtol=0, atol=1e-12) and sol.errors == pytest.approx(ref.errors, rel=1e-9)
     again = prob.solve(mesh, el, solver="amg")
     assert np.allclose(again.u, ref.u, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("which", ["eigen", "mixed"])
+def test_eigen_and_mixed_solves_with_their_cache_parked_are_unchanged(monkeypatch, which):
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+    from polyfem.mesh.generate import generate
+    from polyfem.problems import Elasticity
+    from polyfem.problems.eigen import Eigen
+
+    def run():
+        mesh = generate("voronoi_cube", 0, cells=40, seed=5)
+        el = polyfem.get_element("vr", mesh, order=2 if which == "mixed" else 1)
+        if which == "eigen":
+            return Eigen(n_eigen=6, dirichlet=True).solve(mesh, el)
+        return Elasticity(E=1, nu=0.3, formulation="mixed", exact=["x*y", "sin(z)", "x*x"]).solve(mesh, el)
+
+    ref = run()
+    monkeypatch.setattr(C, "PARK_ENTRY_BYTES", 0)
+    monkeypatch.setattr(C, "PARK_TOTAL_BYTES", 0)
+    files = []
+    real = C.SpillFile
+    monkeypatch.setattr(C, "SpillFile", lambda: files.append(real()) or files[-1])
+    got = run()
+    assert files and files[0].nbytes > 0  # something was parked
+    if which == "eigen":
+        assert np.allclose(got.info["eigenvalues"], ref.info["eigenvalues"], rtol=1e-10)
+    else:
+        assert np.allclose(got.u, ref.u, rtol=0, atol=1e-10) and got.errors == pytest.approx(ref.errors, rel=1e-8)
