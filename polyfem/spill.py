@@ -12,8 +12,9 @@ if it was reclaimed. Where ``$TMPDIR`` is a RAM file system (tmpfs) the data sta
 memory (outside the process).
 
 Reads and writes are positioned (``os.preadv`` / ``os.pwrite``), so threads may read the
-same file at once. A write that fails (a full disk) raises ``OSError``; the callers keep
-their data in memory then.
+same file at once. A file that cannot be made (no ``$TMPDIR``, no positioned writes on the
+system) or a write that fails (a full disk) raises ``OSError``; the callers keep their data
+in memory then.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-#: bytes written per call (large writes are split: some systems refuse writes of ≥ 2 GB)
+#: bytes read or written per call (macOS refuses single reads and writes of 2 GB or more)
 WRITE_BYTES = 1 << 28
 
 
@@ -41,6 +42,8 @@ class SpillFile:
     """
 
     def __init__(self, directory: str | None = None):
+        if not hasattr(os, "pwrite"):  # pragma: no cover - Windows: the callers keep their data in memory
+            raise OSError("positioned writes (os.pwrite) are not available on this system")
         self._file = tempfile.TemporaryFile(dir=directory)
         self._fd = self._file.fileno()
         self._end = 0
@@ -91,8 +94,8 @@ class SpillFile:
 
 def _pread_into(fd: int, view: memoryview, offset: int) -> int:
     if hasattr(os, "preadv"):
-        return os.preadv(fd, [view], offset)
-    data = os.pread(fd, min(view.nbytes, WRITE_BYTES), offset)  # pragma: no cover - no preadv (Windows)
+        return os.preadv(fd, [view[:WRITE_BYTES]], offset)
+    data = os.pread(fd, min(view.nbytes, WRITE_BYTES), offset)  # pragma: no cover - no preadv
     view[:len(data)] = data  # pragma: no cover
     return len(data)  # pragma: no cover
 

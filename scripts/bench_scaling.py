@@ -16,6 +16,10 @@ Per size, each run in a fresh process (its peak is its own):
 - ``p1``: the peer of the linear methods, P1 on the Kuhn tetrahedra of a hex grid with
   about as many vertices as the Voronoi mesh has (as many unknowns), end to end the same way.
 
+With ``--in-memory``, every vr and vr order 2 run is repeated with the mesh's cache and
+vr order 2's cell chunks kept in memory (``KIND+memory``: no temporary file,
+:mod:`polyfem.spill`), the peer of the spilling runs.
+
 Printed: seconds per phase, the peak resident memory of the process (``VmHWM``) and per
 Voronoi cell (for P1: per cell of the Voronoi mesh with as many unknowns), CG iterations,
 and the ratio of each method's whole run to P1's. ``--generate-only``
@@ -55,6 +59,12 @@ def child(kind: str, cells: int, solver: str = "auto") -> dict:
     from polyfem.problems import Poisson
 
     out = {"kind": kind, "cells": cells}
+    kind, _, keep = kind.partition("+")
+    if keep == "memory":  # nothing goes to a temporary file
+        import polyfem.elements.vr2_polyhedron as vr2
+        import polyfem.mesh.cache as cache
+
+        cache.PARK_TOTAL_BYTES = vr2.SPILL_CHUNKS_BYTES = float("inf")
     if kind == "scipy_voronoi":
         from scipy.spatial import Voronoi
 
@@ -124,6 +134,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-peer", action="store_true", help="leave out scipy.spatial.Voronoi")
     ap.add_argument("--solver", default="auto", help="solver.method of the Poisson runs (auto, amg, pardiso, ...)")
     ap.add_argument("--no-generation", action="store_true", help="leave out the generator's own table")
+    ap.add_argument("--in-memory", action="store_true",
+                    help="also run vr and vr2 with their cached data kept in memory (no temporary file)")
     ap.add_argument("--child", nargs="+", metavar=("KIND", "CELLS"),
                     help="one measurement in this process: KIND (vr, diamond, vr2, p1, generate) CELLS [SOLVER]; "
                          "prints its JSON row")
@@ -144,19 +156,20 @@ def main(argv=None) -> int:
         ratio = f"{peer['generate'] / g['generate']:.2f}x" if "generate" in peer else peer.get("error", "—")[:30]
         print(f"{c:>8} {g['generate']:>11.1f} {g['peak_gb']:>8.2f} {g['peak_gb'] * 1e6 / c:>8.1f} "
               f"{fmt(peer.get('generate')):>16} {fmt(peer.get('peak_gb'), '.2f'):>8} {ratio:>6}", flush=True)
-    print(f"\n{'method':>8} {'cells':>8} {'unknowns':>9} {'generate':>9} {'assembly':>9} {'setup':>6} {'solve':>7} "
+    print(f"\n{'method':>10} {'cells':>8} {'unknowns':>9} {'generate':>9} {'assembly':>9} {'setup':>6} {'solve':>7} "
           f"{'write':>6} {'whole s':>8} {'its':>4} {'peak GB':>8} {'kB/cell':>8} {'/ P1':>6}")
     for c in args.cells:
-        rows = {m: measure(m, c, args.solver) for m in args.methods if not (m == "vr2" and c > args.vr2_max)}
+        methods = [x for m in args.methods for x in ([m, m + "+memory"] if args.in_memory and m in ("vr", "vr2") else [m])]
+        rows = {m: measure(m, c, args.solver) for m in methods if not (m.startswith("vr2") and c > args.vr2_max)}
         p1 = rows.get("p1", {})
         p1_whole = p1.get("generate", 0) + p1["run"] + p1["write"] if "run" in p1 else None
         for m, r in rows.items():
             if "error" in r:
-                print(f"{m:>8} {c:>8} {r['error']}")
+                print(f"{m:>10} {c:>8} {r['error']}")
                 continue
             whole = r["generate"] + r["run"] + r["write"]
             ratio = f"{whole / p1_whole:.2f}x" if p1_whole and m != "p1" else ""
-            print(f"{m:>8} {r['mesh_cells']:>8} {r['dofs']:>9} {r['generate']:>9.1f} {fmt(r['assembly']):>9} "
+            print(f"{m:>10} {r['mesh_cells']:>8} {r['dofs']:>9} {r['generate']:>9.1f} {fmt(r['assembly']):>9} "
                   f"{fmt(r['setup']):>6} {fmt(r['solve']):>7} {r['write']:>6.1f} {whole:>8.1f} "
                   f"{fmt(r['iterations'], 'd'):>4} {r['peak_gb']:>8.2f} {r['peak_gb'] * 1e6 / c:>8.1f} "
                   f"{ratio:>6}", flush=True)

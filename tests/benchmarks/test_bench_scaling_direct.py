@@ -35,6 +35,13 @@ def test_a_scaling_child_runs_the_solver_asked_for():
     assert r["solver"] == "amg" and r["iterations"] > 0 and r["l2"] < 1e-3
 
 
+def test_a_scaling_child_keeps_its_cache_in_memory_when_asked():
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_scaling.py"), "--child", "vr2+memory", "200", "amg"],
+                         capture_output=True, text=True, check=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    assert r["kind"] == "vr2+memory" and r["solver"] == "amg" and r["l2"] < 1e-3
+
+
 def test_every_installed_direct_solver_solves_the_same_system():
     bench = load("bench_direct")
     n = 200
