@@ -24,6 +24,7 @@ import os
 import pickle
 import tempfile
 import threading
+import weakref
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -135,15 +136,17 @@ def load_fields(record):
 class Parked:
     """A picklable object written to a :class:`SpillFile`: its pickle (protocol 5) and the
     arrays it holds, out of band, so that nothing of it stays in memory. ``load()`` rebuilds
-    it. Objects listed in ``shared`` (by identity) are not written: the loaded object refers
-    to the same live objects (e.g. the mesh that cached data belongs to)."""
+    it. The objects in ``shared`` and ``weak`` (by identity) are not written: the loaded
+    object refers to the same live objects. Those of ``weak`` are held by weak reference
+    only (the mesh that cached data belongs to: the parked data must not keep it alive)."""
 
-    def __init__(self, obj, file: SpillFile, shared: dict | None = None):
-        shared = shared or {}
+    def __init__(self, obj, file: SpillFile, shared: dict | None = None, weak: dict | None = None):
+        shared, weak = dict(shared or {}), dict(weak or {})
         buffers: list[pickle.PickleBuffer] = []
         stream = io.BytesIO()
-        _Pickler(stream, shared, buffers.append).dump(obj)
+        _Pickler(stream, {**shared, **weak}, buffers.append).dump(obj)
         self.shared = shared
+        self.weak = {k: weakref.ref(v) for k, v in weak.items()}
         self.buffers = [(file.write(b.raw()), b.raw().nbytes) for b in buffers]
         self.meta = (file.write(stream.getbuffer()), stream.getbuffer().nbytes)
         self.file = file
@@ -155,7 +158,12 @@ class Parked:
             self.file.read(offset, out)
             return out
 
-        return _Unpickler(io.BytesIO(read(*self.meta).tobytes()), self.shared,
+        live = dict(self.shared)
+        for k, ref in self.weak.items():
+            if (obj := ref()) is None:
+                raise ReferenceError(f"a parked object refers to {k!r}, which no longer exists")
+            live[k] = obj
+        return _Unpickler(io.BytesIO(read(*self.meta).tobytes()), live,
                           [read(o, n) for o, n in self.buffers]).load()
 
 

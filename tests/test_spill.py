@@ -141,3 +141,22 @@ def test_out_of_band_buffers_names_the_arrays_and_refuses_what_cannot_be_pickled
     assert out_of_band_buffers({"f": lambda: 1}) is None
     assert out_of_band_buffers({"t": threading.Lock()}) is None
     assert out_of_band_buffers((1, "two")) == []
+
+
+def test_a_weakly_shared_object_is_not_kept_alive():
+    import gc
+    import weakref
+
+    class Owner:
+        pass
+
+    owner = Owner()
+    f = SpillFile()
+    p = Parked({"owner": owner, "x": np.ones(10)}, f, weak={"owner": owner})
+    assert p.load()["owner"] is owner
+    ref = weakref.ref(owner)
+    del owner
+    gc.collect()
+    assert ref() is None
+    with pytest.raises(ReferenceError, match="owner"):
+        p.load()

@@ -96,7 +96,7 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
         return 0
     entry_bytes = PARK_ENTRY_BYTES if entry_bytes is None else entry_bytes
     total_bytes = PARK_TOTAL_BYTES if total_bytes is None else total_bytes
-    live = [mesh]
+    live = []
     for v in vars(mesh).values():
         if isinstance(v, np.ndarray):
             live.append(v)
@@ -106,7 +106,7 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     for key in list(store):
         # an entry that something else refers to would stay in memory, and come back as a copy
         if type(store[key]) is not _Parked and sys.getrefcount(store[key]) <= 2:
-            found = out_of_band_buffers(store[key], _shared(live, store, key))
+            found = out_of_band_buffers(store[key], {"mesh": mesh, **_shared(live, store, key)})
             if found is not None and sum(n for _, n in found) >= entry_bytes:
                 buffers[key] = found
     if sum(n for found in buffers.values() for _, n in found) < total_bytes:
@@ -114,7 +114,8 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     groups = _sharing(buffers)
     try:
         file = SpillFile()
-        parked = [Parked({k: store[k] for k in g}, file, _shared(live, store, g, buffers)) for g in groups]
+        parked = [Parked({k: store[k] for k in g}, file, _shared(live, store, g, buffers), weak={"mesh": mesh})
+                  for g in groups]
     except OSError:  # no room for the file: everything stays in memory
         return 0
     for g, p in zip(groups, parked):
@@ -150,8 +151,9 @@ def _sharing(buffers: dict) -> list[list]:
 
 
 def _shared(live, store, keys, parked=()):
-    """What parked entries refer to by reference: the mesh, its arrays and the entries that
-    stay in memory (``keys``: the entry or entries being parked)."""
+    """What parked entries refer to by reference besides the mesh (held weakly, so that
+    parked data does not keep it alive): its arrays and the entries that stay in memory
+    (``keys``: the entry or entries being parked)."""
     keys = set(keys) if isinstance(keys, list) else {keys}
     return dict(enumerate([*live, *(v for k, v in store.items() if k not in keys and k not in parked)]))
 

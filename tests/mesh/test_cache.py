@@ -190,3 +190,22 @@ def test_eigen_and_mixed_solves_with_their_cache_parked_are_unchanged(monkeypatc
         assert np.allclose(got.info["eigenvalues"], ref.info["eigenvalues"], rtol=1e-10)
     else:
         assert np.allclose(got.u, ref.u, rtol=0, atol=1e-10) and got.errors == pytest.approx(ref.errors, rel=1e-8)
+
+
+def test_a_mesh_whose_cache_was_parked_is_freed(monkeypatch):
+    """The parked entries refer to the mesh weakly: a stand-in in the mesh's cache that held
+    it would keep the mesh (and everything cached for it) alive for ever."""
+    import polyfem.mesh.cache as C
+    from polyfem.mesh.generate import generate
+    from polyfem.problems import Poisson
+
+    monkeypatch.setattr(C, "PARK_ENTRY_BYTES", 0)
+    monkeypatch.setattr(C, "PARK_TOTAL_BYTES", 0)
+    mesh = generate("voronoi_cube", 0, cells=30, seed=6)
+    Poisson(exact="x*y + z").solve(mesh, polyfem.get_element("vr", mesh, order=2))
+    C.park(mesh)  # the errors read some entries back: park what they read again
+    assert any(type(v).__name__ == "_Parked" for v in mesh_cache(mesh).values())
+    ref = weakref.ref(mesh)
+    del mesh
+    gc.collect()
+    assert ref() is None
