@@ -11,6 +11,8 @@ leave the machine's memory; reading it back is a copy from that cache, or a read
 if it was reclaimed. Where ``$TMPDIR`` is a RAM file system (tmpfs) the data stays in
 memory (outside the process).
 
+``POLYFEM_SPILL=off`` in the environment keeps everything in memory (:func:`spilling`).
+
 Reads and writes are positioned (``os.preadv`` / ``os.pwrite``), so threads may read the
 same file at once. A file that cannot be made (no ``$TMPDIR``, no positioned writes on the
 system) or a write that fails (a full disk) raises ``OSError``; the callers keep their data
@@ -28,6 +30,16 @@ import weakref
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+
+#: the environment variable that turns spilling off (0, off, no, false)
+SWITCH = "POLYFEM_SPILL"
+
+
+def spilling() -> bool:
+    """Whether large cached data may go to temporary files: yes unless the environment
+    variable ``POLYFEM_SPILL`` is 0, off, no or false (then everything stays in memory)."""
+    return os.environ.get(SWITCH, "").strip().lower() not in ("0", "off", "no", "false")
+
 
 #: bytes read or written per call (macOS refuses single reads and writes of 2 GB or more)
 WRITE_BYTES = 1 << 28

@@ -61,10 +61,9 @@ def child(kind: str, cells: int, solver: str = "auto") -> dict:
     out = {"kind": kind, "cells": cells}
     kind, _, keep = kind.partition("+")
     if keep == "memory":  # nothing goes to a temporary file
-        import polyfem.elements.vr2_polyhedron as vr2
-        import polyfem.mesh.cache as cache
+        import os
 
-        cache.PARK_TOTAL_BYTES = vr2.SPILL_CHUNKS_BYTES = float("inf")
+        os.environ["POLYFEM_SPILL"] = "off"
     if kind == "scipy_voronoi":
         from scipy.spatial import Voronoi
 

@@ -40,7 +40,7 @@ from polyfem.elements.quadratic_refinement import (LINEAR_PRECISION, constrained
 from polyfem.errors import ElementError
 from polyfem.mesh.cache import cached
 from polyfem.memory import release_free_memory
-from polyfem.spill import SpillFile, load_fields, spill_fields
+from polyfem.spill import SpillFile, load_fields, spill_fields, spilling
 from polyfem.mesh.ragged import unique
 
 
@@ -553,7 +553,7 @@ class QuadraticVirtualRefinementPolyhedron(Element):
         # the kept arrays: X (m, 1 + kc + nfc, nb), glob (m, N), tets and local (m, T, 11) int32
         kept = sum(len(cells) * ((1 + kc + nfc) * (kc + nec + nw) + 2 * kc + 2 * nfc + T + nec + 1 + 5.5 * T) * 8
                    for cells, _, kc, T, nfc, nec, nw in groups)
-        if keep or kept <= SPILL_CHUNKS_BYTES:
+        if keep or kept <= SPILL_CHUNKS_BYTES or not spilling():
             chunks = map_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups)
         else:
             chunks = _spilled(imap_chunks(lambda job: _cell_chunk(ctx, keep, *job), groups))

@@ -18,7 +18,7 @@ from typing import Any, Callable, Hashable
 import numpy as np
 
 from polyfem.memory import release_free_memory
-from polyfem.spill import Parked, SpillFile, out_of_band_buffers
+from polyfem.spill import Parked, SpillFile, out_of_band_buffers, spilling
 
 _STORE: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
 _LOAD_LOCK = threading.Lock()
@@ -92,7 +92,7 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     entries read back refer to the same objects as before. Returns the bytes parked.
     """
     store = _STORE.get(mesh)
-    if not store:
+    if not store or not spilling():
         return 0
     entry_bytes = PARK_ENTRY_BYTES if entry_bytes is None else entry_bytes
     total_bytes = PARK_TOTAL_BYTES if total_bytes is None else total_bytes

@@ -288,11 +288,12 @@ def test_large_meshes_stream_their_blocks(monkeypatch):
     assert np.allclose(polyfem.assembly.mass_product(mesh, el, v), kept[1] @ v, rtol=0, atol=1e-13 * abs(kept[1] @ v).max())
 
 
-@pytest.mark.parametrize("room", [True, False])
+@pytest.mark.parametrize("room", [True, False, "off"])
 def test_large_meshes_keep_their_cell_chunks_in_a_file(monkeypatch, room):
     """Above SPILL_CHUNKS_BYTES the cell chunks' arrays go to a temporary file as they are
     built (polyfem.spill) and are read back chunk by chunk: the matrices, a solve and its
-    errors equal those of chunks in memory. Without room for the file they stay in memory."""
+    errors equal those of chunks in memory. Without room for the file, or with
+    POLYFEM_SPILL=off, they stay in memory."""
     import errno
 
     import polyfem
@@ -311,10 +312,13 @@ def test_large_meshes_keep_their_cell_chunks_in_a_file(monkeypatch, room):
     monkeypatch.setattr(V, "KEEP_BLOCKS_BYTES", 0)
     _, _, ref, ref_sol = build()
     monkeypatch.setattr(V, "SPILL_CHUNKS_BYTES", 0)
-    if not room:
+    if room is False:
         def full(*args, **kwargs):
             raise OSError(errno.ENOSPC, "No space left on device")
         monkeypatch.setattr(V, "SpillFile", full)
+    elif room == "off":
+        monkeypatch.setenv("POLYFEM_SPILL", "off")
+        room = False
     mesh, el, got, sol = build()
     chunks = el._compact(mesh)
     assert len(chunks) > 1

@@ -129,6 +129,18 @@ def test_nothing_is_parked_below_the_threshold_or_without_room(monkeypatch):
     assert C.park(m, entry_bytes=1, total_bytes=1) == 0 and isinstance(mesh_cache(m)["a"], np.ndarray)
 
 
+@pytest.mark.parametrize("value, parks", [("off", False), ("0", False), ("False", False), ("no", False),
+                                          ("", True), ("on", True), ("1", True)])
+def test_polyfem_spill_off_keeps_the_cache_in_memory(monkeypatch, value, parks):
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+    monkeypatch.setenv("POLYFEM_SPILL", value)
+    m = quad_square(2)
+    cached(m, "a", lambda: np.ones(1000))
+    assert (C.park(m, entry_bytes=1, total_bytes=1) > 0) == parks
+
+
 @pytest.mark.parametrize("family, params, generator", [("vr", {}, "voronoi_cube"), ("vr", {"order": 2}, "voronoi_cube"),
                                                        ("p2", {}, "tets"), ("diamond", {}, "voronoi_cube")])
 def test_a_solve_with_its_cache_parked_equals_one_without(monkeypatch, family, params, generator):
