@@ -101,9 +101,6 @@ class SpillFile:
             a = a.copy(order="C")
         return SpilledArray(self, self.write(a.reshape(-1).view(np.uint8)), a.shape, a.dtype)
 
-    def close(self) -> None:
-        self._file.close()
-
 
 def _pread_into(fd: int, view: memoryview, offset: int) -> int:
     if hasattr(os, "preadv"):
