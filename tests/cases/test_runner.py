@@ -56,8 +56,9 @@ def test_every_case_runs_and_converges(path, tmp_path):
             assert np.all(steps[1:] < steps[:-1]), (name, v)
     elif path.stem in FTETWILD_CASES:
         # fTetWild meshes differ from run to run (also with one thread): the rates over the
-        # whole study, not per step. Measured: nodal RMSE 1.57-2.11 and H1 0.98-1.10 over 7
-        # runs, L2 1.69-2.32 over 3 of them (P1: 2, 2, 1); an O(h) method fails all three bounds
+        # whole study, not per step. Measured on torus_tets (coarsest edge 0.2): L2 1.83-2.08
+        # over 5 runs; on the Voronoi and bunny cases nodal RMSE 1.57-2.11 and H1 0.98-1.10
+        # (P1: 2, 2, 1); an O(h) method fails all three bounds
         e, h = [lv.errors for lv in r.levels], [lv.h for lv in r.levels]
         rate = {k: np.log(e[0][k] / e[-1][k]) / np.log(h[0] / h[-1]) for k in ("l2", "rmse", "h1")}
         assert rate["l2"] > 1.6 and rate["rmse"] > 1.45 and rate["h1"] > 0.8, r.table()
