@@ -11,6 +11,7 @@ the file's order is kept, and cell data follow their cells.
 
 from __future__ import annotations
 
+import base64
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,6 +30,10 @@ VTK_TYPES = {
     13: ("wedge", [0, 2, 1, 3, 5, 4]), 14: ("pyramid", None),
 }
 POLYGON, POLYHEDRON = 7, 42
+#: bytes base64-encoded at a time when a VTU file is written (a multiple of 3)
+B64_BLOCK = 3 << 20
+#: cells whose connectivity and face streams are gathered at a time when a VTU file is written
+CELL_BLOCK = 1 << 12
 #: VTK types polyfem drops without a word: points and lines carry no cell of a mesh
 IGNORED = {1, 2, 3, 4}
 #: VTK types with a name in messages (quadratic and higher-order cells are refused)
@@ -214,10 +219,11 @@ class CellStream:
     faceoffsets: np.ndarray | None = None
 
 
-def cell_stream(mesh) -> CellStream:
+def cell_stream(mesh, faces: bool = True) -> CellStream:
     """The :class:`CellStream` of a mesh: native VTK types for triangles, quads, polygons,
     tetrahedra, pyramids, wedges and hexahedra (also inside a mesh that mixes them with
-    general polyhedra), VTK_POLYHEDRON for the other cells."""
+    general polyhedra), VTK_POLYHEDRON for the other cells. ``faces=False`` leaves out the
+    polyhedra's face stream (``faces`` and ``faceoffsets`` None)."""
     if mesh.kind != "volume":
         f = mesh.faces
         types = np.where(f.lengths == 3, 5, np.where(f.lengths == 4, 9, POLYGON)).astype(np.uint8)
@@ -241,21 +247,38 @@ def cell_stream(mesh) -> CellStream:
     sel[poly] = True
     rows = np.flatnonzero(sel[cv.row_of])
     conn[rows] = cv.values[rows]
-    loops, owner = mesh.cell_face_loops
-    lr = np.flatnonzero(sel[owner])  # the loops of the polyhedra, cell by cell
-    rank = np.cumsum(sel) - 1  # a polyhedron's index among the polyhedra
+    if not faces:
+        return CellStream(types, conn, offsets)
+    stream = face_stream(mesh, poly)
+    ends = np.full(mesh.n_cells, -1, dtype=np.int64)
+    ends[poly] = np.cumsum(face_stream_lengths(mesh)[poly])
+    return CellStream(types, conn, offsets, stream, ends)
+
+
+def face_stream_lengths(mesh) -> np.ndarray:
+    """(n_cells,) the length of every cell's VTK_POLYHEDRON face stream: its face count,
+    then per face the vertex count and the vertices."""
+    c = mesh.cells
+    loops, _ = mesh.cell_face_loops
+    items = loops.offsets[c.offsets[1:]] - loops.offsets[c.offsets[:-1]]
+    return (1 + c.lengths + items).astype(np.int64)
+
+
+def face_stream(mesh, cells: np.ndarray) -> np.ndarray:
+    """The VTK_POLYHEDRON face streams of ``cells`` (in that order), concatenated: per cell
+    its face count, then per outward face loop its vertex count and its vertices."""
+    loops, _ = mesh.cell_face_loops  # cell-major: cell c's loops are rows cells.offsets[c]:[c + 1]
+    nf = mesh.cells.lengths[cells].astype(np.int64)
+    lr = spread(mesh.cells.offsets[cells], nf)
     ll = loops.lengths[lr].astype(np.int64)
-    before = np.cumsum(ll + 1) - (ll + 1)  # items of the earlier loops
-    pos = before + rank[owner[lr]] + 1  # one face-count slot per polyhedron before its loops
-    nf = np.bincount(rank[owner[lr]], minlength=len(poly))
-    stream = np.empty(int((ll + 1).sum()) + len(poly), dtype=np.int64)
-    first = np.concatenate([[0], np.cumsum(nf)[:-1]])
+    rank = np.repeat(np.arange(len(cells)), nf)  # the position in ``cells`` of every loop's cell
+    pos = np.cumsum(ll + 1) - ll + rank  # one face-count slot per cell before its loops
+    stream = np.empty(int((ll + 1).sum()) + len(cells), dtype=np.int64)
+    first = np.cumsum(nf) - nf
     stream[pos[first] - 1] = nf
     stream[pos] = ll
     stream[spread(pos + 1, ll)] = loops.values[spread(loops.offsets[lr], ll)]
-    ends = np.full(mesh.n_cells, -1, dtype=np.int64)
-    ends[poly] = np.concatenate([pos[first[1:]] - 1, [len(stream)]])
-    return CellStream(types, conn, offsets, stream, ends)
+    return stream
 
 
 def _segments(ends: np.ndarray, order: np.ndarray):
@@ -279,39 +302,70 @@ def file_order(mesh) -> np.ndarray:
     return np.lexsort((np.where(rank == 4, mesh.cell_vertices.lengths, 0), rank))
 
 
-def reordered(cs: CellStream, order: np.ndarray) -> CellStream:
-    """The cells of a stream in ``order``."""
-    idx, offsets = _segments(cs.offsets, order)
-    if cs.faces is None:
-        return CellStream(cs.types[order], cs.connectivity[idx], offsets)
-    poly = np.flatnonzero(cs.faceoffsets >= 0)
-    ends = np.full(len(cs.types), -1, dtype=np.int64)
-    ends[poly] = cs.faceoffsets[poly]
-    po = order[cs.faceoffsets[order] >= 0]  # the polyhedra in the new order
-    fidx, fends = _segments(cs.faceoffsets[poly], np.searchsorted(poly, po))
-    new_ends = np.full(len(order), -1, dtype=np.int64)
-    new_ends[np.flatnonzero(cs.faceoffsets[order] >= 0)] = fends
-    return CellStream(cs.types[order], cs.connectivity[idx], offsets, cs.faces[fidx], new_ends)
-
-
 def _points3(mesh) -> np.ndarray:
     return mesh.points if mesh.dim == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_vertices)])
 
 
-def _xml_array(name: str, values: np.ndarray, components: list[str] | None = None) -> str:
-    """One inline binary DataArray (base64 of a UInt64 byte count and the little-endian values)."""
-    import base64
+@dataclass
+class _Layout:
+    """The dtype and shape of an array written in pieces."""
 
-    v = np.ascontiguousarray(values)
-    kind = {"float64": "Float64", "int64": "Int64", "uint64": "UInt64", "uint8": "UInt8"}[str(v.dtype)]
-    v = v.astype(v.dtype.newbyteorder("<"))
-    ncomp = 1 if v.ndim == 1 else int(np.prod(v.shape[1:]))
-    raw = v.tobytes()
-    data = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode("ascii")
+    dtype: np.dtype
+    shape: tuple
+
+
+class _Base64:
+    """Base64 of a byte sequence handed over in pieces, written to a binary file as it
+    comes: encoded in blocks of a multiple of 3 bytes, whose codes concatenate to the code
+    of the whole (no padding inside), so that no array is ever copied whole."""
+
+    def __init__(self, f):
+        self.f, self.rest = f, b""
+
+    def write(self, data) -> None:
+        mv = memoryview(data).cast("B")
+        i = 0
+        if self.rest:
+            i = min(3 - len(self.rest), len(mv))
+            self.rest += bytes(mv[:i])
+            if len(self.rest) < 3:
+                return
+            self.f.write(base64.b64encode(self.rest))
+        full = i + (len(mv) - i) // 3 * 3
+        for s in range(i, full, B64_BLOCK):
+            self.f.write(base64.b64encode(mv[s:min(s + B64_BLOCK, full)]))
+        self.rest = bytes(mv[full:])
+
+    def close(self) -> None:
+        if self.rest:
+            self.f.write(base64.b64encode(self.rest))
+        self.rest = b""
+
+
+def _little(v: np.ndarray) -> np.ndarray:
+    v = np.ascontiguousarray(v)
+    return v.astype(v.dtype.newbyteorder("<"), copy=False)
+
+
+def _write_array(f, name: str, values, components: list[str] | None = None, pieces=None) -> None:
+    """One inline binary DataArray (base64 of a UInt64 byte count and the little-endian
+    values), then a newline. ``pieces``: the values as consecutive parts (an iterable of
+    arrays), ``values`` then only gives their dtype and shape (any array-like object with
+    ``dtype``, ``shape``: :class:`_Layout`)."""
+    dtype, shape = np.dtype(values.dtype), tuple(values.shape)
+    kind = {"float64": "Float64", "int64": "Int64", "uint64": "UInt64", "uint8": "UInt8"}[str(dtype)]
+    ncomp = 1 if len(shape) == 1 else int(np.prod(shape[1:]))
     names = "".join(f' ComponentName{i}="{c}"' for i, c in enumerate(components or []))
-    comps = f' NumberOfComponents="{ncomp}"' if v.ndim > 1 else ""  # readers keep 1D arrays 1D without it
-    return (f'<DataArray type="{kind}" Name="{name}"{comps}{names} format="binary">'
-            f"{data}</DataArray>")
+    comps = f' NumberOfComponents="{ncomp}"' if len(shape) > 1 else ""  # readers keep 1D arrays 1D without it
+    f.write(f'<DataArray type="{kind}" Name="{name}"{comps}{names} format="binary">'.encode())
+    enc = _Base64(f)
+    enc.write(np.uint64(int(np.prod(shape)) * dtype.itemsize).tobytes())
+    for p in ([values] if pieces is None else pieces):
+        p = _little(np.asarray(p, dtype=dtype))
+        if p.size:
+            enc.write(p)
+    enc.close()
+    f.write(b"</DataArray>\n")
 
 
 @dataclass
@@ -343,32 +397,55 @@ def _field(name, vals, n, what):
 
 def write_vtu(path, mesh, point_data=None, cell_data=None, component_names=None) -> Written:
     """Write a mesh and its fields as a VTU file (XML version 1.0, binary inline, 64-bit
-    header), the cells in the mesh's order with native VTK types (:func:`cell_stream`).
+    header), the cells in the order of :func:`file_order` with native VTK types
+    (:func:`cell_stream`).
 
     ``component_names`` (array name -> names) become the arrays' ``ComponentName``
     attributes, as ParaView shows and its tensor filters read them (e.g. a symmetric
     tensor's XX, YY, ZZ, XY, YZ, XZ). meshio and every VTK release read the file.
+
+    The arrays are encoded and written as they are gathered, :data:`CELL_BLOCK` cells at a
+    time (connectivity and face streams in file order), so that the file never stands in
+    memory whole: its text is about 1.4 times its arrays.
     """
     order = file_order(mesh)
-    cs = reordered(cell_stream(mesh), order)
+    cs = cell_stream(mesh, faces=False)
+    n = len(cs.types)
+    lengths = np.diff(np.concatenate([[0], cs.offsets]))
+    starts = cs.offsets - lengths
     names = component_names or {}
     pts = _points3(mesh)
     pd = {k: _field(k, v, mesh.n_vertices, "point_data") for k, v in (point_data or {}).items()}
     cd = {k: _field(k, v, mesh.n_cells, "cell_data")[order] for k, v in (cell_data or {}).items()}
     if not np.array_equal(order, np.arange(mesh.n_cells)):
         cd.setdefault("cell", order)  # polyfem's cell index of every row: read_mesh restores the order
-    out = ['<?xml version="1.0"?>',
-           '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
-           "<UnstructuredGrid>", f'<Piece NumberOfPoints="{len(pts)}" NumberOfCells="{len(cs.types)}">',
-           "<PointData>", *[_xml_array(k, v, names.get(k)) for k, v in pd.items()], "</PointData>",
-           "<CellData>", *[_xml_array(k, v, names.get(k)) for k, v in cd.items()], "</CellData>",
-           "<Points>", _xml_array("Points", pts), "</Points>",
-           "<Cells>", _xml_array("connectivity", cs.connectivity), _xml_array("offsets", cs.offsets),
-           _xml_array("types", cs.types)]
-    if cs.faces is not None:
-        out += [_xml_array("faces", cs.faces), _xml_array("faceoffsets", cs.faceoffsets)]
-    out += ["</Cells>", "</Piece>", "</UnstructuredGrid>", "</VTKFile>"]
-    Path(path).write_text("\n".join(out) + "\n")
+    blocks = [order[a:a + CELL_BLOCK] for a in range(0, n, CELL_BLOCK)]
+    conn = (cs.connectivity[spread(starts[b], lengths[b])] for b in blocks)
+    poly = cs.types[order] == POLYHEDRON
+    with open(path, "wb") as f:
+        f.write(('<?xml version="1.0"?>\n'
+                 '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">\n'
+                 f'<UnstructuredGrid>\n<Piece NumberOfPoints="{len(pts)}" NumberOfCells="{n}">\n'
+                 "<PointData>\n").encode())
+        for k, v in pd.items():
+            _write_array(f, k, v, names.get(k))
+        f.write(b"</PointData>\n<CellData>\n")
+        for k, v in cd.items():
+            _write_array(f, k, v, names.get(k))
+        f.write(b"</CellData>\n<Points>\n")
+        _write_array(f, "Points", pts)
+        f.write(b"</Points>\n<Cells>\n")
+        _write_array(f, "connectivity", cs.connectivity, pieces=conn)
+        _write_array(f, "offsets", np.cumsum(lengths[order]))
+        _write_array(f, "types", cs.types[order])
+        if poly.any():
+            cells = order[poly]
+            ends = np.full(n, -1, dtype=np.int64)
+            ends[poly] = np.cumsum(face_stream_lengths(mesh)[cells])
+            faces = (face_stream(mesh, cells[a:a + CELL_BLOCK]) for a in range(0, len(cells), CELL_BLOCK))
+            _write_array(f, "faces", _Layout(np.dtype(np.int64), (int(ends[poly][-1]),)), pieces=faces)
+            _write_array(f, "faceoffsets", ends)
+        f.write(b"</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
     return Written(pd, cd)
 
 

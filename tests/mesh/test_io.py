@@ -399,3 +399,40 @@ def test_a_truncated_vtu_says_where_it_breaks_off(tmp_path):
     (tmp_path / "cut.vtu").write_bytes(data[: len(data) // 2])
     with pytest.raises(MeshError, match=r"cut.vtu: not a valid mesh file \(the XML is cut off or malformed: .*line \d+"):
         read_mesh(tmp_path / "cut.vtu")
+
+
+def test_vtu_written_in_blocks_is_the_file_written_whole(tmp_path, monkeypatch):
+    """The writer encodes its arrays piece by piece (connectivity and face streams a block
+    of cells at a time, base64 a block of bytes at a time): every blocking gives the bytes
+    of one whole-array encoding, and each DataArray decodes to its array."""
+    import base64
+    import re
+
+    from polyfem.mesh import vtk_files
+    from polyfem.mesh.generate import generate, voronoi_cube
+
+    for name, m in (("vor", voronoi_cube(200, seed=4, lloyd=1)), ("mixed", generate("mixed", 1)),
+                    ("tri", voronoi_square(40, seed=1))):
+        u = np.random.default_rng(1).random((m.n_vertices, 3))
+        files = []
+        for b64, cells in ((3 << 20, 1 << 12), (3, 1), (6, 7), (9, 1000)):
+            monkeypatch.setattr(vtk_files, "B64_BLOCK", b64)
+            monkeypatch.setattr(vtk_files, "CELL_BLOCK", cells)
+            path = tmp_path / f"{name}_{b64}_{cells}.vtu"
+            write_mesh(path, m, point_data={"u": u})
+            files.append(path.read_bytes())
+        assert all(f == files[0] for f in files[1:]), name
+        text = files[0].decode("ascii")
+        arrays = dict(re.findall(r'Name="(\w+)"[^>]*format="binary">([^<]*)</DataArray>', text))
+        raw = base64.b64decode(arrays["Points"])
+        pts = np.column_stack([m.points, np.zeros(m.n_vertices)]) if m.dim == 2 else m.points
+        assert int(np.frombuffer(raw[:8], np.uint64)[0]) == pts.nbytes
+        assert np.array_equal(np.frombuffer(raw[8:], "<f8").reshape(-1, 3), pts)
+        assert np.array_equal(np.frombuffer(base64.b64decode(arrays["u"])[8:], "<f8").reshape(-1, 3), u)
+        if m.kind == "volume":  # the polyhedra's face streams, in the file's cell order
+            order = vtk_files.file_order(m)
+            poly = order[m.cell_types[order] == "polyhedron"]
+            faces = np.frombuffer(base64.b64decode(arrays["faces"])[8:], "<i8")
+            assert np.array_equal(faces, vtk_files.face_stream(m, poly)) and len(poly)
+        back = read_mesh(tmp_path / f"{name}_3_1.vtu")
+        assert back.n_cells == m.n_cells and np.allclose(back.points[:, : m.dim], m.points)
