@@ -153,8 +153,11 @@ class Parked:
         shared, weak = dict(shared or {}), dict(weak or {})
         buffers: list[pickle.PickleBuffer] = []
         stream = io.BytesIO()
-        _Pickler(stream, {**shared, **weak}, buffers.append).dump(obj)
-        self.shared = shared
+        pickler = _Pickler(stream, {**shared, **weak}, buffers.append)
+        pickler.dump(obj)
+        # only the objects that ``obj`` refers to are held: holding all of ``shared`` would
+        # keep alive what its owner may drop meanwhile
+        self.shared = {k: v for k, v in shared.items() if k in pickler.used}
         self.weak = {k: weakref.ref(v) for k, v in weak.items()}
         self.buffers = [(file.write(b.raw()), b.raw().nbytes) for b in buffers]
         self.meta = (file.write(stream.getbuffer()), stream.getbuffer().nbytes)
@@ -180,9 +183,13 @@ class _Pickler(pickle.Pickler):
     def __init__(self, stream, shared: dict, buffer_callback):
         super().__init__(stream, protocol=5, buffer_callback=buffer_callback)
         self._shared = {id(v): k for k, v in shared.items()}
+        self.used: set = set()
 
     def persistent_id(self, obj):
-        return self._shared.get(id(obj))
+        key = self._shared.get(id(obj))
+        if key is not None:
+            self.used.add(key)
+        return key
 
 
 class _Unpickler(pickle.Unpickler):

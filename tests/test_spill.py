@@ -160,3 +160,19 @@ def test_a_weakly_shared_object_is_not_kept_alive():
     assert ref() is None
     with pytest.raises(ReferenceError, match="owner"):
         p.load()
+
+
+def test_parked_holds_only_the_shared_objects_it_refers_to():
+    """A shared object the parked data does not refer to is not kept alive by it: its owner
+    may drop it meanwhile (the mesh's derived data, polyfem.mesh.cache.shed)."""
+    import weakref
+
+    f = SpillFile()
+    used, unused = np.arange(10.0), np.arange(20.0)
+    gone = weakref.ref(unused)
+    p = Parked({"a": used, "b": np.ones(3)}, f, shared={"used": used, "unused": unused})
+    assert set(p.shared) == {"used"}
+    del unused
+    assert gone() is None
+    back = p.load()
+    assert back["a"] is used and np.array_equal(back["b"], np.ones(3))

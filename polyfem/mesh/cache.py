@@ -9,9 +9,11 @@ builds by clearing it).
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import weakref
+from collections import Counter
 from contextlib import contextmanager
 from typing import Any, Callable, Hashable
 
@@ -27,6 +29,10 @@ _LOAD_LOCK = threading.Lock()
 PARK_ENTRY_BYTES = 32 << 20
 #: ... and the parked entries of a mesh at least this many together
 PARK_TOTAL_BYTES = 256 << 20
+#: a mesh's derived data is dropped by :func:`park` where an item takes at least this many bytes ...
+SHED_ENTRY_BYTES = 4 << 20
+#: ... and those items at least this many together
+SHED_TOTAL_BYTES = 256 << 20
 
 
 def mesh_cache(mesh) -> dict:
@@ -88,11 +94,25 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     Parked are the entries whose arrays take at least ``entry_bytes`` (default
     PARK_ENTRY_BYTES), when those take ``total_bytes`` (PARK_TOTAL_BYTES) together; an entry
     that cannot be pickled or that is referred to from outside the cache stays (parking it
-    would free nothing), and so do all when the file cannot be written (a full disk). The mesh, its arrays and the entries that stay are written as references, so the
-    entries read back refer to the same objects as before. Returns the bytes parked.
+    would free nothing), and so do all when the file cannot be written (a full disk). The
+    mesh, its arrays and the entries that stay are written as references, so the entries
+    read back refer to the same objects as before. The mesh's own derived data
+    that nothing else holds is dropped (:func:`shed`). Returns the bytes parked.
     """
+    if not spilling():
+        return 0
+    parked = _park_entries(mesh, entry_bytes, total_bytes)
+    freed = shed(mesh)
+    if parked or freed:
+        # the arrays were mostly allocated by worker threads, whose malloc arenas keep
+        # freed pages unless told to give them back
+        release_free_memory()
+    return parked
+
+
+def _park_entries(mesh, entry_bytes, total_bytes) -> int:
     store = _STORE.get(mesh)
-    if not store or not spilling():
+    if not store:
         return 0
     entry_bytes = PARK_ENTRY_BYTES if entry_bytes is None else entry_bytes
     total_bytes = PARK_TOTAL_BYTES if total_bytes is None else total_bytes
@@ -121,10 +141,113 @@ def park(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     for g, p in zip(groups, parked):
         stand_in = _Parked(p)
         store.update((k, stand_in) for k in g)
-    # the arrays were mostly allocated by worker threads, whose malloc arenas keep freed
-    # pages unless told to give them back
-    release_free_memory()
     return sum(p.nbytes for p in parked)
+
+
+def _is_ragged(o) -> bool:
+    return isinstance(getattr(o, "offsets", None), np.ndarray) and isinstance(getattr(o, "values", None), np.ndarray)
+
+
+def _tracked(o) -> bool:
+    return isinstance(o, (np.ndarray, tuple, list)) or _is_ragged(o)
+
+
+def _children(o) -> list:
+    """The arrays and containers an item of a mesh holds (tuples, lists, Raggeds and their
+    cached properties, an array's base)."""
+    if isinstance(o, np.ndarray):
+        return [o.base] if isinstance(o.base, np.ndarray) else []
+    if isinstance(o, (tuple, list)):
+        return [x for x in o if _tracked(x)]
+    if _is_ragged(o):
+        return [o.values, o.offsets, *_children(list(vars(o).values()))]
+    return []
+
+
+def _derived(owner) -> list[str]:
+    """The names of ``owner``'s computed cached properties (functools.cached_property)."""
+    cls = type(owner)
+    return [k for k in vars(owner) if isinstance(getattr(cls, k, None), functools.cached_property)]
+
+
+def _reachable(mesh, skip=None) -> set:
+    """The ids of the objects reachable from ``mesh``'s attributes, not through the
+    attribute ``skip`` (an (owner, name) pair)."""
+    seen, todo = set(), [(mesh, k) for k in vars(mesh)]
+    while todo:
+        owner, name = todo.pop()
+        if skip is not None and owner is skip[0] and name == skip[1]:
+            continue
+        o = vars(owner)[name]
+        stack = [o]
+        while stack:
+            x = stack.pop()
+            if id(x) in seen or not _tracked(x):
+                continue
+            seen.add(id(x))
+            if _is_ragged(x):
+                todo += [(x, k) for k in vars(x)]  # its cached properties: attributes of their own
+                stack += [x.values, x.offsets]
+            else:
+                stack += _children(x)
+    return seen
+
+
+def _graph(mesh) -> tuple[dict, Counter]:
+    """Every object reachable from the mesh's attributes (id -> object), and the number of
+    references to each from inside that graph: any other reference comes from outside the
+    mesh. (A function of its own: no local variable of the caller holds an object.)"""
+    objs, inside = {}, Counter()
+    stack = [x for x in vars(mesh).values() if _tracked(x)]
+    for x in stack:
+        inside[id(x)] += 1
+    while stack:
+        x = stack.pop()
+        if id(x) not in objs:
+            objs[id(x)] = x
+            for c in _children(x):
+                inside[id(c)] += 1
+                stack.append(c)
+    return objs, inside
+
+
+def shed(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -> int:
+    """Drop the large derived data of ``mesh`` that nothing outside the mesh refers to: the
+    values of its cached properties (the cells' face loops and vertex lists, the edge maps)
+    and those of its Raggeds (row maps, lengths). Each is recomputed, the same, when next
+    asked for; :func:`park` calls it, so that a solve runs without them in memory.
+
+    An item is dropped when the arrays only it holds take at least ``entry_bytes``
+    (SHED_ENTRY_BYTES) and those items ``total_bytes`` (SHED_TOTAL_BYTES) together, and
+    when no object outside the mesh (a cache entry that stays, an element's layout, a
+    caller's variable) holds any part of it: dropping that would free nothing, and the
+    recomputed item would be a second copy. Nothing is dropped with ``POLYFEM_SPILL=off``.
+    Returns the bytes freed.
+    """
+    if not spilling():
+        return 0
+    entry_bytes = SHED_ENTRY_BYTES if entry_bytes is None else entry_bytes
+    total_bytes = SHED_TOTAL_BYTES if total_bytes is None else total_bytes
+    objs, inside = _graph(mesh)
+    outside = {i for i in list(objs) if sys.getrefcount(objs[i]) - 2 - inside[i] > 0}  # (the argument, objs)
+    everything = _reachable(mesh)
+    drop, freed = [], 0
+    candidates = [(mesh, k) for k in _derived(mesh)]
+    candidates += [(objs[i], k) for i in list(objs) if _is_ragged(objs[i]) for k in _derived(objs[i])]
+    for owner, name in candidates:
+        own = everything - _reachable(mesh, skip=(owner, name))  # reachable through this item only
+        if own & outside:
+            continue
+        nbytes = sum(objs[i].nbytes for i in own if isinstance(objs[i], np.ndarray) and objs[i].base is None)
+        if nbytes >= entry_bytes:
+            drop.append((owner, name))
+            freed += nbytes
+    del objs, candidates
+    if freed < total_bytes:
+        return 0
+    for owner, name in drop:
+        vars(owner).pop(name, None)
+    return freed
 
 
 def _sharing(buffers: dict) -> list[list]:

@@ -160,8 +160,8 @@ def test_a_solve_with_its_cache_parked_equals_one_without(monkeypatch, family, p
         return mesh, prob.solve(mesh, el, solver="amg"), prob, el
 
     _, ref, _, _ = run()
-    monkeypatch.setattr(C, "PARK_ENTRY_BYTES", 0)
-    monkeypatch.setattr(C, "PARK_TOTAL_BYTES", 0)
+    for name in ("PARK_ENTRY_BYTES", "PARK_TOTAL_BYTES", "SHED_ENTRY_BYTES", "SHED_TOTAL_BYTES"):
+        monkeypatch.setattr(C, name, 0)  # the mesh's derived data dropped too
     parked = []
     real = C.park
     monkeypatch.setattr(C, "park", lambda mesh: parked.append(real(mesh)) or parked[-1])
@@ -191,8 +191,8 @@ def test_eigen_and_mixed_solves_with_their_cache_parked_are_unchanged(monkeypatc
         return Elasticity(E=1, nu=0.3, formulation="mixed", exact=["x*y", "sin(z)", "x*x"]).solve(mesh, el)
 
     ref = run()
-    monkeypatch.setattr(C, "PARK_ENTRY_BYTES", 0)
-    monkeypatch.setattr(C, "PARK_TOTAL_BYTES", 0)
+    for name in ("PARK_ENTRY_BYTES", "PARK_TOTAL_BYTES", "SHED_ENTRY_BYTES", "SHED_TOTAL_BYTES"):
+        monkeypatch.setattr(C, name, 0)
     files = []
     real = C.SpillFile
     monkeypatch.setattr(C, "SpillFile", lambda: files.append(real()) or files[-1])
@@ -221,3 +221,100 @@ def test_a_mesh_whose_cache_was_parked_is_freed(monkeypatch):
     del mesh
     gc.collect()
     assert ref() is None
+
+
+def _voronoi(cells=80, seed=2):
+    from polyfem.mesh.generate import generate
+
+    return generate("voronoi_cube", 0, cells=cells, seed=seed)
+
+
+def test_shed_drops_the_derived_mesh_data_and_it_comes_back_the_same():
+    """The values of the mesh's cached properties (and of its Raggeds') go; the mesh's own
+    arrays stay; each dropped item is recomputed equal when asked for again."""
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+
+    m = _voronoi()
+    loops, owner = m.cell_face_loops
+    before = {"loops": loops.values.copy(), "loop_offsets": loops.offsets.copy(), "owner": owner.copy(),
+              "cell_vertices": m.cell_vertices.values.copy(), "edges": m.edges.copy(),
+              "face_rows": m.faces.row_of.copy()}
+    own = {k: vars(m)[k] for k in ("points", "faces", "cells", "cell_face_signs")}
+    del loops, owner
+    freed = C.shed(m, entry_bytes=0, total_bytes=0)
+    assert freed > before["loops"].nbytes
+    for name in ("cell_face_loops", "cell_vertices", "edges"):
+        assert name not in vars(m), name
+    assert "row_of" not in vars(m.faces)
+    assert all(vars(m)[k] is v for k, v in own.items())  # the mesh itself is untouched
+    loops, owner = m.cell_face_loops
+    assert np.array_equal(loops.values, before["loops"]) and np.array_equal(loops.offsets, before["loop_offsets"])
+    assert np.array_equal(owner, before["owner"]) and np.array_equal(m.edges, before["edges"])
+    assert np.array_equal(m.cell_vertices.values, before["cell_vertices"])
+    assert np.array_equal(m.faces.row_of, before["face_rows"])
+
+
+def test_shed_keeps_what_something_outside_the_mesh_holds():
+    """An item a caller (or a cache entry that stays) still holds would be freed by nobody,
+    and its recomputation would be a second copy: it stays, the same object."""
+    import polyfem.mesh.cache as C
+
+    m = _voronoi()
+    fl = m.cell_face_loops
+    rows = m.faces.row_of
+    cv = m.cell_vertices
+    part = cv.values[: 5]  # a view holds the array it views
+    del cv
+    m.edges
+    C.shed(m, entry_bytes=0, total_bytes=0)
+    assert m.cell_face_loops is fl and m.faces.row_of is rows and "cell_vertices" in vars(m)
+    assert "edges" not in vars(m)  # nobody held it
+    del fl, rows, part
+    C.shed(m, entry_bytes=0, total_bytes=0)
+    assert not {"cell_face_loops", "cell_vertices"} & set(vars(m)) and "row_of" not in vars(m.faces)
+
+
+def test_shed_has_thresholds_and_polyfem_spill_off_keeps_everything(monkeypatch):
+    import polyfem.mesh.cache as C
+
+    m = _voronoi()
+    m.cell_face_loops, m.cell_vertices
+    assert C.shed(m) == 0 and "cell_face_loops" in vars(m)  # a small mesh: below the defaults
+    nbytes = m.cell_face_loops[0].values.nbytes
+    assert C.shed(m, entry_bytes=0, total_bytes=100 * nbytes) == 0 and "cell_face_loops" in vars(m)
+    monkeypatch.setenv("POLYFEM_SPILL", "off")
+    assert C.shed(m, entry_bytes=0, total_bytes=0) == 0 and "cell_face_loops" in vars(m)
+    monkeypatch.setenv("POLYFEM_SPILL", "on")
+    assert C.shed(m, entry_bytes=0, total_bytes=0) > 0 and "cell_face_loops" not in vars(m)
+
+
+def test_a_solve_parks_the_cache_and_sheds_the_mesh_data_it_does_not_read(monkeypatch, tmp_path):
+    """During the solve (thresholds at zero) the virtual points are in the file and the
+    mesh's derived topology is gone; the errors and the VTU ask for what they need again."""
+    import numpy as np
+
+    import polyfem.mesh.cache as C
+    from polyfem.problems import Poisson
+    import polyfem.solvers as S
+
+    for name in ("PARK_ENTRY_BYTES", "PARK_TOTAL_BYTES", "SHED_ENTRY_BYTES", "SHED_TOTAL_BYTES"):
+        monkeypatch.setattr(C, name, 0)
+    m = _voronoi(120, 4)
+    seen = {}
+    real = S.solve
+
+    def spy(A, b, **kw):
+        seen["derived"] = set(C._derived(m))
+        seen["parked"] = [type(v).__name__ for v in mesh_cache(m).values()]
+        return real(A, b, **kw)
+
+    monkeypatch.setattr(S, "solve", spy)
+    sol = Poisson(exact="1 + 2*x - y + 3*z").solve(m, polyfem.get_element("vr", m), solver="amg")
+    assert "_Parked" in seen["parked"]
+    assert not {"cell_face_loops", "cell_vertices", "edges"} & seen["derived"], seen["derived"]
+    assert sol.errors["max"] < 1e-8  # a linear solution reproduced: the errors use the recomputed data
+    polyfem.write_mesh(tmp_path / "u.vtu", m, point_data={"u": sol.u})
+    back = polyfem.read_mesh(tmp_path / "u.vtu")
+    assert back.n_cells == m.n_cells and np.allclose(back.cell_volumes, m.cell_volumes)
