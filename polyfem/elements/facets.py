@@ -23,7 +23,7 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
     ``mesh.boundary_face_loops.values``; default the vertex mean, w_i = 1/k). With a
     family's own face virtual points this is its exact trace (vr, diamond), which makes
     Neumann loads consistent: a linear solution is then reproduced."""
-    vdof, _ = _dof_tables(mesh, layout)
+    vdof = _vertex_dofs(mesh, layout)  # (not the edge table: the mesh's edges may never be needed)
     p = mesh.points
     if mesh.kind != "volume":
         edges = _boundary_edges(mesh)
@@ -68,14 +68,20 @@ def linear_facet_batches(mesh, layout, centre_weights=None) -> list[FacetBatch]:
     return out
 
 
+def _vertex_dofs(mesh, layout):
+    """The DoF of every vertex (−1 where there is none)."""
+    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    sel = np.flatnonzero(layout.entity_dim == 0)
+    vdof[layout.entity[sel]] = sel
+    return vdof
+
+
 def _dof_tables(mesh, layout):
     """The DoF of every vertex and of every edge (−1 where there is none)."""
-    vdof = np.full(mesh.n_vertices, -1, dtype=np.int64)
     edof = np.full(mesh.n_edges, -1, dtype=np.int64)
-    for dim, table in ((0, vdof), (1, edof)):
-        sel = np.flatnonzero(layout.entity_dim == dim)
-        table[layout.entity[sel]] = sel
-    return vdof, edof
+    sel = np.flatnonzero(layout.entity_dim == 1)
+    edof[layout.entity[sel]] = sel
+    return _vertex_dofs(mesh, layout), edof
 
 
 def _boundary_edges(mesh):
