@@ -231,10 +231,14 @@ def shed(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
     objs, inside = _graph(mesh)
     outside = {i for i in list(objs) if sys.getrefcount(objs[i]) - 2 - inside[i] > 0}  # (the argument, objs)
     everything = _reachable(mesh)
-    drop, freed = [], 0
+    drop, freed, gone = [], 0, set()
+    # the mesh's own items first: a Ragged inside one that is dropped goes with it (its
+    # bytes counted once)
     candidates = [(mesh, k) for k in _derived(mesh)]
     candidates += [(objs[i], k) for i in list(objs) if _is_ragged(objs[i]) for k in _derived(objs[i])]
     for owner, name in candidates:
+        if id(owner) in gone:
+            continue
         own = everything - _reachable(mesh, skip=(owner, name))  # reachable through this item only
         if own & outside:
             continue
@@ -242,6 +246,7 @@ def shed(mesh, entry_bytes: int | None = None, total_bytes: int | None = None) -
         if nbytes >= entry_bytes:
             drop.append((owner, name))
             freed += nbytes
+            gone |= own
     del objs, candidates
     if freed < total_bytes:
         return 0
